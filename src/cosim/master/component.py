@@ -1,0 +1,104 @@
+"""The component protocol: what the master knows about a co-simulation component.
+
+An FMU, the Exudyn boom, the controller and the laser scanner are each one component.
+Inputs and outputs are exchanged as numpy arrays in the order of :attr:`Component.inputs`
+and :attr:`Component.outputs` (build index arrays once; no dicts inside the step loop).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+Causality = Literal["input", "output", "parameter"]
+
+
+@dataclass(frozen=True)
+class Port:
+    """One scalar signal of a component.
+
+    ``unit`` is a UCUM-like string ("m", "m/s", "N", "Pa", "rad", "1").
+    ``depends_on`` (outputs only) names the inputs with direct feedthrough to this
+    output; ``None`` means unknown (the master then assumes feedthrough on all inputs).
+    """
+
+    name: str
+    causality: Causality
+    unit: str = "1"
+    description: str = ""
+    start: float = 0.0
+    depends_on: tuple[str, ...] | None = None
+
+
+class Component:
+    """Base class of co-simulation components; subclasses override the step methods.
+
+    Life cycle: ``setup(t0)`` once, then per macro step ``set_inputs`` -> ``do_step`` ->
+    ``get_outputs``; ``terminate()`` at the end (also after a failure).
+    """
+
+    name: str
+    inputs: list[Port]
+    outputs: list[Port]
+    parameters: dict[str, float]
+    can_get_set_state: bool = False
+    can_interpolate_inputs: bool = False
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.inputs = []
+        self.outputs = []
+        self.parameters = {}
+
+    def setup(self, t0: float) -> None:
+        """Initialise at start time ``t0`` (s) with the current parameters and inputs."""
+
+    def set_inputs(self, values: np.ndarray) -> None:
+        """Set all inputs, in the order of :attr:`inputs`, in SI units."""
+        raise NotImplementedError
+
+    def set_input_derivatives(self, values: np.ndarray, order: int = 1) -> None:
+        """Time derivatives of the inputs over the coming step (only if
+        :attr:`can_interpolate_inputs`); ``order`` 1 is d/dt in unit/s."""
+        raise NotImplementedError(f"{self.name} cannot take input derivatives")
+
+    def do_step(self, t: float, h: float) -> bool:
+        """Advance from ``t`` to ``t + h`` (s). Return False to reject the step (discard);
+        raise :class:`cosim.errors.SimulationError` on failure."""
+        raise NotImplementedError
+
+    def get_outputs(self) -> np.ndarray:
+        """All outputs, in the order of :attr:`outputs`, in SI units."""
+        raise NotImplementedError
+
+    def get_state(self) -> Any:
+        """An opaque snapshot for rollback (only if :attr:`can_get_set_state`)."""
+        raise NotImplementedError(f"{self.name} cannot save its state")
+
+    def set_state(self, state: Any) -> None:
+        """Restore a snapshot from :meth:`get_state`."""
+        raise NotImplementedError(f"{self.name} cannot restore its state")
+
+    def terminate(self) -> None:
+        """Release resources; safe to call more than once."""
+
+    # helpers -------------------------------------------------------------
+    def input_index(self, name: str) -> int:
+        """Position of input ``name`` in the input array."""
+        return _index(self, self.inputs, name, "input")
+
+    def output_index(self, name: str) -> int:
+        """Position of output ``name`` in the output array."""
+        return _index(self, self.outputs, name, "output")
+
+
+def _index(comp: Component, ports: list[Port], name: str, kind: str) -> int:
+    for i, p in enumerate(ports):
+        if p.name == name:
+            return i
+    from cosim.errors import ModelError
+
+    known = ", ".join(p.name for p in ports) or "none"
+    raise ModelError(f"component {comp.name!r} has no {kind} {name!r} (its {kind}s: {known})")

@@ -1,0 +1,38 @@
+"""Where cosim finds its model files and FMUs, from a checkout or an installed package."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+_PKG = Path(__file__).resolve().parent
+
+
+def repo_root() -> Path | None:
+    """The checkout's root folder (holding ``pyproject.toml`` and ``models/``), if any."""
+    root = _PKG.parent.parent
+    return root if (root / "models").is_dir() and (root / "pyproject.toml").is_file() else None
+
+
+def models_dir() -> Path:
+    """The folder of machine, hydraulics, stand and scenario TOML files."""
+    env = os.environ.get("COSIM_MODELS_DIR")
+    if env:
+        return Path(env)
+    root = repo_root()
+    return root / "models" if root else _PKG / "data" / "models"
+
+
+def model_file(name: str) -> Path:
+    """Resolve a model file: an existing path, or a name inside :func:`models_dir`."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    q = models_dir() / name
+    if q.is_file():
+        return q
+    if not q.suffix and q.with_suffix(".toml").is_file():
+        return q.with_suffix(".toml")
+    from cosim.errors import ModelError
+
+    raise ModelError(f"model file {name!r} not found (looked in . and {models_dir()})")
