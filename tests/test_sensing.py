@@ -1,0 +1,100 @@
+"""Laser scanner ray casting, trunk extraction, and stand files."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.errors import ModelError
+from cosim.sensing.laser import LaserScanner
+from cosim.sensing.stand import Stand, Tree, load_stand
+from cosim.sensing.trunks import extract_trunks, fit_circle
+
+
+def _pose(x: float, y: float, z: float, yaw: float = 0.0) -> np.ndarray:
+    T = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+def test_fit_circle_recovers_exact_arc() -> None:
+    ang = np.linspace(-1.0, 0.8, 25)
+    xy = np.column_stack([2.0 + 0.15 * np.cos(ang), -1.0 + 0.15 * np.sin(ang)])
+    c, r, rms = fit_circle(xy)
+    assert np.allclose(c, [2.0, -1.0], atol=1e-10)
+    assert r == pytest.approx(0.15, abs=1e-10)
+    assert rms < 1e-10
+
+
+def test_noise_free_ranges_equal_geometry() -> None:
+    """A beam straight at a trunk returns distance-to-centre minus radius."""
+    stand = Stand([Tree("t", x=5.0, y=0.0, dbh=0.4, height=20.0)])
+    scanner = LaserScanner(sigma=0.0, dropout=0.0, fov=np.deg2rad(10), resolution=np.deg2rad(1))
+    scan = scanner.scan(_pose(0.0, 0.0, 1.5), stand)
+    mid = np.argmin(np.abs(scan.azimuth))
+    assert scan.range[mid] == pytest.approx(5.0 - 0.2, abs=1e-12)
+    # every hit point lies on the trunk surface
+    on = scan.hit == 0
+    d = np.linalg.norm(scan.points_world[on, :2] - [5.0, 0.0], axis=1)
+    assert on.sum() > 3 and np.allclose(d, 0.2, atol=1e-9)
+
+
+def test_extraction_finds_stand_trunks_within_tolerance() -> None:
+    stand = load_stand("stand.toml")
+    scanner = LaserScanner(sigma=0.005, dropout=0.02, seed=3, fov=np.deg2rad(270))
+    scan = scanner.scan(_pose(3.0, 0.0, 1.3), stand)
+    found = extract_trunks(scan)
+    hits = np.bincount(scan.hit[scan.hit >= 0], minlength=len(stand))
+    visible = {k for k in range(len(stand)) if hits[k] >= 10}
+    assert len(visible) >= 3
+    assert len(found) == len(visible)
+    for tree in (stand.trees[k] for k in visible):
+        est = min(found, key=lambda e: np.linalg.norm(e.centre[:2] - tree.point_at_height(1.3)[:2]))
+        assert np.linalg.norm(est.centre[:2] - tree.point_at_height(est.centre[2])[:2]) < 0.03
+        assert est.radius == pytest.approx(tree.radius, abs=0.02)
+
+
+def test_multilayer_scan_recovers_lean_axis() -> None:
+    lean, az = 0.12, 0.7
+    stand = Stand([Tree("lean", x=4.0, y=1.0, dbh=0.3, height=20.0, lean=lean, lean_azimuth=az)])
+    scanner = LaserScanner(sigma=0.0, dropout=0.0, elevations=tuple(np.deg2rad([-8, 0, 8, 16])))
+    est = extract_trunks(scanner.scan(_pose(0.0, 0.0, 1.5, yaw=0.25), stand))
+    assert len(est) == 1
+    true_axis = stand.trees[0].axis
+    angle = math.acos(min(1.0, abs(float(est[0].axis @ true_axis))))
+    assert angle < 0.01
+
+
+def test_ground_only_scan_finds_no_trunk() -> None:
+    scanner = LaserScanner(sigma=0.01, elevations=(np.deg2rad(-20),))
+    assert extract_trunks(scanner.scan(_pose(0.0, 0.0, 2.0), Stand([]))) == []
+
+
+def test_stand_file_errors_name_the_input(tmp_path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[[tree]]\nx = 1.0\ny = 2.0\nheight = 10.0\n")
+    with pytest.raises(ModelError, match="tree #1 lacks dbh"):
+        load_stand(bad)
+    neg = tmp_path / "neg.csv"
+    neg.write_text("name,x,y,dbh,height\na,1,2,-0.2,10\n")
+    with pytest.raises(ModelError, match=r"dbh=-0.2 outside"):
+        load_stand(neg)
+    with pytest.raises(ModelError, match="not found"):
+        load_stand(tmp_path / "missing.toml")
+
+
+def test_csv_and_toml_stands_agree(tmp_path) -> None:
+    stand = load_stand("stand.toml")
+    csv = tmp_path / "s.csv"
+    rows = ["name,x,y,dbh,height,lean,lean_azimuth"] + [
+        f"{t.name},{t.x},{t.y},{t.dbh},{t.height},{t.lean},{t.lean_azimuth}" for t in stand.trees
+    ]
+    csv.write_text("\n".join(rows) + "\n")
+    again = load_stand(csv)
+    assert [t.name for t in again.trees] == [t.name for t in stand.trees]
+    assert all(np.allclose(a.base, b.base) and a.dbh == b.dbh
+               for a, b in zip(again.trees, stand.trees, strict=True))
