@@ -1,1 +1,1 @@
-"""cosim.control"""
+"""Control: discrete PID inner loop, trunk-capture planner, mission supervisor."""

@@ -1,1 +1,1 @@
-"""cosim.studies"""
+"""Design studies: parameter sweeps run locally or on Dask."""

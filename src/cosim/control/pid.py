@@ -1,0 +1,103 @@
+"""Discrete PID per actuator (the paper's inner loop), tuned with python-control.
+
+The plant seen by one valve is, to first order, an integrator with a hydraulic resonance:
+``G(s) = K_v / (s (s^2/omega_h^2 + 2 zeta_h s/omega_h + 1))`` from valve command u (1) to
+cylinder stroke (m), where ``K_v`` (m/s) is the no-load piston speed at full command and
+``omega_h`` (rad/s) the hydraulic natural frequency. :func:`tune_pid` places the crossover
+well below ``omega_h`` and checks the margins of the sampled loop.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from cosim.errors import ModelError
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """Gains of a parallel PID: ``Kp`` (1/m), ``Ki`` (1/(m s)), ``Kd`` (s/m), derivative
+    filter time ``Tf`` (s), and the margins of the loop they were tuned for."""
+
+    Kp: float
+    Ki: float
+    Kd: float
+    Tf: float
+    gain_margin: float = float("nan")
+    phase_margin_deg: float = float("nan")
+    crossover: float = float("nan")
+
+
+def plant(K_v: float, omega_h: float, zeta_h: float) -> control.TransferFunction:
+    """Valve command -> stroke transfer function (m per unit command)."""
+    return control.tf([K_v], [1.0 / omega_h**2, 2.0 * zeta_h / omega_h, 1.0, 0.0])
+
+
+def tune_pid(K_v: float, omega_h: float, zeta_h: float, dt: float,
+             crossover_ratio: float = 0.15, min_phase_margin_deg: float = 45.0,
+             min_gain_margin: float = 2.0) -> PIDGains:
+    """PI(D) gains for one actuator: crossover at ``crossover_ratio * omega_h`` (rad/s),
+    integral corner a decade below, checked on the ZOH-sampled loop at period ``dt`` (s).
+
+    Raises :class:`ModelError` when the sampled loop misses the requested margins
+    (e.g. ``dt`` too long for the hydraulic frequency).
+    """
+    for name, v in (("K_v", K_v), ("omega_h", omega_h), ("zeta_h", zeta_h), ("dt", dt)):
+        if not (np.isfinite(v) and v > 0):
+            raise ModelError(f"PID tuning: {name}={v} must be positive and finite")
+    wc = crossover_ratio * omega_h
+    Kp = wc / K_v
+    Ki = Kp * wc / 10.0
+    Tf = 0.0
+    C = control.tf([Kp, Ki], [1.0, 0.0])
+    loop = control.sample_system(C * plant(K_v, omega_h, zeta_h), dt, method="zoh")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # python-control's 'frd' fallback note
+        gm, pm, _, wcp = control.margin(loop)
+    gm = float(gm) if np.isfinite(gm) else float("inf")
+    if pm < min_phase_margin_deg or gm < min_gain_margin:
+        raise ModelError(
+            f"PID tuning: sampled loop at dt={dt} s has phase margin {pm:.0f} deg and gain margin "
+            f"{gm:.2f} (need {min_phase_margin_deg:.0f} deg, {min_gain_margin}); lower "
+            f"crossover_ratio or the control period")
+    return PIDGains(Kp, Ki, 0.0, Tf, gm, float(pm), float(wcp))
+
+
+class DiscretePID:
+    """Vector of discrete PIDs (one per actuator) with output clamping to [-1, 1],
+    conditional-integration anti-windup and a first-order filtered derivative."""
+
+    def __init__(self, gains: list[PIDGains], feedforward: np.ndarray | None = None) -> None:
+        self.Kp = np.array([g.Kp for g in gains])
+        self.Ki = np.array([g.Ki for g in gains])
+        self.Kd = np.array([g.Kd for g in gains])
+        self.Tf = np.array([g.Tf for g in gains])
+        self.feedforward = np.zeros(len(gains)) if feedforward is None else feedforward
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear integrator and derivative memory."""
+        n = len(self.Kp)
+        self.integral = np.zeros(n)
+        self._e_prev: np.ndarray | None = None
+        self._d = np.zeros(n)
+
+    def step(self, error: np.ndarray, dt: float, rate_ref: np.ndarray | None = None,
+             ) -> np.ndarray:
+        """Valve commands (1, in [-1, 1]) for ``error`` = reference - measurement (m or rad)
+        over one period ``dt`` (s); ``rate_ref`` (m/s) adds velocity feedforward."""
+        if self._e_prev is not None:
+            raw = (error - self._e_prev) / dt
+            a = dt / (self.Tf + dt)
+            self._d = self._d + a * (raw - self._d)
+        self._e_prev = error.copy()
+        ff = 0.0 if rate_ref is None else self.feedforward * rate_ref
+        u = self.Kp * error + self.Ki * (self.integral + error * dt) + self.Kd * self._d + ff
+        # integrate only where the output is not saturated in the error's direction
+        sat = (np.abs(u) >= 1.0) & (np.sign(u) == np.sign(error))
+        self.integral = np.where(sat, self.integral, self.integral + error * dt)
+        return np.clip(u, -1.0, 1.0)
