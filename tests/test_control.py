@@ -1,0 +1,75 @@
+"""Inner loop: PID tuning margins and the discrete PID on a sampled hydraulic plant."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.signal import cont2discrete
+
+from cosim.control.pid import DiscretePID, tune_pid
+from cosim.errors import ModelError
+
+K_V, OMEGA_H, ZETA_H = 0.25, 2 * np.pi * 6.0, 0.2  # m/s at full command, rad/s, 1
+
+
+def _sampled_plant(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """State space of K_v / (s (s^2/w^2 + 2 z s/w + 1)), ZOH-sampled (scipy, independent)."""
+    w, z = OMEGA_H, ZETA_H
+    A = np.array([[0, 1, 0], [0, 0, 1], [0, -w * w, -2 * z * w]])
+    B = np.array([[0], [0], [K_V * w * w]])
+    C = np.array([[1.0, 0, 0]])
+    Ad, Bd, Cd, *_ = cont2discrete((A, B, C, np.zeros((1, 1))), dt, method="zoh")
+    return Ad, Bd, Cd
+
+
+def _simulate(pid: DiscretePID, dt: float, ref: np.ndarray) -> np.ndarray:
+    Ad, Bd, Cd = _sampled_plant(dt)
+    x = np.zeros((3, 1))
+    y = np.zeros(len(ref))
+    for k, r in enumerate(ref):
+        y[k] = (Cd @ x).item()
+        u = pid.step(np.array([r - y[k]]), dt)
+        x = Ad @ x + Bd * u[0]
+    return y
+
+
+def test_tuned_loop_is_stable_with_margins() -> None:
+    dt = 0.01
+    g = tune_pid(K_V, OMEGA_H, ZETA_H, dt)
+    assert g.phase_margin_deg >= 45 and g.gain_margin >= 2
+    # closed-loop poles of the sampled loop, built independently: plant + PI (integrator state)
+    Ad, Bd, Cd = _sampled_plant(dt)
+    # u_k = Kp e_k + Ki (I_{k-1} + e_k dt),  I_k = I_{k-1} + e_k dt,  e = -y (regulation)
+    Acl = np.block([[Ad - Bd @ Cd * (g.Kp + g.Ki * dt), Bd * g.Ki],
+                    [-Cd * dt, np.ones((1, 1))]])
+    assert np.max(np.abs(np.linalg.eigvals(Acl))) < 1.0
+
+
+def test_pid_settles_on_step_and_tracks_ramp() -> None:
+    dt = 0.01
+    pid = DiscretePID([tune_pid(K_V, OMEGA_H, ZETA_H, dt)])
+    t = np.arange(0, 6, dt)
+    y = _simulate(pid, dt, np.full(len(t), 0.01))
+    assert abs(y[-1] - 0.01) < 1e-4          # integral action removes the offset
+    assert y.max() < 0.01 * 1.25             # overshoot bounded by the phase margin
+    pid.reset()
+    ramp = 0.05 * t                           # 5 cm/s, within K_v
+    y = _simulate(pid, dt, ramp)
+    assert abs(y[-1] - ramp[-1]) < 2e-3
+
+
+def test_saturation_and_anti_windup() -> None:
+    dt = 0.01
+    pid = DiscretePID([tune_pid(K_V, OMEGA_H, ZETA_H, dt)])
+    t = np.arange(0, 8, dt)
+    y = _simulate(pid, dt, np.full(len(t), 0.5))  # a 0.5 m step saturates the valve
+    # saturated: the piston runs at the full-command speed K_v (after the resonance decays)
+    assert (y[150] - y[100]) / (50 * dt) == pytest.approx(K_V, rel=0.02)
+    assert y.max() < 0.5 * 1.05 and abs(y[-1] - 0.5) < 1e-3
+
+
+def test_too_slow_sampling_is_refused() -> None:
+    with pytest.raises(ModelError, match="phase margin"):
+        tune_pid(K_V, OMEGA_H, ZETA_H, dt=0.1, crossover_ratio=0.5)
+    with pytest.raises(ModelError, match="K_v"):
+        tune_pid(-1.0, OMEGA_H, ZETA_H, 0.01)
