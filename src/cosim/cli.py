@@ -29,6 +29,14 @@ def _cmd_fmus_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from cosim.master.recorder import run_file
+
+    res = run_file(args.system, out_dir=args.out, stop=args.stop, step=args.step)
+    print(f"results written to {res.folder} ({res.stats.steps} macro steps)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``cosim`` command."""
     p = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
@@ -39,6 +47,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="runs/mission", help="run folder for results and plots")
     run.add_argument("--step", type=float, default=None, help="macro step in s (override)")
     run.set_defaults(func=_cmd_run)
+
+    simu = sub.add_parser("simulate", help="run a system TOML file through the master")
+    simu.add_argument("system", help="system TOML file (path or models/ name)")
+    simu.add_argument("--out", default="runs/simulate", help="run folder (signals.csv, run.json)")
+    simu.add_argument("--stop", type=float, default=None, help="stop time in s (override)")
+    simu.add_argument("--step", type=float, default=None, help="macro step in s (override)")
+    simu.set_defaults(func=_cmd_simulate)
 
     fmus = sub.add_parser("fmus", help="hydraulic FMUs")
     fsub = fmus.add_subparsers(dest="fmus_command", required=True)
