@@ -81,8 +81,15 @@ class Component:
         """Restore a snapshot from :meth:`get_state`."""
         raise NotImplementedError(f"{self.name} cannot restore its state")
 
+    def free_state(self, state: Any) -> None:
+        """Release a snapshot the master no longer needs (default: nothing to do)."""
+
     def terminate(self) -> None:
         """Release resources; safe to call more than once."""
+
+    def metadata(self) -> dict[str, Any]:
+        """Provenance for run.json (an FMU: file, hash, GUID, FMI version); default none."""
+        return {}
 
     # helpers -------------------------------------------------------------
     def input_index(self, name: str) -> int:

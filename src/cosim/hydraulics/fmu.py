@@ -1,0 +1,325 @@
+"""FMU adapter: an FMI 2.0 or 3.0 co-simulation FMU as a cosim component, through fmpy.
+
+- Value references are resolved once; the step loop calls fmpy's ctypes functions
+  (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) on preallocated arrays.
+- ``port_map`` renames a vendor FMU's variables to our port names (``{ours: theirs}``).
+- Units: a variable whose unit (declared, or given in ``units`` as ``{ours: unit}``) is a
+  known non-SI unit (bar, mm, l/min, ...) is exposed in SI; values are scaled both ways.
+- The zip is unpacked into a private folder, refusing members whose paths escape it;
+  a missing file or a corrupt zip is a :class:`cosim.errors.ModelError`.
+- Rollback (get/set state) when the FMU declares ``canGetAndSetFMUstate``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+
+from cosim.errors import ModelError, SimulationError
+from cosim.master.component import Component, Port
+from cosim.master.units import UNITS, si_factor
+
+_DISCARD = 2
+
+
+def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:
+    """An FMU file: a path (absolute, relative to ``base`` or to the working folder), or
+    the name of one of our FMUs built from ``fmus/`` (e.g. "HydraulicCylinder")."""
+    p = Path(spec)
+    candidates = [p] if p.is_absolute() else [p, *([base / p] if base else [])]
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    if p.suffix != ".fmu" and p.name == str(spec):
+        try:
+            from cosim.hydraulics.build import fmu_path
+        except ImportError:
+            fmu_path = None
+        if fmu_path is not None:
+            return Path(fmu_path(str(spec)))
+    where = ", ".join(str(c.parent.resolve()) for c in candidates)
+    raise ModelError(f"FMU file {str(spec)!r} not found (looked in {where}); build it with "
+                     "'cosim fmus build' or fix the path")  # fmt: skip
+
+
+def safe_extract(fmu: Path, dest: Path) -> Path:
+    """Unpack the FMU zip into ``dest``, refusing absolute paths and paths with '..'
+    or links that would land outside ``dest``."""
+    root = dest.resolve()
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            for info in zf.infolist():
+                name = PurePosixPath(info.filename.replace("\\", "/"))
+                target = (root / name).resolve()
+                if name.is_absolute() or ".." in name.parts or not target.is_relative_to(root):
+                    raise ModelError(f"FMU {fmu} holds the path {info.filename!r} that escapes "
+                                     "its folder; refusing to unpack it (rebuild the FMU)")
+                is_link = (info.external_attr >> 16) & 0o170000 == 0o120000
+                if is_link:
+                    raise ModelError(f"FMU {fmu} holds a symbolic link {info.filename!r}; "
+                                     "refusing to unpack it (rebuild the FMU)")
+            zf.extractall(root)
+    except zipfile.BadZipFile as exc:
+        raise ModelError(f"FMU {fmu} is not a valid zip archive ({exc}); the file is "
+                         "corrupt or not an FMU, rebuild or download it again") from None
+    return root
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 hex digest of a file."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _si_unit(unit: str) -> str:
+    return UNITS[unit][0] if unit in UNITS and UNITS[unit][0] != "1" else unit
+
+
+class FMUComponent(Component):
+    """A co-simulation FMU (FMI 2.0 or 3.0) as a component. See the module docstring."""
+
+    def __init__(
+        self,
+        name: str,
+        path: str | Path,
+        parameters: dict[str, float] | None = None,
+        port_map: dict[str, str] | None = None,
+        units: dict[str, str] | None = None,
+    ) -> None:
+        super().__init__(name)
+        self.path = resolve_fmu(path)
+        try:
+            md = read_model_description(str(self.path), validate=False)
+        except zipfile.BadZipFile as exc:
+            raise ModelError(f"FMU {self.path} is not a valid zip archive ({exc}); the file is "
+                             "corrupt or not an FMU, rebuild or download it again") from None
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions on bad XML
+            raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc})") from None
+        if md.coSimulation is None:
+            raise ModelError(f"FMU {self.path} has no co-simulation interface; export it for "
+                             "co-simulation (FMI 2.0 or 3.0)")  # fmt: skip
+        self.md = md
+        self.fmi3 = md.fmiVersion.startswith("3")
+        if not (self.fmi3 or md.fmiVersion.startswith("2")):
+            raise ModelError(f"FMU {self.path}: FMI {md.fmiVersion} not supported (2.0, 3.0)")
+        self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
+        self.can_interpolate_inputs = (not self.fmi3) and bool(
+            md.coSimulation.canInterpolateInputs)
+        theirs = {v.name: v for v in md.modelVariables}
+        port_map = dict(port_map or {})
+        for ours, their in port_map.items():
+            if their not in theirs:
+                raise ModelError(f"{name}: port_map maps {ours!r} to {their!r}, which FMU "
+                                 f"{self.path.name} does not have")  # fmt: skip
+        self._ours = {their: ours for ours, their in port_map.items()}
+        units = dict(units or {})
+        real = ("Real", "Float64")
+        self._vars: dict[str, Any] = {}
+        self._factor: dict[str, float] = {}
+        ins, outs = [], []
+        for v in md.modelVariables:
+            ours = self._ours.get(v.name, v.name)
+            unit = units.get(ours) or v.unit or (v.declaredType.unit if v.declaredType else None)
+            unit = unit or "1"
+            self._factor[ours] = si_factor(unit)
+            self._vars[ours] = v
+            start = float(v.start) * self._factor[ours] if v.type in real and v.start else 0.0
+            if v.causality == "input" and v.type in real:
+                ins.append(Port(ours, "input", _si_unit(unit), v.description or "", start))
+            elif v.causality == "output" and v.type in real:
+                outs.append((v, ours, unit))
+            elif v.causality == "parameter" and v.variability != "constant" and v.start:
+                value = float(v.start == "true") if v.type == "Boolean" else float(v.start)
+                self.parameters[ours] = value * self._factor[ours]
+        self._param0 = dict(self.parameters)
+        input_names = {p.name for p in ins}
+        deps = {u.variable.name: u.dependencies for u in md.outputs}
+        for v, ours, unit in outs:
+            d = deps.get(v.name)
+            dep = None if d is None else tuple(
+                self._ours.get(x.name, x.name) for x in d
+                if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
+            self.outputs.append(Port(ours, "output", _si_unit(unit), v.description or "",
+                                     0.0, dep))  # fmt: skip
+        self.inputs = ins
+        for key, value in (parameters or {}).items():
+            if key not in self.parameters:
+                known = ", ".join(self.parameters) or "none"
+                raise ModelError(f"{name}: FMU {self.path.name} has no parameter {key!r} "
+                                 f"(its parameters: {known})")  # fmt: skip
+            self.parameters[key] = float(value)
+        self.fmu: Any = None
+        self._tmp: Path | None = None
+        self._states: list[Any] = []
+
+    # set-up -------------------------------------------------------------
+    def _vr_array(self, names: list[str]) -> Any:
+        return (ctypes.c_uint32 * len(names))(*[self._vars[n].valueReference for n in names])
+
+    def setup(self, t0: float) -> None:
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+
+        self.terminate()
+        self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{self.name}_"))
+        safe_extract(self.path, self._tmp)
+        md = self.md
+        common = {"unzipDirectory": str(self._tmp), "instanceName": self.name,
+                  "modelIdentifier": md.coSimulation.modelIdentifier}  # fmt: skip
+        try:
+            if self.fmi3:
+                self.fmu = FMU3Slave(instantiationToken=md.instantiationToken, **common)
+                self.fmu.instantiate()
+            else:
+                self.fmu = FMU2Slave(guid=md.guid, **common)
+                self.fmu.instantiate()
+                self.fmu.setupExperiment(startTime=t0)
+            self._write_parameters()
+            if self.fmi3:
+                self.fmu.enterInitializationMode(startTime=t0)
+            else:
+                self.fmu.enterInitializationMode()
+            self._set_real([p.name for p in self.inputs], [p.start for p in self.inputs])
+            self.fmu.exitInitializationMode()
+        except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions here
+            raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
+                                  f"t = {t0:g} s ({exc})") from None
+        self._compile()
+
+    def _set_real(self, names: list[str], values: list[float]) -> None:
+        if names:
+            raw = [v / self._factor[n] for n, v in zip(names, values, strict=True)]
+            vr = [self._vars[n].valueReference for n in names]
+            (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(vr, raw)
+
+    def _write_parameters(self) -> None:
+        changed = [k for k, v in self.parameters.items() if v != self._param0.get(k)]
+        reals = [k for k in changed if self._vars[k].type in ("Real", "Float64")]
+        self._set_real(reals, [self.parameters[k] for k in reals])
+        for k in changed:
+            v = self._vars[k]
+            if v.type in ("Integer", "Int32"):
+                (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(
+                    [v.valueReference], [int(self.parameters[k])])
+            elif v.type == "Boolean":
+                self.fmu.setBoolean([v.valueReference], [bool(self.parameters[k])])
+
+    def _compile(self) -> None:
+        """Preallocated ctypes arrays and the raw ctypes functions for the step loop."""
+        f = self.fmu._functions
+        p = "fmi3" if self.fmi3 else "fmi2"
+        self._set = f[f"{p}SetFloat64" if self.fmi3 else "fmi2SetReal"]
+        self._get = f[f"{p}GetFloat64" if self.fmi3 else "fmi2GetReal"]
+        self._step = f[f"{p}DoStep"]
+        self._c = self.fmu.component
+        n_in, n_out = len(self.inputs), len(self.outputs)
+        self._vr_in = self._vr_array([q.name for q in self.inputs])
+        self._vr_out = self._vr_array([q.name for q in self.outputs])
+        self._buf_in = (ctypes.c_double * n_in)()
+        self._buf_out = (ctypes.c_double * n_out)()
+        self._np_in = np.ctypeslib.as_array(self._buf_in) if n_in else np.zeros(0)
+        self._np_out = np.ctypeslib.as_array(self._buf_out) if n_out else np.zeros(0)
+        self._f_in = np.array([self._factor[q.name] for q in self.inputs])
+        self._f_out = np.array([self._factor[q.name] for q in self.outputs])
+        self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0))
+        self._n_in, self._n_out = n_in, n_out
+        if self.fmi3:
+            self._flags = [ctypes.c_bool() for _ in range(3)]
+            self._last = ctypes.c_double()
+            self._step_args = (*[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))
+
+    def _fail(self, what: str, status: int, t: float) -> None:
+        label = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}.get(status, str(status))
+        raise SimulationError(f"{self.name}: FMU {self.path.name} returned {label} from "
+                              f"{what} at t = {t:.9g} s")  # fmt: skip
+
+    # step loop ----------------------------------------------------------
+    def set_inputs(self, values: np.ndarray) -> None:
+        if self._n_in:
+            self._np_in[:] = values / self._f_in if self._scaled else values
+            status = self._set(self._c, self._vr_in, self._n_in, self._buf_in,
+                               *((self._n_in,) if self.fmi3 else ()))  # fmt: skip
+            if status > 1:
+                self._fail("set inputs", status, float("nan"))
+
+    def set_input_derivatives(self, values: np.ndarray, order: int = 1) -> None:
+        if not self.can_interpolate_inputs:
+            super().set_input_derivatives(values, order)
+        raw = [float(v / f) for v, f in zip(values, self._f_in, strict=True)]
+        self.fmu.setRealInputDerivatives([self._vars[q.name].valueReference
+                                          for q in self.inputs], [order] * self._n_in, raw)
+
+    def do_step(self, t: float, h: float) -> bool:
+        if self.fmi3:
+            status = self._step(self._c, t, h, True, *self._step_args)
+        else:
+            status = self._step(self._c, t, h, 1)
+        if status == _DISCARD:
+            return False
+        if status > 1:
+            self._fail("doStep", status, t)
+        return True
+
+    def get_outputs(self) -> np.ndarray:
+        status = self._get(self._c, self._vr_out, self._n_out, self._buf_out,
+                           *((self._n_out,) if self.fmi3 else ()))  # fmt: skip
+        if status > 1:
+            self._fail("get outputs", status, float("nan"))
+        return self._np_out * self._f_out if self._scaled else self._np_out.copy()
+
+    # rollback -----------------------------------------------------------
+    def get_state(self) -> Any:
+        if not self.can_get_set_state:
+            return super().get_state()
+        state = self.fmu.getFMUState()
+        self._states.append(state)
+        return state
+
+    def set_state(self, state: Any) -> None:
+        if not self.can_get_set_state:
+            super().set_state(state)
+        self.fmu.setFMUState(state)
+
+    def free_state(self, state: Any) -> None:
+        if state in self._states:
+            self._states.remove(state)
+            self.fmu.freeFMUState(state)
+
+    def terminate(self) -> None:
+        if self.fmu is not None:
+            fmu, self.fmu = self.fmu, None
+            try:
+                for s in self._states:
+                    fmu.freeFMUState(s)
+                fmu.terminate()
+            except FMICallException:
+                pass
+            finally:
+                self._states = []
+                fmu.freeInstance()
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
+
+    def metadata(self) -> dict[str, Any]:
+        md = self.md
+        return {
+            "fmu": str(self.path),
+            "sha256": file_sha256(self.path),
+            "guid": md.instantiationToken if self.fmi3 else md.guid,
+            "fmi_version": md.fmiVersion,
+            "model_name": md.modelName,
+            "generation_tool": md.generationTool,
+        }

@@ -1,0 +1,127 @@
+"""Dependency analysis of a system: algebraic loops and the Gauss-Seidel step order.
+
+Port graph: a connection is an edge output -> input, a declared feedthrough an edge
+input -> output of the same component (an output with ``depends_on=None`` depends on all
+inputs). A strongly connected set of ports is an algebraic loop.
+
+Component order: a component runs after every source whose value it feeds straight
+through; a power bond puts the mechanics before the hydraulics where feedthrough allows.
+Ties keep the order in which the components were added.
+"""
+
+from __future__ import annotations
+
+import heapq
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from cosim.master.component import Component
+
+if TYPE_CHECKING:
+    from cosim.system import System
+
+
+def _feeds_through(comp: Component, input_name: str) -> bool:
+    return any(p.depends_on is None or input_name in p.depends_on for p in comp.outputs)
+
+
+def algebraic_loops(system: System) -> list[list[str]]:
+    """Each algebraic loop as its ports (``comp.port``), in a stable order."""
+    nodes: dict[tuple[str, str, str], int] = {}
+    for name, comp in system.components.items():
+        for p in comp.inputs:
+            nodes[(name, "i", p.name)] = len(nodes)
+        for p in comp.outputs:
+            nodes[(name, "o", p.name)] = len(nodes)
+    edges: list[tuple[int, int]] = []
+    for c in system.connections:
+        edges.append((nodes[(c.src, "o", c.src_port)], nodes[(c.dst, "i", c.dst_port)]))
+    for name, comp in system.components.items():
+        for out in comp.outputs:
+            deps = [p.name for p in comp.inputs] if out.depends_on is None else out.depends_on
+            for d in deps:
+                if (name, "i", d) in nodes:
+                    edges.append((nodes[(name, "i", d)], nodes[(name, "o", out.name)]))
+    n = len(nodes)
+    if not edges:
+        return []
+    rows, cols = zip(*edges, strict=True)
+    graph = coo_matrix((np.ones(len(edges)), (rows, cols)), shape=(n, n))
+    _, labels = connected_components(graph, directed=True, connection="strong")
+    names = list(nodes)
+    loops = []
+    for lab in np.unique(labels):
+        members = np.flatnonzero(labels == lab)
+        if members.size > 1:
+            loops.append([f"{names[i][0]}.{names[i][2]}" for i in members])
+    return loops
+
+
+def loop_groups(system: System, loops: list[list[str]]) -> list[list[str]]:
+    """Components of each loop, loops sharing a component merged, in definition order."""
+    groups: list[set[str]] = []
+    for loop in loops:
+        comps = {ref.partition(".")[0] for ref in loop}
+        for g in [g for g in groups if g & comps]:
+            comps |= g
+            groups.remove(g)
+        groups.append(comps)
+    order = list(system.components)
+    return [sorted(g, key=order.index) for g in groups]
+
+
+def step_order(system: System, groups: list[list[str]]) -> list[list[str]]:
+    """Gauss-Seidel schedule: a list of units, each one component or one loop group."""
+    order = list(system.components)
+    unit_of = {name: i for i, name in enumerate(order)}
+    units: list[list[str]] = [[name] for name in order]
+    for g in groups:
+        gi = len(units)
+        units.append(g)
+        for name in g:
+            units[unit_of[name]] = []
+            unit_of[name] = gi
+    succ: dict[int, set[int]] = {i: set() for i in range(len(units))}
+    for c in system.connections:
+        a, b = unit_of[c.src], unit_of[c.dst]
+        if a != b and _feeds_through(system.components[c.dst], c.dst_port):
+            succ[a].add(b)
+    for bond in system.bonds:
+        a, b = unit_of[bond.mechanics], unit_of[bond.hydraulics]
+        if a != b and not _reaches(succ, b, a):
+            succ[a].add(b)
+    live = [i for i, u in enumerate(units) if u]
+    indeg = {i: 0 for i in live}
+    for i in live:
+        for j in succ[i]:
+            indeg[j] += 1
+
+    def rank(i: int) -> int:
+        return min(order.index(n) for n in units[i])
+
+    heap = [(rank(i), i) for i in live if indeg[i] == 0]
+    heapq.heapify(heap)
+    out: list[list[str]] = []
+    while heap:
+        _, i = heapq.heappop(heap)
+        out.append(units[i])
+        for j in succ[i]:
+            indeg[j] -= 1
+            if indeg[j] == 0:
+                heapq.heappush(heap, (rank(j), j))
+    return out
+
+
+def _reaches(succ: dict[int, set[int]], a: int, b: int) -> bool:
+    seen, stack = {a}, [a]
+    while stack:
+        i = stack.pop()
+        if i == b:
+            return True
+        for j in succ[i] - seen:
+            seen.add(j)
+            stack.append(j)
+    return False
