@@ -1,0 +1,435 @@
+"""Build the project's hydraulic FMUs (FMI 2.0 and 3.0 co-simulation) from the C sources.
+
+Sources live in the checkout's ``fmus/`` folder (shipped inside the package as
+``cosim/hydraulics/fmu_sources`` for installed copies): ``fmus/common/`` holds the actuator
+physics, the integrator and the FMI 2 / FMI 3 wrappers, and ``fmus/<Model>/`` the model's
+geometry (C) and variables (``model.toml``). The variable tables are the single source of
+the value references, start values and ranges: this module writes both ``modelDescription.xml``
+files and the C header ``model_vars.h`` from them, then compiles with the system C compiler.
+
+Outputs: ``fmus/<Model>.fmu`` (FMI 2.0) and ``fmus/<Model>_fmi3.fmu`` (FMI 3.0), or, when the
+checkout's ``fmus/`` is absent or read-only, the same names in the user cache
+(``$XDG_CACHE_HOME/cosim/fmus``, override with ``COSIM_FMU_DIR``). An FMU is rebuilt when the
+hash of its inputs (stored as the zip comment) changes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import tomllib
+import uuid
+import zipfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from cosim.errors import CosimError, ModelError
+from cosim.paths import repo_root
+
+FMI_VERSIONS = ("2.0", "3.0")
+_PKG_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
+_COMMON = ("hydcore.h", "hydcore.c", "engine.h", "engine.c")
+_WRAPPER = {"2.0": "fmi2_cs.c", "3.0": "fmi3_cs.c"}
+
+# SI base-unit exponents of every unit the variable tables may use.
+_UNITS: dict[str, dict[str, int]] = {
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "m3": {"m": 3},
+    "m3/s": {"m": 3, "s": -1},
+    "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1},
+    "W": {"kg": 1, "m": 2, "s": -3},
+}
+_KINDS = ("independent", "parameter", "input", "output")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One model variable; its value reference is its position in the table."""
+
+    name: str
+    kind: str
+    description: str
+    unit: str | None = None
+    start: float | None = None
+    min: float | None = None
+    max: float | None = None
+    depends: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Model:
+    """A model's metadata, variables and source files."""
+
+    name: str
+    description: str
+    variables: tuple[Variable, ...]
+    sources: tuple[Path, ...]
+
+
+def source_dir() -> Path:
+    """The folder holding ``common/`` and one folder per model (checkout or package data)."""
+    root = repo_root()
+    if root and (root / "fmus" / "common").is_dir():
+        return root / "fmus"
+    if (_PKG_SOURCES / "common").is_dir():
+        return _PKG_SOURCES
+    raise CosimError(f"FMU C sources not found (looked in the checkout's fmus/ and {_PKG_SOURCES})")
+
+
+def output_dir() -> Path:
+    """Where built FMUs go: ``COSIM_FMU_DIR``, the checkout's ``fmus/`` or the user cache."""
+    env = os.environ.get("COSIM_FMU_DIR")
+    if env:
+        return Path(env)
+    root = repo_root()
+    if root and (root / "fmus").is_dir() and os.access(root / "fmus", os.W_OK):
+        return root / "fmus"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "cosim" / "fmus"
+
+
+def models() -> list[str]:
+    """Names of the models with sources (folders holding a ``model.toml``)."""
+    return sorted(p.parent.name for p in source_dir().glob("*/model.toml"))
+
+
+def _load_model(name: str) -> Model:
+    src = source_dir()
+    if name not in models():
+        raise ModelError(f"unknown FMU model {name!r}; valid models: {', '.join(models())}")
+    common = tomllib.loads((src / "common" / "variables.toml").read_text())
+    spec = tomllib.loads((src / name / "model.toml").read_text())
+    units = spec.get("units", {})
+    starts = spec.get("start", {})
+    table = {**common["variables"], **spec.get("variables", {})}
+    variables = [Variable("time", "independent", "simulation time", unit="s")]
+    for vname, attrs in table.items():
+        if attrs["kind"] not in _KINDS[1:]:
+            raise ModelError(f"variable {vname}: kind must be one of {_KINDS[1:]}")
+        unit = attrs.get("unit")
+        if unit and unit.startswith("{"):
+            unit = units[unit.strip("{}")]
+        if unit and unit not in _UNITS:
+            raise ModelError(f"variable {vname}: unit {unit!r} is not in build._UNITS")
+        depends = attrs.get("depends")
+        variables.append(
+            Variable(
+                name=vname,
+                kind=attrs["kind"],
+                description=attrs["description"],
+                unit=unit,
+                start=starts.get(vname, attrs.get("start")),
+                min=attrs.get("min"),
+                max=attrs.get("max"),
+                depends=tuple(depends) if depends is not None else None,
+            )
+        )
+    meta = spec["model"]
+    sources = [src / "common" / f for f in _COMMON] + [src / name / f for f in meta["sources"]]
+    return Model(meta["name"], meta["description"], tuple(variables), tuple(sources))
+
+
+def _inputs_hash(model: Model, fmi_version: str) -> str:
+    """Hash of everything an FMU is made from: sources, tables, this generator, FMI version."""
+    src = source_dir()
+    h = hashlib.sha256(fmi_version.encode())
+    files = [
+        *model.sources,
+        src / "common" / _WRAPPER[fmi_version],
+        src / "common" / "variables.toml",
+        src / model.name / "model.toml",
+        Path(__file__),
+    ]
+    for f in files:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
+
+
+def _token(model: Model) -> str:
+    """Instantiation token / GUID: derived from the variable table, the same for FMI 2 and 3."""
+    digest = hashlib.sha256(repr(model.variables).encode() + model.name.encode()).digest()
+    return "{" + str(uuid.UUID(bytes=digest[:16])) + "}"
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+# ---- generated C tables -------------------------------------------------------------------
+
+
+_GENERATED = "/* Generated by cosim.hydraulics.build from the TOML tables. Do not edit. */"
+
+
+def _c_tables(model: Model) -> tuple[str, str]:
+    """``model_vars.h`` and ``model_vars.c`` for the model."""
+    n = len(model.variables)
+    enum = ",\n    ".join(f"VR_{v.name} = {i}" for i, v in enumerate(model.variables))
+    header = f"""{_GENERATED}
+#ifndef MODEL_VARS_H
+#define MODEL_VARS_H
+
+#define MODEL_IDENTIFIER "{model.name}"
+#define MODEL_TOKEN "{_token(model)}"
+
+enum {{ KIND_INDEPENDENT, KIND_PARAMETER, KIND_INPUT, KIND_OUTPUT }};
+enum {{
+    {enum},
+    N_VARS = {n}
+}};
+
+extern const double VAR_START[N_VARS], VAR_MIN[N_VARS], VAR_MAX[N_VARS];
+extern const int VAR_KIND[N_VARS];
+extern const char *const VAR_NAME[N_VARS];
+extern const char *const VAR_UNIT[N_VARS];
+
+#endif
+"""
+
+    def row(values: list[str]) -> str:
+        return "{\n    " + ",\n    ".join(values) + "\n}"
+
+    vs = model.variables
+    body = f"""{_GENERATED}
+#include "model_vars.h"
+
+const double VAR_START[N_VARS] = {row([_num(v.start or 0.0) for v in vs])};
+const double VAR_MIN[N_VARS] = {row([_num(-1e300 if v.min is None else v.min) for v in vs])};
+const double VAR_MAX[N_VARS] = {row([_num(1e300 if v.max is None else v.max) for v in vs])};
+const int VAR_KIND[N_VARS] = {row(["KIND_" + v.kind.upper() for v in vs])};
+const char *const VAR_NAME[N_VARS] = {row([f'"{v.name}"' for v in vs])};
+const char *const VAR_UNIT[N_VARS] = {row([f'"{v.unit or "1"}"' for v in vs])};
+"""
+    return header, body
+
+
+# ---- modelDescription.xml -------------------------------------------------------------------
+
+_CAUSALITY = {"independent": "independent", "parameter": "parameter", "input": "input",
+              "output": "output"}
+
+
+def _attrs(v: Variable) -> dict[str, str]:
+    """Causality, variability, initial and value attributes shared by FMI 2 and FMI 3."""
+    a = {"causality": _CAUSALITY[v.kind],
+         "variability": "fixed" if v.kind == "parameter" else "continuous"}
+    if v.kind == "parameter":
+        a["initial"] = "exact"
+    if v.kind == "output":
+        a["initial"] = "calculated"
+    values: dict[str, str] = {}
+    if v.kind in ("parameter", "input"):
+        values["start"] = _num(v.start or 0.0)
+    if v.unit:
+        values["unit"] = v.unit
+    if v.min is not None:
+        values["min"] = _num(v.min)
+    if v.max is not None:
+        values["max"] = _num(v.max)
+    return a | {"values": values}  # type: ignore[return-value]
+
+
+def _unit_definitions(root: ET.Element, model: Model) -> None:
+    used = sorted({v.unit for v in model.variables if v.unit})
+    defs = ET.SubElement(root, "UnitDefinitions")
+    for u in used:
+        ET.SubElement(ET.SubElement(defs, "Unit", name=u), "BaseUnit",
+                      {k: str(e) for k, e in _UNITS[u].items()})
+
+
+def _log_categories(root: ET.Element) -> None:
+    cats = ET.SubElement(root, "LogCategories")
+    for c in ("logStatusWarning", "logStatusDiscard", "logStatusError"):
+        ET.SubElement(cats, "Category", name=c, description=f"messages of status {c[9:]}")
+
+
+def _model_description(model: Model, fmi_version: str, sources: list[str]) -> bytes:
+    fmi3 = fmi_version == "3.0"
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": fmi_version, "modelName": model.name, "description": model.description,
+        ("instantiationToken" if fmi3 else "guid"): _token(model),
+        "generationTool": "cosim.hydraulics.build", "variableNamingConvention": "flat",
+        **({} if fmi3 else {"numberOfEventIndicators": "0"}),
+    })
+    cs = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": model.name,
+        "canHandleVariableCommunicationStepSize": "true",
+        ("canGetAndSetFMUState" if fmi3 else "canGetAndSetFMUstate"): "true",
+        ("canSerializeFMUState" if fmi3 else "canSerializeFMUstate"): "true",
+        ("providesDirectionalDerivatives" if fmi3 else "providesDirectionalDerivative"): "true",
+        "maxOutputDerivativeOrder": "1",
+        **({} if fmi3 else {"canInterpolateInputs": "true",
+                            "canNotUseMemoryManagementFunctions": "true"}),
+    })
+    if not fmi3:
+        files = ET.SubElement(cs, "SourceFiles")
+        for s in sources:
+            if s.endswith(".c"):
+                ET.SubElement(files, "File", name=s)
+    _unit_definitions(root, model)
+    _log_categories(root)
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="2.0", tolerance="1e-06",
+                  stepSize="0.001")
+    mv = ET.SubElement(root, "ModelVariables")
+    vr = {v.name: i for i, v in enumerate(model.variables)}
+    for i, v in enumerate(model.variables):
+        a = _attrs(v)
+        values = a.pop("values")
+        if fmi3:
+            ET.SubElement(mv, "Float64", {"name": v.name, "valueReference": str(i),
+                                          "description": v.description, **a, **values})
+        else:
+            sv = ET.SubElement(mv, "ScalarVariable", {"name": v.name, "valueReference": str(i),
+                                                      "description": v.description, **a})
+            ET.SubElement(sv, "Real", values)
+    ms = ET.SubElement(root, "ModelStructure")
+    outputs = [v for v in model.variables if v.kind == "output"]
+    # FMI 2 refers to variables by their 1-based index, FMI 3 by value reference.
+    ref = (lambda name: str(vr[name])) if fmi3 else (lambda name: str(vr[name] + 1))
+    key = "valueReference" if fmi3 else "index"
+    parents = (ms, ms) if fmi3 else (ET.SubElement(ms, "Outputs"), None)
+    for v in outputs:
+        attrs = {key: ref(v.name)}
+        if v.depends is not None:
+            attrs["dependencies"] = " ".join(ref(d) for d in v.depends)
+        ET.SubElement(parents[0], "Output" if fmi3 else "Unknown", attrs)
+    init_parent = ms if fmi3 else ET.SubElement(ms, "InitialUnknowns")
+    for v in outputs:
+        ET.SubElement(init_parent, "InitialUnknown" if fmi3 else "Unknown", {key: ref(v.name)})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _build_description(model: Model, sources: list[str]) -> bytes:
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    cfg = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model.name)
+    fs = ET.SubElement(cfg, "SourceFileSet", language="C99")
+    for s in sources:
+        if s.endswith(".c"):
+            ET.SubElement(fs, "SourceFile", name=s)
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+# ---- compile and package -----------------------------------------------------------------
+
+
+def _compiler() -> list[str]:
+    cc = os.environ.get("CC")
+    if cc:
+        return shlex.split(cc)
+    for name in ("cc", "gcc", "clang"):
+        found = shutil.which(name)
+        if found:
+            return [found]
+    raise CosimError("no C compiler found to build the hydraulic FMUs: install gcc or clang, "
+                     "or set the CC environment variable")
+
+
+def _fmi_headers() -> Path:
+    import fmpy
+
+    d = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file():
+        raise CosimError(f"FMI headers not found in {d} (reinstall fmpy)")
+    return d
+
+
+def fmu_file(model: str, fmi_version: str = "2.0") -> Path:
+    """Path of the built FMU (without building): ``<Model>.fmu`` or ``<Model>_fmi3.fmu``."""
+    if fmi_version not in FMI_VERSIONS:
+        raise ModelError(f"fmi_version {fmi_version!r} must be one of {FMI_VERSIONS}")
+    return output_dir() / (f"{model}.fmu" if fmi_version == "2.0" else f"{model}_fmi3.fmu")
+
+
+def _up_to_date(path: Path, digest: str) -> bool:
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.comment.decode() == digest
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+@contextlib.contextmanager
+def _lock(folder: Path) -> Iterator[None]:
+    """Serialise builds of concurrent processes (pytest-xdist, parallel studies)."""
+    (folder / "build").mkdir(parents=True, exist_ok=True)
+    with open(folder / "build" / ".lock", "w") as fh:
+        if sys.platform != "win32":
+            import fcntl
+
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+
+
+def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
+    import fmpy
+
+    fmi3 = fmi_version == "3.0"
+    with tempfile.TemporaryDirectory(prefix="cosim-fmu-") as tmp:
+        sources_dir = Path(tmp) / "sources"
+        sources_dir.mkdir()
+        for f in [*model.sources, source_dir() / "common" / _WRAPPER[fmi_version]]:
+            shutil.copy2(f, sources_dir / f.name)
+        header, body = _c_tables(model)
+        (sources_dir / "model_vars.h").write_text(header)
+        (sources_dir / "model_vars.c").write_text(body)
+        names = sorted(p.name for p in sources_dir.iterdir())
+        platform = fmpy.platform_tuple if fmi3 else fmpy.platform
+        lib = f"binaries/{platform}/{model.name}{fmpy.sharedLibraryExtension}"
+        (Path(tmp) / lib).parent.mkdir(parents=True)
+        cmd = [*_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
+               "-fvisibility=hidden", f"-I{sources_dir}", f"-I{_fmi_headers()}",
+               *[str(sources_dir / n) for n in names if n.endswith(".c")],
+               "-o", str(Path(tmp) / lib), "-lm"]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0 or res.stderr.strip():
+            raise CosimError(f"compiling {model.name} (FMI {fmi_version}) failed:\n"
+                             f"{' '.join(cmd)}\n{res.stderr}")
+        part = target.with_name(f".{os.getpid()}.{target.name}")
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("modelDescription.xml", _model_description(model, fmi_version, names))
+            zf.write(Path(tmp) / lib, lib)
+            for n in names:
+                zf.write(sources_dir / n, f"sources/{n}")
+            if fmi3:
+                zf.writestr("sources/buildDescription.xml", _build_description(model, names))
+            zf.comment = digest.encode()
+        os.replace(part, target)
+
+
+def fmu_path(model: str, fmi_version: str = "2.0", force: bool = False) -> Path:
+    """The FMU of ``model`` for ``fmi_version`` ("2.0" or "3.0"), built first if missing or
+    older than its sources."""
+    spec = _load_model(model)
+    target = fmu_file(model, fmi_version)
+    digest = _inputs_hash(spec, fmi_version)
+    if force or not _up_to_date(target, digest):
+        with _lock(target.parent):
+            if force or not _up_to_date(target, digest):
+                _build(spec, fmi_version, target, digest)
+    return target
+
+
+def build_all(force: bool = False) -> list[Path]:
+    """Build (or confirm up to date) every model for FMI 2.0 and 3.0; returns the FMU paths."""
+    return [fmu_path(m, v, force=force) for m in models() for v in FMI_VERSIONS]
