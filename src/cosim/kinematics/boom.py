@@ -1,0 +1,402 @@
+"""The harvester boom: D-H chain, joint <-> cylinder transforms and the linkage points."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import ModelError
+from cosim.kinematics.dh import fixed_part, rot_z
+from cosim.kinematics.linkage import CosineLaw, JibLinkage
+from cosim.paths import model_file
+
+JOINT_NAMES = ("pitch", "slew", "main", "jib", "extension")
+JOINT_SYMBOLS = ("theta1", "theta2", "theta3", "theta4", "d5")
+CYLINDER_NAMES = ("L_AB", "theta2", "L_CM", "L_DE", "d5")
+JOINT_UNITS = ("rad", "rad", "rad", "rad", "m")
+BODIES = ("chassis", "pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
+POINT_NAMES = ("A", "B", "C", "M", "D", "E", "G", "H", "I", "J", "K", "O1", "O2", "O3", "O4")
+#: revolute pins: point -> (body, body); the axis of every pin is :meth:`joint_axes_world`
+PINS = {
+    "O1": ("chassis", "pitch"),
+    "O2": ("pitch", "column"),
+    "O3": ("column", "main"),
+    "O4": ("main", "jib"),
+    "G": ("main", "link_GJ"),
+    "J": ("link_GJ", "link_JK"),
+    "K": ("link_JK", "jib"),
+}
+#: cylinder force elements: name -> (point on the barrel body, point on the rod body)
+CYLINDER_POINTS = {"L_AB": ("A", "B"), "L_CM": ("C", "M"), "L_DE": ("D", "E"), "L_HI": ("H", "I")}
+#: bodies whose points are given in D-H frame i (chassis points are given in {0})
+_DH_FRAME = {"pitch": 1, "column": 2, "main": 3, "jib": 4, "extension": 5}
+_PIN_AXIS_FRAME = {"O1": 0, "O2": 1, "O3": 2, "O4": 3, "G": 3, "J": 3, "K": 3}
+_CHECK_SAMPLES = 801
+_MIN_TRANSMISSION_SINE = np.sin(np.radians(10.0))
+
+
+def _array(data: dict, key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
+    if key not in data:
+        raise ModelError(f"{where}: missing key {key!r}; add it (see models/harvester.toml)")
+    try:
+        arr = np.asarray(data[key], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{where}.{key}: expected numbers of shape {shape}") from exc
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise ModelError(f"{where}.{key}: expected finite numbers of shape {shape}, got {arr}")
+    return arr
+
+
+class BoomKinematics:
+    """Kinematics of the 5-joint harvester boom (pitch, slew, main, jib, extension).
+
+    Build with :meth:`from_toml`. Joint vector ``q = (theta1, theta2, theta3, theta4, d5)``
+    in (rad, rad, rad, rad, m); cylinder vector ``c = (L_AB, theta2, L_CM, L_DE, d5)`` in
+    (m, rad, m, m, m). See the package docstring for frames, bodies and points.
+    """
+
+    joint_types = "RRRRP"
+
+    def __init__(self, data: dict, source: str = "<dict>") -> None:
+        kin = data.get("kinematics")
+        if not isinstance(kin, dict):
+            raise ModelError(f"{source}: missing table [kinematics]")
+        where = f"{source} [kinematics]"
+        types = kin.get("joint_types")
+        if types != self.joint_types:
+            raise ModelError(f"{where}.joint_types = {types!r}; this boom needs 'RRRRP'")
+        self.source = source
+        self.dh = _array(kin, "dh", (5, 4), where)
+        self.base = _array(kin, "base", (4, 4), where)
+        self.tool = _array(kin, "tool", (4, 4), where)
+        self.joint_limits = _array(kin, "joint_limits", (5, 2), where)
+        self.joint_rate_limits = _array(kin, "joint_rate_limits", (5,), where)
+        self.cylinder_limits = _array(kin, "cylinder_limits", (5, 2), where)
+        for name, lim in (
+            ("joint_limits", self.joint_limits),
+            ("cylinder_limits", self.cylinder_limits),
+        ):
+            bad = np.nonzero(lim[:, 0] >= lim[:, 1])[0]
+            if bad.size:
+                raise ModelError(f"{where}.{name}[{bad[0]}]: lower {lim[bad[0]]} must be < upper")
+        if np.any(self.joint_rate_limits <= 0.0):
+            raise ModelError(
+                f"{where}.joint_rate_limits must all be > 0, got {self.joint_rate_limits}"
+            )
+        self._fixed = [fixed_part(*row[1:]) for row in self.dh]
+        self._load_linkage(data.get("linkage"), f"{source} [linkage]")
+        self._check_consistency()
+
+    @classmethod
+    def from_toml(cls, path: str | Path = "harvester.toml") -> BoomKinematics:
+        """Load a machine file (a path, or a name in the models folder, e.g. "harvester.toml")."""
+        p = model_file(str(path))
+        with open(p, "rb") as fh:
+            try:
+                data = tomllib.load(fh)
+            except tomllib.TOMLDecodeError as exc:
+                raise ModelError(f"{p}: not valid TOML ({exc})") from exc
+        return cls(data, str(p))
+
+    # ------------------------------------------------------------------ linkage set-up
+    def _load_linkage(self, link: dict | None, where: str) -> None:
+        if not isinstance(link, dict) or not isinstance(link.get("points"), dict):
+            raise ModelError(f"{where}: missing table [linkage] with [linkage.points]")
+        self.link_lengths = {k: float(_array(link, k, (), where)) for k in ("l_GJ", "l_JK")}
+        if min(self.link_lengths.values()) <= 0.0:
+            raise ModelError(f"{where}: link lengths must be > 0, got {self.link_lengths}")
+        branch = link.get("rocker_branch")
+        if branch not in (1, -1):
+            raise ModelError(f"{where}.rocker_branch = {branch!r}; use +1 or -1")
+        self.point_body: dict[str, str] = {}
+        self.points_local: dict[str, np.ndarray] = {}
+        for name in POINT_NAMES:
+            entry = link["points"].get(name)
+            if not isinstance(entry, dict) or entry.get("body") not in BODIES:
+                raise ModelError(
+                    f"{where}.points.{name}: need {{ body = one of {BODIES}, xyz = [x, y, z] }}"
+                )
+            self.point_body[name] = entry["body"]
+            self.points_local[name] = _array(entry, "xyz", (3,), f"{where}.points.{name}")
+        expected = {
+            "A": "chassis",
+            "B": "pitch",
+            "C": "column",
+            "M": "main",
+            "D": "main",
+            "E": "link_GJ",
+            "G": "main",
+            "H": "jib",
+            "I": "extension",
+            "J": "link_GJ",
+            "K": "jib",
+            "O1": "chassis",
+            "O2": "pitch",
+            "O3": "column",
+            "O4": "main",
+        }
+        for name, body in expected.items():
+            if self.point_body[name] != body:
+                raise ModelError(
+                    f"{where}.points.{name}.body = {self.point_body[name]!r}; "
+                    f"this mechanism needs {body!r}"
+                )
+        if not np.allclose(self.points_local["J"], [self.link_lengths["l_GJ"], 0.0, 0.0]):
+            raise ModelError(f"{where}.points.J must be [l_GJ, 0, 0] in the link_GJ frame")
+        for name, axis_frame in (("O1", 0), ("O2", 1), ("O3", 2), ("O4", 3)):
+            p = self._in_frame(name, axis_frame)
+            if np.hypot(p[0], p[1]) > 1e-9:
+                raise ModelError(
+                    f"{where}.points.{name} must lie on the axis of joint "
+                    f"{JOINT_NAMES[axis_frame]} (z of D-H frame {axis_frame})"
+                )
+        for name in ("D", "G", "E", "K"):
+            if abs(self._in_plane3(name)) > 1e-9:
+                raise ModelError(
+                    f"{where}.points.{name}: the jib linkage is planar; its "
+                    "lateral coordinate (z in frame 3 / y in frame 4) must be 0"
+                )
+        self.pitch_law = CosineLaw(self._in_frame("A", 0), self._pre("B", 0), self.dh[0, 0])
+        self.main_law = CosineLaw(self._in_frame("C", 2), self._pre("M", 2), self.dh[2, 0])
+        self.jib_law = JibLinkage(
+            self._in_frame("D", 3),
+            self._in_frame("G", 3),
+            self.points_local["E"],
+            self.link_lengths["l_GJ"],
+            self.link_lengths["l_JK"],
+            self._pre("K", 3),
+            self.dh[3, 0],
+            branch,
+        )
+
+    def _in_frame(self, name: str, frame: int) -> np.ndarray:
+        """A point fixed to the chassis or to the body of D-H frame ``frame``, in that frame."""
+        body = self.point_body[name]
+        p = np.append(self.points_local[name], 1.0)
+        if body == "chassis":
+            return (np.linalg.solve(self.base, p) if frame == 0 else p)[:3]
+        if _DH_FRAME.get(body) != frame:
+            raise ModelError(f"point {name} is on body {body}, not on the body of frame {frame}")
+        return p[:3]
+
+    def _pre(self, name: str, i: int) -> np.ndarray:
+        """Point on body i+1 in frame i before the joint rotation: Tz Tx Rx p (m)."""
+        return (self._fixed[i] @ np.append(self.points_local[name], 1.0))[:3]
+
+    def _in_plane3(self, name: str) -> float:
+        """Lateral coordinate (along z3 = z4-axis normal plane) of a jib-linkage point (m)."""
+        if self.point_body[name] == "jib":
+            return float(self._pre(name, 3)[2])
+        return float(self.points_local[name][2])
+
+    def _check_consistency(self) -> None:
+        """Every cylinder within its stroke and no dead point over the whole joint range."""
+        for i in (0, 2, 3):
+            q = np.linspace(*self.joint_limits[i], _CHECK_SAMPLES)
+            name = f"{JOINT_SYMBOLS[i]} ({JOINT_NAMES[i]})"
+            if i == 3 and np.any(np.abs(self.jib_law.state(q)["cos_G"]) > 1.0):
+                raise ModelError(
+                    f"{self.source}: the jib four-bar G-J-K-O4 cannot be assembled "
+                    f"over {name} range {self.joint_limits[i]}; change l_GJ/l_JK"
+                )
+            margins = self.dead_point_margins(q, i)
+            for key, m in margins.items():
+                if np.any(m * np.sign(m[len(m) // 2]) < _MIN_TRANSMISSION_SINE):
+                    raise ModelError(
+                        f"{self.source}: {key} transmission angle of {name} comes "
+                        f"within 10 deg of a dead point over the range "
+                        f"{self.joint_limits[i]}; move the linkage points"
+                    )
+            c = self._cylinder(i, q)
+            lo, hi = self.cylinder_limits[i]
+            if c.min() < lo or c.max() > hi:
+                raise ModelError(
+                    f"{self.source}: {CYLINDER_NAMES[i]} spans [{c.min():.4f}, "
+                    f"{c.max():.4f}] m over the {name} range, outside its stroke "
+                    f"[{lo}, {hi}] m; widen cylinder_limits or narrow joint_limits"
+                )
+        mid = self.joint_limits.mean(axis=1)
+        self.pitch_law.sign = np.sign(np.sin(self.pitch_law.phi(mid[0])))
+        self.main_law.sign = np.sign(np.sin(self.main_law.phi(mid[2])))
+        s = self.jib_law.state(mid[3])
+        self.jib_law.drive.sign = np.sign(np.sin(self.jib_law.drive.phi(s["psi"])))
+        self.jib_law.k_sign = np.sign(s["J"][0] * s["K"][1] - s["J"][1] * s["K"][0])
+        self._psi_mid = float(s["psi"])
+
+    def dead_point_margins(self, q_i: np.ndarray, i: int) -> dict[str, np.ndarray]:
+        """Signed sines of the transmission angles of joint i's linkage at joint values q_i."""
+        if i == 0:
+            return {"pitch A-O1-B": np.sin(self.pitch_law.phi(q_i))}
+        if i == 2:
+            return {"main C-O3-M": np.sin(self.main_law.phi(q_i))}
+        if i == 3:
+            return {f"jib {k}": v for k, v in self.jib_law.margins(q_i).items()}
+        raise ValueError(f"joint {i} ({JOINT_NAMES[i]}) is driven directly, it has no linkage")
+
+    # ------------------------------------------------------------------ input checks
+    def check_joints(self, q: np.ndarray) -> np.ndarray:
+        """Validate a joint vector (5,) or batch (N, 5): finite and within joint_limits."""
+        return self._check(q, self.joint_limits, JOINT_SYMBOLS, "joint")
+
+    def check_cylinders(self, c: np.ndarray) -> np.ndarray:
+        """Validate a cylinder vector (5,) or batch (N, 5): finite and within cylinder_limits."""
+        return self._check(c, self.cylinder_limits, CYLINDER_NAMES, "cylinder")
+
+    @staticmethod
+    def _check(x: np.ndarray, limits: np.ndarray, names: tuple[str, ...], kind: str) -> np.ndarray:
+        arr = np.asarray(x, dtype=float)
+        if arr.shape[-1:] != (5,) or arr.ndim > 2:
+            raise ValueError(
+                f"{kind} vector must have shape (5,) or (N, 5) in the order "
+                f"{names}, got shape {arr.shape}"
+            )
+        tol = 1e-9 * np.maximum(1.0, np.abs(limits))
+        for i, name in enumerate(names):
+            v = arr[..., i]
+            lo, hi = limits[i]
+            bad = ~np.isfinite(v) | (v < lo - tol[i, 0]) | (v > hi + tol[i, 1])
+            if np.any(bad):
+                value = np.atleast_1d(v)[np.atleast_1d(bad)][0]
+                raise ValueError(
+                    f"{kind} {name} ({JOINT_NAMES[i]}) = {value} {JOINT_UNITS[i]} "
+                    f"is outside its range [{lo}, {hi}] {JOINT_UNITS[i]}; "
+                    "give a finite value inside the range"
+                )
+        return arr
+
+    # ------------------------------------------------------------------ forward kinematics
+    def _link_transforms(self, q: np.ndarray) -> list[np.ndarray]:
+        """T_1 ... T_5 for a validated joint vector (T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha))."""
+        out = []
+        for i in range(5):
+            revolute = self.joint_types[i] == "R"
+            T = rot_z(self.dh[i, 0] + (q[i] if revolute else 0.0)) @ self._fixed[i]
+            if not revolute:
+                T[2, 3] += q[i]  # Tz commutes with Rz: the slide adds along z_{i-1}
+            out.append(T)
+        return out
+
+    def frames(self, q: np.ndarray) -> np.ndarray:
+        """World poses (7, 4, 4) of D-H frames 0..5 and of the tool (hanging point), in {0}."""
+        q = self.check_joints(q)
+        if q.ndim != 1:
+            raise ValueError("frames(q) takes one joint vector of shape (5,)")
+        out = np.empty((7, 4, 4))
+        out[0] = self.base
+        for i, T in enumerate(self._link_transforms(q)):
+            out[i + 1] = out[i] @ T
+        out[6] = out[5] @ self.tool
+        return out
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """Pose (4, 4) of the hanging point in {0}: base T1 T2 T3 T4 T5 tool (paper eq. 13)."""
+        return self.frames(q)[6]
+
+    # ------------------------------------------------------------------ cylinders
+    def _cylinder(self, i: int, q_i: np.ndarray) -> np.ndarray:
+        law = {0: self.pitch_law, 2: self.main_law, 3: self.jib_law}.get(i)
+        return np.asarray(q_i, dtype=float) if law is None else law.length(q_i)
+
+    def to_cylinders(self, q: np.ndarray) -> np.ndarray:
+        """Cylinder variables (L_AB, theta2, L_CM, L_DE, d5) in (m, rad, m, m, m) for joints q."""
+        q = self.check_joints(q)
+        return np.stack([self._cylinder(i, q[..., i]) for i in range(5)], axis=-1)
+
+    def to_joints(self, c: np.ndarray) -> np.ndarray:
+        """Joint vector q (rad, rad, rad, rad, m) for cylinder variables c; exact inverse."""
+        c = self.check_cylinders(c)
+        mid = self.joint_limits.mean(axis=1)
+        cos_checks = (
+            ("L_AB", self.pitch_law.cos_phi(c[..., 0])),
+            ("L_CM", self.main_law.cos_phi(c[..., 2])),
+            ("L_DE", self.jib_law.drive.cos_phi(c[..., 3])),
+        )
+        for name, cosv in cos_checks:
+            if np.any(np.abs(cosv) > 1.0):
+                raise ValueError(f"cylinder {name} = {c} cannot be assembled with the linkage")
+        theta4 = self.jib_law.angle(c[..., 3], self._psi_mid, mid[3])
+        return np.stack(
+            [
+                self.pitch_law.angle(c[..., 0], mid[0]),
+                c[..., 1],
+                self.main_law.angle(c[..., 2], mid[2]),
+                theta4,
+                c[..., 4],
+            ],
+            axis=-1,
+        )
+
+    def cylinder_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """dc/dq (5, 5), diagonal: each cylinder moves one joint; units m/rad or 1."""
+        q = self.check_joints(q)
+        if q.ndim != 1:
+            raise ValueError("cylinder_jacobian(q) takes one joint vector of shape (5,)")
+        return np.diag(
+            [self.pitch_law.rate(q[0]), 1.0, self.main_law.rate(q[2]), self.jib_law.rate(q[3]), 1.0]
+        )
+
+    # ------------------------------------------------------------------ bodies and points
+    def linkage_state(self, q: np.ndarray) -> dict[str, float]:
+        """Internal linkage angles (rad) about z3, in the main-boom frame {3}.
+
+        ``psi_GJ``: direction of link G->J (x axis of body link_GJ); ``psi_JK``: direction of
+        link J->K (x axis of body link_JK); ``phi_AO1B``, ``phi_CO3M``: the cosine-law angles.
+        """
+        q = self.check_joints(q)
+        s = self.jib_law.state(q[3])
+        return {
+            "psi_GJ": float(s["psi"]),
+            "psi_JK": float(s["chi"]),
+            "phi_AO1B": float(self.pitch_law.phi(q[0])),
+            "phi_CO3M": float(self.main_law.phi(q[2])),
+        }
+
+    def body_frames(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """World pose (4, 4) of every body frame; points_local are given in these frames.
+
+        chassis = {0}; pitch, column, main, jib, extension = D-H frames 1..5; link_GJ has its
+        origin at G and x towards J, link_JK its origin at J and x towards K, both z = z3.
+        """
+        F = self.frames(q)
+        s = self.jib_law.state(q[3])
+        main = F[3]
+        link_GJ = rot_z(float(s["psi"]))
+        link_GJ[:2, 3] = self.jib_law.G
+        link_JK = rot_z(float(s["chi"]))
+        link_JK[:2, 3] = s["J"]
+        return {
+            "chassis": np.eye(4),
+            "pitch": F[1],
+            "column": F[2],
+            "main": main,
+            "jib": F[4],
+            "extension": F[5],
+            "link_GJ": main @ link_GJ,
+            "link_JK": main @ link_JK,
+        }
+
+    def points_world(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """World {0} coordinates (3,) (m) of every linkage point and pivot at joints q."""
+        frames = self.body_frames(q)
+        return {
+            n: frames[b][:3, :3] @ self.points_local[n] + frames[b][:3, 3]
+            for n, b in self.point_body.items()
+        }
+
+    def joint_axes_world(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Unit axis (3,) in {0} of every revolute pin in :data:`PINS` and of the extension slide.
+
+        The positive sense is the one of the D-H joint that the pin belongs to (z_{i-1});
+        key "extension" is the sliding direction of the extension (z4).
+        """
+        F = self.frames(q)
+        axes = {pin: F[f][:3, 2].copy() for pin, f in _PIN_AXIS_FRAME.items()}
+        axes["extension"] = F[4][:3, 2].copy()
+        return axes
+
+    def cylinder_lengths_world(self, q: np.ndarray) -> dict[str, float]:
+        """Distance (m) between the two end points of every cylinder in :data:`CYLINDER_POINTS`."""
+        p = self.points_world(q)
+        return {n: float(np.linalg.norm(p[b] - p[a])) for n, (a, b) in CYLINDER_POINTS.items()}
