@@ -14,11 +14,20 @@ typedef struct {
 static const char *const STATUS_CATEGORY[] = {"logStatusOK", "logStatusWarning",
                                               "logStatusDiscard", "logStatusError"};
 
+/* The FMI 2 logger takes a printf format: pass the message with '%' escaped, which reads
+ * right with importers that format and with those that print the format string as is. */
 static void log_message(void *env, int status, const char *message) {
     Component *c = env;
-    if (c->cb.logger && (c->logging_on || status != ENG_OK))
-        c->cb.logger(c->cb.componentEnvironment, c->eng.name, (fmi2Status)status,
-                     STATUS_CATEGORY[status], "%s", message);
+    char fmt[1024];
+    size_t j = 0;
+    if (!c->cb.logger || (!c->logging_on && status == ENG_OK)) return;
+    for (size_t i = 0; message[i] && j + 2 < sizeof fmt; i++) {
+        if (message[i] == '%') fmt[j++] = '%';
+        fmt[j++] = message[i];
+    }
+    fmt[j] = '\0';
+    c->cb.logger(c->cb.componentEnvironment, c->eng.name, (fmi2Status)status,
+                 STATUS_CATEGORY[status], fmt);
 }
 
 #define ENG(c) (&((Component *)(c))->eng)

@@ -18,7 +18,7 @@
 #include <string.h>
 
 #define P_AIR (-0.9e5)  /* gauge pressure where the effective bulk modulus has halved (Pa) */
-#define DP_AIR 2.0e4    /* width of that transition (Pa) */
+#define DP_AIR 1.0e4    /* width of that transition (Pa) */
 #define MAX_SUBSTEPS 200000
 
 typedef struct {

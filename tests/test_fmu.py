@@ -1,0 +1,399 @@
+"""Physics and FMI behaviour of the HydraulicCylinder / HydraulicSlew FMUs (issue 3).
+
+The FMUs are driven directly through fmpy (independent of cosim.hydraulics.fmu). The
+reference is a separate Python implementation of the model equations (documented in
+fmus/common/hydcore.c) integrated by scipy's Radau at rtol 1e-9.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Error,
+)
+from fmpy.fmi3 import FMU3Slave
+from scipy.integrate import solve_ivp
+
+from cosim.hydraulics.build import fmu_path
+
+OUTPUTS = ("F", "p_A", "p_B", "Q_A", "Q_B", "P_hyd", "k_h", "x_v")
+
+
+class Actuator:
+    """A minimal fmpy driver: one FMU instance, names instead of value references."""
+
+    def __init__(self, path: Path, unzipdir: Path, fmi3: bool = False, **params: float):
+        self.md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.start = {v.name: float(v.start) for v in self.md.modelVariables if v.start}
+        self.fmi3 = fmi3
+        self.messages: list[str] = []
+        ident = self.md.coSimulation.modelIdentifier
+        if fmi3:
+            self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=str(unzipdir),
+                                 modelIdentifier=ident, instanceName="a")
+            self.fmu.instantiate()
+        else:
+            self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(unzipdir),
+                                 modelIdentifier=ident, instanceName="a")
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(self._log)
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
+            self._cb = cb
+            self.fmu.instantiate(callbacks=cb)
+            self.fmu.setupExperiment(startTime=0.0)
+        self.set(**params)
+        self.params = {**self.start, **params}
+        self.t = 0.0
+
+    def _log(self, env, name, status, category, message) -> None:
+        self.messages.append(message.decode())
+
+    def set(self, **values: float) -> None:
+        if values:
+            vrs = [self.vr[k] for k in values]
+            if self.fmi3:
+                self.fmu.setFloat64(vrs, list(values.values()))
+            else:
+                self.fmu.setReal(vrs, list(values.values()))
+
+    def get(self, *names: str) -> np.ndarray:
+        vrs = [self.vr[k] for k in names]
+        return np.array(self.fmu.getFloat64(vrs) if self.fmi3 else self.fmu.getReal(vrs))
+
+    def init(self) -> Actuator:
+        if self.fmi3:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        return self
+
+    def step(self, h: float) -> None:
+        self.fmu.doStep(self.t, h)
+        self.t += h
+
+    def run(self, t_end: float, h: float, **inputs: float) -> np.ndarray:
+        """Step to t_end with inputs held; returns the outputs (rows: OUTPUTS) at the end."""
+        self.set(**inputs)
+        for _ in range(round((t_end - self.t) / h)):
+            self.step(h)
+        return self.get(*OUTPUTS)
+
+    def close(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+def _calloc(n, size):
+    return _libc.calloc(n, size)
+
+
+def _free(ptr):
+    _libc.free(ptr)
+
+
+@pytest.fixture(scope="session")
+def unzipped() -> Iterator[dict[tuple[str, str], tuple[Path, Path]]]:
+    """Build (once) and extract the FMUs: {(model, fmi_version): (fmu, unzipdir)}."""
+    dirs: dict[tuple[str, str], tuple[Path, Path]] = {}
+    tmp = Path(tempfile.mkdtemp(prefix="cosim-test-fmu-"))
+    for model in ("HydraulicCylinder", "HydraulicSlew"):
+        for version in ("2.0", "3.0"):
+            p = fmu_path(model, version)
+            dirs[model, version] = p, Path(extract(p, tmp / f"{model}-{version}"))
+    yield dirs
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+@pytest.fixture
+def make(unzipped):
+    """Factory of initialised-or-not actuator instances; closes them after the test."""
+    made: list[Actuator] = []
+
+    def factory(model="HydraulicCylinder", version="2.0", **params) -> Actuator:
+        path, d = unzipped[model, version]
+        a = Actuator(path, d, fmi3=version == "3.0", **params)
+        made.append(a)
+        return a
+
+    yield factory
+    for a in made:
+        try:
+            a.close()
+        except Exception:  # an instance left in the error state cannot terminate
+            a.fmu.freeInstance()
+
+
+def areas(p: dict[str, float]) -> tuple[float, float]:
+    return math.pi / 4 * p["D_piston"] ** 2, math.pi / 4 * (p["D_piston"] ** 2 - p["D_rod"] ** 2)
+
+
+# ---- blocked piston, holding, flow balance -------------------------------------------------
+
+
+@pytest.mark.parametrize("u", [1.0, -1.0])
+def test_blocked_piston_full_command_settles_at_supply(make, u):
+    a = make(s_dot=0.0).init()
+    F, p_A, p_B = a.run(1.0, 1e-3, u=u)[:3]
+    p_S, p_T = a.params["p_S"], a.params["p_T"]
+    high, low = (p_A, p_B) if u > 0 else (p_B, p_A)
+    assert abs(high - p_S) < 0.01 * p_S
+    assert abs(low - p_T) < 0.01 * p_S
+    A_A, A_B = areas(a.params)
+    assert F == pytest.approx(p_A * A_A - p_B * A_B, rel=1e-12)
+    assert np.sign(F) == np.sign(u)
+
+
+def test_closed_valve_holds_pressures_without_leakage(make):
+    a = make(C_int=0.0, C_ext=0.0, p_A0=12e6, p_B0=4e6).init()
+    _, p_A, p_B = a.run(1.0, 5e-3, u=0.0, s_dot=0.0)[:3]
+    assert p_A == pytest.approx(12e6, rel=1e-9)
+    assert p_B == pytest.approx(4e6, rel=1e-9)
+
+
+def test_closed_valve_internal_leakage_decays_as_analytic_exponential(make):
+    """Blocked and closed: d(p_A - p_B)/dt = -C_int (beta_A/V_A + beta_B/V_B) (p_A - p_B)."""
+    C = 2e-12
+    a = make(C_int=C, C_ext=0.0, p_A0=12e6, p_B0=4e6).init()
+    p = a.params
+    A_A, A_B = areas(p)
+    s = p["s"]
+
+    def beta(V_body, V_hose):
+        V = V_body + V_hose
+        return 1 / (1 / p["beta"] + V_body / V / p["beta_cyl"] + V_hose / V / p["beta_hose"])
+
+    VbA, VbB = p["V_dead_A"] + A_A * s, p["V_dead_B"] + A_B * (p["stroke"] - s)
+    VA, VB = VbA + p["V_hose_A"], VbB + p["V_hose_B"]
+    rate = C * (beta(VbA, p["V_hose_A"]) / VA + beta(VbB, p["V_hose_B"]) / VB)
+    _, p_A, p_B = a.run(2.0, 5e-3, u=0.0, s_dot=0.0)[:3]
+    assert p_A - p_B == pytest.approx(8e6 * math.exp(-rate * 2.0), rel=1e-4)
+    assert p_A - p_B < 0.9 * 8e6  # the leakage is visible at all
+
+
+def test_prescribed_speed_flow_balance(make):
+    """Steady extension: Q_A = A_A s_dot and Q_B = A_B s_dot (the volumes' rate of change)."""
+    s_dot = 0.05
+    a = make(u=0.5, s=0.2, s_dot=s_dot, p_A0=15e6, p_B0=2e6).init()
+    a.fmu.setRealInputDerivatives([a.vr["s"]], [1], [s_dot])
+    out = dict(zip(OUTPUTS, a.run(1.5, 1e-3), strict=True))
+    A_A, A_B = areas(a.params)
+    assert out["Q_A"] == pytest.approx(A_A * s_dot, rel=0.01)
+    assert out["Q_B"] == pytest.approx(A_B * s_dot, rel=0.01)
+    assert a.get("s")[0] == pytest.approx(0.2 + 1.5 * s_dot, rel=1e-9)  # s followed ds/dt
+    assert out["P_hyd"] == pytest.approx(out["p_A"] * out["Q_A"] - out["p_B"] * out["Q_B"])
+
+
+def test_slew_torque_from_rack_areas(make):
+    a = make("HydraulicSlew", s_dot=0.0).init()
+    F, p_A, p_B = a.run(1.0, 1e-3, u=1.0)[:3]
+    p = a.params
+    area_arm = math.pi / 4 * p["D_piston"] ** 2 * p["r_pinion"]  # m3/rad
+    assert p_A == pytest.approx(p["p_S"], rel=0.01)
+    assert F == pytest.approx((p_A - p_B) * area_arm, rel=1e-12)
+
+
+# ---- against an independent implementation ---------------------------------------------------
+
+
+def reference_rhs(p: dict[str, float]):
+    """dy/dt of (p_A, p_B, x_v, v_v) as written in fmus/common/hydcore.c, in numpy."""
+    A_A, A_B = areas(p)
+    K = p["Q_nom"] / math.sqrt(p["dp_nom"])
+    G_rel = p["Q_nom"] / (0.05 * p["p_relief"])
+    w, z = p["omega_v"], p["zeta_v"]
+
+    def beta(V_body, V_hose, pr):
+        V = V_body + V_hose
+        inv = 1 / p["beta"] + V_body / V / p["beta_cyl"] + V_hose / V / p["beta_hose"]
+        return 1 / (inv * (1 + math.exp(-(pr + 0.9e5) / 1e4)))
+
+    def orifice(x, dp):
+        return K * x * dp / (dp * dp + p["dp_lam"] ** 2) ** 0.25
+
+    def rhs(t, y, u, s0, s_dot):
+        p_A, p_B, x, v = y
+        s = min(max(s0 + s_dot * t, 0.0), p["stroke"])
+        VbA, VbB = p["V_dead_A"] + A_A * s, p["V_dead_B"] + A_B * (p["stroke"] - s)
+        xe = min(max(x, -1.0), 1.0)
+        if xe >= 0:
+            Q_A, Q_B = orifice(xe, p["p_S"] - p_A), orifice(xe, p_B - p["p_T"])
+        else:
+            Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, p["p_S"] - p_B)
+        Q_int = p["C_int"] * (p_A - p_B)
+        out_A = Q_int + p["C_ext"] * (p_A - p["p_T"]) + G_rel * max(p_A - p["p_relief"], 0)
+        out_B = -Q_int + p["C_ext"] * (p_B - p["p_T"]) + G_rel * max(p_B - p["p_relief"], 0)
+        VA, VB = VbA + p["V_hose_A"], VbB + p["V_hose_B"]
+        return [
+            beta(VbA, p["V_hose_A"], p_A) / VA * (Q_A - A_A * s_dot - out_A),
+            beta(VbB, p["V_hose_B"], p_B) / VB * (-Q_B + A_B * s_dot - out_B),
+            v,
+            w * w * (u - x) - 2 * z * w * v,
+        ]
+
+    return rhs
+
+
+# valve-step sequences over 2 s: (t_switch, u); piston blocked or extending at 40 mm/s
+SCENARIOS = {
+    "blocked": (0.0, [(0.0, 0.0), (0.1, 0.6), (0.6, -0.4), (1.2, 0.15), (1.6, 0.0)]),
+    "moving": (0.04, [(0.0, 0.5), (0.5, 0.9), (1.0, 0.3), (1.5, 0.7)]),
+}
+_reference_cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def reference_solution(name: str, p: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Radau (rtol 1e-9) pressures on a 0.5 ms grid for a scenario, cached per session."""
+    if name not in _reference_cache:
+        s_dot, seq = SCENARIOS[name]
+        rhs = reference_rhs(p)
+        y = [p["p_A0"], p["p_B0"], seq[0][1], 0.0]
+        ts, ps = [], []
+        bounds = [t for t, _ in seq[1:]] + [2.0]
+        for (t0, u), t1 in zip(seq, bounds, strict=True):
+            grid = np.arange(round((t1 - t0) / 5e-4) + 1) * 5e-4 + t0
+            s0 = p["s"] + s_dot * t0
+
+            def f(t, y, u=u, t0=t0, s0=s0):
+                return rhs(t - t0, y, u, s0, s_dot)
+
+            sol = solve_ivp(f, (t0, t1), y, method="Radau", rtol=1e-9,
+                            atol=[1e-3, 1e-3, 1e-12, 1e-10], t_eval=grid)
+            assert sol.success
+            ts.append(sol.t[1:] if ts else sol.t)
+            ps.append(sol.y[:2, 1:] if len(ps) else sol.y[:2])
+            y = sol.y[:, -1]
+        _reference_cache[name] = np.concatenate(ts), np.concatenate(ps, axis=1)
+    return _reference_cache[name]
+
+
+def fmu_trajectory(a: Actuator, name: str, h: float) -> tuple[np.ndarray, np.ndarray]:
+    s_dot, seq = SCENARIOS[name]
+    a.set(s_dot=s_dot)
+    a.fmu.setRealInputDerivatives([a.vr["s"]], [1], [s_dot])
+    switches = {round(t / h): u for t, u in seq}
+    ts, ps = [0.0], [a.get("p_A", "p_B")]
+    for k in range(round(2.0 / h)):
+        if k in switches:
+            a.set(u=switches[k])
+        a.step(h)
+        ts.append(a.t)
+        ps.append(a.get("p_A", "p_B"))
+    return np.array(ts), np.array(ps).T
+
+
+@pytest.mark.parametrize("h", [5e-4, 5e-3])
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_pressures_match_independent_radau_solution(make, scenario, h):
+    a = make(u=SCENARIOS[scenario][1][0][1], s=0.3, p_A0=8e6, p_B0=3e6).init()
+    t_ref, p_ref = reference_solution(scenario, a.params)
+    t, p = fmu_trajectory(a, scenario, h)
+    idx = np.rint(t / 5e-4).astype(int)
+    assert np.allclose(t_ref[idx], t, atol=1e-9)
+    # relative error per point, with the tank-side pressures measured against 1 MPa
+    rel = np.abs(p - p_ref[:, idx]) / np.maximum(np.abs(p_ref[:, idx]), 1e6)
+    assert rel.max() < 5e-3, f"max relative pressure error {rel.max():.2e}"
+    assert np.ptp(p_ref[0]) > 5e6  # the sequence exercises the chambers
+
+
+# ---- FMI features ------------------------------------------------------------------------
+
+
+def _trajectory(a: Actuator, n: int, h: float) -> np.ndarray:
+    rows = []
+    for _ in range(n):
+        a.set(u=0.8 * math.sin(7.0 * a.t), s_dot=0.05 * math.cos(3.0 * a.t))
+        a.step(h)
+        rows.append(a.get(*OUTPUTS))
+    return np.array(rows)
+
+
+def test_restored_state_reproduces_trajectory_exactly(make):
+    a = make().init()
+    _trajectory(a, 200, 1e-3)
+    state = a.fmu.getFMUstate()
+    t0 = a.t
+    first = _trajectory(a, 300, 1e-3)
+    a.fmu.setFMUstate(state)
+    a.t = t0
+    again = _trajectory(a, 300, 1e-3)
+    assert np.array_equal(first, again)
+    blob = a.fmu.serializeFMUstate(state)
+    a.fmu.freeFMUstate(state)
+    a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(blob))
+    a.t = t0
+    assert np.array_equal(first, _trajectory(a, 300, 1e-3))
+
+
+def test_fmi3_agrees_with_fmi2(make):
+    runs = [_trajectory(make(version=v).init(), 400, 1e-3) for v in ("2.0", "3.0")]
+    assert np.allclose(runs[0], runs[1], rtol=1e-12, atol=0.0)
+    assert np.ptp(runs[0][:, 1]) > 1e6
+
+
+@pytest.mark.parametrize(
+    ("params", "name"),
+    [({"D_piston": -0.1}, "D_piston"), ({"D_rod": 0.14}, "D_rod"), ({"D_rod": 0.2}, "D_rod"),
+     ({"beta": 0.0}, "beta"), ({"p_S": 1e5, "p_T": 2e5}, "p_S")],
+)
+def test_invalid_parameters_fail_initialization_naming_them(make, params, name):
+    a = make(**params)
+    a.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException) as err:
+        a.fmu.exitInitializationMode()
+    assert err.value.status == fmi2Error
+    assert any(name in m for m in a.messages), a.messages
+
+
+def test_non_finite_input_is_rejected(make):
+    a = make().init()
+    with pytest.raises(FMICallException) as err:
+        a.set(s_dot=float("nan"))
+    assert err.value.status == fmi2Error
+    assert any("s_dot" in m for m in a.messages)
+
+
+def test_directional_derivative_of_force_wrt_velocity_is_friction_slope(make):
+    a = make(s_dot=0.003).init()
+    a.step(1e-3)
+    p = a.params
+    v = 0.003
+    g = p["F_C"] + (p["F_S"] - p["F_C"]) * math.exp(-((v / p["v_S"]) ** 2))
+    dg = (p["F_S"] - p["F_C"]) * math.exp(-((v / p["v_S"]) ** 2)) * (-2 * v / p["v_S"] ** 2)
+    t = math.tanh(v / p["v_eps"])
+    slope = dg * t + g * (1 - t * t) / p["v_eps"] + p["b_visc"]
+    dF = a.fmu.getDirectionalDerivative([a.vr["F"]], [a.vr["s_dot"]], [1.0])[0]
+    assert dF == pytest.approx(-slope, rel=1e-5)
+
+
+def test_output_derivative_of_pressure_matches_short_step(make):
+    a = make(u=0.3, p_A0=5e6, p_B0=5e6).init()
+    a.step(2e-3)
+    dp = a.fmu.getRealOutputDerivatives([a.vr["p_A"]], [1])[0]
+    p0 = a.get("p_A")[0]
+    a.step(1e-6)
+    assert (a.get("p_A")[0] - p0) / 1e-6 == pytest.approx(dp, rel=1e-3)
+    assert abs(dp) > 1e6  # the chamber is being pressurised
