@@ -9,13 +9,17 @@ import numpy as np
 
 from cosim.errors import ModelError
 from cosim.kinematics.dh import fixed_part, rot_z
+from cosim.kinematics.ik import Reach, solve_position
 from cosim.kinematics.linkage import CosineLaw, JibLinkage
+from cosim.kinematics.names import (
+    CYLINDER_NAMES,
+    CYLINDER_UNITS,
+    JOINT_NAMES,
+    JOINT_SYMBOLS,
+    JOINT_UNITS,
+)
 from cosim.paths import model_file
 
-JOINT_NAMES = ("pitch", "slew", "main", "jib", "extension")
-JOINT_SYMBOLS = ("theta1", "theta2", "theta3", "theta4", "d5")
-CYLINDER_NAMES = ("L_AB", "theta2", "L_CM", "L_DE", "d5")
-JOINT_UNITS = ("rad", "rad", "rad", "rad", "m")
 BODIES = ("chassis", "pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
 POINT_NAMES = ("A", "B", "C", "M", "D", "E", "G", "H", "I", "J", "K", "O1", "O2", "O3", "O4")
 #: revolute pins: point -> (body, body); the axis of every pin is :meth:`joint_axes_world`
@@ -85,7 +89,18 @@ class BoomKinematics:
             raise ModelError(
                 f"{where}.joint_rate_limits must all be > 0, got {self.joint_rate_limits}"
             )
-        self._fixed = [fixed_part(*row[1:]) for row in self.dh]
+        tol = 1e-9 * np.maximum(1.0, np.abs(self.joint_limits))
+        self._joint_bounds = (
+            self.joint_limits[:, 0] - tol[:, 0],
+            self.joint_limits[:, 1] + tol[:, 1],
+        )
+        tol = 1e-9 * np.maximum(1.0, np.abs(self.cylinder_limits))
+        self._cylinder_bounds = (
+            self.cylinder_limits[:, 0] - tol[:, 0],
+            self.cylinder_limits[:, 1] + tol[:, 1],
+        )
+        self._fixed = np.array([fixed_part(*row[1:]) for row in self.dh])
+        self._revolute = np.array([t == "R" for t in self.joint_types], dtype=float)
         self._load_linkage(data.get("linkage"), f"{source} [linkage]")
         self._check_consistency()
 
@@ -238,61 +253,186 @@ class BoomKinematics:
     # ------------------------------------------------------------------ input checks
     def check_joints(self, q: np.ndarray) -> np.ndarray:
         """Validate a joint vector (5,) or batch (N, 5): finite and within joint_limits."""
-        return self._check(q, self.joint_limits, JOINT_SYMBOLS, "joint")
+        return self._check(
+            q, self.joint_limits, self._joint_bounds, JOINT_SYMBOLS, JOINT_UNITS, "joint"
+        )
 
     def check_cylinders(self, c: np.ndarray) -> np.ndarray:
         """Validate a cylinder vector (5,) or batch (N, 5): finite and within cylinder_limits."""
-        return self._check(c, self.cylinder_limits, CYLINDER_NAMES, "cylinder")
+        return self._check(
+            c,
+            self.cylinder_limits,
+            self._cylinder_bounds,
+            CYLINDER_NAMES,
+            CYLINDER_UNITS,
+            "cylinder",
+        )
 
     @staticmethod
-    def _check(x: np.ndarray, limits: np.ndarray, names: tuple[str, ...], kind: str) -> np.ndarray:
+    def _check(
+        x: np.ndarray,
+        limits: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray],
+        names: tuple[str, ...],
+        units: tuple[str, ...],
+        kind: str,
+    ) -> np.ndarray:
         arr = np.asarray(x, dtype=float)
         if arr.shape[-1:] != (5,) or arr.ndim > 2:
             raise ValueError(
                 f"{kind} vector must have shape (5,) or (N, 5) in the order "
                 f"{names}, got shape {arr.shape}"
             )
-        tol = 1e-9 * np.maximum(1.0, np.abs(limits))
-        for i, name in enumerate(names):
-            v = arr[..., i]
+        ok = (arr >= bounds[0]) & (arr <= bounds[1])  # False for NaN
+        if not ok.all():
+            i = int(np.nonzero(~ok.reshape(-1, 5).all(axis=0))[0][0])
+            value = arr.reshape(-1, 5)[~ok.reshape(-1, 5)[:, i], i][0]
             lo, hi = limits[i]
-            bad = ~np.isfinite(v) | (v < lo - tol[i, 0]) | (v > hi + tol[i, 1])
-            if np.any(bad):
-                value = np.atleast_1d(v)[np.atleast_1d(bad)][0]
-                raise ValueError(
-                    f"{kind} {name} ({JOINT_NAMES[i]}) = {value} {JOINT_UNITS[i]} "
-                    f"is outside its range [{lo}, {hi}] {JOINT_UNITS[i]}; "
-                    "give a finite value inside the range"
-                )
+            raise ValueError(
+                f"{kind} {names[i]} ({JOINT_NAMES[i]}) = {value} {units[i]} "
+                f"is outside its range [{lo}, {hi}] {units[i]}; "
+                "give a finite value inside the range"
+            )
         return arr
 
     # ------------------------------------------------------------------ forward kinematics
-    def _link_transforms(self, q: np.ndarray) -> list[np.ndarray]:
-        """T_1 ... T_5 for a validated joint vector (T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha))."""
-        out = []
-        for i in range(5):
-            revolute = self.joint_types[i] == "R"
-            T = rot_z(self.dh[i, 0] + (q[i] if revolute else 0.0)) @ self._fixed[i]
-            if not revolute:
-                T[2, 3] += q[i]  # Tz commutes with Rz: the slide adds along z_{i-1}
-            out.append(T)
-        return out
-
     def frames(self, q: np.ndarray) -> np.ndarray:
         """World poses (7, 4, 4) of D-H frames 0..5 and of the tool (hanging point), in {0}."""
         q = self.check_joints(q)
         if q.ndim != 1:
-            raise ValueError("frames(q) takes one joint vector of shape (5,)")
+            raise ValueError(f"frames(q) takes one joint vector of shape (5,), got {q.shape}")
+        theta = self.dh[:, 0] + q * self._revolute
+        c, s = np.cos(theta), np.sin(theta)
+        Rz = np.zeros((5, 4, 4))
+        Rz[:, 0, 0] = Rz[:, 1, 1] = c
+        Rz[:, 1, 0] = s
+        Rz[:, 0, 1] = -s
+        Rz[:, 2, 2] = Rz[:, 3, 3] = 1.0
+        Rz[:, 2, 3] = q * (1.0 - self._revolute)  # Tz(q) commutes with Rz: slide along z_(i-1)
+        T = Rz @ self._fixed  # T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)
         out = np.empty((7, 4, 4))
         out[0] = self.base
-        for i, T in enumerate(self._link_transforms(q)):
-            out[i + 1] = out[i] @ T
+        for i in range(5):
+            out[i + 1] = out[i] @ T[i]
         out[6] = out[5] @ self.tool
         return out
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """Pose (4, 4) of the hanging point in {0}: base T1 T2 T3 T4 T5 tool (paper eq. 13)."""
         return self.frames(q)[6]
+
+    # ------------------------------------------------------------------ differential kinematics
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Geometric Jacobian (6, 5) of the hanging point in {0}: rows (linear; angular).
+
+        Units: m/rad or 1 (linear), 1/rad or 0 (angular), for q in (rad, rad, rad, rad, m).
+        """
+        F = self.frames(q)
+        z = F[:5, :3, 2]
+        J = np.empty((6, 5))
+        J[:3] = np.where(self._revolute, np.cross(z, F[6, :3, 3] - F[:5, :3, 3]).T, z.T)
+        J[3:] = z.T * self._revolute
+        return J
+
+    def rates(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        *,
+        damping: float = 0.0,
+        locked: tuple[int, ...] = (),
+    ) -> np.ndarray:
+        """Joint rates (rad/s, m/s) for a Cartesian velocity of the hanging point in {0}.
+
+        ``v``: (6,) (linear m/s; angular rad/s) uses the 6x5 Jacobian, (3,) (linear m/s) the
+        position-only 3x5 Jacobian. ``damping`` = 0: least-squares solution by the pseudo-
+        inverse (paper eq. 15); ``damping`` = lambda > 0 (m): damped least squares
+        J^T (J J^T + lambda^2 I)^-1 v, bounded near singularities. ``locked``: joint indices
+        held still (rate 0), e.g. (0,) for the pitch as in the paper's experiment.
+        """
+        v = np.asarray(v, dtype=float)
+        if v.shape not in ((6,), (3,)) or not np.all(np.isfinite(v)):
+            raise ValueError(
+                f"v must be a finite (6,) twist (m/s; rad/s) or (3,) linear "
+                f"velocity (m/s), got shape {v.shape}"
+            )
+        if not (np.isfinite(damping) and damping >= 0.0):
+            raise ValueError(f"damping = {damping!r} must be >= 0 (m); 0 = pseudo-inverse")
+        J = self.jacobian(q)[: v.size]
+        for i in locked:
+            if i not in range(5):
+                raise ValueError(f"locked joint index {i!r} must be in 0..4")
+            J[:, i] = 0.0
+        if damping == 0.0:
+            return np.linalg.pinv(J) @ v
+        return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(v.size), v)
+
+    def limit_rates(self, q_dot: np.ndarray) -> tuple[np.ndarray, float]:
+        """Scale all joint rates by one factor so none exceeds its limit (paper steps 7-8).
+
+        Returns (scaled rates, factor <= 1); the direction of ``q_dot`` is kept.
+        """
+        q_dot = np.asarray(q_dot, dtype=float)
+        if q_dot.shape != (5,) or not np.all(np.isfinite(q_dot)):
+            raise ValueError(f"q_dot must be finite with shape (5,), got {q_dot!r}")
+        ratio = float(np.max(np.abs(q_dot) / self.joint_rate_limits))
+        factor = 1.0 if ratio <= 1.0 else 1.0 / ratio
+        return q_dot * factor, factor
+
+    def joint_step(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        dt: float,
+        *,
+        damping: float = 0.0,
+        locked: tuple[int, ...] = (),
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """One control period of the paper's outer loop (steps 6-8).
+
+        Joint rates for the Cartesian velocity ``v`` (see :meth:`rates`), limited by
+        :meth:`limit_rates`, integrated over ``dt`` (s). Returns (desired joints at the end of
+        the period, limited rates, scale factor). The desired joints are not clipped: check
+        them with :meth:`check_joints` (the paper hands over to the operator at a limit).
+        """
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt = {dt!r} must be a control period > 0 s")
+        q_dot, factor = self.limit_rates(self.rates(q, v, damping=damping, locked=locked))
+        return np.asarray(q, dtype=float) + q_dot * dt, q_dot, factor
+
+    # ------------------------------------------------------------------ inverse position
+    def reachability(
+        self,
+        target: np.ndarray,
+        q0: np.ndarray | None = None,
+        *,
+        locked: tuple[int, ...] = (),
+        tol: float = 1e-6,
+    ) -> Reach:
+        """Can the hanging point reach ``target`` (m, in {0}) with every joint and cylinder in
+        range? Returns a :class:`~cosim.kinematics.ik.Reach` naming the limits in the way."""
+        return solve_position(self, target, q0, locked, tol)
+
+    def inverse_position(
+        self,
+        target: np.ndarray,
+        q0: np.ndarray | None = None,
+        *,
+        locked: tuple[int, ...] = (),
+        tol: float = 1e-6,
+    ) -> np.ndarray:
+        """Joint vector that puts the hanging point at ``target`` (m, in {0}) within ``tol`` (m).
+
+        Raises ValueError naming the blocking limits if the target is out of reach.
+        """
+        reach = solve_position(self, target, q0, locked, tol)
+        if not reach:
+            raise ValueError(
+                f"target {np.asarray(target).tolist()} m is out of reach (closest "
+                f"{reach.error:.3f} m): {'; '.join(reach.blocking)}; move the "
+                "machine or pick another target"
+            )
+        return reach.q
 
     # ------------------------------------------------------------------ cylinders
     def _cylinder(self, i: int, q_i: np.ndarray) -> np.ndarray:

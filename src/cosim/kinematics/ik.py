@@ -1,0 +1,154 @@
+"""Inverse position kinematics of the boom and the reachability test.
+
+The hanging point's position (3 equations) is solved for the free joints (5 unknowns,
+redundant) by bounded nonlinear least squares (scipy's trust-region reflective method,
+exact position Jacobian), from a few seeds. Bounds are the joint limits; the model check at
+load guarantees that every cylinder stays within its stroke inside them, so a blocking joint
+limit is also where the cylinder's usable stroke ends. An unreachable target is reported
+with the limits in the way, never silently clipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from cosim.kinematics.names import (
+    CYLINDER_NAMES,
+    CYLINDER_UNITS,
+    JOINT_NAMES,
+    JOINT_SYMBOLS,
+    JOINT_UNITS,
+)
+
+if TYPE_CHECKING:
+    from cosim.kinematics.boom import BoomKinematics
+
+#: a joint closer than this to a limit counts as "at the limit" (rad or m)
+_AT_LIMIT = 1e-6
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Result of a reachability test.
+
+    ``reachable``: the hanging point reaches ``target`` within ``tol`` with all joints and
+    cylinders in range; ``q``: the joint vector found (closest to the target if unreachable);
+    ``error``: distance hanging point -> target at ``q`` (m); ``blocking``: descriptions of the
+    joint/cylinder limits that stop the hanging point from getting closer (empty if reachable).
+    """
+
+    reachable: bool
+    q: np.ndarray
+    error: float
+    blocking: tuple[str, ...]
+
+    def __bool__(self) -> bool:
+        return self.reachable
+
+
+def _check_target(target: np.ndarray) -> np.ndarray:
+    t = np.asarray(target, dtype=float)
+    if t.shape != (3,) or not np.all(np.isfinite(t)):
+        raise ValueError(f"target must be a finite point (x, y, z) in m in frame {{0}}, got {t!r}")
+    return t
+
+
+def _seeds(boom: BoomKinematics, target: np.ndarray, q0: np.ndarray, free: np.ndarray):
+    """Start points: q0, and q0 with the slew turned towards the target, several d5/theta4."""
+    yield q0
+    frames = boom.frames(q0)
+    local = np.linalg.solve(frames[1], np.append(target, 1.0))  # target in the pitch frame
+    aimed = q0.copy()
+    if free[1]:
+        aimed[1] = np.clip(np.arctan2(local[1], local[0]), *boom.joint_limits[1])
+    lo, hi = boom.joint_limits.T
+    for frac_jib, frac_ext in ((0.5, 0.5), (0.8, 1.0), (0.2, 0.0), (0.95, 0.1)):
+        s = aimed.copy()
+        s[3] = lo[3] + frac_jib * (hi[3] - lo[3]) if free[3] else s[3]
+        s[4] = lo[4] + frac_ext * (hi[4] - lo[4]) if free[4] else s[4]
+        yield s
+
+
+def solve_position(
+    boom: BoomKinematics,
+    target: np.ndarray,
+    q0: np.ndarray | None = None,
+    locked: tuple[int, ...] = (),
+    tol: float = 1e-6,
+) -> Reach:
+    """Joint vector placing the hanging point at ``target`` (m, frame {0}); see :class:`Reach`.
+
+    ``q0``: start configuration (default: middle of every joint range); joints listed in
+    ``locked`` (indices 0..4, e.g. (0,) to hold the pitch as in the paper) keep their q0 value.
+    """
+    target = _check_target(target)
+    q0 = boom.check_joints(boom.joint_limits.mean(axis=1) if q0 is None else q0).copy()
+    free = np.ones(5, dtype=bool)
+    for i in locked:
+        if i not in range(5):
+            raise ValueError(f"locked joint index {i!r} must be in 0..4")
+        free[i] = False
+    if not free.any():
+        raise ValueError("locked: at least one joint must be free")
+    lo, hi = boom.joint_limits[free].T
+    span = hi - lo
+
+    def full(x: np.ndarray) -> np.ndarray:
+        q = q0.copy()
+        q[free] = np.clip(x, lo, hi)
+        return q
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return boom.forward(full(x))[:3, 3] - target
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        return boom.jacobian(full(x))[:3, free]
+
+    best = None
+    for seed in _seeds(boom, target, q0, free):
+        x0 = np.clip(seed[free], lo + 1e-9 * span, hi - 1e-9 * span)
+        sol = least_squares(
+            residual,
+            x0,
+            jac=jac,
+            bounds=(lo, hi),
+            method="trf",
+            xtol=1e-14,
+            ftol=1e-14,
+            gtol=1e-14,
+            max_nfev=200,
+        )
+        err = float(np.linalg.norm(sol.fun))
+        if best is None or err < best[1]:
+            best = (full(sol.x), err)
+        if err <= tol:
+            return Reach(True, best[0], err, ())
+    q, err = best
+    return Reach(False, q, err, _blocking(boom, q, target, free))
+
+
+def _blocking(boom: BoomKinematics, q: np.ndarray, target: np.ndarray, free: np.ndarray):
+    """The joint limits at which moving further inwards would bring the point closer."""
+    r = boom.forward(q)[:3, 3] - target
+    grad = boom.jacobian(q)[:3].T @ r  # d(|r|^2 / 2)/dq
+    c = boom.to_cylinders(q)
+    out = []
+    for i in np.nonzero(free)[0]:
+        lo, hi = boom.joint_limits[i]
+        side = "upper" if q[i] >= hi - _AT_LIMIT else "lower" if q[i] <= lo + _AT_LIMIT else ""
+        if (side == "upper" and grad[i] < 0.0) or (side == "lower" and grad[i] > 0.0):
+            value = hi if side == "upper" else lo
+            out.append(
+                f"{JOINT_SYMBOLS[i]} ({JOINT_NAMES[i]}) at its {side} limit {value} "
+                f"{JOINT_UNITS[i]} (cylinder {CYLINDER_NAMES[i]} = {c[i]:.4f} {CYLINDER_UNITS[i]})"
+            )
+    if not out:
+        out.append(
+            "no free joint at a limit: a local minimum of the distance; "
+            "try another start configuration q0"
+        )
+    return tuple(out)
