@@ -1,0 +1,79 @@
+"""Building, locating and validating the hydraulic FMUs (cosim.hydraulics.build)."""
+
+from __future__ import annotations
+
+import zipfile
+from xml.etree import ElementTree as ET
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from cosim.errors import CosimError, ModelError
+from cosim.hydraulics import build
+
+
+@pytest.fixture(scope="module")
+def built() -> list:
+    return build.build_all()
+
+
+def test_build_all_covers_every_model_and_fmi_version(built):
+    names = sorted(p.name for p in built)
+    assert names == sorted(
+        f"{m}{suffix}.fmu" for m in build.models() for suffix in ("", "_fmi3")
+    )
+    assert {"HydraulicCylinder", "HydraulicSlew"} <= set(build.models())
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_fmpy_validate_reports_no_problem(built, index):
+    assert validate_fmu(str(built[index])) == []
+
+
+def test_fmus_ship_their_sources_and_declare_capabilities(built):
+    for path in built:
+        md = read_model_description(path)
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+            cs = ET.fromstring(zf.read("modelDescription.xml")).find("CoSimulation")
+        flags = {k.lower().rstrip("s"): v for k, v in cs.attrib.items()}  # FMI 2 / 3 spelling
+        for flag in ("canhandlevariablecommunicationstepsize", "cangetandsetfmustate",
+                     "canserializefmustate", "providesdirectionalderivative"):
+            assert flags[flag] == "true", flag
+        assert flags["maxoutputderivativeorder"] == "1"
+        assert {"sources/hydcore.c", "sources/engine.c", "sources/model_vars.h"} <= set(names)
+        ports = {v.name: v for v in md.modelVariables}
+        assert {"u", "s", "s_dot"} <= {n for n, v in ports.items() if v.causality == "input"}
+        assert {"F", "p_A", "p_B", "Q_A", "Q_B", "P_hyd", "k_h"} <= {
+            n for n, v in ports.items() if v.causality == "output"
+        }
+        assert all(v.unit for n, v in ports.items() if n not in ("u", "x_v", "x_overlap",
+                                                                 "zeta_v"))
+
+
+def test_up_to_date_fmu_is_not_rebuilt(built):
+    before = built[0].stat().st_mtime_ns
+    assert build.fmu_path("HydraulicCylinder") == built[0]
+    assert built[0].stat().st_mtime_ns == before
+
+
+def test_builds_into_another_folder_on_demand(tmp_path, monkeypatch):
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path))
+    p = build.fmu_path("HydraulicSlew", "3.0")
+    assert p == tmp_path / "HydraulicSlew_fmi3.fmu" and validate_fmu(str(p)) == []
+
+
+def test_missing_compiler_gives_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path))
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(CosimError, match="no C compiler"):
+        build.fmu_path("HydraulicCylinder")
+
+
+def test_unknown_model_and_version_are_rejected():
+    with pytest.raises(ModelError, match="HydraulicCylinder"):
+        build.fmu_path("Hydraulic")
+    with pytest.raises(ModelError, match="fmi_version"):
+        build.fmu_path("HydraulicCylinder", "1.0")
