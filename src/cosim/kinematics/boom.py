@@ -9,7 +9,7 @@ import numpy as np
 
 from cosim.errors import ModelError
 from cosim.kinematics.dh import fixed_part, rot_z
-from cosim.kinematics.ik import Reach, solve_position
+from cosim.kinematics.ik import Reach, free_joints, solve_position
 from cosim.kinematics.linkage import CosineLaw, JibLinkage
 from cosim.kinematics.names import (
     CYLINDER_NAMES,
@@ -358,14 +358,14 @@ class BoomKinematics:
             )
         if not (np.isfinite(damping) and damping >= 0.0):
             raise ValueError(f"damping = {damping!r} must be >= 0 (m); 0 = pseudo-inverse")
-        J = self.jacobian(q)[: v.size]
-        for i in locked:
-            if i not in range(5):
-                raise ValueError(f"locked joint index {i!r} must be in 0..4")
-            J[:, i] = 0.0
+        free = free_joints(locked)
+        J = self.jacobian(q)[: v.size, free]
+        q_dot = np.zeros(5)
         if damping == 0.0:
-            return np.linalg.pinv(J) @ v
-        return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(v.size), v)
+            q_dot[free] = np.linalg.pinv(J) @ v
+        else:
+            q_dot[free] = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(v.size), v)
+        return q_dot
 
     def limit_rates(self, q_dot: np.ndarray) -> tuple[np.ndarray, float]:
         """Scale all joint rates by one factor so none exceeds its limit (paper steps 7-8).

@@ -50,6 +50,16 @@ class Reach:
         return self.reachable
 
 
+def free_joints(locked: tuple[int, ...]) -> np.ndarray:
+    """Boolean mask (5,) of the joints not in ``locked`` (joint indices 0..4)."""
+    free = np.ones(5, dtype=bool)
+    for i in locked:
+        if i not in range(5):
+            raise ValueError(f"locked joint index {i!r} must be in 0..4")
+        free[i] = False
+    return free
+
+
 def _check_target(target: np.ndarray) -> np.ndarray:
     t = np.asarray(target, dtype=float)
     if t.shape != (3,) or not np.all(np.isfinite(t)):
@@ -87,11 +97,7 @@ def solve_position(
     """
     target = _check_target(target)
     q0 = boom.check_joints(boom.joint_limits.mean(axis=1) if q0 is None else q0).copy()
-    free = np.ones(5, dtype=bool)
-    for i in locked:
-        if i not in range(5):
-            raise ValueError(f"locked joint index {i!r} must be in 0..4")
-        free[i] = False
+    free = free_joints(locked)
     if not free.any():
         raise ValueError("locked: at least one joint must be free")
     lo, hi = boom.joint_limits[free].T
