@@ -333,7 +333,8 @@ def _build_description(model: Model, sources: list[str]) -> bytes:
 # ---- compile and package -----------------------------------------------------------------
 
 
-def _compiler() -> list[str]:
+def c_compiler() -> list[str]:
+    """The C compiler command: ``$CC``, else cc, gcc or clang on the PATH."""
     cc = os.environ.get("CC")
     if cc:
         return shlex.split(cc)
@@ -397,7 +398,7 @@ def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
         platform = fmpy.platform_tuple if fmi3 else fmpy.platform
         lib = f"binaries/{platform}/{model.name}{fmpy.sharedLibraryExtension}"
         (Path(tmp) / lib).parent.mkdir(parents=True)
-        cmd = [*_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
+        cmd = [*c_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
                "-fvisibility=hidden", f"-I{sources_dir}", f"-I{_fmi_headers()}",
                *[str(sources_dir / n) for n in names if n.endswith(".c")],
                "-o", str(Path(tmp) / lib), "-lm"]

@@ -1,0 +1,128 @@
+"""Cost of one doStep of the hydraulic FMUs: in C (a driver calling the engine directly) and
+through fmpy (FMU2Slave loop with setReal / doStep / getReal per step, as a master does).
+
+    python benchmarks/bench_fmu.py [--model HydraulicCylinder] [--seconds 20]
+
+The driver is compiled from the sources inside the built FMU, so both measure the same code.
+Scenario: valve command 0.8 sin(2 pi 0.5 t), piston velocity 0.05 cos(2 pi 0.5 t) m/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from cosim.hydraulics.build import c_compiler, fmu_path
+
+DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "engine.h"
+
+int main(int argc, char **argv) {
+    const double h = atof(argv[1]), t_end = atof(argv[2]);
+    const int n = (int)(t_end / h + 0.5);
+    Engine e;
+    engine_init(&e, "bench", NULL, NULL);
+    engine_setup(&e, 0, 0.0, 0.0);
+    engine_enter_init(&e);
+    if (engine_exit_init(&e) != ENG_OK) return 1;
+    const unsigned int in[3] = {VR_u, VR_s, VR_s_dot}, out[2] = {VR_F, VR_k_h};
+    double u[3], y[2], s = e.st.v[VR_s], check = 0.0;
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (int k = 0; k < n; k++) {
+        const double t = k * h, w = 2.0 * 3.14159265358979 * 0.5;
+        u[0] = 0.8 * sin(w * t);
+        u[2] = 0.05 * cos(w * t);
+        u[1] = s;
+        s += h * u[2];
+        engine_set(&e, in, 3, u);
+        if (engine_do_step(&e, h) != ENG_OK) return 2;
+        engine_get(&e, out, 2, y);
+        check += y[0];
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    const double dt = (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec);
+    printf("%.6f %.17g\n", dt / n * 1e6, check / n);
+    return 0;
+}
+"""
+
+
+def bench_c(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
+    """Microseconds per step and the mean force, from the compiled C driver."""
+    with tempfile.TemporaryDirectory() as tmp:
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(tmp, [n for n in zf.namelist() if n.startswith("sources/")])
+        src = Path(tmp) / "sources"
+        (src / "driver.c").write_text(DRIVER)
+        exe = Path(tmp) / "driver"
+        c_files = [str(p) for p in src.glob("*.c") if not p.name.startswith("fmi")]
+        subprocess.run([*c_compiler(), "-O2", "-std=c99", f"-I{src}", *c_files, "-o", str(exe),
+                        "-lm"], check=True)
+        out = subprocess.run([str(exe), repr(h), repr(t_end)], check=True, capture_output=True,
+                             text=True).stdout.split()
+    return float(out[0]), float(out[1])
+
+
+def bench_fmpy(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
+    """Microseconds per step and the mean force, through fmpy's FMU2Slave."""
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    vin, vout = [vr["u"], vr["s"], vr["s_dot"]], [vr["F"], vr["k_h"]]
+    s = float(md.modelVariables[vr["s"]].start)
+    n = round(t_end / h)
+    w = 2 * math.pi * 0.5
+    check = 0.0
+    t0 = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        u, v = 0.8 * math.sin(w * t), 0.05 * math.cos(w * t)
+        slave.setReal(vin, [u, s, v])
+        s += h * v
+        slave.doStep(t, h)
+        check += slave.getReal(vout)[0]
+    dt = time.perf_counter() - t0
+    slave.terminate()
+    slave.freeInstance()
+    return dt / n * 1e6, check / n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default="HydraulicCylinder")
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated time per run (s)")
+    args = ap.parse_args()
+    fmu = fmu_path(args.model)
+    print(f"{args.model}: {args.seconds:g} s simulated per run")
+    print(f"{'step':>8} {'C us/step':>10} {'fmpy us/step':>13} {'fmpy/C':>7} {'rt factor C':>12}")
+    for h in (1e-4, 1e-3, 5e-3, 1e-2):
+        c_us, c_mean = bench_c(fmu, h, args.seconds)
+        py_us, py_mean = bench_fmpy(fmu, h, min(args.seconds, 20000 * h))
+        mark = "  <- 1 ms" if h == 1e-3 else ""
+        print(f"{h * 1e3:6.1f}ms {c_us:10.2f} {py_us:13.2f} {py_us / c_us:7.1f} "
+              f"{h * 1e6 / c_us:12.0f}{mark}")
+        if abs(c_mean - py_mean) > 1e-6 * max(abs(c_mean), 1.0) and args.seconds <= 20000 * h:
+            print(f"  warning: mean force differs, C {c_mean} vs fmpy {py_mean}")
+
+
+if __name__ == "__main__":
+    main()
