@@ -1,0 +1,73 @@
+"""Inverse position kinematics and the reachability test of the boom."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.kinematics import BoomKinematics
+
+
+@pytest.fixture(scope="module")
+def boom() -> BoomKinematics:
+    return BoomKinematics.from_toml("harvester.toml")
+
+
+def test_inverse_position_reaches_forward_targets(boom):
+    lo, hi = boom.joint_limits.T
+    rng = np.random.default_rng(21)
+    for _ in range(20):
+        q_true = lo + rng.random(5) * (hi - lo)
+        target = boom.forward(q_true)[:3, 3]
+        q = boom.inverse_position(target)
+        assert np.linalg.norm(boom.forward(q)[:3, 3] - target) < 1e-6
+        assert np.all(q >= lo) and np.all(q <= hi)
+        c = boom.to_cylinders(q)
+        assert np.all(c >= boom.cylinder_limits[:, 0]) and np.all(c <= boom.cylinder_limits[:, 1])
+
+
+def test_locked_pitch_is_kept(boom):
+    q0 = boom.joint_limits.mean(axis=1)
+    q0[0] = 0.1
+    target = np.array([6.0, 3.0, 0.5])
+    reach = boom.reachability(target, q0, locked=(0,))
+    assert reach and reach.q[0] == 0.1 and reach.blocking == ()
+    assert np.linalg.norm(boom.forward(reach.q)[:3, 3] - target) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("target", "blocking"),
+    [
+        ([14.0, 0.0, 2.0], ["d5 (extension) at its upper limit 1.8 m"]),  # beyond full reach
+        ([-5.2, 3.0, 1.0], ["theta2 (slew) at its upper limit"]),  # at 150 deg: slew +-110 deg
+        ([0.5, 0.0, 1.0], ["theta3 (main) at its lower limit", "theta4 (jib) at its lower"]),
+    ],
+)
+def test_unreachable_targets_name_the_blocking_limit(boom, target, blocking):
+    reach = boom.reachability(np.array(target), locked=(0,))
+    assert not reach and reach.error > 0.05
+    text = "; ".join(reach.blocking)
+    for expected in blocking:
+        assert expected in text
+    # the reported configuration is the closest one: the limits stop every improvement
+    assert np.linalg.norm(boom.forward(reach.q)[:3, 3] - target) == pytest.approx(reach.error)
+    with pytest.raises(ValueError, match="out of reach"):
+        boom.inverse_position(np.array(target), locked=(0,))
+
+
+def test_full_reach_matches_geometry(boom):
+    """Out of reach by 1 cm straight ahead of O3: the error is exactly that 1 cm."""
+    tool = boom.tool[[0, 2], 3]  # hanging point in the jib's (normal, axial) plane
+    jib = np.hypot(boom.dh[4, 1] + boom.joint_limits[4, 1] + tool[1], tool[0])
+    reach_max = boom.dh[2, 2] + jib  # main boom in line with O4 -> hanging point
+    O3 = boom.frames(np.zeros(5))[2][:3, 3]
+    target = O3 + np.array([reach_max + 0.01, 0.0, 0.0])  # ahead, at the height of O3
+    reach = boom.reachability(target, locked=(0,))
+    assert not reach and reach.error == pytest.approx(0.01, abs=1e-7)
+    assert boom.reachability(target - np.array([0.02, 0.0, 0.0]), locked=(0,))
+
+
+@pytest.mark.parametrize("target", [[1.0, 2.0], [np.nan, 0.0, 0.0], [np.inf, 0.0, 0.0]])
+def test_bad_target(boom, target):
+    with pytest.raises(ValueError, match="target"):
+        boom.reachability(np.array(target))
