@@ -40,31 +40,33 @@ def plant(K_v: float, omega_h: float, zeta_h: float) -> control.TransferFunction
 def tune_pid(K_v: float, omega_h: float, zeta_h: float, dt: float,
              crossover_ratio: float = 0.15, min_phase_margin_deg: float = 45.0,
              min_gain_margin: float = 2.0) -> PIDGains:
-    """PI(D) gains for one actuator: crossover at ``crossover_ratio * omega_h`` (rad/s),
-    integral corner a decade below, checked on the ZOH-sampled loop at period ``dt`` (s).
+    """PI gains for one actuator: crossover at ``crossover_ratio * omega_h`` (rad/s), lowered
+    step by step until the ZOH-sampled loop at period ``dt`` (s) has the requested margins;
+    integral corner a decade below the crossover.
 
-    Raises :class:`ModelError` when the sampled loop misses the requested margins
-    (e.g. ``dt`` too long for the hydraulic frequency).
+    Raises :class:`ModelError` when no crossover meets the margins.
     """
     for name, v in (("K_v", K_v), ("omega_h", omega_h), ("zeta_h", zeta_h), ("dt", dt)):
         if not (np.isfinite(v) and v > 0):
             raise ModelError(f"PID tuning: {name}={v} must be positive and finite")
-    wc = crossover_ratio * omega_h
-    Kp = wc / K_v
-    Ki = Kp * wc / 10.0
-    Tf = 0.0
-    C = control.tf([Kp, Ki], [1.0, 0.0])
-    loop = control.sample_system(C * plant(K_v, omega_h, zeta_h), dt, method="zoh")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # python-control's 'frd' fallback note
-        gm, pm, _, wcp = control.margin(loop)
-    gm = float(gm) if np.isfinite(gm) else float("inf")
-    if pm < min_phase_margin_deg or gm < min_gain_margin:
-        raise ModelError(
-            f"PID tuning: sampled loop at dt={dt} s has phase margin {pm:.0f} deg and gain margin "
-            f"{gm:.2f} (need {min_phase_margin_deg:.0f} deg, {min_gain_margin}); lower "
-            f"crossover_ratio or the control period")
-    return PIDGains(Kp, Ki, 0.0, Tf, gm, float(pm), float(wcp))
+    G = plant(K_v, omega_h, zeta_h)
+    ratio = crossover_ratio
+    for _ in range(12):  # lower the crossover until the sampled loop has its margins
+        wc = ratio * omega_h
+        Kp = wc / K_v
+        Ki = Kp * wc / 10.0
+        loop = control.sample_system(control.tf([Kp, Ki], [1.0, 0.0]) * G, dt, method="zoh")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # python-control's 'frd' fallback
+            gm, pm, _, wcp = control.margin(loop)
+        gm = float(gm) if np.isfinite(gm) else float("inf")
+        if pm >= min_phase_margin_deg and gm >= min_gain_margin:
+            return PIDGains(Kp, Ki, 0.0, 0.0, gm, float(pm), float(wcp))
+        ratio *= 0.8
+    raise ModelError(
+        f"PID tuning: no crossover down to {ratio / 0.8:.3f} omega_h gives phase margin "
+        f"{min_phase_margin_deg:.0f} deg and gain margin {min_gain_margin} at dt={dt} s "
+        f"(last: {pm:.0f} deg, {gm:.2f}); shorten the control period")
 
 
 class DiscretePID:

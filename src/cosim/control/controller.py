@@ -1,0 +1,97 @@
+"""The supervisory controller as a co-simulation component.
+
+Inputs: joint encoders ``q1..q5`` (rad, m) and up to :data:`N_TRUNKS` trunk estimates from
+the laser (``trunk{k}_x/_y/_z/_r``, m; ``r = 0`` marks an empty slot). Outputs: valve commands
+``u_pitch .. u_ext`` (1, -1..1), desired joints ``q_des1..5``, the phase index and the mass
+held by the head ``m_load`` (kg). Inner loop: one discrete PID per actuator on the cylinder
+variable (L_AB, theta2, L_CM, L_DE, d5) computed from joint feedback, with velocity
+feedforward ``dc/dq q_dot``. Outer loop and phases: :class:`MissionSupervisor`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cosim.control.pid import DiscretePID, PIDGains, tune_pid
+from cosim.control.supervisor import MissionSupervisor
+from cosim.master.component import Component, Port
+
+ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
+ACTUATOR_UNITS = ("m", "rad", "m", "m", "m")
+JOINT_UNITS = ("rad", "rad", "rad", "rad", "m")
+N_TRUNKS = 3
+
+
+@dataclass(frozen=True)
+class ActuatorModel:
+    """What the inner loop knows of one actuator: no-load speed at full command ``K_v``
+    (m/s or rad/s), hydraulic natural frequency ``omega_h`` (rad/s), damping ``zeta_h``."""
+
+    K_v: float
+    omega_h: float
+    zeta_h: float = 0.2
+
+
+class BoomController(Component):
+    """Inner PID loops + mission supervisor, stepped at the control period; ``q0`` are the
+    initial joints (rad, m)."""
+
+    def __init__(self, name: str, supervisor: MissionSupervisor,
+                 actuators: dict[str, ActuatorModel], q0: np.ndarray) -> None:
+        super().__init__(name)
+        self.supervisor = supervisor
+        self.kin = supervisor.kin
+        self.dt = supervisor.dt
+        self.inputs = [Port(f"q{i + 1}", "input", JOINT_UNITS[i], f"joint {i + 1} encoder")
+                       for i in range(5)]
+        for k in range(N_TRUNKS):
+            self.inputs += [Port(f"trunk{k}_{c}", "input", "m", f"laser trunk {k} {c}")
+                            for c in "xyzr"]
+        self.outputs = [Port(f"u_{a}", "output", "1", f"valve command, {a}", depends_on=())
+                        for a in ACTUATORS]
+        self.outputs += [Port(f"q_des{i + 1}", "output", JOINT_UNITS[i], depends_on=())
+                         for i in range(5)]
+        self.outputs += [Port("phase", "output", "1", "mission phase index", depends_on=()),
+                         Port("m_load", "output", "kg", "mass held by the head", depends_on=())]
+        self.gains: list[PIDGains] = [
+            tune_pid(actuators[a].K_v, actuators[a].omega_h, actuators[a].zeta_h, self.dt)
+            for a in ACTUATORS]
+        ff = np.array([1.0 / actuators[a].K_v for a in ACTUATORS])
+        self.pid = DiscretePID(self.gains, feedforward=ff)
+        self._in = np.array([p.start for p in self.inputs])
+        self._out = np.zeros(len(self.outputs))
+        self._out[5:10] = q0  # desired = initial joints until the first control period
+
+    def setup(self, t0: float) -> None:
+        self.pid.reset()
+        self._t = t0
+
+    def set_inputs(self, values: np.ndarray) -> None:
+        self._in[:] = values
+
+    def do_step(self, t: float, h: float) -> bool:
+        q = self._in[:5]
+        tr = self._in[5:].reshape(N_TRUNKS, 4)
+        trunks = tr[tr[:, 3] > 0.0]
+        sup = self.supervisor
+        q_des, qdot = sup.update(t, q, trunks)
+        c_des = self.kin.to_cylinders(q_des)
+        c_meas = self.kin.to_cylinders(np.clip(q, self.kin.joint_limits[:, 0],
+                                               self.kin.joint_limits[:, 1]))
+        c_rate = self.kin.cylinder_jacobian(q_des) @ qdot
+        u = self.pid.step(c_des - c_meas, h, rate_ref=c_rate)
+        self._out[:5] = u
+        self._out[5:10] = q_des
+        self._out[10] = sup.index
+        self._out[11] = sup.load_mass
+        return True
+
+    def get_outputs(self) -> np.ndarray:
+        return self._out.copy()
+
+    def metadata(self) -> dict[str, Any]:
+        return {"pid_gains": {a: g.__dict__ for a, g in zip(ACTUATORS, self.gains, strict=True)},
+                "events": [e.__dict__ for e in self.supervisor.events]}

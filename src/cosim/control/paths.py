@@ -1,0 +1,125 @@
+"""Cartesian paths of the boom tip: straight lines and circular arcs about a vertical axis.
+
+A path is traversed at speed ``vel`` (m/s) with a trapezoidal speed profile (acceleration
+``acc``, m/s^2) so the boom starts and stops without a velocity jump.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Path:
+    """Base of paths parametrised by arc length ``l`` in [0, length] (m), traversed at
+    speed ``vel`` (m/s) with acceleration ``acc`` (m/s^2)."""
+
+    vel: float
+    acc: float
+
+    @property
+    def length(self) -> float:
+        """Arc length (m)."""
+        raise NotImplementedError
+
+    def point(self, l: float) -> np.ndarray:
+        """Point at arc length ``l`` (m), in {0}."""
+        raise NotImplementedError
+
+    def tangent(self, l: float) -> np.ndarray:
+        """Unit tangent at arc length ``l``."""
+        raise NotImplementedError
+
+    @property
+    def duration(self) -> float:
+        """Traversal time (s) of the trapezoidal speed profile."""
+        L, v, a = self.length, self.vel, self.acc
+        if L <= v * v / a:  # triangular profile
+            return 2.0 * math.sqrt(L / a)
+        return L / v + v / a
+
+    def arc_length(self, t: float) -> tuple[float, float]:
+        """Arc length (m) and speed (m/s) at time ``t`` (s) from the start."""
+        L, v, a, T = self.length, self.vel, self.acc, self.duration
+        vmax = min(v, math.sqrt(L * a))
+        ta = vmax / a
+        if t <= 0:
+            return 0.0, 0.0
+        if t >= T:
+            return L, 0.0
+        if t < ta:
+            return 0.5 * a * t * t, a * t
+        if t > T - ta:
+            r = T - t
+            return L - 0.5 * a * r * r, a * r
+        return 0.5 * a * ta * ta + vmax * (t - ta), vmax
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position (m) and velocity (m/s) at time ``t`` (s)."""
+        l, sp = self.arc_length(t)
+        return self.point(l), sp * self.tangent(l)
+
+
+@dataclass(frozen=True)
+class StraightPath(Path):
+    """Straight line from ``start`` to ``end`` (m, {0})."""
+
+    start: np.ndarray
+    end: np.ndarray
+    vel: float = 0.5
+    acc: float = 0.5
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.end - self.start))
+
+    def point(self, l: float) -> np.ndarray:
+        L = self.length
+        return self.start + (self.end - self.start) * (l / L if L > 0 else 0.0)
+
+    def tangent(self, l: float) -> np.ndarray:
+        L = self.length
+        return (self.end - self.start) / L if L > 0 else np.zeros(3)
+
+
+@dataclass(frozen=True)
+class ArcPath(Path):
+    """Circular arc about the vertical axis through ``centre`` (m) from ``start``, sweeping
+    ``angle`` (rad, positive counter-clockwise seen from above) at the start's radius and
+    a height that changes linearly by ``dz`` (m)."""
+
+    centre: np.ndarray
+    start: np.ndarray
+    angle: float
+    dz: float = 0.0
+    vel: float = 0.5
+    acc: float = 0.5
+
+    @property
+    def radius(self) -> float:
+        """Horizontal radius (m)."""
+        return float(np.linalg.norm((self.start - self.centre)[:2]))
+
+    @property
+    def length(self) -> float:
+        return math.hypot(self.radius * self.angle, self.dz)
+
+    def _phi(self, l: float) -> float:
+        return self.angle * (l / self.length if self.length > 0 else 0.0)
+
+    def point(self, l: float) -> np.ndarray:
+        r0 = self.start - self.centre
+        phi0 = math.atan2(r0[1], r0[0]) + self._phi(l)
+        z = self.start[2] + self.dz * (l / self.length if self.length > 0 else 0.0)
+        return np.array([self.centre[0] + self.radius * math.cos(phi0),
+                         self.centre[1] + self.radius * math.sin(phi0), z])
+
+    def tangent(self, l: float) -> np.ndarray:
+        r0 = self.start - self.centre
+        phi = math.atan2(r0[1], r0[0]) + self._phi(l)
+        t = np.array([-math.sin(phi) * self.radius * self.angle,
+                      math.cos(phi) * self.radius * self.angle, self.dz])
+        n = np.linalg.norm(t)
+        return t / n if n > 0 else np.zeros(3)

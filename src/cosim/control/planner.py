@@ -1,0 +1,120 @@
+"""The paper's outer loop: the boom tip's path to a trunk, resolved into joint rates.
+
+Per control period ``dt`` (s), following the paper's steps 5-9:
+
+5. error vector from the tip (forward kinematics of the desired joints) to the target;
+6. Cartesian velocity of magnitude ``vel`` (m/s) along it (eq. 17), here ramped by ``acc``
+   (m/s^2) at start and arrival so the hanging head is not jerked;
+   joint rates from the pseudo-inverse of the position Jacobian (eq. 15);
+7. if any joint rate exceeds its limit, all rates are scaled by one factor (eq. 20);
+8. desired joints at the end of the period, ``q_des + q_dot dt``;
+9. stop when the error is below ``tol`` (m).
+
+Joints named in ``held`` (the paper holds the pitch joint) get zero rate. The target is
+refreshed every period from the laser, so the loop closes on the measured trunk. A
+:class:`PathFollower` tracks a prescribed :class:`~cosim.control.paths.Path` the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim.control.paths import Path
+from cosim.errors import CosimError
+from cosim.kinematics import BoomKinematics
+from cosim.kinematics.names import JOINT_NAMES
+
+
+class LimitError(CosimError):
+    """A desired joint or cylinder variable would leave its range: the chassis must be moved."""
+
+
+@dataclass
+class RateResolver:
+    """Tip velocity (m/s) -> joint rates with held joints, damping and rate limiting."""
+
+    kin: BoomKinematics
+    held: tuple[int, ...] = (0,)
+    damping: float = 0.01
+
+    def rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Joint rates (rad/s, m/s) realising tip velocity ``v`` (m/s) at joints ``q``:
+        damped least squares (``damping`` m) on the position Jacobian, then limited."""
+        qdot = self.kin.rates(q, v, damping=self.damping, locked=self.held)
+        return self.kin.limit_rates(qdot)[0]
+
+
+@dataclass
+class CapturePlanner:
+    """Straight-line approach of the tip to a (laser-measured) target point."""
+
+    resolver: RateResolver
+    vel: float = 0.5
+    acc: float = 0.5
+    tol: float = 0.02
+    dt: float = 0.01
+    q_des: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    speed: float = 0.0
+
+    def begin(self, q: np.ndarray) -> None:
+        """Start from the measured joints ``q``."""
+        self.q_des = np.array(q, dtype=float)
+        self.speed = 0.0
+
+    def step(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One control period towards ``target`` (m, {0}): (q_des, q_dot, arrived)."""
+        kin = self.resolver.kin
+        e = target - kin.forward(self.q_des)[:3, 3]
+        dist = float(np.linalg.norm(e))
+        if dist < self.tol:
+            self.speed = 0.0
+            return self.q_des.copy(), np.zeros(5), True
+        # speed: ramp up by acc, and down so that the tip can stop within dist
+        self.speed = min(self.vel, self.speed + self.acc * self.dt,
+                         math.sqrt(2.0 * self.acc * dist), dist / self.dt)
+        qdot = self.resolver.rates(self.q_des, self.speed * e / dist)
+        self._advance(qdot)
+        return self.q_des.copy(), qdot, False
+
+    def _advance(self, qdot: np.ndarray) -> None:
+        q_new = self.q_des + qdot * self.dt
+        kin = self.resolver.kin
+        lo, hi = kin.joint_limits[:, 0], kin.joint_limits[:, 1]
+        bad = np.nonzero((q_new < lo) | (q_new > hi))[0]
+        if bad.size:
+            i = int(bad[0])
+            raise LimitError(
+                f"joint {JOINT_NAMES[i]} would leave its range [{lo[i]:.3f}, {hi[i]:.3f}] "
+                f"(desired {q_new[i]:.3f}): the target is out of reach from here; move the "
+                f"chassis closer (paper step 8)")
+        kin.check_cylinders(kin.to_cylinders(q_new))
+        self.q_des = q_new
+
+
+@dataclass
+class PathFollower(CapturePlanner):
+    """Tracks a prescribed tip path: feedforward path velocity plus position correction
+    with gain ``k_p`` (1/s)."""
+
+    path: Path | None = None
+    k_p: float = 2.0
+    t: float = 0.0
+
+    def begin_path(self, q: np.ndarray, path: Path) -> None:
+        """Start following ``path`` from measured joints ``q``."""
+        self.begin(q)
+        self.path, self.t = path, 0.0
+
+    def step_path(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One control period along the path: (q_des, q_dot, finished)."""
+        assert self.path is not None, "begin_path first"
+        self.t += self.dt
+        p_ref, v_ref = self.path.sample(self.t)
+        p = self.resolver.kin.forward(self.q_des)[:3, 3]
+        qdot = self.resolver.rates(self.q_des, v_ref + self.k_p * (p_ref - p))
+        self._advance(qdot)
+        done = self.t >= self.path.duration and float(np.linalg.norm(p_ref - p)) < self.tol
+        return self.q_des.copy(), qdot, done

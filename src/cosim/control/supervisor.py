@@ -1,0 +1,192 @@
+"""The mission supervisor: the paper's capture / fell / drag / process / move sequence.
+
+Each phase produces, per control period, the desired joints ``q_des`` and joint rates
+``q_dot`` for the inner loop, and the mass the head carries (kg). Capture phases close the
+loop on the laser's trunk estimate (paper steps 2-9); drag and move phases follow planned
+straight and circular tip paths; fell and process phases hold the boom still.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cosim.control.paths import ArcPath, StraightPath
+from cosim.control.planner import CapturePlanner, PathFollower, RateResolver
+from cosim.errors import ModelError
+from cosim.kinematics import BoomKinematics
+from cosim.sensing.stand import Stand
+
+PHASE_KINDS = ("capture", "fell", "drag", "process", "move")
+
+
+@dataclass
+class Event:
+    """Something the supervisor did: time (s), phase index, kind and a message."""
+
+    t: float
+    phase: int
+    kind: str
+    message: str
+
+
+@dataclass
+class MissionSupervisor:
+    """Runs the phases of a scenario's ``[[phase]]`` list; see :mod:`cosim.control`."""
+
+    kin: BoomKinematics
+    stand: Stand
+    phases: list[dict[str, Any]]
+    control: dict[str, Any]
+    held: tuple[int, ...] = (0,)
+    events: list[Event] = field(default_factory=list)
+    index: int = -1
+    load_mass: float = 0.0
+    felled: set[str] = field(default_factory=set)
+    laser_fixes: int = 0
+
+    def __post_init__(self) -> None:
+        c = self.control
+        dt = float(c.get("dt", 0.01))
+        resolver = RateResolver(self.kin, held=self.held)
+        common = dict(vel=float(c.get("vel", 0.5)), acc=float(c.get("acc", 0.5)),
+                      tol=float(c.get("tol", 0.03)), dt=dt)
+        self.planner = CapturePlanner(resolver, **common)
+        self.follower = PathFollower(resolver, **common)
+        self.dt = dt
+        for i, ph in enumerate(self.phases):
+            kind = ph.get("kind")
+            if kind not in PHASE_KINDS:
+                raise ModelError(f"phase #{i + 1}: kind {kind!r} unknown (one of {PHASE_KINDS})")
+            if kind == "capture":
+                self.stand.by_name(ph.get("tree", ""))
+            if kind in ("fell", "process") and not float(ph.get("duration", -1)) >= 0:
+                raise ModelError(f"phase #{i + 1} ({kind}) needs duration >= 0 s")
+            if kind == "drag" and len(ph.get("to", ())) != 3:
+                raise ModelError(f"phase #{i + 1} (drag) needs to = [x, y, z] in m")
+            if kind == "move" and (len(ph.get("via", ())) != 3 or "arc_to_azimuth" not in ph):
+                raise ModelError(f"phase #{i + 1} (move) needs via = [x, y, z] (m) and "
+                                 "arc_to_azimuth (rad)")
+        self._q_hold = np.zeros(5)
+        self._t_phase = 0.0
+        self._arrived_at: float | None = None
+        self._segments: list = []
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def finished(self) -> bool:
+        """True once the last phase has ended."""
+        return self.index >= len(self.phases)
+
+    @property
+    def phase(self) -> dict[str, Any]:
+        """The current phase's table."""
+        return self.phases[self.index]
+
+    def _log(self, t: float, message: str) -> None:
+        kind = self.phase["kind"] if 0 <= self.index < len(self.phases) else "end"
+        self.events.append(Event(t, self.index, kind, message))
+
+    def capture_target(self, tree_name: str, trunks: np.ndarray) -> np.ndarray:
+        """Tip target (m, {0}) for gripping ``tree_name``: the laser's estimate (rows
+        x, y, z, r of detected trunks) nearest the operator's designation, else the stand."""
+        tree = self.stand.by_name(tree_name)
+        c = self.control
+        z_grip = tree.ground_z + float(c.get("grip_height", 0.9))
+        guess = tree.point_at_height(z_grip)
+        centre = guess
+        if len(trunks):
+            d = np.linalg.norm(trunks[:, :2] - guess[:2], axis=1)
+            k = int(np.argmin(d))
+            if d[k] < 1.0:
+                centre = np.array([trunks[k, 0], trunks[k, 1], z_grip])
+                self.laser_fixes += 1
+        return centre + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))])
+
+    # ------------------------------------------------------------------ phases
+    def _enter(self, t: float, q: np.ndarray) -> None:
+        self.index += 1
+        self._t_phase, self._arrived_at = t, None
+        self._q_hold = self.planner.q_des.copy() if self.index > 0 else q.copy()
+        if self.finished:
+            self._log(t, "mission complete")
+            return
+        ph = self.phase
+        kind = ph["kind"]
+        tip = self.kin.forward(self._q_hold)[:3, 3]
+        if kind == "capture":
+            self.planner.begin(self._q_hold)
+            self._log(t, f"capture {ph['tree']}: tip at {np.round(tip, 2).tolist()}")
+        elif kind == "drag":
+            path = StraightPath(tip, np.asarray(ph["to"], float), self.planner.vel,
+                                self.planner.acc)
+            self._segments = [path]
+            self.follower.begin_path(self._q_hold, path)
+            self._log(t, f"drag to {ph['to']} ({path.length:.2f} m)")
+        elif kind == "move":
+            via = np.asarray(ph["via"], float)
+            axis = self.kin.frames(self._q_hold)[1][:3, 3]  # on the slew axis z1
+            r0 = via - axis
+            dphi = float(ph["arc_to_azimuth"]) - math.atan2(r0[1], r0[0])
+            line = StraightPath(tip, via, self.planner.vel, self.planner.acc)
+            arc = ArcPath(axis, via, dphi, 0.0, self.planner.vel, self.planner.acc)
+            self._segments = [line, arc]
+            self.follower.begin_path(self._q_hold, line)
+            self._log(t, f"move: straight {line.length:.2f} m, arc {math.degrees(dphi):.0f} deg")
+        else:
+            self._log(t, f"{kind} for {ph['duration']} s")
+
+    def update(self, t: float, q: np.ndarray, trunks: np.ndarray,
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Desired joints and joint rates for the control period starting at ``t`` (s),
+        from measured joints ``q`` and detected trunks (rows x, y, z, r in m)."""
+        if self.index < 0:
+            self._enter(t, q)
+        if self.finished:
+            return self._q_hold, np.zeros(5)
+        kind = self.phase["kind"]
+        if kind in ("fell", "process"):
+            if t - self._t_phase >= float(self.phase["duration"]) - 1e-9:
+                self._end_hold(t)
+                self._enter(t, q)
+                return self.update(t, q, trunks)
+            return self._q_hold, np.zeros(5)
+        if kind == "capture":
+            target = self.capture_target(self.phase["tree"], trunks)
+            q_des, qdot, arrived = self.planner.step(target)
+            if arrived:
+                self._arrived_at = self._arrived_at if self._arrived_at is not None else t
+                err = float(np.linalg.norm(self.kin.forward(q)[:3, 3] - target))
+                settled = err < float(self.control.get("settle_tol", 0.05))
+                if settled or t - self._arrived_at > float(self.control.get("settle_timeout", 3)):
+                    self._log(t, f"captured {self.phase['tree']}: tip error {err:.3f} m")
+                    self._enter(t, q)
+            return q_des, qdot
+        # drag / move: follow the path segments
+        q_des, qdot, done = self.follower.step_path()
+        if done:
+            self._segments.pop(0)
+            if self._segments:
+                self.follower.begin_path(self.follower.q_des, self._segments[0])
+            else:
+                self.planner.q_des = self.follower.q_des.copy()
+                self._log(t, "path done")
+                self._enter(t, q)
+        return q_des, qdot
+
+    def _end_hold(self, t: float) -> None:
+        kind = self.phase["kind"]
+        if kind == "fell":
+            tree_name = next((p["tree"] for p in reversed(self.phases[: self.index])
+                              if p["kind"] == "capture"), None)
+            if tree_name:
+                tree = self.stand.by_name(tree_name)
+                self.felled.add(tree.name)
+                self.load_mass = tree.mass(float(self.control.get("trunk_density", 800.0)))
+                self._log(t, f"felled {tree.name}: {self.load_mass:.0f} kg in the head")
+        elif kind == "process":
+            self._log(t, f"processed: {self.load_mass:.0f} kg of logs dropped")
+            self.load_mass = 0.0

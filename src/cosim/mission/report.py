@@ -1,0 +1,158 @@
+"""The mission's plots (the paper's Figures 8-14) and its report (``report.md``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cosim.kinematics.names import JOINT_NAMES
+
+if TYPE_CHECKING:
+    from cosim.mission.run import MissionRun
+
+#: the paper's phase boundaries (s), Figures 9-14
+PAPER_PHASES = [("capture", 0.0, 7.9), ("fell", 7.9, 11.1), ("drag", 11.1, 18.7),
+                ("process", 18.7, 29.2), ("move", 29.2, 42.2), ("capture", 42.2, 49.7),
+                ("fell", 49.7, 55.0)]
+_COLOURS = {"capture": "#cfe8ff", "fell": "#ffe0c2", "drag": "#d8f5d0", "process": "#eee",
+            "move": "#f3d9f7"}
+
+
+def phase_spans(run: MissionRun, t_end: float) -> list[tuple[str, float, float]]:
+    """(kind, start, end) of every phase the supervisor entered."""
+    starts: dict[int, tuple[str, float]] = {}
+    for e in run.supervisor.events:
+        if 0 <= e.phase < len(run.supervisor.phases) and e.phase not in starts:
+            starts[e.phase] = (e.kind, e.t)
+        elif e.phase >= len(run.supervisor.phases):
+            t_end = e.t  # mission complete
+    order = sorted(starts)
+    spans = []
+    for j, i in enumerate(order):
+        kind, t0 = starts[i]
+        t1 = starts[order[j + 1]][1] if j + 1 < len(order) else t_end
+        spans.append((kind, t0, t1))
+    return spans
+
+
+def _shade(ax, spans: list[tuple[str, float, float]]) -> None:
+    for kind, t0, t1 in spans:
+        ax.axvspan(t0, t1, color=_COLOURS.get(kind, "#fff"), lw=0, zorder=0)
+
+
+def write_report(run: MissionRun, plots: bool = True) -> None:
+    """Write ``report.md`` and (if ``plots``) the PNG figures into the run folder."""
+    rec, out, kin = run.result.recorder, run.folder, run.kin
+    t = rec.time
+    if len(t) < 2:
+        (out / "report.md").write_text(f"# Mission report\n\nNo results: {run.result.failure}\n")
+        return
+    q = np.column_stack([rec[f"boom.q{i}"] for i in range(1, 6)])
+    q_des = np.column_stack([rec[f"ctrl.q_des{i}"] for i in range(1, 6)])
+    qdot = np.gradient(q, t, axis=0)
+    c = np.column_stack([rec[f"boom.s_{a}"] for a in ("pitch", "slew", "main", "jib", "ext")])
+    tip = np.column_stack([rec[f"boom.tip_{x}"] for x in "xyz"])
+    spans = phase_spans(run, float(t[-1]))
+    if plots:
+        _plots(run, t, q, q_des, qdot, c, tip, spans)
+    lines = ["# Mission report", "",
+             f"Status: **{run.result.info.get('status')}**"
+             + (f" ({run.result.failure})" if run.result.failure else ""), "",
+             "## Phases (simulated vs the paper's Figures 9-14)", "",
+             "| # | phase | start (s) | end (s) | duration (s) | paper duration (s) |",
+             "|---|---|---|---|---|---|"]
+    for i, (kind, t0, t1) in enumerate(spans):
+        paper = PAPER_PHASES[i][2] - PAPER_PHASES[i][1] if i < len(PAPER_PHASES) else float("nan")
+        lines.append(f"| {i + 1} | {kind} | {t0:.2f} | {t1:.2f} | {t1 - t0:.2f} | {paper:.1f} |")
+    lines += ["", "## Maximum joint velocities (paper's Table 4) against the limits", "",
+              "| joint | max abs rate | limit | unit |", "|---|---|---|---|"]
+    for i in range(5):
+        unit = "m/s" if i == 4 else "rad/s"
+        lines.append(f"| {JOINT_NAMES[i]} | {np.abs(qdot[:, i]).max():.3f} | "
+                     f"{kin.joint_rate_limits[i]:.3f} | {unit} |")
+    lines += ["", "## Events", ""]
+    lines += [f"- {e.t:7.2f} s  [{e.kind}] {e.message}" for e in run.supervisor.events]
+    st = run.result.info.get("step_stats", {})
+    lines += ["", "## Run", "",
+              f"- laser fixes used by the capture planner: {run.supervisor.laser_fixes}",
+              f"- step statistics: {st}", ""]
+    (out / "report.md").write_text("\n".join(lines))
+
+
+def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
+           qdot: np.ndarray, c: np.ndarray, tip: np.ndarray,
+           spans: list[tuple[str, float, float]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out, kin = run.folder, run.kin
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    labels = ["theta2 slew (rad)", "theta3 main (rad)", "theta4 jib (rad)", "d5 extension (m)"]
+    for ax, i, lab in zip(axes.flat, range(1, 5), labels, strict=True):
+        _shade(ax, spans)
+        ax.plot(t, q[:, i], label="measured")
+        ax.plot(t, q_des[:, i], "--", label="desired")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle("Joint displacements (paper Figs. 9-12)")
+    fig.tight_layout()
+    fig.savefig(out / "joints.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharex=True)
+    for ax, i, lab in zip(axes, (2, 3), ("L_CM main cylinder (m)", "L_DE jib cylinder (m)"),
+                          strict=True):
+        _shade(ax, spans)
+        ax.plot(t, c[:, i])
+        ax.axhline(kin.cylinder_limits[i, 0], color="k", lw=0.6, ls=":")
+        ax.axhline(kin.cylinder_limits[i, 1], color="k", lw=0.6, ls=":")
+        ax.set_ylabel(lab)
+        ax.set_xlabel("t (s)")
+        ax.grid(alpha=0.3)
+    fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends")
+    fig.tight_layout()
+    fig.savefig(out / "cylinders.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    ax = axes[0]
+    ax.plot(tip[:, 0], tip[:, 1], "k-", lw=1.2, label="tip path")
+    for tree in run.supervisor.stand.trees:
+        ax.add_patch(plt.Circle((tree.x, tree.y), max(tree.radius, 0.12), color="sienna"))
+        ax.annotate(tree.name, (tree.x, tree.y), textcoords="offset points", xytext=(5, 5))
+    ax.plot(0, 0, "bs", label="slew axis")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Top view (paper Fig. 8)")
+    ax.legend(loc="lower left")
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], "k-")
+    ax.set_xlabel("radius from slew axis (m)")
+    ax.set_ylabel("tip height (m)")
+    ax.set_title("Side view")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "path.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    for ax, i in zip(axes.flat, range(1, 5), strict=True):
+        _shade(ax, spans)
+        ax.plot(t, qdot[:, i])
+        lim = kin.joint_rate_limits[i]
+        ax.axhline(lim, color="r", lw=0.7, ls="--")
+        ax.axhline(-lim, color="r", lw=0.7, ls="--")
+        ax.set_ylabel(f"{JOINT_NAMES[i]} rate")
+        ax.grid(alpha=0.3)
+    fig.suptitle("Joint velocities and their limits (paper Table 4)")
+    fig.tight_layout()
+    fig.savefig(out / "joint_rates.png", dpi=110)
+    plt.close(fig)
