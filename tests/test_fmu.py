@@ -207,6 +207,18 @@ def test_prescribed_speed_flow_balance(make):
     assert out["P_hyd"] == pytest.approx(out["p_A"] * out["Q_A"] - out["p_B"] * out["Q_B"])
 
 
+@pytest.mark.parametrize("omega_v", [0.0, -1.0])
+def test_ideal_spool_follows_command_at_once(make, omega_v):
+    a = make(omega_v=omega_v, u=0.3, p_A0=5e6).init()
+    assert a.get("x_v")[0] == 0.3
+    a.set(u=-0.7)
+    assert a.get("x_v")[0] == -0.7 and a.get("Q_A")[0] < 0  # A drains at once
+    dyn = make(u=0.3).init()
+    dyn.set(u=-0.7)
+    dyn.step(1e-3)
+    assert -0.7 < dyn.get("x_v")[0] < 0.3  # the default spool lags
+
+
 def test_slew_torque_from_rack_areas(make):
     a = make("HydraulicSlew", s_dot=0.0).init()
     F, p_A, p_B = a.run(1.0, 1e-3, u=1.0)[:3]
@@ -231,6 +243,10 @@ def reference_rhs(p: dict[str, float]):
         inv = 1 / p["beta"] + V_body / V / p["beta_cyl"] + V_hose / V / p["beta_hose"]
         return 1 / (inv * (1 + math.exp(-(pr + 0.9e5) / 1e4)))
 
+    def port(pr):  # external leakage, relief valve, anti-cavitation check valve
+        return (p["C_ext"] * (pr - p["p_T"]) + G_rel * max(pr - p["p_relief"], 0)
+                - p["Q_nom"] / p["dp_makeup"] * max(p["p_T"] - pr, 0))
+
     def orifice(x, dp):
         return K * x * dp / (dp * dp + p["dp_lam"] ** 2) ** 0.25
 
@@ -244,8 +260,8 @@ def reference_rhs(p: dict[str, float]):
         else:
             Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, p["p_S"] - p_B)
         Q_int = p["C_int"] * (p_A - p_B)
-        out_A = Q_int + p["C_ext"] * (p_A - p["p_T"]) + G_rel * max(p_A - p["p_relief"], 0)
-        out_B = -Q_int + p["C_ext"] * (p_B - p["p_T"]) + G_rel * max(p_B - p["p_relief"], 0)
+        out_A = Q_int + port(p_A)
+        out_B = -Q_int + port(p_B)
         VA, VB = VbA + p["V_hose_A"], VbB + p["V_hose_B"]
         return [
             beta(VbA, p["V_hose_A"], p_A) / VA * (Q_A - A_A * s_dot - out_A),

@@ -72,6 +72,7 @@ static int build_params(Engine *e, HydParams *p) {
     p->C_ext = v[VR_C_ext];
     /* relief valve: fully open (passing Q_nom) at 1.05 p_relief (OpenHydraulics, Hopsan) */
     p->G_relief = v[VR_Q_nom] / (0.05 * v[VR_p_relief]);
+    p->G_makeup = v[VR_Q_nom] / v[VR_dp_makeup];
     p->F_C = v[VR_F_C];
     p->F_S = v[VR_F_S];
     p->v_S = v[VR_v_S];

@@ -3,8 +3,10 @@
  * Valve: closed-centre 4/3 proportional valve, 2nd-order spool x'' = w^2 (u - x) - 2 z w x',
  * overlap x_overlap, orifice law Q = K_v x_e sqrt(dp) regularised below dp_lam
  * (Q = K_v x_e dp / (dp^2 + dp_lam^2)^(1/4), as Modelica's regRoot).
- * Chambers: dp_A/dt = beta_A / V_A (Q_A - a_A s_dot - Q_int - Q_ext,A - Q_rel,A),
- *           dp_B/dt = beta_B / V_B (-Q_B + a_B s_dot + Q_int - Q_ext,B - Q_rel,B),
+ * Chambers: dp_A/dt = beta_A / V_A (Q_A - a_A s_dot - Q_int - Q_port,A),
+ *           dp_B/dt = beta_B / V_B (-Q_B + a_B s_dot + Q_int - Q_port,B),
+ * Q_int = C_int (p_A - p_B); Q_port = C_ext (p - p_T) + G_relief max(p - p_relief, 0)
+ *   - G_makeup max(p_T - p, 0): external leakage, port relief and anti-cavitation valves;
  * with 1/beta = 1/beta_oil + (V_body/V)/beta_cyl + (V_hose/V)/beta_hose
  * (Rahikainen et al., Multibody Syst. Dyn. 50, 2020), reduced smoothly towards zero as the
  * pressure approaches vapour pressure, so that chambers cannot be pulled far below it.
@@ -44,6 +46,13 @@ static double opening(const HydParams *p, double x) {
     return x > 0.0 ? fmin(a, 1.0) : -fmin(a, 1.0);
 }
 
+/* Flow out of a chamber at pressure pr through external leakage, the port relief valve
+ * (to tank above p_relief) and its anti-cavitation check valve (from tank below p_T). */
+static double port_valves(const HydParams *p, double pr) {
+    return p->C_ext * (pr - p->p_T) + p->G_relief * fmax(pr - p->p_relief, 0.0) -
+           p->G_makeup * fmax(p->p_T - pr, 0.0);
+}
+
 static void chambers(const HydParams *p, const HydInputs *in, const double y[HYD_NY],
                      Chambers *c) {
     const double s = clamp(in->s, p->s_min, p->s_max);
@@ -64,8 +73,8 @@ static void chambers(const HydParams *p, const HydInputs *in, const double y[HYD
         c->Q_B = p->K_v * xe * reg_sqrt(p->p_S - p_B, p->dp_lam);
     }
     const double Q_int = p->C_int * (p_A - p_B);
-    c->Q_loss_A = Q_int + p->C_ext * (p_A - p->p_T) + p->G_relief * fmax(p_A - p->p_relief, 0.0);
-    c->Q_loss_B = -Q_int + p->C_ext * (p_B - p->p_T) + p->G_relief * fmax(p_B - p->p_relief, 0.0);
+    c->Q_loss_A = Q_int + port_valves(p, p_A);
+    c->Q_loss_B = -Q_int + port_valves(p, p_B);
 }
 
 void hyd_rhs(const HydParams *p, const HydInputs *in, const double y[HYD_NY], double dy[HYD_NY]) {

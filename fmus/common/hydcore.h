@@ -27,6 +27,7 @@ typedef struct {
     double omega_v, zeta_v;   /* spool natural frequency (rad/s, <= 0: ideal x = u), damping */
     double C_int, C_ext;      /* internal / external leakage coefficients (m3/(s Pa)) */
     double G_relief;          /* relief valve conductance above the set pressure (m3/(s Pa)) */
+    double G_makeup;          /* anti-cavitation check valve conductance below p_T (m3/(s Pa)) */
     double F_C, F_S, v_S, b_visc, v_eps; /* Coulomb, static, Stribeck speed, viscous, tanh width */
     double s_cushion, d_cushion, k_stop; /* cushion length, cushion damping, end-stop stiffness */
     double rtol;              /* relative tolerance of the internal integrator (1) */
