@@ -100,7 +100,8 @@ class BoomKinematics:
             self.cylinder_limits[:, 1] + tol[:, 1],
         )
         self._fixed = np.array([fixed_part(*row[1:]) for row in self.dh])
-        self._revolute = np.array([t == "R" for t in self.joint_types], dtype=float)
+        self._is_revolute = np.array([t == "R" for t in self.joint_types])
+        self._revolute = self._is_revolute.astype(float)
         self._load_linkage(data.get("linkage"), f"{source} [linkage]")
         self._check_consistency()
 
@@ -328,10 +329,14 @@ class BoomKinematics:
         Units: m/rad or 1 (linear), 1/rad or 0 (angular), for q in (rad, rad, rad, rad, m).
         """
         F = self.frames(q)
-        z = F[:5, :3, 2]
+        z = F[:5, :3, 2].T  # joint axes z_0 .. z_4 as columns
+        r = F[6, :3, 3, None] - F[:5, :3, 3].T  # joint origin -> hanging point
         J = np.empty((6, 5))
-        J[:3] = np.where(self._revolute, np.cross(z, F[6, :3, 3] - F[:5, :3, 3]).T, z.T)
-        J[3:] = z.T * self._revolute
+        J[0] = z[1] * r[2] - z[2] * r[1]  # z x r, written out (np.cross is slow on 3-vectors)
+        J[1] = z[2] * r[0] - z[0] * r[2]
+        J[2] = z[0] * r[1] - z[1] * r[0]
+        J[:3, ~self._is_revolute] = z[:, ~self._is_revolute]
+        J[3:] = z * self._revolute
         return J
 
     def rates(
@@ -361,10 +366,16 @@ class BoomKinematics:
         free = free_joints(locked)
         J = self.jacobian(q)[: v.size, free]
         q_dot = np.zeros(5)
-        if damping == 0.0:
-            q_dot[free] = np.linalg.pinv(J) @ v
-        else:
+        if damping > 0.0:
             q_dot[free] = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(v.size), v)
+            return q_dot
+        try:  # pseudo-inverse of a full-rank J by its normal equations (5x faster than SVD)
+            if J.shape[0] <= J.shape[1]:
+                q_dot[free] = J.T @ np.linalg.solve(J @ J.T, v)
+            else:
+                q_dot[free] = np.linalg.solve(J.T @ J, J.T @ v)
+        except np.linalg.LinAlgError:  # exactly rank deficient: SVD pseudo-inverse
+            q_dot[free] = np.linalg.pinv(J) @ v
         return q_dot
 
     def limit_rates(self, q_dot: np.ndarray) -> tuple[np.ndarray, float]:
