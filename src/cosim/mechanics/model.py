@@ -1,0 +1,572 @@
+"""Exudyn multibody model of the harvester boom with its jib linkage and the hanging head.
+
+Redundant-coordinate rigid bodies (Euler parameters) for the pitch frame, slew column, main
+boom, jib, extension, the two jib-linkage links (rocker G-J, coupler J-K) and the hanging
+head (shackle, rotator, head). Pins are revolute joints, the extension a prismatic joint;
+the four-bar G-J-K-O4 is closed at its last pin by a planar pin constraint (the two in-plane
+translations; the out-of-plane directions are already fixed by the other pins, so a full
+revolute joint there would be redundant). The cylinders are force elements between their
+attachment points, the slew drive a torque about the slew pin; every actuator also has a
+lock constraint (off by default) holding it at a given value, used for statics and for a
+rigid, locked boom.
+
+Actuator order (arrays): pitch (L_AB), slew (theta2), main (L_CM), jib (L_DE), extension
+(d5; its force acts along the extension cylinder H-I, which is parallel to the slide).
+Actuator sign: a positive force pushes the cylinder ends apart (positive torque turns the
+slew in +theta2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import exudyn as exu
+import exudyn.graphics as gfx
+import numpy as np
+from exudyn.rigidBodyUtilities import RigidBodyInertia
+
+from cosim.errors import ModelError, SimulationError
+from cosim.kinematics.boom import CYLINDER_POINTS, PINS, BoomKinematics
+from cosim.kinematics.linkage import wrap_near
+from cosim.mechanics.data import HEAD_BODIES, MOVING_BODIES, BodyData, MechanicsData
+
+ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
+#: cylinder force element of each linear actuator, by actuator index
+LINEAR_CYLINDERS = {0: "L_AB", 2: "L_CM", 3: "L_DE", 4: "L_HI"}
+#: the links of the jib linkage: pin at the origin, far pin at [length, 0, 0]
+_LINK_ENDS = {"link_GJ": ("G", "J", "l_GJ"), "link_JK": ("J", "K", "l_JK")}
+_CLOSURE_TOL = 1e-6
+_HEAD_STATIC_STIFFNESS = 1e4  # N m/rad, head pins, only during static solutions
+_OUT = exu.OutputVariableType
+_CURRENT = exu.ConfigurationType.Current
+
+
+@dataclass
+class SolverOptions:
+    """Time integration: generalized-alpha with ``spectral_radius`` (1: no numerical
+    damping), Newton ``relative_tolerance``; macro steps longer than ``max_step`` (s) are
+    split into equal solver steps; ``sparse`` selects the sparse linear solver."""
+
+    spectral_radius: float = 0.9
+    relative_tolerance: float = 1e-8
+    max_step: float = 5e-3
+    sparse: bool = True
+
+
+def _axes_frame(axis: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose third column is the unit vector along ``axis``."""
+    z = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+@dataclass
+class BodyState:
+    """Current state of one body: ``p`` centre of mass (m), ``R`` rotation (body to world),
+    ``v`` (m/s), ``w`` angular velocity (rad/s, world)."""
+
+    p: np.ndarray
+    R: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+
+    def point(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World position (m) and velocity (m/s) of a body point given in the node frame."""
+        r = self.R @ local
+        w = self.w
+        return self.p + r, self.v + np.array([w[1] * r[2] - w[2] * r[1],
+                                              w[2] * r[0] - w[0] * r[2],
+                                              w[0] * r[1] - w[1] * r[0]])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (stacked over leading axes); np.cross is slow for small arrays."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+_SKEW_ROWS, _SKEW_COLS = np.array([2, 1, 0, 2, 1, 0]), np.array([1, 2, 2, 0, 0, 1])
+_SKEW_COMP, _SKEW_SIGN = np.array([0, 0, 1, 1, 2, 2]), np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
+def _euler_parameters_to_rotation(e: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) from unit Euler parameters (n, 4) = (e0, e1, e2, e3):
+    R = (2 e0^2 - 1) I + 2 ev ev^T + 2 e0 skew(ev)."""
+    e0, ev = e[:, 0], e[:, 1:]
+    R = 2.0 * ev[:, :, None] * ev[:, None, :]
+    R[:, _SKEW_ROWS, _SKEW_COLS] += 2.0 * e0[:, None] * ev[:, _SKEW_COMP] * _SKEW_SIGN
+    R[:, [0, 1, 2], [0, 1, 2]] += (2.0 * e0 * e0 - 1.0)[:, None]
+    return R
+
+
+def _angular_velocity(e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
+    """World angular velocities (n, 3) from Euler parameters and their rates (n, 4):
+    omega = 2 (e0 ev' - e0' ev + ev x ev')."""
+    ev, dv = e[:, 1:], e_dot[:, 1:]
+    return 2.0 * (e[:, :1] * dv - e_dot[:, :1] * ev + _cross(ev, dv))
+
+
+class BoomModel:
+    """The boom as an Exudyn system, assembled at joint pose ``q0`` (rad, rad, rad, rad, m).
+
+    The reference configuration of every body is its pose at ``q0``; the head hangs
+    vertically below the tool point. Actuators start force-free; see :meth:`hold` for the
+    static initialisation. Time stepping keeps one initialised implicit solver.
+    """
+
+    def __init__(self, kin: BoomKinematics, mech: MechanicsData, q0: np.ndarray,
+                 options: SolverOptions | None = None) -> None:
+        self.kin, self.mech = kin, mech
+        self.options = options or SolverOptions()
+        self.q0 = kin.check_joints(np.asarray(q0, dtype=float)).copy()
+        g = np.asarray(mech.gravity, dtype=float)
+        if np.linalg.norm(g) <= 0.0:
+            raise ModelError(f"{mech.source} [mechanics].gravity must not be zero (the head "
+                             "needs a direction to hang)")
+        self.gravity = g
+        self.up = -g / np.linalg.norm(g)
+        self._frames0 = kin.body_frames(self.q0)
+        self._points0 = kin.points_world(self.q0)
+        self._axes0 = kin.joint_axes_world(self.q0)
+        self._check_closure()
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+        self.body: dict[str, exu.ObjectIndex] = {"chassis": self.mbs.CreateGround(name="chassis")}
+        self.node: dict[str, exu.NodeIndex] = {}
+        self.data: dict[str, BodyData] = {}
+        self.rot0: dict[str, np.ndarray] = {}
+        self.pos0: dict[str, np.ndarray] = {}
+        self._build_boom()
+        self._build_head()
+        self._build_actuators()
+        self._build_friction()
+        self.mbs.Assemble()
+        self._index_nodes()
+        self._pin_local = self.rot0["extension"].T @ self.head_axes["shackle"]
+        self._up_local = self.rot0["head"].T @ self.up
+        self.settings = self._make_settings()
+        self._solver: exu.MainSolverImplicitSecondOrder | None = None
+        self._q_last = self.q0.copy()
+        self._dh_rx = [_rot_x(a) for a in kin.dh[:, 3]]
+
+    # ------------------------------------------------------------------ building
+    def _check_closure(self) -> None:
+        """Each link must reach its pins: a linkage that cannot close is a model error."""
+        for link, (p0, p1, key) in _LINK_ENDS.items():
+            T = self._frames0[link]
+            length = self.kin.link_lengths[key]
+            for pin, local in ((p0, np.zeros(3)), (p1, np.array([length, 0.0, 0.0]))):
+                gap = np.linalg.norm(T[:3, :3] @ local + T[:3, 3] - self._points0[pin])
+                if gap > _CLOSURE_TOL:
+                    raise ModelError(
+                        f"jib linkage G-J-K-O4 cannot close at pin {pin}: {link} ({key} = "
+                        f"{length} m) misses it by {gap:.3g} m at q = {self.q0.tolist()}; "
+                        f"fix [linkage] {key} or the points {p0}, {p1}")
+
+    def _add_body(self, name: str, data: BodyData, T: np.ndarray, graphics: list) -> None:
+        R = T[:3, :3]
+        com_world = R @ data.com + T[:3, 3]
+        inertia = RigidBodyInertia(mass=data.mass, inertiaTensor=data.inertia,
+                                   com=np.zeros(3), inertiaTensorAtCOM=True)
+        body = self.mbs.CreateRigidBody(
+            name=name, inertia=inertia, referencePosition=com_world,
+            referenceRotationMatrix=R, gravity=self.gravity, graphicsDataList=graphics,
+            nodeType=exu.NodeType.RotationEulerParameters)
+        self.body[name] = body
+        self.node[name] = self.mbs.GetObject(body)["nodeNumber"]
+        self.data[name] = data
+        self.rot0[name] = R.copy()
+        self.pos0[name] = com_world
+
+    def local(self, body: str, p_world: np.ndarray) -> np.ndarray:
+        """A world point (m) at the reference pose, in the node frame of ``body`` (origin at
+        its centre of mass; the chassis frame is the world)."""
+        if body == "chassis":
+            return np.asarray(p_world, dtype=float)
+        return self.rot0[body].T @ (np.asarray(p_world, dtype=float) - self.pos0[body])
+
+    def _boom_graphics(self, body: str, T: np.ndarray, com: np.ndarray) -> list:
+        """Tubes through the frame origin and the linkage points of ``body``."""
+        pts = [-com] + [T[:3, :3].T @ (self._points0[n] - T[:3, 3]) - com
+                        for n, b in self.kin.point_body.items() if b == body]
+        color = gfx.color.orange if body in ("main", "jib", "extension") else gfx.color.grey
+        out = [gfx.Sphere(point=p, radius=0.06, color=gfx.color.darkgrey) for p in pts]
+        out += [gfx.Cylinder(pAxis=a, vAxis=b - a, radius=0.05, color=color)
+                for a, b in zip(pts[:-1], pts[1:], strict=True) if np.linalg.norm(b - a) > 1e-6]
+        return out
+
+    def _build_boom(self) -> None:
+        for name in MOVING_BODIES:
+            data = self.mech.bodies[name]
+            T = self._frames0[name]
+            self._add_body(name, data, T, self._boom_graphics(name, T, data.com))
+        # spanning tree of the pins from the chassis; a pin that closes a cycle is planar
+        parent = {b: b for b in self.body}
+
+        def root(b: str) -> str:
+            while parent[b] != b:
+                b = parent[b]
+            return b
+
+        for pin, (a, b) in PINS.items():
+            pos, axis = self._points0[pin], self._axes0[pin]
+            items = [self.body[a], self.body[b]]
+            if root(a) != root(b):
+                parent[root(b)] = root(a)
+                self.mbs.CreateRevoluteJoint(name=f"pin_{pin}", itemNumbers=items,
+                                             position=pos, axis=axis)
+            else:
+                self.mbs.CreateGenericJoint(name=f"loop_{pin}", itemNumbers=items,
+                                            position=pos, rotationMatrixAxes=_axes_frame(axis),
+                                            constrainedAxes=[1, 1, 0, 0, 0, 0])
+        self.mbs.CreatePrismaticJoint(
+            name="slide", itemNumbers=[self.body["jib"], self.body["extension"]],
+            position=self._frames0["extension"][:3, 3], axis=self._axes0["extension"])
+
+    def _build_head(self) -> None:
+        """Shackle pin parallel to the boom pins, a perpendicular pin, the rotator pin."""
+        tip = self.kin.forward(self.q0)[:3, 3]
+        a1 = self._axes0["O4"]
+        ex = a1 - (a1 @ self.up) * self.up
+        if np.linalg.norm(ex) < 1e-6:
+            raise ModelError("the shackle pin at the extension tip is vertical at this pose; "
+                             "the head cannot hang (check the pose and [kinematics].tool)")
+        ex /= np.linalg.norm(ex)
+        self.R_hang = np.column_stack([ex, np.cross(self.up, ex), self.up])
+        self.head_axes = {"shackle": a1, "rotator": self.R_hang[:, 1], "head": self.up}
+        self.head_upper = {"shackle": "extension", "rotator": "shackle", "head": "rotator"}
+        self.head_joint_points: dict[str, np.ndarray] = {}
+        joint_point = tip.copy()
+        for name in HEAD_BODIES:
+            hb = self.mech.head[name]
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = self.R_hang, joint_point
+            shape = ([gfx.Brick(size=[0.7, 0.5, 1.0], color=gfx.color.green)] if name == "head"
+                     else [gfx.Cylinder(pAxis=[0.0, 0.0, hb.com_below],
+                                        vAxis=[0.0, 0.0, -max(hb.length, 0.1)], radius=0.07,
+                                        color=gfx.color.darkgrey)])
+            self._add_body(name, hb.body, T, shape)
+            self.mbs.CreateRevoluteJoint(
+                name=f"pin_{name}", itemNumbers=[self.body[self.head_upper[name]],
+                                                 self.body[name]],
+                position=joint_point, axis=self.head_axes[name])
+            self.head_joint_points[name] = joint_point.copy()
+            joint_point = joint_point - hb.length * self.up
+        self.head_data = self.data["head"]
+
+    def _build_actuators(self) -> None:
+        mbs, p = self.mbs, self._points0
+        self.springs: dict[int, exu.ObjectIndex] = {}
+        self.locks: dict[int, exu.ObjectIndex] = {}
+        self.cyl_ends: dict[int, tuple[str, np.ndarray, str, np.ndarray]] = {}
+        pa, pb = CYLINDER_POINTS["L_HI"]
+        hi = p[pb] - p[pa]
+        if np.linalg.norm(np.cross(hi, self._axes0["extension"])) > 1e-6 * np.linalg.norm(hi):
+            raise ModelError("[linkage.points] H, I: the extension cylinder H-I must be "
+                             "parallel to the slide (z of D-H frame 4); move H or I")
+        self.hi_offset = float(np.linalg.norm(hi) - self.q0[4])
+        for i, cyl in LINEAR_CYLINDERS.items():
+            pa, pb = CYLINDER_POINTS[cyl]
+            ba, bb = self.kin.point_body[pa], self.kin.point_body[pb]
+            la, lb = self.local(ba, p[pa]), self.local(bb, p[pb])
+            length = float(np.linalg.norm(p[pb] - p[pa]))
+            items = [self.body[ba], self.body[bb]]
+            self.cyl_ends[i] = (ba, la, bb, lb)
+            self.springs[i] = mbs.CreateSpringDamper(
+                name=f"cyl_{cyl}", itemNumbers=items, localPosition0=la, localPosition1=lb,
+                referenceLength=length, stiffness=0.0, damping=0.0, force=0.0)
+            self.locks[i] = mbs.CreateDistanceConstraint(
+                name=f"lock_{cyl}", itemNumbers=items, localPosition0=la, localPosition1=lb,
+                distance=length, show=False)
+        items = [self.body["pitch"], self.body["column"]]
+        self.springs[1] = mbs.CreateTorsionalSpringDamper(
+            name="slew_drive", itemNumbers=items, position=p["O2"], axis=self._axes0["O2"],
+            stiffness=0.0, damping=0.0, show=False)
+        self.locks[1] = mbs.CreateGenericJoint(
+            name="lock_slew", itemNumbers=items, position=p["O2"],
+            rotationMatrixAxes=_axes_frame(self._axes0["O2"]),
+            constrainedAxes=[0, 0, 0, 0, 0, 1], show=False)
+        self._slew_marker1 = np.array(mbs.GetObject(self.locks[1])["rotationMarker1"])
+        for i in range(len(ACTUATORS)):
+            mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
+
+    def _build_friction(self) -> None:
+        """Viscous joint friction as rotary / linear dampers (only where non-zero)."""
+        m = self.mech
+        pins = [(f"pin_{p}", a, b, self._points0[p], self._axes0[p], m.joint_damping)
+                for p, (a, b) in PINS.items() if p != "O2"]
+        pins += [(f"pin_{n}", self.head_upper[n], n, self.head_joint_points[n],
+                  self.head_axes[n], m.rotator_damping if n == "head" else m.shackle_damping)
+                 for n in HEAD_BODIES]
+        self.dampers: dict[str, exu.ObjectIndex] = {}
+        self._head_pins = [f"pin_{n}" for n in HEAD_BODIES]
+        for name, a, b, pos, axis, d in pins:
+            if d > 0.0 or name in self._head_pins:  # head pins: also a static stiffness
+                self.dampers[name] = self.mbs.CreateTorsionalSpringDamper(
+                    name=f"damper_{name}", itemNumbers=[self.body[a], self.body[b]],
+                    position=pos, axis=axis, damping=d, show=False)
+        self.mbs.SetObjectParameter(self.springs[1], "damping", m.joint_damping)
+        if m.slide_damping > 0.0:
+            o5, z4 = self._frames0["extension"][:3, 3], self._axes0["extension"]
+            self.dampers["slide"] = self.mbs.CreateSpringDamper(
+                name="damper_slide", itemNumbers=[self.body["jib"], self.body["extension"]],
+                localPosition0=self.local("jib", o5 - z4),
+                localPosition1=self.local("extension", o5), referenceLength=1.0,
+                damping=m.slide_damping, show=False)
+
+    def _make_settings(self) -> exu.SimulationSettings:
+        o = self.options
+        ss = exu.SimulationSettings()
+        ss.solution.file.write = False
+        ss.solution.sensors.writeHeader = False
+        ss.timeIntegration.verboseMode = 0
+        ss.timeIntegration.generalizedAlpha.spectralRadius = o.spectral_radius
+        ss.timeIntegration.newton.useModifiedNewton = True
+        ss.timeIntegration.newton.relativeTolerance = o.relative_tolerance
+        ss.staticSolver.verboseMode = 0
+        ss.staticSolver.stabilizerODE2term = 1.0
+        ss.staticSolver.newton.relativeTolerance = 1e-10
+        ss.staticSolver.newton.absoluteTolerance = 1e-6
+        if o.sparse:
+            ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+            ss.linearSolver.reuseAnalyzedPattern = True
+        return ss
+
+    # ------------------------------------------------------------------ state read-out
+    def _index_nodes(self) -> None:
+        """Coordinate indices and reference coordinates of all body nodes (after Assemble)."""
+        self._names = list(self.node)
+        self._ltg = np.array([self.mbs.GetNodeODE2Index(self.node[n]) + np.arange(7)
+                              for n in self._names])
+        self._ref = np.array([self.mbs.GetNodeParameter(self.node[n], "referenceCoordinates")
+                              for n in self._names])
+
+    def snapshot(self) -> dict[str, BodyState]:
+        """Current state of every body (world frame), read in one pass."""
+        sd = self.mbs.systemData
+        c = self._ref + sd.GetODE2Coordinates(_CURRENT)[self._ltg]
+        c_t = sd.GetODE2Coordinates_t(_CURRENT)[self._ltg]
+        R = _euler_parameters_to_rotation(c[:, 3:])
+        w = _angular_velocity(c[:, 3:], c_t[:, 3:])
+        return {n: BodyState(c[i, :3], R[i], c_t[i, :3], w[i]) for i, n in enumerate(self._names)}
+
+    def _frame_origin(self, name: str, st: BodyState) -> tuple[np.ndarray, np.ndarray]:
+        """World position and velocity of the body-frame origin (D-H frame origin)."""
+        return st.point(-self.mech.bodies[name].com)
+
+    def joints(self, snap: dict[str, BodyState] | None = None) -> np.ndarray:
+        """Joint encoders (theta1..theta4 rad, d5 m) measured from the body poses."""
+        snap = snap or self.snapshot()
+        R_prev = self.kin.base[:3, :3]
+        q = np.empty(5)
+        for i, name in enumerate(("pitch", "column", "main", "jib")):
+            Rz = R_prev.T @ snap[name].R @ self._dh_rx[i].T
+            q[i] = np.arctan2(Rz[1, 0], Rz[0, 0]) - self.kin.dh[i, 0]
+            R_prev = snap[name].R
+        o4 = self._frame_origin("jib", snap["jib"])[0]
+        o5 = self._frame_origin("extension", snap["extension"])[0]
+        q[4] = snap["jib"].R[:, 2] @ (o5 - o4) - self.kin.dh[4, 1]
+        q[:4] = wrap_near(q[:4], self._q_last[:4])
+        self._q_last = q.copy()
+        return q
+
+    def actuators(self, snap: dict[str, BodyState] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Actuator values s (L_AB, theta2, L_CM, L_DE, d5; m or rad) from the attachment
+        points and the slew pin, and their rates s_dot (m/s or rad/s)."""
+        snap = snap or self.snapshot()
+        s, s_dot = np.empty(5), np.empty(5)
+        for i, (ba, la, bb, lb) in self.cyl_ends.items():
+            pa, va = snap[ba].point(la) if ba != "chassis" else (la, np.zeros(3))
+            pb, vb = snap[bb].point(lb)
+            d = pb - pa
+            s[i] = np.sqrt(d @ d)
+            s_dot[i] = d @ (vb - va) / s[i]
+        s[4] -= self.hi_offset
+        pitch, column = snap["pitch"], snap["column"]
+        R2 = pitch.R.T @ column.R @ self._dh_rx[1].T
+        s[1] = wrap_near(np.arctan2(R2[1, 0], R2[0, 0]) - self.kin.dh[1, 0], self._q_last[1])
+        s_dot[1] = pitch.R[:, 2] @ (column.w - pitch.w)
+        return s, s_dot
+
+    def head(self, snap: dict[str, BodyState] | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.
+
+        Swing angles of the head's rotator axis against the vertical: ``swing_pin`` is the
+        rotation about the horizontal direction of the tip pin (swinging in the boom plane),
+        ``swing_side`` the rotation about the horizontal normal to it (sideways swing).
+        """
+        snap = snap or self.snapshot()
+        head, ext = snap["head"], snap["extension"]
+        a1 = ext.R @ self._pin_local
+        ex = a1 - (a1 @ self.up) * self.up
+        ex /= np.sqrt(ex @ ex)
+        ey = _cross(self.up, ex)
+        u = head.R @ self._up_local
+        cz = u @ self.up
+        swing = np.array([np.arctan2(-(u @ ey), cz), np.arctan2(u @ ex, cz)])
+        return head.p, swing, head.v
+
+    def mechanical_energy(self) -> float:
+        """Kinetic plus gravitational potential energy of all bodies (J), zero level at z=0
+        of the world frame."""
+        energy = 0.0
+        snap = self.snapshot()
+        for name, data in self.data.items():
+            st = snap[name]
+            shift = data.com - self.head_data.com if name == "head" else np.zeros(3)
+            p, v = st.point(shift)
+            w_local = st.R.T @ st.w
+            energy += 0.5 * data.mass * v @ v + 0.5 * w_local @ data.inertia @ w_local
+            energy -= data.mass * self.gravity @ p
+        return energy
+
+    # ------------------------------------------------------------------ actuation and locks
+    def set_actuators(self, force: np.ndarray, stiffness: np.ndarray, s0: np.ndarray) -> None:
+        """Over the coming steps actuator i pushes with ``force[i] - stiffness[i] (s_i - s0[i])``
+        (N or N m; stiffness in N/m or N m/rad; s0 in m or rad)."""
+        set_par = self.mbs.SetObjectParameter
+        for i in LINEAR_CYLINDERS:
+            spring = self.springs[i]
+            set_par(spring, "stiffness", float(stiffness[i]))
+            set_par(spring, "referenceLength",
+                    float(s0[i] + (self.hi_offset if i == 4 else 0.0)))
+            set_par(spring, "force", -float(force[i]))
+        set_par(self.springs[1], "stiffness", float(stiffness[1]))
+        set_par(self.springs[1], "offset", float(s0[1] - self.q0[1]))
+        set_par(self.springs[1], "torque", -float(force[1]))
+
+    def lock(self, c: np.ndarray) -> None:
+        """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints."""
+        c = np.asarray(c, dtype=float)
+        set_par = self.mbs.SetObjectParameter
+        for i in LINEAR_CYLINDERS:
+            set_par(self.locks[i], "distance", float(c[i] + (self.hi_offset if i == 4 else 0.0)))
+        set_par(self.locks[1], "rotationMarker1", self._slew_marker1 @ _rot_z(-(c[1] - self.q0[1])))
+        for i in self.locks:
+            set_par(self.locks[i], "activeConnector", True)
+
+    def unlock(self) -> None:
+        """Release the actuator locks (the actuators are then force elements only)."""
+        for i in self.locks:
+            self.mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
+
+    def _static_lock_forces(self) -> np.ndarray:
+        """Actuator forces / torque (N, N m; pushing positive) that the locks exert after a
+        static solution (the static solver's multipliers are positive in compression)."""
+        out = np.empty(5)
+        for i in LINEAR_CYLINDERS:
+            out[i] = float(self.mbs.GetObjectOutput(self.locks[i], _OUT.Force))
+        out[1] = -float(self.mbs.GetObjectOutput(self.locks[1], _OUT.TorqueLocal)[2])
+        return out
+
+    def solve_static(self) -> None:
+        """Static equilibrium from the current state; it becomes the initial state."""
+        self._solver = None
+        # the static solver sees no stiffness in the hanging head's pins (gravity acts at the
+        # nodes, its pendulum stiffness comes only from constraint curvature, which the
+        # Jacobian omits, and nothing resists the rotator): light springs to the build angles
+        # make the problem regular; at the build pose they carry no moment
+        for pin in self._head_pins:
+            self.mbs.SetObjectParameter(self.dampers[pin], "stiffness", _HEAD_STATIC_STIFFNESS)
+        try:
+            ok = exu.SolveStatic(self.mbs, self.settings, updateInitialValues=True)
+        except exu.SolverError:
+            ok = False
+        finally:
+            for pin in self._head_pins:
+                self.mbs.SetObjectParameter(self.dampers[pin], "stiffness", 0.0)
+        if not ok:
+            raise SimulationError("static solution of the boom failed (a pose outside the "
+                                  "linkage's range, or unbalanced actuators)")
+        n = self.mbs.systemData.ODE2Size()
+        self.mbs.systemData.SetODE2Coordinates_t(np.zeros(n), exu.ConfigurationType.Initial)
+
+    def hold(self, c: np.ndarray | None = None) -> np.ndarray:
+        """Static initialisation: the boom at actuator values ``c`` (default: the build pose),
+        the head hanging at rest; returns the holding forces (N, N m) and applies them."""
+        c = self.kin.to_cylinders(self.q0) if c is None else np.asarray(c, dtype=float)
+        self.set_actuators(np.zeros(5), np.zeros(5), c)
+        self.lock(c)
+        self.solve_static()
+        forces = self._static_lock_forces()
+        self.unlock()
+        self.set_actuators(forces, np.zeros(5), c)
+        return forces
+
+    def attach_payload(self, mass: float, com: np.ndarray, inertia: np.ndarray) -> None:
+        """Rigidly add a gripped trunk to the head: ``mass`` (kg), ``com`` (m) and ``inertia``
+        (3, 3) (kg m^2 about its centre of mass) in the head frame (x along the tip pin, z up,
+        origin at the head's centre of mass). Takes effect at the next step."""
+        if mass <= 0.0:
+            raise ModelError(f"trunk mass {mass} kg must be > 0")
+        self._set_head_inertia(self.head_data.with_payload(mass, np.asarray(com, float)
+                                                           + self.head_data.com, inertia))
+
+    def detach_payload(self) -> None:
+        """Release the gripped trunk (the head alone again)."""
+        self._set_head_inertia(self.head_data)
+
+    def _set_head_inertia(self, data: BodyData) -> None:
+        shift = data.com - self.head_data.com
+        rbi = RigidBodyInertia(mass=data.mass, inertiaTensor=data.inertia, com=shift,
+                               inertiaTensorAtCOM=True)
+        body = self.body["head"]
+        self.mbs.SetObjectParameter(body, "mass", data.mass)
+        self.mbs.SetObjectParameter(body, "inertia", rbi.GetInertia6D())
+        self.mbs.SetObjectParameter(body, "centerOfMass", shift)
+        self.data["head"] = data
+
+    # ------------------------------------------------------------------ time stepping
+    def start(self, t0: float, h: float) -> None:
+        """Initialise the implicit solver at time ``t0`` (s) for steps of ``h`` (s)."""
+        ss = self.settings.timeIntegration
+        ss.startTime, ss.endTime, ss.numberOfSteps = t0, t0 + h, 1
+        self._solver = exu.MainSolverImplicitSecondOrder()
+        if not self._solver.InitializeSolver(self.mbs, self.settings):
+            raise SimulationError(f"Exudyn solver initialisation failed: "
+                                  f"{self._solver.GetErrorString()}")
+        self._h = h
+
+    def step(self, t: float, h: float) -> None:
+        """Advance from ``t`` to ``t + h`` (s) without re-initialising the solver."""
+        if self._solver is None:
+            self.start(t, min(h, self.options.max_step))
+        n = max(1, int(np.ceil(h / self.options.max_step - 1e-9)))
+        it = self._solver.it
+        it.endTime = t + h
+        it.currentStepSize = it.maxStepSize = it.initialStepSize = h / n
+        if not self._solver.SolveSteps(self.mbs, self.settings):
+            raise SimulationError(f"Exudyn step at t = {t} s, h = {h} s failed: "
+                                  f"{self._solver.GetErrorString()}")
+
+    def get_state(self) -> tuple:
+        """Snapshot of all system coordinates and their derivatives, and the time."""
+        sd = self.mbs.systemData
+        return (sd.GetTime(), sd.GetSystemState(), sd.GetODE2Coordinates_tt(),
+                self._q_last.copy(), dict(self.data))
+
+    def set_state(self, state: tuple) -> None:
+        """Restore a :meth:`get_state` snapshot."""
+        t, system, acc, q_last, data = state
+        sd = self.mbs.systemData
+        sd.SetSystemState(system)
+        sd.SetODE2Coordinates_tt(acc)
+        sd.SetTime(t)
+        self._q_last = q_last.copy()
+        if data["head"] is not self.data["head"]:
+            self._set_head_inertia(data["head"])
