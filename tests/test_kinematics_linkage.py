@@ -184,5 +184,11 @@ def test_model_errors_name_the_problem(data):
     bad["kinematics"]["joint_limits"][4] = [1.0, 0.5]
     with pytest.raises(ModelError, match=r"joint_limits\[4\]"):
         BoomKinematics(bad)
+    bad = copy.deepcopy(data)
+    bad["kinematics"]["cylinder_limits"][3] = [1.0, 5.0]  # stroke longer than the linkage allows
+    c = BoomKinematics(bad).to_cylinders(np.zeros(5))
+    c[3] = 4.9
+    with pytest.raises(ValueError, match=r"L_DE \(jib\) = 4.9 m cannot be assembled"):
+        BoomKinematics(bad).to_joints(c)
     with pytest.raises(ModelError, match="not found"):
         BoomKinematics.from_toml("no-such-machine.toml")

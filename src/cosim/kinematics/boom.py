@@ -21,7 +21,24 @@ from cosim.kinematics.names import (
 from cosim.paths import model_file
 
 BODIES = ("chassis", "pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
-POINT_NAMES = ("A", "B", "C", "M", "D", "E", "G", "H", "I", "J", "K", "O1", "O2", "O3", "O4")
+#: every linkage point and the body it is fixed to in this mechanism
+POINT_BODY = {
+    "A": "chassis",  # pitch cylinder base
+    "B": "pitch",  # pitch cylinder eye
+    "C": "column",  # main cylinder base
+    "M": "main",  # main cylinder eye
+    "D": "main",  # jib cylinder base
+    "E": "link_GJ",  # jib cylinder eye on the rocker
+    "G": "main",  # rocker pivot
+    "H": "jib",  # extension cylinder base
+    "I": "extension",  # extension cylinder eye
+    "J": "link_GJ",  # rocker-coupler pin
+    "K": "jib",  # coupler-jib pin
+    "O1": "chassis",  # pitch pivot
+    "O2": "pitch",  # slew bearing centre
+    "O3": "column",  # main pivot
+    "O4": "main",  # jib pivot
+}
 #: revolute pins: point -> (body, body); the axis of every pin is :meth:`joint_axes_world`
 PINS = {
     "O1": ("chassis", "pitch"),
@@ -104,6 +121,7 @@ class BoomKinematics:
         self._revolute = self._is_revolute.astype(float)
         self._load_linkage(data.get("linkage"), f"{source} [linkage]")
         self._check_consistency()
+        self._set_branches()
 
     @classmethod
     def from_toml(cls, path: str | Path = "harvester.toml") -> BoomKinematics:
@@ -128,7 +146,7 @@ class BoomKinematics:
             raise ModelError(f"{where}.rocker_branch = {branch!r}; use +1 or -1")
         self.point_body: dict[str, str] = {}
         self.points_local: dict[str, np.ndarray] = {}
-        for name in POINT_NAMES:
+        for name in POINT_BODY:
             entry = link["points"].get(name)
             if not isinstance(entry, dict) or entry.get("body") not in BODIES:
                 raise ModelError(
@@ -136,24 +154,7 @@ class BoomKinematics:
                 )
             self.point_body[name] = entry["body"]
             self.points_local[name] = _array(entry, "xyz", (3,), f"{where}.points.{name}")
-        expected = {
-            "A": "chassis",
-            "B": "pitch",
-            "C": "column",
-            "M": "main",
-            "D": "main",
-            "E": "link_GJ",
-            "G": "main",
-            "H": "jib",
-            "I": "extension",
-            "J": "link_GJ",
-            "K": "jib",
-            "O1": "chassis",
-            "O2": "pitch",
-            "O3": "column",
-            "O4": "main",
-        }
-        for name, body in expected.items():
+        for name, body in POINT_BODY.items():
             if self.point_body[name] != body:
                 raise ModelError(
                     f"{where}.points.{name}.body = {self.point_body[name]!r}; "
@@ -202,7 +203,7 @@ class BoomKinematics:
         return (self._fixed[i] @ np.append(self.points_local[name], 1.0))[:3]
 
     def _in_plane3(self, name: str) -> float:
-        """Lateral coordinate (along z3 = z4-axis normal plane) of a jib-linkage point (m)."""
+        """Coordinate (m) along the jib axis z3 of a jib-linkage point; 0 in the linkage plane."""
         if self.point_body[name] == "jib":
             return float(self._pre(name, 3)[2])
         return float(self.points_local[name][2])
@@ -233,7 +234,10 @@ class BoomKinematics:
                     f"{c.max():.4f}] m over the {name} range, outside its stroke "
                     f"[{lo}, {hi}] m; widen cylinder_limits or narrow joint_limits"
                 )
-        mid = self.joint_limits.mean(axis=1)
+
+    def _set_branches(self) -> None:
+        """Assembly branches of the inverse relations, from the middle of the joint range."""
+        self._mid = mid = self.joint_limits.mean(axis=1)
         self.pitch_law.sign = np.sign(np.sin(self.pitch_law.phi(mid[0])))
         self.main_law.sign = np.sign(np.sin(self.main_law.phi(mid[2])))
         s = self.jib_law.state(mid[3])
@@ -458,26 +462,26 @@ class BoomKinematics:
     def to_joints(self, c: np.ndarray) -> np.ndarray:
         """Joint vector q (rad, rad, rad, rad, m) for cylinder variables c; exact inverse."""
         c = self.check_cylinders(c)
-        mid = self.joint_limits.mean(axis=1)
-        cos_checks = (
-            ("L_AB", self.pitch_law.cos_phi(c[..., 0])),
-            ("L_CM", self.main_law.cos_phi(c[..., 2])),
-            ("L_DE", self.jib_law.drive.cos_phi(c[..., 3])),
-        )
-        for name, cosv in cos_checks:
-            if np.any(np.abs(cosv) > 1.0):
-                raise ValueError(f"cylinder {name} = {c} cannot be assembled with the linkage")
-        theta4 = self.jib_law.angle(c[..., 3], self._psi_mid, mid[3])
-        return np.stack(
+        mid = self._mid
+        q = np.stack(
             [
                 self.pitch_law.angle(c[..., 0], mid[0]),
                 c[..., 1],
                 self.main_law.angle(c[..., 2], mid[2]),
-                theta4,
+                self.jib_law.angle(c[..., 3], self._psi_mid, mid[3]),
                 c[..., 4],
             ],
             axis=-1,
         )
+        bad = np.isnan(q)
+        if bad.any():
+            i = int(np.nonzero(bad.reshape(-1, 5).any(axis=0))[0][0])
+            raise ValueError(
+                f"cylinder {CYLINDER_NAMES[i]} ({JOINT_NAMES[i]}) = "
+                f"{np.atleast_1d(c[..., i])[np.atleast_1d(bad[..., i])][0]} m cannot be "
+                "assembled with the linkage; keep it inside the joint range's image"
+            )
+        return q
 
     def cylinder_jacobian(self, q: np.ndarray) -> np.ndarray:
         """dc/dq (5, 5), diagonal: each cylinder moves one joint; units m/rad or 1."""

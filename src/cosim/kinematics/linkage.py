@@ -27,6 +27,12 @@ def wrap_near(angle: np.ndarray, centre: float) -> np.ndarray:
     return centre + np.mod(angle - centre + np.pi, 2.0 * np.pi) - np.pi
 
 
+def acos_or_nan(x: np.ndarray) -> np.ndarray:
+    """arccos, NaN where |x| > 1 (a triangle that cannot be built); rounding-tolerant."""
+    x = np.asarray(x, dtype=float)
+    return np.arccos(np.where(np.abs(x) <= 1.0 + 1e-12, np.clip(x, -1.0, 1.0), np.nan))
+
+
 def _polar(p: np.ndarray) -> tuple[float, float]:
     return float(np.hypot(p[0], p[1])), float(np.arctan2(p[1], p[0]))
 
@@ -83,8 +89,11 @@ class CosineLaw:
         return (rr - np.asarray(length) ** 2) / (2.0 * self.r_F * self.r_P)
 
     def angle(self, length: np.ndarray, centre: float) -> np.ndarray:
-        """Joint angle (rad) for cylinder length ``length`` (m), the branch nearest ``centre``."""
-        phi = self.sign * np.arccos(np.clip(self.cos_phi(length), -1.0, 1.0))
+        """Joint angle (rad) for cylinder length ``length`` (m), the branch nearest ``centre``.
+
+        NaN where the triangle cannot be built with this length.
+        """
+        phi = self.sign * acos_or_nan(self.cos_phi(length))
         return wrap_near(phi - self.shift, centre)
 
 
@@ -123,15 +132,13 @@ class JibLinkage:
         """Points K, J, E (frame {3}, m), rocker angle psi, coupler angle chi (rad), L_DE (m).
 
         ``cos_G`` is the cosine of the angle K-G-J; |cos_G| > 1 means the four-bar cannot be
-        assembled at this theta4.
+        assembled at this theta4 (the angles and points are then NaN).
         """
         K = self.r_K * _unit(np.asarray(theta4, dtype=float) + self.k_shift)
         GK = K - self.G
         d_GK = np.hypot(GK[..., 0], GK[..., 1])
         cos_G = (self.l_GJ**2 + d_GK**2 - self.l_JK**2) / (2.0 * self.l_GJ * d_GK)
-        psi = np.arctan2(GK[..., 1], GK[..., 0]) + self.branch * np.arccos(
-            np.clip(cos_G, -1.0, 1.0)
-        )
+        psi = np.arctan2(GK[..., 1], GK[..., 0]) + self.branch * acos_or_nan(cos_G)
         J = self.G + self.l_GJ * _unit(psi)
         E = self.G + self.r_E * _unit(psi + self.beta_E)
         KJ = K - J
@@ -156,15 +163,13 @@ class JibLinkage:
         """Jib angle theta4 (rad) for L_DE = ``length`` (m), on the assembled branches.
 
         ``psi_centre``, ``centre``: rocker and jib angles (rad) of a reference configuration,
-        used to pick the representative modulo 2 pi.
+        used to pick the representative modulo 2 pi. NaN where the linkage cannot be built.
         """
         psi = self.drive.angle(length, psi_centre)
         J = self.G + self.l_GJ * _unit(psi)
         r_J = np.linalg.norm(J, axis=-1)
         cos_O4 = self.cos_O4(r_J)
-        kappa = np.arctan2(J[..., 1], J[..., 0]) + self.k_sign * np.arccos(
-            np.clip(cos_O4, -1.0, 1.0)
-        )
+        kappa = np.arctan2(J[..., 1], J[..., 0]) + self.k_sign * acos_or_nan(cos_O4)
         return wrap_near(kappa - self.k_shift, centre)
 
     def cos_O4(self, r_J: np.ndarray) -> np.ndarray:
