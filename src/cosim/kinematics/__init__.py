@@ -16,7 +16,21 @@ Kinematics
     ``joint_limits`` (5, 2), ``cylinder_limits`` (5, 2), ``joint_rate_limits`` (5,).
     ``forward(q)`` hanging-point pose (4, 4) in {0}; ``frames(q)`` (7, 4, 4): D-H frames 0..5
     and the tool. ``to_cylinders(q)`` / ``to_joints(c)`` exact inverses (closed form, also for
-    (N, 5) batches); ``cylinder_jacobian(q)`` dc/dq (5, 5).
+    (N, 5) batches); ``cylinder_jacobian(q)`` dc/dq (5, 5) (cylinder rates and, transposed,
+    cylinder forces -> joint torques). ``check_joints`` / ``check_cylinders`` raise ValueError
+    naming the joint or cylinder and its range.
+
+Differential kinematics and the paper's outer loop
+    ``jacobian(q)`` (6, 5) geometric, rows (linear; angular) in {0}.
+    ``rates(q, v, damping=0, locked=())``: v (6,) twist or (3,) linear velocity -> joint rates
+    by the pseudo-inverse (paper eq. 15) or damped least squares; locked joints stay still.
+    ``limit_rates(q_dot)`` -> (rates scaled by one factor so none exceeds its limit, factor)
+    (paper steps 7-8); ``joint_step(q, v, dt)`` -> (desired joints, rates, factor).
+
+Inverse position
+    ``reachability(target, q0=None, locked=())`` -> :class:`~cosim.kinematics.ik.Reach`
+    (reachable, q, error in m, blocking: the joint/cylinder limits in the way);
+    ``inverse_position(...)`` -> q, or ValueError naming the blocking limits.
 
 Interface for the multibody model (Exudyn)
     Bodies: "chassis" (frame {0}), "pitch", "column", "main", "jib", "extension" (D-H frames

@@ -85,6 +85,9 @@ class BoomKinematics:
         if not isinstance(kin, dict):
             raise ModelError(f"{source}: missing table [kinematics]")
         where = f"{source} [kinematics]"
+        for key, names in (("joints", JOINT_NAMES), ("cylinders", CYLINDER_NAMES)):
+            if kin.get(key, list(names)) != list(names):
+                raise ModelError(f"{where}.{key} = {kin[key]!r}; this boom needs {list(names)}")
         types = kin.get("joint_types")
         if types != self.joint_types:
             raise ModelError(f"{where}.joint_types = {types!r}; this boom needs 'RRRRP'")
