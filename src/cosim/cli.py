@@ -16,9 +16,41 @@ from cosim.errors import CosimError
 def _cmd_run(args: argparse.Namespace) -> int:
     from cosim.mission import run_mission
 
-    out = run_mission(scenario=args.scenario, out_dir=args.out, macro_step=args.step)
-    print(f"results written to {out}")
+    overrides = {}
+    for item in args.set:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise CosimError(f"--set {item!r} must be written key=value, e.g. control.vel=0.8")
+        overrides[key.strip()] = _parse_value(value.strip())
+    run = run_mission(scenario=args.scenario, out_dir=args.out, macro_step=args.step,
+                      fidelity=args.fidelity, overrides=overrides)
+    st = run.result.stats
+    print(f"mission {run.result.info['status']}: {len(run.supervisor.events)} events, "
+          f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md and plots "
+          f"in {run.folder}")
     return 0
+
+
+def _parse_value(text: str) -> object:
+    """A ``--set`` value: a number or TOML-like literal where possible, else the string."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from cosim.studies.mission import mission_case
+    from cosim.studies.sweep import Sweep, run_sweep
+
+    sweep = Sweep.from_toml(args.sweep)
+    res = run_sweep(mission_case, sweep, args.out, workers=args.workers,
+                    executor="dask" if args.dask is not None else args.executor,
+                    dask_address=args.dask or None)
+    print(f"{len(res.rows)} cases, {len(res.failed)} failed; table in {res.path}")
+    return 1 if res.failed else 0
 
 
 def _cmd_fmus_build(args: argparse.Namespace) -> int:
@@ -46,6 +78,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--scenario", default="mission.toml", help="scenario TOML (models/ name)")
     run.add_argument("--out", default="runs/mission", help="run folder for results and plots")
     run.add_argument("--step", type=float, default=None, help="macro step in s (override)")
+    run.add_argument("--fidelity", choices=("cosim", "kinematic"), default=None,
+                     help="cosim: Exudyn boom + hydraulic FMUs; kinematic: ideal actuators")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario value, e.g. --set control.vel=0.8 (repeatable)")
     run.set_defaults(func=_cmd_run)
 
     simu = sub.add_parser("simulate", help="run a system TOML file through the master")
@@ -54,6 +90,15 @@ def build_parser() -> argparse.ArgumentParser:
     simu.add_argument("--stop", type=float, default=None, help="stop time in s (override)")
     simu.add_argument("--step", type=float, default=None, help="macro step in s (override)")
     simu.set_defaults(func=_cmd_simulate)
+
+    sw = sub.add_parser("sweep", help="run a design study: a mission per parameter case")
+    sw.add_argument("sweep", help="sweep TOML ([parameters] name = [values], [fixed])")
+    sw.add_argument("--out", default="runs/sweep", help="folder for results.csv and cases")
+    sw.add_argument("--workers", type=int, default=None, help="parallel workers")
+    sw.add_argument("--executor", choices=("process", "thread", "serial"), default="process")
+    sw.add_argument("--dask", nargs="?", const="", default=None, metavar="ADDRESS",
+                    help="run on Dask: a scheduler address, or none for a local cluster")
+    sw.set_defaults(func=_cmd_sweep)
 
     fmus = sub.add_parser("fmus", help="hydraulic FMUs")
     fsub = fmus.add_subparsers(dest="fmus_command", required=True)

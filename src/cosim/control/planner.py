@@ -23,13 +23,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.control.paths import Path
-from cosim.errors import CosimError
+from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
 from cosim.kinematics.names import JOINT_NAMES
 
 
-class LimitError(CosimError):
-    """A desired joint or cylinder variable would leave its range: the chassis must be moved."""
+class LimitError(SimulationError):
+    """A target is out of reach, or a desired joint or cylinder variable would leave its
+    range: the chassis must be moved (paper step 8)."""
 
 
 @dataclass

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from cosim.control.paths import ArcPath, StraightPath
-from cosim.control.planner import CapturePlanner, PathFollower, RateResolver
+from cosim.control.planner import CapturePlanner, LimitError, PathFollower, RateResolver
 from cosim.errors import ModelError
 from cosim.kinematics import BoomKinematics
 from cosim.sensing.stand import Stand
@@ -47,6 +47,8 @@ class MissionSupervisor:
     load_mass: float = 0.0
     felled: set[str] = field(default_factory=set)
     laser_fixes: int = 0
+    capture_errors: list[float] = field(default_factory=list)
+    t_complete: float | None = None
 
     def __post_init__(self) -> None:
         c = self.control
@@ -62,7 +64,7 @@ class MissionSupervisor:
             if kind not in PHASE_KINDS:
                 raise ModelError(f"phase #{i + 1}: kind {kind!r} unknown (one of {PHASE_KINDS})")
             if kind == "capture":
-                self.stand.by_name(ph.get("tree", ""))
+                self.check_reach(ph.get("tree", ""), np.zeros((0, 4)))
             if kind in ("fell", "process") and not float(ph.get("duration", -1)) >= 0:
                 raise ModelError(f"phase #{i + 1} ({kind}) needs duration >= 0 s")
             if kind == "drag" and len(ph.get("to", ())) != 3:
@@ -106,18 +108,32 @@ class MissionSupervisor:
                 self.laser_fixes += 1
         return centre + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))])
 
+    def check_reach(self, tree_name: str, trunks: np.ndarray) -> np.ndarray:
+        """The capture target of ``tree_name``; :class:`LimitError` naming the blocking
+        joint or cylinder limits when the boom cannot reach it from here."""
+        target = self.capture_target(tree_name, trunks)
+        reach = self.kin.reachability(target, locked=self.held, tol=1e-3)
+        if not reach:
+            raise LimitError(
+                f"tree {tree_name!r}: capture point {np.round(target, 2).tolist()} m is out of "
+                f"reach by {reach.error:.2f} m ({'; '.join(reach.blocking)}); move the chassis "
+                "closer (paper step 8) or edit the stand file")
+        return target
+
     # ------------------------------------------------------------------ phases
     def _enter(self, t: float, q: np.ndarray) -> None:
         self.index += 1
         self._t_phase, self._arrived_at = t, None
         self._q_hold = self.planner.q_des.copy() if self.index > 0 else q.copy()
         if self.finished:
+            self.t_complete = t
             self._log(t, "mission complete")
             return
         ph = self.phase
         kind = ph["kind"]
         tip = self.kin.forward(self._q_hold)[:3, 3]
         if kind == "capture":
+            self.check_reach(ph["tree"], np.zeros((0, 4)))
             self.planner.begin(self._q_hold)
             self._log(t, f"capture {ph['tree']}: tip at {np.round(tip, 2).tolist()}")
         elif kind == "drag":
@@ -143,6 +159,15 @@ class MissionSupervisor:
                ) -> tuple[np.ndarray, np.ndarray]:
         """Desired joints and joint rates for the control period starting at ``t`` (s),
         from measured joints ``q`` and detected trunks (rows x, y, z, r in m)."""
+        try:
+            return self._update(t, q, trunks)
+        except LimitError as exc:
+            kind = self.phase["kind"] if not self.finished else "end"
+            self._log(t, f"stopped: {exc}")
+            raise LimitError(f"t = {t:.2f} s, phase {self.index + 1} ({kind}): {exc}") from None
+
+    def _update(self, t: float, q: np.ndarray, trunks: np.ndarray,
+                ) -> tuple[np.ndarray, np.ndarray]:
         if self.index < 0:
             self._enter(t, q)
         if self.finished:
@@ -152,7 +177,7 @@ class MissionSupervisor:
             if t - self._t_phase >= float(self.phase["duration"]) - 1e-9:
                 self._end_hold(t)
                 self._enter(t, q)
-                return self.update(t, q, trunks)
+                return self._update(t, q, trunks)
             return self._q_hold, np.zeros(5)
         if kind == "capture":
             target = self.capture_target(self.phase["tree"], trunks)
@@ -162,6 +187,7 @@ class MissionSupervisor:
                 err = float(np.linalg.norm(self.kin.forward(q)[:3, 3] - target))
                 settled = err < float(self.control.get("settle_tol", 0.05))
                 if settled or t - self._arrived_at > float(self.control.get("settle_timeout", 3)):
+                    self.capture_errors.append(err)
                     self._log(t, f"captured {self.phase['tree']}: tip error {err:.3f} m")
                     self._enter(t, q)
             return q_des, qdot

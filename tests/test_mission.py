@@ -1,0 +1,98 @@
+"""The paper's mission end to end at kinematic fidelity (ideal actuators), and its errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.control.planner import LimitError
+from cosim.errors import ModelError, SimulationError
+from cosim.mission import load_scenario, run_mission
+from cosim.sensing.stand import load_stand
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory: pytest.TempPathFactory):
+    return run_mission(out_dir=tmp_path_factory.mktemp("mission"), fidelity="kinematic")
+
+
+def test_mission_runs_all_phases_in_order(mission) -> None:
+    sc = load_scenario("mission.toml")
+    entered = [e.kind for e in mission.supervisor.events if e.message.split()[0] in
+               ("capture", "fell", "drag", "process", "move:")]
+    assert entered == [p["kind"] for p in sc["phase"]]
+    assert mission.supervisor.t_complete is not None
+    assert mission.supervisor.t_complete < sc["simulation"]["stop_time"]
+    for name in ("signals.csv", "run.json", "events.json", "report.md", "joints.png",
+                 "cylinders.png", "path.png", "joint_rates.png"):
+        assert (mission.folder / name).is_file(), name
+    info = json.loads((mission.folder / "run.json").read_text())
+    assert info["status"] == "completed"
+
+
+def test_captures_end_at_the_trunks(mission) -> None:
+    """At each capture's end the measured tip is above the true trunk at grip height
+    (target rebuilt here from the stand file and the scenario, not from the supervisor)."""
+    sc = load_scenario("mission.toml")
+    stand = load_stand(sc["machine"]["stand"])
+    c = sc["control"]
+    rec = mission.result.recorder
+    t = rec.time
+    tip = np.column_stack([rec[f"boom.tip_{x}"] for x in "xyz"])
+    ends = [e for e in mission.supervisor.events if e.message.startswith("captured")]
+    assert len(ends) == 2
+    for e in ends:
+        tree = stand.by_name(e.message.split()[1].rstrip(":"))
+        target = tree.point_at_height(c["grip_height"]) + [0, 0, c["hang_length"]]
+        k = int(np.searchsorted(t, e.t))
+        assert np.linalg.norm(tip[k] - target) < c["settle_tol"] + 0.02  # laser noise
+    assert mission.supervisor.laser_fixes > 100  # the loop closed on laser estimates
+
+
+def test_joint_rates_and_held_pitch(mission) -> None:
+    rec = mission.result.recorder
+    q = np.column_stack([rec[f"boom.q{i}"] for i in range(1, 6)])
+    qdot = np.gradient(q, rec.time, axis=0)
+    limits = mission.kin.joint_rate_limits
+    assert np.all(np.abs(qdot).max(axis=0) <= limits * 1.05)
+    assert np.ptp(q[:, 0]) < 1e-9  # the pitch joint is held, as in the paper
+    assert np.abs(qdot[:, 1]).max() > 0.05  # the slew really moved
+
+
+def test_unreachable_tree_is_reported_before_running(tmp_path: Path) -> None:
+    far = tmp_path / "stand.toml"
+    far.write_text('[[tree]]\nname = "aspen1"\nx = 12.5\ny = 1.0\ndbh = 0.25\nheight = 18.0\n'
+                   '[[tree]]\nname = "aspen2"\nx = 5.0\ny = -3.0\ndbh = 0.25\nheight = 18.0\n')
+    with pytest.raises(LimitError, match=r"'aspen1'.*out of reach.*move the chassis"):
+        run_mission(out_dir=tmp_path / "out", overrides={"machine.stand": str(far)})
+    cli = subprocess.run([sys.executable, "-m", "cosim", "run", "--out", str(tmp_path / "o2"),
+                          "--set", f'machine.stand="{far}"'], capture_output=True, text=True)
+    assert cli.returncode == 2
+    assert "out of reach" in cli.stderr and "Traceback" not in cli.stderr
+
+
+def test_bad_scenario_inputs(tmp_path: Path) -> None:
+    with pytest.raises(ModelError, match="no key 'nope'"):
+        run_mission(out_dir=tmp_path, overrides={"control.nope": 1})
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[machine]\n")
+    with pytest.raises(ModelError, match="lacks"):
+        load_scenario(bad)
+
+
+def test_failure_mid_run_keeps_partial_results(tmp_path: Path) -> None:
+    """A drag target beyond reach stops the run at the limit; what ran is kept."""
+    text = (Path(load_scenario("mission.toml").path)).read_text()
+    far = tmp_path / "far.toml"
+    far.write_text(text.replace("to = [4.0, 5.0, 2.6]", "to = [11.5, 5.0, 2.6]"))
+    with pytest.raises(SimulationError, match=r"phase 3 \(drag\).*extension would leave"):
+        run_mission(far, out_dir=tmp_path / "out", fidelity="kinematic")
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["status"] == "failed" and "drag" in info["failure"]
+    assert (tmp_path / "out" / "signals.csv").stat().st_size > 10_000
+    assert "failed" in (tmp_path / "out" / "report.md").read_text()
