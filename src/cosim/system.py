@@ -30,13 +30,15 @@ StiffnessMode = Literal["auto", "output", "finite-difference", "none"]
 
 @dataclass(frozen=True)
 class Connection:
-    """``src.src_port -> dst.dst_port``; the destination gets ``scale`` times the source."""
+    """``src.src_port -> dst.dst_port``; the destination gets ``scale * source + offset``
+    (``offset`` in the destination's unit, e.g. a pin-to-pin length to a piston position)."""
 
     src: str
     src_port: str
     dst: str
     dst_port: str
     scale: float = 1.0
+    offset: float = 0.0
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_port} -> {self.dst}.{self.dst_port}"
@@ -123,8 +125,9 @@ class System:
         raise ModelError(f"component {comp_name!r} has no {causality} {port_name!r} "
                          f"(its {causality}s: {known})")  # fmt: skip
 
-    def connect(self, spec: str) -> Connection:
-        """Add a connection written ``"src.port -> dst.port"``; checked at once."""
+    def connect(self, spec: str, offset: float = 0.0) -> Connection:
+        """Add a connection written ``"src.port -> dst.port"``; checked at once. The input
+        receives the (unit-converted) output plus ``offset`` (destination unit)."""
         src_ref, arrow, dst_ref = spec.partition("->")
         if not arrow:
             raise ModelError(f"connection {spec!r} must be written 'src.port -> dst.port'")
@@ -136,7 +139,7 @@ class System:
             if c.dst == dst.name and c.dst_port == dp.name:
                 raise ModelError(f"input {dst.name}.{dp.name} is connected twice ({c} and "
                                  f"{conn}); an input takes one source")  # fmt: skip
-        conn = Connection(src.name, sp.name, dst.name, dp.name, scale)
+        conn = Connection(src.name, sp.name, dst.name, dp.name, scale, float(offset))
         self.connections.append(conn)
         return conn
 
@@ -151,12 +154,15 @@ class System:
         velocity: str = "s_dot",
         stiffness: str = "k_h",
         mode: StiffnessMode = "auto",
+        position_offset: float = 0.0,
     ) -> PowerBond:
-        """Connect a cylinder power bond (see :class:`PowerBond`) and record it."""
+        """Connect a cylinder power bond (see :class:`PowerBond`) and record it.
+        ``position_offset`` (m) is added to the mechanics' ``s_<actuator>`` on its way to
+        the hydraulics (pin-to-pin length -> piston position: minus the retracted length)."""
         b = PowerBond(mechanics, actuator, hydraulics, force, position, velocity, stiffness, mode)
         mech, hyd = self.component(mechanics), self.component(hydraulics)
         self.connect(f"{hydraulics}.{force} -> {mechanics}.F_{actuator}")
-        self.connect(f"{mechanics}.s_{actuator} -> {hydraulics}.{position}")
+        self.connect(f"{mechanics}.s_{actuator} -> {hydraulics}.{position}", position_offset)
         self.connect(f"{mechanics}.s_dot_{actuator} -> {hydraulics}.{velocity}")
         has_k_in = any(p.name == f"k_{actuator}" for p in mech.inputs)
         has_k_out = any(p.name == stiffness for p in hyd.outputs)

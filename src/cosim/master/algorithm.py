@@ -142,8 +142,10 @@ class _Unit:
         self.src = np.zeros(0, dtype=np.intp)
         self.src_unit = np.zeros(0, dtype=np.intp)
         self.scale = np.zeros(0)
+        self.offset = np.zeros(0)
         self.held = np.zeros(0, dtype=bool)
         self.fd_k: list[tuple[int, _Bond]] = []
+        self.stiff: list[tuple[int, int, int]] = []  # (F_x input, k_x input, s_dot_x in y)
 
 
 @dataclass
@@ -210,25 +212,27 @@ class Master:
         self._hist_t: list[float] = []
         self._hist_y: list[np.ndarray] = []
         self._yscale = np.zeros(off)
-        self.t = 0.0
+        self.t = self._t0 = 0.0
         self.k = 0
 
     # compilation ----------------------------------------------------------
     def _compile_connections(self, index: dict[str, int]) -> None:
-        per: dict[int, list[tuple[int, int, int, float]]] = {i: [] for i in range(len(self.units))}
+        per: dict[int, list[tuple[int, int, int, float, float]]] = {
+            i: [] for i in range(len(self.units))}
         for c in self.system.connections:
             su, du = self.units[index[c.src]], index[c.dst]
             src = su.off + su.comp.output_index(c.src_port)
             per[du].append((self.units[du].comp.input_index(c.dst_port), src, index[c.src],
-                            c.scale))  # fmt: skip
+                            c.scale, c.offset))  # fmt: skip
         for i, rows in per.items():
             u = self.units[i]
             if rows:
-                dst, src, sunit, scale = zip(*rows, strict=True)
+                dst, src, sunit, scale, offset = zip(*rows, strict=True)
                 u.dst = np.array(dst, dtype=np.intp)
                 u.src = np.array(src, dtype=np.intp)
                 u.src_unit = np.array(sunit, dtype=np.intp)
                 u.scale = np.array(scale, dtype=float)
+                u.offset = np.array(offset, dtype=float)
                 u.held = np.array([self.units[s].rate > 1 for s in sunit], dtype=bool)
 
     def _compile_bond(self, b: PowerBond, index: dict[str, int]) -> _Bond:
@@ -244,6 +248,9 @@ class Master:
             s_in=hyd.comp.input_index(b.position), v_in=hyd.comp.input_index(b.velocity),
             f_local=f_local, energy=BondEnergy(b.name),
         )  # fmt: skip
+        if k_in is not None:
+            mech.stiff.append((cb.f_in, k_in, mech.off + mech.comp.output_index(
+                f"s_dot_{b.actuator}")))
         if b.mode == "finite-difference":
             assert k_in is not None
             mech.fd_k.append((k_in, cb))
@@ -252,7 +259,7 @@ class Master:
     # life cycle -----------------------------------------------------------
     def initialize(self, t0: float) -> None:
         """Set up all components at ``t0`` (s) and propagate the initial outputs."""
-        self.t, self.k = t0, 0
+        self.t, self.k, self._t0 = t0, 0, t0
         for u in self.units:
             u.comp.setup(t0)
             self.y[u.off : u.off + u.n_out] = [p.start for p in u.comp.outputs]
@@ -301,7 +308,7 @@ class Master:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Set the inputs of ``u`` for a step of ``big_h``; returns the polynomial
         (v0, d1, d2) of the extrapolated inputs in source units, for the error estimate."""
-        if u.src.size == 0 and not u.fd_k:
+        if u.src.size == 0 and not u.fd_k and not u.stiff:
             u.du = None
             self._push(u, u.u)
             return None
@@ -322,14 +329,21 @@ class Master:
                     v0[fr] = np.where(u.held[fr], new, v0[fr])
                 d2[fr] = 0.0
         s = u.scale
-        u.u[u.dst] = s * v0
+        u.u[u.dst] = s * v0 + u.offset
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
         u.u_mean = u.u.copy()
         u.u_mean[u.dst] += s * (d1 * big_h / 2 + d2 * big_h**2 / 6)
+        # interface stiffness acts on the deviation from the motion at the step start:
+        # F0 - k (s - s0 - s_dot0 tau) = (F0 + k s_dot0 tau) - k (s - s0)
+        force_rate = [(f_in, u.u[k_in] * y_old[v_out]) for f_in, k_in, v_out in u.stiff]
+        for f_in, rate in force_rate:
+            u.u_mean[f_in] += rate * big_h / 2
         if u.comp.can_interpolate_inputs and big_h > 0.0:
             u.du = np.zeros_like(u.u)
             u.du[u.dst] = s * d1
+            for f_in, rate in force_rate:
+                u.du[f_in] += rate
             u.ddu = np.zeros_like(u.u)
             u.ddu[u.dst] = s * d2
             self._push(u, u.u)
@@ -475,13 +489,13 @@ class Master:
             b.energy.residual_abs += abs(w_mech - w_hyd)
         self.y = y_new
         self._yscale = np.maximum(self._yscale, np.abs(y_new))
-        self._hist_t = [t + h, *self._hist_t[:2]]
-        self._hist_y = [y_new, *self._hist_y[:2]]
-        self.t = t + h
         self.k += 1
+        self.t = self._t0 + self.k * h if not self.options.adaptive else t + h
+        self._hist_t = [self.t, *self._hist_t[:2]]
+        self._hist_y = [y_new, *self._hist_y[:2]]
         st = self.stats
         st.steps += 1
-        st.h_min, st.h_max, st.t_end = min(st.h_min, h), max(st.h_max, h), t + h
+        st.h_min, st.h_max, st.t_end = min(st.h_min, h), max(st.h_max, h), self.t
 
     def run(self, t0: float, stop: float, observer: Any = None) -> RunStats:
         """Initialise and step to ``stop`` (s). ``observer.record(t, y)`` (if given) sees
