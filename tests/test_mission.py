@@ -43,7 +43,8 @@ def test_captures_end_at_the_trunks(mission) -> None:
     c = sc["control"]
     rec = mission.result.recorder
     t = rec.time
-    tip = np.column_stack([rec[f"boom.tip_{x}"] for x in "xyz"])
+    tip = np.array([mission.kin.forward(qk)[:3, 3] for qk in
+                    np.column_stack([rec[f"boom.q{i}"] for i in range(1, 6)])])
     ends = [e for e in mission.supervisor.events if e.message.startswith("captured")]
     assert len(ends) == 2
     for e in ends:

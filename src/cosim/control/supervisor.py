@@ -9,6 +9,7 @@ straight and circular tip paths; fell and process phases hold the boom still.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,7 +19,7 @@ from cosim.control.paths import ArcPath, StraightPath
 from cosim.control.planner import CapturePlanner, LimitError, PathFollower, RateResolver
 from cosim.errors import ModelError
 from cosim.kinematics import BoomKinematics
-from cosim.sensing.stand import Stand
+from cosim.sensing.stand import Stand, Tree
 
 PHASE_KINDS = ("capture", "fell", "drag", "process", "move")
 
@@ -49,6 +50,9 @@ class MissionSupervisor:
     laser_fixes: int = 0
     capture_errors: list[float] = field(default_factory=list)
     t_complete: float | None = None
+    #: called when the head grips a felled stem (its mass in kg and the tree) or lets go
+    #: (0, None): the plant adds or removes the payload
+    on_load: Callable[[float, Tree | None], None] | None = None
 
     def __post_init__(self) -> None:
         c = self.control
@@ -213,6 +217,10 @@ class MissionSupervisor:
                 self.felled.add(tree.name)
                 self.load_mass = tree.mass(float(self.control.get("trunk_density", 800.0)))
                 self._log(t, f"felled {tree.name}: {self.load_mass:.0f} kg in the head")
+                if self.on_load is not None:
+                    self.on_load(self.load_mass, tree)
         elif kind == "process":
             self._log(t, f"processed: {self.load_mass:.0f} kg of logs dropped")
             self.load_mass = 0.0
+            if self.on_load is not None:
+                self.on_load(0.0, None)

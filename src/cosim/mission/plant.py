@@ -15,12 +15,10 @@ from cosim.control.controller import ACTUATOR_UNITS, ACTUATORS, JOINT_UNITS
 from cosim.kinematics import BoomKinematics
 from cosim.master.component import Component, Port
 
-HEAD_OUTPUTS = ("head_x", "head_y", "head_z", "head_yaw")
-
 
 class KinematicBoom(Component):
     """Ideal actuators + exact kinematics; outputs joints ``q1..q5``, cylinder variables
-    ``s_<actuator>``, the tip position ``tip_x/y/z`` and the head's position and yaw."""
+    ``s_<actuator>`` and the head's position ``head_x/y/z`` (m), plumb under the tip."""
 
     can_get_set_state = True
 
@@ -36,9 +34,7 @@ class KinematicBoom(Component):
                         for i in range(5)]
         self.outputs += [Port(f"s_{a}", "output", ACTUATOR_UNITS[i], depends_on=())
                          for i, a in enumerate(ACTUATORS)]
-        self.outputs += [Port(f"tip_{c}", "output", "m", depends_on=()) for c in "xyz"]
-        self.outputs += [Port(n, "output", "rad" if n.endswith("yaw") else "m", depends_on=())
-                         for n in HEAD_OUTPUTS]
+        self.outputs += [Port(f"head_{c}", "output", "m", depends_on=()) for c in "xyz"]
 
     def set_inputs(self, values: np.ndarray) -> None:
         self.u[:] = values
@@ -55,9 +51,8 @@ class KinematicBoom(Component):
 
     def get_outputs(self) -> np.ndarray:
         q = self.kin.to_joints(self.c)
-        tip = self.kin.forward(q)[:3, 3]
-        head = tip - np.array([0.0, 0.0, self.hang])
-        return np.concatenate([q, self.c, tip, head, [q[1]]])
+        head = self.kin.forward(q)[:3, 3] - np.array([0.0, 0.0, self.hang])
+        return np.concatenate([q, self.c, head])
 
     def get_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.c.copy(), self.x_v.copy()

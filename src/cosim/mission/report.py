@@ -19,6 +19,12 @@ _COLOURS = {"capture": "#cfe8ff", "fell": "#ffe0c2", "drag": "#d8f5d0", "process
             "move": "#f3d9f7"}
 
 
+def tip_positions(kin, q: np.ndarray) -> np.ndarray:
+    """Hanging-point positions (n, 3) in {0} (m) of recorded joints ``q`` (n, 5)."""
+    lo, hi = kin.joint_limits[:, 0], kin.joint_limits[:, 1]
+    return np.array([kin.forward(np.clip(qk, lo, hi))[:3, 3] for qk in q])
+
+
 def phase_spans(run: MissionRun, t_end: float) -> list[tuple[str, float, float]]:
     """(kind, start, end) of every phase the supervisor entered."""
     starts: dict[int, tuple[str, float]] = {}
@@ -52,7 +58,7 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
     q_des = np.column_stack([rec[f"ctrl.q_des{i}"] for i in range(1, 6)])
     qdot = np.gradient(q, t, axis=0)
     c = np.column_stack([rec[f"boom.s_{a}"] for a in ("pitch", "slew", "main", "jib", "ext")])
-    tip = np.column_stack([rec[f"boom.tip_{x}"] for x in "xyz"])
+    tip = tip_positions(kin, q)
     spans = phase_spans(run, float(t[-1]))
     if plots:
         _plots(run, t, q, q_des, qdot, c, tip, spans)

@@ -8,6 +8,7 @@ actuators) for fast planner checks. Both use the same controller, laser and supe
 from __future__ import annotations
 
 import json
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,9 +23,10 @@ from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, simulate
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.scenario import Scenario, load_scenario
+from cosim.paths import model_file
 from cosim.sensing.component import LaserComponent
 from cosim.sensing.laser import LaserScanner
-from cosim.sensing.stand import load_stand
+from cosim.sensing.stand import Tree, load_stand
 from cosim.system import System
 
 FIDELITIES = ("kinematic", "cosim")
@@ -90,15 +92,87 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
         for a in ACTUATORS:
             system.connect(f"ctrl.u_{a} -> boom.u_{a}")
     else:
-        raise SimulationError("fidelity 'cosim' is not wired yet")
+        _add_hydraulic_boom(system, scenario, kin, q0, sup)
     for i in range(1, 6):
         system.connect(f"boom.q{i} -> ctrl.q{i}")
-    for src, dst in (("head_x", "x"), ("head_y", "y"), ("head_z", "z"), ("head_yaw", "yaw")):
+    # the head's rotator keeps the scanner facing along the boom's slew plane
+    for src, dst in (("head_x", "x"), ("head_y", "y"), ("head_z", "z"), ("q2", "yaw")):
         system.connect(f"boom.{src} -> laser.{dst}")
     for k in range(3):
         for c in "xyzr":
             system.connect(f"laser.trunk{k}_{c} -> ctrl.trunk{k}_{c}")
     return system, sup, kin
+
+
+def _add_hydraulic_boom(system: System, scenario: Scenario, kin: BoomKinematics,
+                        q0: np.ndarray, sup: MissionSupervisor) -> None:
+    """The Exudyn boom and one hydraulic FMU per actuator, bonded Gauss-Seidel with the
+    FMUs' interface stiffness; chamber pressures start at the holding forces of ``q0``."""
+    from cosim.hydraulics.fmu import FMUComponent
+    from cosim.mechanics.component import BoomMechanics
+
+    machine = scenario["machine"]
+    boom = BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0)
+    system.add(boom)
+    hold = boom.holding_forces()
+    hyd = load_toml_table(machine.get("hydraulics", "hydraulics.toml"))
+    for i, a in enumerate(ACTUATORS):
+        params, fmu, offset = actuator_parameters(hyd, a, kin.cylinder_limits[i], hold[i])
+        system.add(FMUComponent(f"cyl_{a}", fmu, params))
+        system.connect(f"ctrl.u_{a} -> cyl_{a}.u")
+        system.bond("boom", a, f"cyl_{a}", position_offset=offset)
+
+    def on_load(mass: float, tree: Tree | None) -> None:
+        if tree is None:
+            boom.detach_trunk()
+            return
+        # the stem lies across the head: a rod of the stem's length about its middle
+        L = tree.height
+        inertia = np.diag([mass * tree.radius**2 / 2, mass * L * L / 12, mass * L * L / 12])
+        boom.attach_trunk(mass, np.zeros(3), inertia)
+
+    sup.on_load = on_load
+
+
+def load_toml_table(name: str) -> dict[str, Any]:
+    """A TOML model file as a dict (a name in models/ or a path)."""
+    p = model_file(name)
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{p} is not valid TOML: {exc}") from None
+
+
+def actuator_parameters(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
+                        F_hold: float) -> tuple[dict[str, float], str, float]:
+    """FMU parameters, FMU name and position offset (m) for ``actuator`` from a hydraulics
+    file: common values, the actuator's own, its stroke from the cylinder range ``limits``
+    and initial chamber pressures that balance the holding force ``F_hold`` (N; N m)."""
+    table = hyd.get("actuator", {}).get(actuator)
+    if table is None:
+        raise ModelError(f"hydraulics file: [actuator.{actuator}] missing")
+    spec = {**hyd.get("common", {}), **table}
+    fmu = str(spec.pop("fmu", "HydraulicCylinder"))
+    p_low = float(spec.pop("p_low", 2.0e6))
+    params = {k: float(v) for k, v in spec.items()}
+    A_A = np.pi / 4 * params["D_piston"] ** 2
+    if actuator == "slew":  # rack and pinion: torque = (p_A - p_B) A r
+        A_A *= params["r_pinion"]
+        A_B, offset = A_A, 0.0
+        params["theta_range"] = float(limits[1] - limits[0])
+    else:
+        A_B = A_A - np.pi / 4 * params["D_rod"] ** 2
+        offset = -float(limits[0])
+        params["stroke"] = float(limits[1] - limits[0])
+    if F_hold >= 0:
+        params["p_B0"], params["p_A0"] = p_low, (F_hold + p_low * A_B) / A_A
+    else:
+        params["p_A0"], params["p_B0"] = p_low, (p_low * A_A - F_hold) / A_B
+    if max(params["p_A0"], params["p_B0"]) > params.get("p_S", np.inf):
+        raise ModelError(f"actuator {actuator}: holding force {F_hold:.0f} needs "
+                         f"{max(params['p_A0'], params['p_B0']) / 1e6:.1f} MPa, more than the "
+                         "supply; enlarge D_piston in the hydraulics file")
+    return params, fmu, offset
 
 
 def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "runs/mission",
