@@ -38,20 +38,29 @@ int main(int argc, char **argv) {
     engine_setup(&e, 0, 0.0, 0.0);
     engine_enter_init(&e);
     if (engine_exit_init(&e) != ENG_OK) return 1;
-    const unsigned int in[3] = {VR_u, VR_s, VR_s_dot}, out[2] = {VR_F, VR_k_h};
-    double u[3], y[2], s = e.st.v[VR_s], check = 0.0;
+    unsigned int in[3 * N_ACT], out[N_ACT];
+    double u[3 * N_ACT], s[N_ACT], F[N_ACT], check = 0.0;
+    for (int a = 0; a < N_ACT; a++) {
+        in[3 * a] = ACT_VR[a][A_u];
+        in[3 * a + 1] = ACT_VR[a][A_s];
+        in[3 * a + 2] = ACT_VR[a][A_s_dot];
+        out[a] = ACT_VR[a][A_F];
+        s[a] = e.st.v[ACT_VR[a][A_s]];
+    }
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (int k = 0; k < n; k++) {
         const double t = k * h, w = 2.0 * 3.14159265358979 * 0.5;
-        u[0] = 0.8 * sin(w * t);
-        u[2] = 0.05 * cos(w * t);
-        u[1] = s;
-        s += h * u[2];
-        engine_set(&e, in, 3, u);
+        for (int a = 0; a < N_ACT; a++) {
+            u[3 * a] = 0.8 * sin(w * t);
+            u[3 * a + 2] = 0.05 * cos(w * t);
+            u[3 * a + 1] = s[a];
+            s[a] += h * u[3 * a + 2];
+        }
+        engine_set(&e, in, 3 * N_ACT, u);
         if (engine_do_step(&e, h) != ENG_OK) return 2;
-        engine_get(&e, out, 2, y);
-        check += y[0];
+        engine_get(&e, out, N_ACT, F);
+        check += F[0];
     }
     clock_gettime(CLOCK_MONOTONIC, &t1);
     const double dt = (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec);
@@ -87,8 +96,11 @@ def bench_fmpy(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
     slave.exitInitializationMode()
-    vin, vout = [vr["u"], vr["s"], vr["s_dot"]], [vr["F"], vr["k_h"]]
-    s = float(md.modelVariables[vr["s"]].start)
+    prefixes = [v.name[:-1] for v in md.modelVariables if v.name.endswith("u")
+                and v.causality == "input"]  # "" or "<actuator>."
+    vin = [vr[p + n] for p in prefixes for n in ("u", "s", "s_dot")]
+    vout = [vr[p + "F"] for p in prefixes]
+    s = [float(md.modelVariables[vr[p + "s"]].start) for p in prefixes]
     n = round(t_end / h)
     w = 2 * math.pi * 0.5
     check = 0.0
@@ -96,8 +108,8 @@ def bench_fmpy(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
     for k in range(n):
         t = k * h
         u, v = 0.8 * math.sin(w * t), 0.05 * math.cos(w * t)
-        slave.setReal(vin, [u, s, v])
-        s += h * v
+        slave.setReal(vin, [x for sa in s for x in (u, sa, v)])
+        s = [sa + h * v for sa in s]
         slave.doStep(t, h)
         check += slave.getReal(vout)[0]
     dt = time.perf_counter() - t0

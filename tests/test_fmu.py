@@ -255,10 +255,10 @@ def reference_rhs(p: dict[str, float]):
         s = min(max(s0 + s_dot * t, 0.0), p["stroke"])
         VbA, VbB = p["V_dead_A"] + A_A * s, p["V_dead_B"] + A_B * (p["stroke"] - s)
         xe = min(max(x, -1.0), 1.0)
-        if xe >= 0:
-            Q_A, Q_B = orifice(xe, p["p_S"] - p_A), orifice(xe, p_B - p["p_T"])
+        if xe >= 0:  # the supply edge has a load-holding check valve
+            Q_A, Q_B = orifice(xe, max(p["p_S"] - p_A, 0)), orifice(xe, p_B - p["p_T"])
         else:
-            Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, p["p_S"] - p_B)
+            Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, max(p["p_S"] - p_B, 0))
         Q_int = p["C_int"] * (p_A - p_B)
         out_A = Q_int + port(p_A)
         out_B = -Q_int + port(p_B)

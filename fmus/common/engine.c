@@ -36,15 +36,66 @@ void engine_reset(Engine *e) {
     engine_init(e, keep.name, keep.log, keep.log_env);
 }
 
-static HydInputs inputs(const Engine *e) {
-    const HydInputs in = {e->st.v[VR_u], e->st.v[VR_s], e->st.v[VR_s_dot]};
-    return in;
+/* Inputs of every actuator from the variables v, moved dt along the input derivatives. */
+static void inputs_of(const Engine *e, const double *v, double dt, HydInputs in[N_ACT]) {
+    for (int k = 0; k < N_ACT; k++) {
+        const int *vr = ACT_VR[k];
+        in[k].u = v[vr[A_u]] + dt * e->st.rate[vr[A_u]];
+        in[k].s = v[vr[A_s]] + dt * e->st.rate[vr[A_s]];
+        in[k].s_dot = v[vr[A_s_dot]] + dt * e->st.rate[vr[A_s_dot]];
+    }
 }
 
-/* Parameters shared by all actuators; geometry comes from model_geometry(). */
-static int build_params(Engine *e, HydParams *p) {
+static int actuator_params(Engine *e, int k, const HydSystem *sys, HydParams *p) {
     const double *v = e->st.v;
+    const int *vr = ACT_VR[k];
     char msg[400];
+    memset(p, 0, sizeof *p);
+    p->V_dead_A = v[vr[A_V_dead_A]];
+    p->V_dead_B = v[vr[A_V_dead_B]];
+    p->V_hose_A = v[vr[A_V_hose_A]];
+    p->V_hose_B = v[vr[A_V_hose_B]];
+    p->beta = v[vr[A_beta]];
+    p->beta_hose = v[vr[A_beta_hose]];
+    p->beta_cyl = v[vr[A_beta_cyl]];
+    p->p_T = sys->p_T;
+    p->p_relief = v[vr[A_p_relief]];
+    p->K_v = v[vr[A_Q_nom]] / sqrt(v[vr[A_dp_nom]]);
+    p->dp_lam = v[vr[A_dp_lam]];
+    p->x_overlap = v[vr[A_x_overlap]];
+    p->omega_v = v[vr[A_omega_v]];
+    p->zeta_v = v[vr[A_zeta_v]];
+    p->C_int = v[vr[A_C_int]];
+    p->C_ext = v[vr[A_C_ext]];
+    /* relief valve: fully open (passing Q_nom) at 1.05 p_relief (OpenHydraulics, Hopsan) */
+    p->G_relief = v[vr[A_Q_nom]] / (0.05 * p->p_relief);
+    p->G_makeup = v[vr[A_Q_nom]] / v[vr[A_dp_makeup]];
+    p->F_C = v[vr[A_F_C]];
+    p->F_S = v[vr[A_F_S]];
+    p->v_S = v[vr[A_v_S]];
+    p->b_visc = v[vr[A_b_visc]];
+    p->v_eps = v[vr[A_v_eps]];
+    p->s_cushion = v[vr[A_s_cushion]];
+    p->d_cushion = v[vr[A_d_cushion]];
+    p->k_stop = v[vr[A_k_stop]];
+    p->p_A0 = v[vr[A_p_A0]];
+    p->p_B0 = v[vr[A_p_B0]];
+    if (!(p->p_relief > p->p_T))
+        return engine_error(e, ENG_ERROR, "parameter %s = %g Pa must be above p_T = %g Pa",
+                            VAR_NAME[vr[A_p_relief]], p->p_relief, p->p_T);
+    if (ACT_GEOMETRY[k](v, vr, p, msg, sizeof msg) != 0)
+        return engine_error(e, ENG_ERROR, "%s", msg);
+    if (!(2.0 * p->s_cushion < p->s_max - p->s_min))
+        return engine_error(e, ENG_ERROR, "parameter %s = %g %s must be below half the stroke "
+                            "(%g %s)", VAR_NAME[vr[A_s_cushion]], p->s_cushion,
+                            VAR_UNIT[vr[A_s_cushion]], 0.5 * (p->s_max - p->s_min),
+                            VAR_UNIT[vr[A_s_cushion]]);
+    return ENG_OK;
+}
+
+/* Check every parameter against its range and the relations between them; fill sys. */
+static int build_params(Engine *e, HydSystem *sys) {
+    const double *v = e->st.v;
     for (int i = 0; i < N_VARS; i++) {
         if (VAR_KIND[i] != KIND_PARAMETER) continue;
         if (!(v[i] >= VAR_MIN[i] && v[i] <= VAR_MAX[i]))
@@ -52,47 +103,26 @@ static int build_params(Engine *e, HydParams *p) {
                                 "[%g, %g] %s", VAR_NAME[i], v[i], VAR_UNIT[i], VAR_MIN[i],
                                 VAR_MAX[i], VAR_UNIT[i]);
     }
-    memset(p, 0, sizeof *p);
-    p->V_dead_A = v[VR_V_dead_A];
-    p->V_dead_B = v[VR_V_dead_B];
-    p->V_hose_A = v[VR_V_hose_A];
-    p->V_hose_B = v[VR_V_hose_B];
-    p->beta = v[VR_beta];
-    p->beta_hose = v[VR_beta_hose];
-    p->beta_cyl = v[VR_beta_cyl];
-    p->p_S = v[VR_p_S];
-    p->p_T = v[VR_p_T];
-    p->p_relief = v[VR_p_relief];
-    p->K_v = v[VR_Q_nom] / sqrt(v[VR_dp_nom]);
-    p->dp_lam = v[VR_dp_lam];
-    p->x_overlap = v[VR_x_overlap];
-    p->omega_v = v[VR_omega_v];
-    p->zeta_v = v[VR_zeta_v];
-    p->C_int = v[VR_C_int];
-    p->C_ext = v[VR_C_ext];
-    /* relief valve: fully open (passing Q_nom) at 1.05 p_relief (OpenHydraulics, Hopsan) */
-    p->G_relief = v[VR_Q_nom] / (0.05 * v[VR_p_relief]);
-    p->G_makeup = v[VR_Q_nom] / v[VR_dp_makeup];
-    p->F_C = v[VR_F_C];
-    p->F_S = v[VR_F_S];
-    p->v_S = v[VR_v_S];
-    p->b_visc = v[VR_b_visc];
-    p->v_eps = v[VR_v_eps];
-    p->s_cushion = v[VR_s_cushion];
-    p->d_cushion = v[VR_d_cushion];
-    p->k_stop = v[VR_k_stop];
-    p->rtol = e->st.rtol;
-    if (!(p->p_S > p->p_T))
+    memset(sys, 0, sizeof *sys);
+    sys->n_act = N_ACT;
+    sys->pump = HAS_PUMP;
+    sys->p_S = v[VR_p_S];
+    sys->p_T = v[VR_p_T];
+    sys->rtol = e->st.rtol;
+#if HAS_PUMP
+    sys->Q_pump = v[VR_Q_pump];
+    sys->dp_margin = v[VR_dp_margin];
+    sys->dp_reg = v[VR_dp_reg];
+    sys->V_pump = v[VR_V_pump];
+    sys->beta_pump = v[VR_beta_pump];
+#endif
+    if (!(sys->p_S > sys->p_T))
         return engine_error(e, ENG_ERROR, "parameter p_S = %g Pa must be above p_T = %g Pa",
-                            p->p_S, p->p_T);
-    if (!(p->p_relief > p->p_T))
-        return engine_error(e, ENG_ERROR, "parameter p_relief = %g Pa must be above p_T = %g Pa",
-                            p->p_relief, p->p_T);
-    if (model_geometry(v, p, msg, sizeof msg) != 0) return engine_error(e, ENG_ERROR, "%s", msg);
-    if (!(2.0 * p->s_cushion < p->s_max - p->s_min))
-        return engine_error(e, ENG_ERROR, "parameter s_cushion = %g %s must be below half the "
-                            "stroke (%g %s)", p->s_cushion, VAR_UNIT[VR_s_cushion],
-                            0.5 * (p->s_max - p->s_min), VAR_UNIT[VR_s_cushion]);
+                            sys->p_S, sys->p_T);
+    for (int k = 0; k < N_ACT; k++) {
+        const int status = actuator_params(e, k, sys, &sys->act[k]);
+        if (status != ENG_OK) return status;
+    }
     return ENG_OK;
 }
 
@@ -119,11 +149,11 @@ int engine_enter_init(Engine *e) {
 int engine_exit_init(Engine *e) {
     if (e->st.mode != MODE_INIT)
         return engine_error(e, ENG_ERROR, "exit initialization mode: not in initialization mode");
-    const int status = build_params(e, &e->hp);
+    const int status = build_params(e, &e->sys);
     if (status != ENG_OK) return status;
-    e->st.y[HYD_PA] = e->st.v[VR_p_A0];
-    e->st.y[HYD_PB] = e->st.v[VR_p_B0];
-    hyd_spool_rest(e->st.v[VR_u], e->st.y);
+    HydInputs in[N_ACT];
+    inputs_of(e, e->st.v, 0.0, in);
+    hyd_initial_state(&e->sys, in, e->st.y);
     e->st.h_int = 0.0;
     e->outputs_valid = 0;
     e->st.mode = MODE_STEP;
@@ -135,37 +165,47 @@ int engine_terminate(Engine *e) {
     return ENG_OK;
 }
 
-static void write_outputs(double *v, const HydOutputs *o) {
-    v[VR_F] = o->F;
-    v[VR_p_A] = o->p_A;
-    v[VR_p_B] = o->p_B;
-    v[VR_Q_A] = o->Q_A;
-    v[VR_Q_B] = o->Q_B;
-    v[VR_P_hyd] = o->P_hyd;
-    v[VR_k_h] = o->k_h;
-    v[VR_x_v] = o->x_v;
+/* Outputs for the variables v (inputs) and state y, written into vout by value reference. */
+static void outputs_of(const Engine *e, const HydSystem *sys, const double *v, double dt,
+                       const double *y, double *vout) {
+    HydInputs in[N_ACT];
+    HydOutputs o[N_ACT];
+    HydSupply sup;
+    inputs_of(e, v, dt, in);
+    hyd_outputs(sys, in, y, o, &sup);
+    for (int k = 0; k < N_ACT; k++) {
+        const int *vr = ACT_VR[k];
+        vout[vr[A_F]] = o[k].F;
+        vout[vr[A_p_A]] = o[k].p_A;
+        vout[vr[A_p_B]] = o[k].p_B;
+        vout[vr[A_Q_A]] = o[k].Q_A;
+        vout[vr[A_Q_B]] = o[k].Q_B;
+        vout[vr[A_P_hyd]] = o[k].P_hyd;
+        vout[vr[A_k_h]] = o[k].k_h;
+        vout[vr[A_x_v]] = o[k].x_v;
+    }
+#if HAS_PUMP
+    vout[VR_p_P] = sup.p_P;
+    vout[VR_Q_P] = sup.Q_P;
+    vout[VR_p_LS] = sup.p_LS;
+#endif
 }
 
 /* Outputs are computed on demand from the state and the current inputs. Before initialization
- * is complete they use the start values of the state (p_A0, p_B0, spool at rest). */
+ * is complete they use the initial state (p_A0, p_B0, spools at rest). */
 static void update_outputs(Engine *e) {
     if (e->outputs_valid) return;
-    HydParams p;
-    const int ready = e->st.mode == MODE_STEP || e->st.mode == MODE_TERMINATED;
-    if (!ready) {
-        Engine probe = *e;
-        probe.log = NULL;
-        if (build_params(&probe, &p) != ENG_OK) return;
-        e->st.y[HYD_PA] = e->st.v[VR_p_A0];
-        e->st.y[HYD_PB] = e->st.v[VR_p_B0];
-        hyd_spool_rest(e->st.v[VR_u], e->st.y);
+    if (e->st.mode == MODE_STEP || e->st.mode == MODE_TERMINATED) {
+        outputs_of(e, &e->sys, e->st.v, 0.0, e->st.y, e->st.v);
     } else {
-        p = e->hp;
+        Engine probe = *e;
+        HydInputs in[N_ACT];
+        probe.log = NULL;
+        if (build_params(&probe, &probe.sys) != ENG_OK) return;
+        inputs_of(e, e->st.v, 0.0, in);
+        hyd_initial_state(&probe.sys, in, probe.st.y);
+        outputs_of(e, &probe.sys, e->st.v, 0.0, probe.st.y, e->st.v);
     }
-    const HydInputs in = inputs(e);
-    HydOutputs o;
-    hyd_outputs(&p, &in, e->st.y, &o);
-    write_outputs(e->st.v, &o);
     e->outputs_valid = 1;
 }
 
@@ -202,54 +242,38 @@ int engine_set(Engine *e, const unsigned int vr[], size_t n, const double value[
     return ENG_OK;
 }
 
-static double *rate_of(Engine *e, unsigned int vr) {
-    switch (vr) {
-    case VR_u: return &e->st.rate.u;
-    case VR_s: return &e->st.rate.s;
-    case VR_s_dot: return &e->st.rate.s_dot;
-    default: return NULL;
-    }
-}
+static int is_input(unsigned int vr) { return vr < N_VARS && VAR_KIND[vr] == KIND_INPUT; }
 
 int engine_set_input_derivatives(Engine *e, const unsigned int vr[], size_t n, const int order[],
                                  const double value[]) {
     for (size_t i = 0; i < n; i++) {
-        double *r = vr[i] < N_VARS ? rate_of(e, vr[i]) : NULL;
-        if (!r) return engine_error(e, ENG_ERROR, "value reference %u is not an input", vr[i]);
+        if (!is_input(vr[i]))
+            return engine_error(e, ENG_ERROR, "value reference %u is not an input", vr[i]);
         if (order[i] != 1)
             return engine_error(e, ENG_ERROR, "input derivatives of order %d are not supported "
                                 "(only order 1)", order[i]);
         if (!isfinite(value[i]))
             return engine_error(e, ENG_ERROR, "derivative of input %s is not finite",
                                 VAR_NAME[vr[i]]);
-        *r = value[i];
+        e->st.rate[vr[i]] = value[i];
     }
     return ENG_OK;
 }
 
-/* Outputs for the state and inputs displaced by dt along the trajectory (y' = f, in' = rate). */
-static void outputs_shifted(const Engine *e, double dt, HydOutputs *o) {
-    HydInputs in = inputs(e);
-    double dy[HYD_NY], y[HYD_NY];
-    hyd_rhs(&e->hp, &in, e->st.y, dy);
-    for (int i = 0; i < HYD_NY; i++) y[i] = e->st.y[i] + dt * dy[i];
-    in.u += dt * e->st.rate.u;
-    in.s += dt * e->st.rate.s;
-    in.s_dot += dt * e->st.rate.s_dot;
-    hyd_outputs(&e->hp, &in, y, o);
-}
-
+/* d/dt of the outputs along the trajectory (y' = f, inputs' = rate), central difference. */
 int engine_get_output_derivatives(Engine *e, const unsigned int vr[], size_t n, const int order[],
                                   double value[]) {
     if (e->st.mode != MODE_STEP)
         return engine_error(e, ENG_ERROR, "output derivatives are available in step mode only");
-    const double dt = 1e-7; /* s; central difference along the trajectory */
-    double plus[N_VARS], minus[N_VARS];
-    HydOutputs o;
-    outputs_shifted(e, dt, &o);
-    write_outputs(plus, &o);
-    outputs_shifted(e, -dt, &o);
-    write_outputs(minus, &o);
+    const double dt = 1e-7; /* s */
+    double plus[N_VARS], minus[N_VARS], dy[N_Y], y[N_Y];
+    HydInputs in[N_ACT];
+    inputs_of(e, e->st.v, 0.0, in);
+    hyd_rhs(&e->sys, in, e->st.y, dy);
+    for (int i = 0; i < N_Y; i++) y[i] = e->st.y[i] + dt * dy[i];
+    outputs_of(e, &e->sys, e->st.v, dt, y, plus);
+    for (int i = 0; i < N_Y; i++) y[i] = e->st.y[i] - dt * dy[i];
+    outputs_of(e, &e->sys, e->st.v, -dt, y, minus);
     for (size_t i = 0; i < n; i++) {
         if (check_vr(e, vr[i]) != ENG_OK) return ENG_ERROR;
         if (VAR_KIND[vr[i]] != KIND_OUTPUT || order[i] != 1)
@@ -269,36 +293,31 @@ int engine_directional_derivative(Engine *e, const unsigned int unknown[], size_
         return engine_error(e, ENG_ERROR, "directional derivatives are available in step mode only");
     double norm = 0.0;
     for (size_t j = 0; j < nk; j++) {
-        if (known[j] >= N_VARS || !rate_of(e, known[j]))
+        if (!is_input(known[j]))
             return engine_error(e, ENG_ERROR, "directional derivative: value reference %u is not "
                                 "an input", known[j]);
         norm = fmax(norm, fabs(seed[j]));
     }
-    double plus[N_VARS], minus[N_VARS];
-    memset(plus, 0, sizeof plus);
-    memset(minus, 0, sizeof minus);
-    if (norm > 0.0) {
-        const double h = 1e-7 / norm; /* inputs are O(1) in their SI units */
-        Engine ep = *e, em = *e;
-        for (size_t j = 0; j < nk; j++) {
-            ep.st.v[known[j]] += h * seed[j];
-            em.st.v[known[j]] -= h * seed[j];
-        }
-        HydOutputs o;
-        const HydInputs ip = inputs(&ep), im = inputs(&em);
-        hyd_outputs(&e->hp, &ip, e->st.y, &o);
-        write_outputs(plus, &o);
-        hyd_outputs(&e->hp, &im, e->st.y, &o);
-        write_outputs(minus, &o);
-        for (size_t i = 0; i < nu; i++) {
-            if (check_vr(e, unknown[i]) != ENG_OK || VAR_KIND[unknown[i]] != KIND_OUTPUT)
-                return engine_error(e, ENG_ERROR, "directional derivative: value reference %u "
-                                    "is not an output", unknown[i]);
-            sensitivity[i] = (plus[unknown[i]] - minus[unknown[i]]) / (2.0 * h);
-        }
-    } else {
+    for (size_t i = 0; i < nu; i++)
+        if (check_vr(e, unknown[i]) != ENG_OK || VAR_KIND[unknown[i]] != KIND_OUTPUT)
+            return engine_error(e, ENG_ERROR, "directional derivative: value reference %u is "
+                                "not an output", unknown[i]);
+    if (norm == 0.0) {
         for (size_t i = 0; i < nu; i++) sensitivity[i] = 0.0;
+        return ENG_OK;
     }
+    const double h = 1e-7 / norm; /* inputs are O(1) in their SI units */
+    double vp[N_VARS], vm[N_VARS], plus[N_VARS], minus[N_VARS];
+    memcpy(vp, e->st.v, sizeof vp);
+    memcpy(vm, e->st.v, sizeof vm);
+    for (size_t j = 0; j < nk; j++) {
+        vp[known[j]] += h * seed[j];
+        vm[known[j]] -= h * seed[j];
+    }
+    outputs_of(e, &e->sys, vp, 0.0, e->st.y, plus);
+    outputs_of(e, &e->sys, vm, 0.0, e->st.y, minus);
+    for (size_t i = 0; i < nu; i++)
+        sensitivity[i] = (plus[unknown[i]] - minus[unknown[i]]) / (2.0 * h);
     return ENG_OK;
 }
 
@@ -308,11 +327,17 @@ int engine_do_step(Engine *e, double step_size) {
     if (!(step_size > 0.0) || !isfinite(step_size))
         return engine_error(e, ENG_ERROR, "doStep: communication step size %g s must be > 0",
                             step_size);
-    const HydInputs in = inputs(e);
+    HydInputs in[N_ACT], rate[N_ACT];
+    inputs_of(e, e->st.v, 0.0, in);
+    for (int k = 0; k < N_ACT; k++) {
+        rate[k].u = e->st.rate[ACT_VR[k][A_u]];
+        rate[k].s = e->st.rate[ACT_VR[k][A_s]];
+        rate[k].s_dot = e->st.rate[ACT_VR[k][A_s_dot]];
+    }
     char msg[300];
-    double y[HYD_NY], h_int = e->st.h_int;
+    double y[N_Y], h_int = e->st.h_int;
     memcpy(y, e->st.y, sizeof y);
-    if (hyd_integrate(&e->hp, &in, &e->st.rate, y, step_size, &h_int, msg, sizeof msg) != 0) {
+    if (hyd_integrate(&e->sys, in, rate, y, step_size, &h_int, msg, sizeof msg) != 0) {
         engine_error(e, ENG_DISCARD, "doStep at t = %g s, h = %g s failed: %s (state kept at the "
                      "start of the step; retry with a smaller step or roll back)",
                      e->st.v[VR_time], step_size, msg);
@@ -321,9 +346,7 @@ int engine_do_step(Engine *e, double step_size) {
     memcpy(e->st.y, y, sizeof y);
     e->st.h_int = h_int;
     e->st.v[VR_time] += step_size;
-    e->st.v[VR_u] += step_size * e->st.rate.u;
-    e->st.v[VR_s] += step_size * e->st.rate.s;
-    e->st.v[VR_s_dot] += step_size * e->st.rate.s_dot;
+    for (int i = 0; i < N_VARS; i++) e->st.v[i] += step_size * e->st.rate[i];
     e->outputs_valid = 0;
     return ENG_OK;
 }
@@ -341,7 +364,7 @@ int engine_restore(Engine *e, const EngineState *s) {
     if (s->mode == MODE_STEP || s->mode == MODE_TERMINATED) {
         Engine probe = *e;
         probe.log = NULL;
-        if (build_params(&probe, &e->hp) != ENG_OK)
+        if (build_params(&probe, &e->sys) != ENG_OK)
             return engine_error(e, ENG_ERROR, "restored FMU state has invalid parameters");
     }
     return ENG_OK;

@@ -14,28 +14,26 @@ enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_FAILED };
 
 typedef void (*EngineLogger)(void *env, int status, const char *message);
 
+#define N_Y (HYD_NY * N_ACT + HAS_PUMP) /* states: 4 per actuator, pump line pressure */
+
 /* Everything a rollback must restore; saved and serialized as a whole. */
 typedef struct {
-    double v[N_VARS];  /* all variables by value reference */
-    double y[HYD_NY];  /* p_A, p_B, spool position, spool velocity */
-    HydInputs rate;    /* first time derivatives of the inputs over the step */
-    double h_int;      /* internal step size carried between steps (s) */
-    double rtol;       /* relative tolerance of the internal integrator */
+    double v[N_VARS];    /* all variables by value reference */
+    double y[N_Y];       /* per actuator p_A, p_B, spool position and velocity; pump pressure */
+    double rate[N_VARS]; /* first time derivatives of the inputs over the step */
+    double h_int;        /* internal step size carried between steps (s) */
+    double rtol;         /* relative tolerance of the internal integrator */
     int mode;
 } EngineState;
 
 typedef struct {
     EngineState st;
-    HydParams hp;
+    HydSystem sys;
     int outputs_valid;
     EngineLogger log;
     void *log_env;
     char name[128]; /* instance name, for log messages */
 } Engine;
-
-/* Filled by the model (cylinder.c, slew.c): geometry of the actuator from its parameters.
- * Returns 0, or writes a message naming the offending parameter and returns -1. */
-int model_geometry(const double *v, HydParams *p, char *msg, size_t nmsg);
 
 void engine_init(Engine *e, const char *name, EngineLogger log, void *env);
 void engine_reset(Engine *e); /* back to the instantiated state, start values */

@@ -1,8 +1,9 @@
-/* Valve-controlled hydraulic actuator: physics and the stiff integrator used inside doStep.
+/* Valve-controlled hydraulic actuators on a common supply: physics for doStep.
  *
- * The actuator is written in a generalized coordinate s: piston position in m for a cylinder,
+ * Each actuator is written in a generalized coordinate s: piston position in m for a cylinder,
  * slew angle in rad for a rack-and-pinion slew. a_A and a_B are the volumes displaced per unit
  * of s (m2 or m3/rad); forces are in N or N.m accordingly. Pressures are gauge pressures in Pa.
+ * The supply is a constant pressure source p_S or a load-sensing pump with limited flow.
  */
 #ifndef HYDCORE_H
 #define HYDCORE_H
@@ -10,9 +11,9 @@
 #include <stddef.h>
 
 #define HYD_PI 3.14159265358979323846
-#define HYD_SQRT2 1.41421356237309504880
+#define HYD_MAX_ACT 8
 
-enum { HYD_PA = 0, HYD_PB, HYD_XV, HYD_VV, HYD_NY }; /* state vector y */
+enum { HYD_PA = 0, HYD_PB, HYD_XV, HYD_VV, HYD_NY }; /* states of one actuator */
 
 typedef struct {
     double a_A, a_B;          /* displaced volume per unit s, chamber A / B (m2 or m3/rad) */
@@ -20,7 +21,7 @@ typedef struct {
     double V_dead_A, V_dead_B;/* dead volumes at the stroke ends inside the actuator (m3) */
     double V_hose_A, V_hose_B;/* hose and pipe volumes between valve and actuator (m3) */
     double beta, beta_hose, beta_cyl; /* bulk moduli of oil, hose, actuator body (Pa) */
-    double p_S, p_T, p_relief;/* supply, tank and relief set pressure (Pa) */
+    double p_T, p_relief;     /* tank and port relief set pressure (Pa) */
     double K_v;               /* valve flow coefficient per metering edge (m3/(s sqrt(Pa))) */
     double dp_lam;            /* pressure drop of the laminar-turbulent transition (Pa) */
     double x_overlap;         /* spool overlap as a fraction of the full stroke (1) */
@@ -30,26 +31,45 @@ typedef struct {
     double G_makeup;          /* anti-cavitation check valve conductance below p_T (m3/(s Pa)) */
     double F_C, F_S, v_S, b_visc, v_eps; /* Coulomb, static, Stribeck speed, viscous, tanh width */
     double s_cushion, d_cushion, k_stop; /* cushion length, cushion damping, end-stop stiffness */
-    double rtol;              /* relative tolerance of the internal integrator (1) */
+    double p_A0, p_B0;        /* initial chamber pressures (Pa) */
 } HydParams;
+
+typedef struct {
+    int n_act;                /* number of actuators */
+    int pump;                 /* 0: constant supply pressure p_S; 1: load-sensing pump */
+    HydParams act[HYD_MAX_ACT];
+    double p_S;               /* supply pressure, or the pump's pressure cut-off (Pa) */
+    double p_T;               /* tank pressure (Pa) */
+    double Q_pump;            /* maximum pump flow (m3/s) */
+    double dp_margin;         /* load-sensing margin above the highest load pressure (Pa) */
+    double dp_reg;            /* proportional band of the pump's flow regulator (Pa) */
+    double V_pump, beta_pump; /* pump line volume (m3) and its effective bulk modulus (Pa) */
+    double rtol;              /* relative tolerance of the internal integrator (1) */
+} HydSystem;
 
 typedef struct { double u, s, s_dot; } HydInputs;
 
 typedef struct { double F, p_A, p_B, Q_A, Q_B, P_hyd, k_h, x_v; } HydOutputs;
 
-/* dy/dt of the chamber pressures and the spool. */
-void hyd_rhs(const HydParams *p, const HydInputs *in, const double y[HYD_NY], double dy[HYD_NY]);
+typedef struct { double p_P, Q_P, p_LS; } HydSupply; /* pump pressure, flow, LS pressure */
 
-/* Port outputs for state y and inputs in. */
-void hyd_outputs(const HydParams *p, const HydInputs *in, const double y[HYD_NY], HydOutputs *out);
+/* Number of states: HYD_NY per actuator, plus the pump line pressure. */
+int hyd_ny(const HydSystem *sys);
 
-/* Steady spool state for a command u (spool at rest at the clamped command). */
-void hyd_spool_rest(double u, double y[HYD_NY]);
+/* Initial state: chamber pressures p_A0, p_B0, spools at rest at the commands, pump line at
+ * its stand-by pressure. */
+void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y);
 
-/* Integrate y over [0, H] with inputs in0 + rate * t (adaptive Rosenbrock 2(3), L-stable).
- * h_int carries the internal step size between calls. Returns 0 on success, otherwise writes
- * the reason into msg and leaves y unchanged. */
-int hyd_integrate(const HydParams *p, const HydInputs *in0, const HydInputs *rate,
-                  double y[HYD_NY], double H, double *h_int, char *msg, size_t nmsg);
+/* dy/dt of all states. */
+void hyd_rhs(const HydSystem *sys, const HydInputs in[], const double *y, double *dy);
+
+/* Outputs of every actuator and of the supply for state y and inputs in. */
+void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, HydOutputs out[],
+                 HydSupply *supply);
+
+/* Integrate y over [0, H] with inputs in0 + rate * t. h_int carries the internal step size
+ * between calls. Returns 0, or writes the reason into msg and leaves y unchanged. */
+int hyd_integrate(const HydSystem *sys, const HydInputs in0[], const HydInputs rate[], double *y,
+                  double H, double *h_int, char *msg, size_t nmsg);
 
 #endif

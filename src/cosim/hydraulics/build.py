@@ -36,7 +36,7 @@ from cosim.paths import repo_root
 
 FMI_VERSIONS = ("2.0", "3.0")
 _PKG_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
-_COMMON = ("hydcore.h", "hydcore.c", "engine.h", "engine.c")
+_COMMON = ("hydcore.h", "hydcore.c", "rosenbrock.h", "rosenbrock.c", "engine.h", "engine.c")
 _WRAPPER = {"2.0": "fmi2_cs.c", "3.0": "fmi3_cs.c"}
 
 # SI base-unit exponents of every unit the variable tables may use.
@@ -73,16 +73,30 @@ class Variable:
     min: float | None = None
     max: float | None = None
     depends: tuple[str, ...] | None = None
+    base: str | None = None  # name within its actuator (None: a system variable)
+    actuator: int = -1  # index of its actuator
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """One valve-controlled actuator of a model: its name prefix and kind (a model folder)."""
+
+    name: str
+    kind: str
+    geometry: str  # C function computing the geometry from the parameters
 
 
 @dataclass(frozen=True)
 class Model:
-    """A model's metadata, variables and source files."""
+    """A model's metadata, variables, actuators and input files."""
 
     name: str
     description: str
     variables: tuple[Variable, ...]
+    actuators: tuple[Actuator, ...]
+    pump: bool
     sources: tuple[Path, ...]
+    tables: tuple[Path, ...]
 
 
 def source_dir() -> Path:
@@ -112,53 +126,58 @@ def models() -> list[str]:
     return sorted(p.parent.name for p in source_dir().glob("*/model.toml"))
 
 
+def _variable(name: str, attrs: dict, units: dict[str, str], start: object, **kw) -> Variable:
+    if attrs["kind"] not in _KINDS[1:]:
+        raise ModelError(f"variable {name}: kind must be one of {_KINDS[1:]}")
+    unit = attrs.get("unit")
+    if unit and unit.startswith("{"):
+        unit = units[unit.strip("{}")]
+    if unit and unit not in _UNITS:
+        raise ModelError(f"variable {name}: unit {unit!r} is not in build._UNITS")
+    return Variable(name=name, kind=attrs["kind"], description=attrs["description"], unit=unit,
+                    start=start if start is not None else attrs.get("start"),
+                    min=attrs.get("min"), max=attrs.get("max"), **kw)
+
+
 def _load_model(name: str) -> Model:
+    """Read a model's table: system (and pump) variables, then each actuator's variables."""
     src = source_dir()
     if name not in models():
         raise ModelError(f"unknown FMU model {name!r}; valid models: {', '.join(models())}")
     common = tomllib.loads((src / "common" / "variables.toml").read_text())
     spec = tomllib.loads((src / name / "model.toml").read_text())
-    units = spec.get("units", {})
-    starts = spec.get("start", {})
-    table = {**common["variables"], **spec.get("variables", {})}
-    variables = [Variable("time", "independent", "simulation time", unit="s")]
-    for vname, attrs in table.items():
-        if attrs["kind"] not in _KINDS[1:]:
-            raise ModelError(f"variable {vname}: kind must be one of {_KINDS[1:]}")
-        unit = attrs.get("unit")
-        if unit and unit.startswith("{"):
-            unit = units[unit.strip("{}")]
-        if unit and unit not in _UNITS:
-            raise ModelError(f"variable {vname}: unit {unit!r} is not in build._UNITS")
-        depends = attrs.get("depends")
-        variables.append(
-            Variable(
-                name=vname,
-                kind=attrs["kind"],
-                description=attrs["description"],
-                unit=unit,
-                start=starts.get(vname, attrs.get("start")),
-                min=attrs.get("min"),
-                max=attrs.get("max"),
-                depends=tuple(depends) if depends is not None else None,
-            )
-        )
     meta = spec["model"]
-    sources = [src / "common" / f for f in _COMMON] + [src / name / f for f in meta["sources"]]
-    return Model(meta["name"], meta["description"], tuple(variables), tuple(sources))
+    pump = meta.get("supply", "constant") == "ls_pump"
+    starts = spec.get("start", {})
+    system = {**common["system"], **(common["pump"] if pump else {})}
+    variables = [Variable("time", "independent", "simulation time", unit="s")]
+    variables += [_variable(n, a, {}, starts.get(n)) for n, a in system.items()]
+    actuators: list[Actuator] = []
+    sources = [src / "common" / f for f in _COMMON]
+    tables = [src / "common" / "variables.toml", src / name / "model.toml"]
+    for k, entry in enumerate(meta["actuators"]):
+        kind_file = src / entry["kind"] / "model.toml"
+        kind = tomllib.loads(kind_file.read_text())["actuator"]
+        actuators.append(Actuator(entry["name"], entry["kind"], kind["geometry"]))
+        prefix = f"{entry['name']}." if entry["name"] else ""
+        kind_starts = {**kind.get("start", {}), **entry.get("start", {})}
+        for base, attrs in {**common["actuator"], **kind["variables"]}.items():
+            deps = attrs.get("depends")
+            variables.append(_variable(
+                prefix + base, attrs, kind["units"], kind_starts.get(base), base=base,
+                actuator=k, depends=None if deps is None else tuple(prefix + d for d in deps)))
+        for f in [src / entry["kind"] / f for f in kind["sources"]] + [kind_file]:
+            if f not in sources + tables:
+                (sources if f.suffix == ".c" else tables).append(f)
+    return Model(meta["name"], meta["description"], tuple(variables), tuple(actuators), pump,
+                 tuple(sources), tuple(tables))
 
 
 def _inputs_hash(model: Model, fmi_version: str) -> str:
     """Hash of everything an FMU is made from: sources, tables, this generator, FMI version."""
-    src = source_dir()
     h = hashlib.sha256(fmi_version.encode())
-    files = [
-        *model.sources,
-        src / "common" / _WRAPPER[fmi_version],
-        src / "common" / "variables.toml",
-        src / model.name / "model.toml",
-        Path(__file__),
-    ]
+    files = [*model.sources, *model.tables, source_dir() / "common" / _WRAPPER[fmi_version],
+             Path(__file__)]
     for f in files:
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     return h.hexdigest()
@@ -181,34 +200,63 @@ _GENERATED = "/* Generated by cosim.hydraulics.build from the TOML tables. Do no
 
 
 def _c_tables(model: Model) -> tuple[str, str]:
-    """``model_vars.h`` and ``model_vars.c`` for the model."""
-    n = len(model.variables)
-    enum = ",\n    ".join(f"VR_{v.name} = {i}" for i, v in enumerate(model.variables))
+    """``model_vars.h`` and ``model_vars.c``: value references, start values, ranges, kinds,
+    and per actuator the value reference of each of its variables (-1: not in this kind)."""
+    vs = model.variables
+    n_act = len(model.actuators)
+    system = [(i, v) for i, v in enumerate(vs) if v.base is None]
+    bases = list(dict.fromkeys(v.base for v in vs if v.base is not None))
+    act_vr = [[-1] * len(bases) for _ in range(n_act)]
+    for i, v in enumerate(vs):
+        if v.base is not None:
+            act_vr[v.actuator][bases.index(v.base)] = i
+    geometries = list(dict.fromkeys(a.geometry for a in model.actuators))
+
+    def lines(items: list[str], sep: str = ",\n    ") -> str:
+        return sep.join(items)
+
     header = f"""{_GENERATED}
 #ifndef MODEL_VARS_H
 #define MODEL_VARS_H
 
+#include <stddef.h>
+
+#include "hydcore.h"
+
 #define MODEL_IDENTIFIER "{model.name}"
 #define MODEL_TOKEN "{_token(model)}"
+#define N_ACT {n_act}
+#define HAS_PUMP {int(model.pump)}
 
 enum {{ KIND_INDEPENDENT, KIND_PARAMETER, KIND_INPUT, KIND_OUTPUT }};
+/* value references of the system variables */
 enum {{
-    {enum},
-    N_VARS = {n}
+    {lines([f"VR_{v.name} = {i}" for i, v in system])},
+    N_VARS = {len(vs)}
 }};
+/* variables of an actuator: ACT_VR[actuator][A_name] is the value reference */
+enum {{
+    {lines([f"A_{b}" for b in bases])},
+    N_AVARS
+}};
+
+typedef int (*GeometryFn)(const double *v, const int *vr, HydParams *p, char *msg, size_t nmsg);
+{lines([f"int {g}(const double *v, const int *vr, HydParams *p, char *msg, size_t nmsg);"
+        for g in geometries], chr(10))}
 
 extern const double VAR_START[N_VARS], VAR_MIN[N_VARS], VAR_MAX[N_VARS];
 extern const int VAR_KIND[N_VARS];
 extern const char *const VAR_NAME[N_VARS];
 extern const char *const VAR_UNIT[N_VARS];
+extern const int ACT_VR[N_ACT][N_AVARS];
+extern const GeometryFn ACT_GEOMETRY[N_ACT];
 
 #endif
 """
 
     def row(values: list[str]) -> str:
-        return "{\n    " + ",\n    ".join(values) + "\n}"
+        return "{\n    " + lines(values) + "\n}"
 
-    vs = model.variables
     body = f"""{_GENERATED}
 #include "model_vars.h"
 
@@ -218,6 +266,8 @@ const double VAR_MAX[N_VARS] = {row([_num(1e300 if v.max is None else v.max) for
 const int VAR_KIND[N_VARS] = {row(["KIND_" + v.kind.upper() for v in vs])};
 const char *const VAR_NAME[N_VARS] = {row([f'"{v.name}"' for v in vs])};
 const char *const VAR_UNIT[N_VARS] = {row([f'"{v.unit or "1"}"' for v in vs])};
+const int ACT_VR[N_ACT][N_AVARS] = {row([row([str(x) for x in r]) for r in act_vr])};
+const GeometryFn ACT_GEOMETRY[N_ACT] = {row([a.geometry for a in model.actuators])};
 """
     return header, body
 
