@@ -15,6 +15,8 @@ import numpy as np
 from cosim.errors import ModelError, SimulationError
 from cosim.master.component import Component, Port
 
+TIME_EPS = 1e-9  # s, time resolution of switching instants
+
 
 class OdeComponent(Component):
     """A component dx/dt = f(t, x, u), y = g(t, x, u), integrated with classical RK4.
@@ -134,13 +136,14 @@ class PiecewiseConstant(Component):
         self.t = 0.0
 
     def value_on(self, t: float) -> float:
-        """The value held just before time ``t`` (s)."""
-        i = int(np.searchsorted(self.times, t, side="left")) - 1
+        """The value held just before time ``t`` (s); switch times within ``TIME_EPS`` of
+        ``t`` count as not yet reached (rounding of t + h)."""
+        i = int(np.searchsorted(self.times, t - TIME_EPS, side="left")) - 1
         return float(self.values[max(i, 0)])
 
     def setup(self, t0: float) -> None:
         self.t = t0
-        i = int(np.searchsorted(self.times, t0, side="right")) - 1
+        i = int(np.searchsorted(self.times, t0 + TIME_EPS, side="right")) - 1
         self._y[0] = self.values[max(i, 0)]
 
     def set_inputs(self, values: np.ndarray) -> None:
