@@ -5,7 +5,13 @@ the laser (``trunk{k}_x/_y/_z/_r``, m; ``r = 0`` marks an empty slot). Outputs: 
 ``u_pitch .. u_ext`` (1, -1..1), desired joints ``q_des1..5``, the phase index and the mass
 held by the head ``m_load`` (kg). Inner loop: one discrete PID per actuator on the cylinder
 variable (L_AB, theta2, L_CM, L_DE, d5) computed from joint feedback, with velocity
-feedforward ``dc/dq q_dot``. Outer loop and phases: :class:`MissionSupervisor`.
+feedforward ``dc/dq q_dot``. With ``force_feedback`` the controller also reads each
+actuator's force ``F_x`` (N; N m) and locked stiffness ``k_x`` (N/m; N m/rad) and adds
+high-pass filtered force feedback ``u -= omega_h / (K_v k_x) (F_x - F_x,lowpass)``: the
+valve then yields to force changes like a dashpot of ``k_x / omega_h`` in series with the
+oil column, which damps the lightly damped hydraulic-mechanical mode (dynamic pressure
+feedback, standard on crane valves) while the PID holds the position.
+Outer loop and phases: :class:`MissionSupervisor`.
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from cosim.master.component import Component, Port
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 ACTUATOR_UNITS = ("m", "rad", "m", "m", "m")
 JOINT_UNITS = ("rad", "rad", "rad", "rad", "m")
+F_UNITS = ("N", "N.m", "N", "N", "N")
+K_UNITS = ("N/m", "N.m/rad", "N/m", "N/m", "N/m")
 N_TRUNKS = 3
 
 
@@ -37,10 +45,11 @@ class ActuatorModel:
 
 class BoomController(Component):
     """Inner PID loops + mission supervisor, stepped at the control period; ``q0`` are the
-    initial joints (rad, m)."""
+    initial joints (rad, m); ``tau_hp`` (s) the high-pass time constant of force feedback."""
 
     def __init__(self, name: str, supervisor: MissionSupervisor,
-                 actuators: dict[str, ActuatorModel], q0: np.ndarray) -> None:
+                 actuators: dict[str, ActuatorModel], q0: np.ndarray,
+                 force_feedback: bool = False, tau_hp: float = 0.5) -> None:
         super().__init__(name)
         self.supervisor = supervisor
         self.kin = supervisor.kin
@@ -50,6 +59,12 @@ class BoomController(Component):
         for k in range(N_TRUNKS):
             self.inputs += [Port(f"trunk{k}_{c}", "input", "m", f"laser trunk {k} {c}")
                             for c in "xyzr"]
+        self.force_feedback, self.tau_hp = force_feedback, tau_hp
+        if force_feedback:
+            self.inputs += [Port(f"F_{a}", "input", F_UNITS[i], f"{a} actuator force")
+                            for i, a in enumerate(ACTUATORS)]
+            self.inputs += [Port(f"k_{a}", "input", K_UNITS[i], f"{a} locked stiffness")
+                            for i, a in enumerate(ACTUATORS)]
         self.outputs = [Port(f"u_{a}", "output", "1", f"valve command, {a}", depends_on=())
                         for a in ACTUATORS]
         self.outputs += [Port(f"q_des{i + 1}", "output", JOINT_UNITS[i], depends_on=())
@@ -59,7 +74,10 @@ class BoomController(Component):
         self.gains: list[PIDGains] = [
             tune_pid(actuators[a].K_v, actuators[a].omega_h, actuators[a].zeta_h, self.dt)
             for a in ACTUATORS]
-        ff = np.array([1.0 / actuators[a].K_v for a in ACTUATORS])
+        self._K_v = np.array([actuators[a].K_v for a in ACTUATORS])
+        self._omega_h = np.array([actuators[a].omega_h for a in ACTUATORS])
+        self._F_lp: np.ndarray | None = None
+        ff = 1.0 / self._K_v
         self.pid = DiscretePID(self.gains, feedforward=ff)
         self._in = np.array([p.start for p in self.inputs])
         self._out = np.zeros(len(self.outputs))
@@ -67,6 +85,7 @@ class BoomController(Component):
 
     def setup(self, t0: float) -> None:
         self.pid.reset()
+        self._F_lp = None
         self._t = t0
 
     def set_inputs(self, values: np.ndarray) -> None:
@@ -74,7 +93,8 @@ class BoomController(Component):
 
     def do_step(self, t: float, h: float) -> bool:
         q = self._in[:5]
-        tr = self._in[5:].reshape(N_TRUNKS, 4)
+        n_tr = 5 + 4 * N_TRUNKS
+        tr = self._in[5:n_tr].reshape(N_TRUNKS, 4)
         trunks = tr[tr[:, 3] > 0.0]
         sup = self.supervisor
         q_des, qdot = sup.update(t, q, trunks)
@@ -83,6 +103,13 @@ class BoomController(Component):
                                                self.kin.joint_limits[:, 1]))
         c_rate = self.kin.cylinder_jacobian(q_des) @ qdot
         u = self.pid.step(c_des - c_meas, h, rate_ref=c_rate)
+        if self.force_feedback:
+            F, k = self._in[n_tr:n_tr + 5], self._in[n_tr + 5:n_tr + 10]
+            if self._F_lp is None:
+                self._F_lp = F.copy()
+            self._F_lp += (F - self._F_lp) * h / (self.tau_hp + h)
+            gain = np.where(k > 0, self._omega_h / (self._K_v * np.maximum(k, 1e-9)), 0.0)
+            u = np.clip(u - gain * (F - self._F_lp), -1.0, 1.0)
         self._out[:5] = u
         self._out[5:10] = q_des
         self._out[10] = sup.index

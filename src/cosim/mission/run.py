@@ -42,16 +42,22 @@ class MissionRun:
     kin: BoomKinematics
 
 
-def _actuator_models(scenario: Scenario) -> dict[str, ActuatorModel]:
+def _actuator_models(scenario: Scenario, hyd: dict[str, Any]) -> dict[str, ActuatorModel]:
+    """What the inner loop knows of each actuator: the no-load speed at full command from
+    the valve and piston sizes of the hydraulics file (half the supply across the inlet
+    edge), and omega_h, zeta_h from the scenario's ``[control.actuators.*]``."""
     table = scenario["control"].get("actuators", {})
     out = {}
     for a in ACTUATORS:
         spec = table.get(a)
-        if spec is None:
-            raise ModelError(f"scenario {scenario.path.name}: [control.actuators.{a}] missing "
-                             "(K_v m/s or rad/s, omega_h rad/s, zeta_h)")
-        out[a] = ActuatorModel(float(spec["K_v"]), float(spec["omega_h"]),
-                               float(spec.get("zeta_h", 0.2)))
+        if spec is None or "omega_h" not in spec:
+            raise ModelError(f"scenario {scenario.path.name}: [control.actuators.{a}] needs "
+                             "omega_h (rad/s) and zeta_h")
+        h = {**hyd.get("common", {}), **hyd.get("actuator", {}).get(a, {})}
+        A_A = np.pi / 4 * float(h["D_piston"]) ** 2 * float(h.get("r_pinion", 1.0))
+        K = float(h["Q_nom"]) / np.sqrt(float(h["dp_nom"]))
+        K_v = float(spec.get("K_v", K * np.sqrt(0.5 * float(h["p_S"])) / A_A))
+        out[a] = ActuatorModel(K_v, float(spec["omega_h"]), float(spec.get("zeta_h", 0.2)))
     return out
 
 
@@ -72,9 +78,11 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     if ctrl_rate < 1 or abs(ctrl_rate * step - dt) > 1e-9:
         raise ModelError(f"control period {dt} s must be a whole multiple of the macro step "
                          f"{step} s")
-    actuators = _actuator_models(scenario)
+    hyd = load_toml_table(machine.get("hydraulics", "hydraulics.toml"))
+    actuators = _actuator_models(scenario, hyd)
     system = System(name=f"mission-{fidelity}")
-    ctrl = BoomController("ctrl", sup, actuators, q0)
+    ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
+                          tau_hp=float(ctrl_cfg.get("tau_hp", 0.5)))
     system.add(ctrl, rate=ctrl_rate)
     sens = scenario.get("sensing", {})
     scanner = LaserScanner(fov=float(sens.get("fov", np.pi)),
@@ -92,7 +100,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
         for a in ACTUATORS:
             system.connect(f"ctrl.u_{a} -> boom.u_{a}")
     else:
-        _add_hydraulic_boom(system, scenario, kin, q0, sup)
+        _add_hydraulic_boom(system, machine, hyd, kin, q0, sup)
     for i in range(1, 6):
         system.connect(f"boom.q{i} -> ctrl.q{i}")
     # the head's rotator keeps the scanner facing along the boom's slew plane
@@ -104,23 +112,23 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     return system, sup, kin
 
 
-def _add_hydraulic_boom(system: System, scenario: Scenario, kin: BoomKinematics,
-                        q0: np.ndarray, sup: MissionSupervisor) -> None:
+def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, Any],
+                        kin: BoomKinematics, q0: np.ndarray, sup: MissionSupervisor) -> None:
     """The Exudyn boom and one hydraulic FMU per actuator, bonded Gauss-Seidel with the
     FMUs' interface stiffness; chamber pressures start at the holding forces of ``q0``."""
     from cosim.hydraulics.fmu import FMUComponent
     from cosim.mechanics.component import BoomMechanics
 
-    machine = scenario["machine"]
     boom = BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0)
     system.add(boom)
     hold = boom.holding_forces()
-    hyd = load_toml_table(machine.get("hydraulics", "hydraulics.toml"))
     for i, a in enumerate(ACTUATORS):
         params, fmu, offset = actuator_parameters(hyd, a, kin.cylinder_limits[i], hold[i])
         system.add(FMUComponent(f"cyl_{a}", fmu, params))
         system.connect(f"ctrl.u_{a} -> cyl_{a}.u")
         system.bond("boom", a, f"cyl_{a}", position_offset=offset)
+        system.connect(f"cyl_{a}.F -> ctrl.F_{a}")
+        system.connect(f"cyl_{a}.k_h -> ctrl.k_{a}")
 
     def on_load(mass: float, tree: Tree | None) -> None:
         if tree is None:
