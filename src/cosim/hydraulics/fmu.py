@@ -51,26 +51,45 @@ def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:
                      "'cosim fmus build' or fix the path")  # fmt: skip
 
 
+def _corrupt(fmu: Path, exc: Exception) -> ModelError:
+    return ModelError(f"FMU {fmu} is not a valid zip archive ({exc}); the file is corrupt "
+                      "or not an FMU, rebuild or download it again")
+
+
+def _check_members(fmu: Path, zf: zipfile.ZipFile, root: Path) -> None:
+    for info in zf.infolist():
+        name = PurePosixPath(info.filename.replace("\\", "/"))
+        target = (root / name).resolve()
+        if name.is_absolute() or ".." in name.parts or not target.is_relative_to(root):
+            raise ModelError(f"FMU {fmu} holds the path {info.filename!r} that escapes its "
+                             "folder; refusing to unpack it (rebuild the FMU)")
+        if (info.external_attr >> 16) & 0o170000 == 0o120000:
+            raise ModelError(f"FMU {fmu} holds a symbolic link {info.filename!r}; refusing "
+                             "to unpack it (rebuild the FMU)")
+
+
+def check_fmu_zip(fmu: Path) -> None:
+    """Raise :class:`ModelError` if the FMU is not a sound zip or holds paths that would
+    escape the folder it is unpacked into (absolute, '..', symbolic links)."""
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            _check_members(fmu, zf, Path(tempfile.gettempdir()).resolve() / "fmu")
+            bad = zf.testzip()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise _corrupt(fmu, exc) from None
+    if bad is not None:
+        raise _corrupt(fmu, ValueError(f"bad CRC of {bad}"))
+
+
 def safe_extract(fmu: Path, dest: Path) -> Path:
-    """Unpack the FMU zip into ``dest``, refusing absolute paths and paths with '..'
-    or links that would land outside ``dest``."""
+    """Unpack the FMU zip into ``dest`` after the checks of :func:`check_fmu_zip`."""
     root = dest.resolve()
     try:
         with zipfile.ZipFile(fmu) as zf:
-            for info in zf.infolist():
-                name = PurePosixPath(info.filename.replace("\\", "/"))
-                target = (root / name).resolve()
-                if name.is_absolute() or ".." in name.parts or not target.is_relative_to(root):
-                    raise ModelError(f"FMU {fmu} holds the path {info.filename!r} that escapes "
-                                     "its folder; refusing to unpack it (rebuild the FMU)")
-                is_link = (info.external_attr >> 16) & 0o170000 == 0o120000
-                if is_link:
-                    raise ModelError(f"FMU {fmu} holds a symbolic link {info.filename!r}; "
-                                     "refusing to unpack it (rebuild the FMU)")
+            _check_members(fmu, zf, root)
             zf.extractall(root)
     except zipfile.BadZipFile as exc:
-        raise ModelError(f"FMU {fmu} is not a valid zip archive ({exc}); the file is "
-                         "corrupt or not an FMU, rebuild or download it again") from None
+        raise _corrupt(fmu, exc) from None
     return root
 
 
@@ -100,11 +119,9 @@ class FMUComponent(Component):
     ) -> None:
         super().__init__(name)
         self.path = resolve_fmu(path)
+        check_fmu_zip(self.path)
         try:
             md = read_model_description(str(self.path), validate=False)
-        except zipfile.BadZipFile as exc:
-            raise ModelError(f"FMU {self.path} is not a valid zip archive ({exc}); the file is "
-                             "corrupt or not an FMU, rebuild or download it again") from None
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions on bad XML
             raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc})") from None
         if md.coSimulation is None:
@@ -163,6 +180,7 @@ class FMUComponent(Component):
         self.fmu: Any = None
         self._tmp: Path | None = None
         self._states: list[Any] = []
+        self._t = 0.0
 
     # set-up -------------------------------------------------------------
     def _vr_array(self, names: list[str]) -> Any:
@@ -180,7 +198,7 @@ class FMUComponent(Component):
                   "modelIdentifier": md.coSimulation.modelIdentifier}  # fmt: skip
         try:
             if self.fmi3:
-                self.fmu = FMU3Slave(instantiationToken=md.instantiationToken, **common)
+                self.fmu = FMU3Slave(guid=md.instantiationToken, **common)
                 self.fmu.instantiate()
             else:
                 self.fmu = FMU2Slave(guid=md.guid, **common)
@@ -197,6 +215,7 @@ class FMUComponent(Component):
             raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
                                   f"t = {t0:g} s ({exc})") from None
         self._compile()
+        self._t = t0
 
     def _set_real(self, names: list[str], values: list[float]) -> None:
         if names:
@@ -245,6 +264,10 @@ class FMUComponent(Component):
         raise SimulationError(f"{self.name}: FMU {self.path.name} returned {label} from "
                               f"{what} at t = {t:.9g} s")  # fmt: skip
 
+    def _signals(self, ports: list[Port], values: np.ndarray) -> str:
+        bad = [p.name for p, v in zip(ports, values, strict=True) if not np.isfinite(v)]
+        return f" (non-finite {', '.join(bad)})" if bad else ""
+
     # step loop ----------------------------------------------------------
     def set_inputs(self, values: np.ndarray) -> None:
         if self._n_in:
@@ -252,7 +275,7 @@ class FMUComponent(Component):
             status = self._set(self._c, self._vr_in, self._n_in, self._buf_in,
                                *((self._n_in,) if self.fmi3 else ()))  # fmt: skip
             if status > 1:
-                self._fail("set inputs", status, float("nan"))
+                self._fail("set inputs" + self._signals(self.inputs, values), status, self._t)
 
     def set_input_derivatives(self, values: np.ndarray, order: int = 1) -> None:
         if not self.can_interpolate_inputs:
@@ -270,13 +293,14 @@ class FMUComponent(Component):
             return False
         if status > 1:
             self._fail("doStep", status, t)
+        self._t = t + h
         return True
 
     def get_outputs(self) -> np.ndarray:
         status = self._get(self._c, self._vr_out, self._n_out, self._buf_out,
                            *((self._n_out,) if self.fmi3 else ()))  # fmt: skip
         if status > 1:
-            self._fail("get outputs", status, float("nan"))
+            self._fail("get outputs", status, self._t)
         return self._np_out * self._f_out if self._scaled else self._np_out.copy()
 
     # rollback -----------------------------------------------------------
@@ -285,17 +309,18 @@ class FMUComponent(Component):
             return super().get_state()
         state = self.fmu.getFMUState()
         self._states.append(state)
-        return state
+        return state, self._t
 
     def set_state(self, state: Any) -> None:
         if not self.can_get_set_state:
             super().set_state(state)
-        self.fmu.setFMUState(state)
+        self.fmu.setFMUState(state[0])
+        self._t = state[1]
 
     def free_state(self, state: Any) -> None:
-        if state in self._states:
-            self._states.remove(state)
-            self.fmu.freeFMUState(state)
+        if any(s is state[0] for s in self._states):
+            self._states = [s for s in self._states if s is not state[0]]
+            self.fmu.freeFMUState(state[0])
 
     def terminate(self) -> None:
         if self.fmu is not None:

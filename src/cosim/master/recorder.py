@@ -66,7 +66,8 @@ class Recorder:
         """``time [s], comp.port [unit], ...``"""
         header = ",".join(["time [s]"] + [f"{n} [{u}]" for n, u in zip(self.names, self.units,
                                                                         strict=True)])
-        data = np.column_stack([self.time, np.array(self._rows).reshape(len(self._t), -1)])
+        rows = np.array(self._rows).reshape(len(self._t), len(self.names))
+        data = np.column_stack([self.time, rows])
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
 
 

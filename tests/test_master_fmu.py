@@ -1,0 +1,154 @@
+"""The FMU adapter through the master: equality with fmpy.simulate_fmu, rollback, port maps
+and units, and every bad FMU input as one clear error (exit code 2 from the CLI)."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from cosim.cli import main
+from cosim.errors import ModelError, SimulationError
+from cosim.hydraulics.build import fmu_path
+from cosim.hydraulics.fmu import FMUComponent
+from cosim.master import MasterOptions, simulate
+from cosim.master.python_components import PiecewiseConstant
+from cosim.system import System
+
+PARAMS = {"p_A0": 5e6, "p_B0": 3e6, "omega_v": 0.0}
+U_TIMES, U_VALUES = [0.0, 0.05, 0.12], [0.0, 0.4, -0.2]
+H, T_END = 1e-3, 0.2
+
+
+@pytest.fixture(scope="module", params=["2.0", "3.0"])
+def cylinder(request) -> str:
+    return str(fmu_path("HydraulicCylinder", request.param))
+
+
+def test_master_run_equals_simulate_fmu(cylinder: str) -> None:
+    s = System()
+    s.add(PiecewiseConstant("valve", U_TIMES, U_VALUES))
+    s.add(FMUComponent("cyl", cylinder, parameters=PARAMS))
+    s.connect("valve.u -> cyl.u")
+    rec = simulate(s, MasterOptions(step=H), T_END).recorder
+    # fmpy applies u(t) at each communication point t: a step signal switching at U_TIMES
+    t_in = np.repeat(U_TIMES, 2)[1:]
+    sig = np.array(list(zip(np.append(t_in, T_END), np.repeat(U_VALUES, 2), strict=True)),
+                   dtype=[("time", float), ("u", float)])  # fmt: skip
+    ref = simulate_fmu(cylinder, stop_time=T_END, step_size=H, output_interval=H, input=sig,
+                       start_values=PARAMS, output=["F", "p_A", "p_B"], fmi_type="CoSimulation")
+    assert np.allclose(rec.time, ref["time"], rtol=0, atol=1e-12)
+    assert np.ptp(ref["p_A"]) > 1e6  # the valve sequence really moves the pressures
+    for name in ("F", "p_A", "p_B"):
+        err = np.max(np.abs(rec[f"cyl.{name}"] - ref[name]) / np.maximum(1.0, np.abs(ref[name])))
+        assert err < 1e-9, (name, err)
+
+
+def test_rollback_repeats_a_step_exactly(cylinder: str) -> None:
+    c = FMUComponent("cyl", cylinder, parameters=PARAMS)
+    c.setup(0.0)
+    c.set_inputs(np.array([0.5, 0.45, 0.01]))
+    c.do_step(0.0, 0.01)
+    state = c.get_state()
+    c.do_step(0.01, 0.01)
+    first = c.get_outputs()
+    c.set_state(state)
+    c.do_step(0.01, 0.01)
+    assert np.array_equal(c.get_outputs(), first)
+    assert not np.allclose(first, c.get_outputs() * 0.0)
+    c.free_state(state)
+    c.terminate()
+    c.terminate()  # safe twice
+
+
+def test_port_map_and_unit_scaling(cylinder: str) -> None:
+    """A vendor FMU said to work in bar and mm: our SI values are scaled both ways."""
+    plain = FMUComponent("a", cylinder, parameters={"p_A0": 50.0})  # raw FMU values
+    mapped = FMUComponent("b", cylinder, parameters={"pA_init": 5e6},  # Pa -> 50 "bar"
+                          port_map={"pressure_A": "p_A", "pA_init": "p_A0", "x": "s"},
+                          units={"pressure_A": "bar", "pA_init": "bar", "x": "mm"})
+    assert mapped.outputs[mapped.output_index("pressure_A")].unit == "Pa"
+    assert mapped.inputs[mapped.input_index("x")].unit == "m"
+    outs = []
+    for comp, s in ((plain, 0.45), (mapped, 0.45e-3)):  # both FMUs get the raw value 0.45
+        comp.setup(0.0)
+        comp.set_inputs(np.array([0.0, s, 0.0]))
+        comp.do_step(0.0, 1e-3)
+        outs.append(comp.get_outputs())
+        comp.terminate()
+    k_plain, k_mapped = outs[0][plain.output_index("k_h")], outs[1][mapped.output_index("k_h")]
+    assert k_mapped == pytest.approx(k_plain, rel=1e-12)
+    p_plain = outs[0][plain.output_index("p_A")]
+    assert outs[1][mapped.output_index("pressure_A")] == pytest.approx(1e5 * p_plain, rel=1e-12)
+
+
+def test_nan_output_stops_run_naming_component_signal_time(tmp_path, cylinder: str) -> None:
+    s = System()
+    s.add(PiecewiseConstant("valve", [0.0, 0.01], [0.0, np.nan]))
+    s.add(FMUComponent("cyl", cylinder, parameters=PARAMS))
+    s.connect("valve.u -> cyl.u")
+    with pytest.raises(SimulationError, match=r"valve.u is not finite at t = 0.011 s"):
+        simulate(s, MasterOptions(step=H), T_END, out_dir=tmp_path)
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "failed" and "valve.u" in info["failure"]
+    assert info["components"]["cyl"]["guid"] and len(info["components"]["cyl"]["sha256"]) == 64
+    rows = (tmp_path / "signals.csv").read_text().splitlines()
+    assert len(rows) == 1 + 11  # header, t = 0 ... 0.01 s: what was computed before failing
+
+
+def test_fmu_error_is_reported_with_component_and_exit_2(tmp_path, capsys, cylinder) -> None:
+    comp = FMUComponent("cyl", cylinder, parameters={"D_rod": 0.2})  # wider than the bore
+    with pytest.raises(SimulationError, match="cyl: FMU .* failed to initialise at t = 0 s"):
+        comp.setup(0.0)
+    comp.terminate()
+    system = tmp_path / "sys.toml"
+    system.write_text(f'[simulation]\nstop_time = 0.1\n[components.cyl]\nfmu = "{cylinder}"\n'
+                      "parameters = { D_rod = 0.2 }\n")
+    assert main(["simulate", str(system), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cyl: FMU" in err[0], err
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "failed"
+
+
+def _zip(path, members: dict[str, bytes]) -> str:
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return str(path)
+
+
+def _bad_fmus(tmp_path) -> dict[str, tuple[str, str]]:
+    good = zipfile.ZipFile(fmu_path("HydraulicCylinder"))
+    md = good.read("modelDescription.xml")
+    corrupt = tmp_path / "corrupt.fmu"
+    corrupt.write_bytes(b"PK\x03\x04 this is not a zip archive")
+    return {
+        "missing": (str(tmp_path / "nothere.fmu"), "not found"),
+        "corrupt": (str(corrupt), "not a valid zip"),
+        "escape": (_zip(tmp_path / "escape.fmu", {"modelDescription.xml": md,
+                                                  "../../evil.txt": b"x"}), "escapes"),
+        "absolute": (_zip(tmp_path / "abs.fmu", {"modelDescription.xml": md,
+                                                 "/tmp/evil.txt": b"x"}), "escapes"),
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("case", ["missing", "corrupt", "escape", "absolute"])
+def test_bad_fmu_is_one_line_error_and_exit_2(tmp_path, capsys, case: str) -> None:
+    path, needle = _bad_fmus(tmp_path)[case]
+    with pytest.raises(ModelError, match=needle):
+        FMUComponent("cyl", path)
+    system = tmp_path / "sys.toml"
+    system.write_text(f'[simulation]\nstop_time = 0.1\n[components.cyl]\nfmu = "{path}"\n')
+    assert main(["simulate", str(system), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+
+
+def test_unknown_fmu_parameter_and_bad_port_map() -> None:
+    with pytest.raises(ModelError, match="no parameter 'D_pist'"):
+        FMUComponent("cyl", fmu_path("HydraulicCylinder"), parameters={"D_pist": 0.1})
+    with pytest.raises(ModelError, match="does not have"):
+        FMUComponent("cyl", fmu_path("HydraulicCylinder"), port_map={"x": "position"})
