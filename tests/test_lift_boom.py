@@ -1,0 +1,89 @@
+"""One-cylinder lift boom: Exudyn mechanics + HydraulicCylinder FMU (ideal spool, no
+friction) co-simulated, against the same machine built monolithically in Exudyn with
+HydraulicActuatorSimple. Pressure errors are relative to the largest reference pressure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.master import MasterOptions, simulate
+from cosim.mechanics.lift_boom import CylinderParameters, LiftBoomParameters, monolithic_reference
+from cosim.paths import model_file
+from cosim.system import load_system, system_from_dict
+
+T_END = 10.0
+
+
+@pytest.fixture(scope="module")
+def setup():
+    system, data = load_system("lift_boom.toml")
+    valve = data["components"]["valve"]["parameters"]
+    cp = data["components"]["cyl"]["parameters"]
+    boom = LiftBoomParameters()
+    cyl = CylinderParameters(D_piston=cp["D_piston"], D_rod=cp["D_rod"], stroke=cp["stroke"],
+                             V_dead_A=cp["V_dead_A"], V_dead_B=cp["V_dead_B"], beta=cp["beta"],
+                             p_S=cp["p_S"], p_T=cp["p_T"], Q_nom=cp["Q_nom"],
+                             dp_nom=cp["dp_nom"], p_B0=cp["p_B0"])  # fmt: skip
+    # the system file's initial pressure holds the boom still
+    assert cp["p_A0"] == pytest.approx(cyl.p_A0(boom.holding_force()), abs=1e-2)
+    ref = monolithic_reference(boom, cyl, valve["times"], valve["values"], T_END, step=1e-4)
+    return ref
+
+
+def errors(ref, step: float, algorithm: str = "gauss-seidel", t_end: float = T_END,
+           stiffness: str = "auto"):
+    _, data = load_system("lift_boom.toml")
+    data["bonds"][0]["mode"] = stiffness
+    system = system_from_dict(data, model_file("lift_boom.toml").parent)
+    res = simulate(system, MasterOptions(step=step, algorithm=algorithm), t_end,
+                   raise_on_failure=False)  # fmt: skip
+    rec = res.recorder
+    t = rec.time
+    out = {"failed": res.failure is not None, "energy": res.energy[0]}
+    out["s"] = np.max(np.abs(rec["boom.s_lift"] - np.interp(t, ref["time"], ref["s"])))
+    for p in ("p_A", "p_B"):
+        scale = np.max(np.abs(ref[p]))
+        out[p] = np.max(np.abs(rec[f"cyl.{p}"] - np.interp(t, ref["time"], ref[p]))) / scale
+    return out
+
+
+def test_reference_moves_and_is_converged(setup) -> None:
+    ref = setup
+    assert np.ptp(ref["s"]) > 0.1 and np.ptp(ref["p_A"]) > 5e6  # the sequence lifts and lowers
+    boom, cyl = LiftBoomParameters(), CylinderParameters()
+    coarse = monolithic_reference(boom, cyl, [0.0, 0.5, 2.5], [0.0, 0.3, 0.0], 3.0, step=2e-4)
+    fine = {k: v[: coarse["time"].size * 2 - 1 : 2] for k, v in ref.items()}
+    assert np.max(np.abs(coarse["s"] - fine["s"])) < 1e-4  # 0.1 mm: a reference for 1 mm
+
+
+def test_cosim_2ms_within_1mm_and_2_percent(setup) -> None:
+    e = errors(setup, 2e-3)
+    assert not e["failed"]
+    assert e["s"] < 1e-3, e
+    assert e["p_A"] < 0.02 and e["p_B"] < 0.02, e
+    # coupling energy: the residual is a small part of the work exchanged
+    en = e["energy"]
+    assert abs(en["residual_J"]) < 0.05 * abs(en["hydraulics_work_J"]) + 10.0, en
+
+
+def test_cosim_10ms_stable_within_5mm(setup) -> None:
+    e = errors(setup, 1e-2)
+    assert not e["failed"] and e["s"] < 5e-3, e
+
+
+def test_jacobi_goes_unstable_where_gauss_seidel_is_accurate(setup, record_property) -> None:
+    """Plain Jacobi (zero-order hold both ways, no interface stiffness) on the first lift
+    (3 s): the smallest step of the sweep where it fails (position error above 5 mm) is
+    recorded; Gauss-Seidel at that step stays within 1 mm."""
+    sweep = (1e-3, 2e-3, 3e-3, 5e-3)
+    errs = [errors(setup, h, "jacobi", t_end=3.0, stiffness="none") for h in sweep]
+    bad = [h for h, e in zip(sweep, errs, strict=True) if e["failed"] or e["s"] > 5e-3]
+    unstable = min(bad) if bad else None
+    record_property("jacobi_unstable_step_s", unstable)
+    print(f"plain Jacobi fails from a macro step of {unstable} s; position errors "
+          + ", ".join(f"{h * 1e3:g} ms: {e['s'] * 1e3:.2f} mm" for h, e in zip(sweep, errs,
+                                                                              strict=True)))
+    assert unstable is not None and unstable > sweep[0]
+    gs = errors(setup, unstable, t_end=3.0)
+    assert not gs["failed"] and gs["s"] < 1e-3, gs
