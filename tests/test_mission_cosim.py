@@ -1,0 +1,61 @@
+"""The mission's first capture at full fidelity: Exudyn boom + hydraulic FMUs + controller."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.mission import run_mission
+from cosim.sensing.stand import load_stand
+
+CAPTURE = {"simulation.stop_time": 8.0}
+
+
+@pytest.fixture(scope="module", params=[0.002, 0.005], ids=["H=2ms", "H=5ms"])
+def capture(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp(f"cosim{request.param}")
+    return run_mission(out_dir=out, fidelity="cosim", plots=False,
+                       overrides={**CAPTURE, "simulation.step": request.param})
+
+
+def test_capture_reaches_trunk_and_settles(capture) -> None:
+    """The measured tip ends above the true trunk (from the stand file) and holds still."""
+    sup, rec, kin = capture.supervisor, capture.result.recorder, capture.kin
+    assert len(sup.capture_errors) == 1, [e.message for e in sup.events]
+    c = sup.control
+    tree = load_stand("stand.toml").by_name("aspen1")
+    target = tree.point_at_height(c["grip_height"]) + [0, 0, c["hang_length"]]
+    q_end = np.array([rec[f"boom.q{i}"][-1] for i in range(1, 6)])
+    assert np.linalg.norm(kin.forward(q_end)[:3, 3] - target) < c["settle_tol"]
+    # while the head is held for felling, the boom is calm: theta3 within 1 mrad
+    t = rec.time
+    hold = t > sup.events[-1].t + 1.0
+    assert hold.sum() > 10 and np.ptp(rec["boom.q3"][hold]) < 1e-3
+
+
+def test_tracking_within_half_a_degree(capture) -> None:
+    rec = capture.result.recorder
+    for i in (2, 3, 4):
+        err = np.abs(rec[f"boom.q{i}"] - rec[f"ctrl.q_des{i}"])
+        assert err.max() < np.deg2rad(0.5) * 4, f"q{i}"        # transients on the way
+        assert np.median(err) < np.deg2rad(0.5), f"q{i}"
+
+
+def test_coupling_energy_and_pressures(capture) -> None:
+    """The Gauss-Seidel power bonds neither create nor destroy noticeable energy, and the
+    chamber pressures stay inside tank .. relief."""
+    for e in capture.result.energy:
+        scale = max(abs(e["hydraulics_work_J"]), 100.0)
+        assert abs(e["residual_J"]) < 0.02 * scale, e
+    rec = capture.result.recorder
+    for a in ("pitch", "main", "jib", "ext"):
+        for p in ("p_A", "p_B"):
+            v = rec[f"cyl_{a}.{p}"]
+            assert v.min() > 0.0 and v.max() < 26.0e6 * 1.06, (a, p)
+
+
+def test_run_folder(capture) -> None:
+    folder = Path(capture.folder)
+    assert (folder / "signals.csv").is_file() and (folder / "run.json").is_file()
