@@ -1,0 +1,166 @@
+"""Master algorithms beyond fixed-step coupling: adaptive step with rollback, algebraic
+loops (iterated or reported), multi-rate stepping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.cli import main
+from cosim.errors import ModelError
+from cosim.master import Component, Master, MasterOptions, Port, simulate
+from cosim.master.python_components import OdeComponent, PiecewiseConstant
+from cosim.system import System
+
+G = 9.81  # m/s2
+
+
+class FallingMass(OdeComponent):
+    """Unit mass under gravity pushed by the input F (N); outputs x (m), v (m/s)."""
+
+    def __init__(self, name: str, x0: float = 1.0, max_substep: float = 1e-4) -> None:
+        super().__init__(name, max_substep)
+        self.x0 = x0
+        self.inputs = [Port("F", "input", "N")]
+        self.outputs = [Port("x", "output", "m", start=x0, depends_on=()),
+                        Port("v", "output", "m/s", depends_on=())]  # fmt: skip
+
+    def initial_state(self) -> np.ndarray:
+        return np.array([self.x0, 0.0])
+
+    def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.array([x[1], u[0] - G])
+
+    def output(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return x
+
+
+class Affine(Component):
+    """y = gain * x + offset, direct feedthrough, no state; rollback optional."""
+
+    def __init__(self, name: str, gain: float = 1.0, offset: float = 0.0,
+                 rollback: bool = True) -> None:  # fmt: skip
+        super().__init__(name)
+        self.can_get_set_state = rollback
+        self.gain, self.offset = gain, offset
+        self.inputs = [Port("x", "input", "m")]
+        self.outputs = [Port("y", "output", "m", depends_on=("x",))]
+        self._x = 0.0
+
+    def set_inputs(self, values: np.ndarray) -> None:
+        self._x = float(values[0])
+
+    def do_step(self, t: float, h: float) -> bool:
+        return True
+
+    def get_outputs(self) -> np.ndarray:
+        return np.array([self.gain * self._x + self.offset])
+
+    def get_state(self) -> float:
+        return self._x
+
+    def set_state(self, state: float) -> None:
+        self._x = state
+
+
+class Wall(Affine):
+    """Elastic contact: F = k max(0, -x) (N) on a mass at x (m)."""
+
+    def __init__(self, name: str, k: float) -> None:
+        super().__init__(name, gain=k)
+        self.inputs = [Port("x", "input", "m")]
+        self.outputs = [Port("F", "output", "N", depends_on=("x",))]
+
+    def get_outputs(self) -> np.ndarray:
+        return np.array([self.gain * max(0.0, -self._x)])
+
+
+def bounce(options: MasterOptions, t_end: float = 1.2):
+    s = System()
+    s.add(FallingMass("ball"))
+    s.add(Wall("wall", k=1e5))
+    s.connect("ball.x -> wall.x")
+    s.connect("wall.F -> ball.F")
+    res = simulate(s, options, t_end, raise_on_failure=False)
+    rec = res.recorder
+    apex = np.max(rec["ball.x"][rec.time > 0.6])  # after the bounce
+    return abs(apex - 1.0), res  # elastic contact conserves energy: back to 1 m
+
+
+def test_adaptive_rollback_holds_tolerance_where_fixed_mean_step_fails() -> None:
+    err_a, res = bounce(MasterOptions(step=1e-3, adaptive=True, extrapolation=1, rtol=1e-3,
+                                      atol=1e-6, step_max=0.02, step_min=1e-7))  # fmt: skip
+    assert res.failure is None and res.stats.rejected > 0
+    assert err_a < 0.01, err_a
+    mean = 1.2 / res.stats.steps
+    assert res.stats.h_max > 20 * res.stats.h_min  # it really varied the step
+    err_f, res_f = bounce(MasterOptions(step=mean, extrapolation=1))
+    assert res_f.failure is not None or err_f > 5 * err_a, (err_f, err_a, mean)
+
+
+def test_adaptive_needs_rollback() -> None:
+    s = System()
+    s.add(Affine("a", rollback=False))
+    with pytest.raises(ModelError, match="adaptive step needs rollback but a cannot"):
+        Master(s, MasterOptions(adaptive=True))
+
+
+def loop_system(rollback: bool) -> System:
+    s = System()
+    s.add(Affine("a", gain=0.5, offset=1.0, rollback=rollback))
+    s.add(Affine("b", gain=1.0))
+    s.connect("a.y -> b.x")
+    s.connect("b.y -> a.x")
+    return s
+
+
+def test_algebraic_loop_is_iterated_when_all_can_roll_back() -> None:
+    res = simulate(loop_system(True), MasterOptions(step=0.1), 0.5)
+    assert res.info["algebraic_loops"]
+    assert res.recorder["a.y"][-1] == pytest.approx(2.0, abs=1e-8)  # y = 0.5 y + 1
+    assert res.stats.loop_iterations > 5 * res.stats.steps
+
+
+def test_algebraic_loop_without_rollback_is_reported(tmp_path, capsys) -> None:
+    with pytest.raises(ModelError, match="algebraic loop .*a cannot save its state"):
+        Master(loop_system(False), MasterOptions())
+    toml = tmp_path / "loop.toml"
+    toml.write_text('connections = ["a.y -> b.x", "b.y -> a.x"]\n[simulation]\nstop_time = 1\n'
+                    '[components.a]\ntype = "test_master_algorithms:Affine"\n'
+                    'parameters = { gain = 0.5, rollback = false }\n'
+                    '[components.b]\ntype = "test_master_algorithms:Affine"\n')
+    assert main(["simulate", str(toml), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "algebraic loop" in err[0], err
+
+
+class Integrator(OdeComponent):
+    """x' = u; output x."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name, max_substep=1.0)
+        self.inputs = [Port("u", "input", "1")]
+        self.outputs = [Port("x", "output", "s", depends_on=())]
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(1)
+
+    def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return u[:1]
+
+    def output(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return x
+
+
+def test_multi_rate_component_steps_at_its_multiple() -> None:
+    s = System()
+    s.add(PiecewiseConstant("one", [0.0], [1.0]))
+    s.add(Integrator("slow"), rate=5)
+    s.connect("one.u -> slow.u")
+    res = simulate(s, MasterOptions(step=0.01), 0.5)
+    assert res.stats.do_steps == {"one": 50, "slow": 10}
+    x, t = res.recorder["slow.x"], res.recorder.time
+    # the slow integrator of 1 is exact at its own steps and holds its output between them
+    k = np.arange(x.size)
+    expected = 0.05 * np.ceil(k / 5 - 1e-9)
+    assert np.allclose(x, expected, atol=1e-12), np.column_stack([t, x, expected])
