@@ -62,3 +62,19 @@ def test_dask_executor_equals_serial(tmp_path: Path) -> None:
     assert [r["period"] for r in dask.rows] == [r["period"] for r in serial.rows]
     # large amplitude lengthens the period: the study shows a real effect
     assert serial.rows[1]["period"] > serial.rows[0]["period"] * 1.1
+
+
+def test_mission_sweep_faster_tip_captures_sooner(tmp_path: Path) -> None:
+    from cosim.studies.mission import mission_case
+
+    sweep = Sweep({"control.vel": [0.3, 0.8]},
+                  fixed={"fidelity": "kinematic", "simulation.stop_time": 10.0})
+    res = run_sweep(mission_case, sweep, tmp_path, executor="serial")
+    assert not res.failed, res.failed
+    slow, fast = res.rows
+    assert fast["first_capture_s"] < slow["first_capture_s"]
+    assert fast["max_rate_q2"] > slow["max_rate_q2"]
+    assert fast["capture_error_max_m"] < 0.08
+    bad = run_sweep(mission_case, Sweep({"control.nope": [1]}), tmp_path / "bad",
+                    executor="serial")
+    assert "no key 'nope'" in bad.failed[0]["error"]

@@ -11,7 +11,8 @@ import numpy as np
 def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, float]:
     """Run the mission with ``case`` (dotted scenario overrides; ``scenario`` and
     ``fidelity`` keys choose the file and the plant) and return its metrics: mission
-    time (s), peak joint rates (rad/s, m/s), capture errors (m), wall time (s)."""
+    time and first capture time (s), peak joint rates (rad/s, m/s), the largest capture
+    error (m) and the wall time (s)."""
     from cosim.mission.run import run_mission
 
     case = dict(case)
@@ -21,7 +22,9 @@ def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, float]:
     rec, sup = run.result.recorder, run.supervisor
     q = np.column_stack([rec[f"boom.q{i}"] for i in range(1, 6)])
     qdot = np.abs(np.gradient(q, rec.time, axis=0)).max(axis=0)
+    captured = [e.t for e in sup.events if e.message.startswith("captured")]
     out = {"mission_time_s": sup.t_complete if sup.t_complete is not None else float("nan"),
+           "first_capture_s": captured[0] if captured else float("nan"),
            "capture_error_max_m": max(sup.capture_errors, default=float("nan")),
            "wall_s": run.result.stats.wall_time}
     out.update({f"max_rate_q{i + 1}": float(qdot[i]) for i in range(5)})
