@@ -162,3 +162,18 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     fig.tight_layout()
     fig.savefig(out / "joint_rates.png", dpi=110)
     plt.close(fig)
+
+    rec = run.result.recorder
+    if "boom.swing_pin" in rec.names:
+        fig, ax = plt.subplots(figsize=(11, 3.5))
+        _shade(ax, spans)
+        ax.plot(t, np.degrees(rec["boom.swing_pin"]), label="about the tip pin")
+        ax.plot(t, np.degrees(rec["boom.swing_side"]), label="sideways")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("head swing (deg)")
+        ax.set_title("The freely hanging head's swing")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / "head_swing.png", dpi=110)
+        plt.close(fig)
