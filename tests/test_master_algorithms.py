@@ -89,13 +89,14 @@ def bounce(options: MasterOptions, t_end: float = 1.2):
 
 def test_adaptive_rollback_holds_tolerance_where_fixed_mean_step_fails() -> None:
     err_a, res = bounce(MasterOptions(step=1e-3, adaptive=True, extrapolation=1, rtol=1e-3,
-                                      atol=1e-6, step_max=0.02, step_min=1e-7))  # fmt: skip
-    assert res.failure is None and res.stats.rejected > 0
-    assert err_a < 0.01, err_a
+                                      atol=1e-6, atol_units={"N": 1.0}, step_max=0.02,
+                                      step_min=1e-7))  # fmt: skip
+    assert res.failure is None and res.stats.rejected > 0 and res.stats.forced == 0
+    assert err_a < 1e-3, err_a  # apex within 1 mm of the 1 m drop height
     mean = 1.2 / res.stats.steps
-    assert res.stats.h_max > 20 * res.stats.h_min  # it really varied the step
+    assert res.stats.h_max > 100 * res.stats.h_min  # small in contact, large in flight
     err_f, res_f = bounce(MasterOptions(step=mean, extrapolation=1))
-    assert res_f.failure is not None or err_f > 5 * err_a, (err_f, err_a, mean)
+    assert res_f.failure is not None or err_f > 0.1, (err_f, err_a, mean)
 
 
 def test_adaptive_needs_rollback() -> None:

@@ -7,7 +7,8 @@ arrays built once. Over a macro step [t, t + H] a component gets for each input 
 polynomial v0 + d1 tau + d2 tau^2 / 2: extrapolated from the last accepted values for
 sources not yet stepped, interpolated between y(t) and y(t + h) for sources that have
 (Gauss-Seidel). Components that cannot take input derivatives get the polynomial's mean
-over the step, which keeps the order of the coupling.
+over the step, which keeps the order of the coupling, or, for inputs with direct
+feedthrough to an output, its value at the end of the step (consistent outputs).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from cosim.errors import ModelError, SimulationError
 from cosim.master.component import Component
-from cosim.master.graph import algebraic_loops, loop_groups, step_order
+from cosim.master.graph import algebraic_loops, feeds_through, loop_groups, step_order
 
 if TYPE_CHECKING:
     from cosim.system import PowerBond, System
@@ -35,7 +36,8 @@ class MasterOptions:
     ``extrapolation``: order of the input polynomial for sources not yet stepped (0 hold,
     1 linear, 2 quadratic). ``adaptive``: vary the macro step between ``step_min`` and
     ``step_max`` so that the predicted-vs-actual input error stays below
-    ``atol + rtol * |signal|max``; needs every component to save its state.
+    ``atol + rtol * |signal|max`` (``atol_units`` overrides ``atol`` for signals of a unit,
+    e.g. ``{"N": 1.0}``); needs every component to save its state.
     ``loop_tol``/``loop_max_iter``: fixed-point iteration of algebraic loops.
     ``fd_velocity`` (m/s): velocity perturbation of a finite-difference interface stiffness.
     """
@@ -46,6 +48,7 @@ class MasterOptions:
     adaptive: bool = False
     rtol: float = 1e-3
     atol: float = 1e-9
+    atol_units: dict[str, float] = field(default_factory=dict)
     step_min: float = 1e-7
     step_max: float = float("inf")
     loop_tol: float = 1e-10
@@ -96,6 +99,7 @@ class RunStats:
 
     steps: int = 0
     rejected: int = 0
+    forced: int = 0  # steps accepted at step_min although above the tolerance
     loop_iterations: int = 0
     h_min: float = float("inf")
     h_max: float = 0.0
@@ -109,6 +113,7 @@ class RunStats:
         return {
             "macro_steps": self.steps,
             "rejected_steps": self.rejected,
+            "steps_forced_at_step_min": self.forced,
             "loop_iterations": self.loop_iterations,
             "step_min_s": self.h_min if self.steps else None,
             "step_max_s": self.h_max if self.steps else None,
@@ -144,6 +149,7 @@ class _Unit:
         self.scale = np.zeros(0)
         self.offset = np.zeros(0)
         self.held = np.zeros(0, dtype=bool)
+        self.feedthrough = np.zeros(0, dtype=bool)
         self.fd_k: list[tuple[int, _Bond]] = []
         self.stiff: list[tuple[int, int, int]] = []  # (F_x input, k_x input, s_dot_x in y)
 
@@ -183,6 +189,8 @@ class Master:
         self.y = np.zeros(off)
         self.signal_names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
         self.signal_units = [p.unit for c in comps for p in c.outputs]
+        self._atol = np.array([self.options.atol_units.get(u, self.options.atol)
+                               for u in self.signal_units])  # fmt: skip
         self._compile_connections(index)
         self.bonds = [self._compile_bond(b, index) for b in system.bonds]
         self.loops = algebraic_loops(system)
@@ -234,6 +242,8 @@ class Master:
                 u.scale = np.array(scale, dtype=float)
                 u.offset = np.array(offset, dtype=float)
                 u.held = np.array([self.units[s].rate > 1 for s in sunit], dtype=bool)
+                u.feedthrough = np.array([feeds_through(u.comp, u.comp.inputs[d].name)
+                                          for d in dst], dtype=bool)  # fmt: skip
 
     def _compile_bond(self, b: PowerBond, index: dict[str, int]) -> _Bond:
         mi, hi = index[b.mechanics], index[b.hydraulics]
@@ -333,7 +343,9 @@ class Master:
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
         u.u_mean = u.u.copy()
-        u.u_mean[u.dst] += s * (d1 * big_h / 2 + d2 * big_h**2 / 6)
+        span = np.where(u.feedthrough, big_h, big_h / 2)  # end value / mean over the step
+        u.u_mean[u.dst] += s * (d1 * span + d2 * span * np.where(u.feedthrough, big_h / 2,
+                                                                 big_h / 3))  # fmt: skip
         # interface stiffness acts on the deviation from the motion at the step start:
         # F0 - k (s - s0 - s_dot0 tau) = (F0 + k s_dot0 tau) - k (s - s0)
         force_rate = [(f_in, u.u[k_in] * y_old[v_out]) for f_in, k_in, v_out in u.stiff]
@@ -419,7 +431,7 @@ class Master:
         pred = v0 + d1 * big_h + 0.5 * d2 * big_h**2
         src = u.src[pending]
         actual = ctx["y_new"][src]
-        tol = self.options.atol + self.options.rtol * np.maximum(self._yscale[src], np.abs(actual))
+        tol = self._atol[src] + self.options.rtol * np.maximum(self._yscale[src], np.abs(actual))
         ctx["pending"].append((src, pred[pending], tol))
         return 0.0
 
@@ -549,6 +561,7 @@ class Master:
                 self._free(everyone, states)
                 if failure is not None:
                     raise SimulationError(f"{failure} (at the minimum step {h:g} s)")
+                self.stats.forced += err > 1.0
                 self._accept(t, h, y_new)
                 factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**expo))
                 return float(np.clip(h * factor, opt.step_min, opt.step_max))

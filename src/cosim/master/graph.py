@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from cosim.system import System
 
 
-def _feeds_through(comp: Component, input_name: str) -> bool:
+def feeds_through(comp: Component, input_name: str) -> bool:
+    """True if some output of ``comp`` depends directly on input ``input_name``."""
     return any(p.depends_on is None or input_name in p.depends_on for p in comp.outputs)
 
 
@@ -87,7 +88,7 @@ def step_order(system: System, groups: list[list[str]]) -> list[list[str]]:
     succ: dict[int, set[int]] = {i: set() for i in range(len(units))}
     for c in system.connections:
         a, b = unit_of[c.src], unit_of[c.dst]
-        if a != b and _feeds_through(system.components[c.dst], c.dst_port):
+        if a != b and feeds_through(system.components[c.dst], c.dst_port):
             succ[a].add(b)
     for bond in system.bonds:
         a, b = unit_of[bond.mechanics], unit_of[bond.hydraulics]
