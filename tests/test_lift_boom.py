@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.master import MasterOptions, simulate
+from cosim.master import Master, MasterOptions, simulate
 from cosim.mechanics.lift_boom import CylinderParameters, LiftBoomParameters, monolithic_reference
 from cosim.paths import model_file
 from cosim.system import load_system, system_from_dict
@@ -87,3 +87,23 @@ def test_jacobi_goes_unstable_where_gauss_seidel_is_accurate(setup, record_prope
     assert unstable is not None and unstable > sweep[0]
     gs = errors(setup, unstable, t_end=3.0)
     assert not gs["failed"] and gs["s"] < 1e-3, gs
+
+
+def test_finite_difference_stiffness_matches_the_fmus_k_h(setup) -> None:
+    """The master's linearisation (perturbed FMU step + rollback) for FMUs without k_h
+    agrees with the FMU's own locked-cylinder stiffness, and keeps the run accurate."""
+    _, data = load_system("lift_boom.toml")
+    data["bonds"][0]["mode"] = "finite-difference"
+    system = system_from_dict(data, model_file("lift_boom.toml").parent)
+    master = Master(system, MasterOptions(step=2e-3))
+    k_fd: list[float] = []
+    k_h = master.signal_index("cyl.k_h")
+
+    class Probe:
+        def record(self, t: float, y: np.ndarray) -> None:
+            k_fd.append((master.bonds[0].k, y[k_h]))
+
+    master.run(0.0, 3.0, Probe())
+    k = np.array(k_fd[10:])
+    assert np.all(np.abs(k[:, 0] / k[:, 1] - 1.0) < 0.05), k[np.argmax(np.abs(k[:, 0] / k[:, 1]))]
+    assert master.stats.do_steps["cyl"] == 2 * master.stats.steps
