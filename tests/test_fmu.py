@@ -89,12 +89,13 @@ class Actuator:
         self.fmu.doStep(self.t, h)
         self.t += h
 
-    def run(self, t_end: float, h: float, **inputs: float) -> np.ndarray:
-        """Step to t_end with inputs held; returns the outputs (rows: OUTPUTS) at the end."""
+    def run(self, t_end: float, h: float, prefix: str = "", **inputs: float) -> np.ndarray:
+        """Step to t_end with inputs held; returns the outputs OUTPUTS (of the actuator
+        ``prefix``) at the end."""
         self.set(**inputs)
         for _ in range(round((t_end - self.t) / h)):
             self.step(h)
-        return self.get(*OUTPUTS)
+        return self.get(*(prefix + n for n in OUTPUTS))
 
     def close(self) -> None:
         self.fmu.terminate()
@@ -120,7 +121,7 @@ def unzipped() -> Iterator[dict[tuple[str, str], tuple[Path, Path]]]:
     """Build (once) and extract the FMUs: {(model, fmi_version): (fmu, unzipdir)}."""
     dirs: dict[tuple[str, str], tuple[Path, Path]] = {}
     tmp = Path(tempfile.mkdtemp(prefix="cosim-test-fmu-"))
-    for model in ("HydraulicCylinder", "HydraulicSlew"):
+    for model in ("HydraulicCylinder", "HydraulicSlew", "HydraulicCrane"):
         for version in ("2.0", "3.0"):
             p = fmu_path(model, version)
             dirs[model, version] = p, Path(extract(p, tmp / f"{model}-{version}"))
@@ -243,9 +244,15 @@ def reference_rhs(p: dict[str, float]):
         inv = 1 / p["beta"] + V_body / V / p["beta_cyl"] + V_hose / V / p["beta_hose"]
         return 1 / (inv * (1 + math.exp(-(pr + 0.9e5) / 1e4)))
 
+    def ramp(x, w):  # max(x, 0) rounded over |x| < w
+        return x if x >= w else 0.0 if x <= -w else (x + w) ** 2 / (4 * w)
+
+    def cracked(dp):  # a valve opening at dp = 0 with a 1e4 Pa rounded threshold
+        return ramp(dp - 1e4, 1e4)
+
     def port(pr):  # external leakage, relief valve, anti-cavitation check valve
-        return (p["C_ext"] * (pr - p["p_T"]) + G_rel * max(pr - p["p_relief"], 0)
-                - p["Q_nom"] / p["dp_makeup"] * max(p["p_T"] - pr, 0))
+        return (p["C_ext"] * (pr - p["p_T"]) + G_rel * cracked(pr - p["p_relief"])
+                - p["Q_nom"] / p["dp_makeup"] * cracked(p["p_T"] - pr))
 
     def orifice(x, dp):
         return K * x * dp / (dp * dp + p["dp_lam"] ** 2) ** 0.25
@@ -254,11 +261,11 @@ def reference_rhs(p: dict[str, float]):
         p_A, p_B, x, v = y
         s = min(max(s0 + s_dot * t, 0.0), p["stroke"])
         VbA, VbB = p["V_dead_A"] + A_A * s, p["V_dead_B"] + A_B * (p["stroke"] - s)
-        xe = min(max(x, -1.0), 1.0)
+        xe = math.copysign(1 - ramp(1 - abs(x), 1e-3), x) if x else 0.0  # no overlap
         if xe >= 0:  # the supply edge has a load-holding check valve
-            Q_A, Q_B = orifice(xe, max(p["p_S"] - p_A, 0)), orifice(xe, p_B - p["p_T"])
+            Q_A, Q_B = orifice(xe, cracked(p["p_S"] - p_A)), orifice(xe, p_B - p["p_T"])
         else:
-            Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, max(p["p_S"] - p_B, 0))
+            Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, cracked(p["p_S"] - p_B))
         Q_int = p["C_int"] * (p_A - p_B)
         out_A = Q_int + port(p_A)
         out_B = -Q_int + port(p_B)
@@ -413,3 +420,102 @@ def test_output_derivative_of_pressure_matches_short_step(make):
     a.step(1e-6)
     assert (a.get("p_A")[0] - p0) / 1e-6 == pytest.approx(dp, rel=1e-3)
     assert abs(dp) > 1e6  # the chamber is being pressurised
+
+
+# ---- whole crane: five sections on a load-sensing pump --------------------------------------
+
+G = 9.81
+
+
+def lift(a: Actuator, masses: dict[str, float], t_end: float, h: float = 5e-4,
+         **commands: float) -> dict[str, float]:
+    """Co-simulate vertical masses on the crane's cylinders (Gauss-Seidel, mechanics first:
+    m s'' = F - m g); returns each actuator's mean velocity over the second half."""
+    s = {k: a.get(f"{k}.s")[0] for k in masses}
+    v = dict.fromkeys(masses, 0.0)
+    half = {k: 0.0 for k in masses}
+    a.set(**commands)
+    n = round(t_end / h)
+    for i in range(n):
+        F = dict(zip(masses, a.get(*(f"{k}.F" for k in masses)), strict=True))
+        for k, m in masses.items():
+            v[k] += h * (F[k] / m - G)
+            s[k] += h * v[k]
+        a.set(**{f"{k}.s": s[k] for k in masses}, **{f"{k}.s_dot": v[k] for k in masses})
+        a.step(h)
+        if i == n // 2:
+            half = dict(s)
+    return {k: (s[k] - half[k]) / (t_end - (n // 2 + 1) * h) for k in masses}
+
+
+def holding(a_params: dict[str, float], masses: dict[str, float]) -> dict[str, float]:
+    """Initial chamber pressures that hold the masses still (p_B at tank pressure)."""
+    out = {}
+    for k, m in masses.items():
+        A_A = math.pi / 4 * a_params[f"{k}.D_piston"] ** 2
+        A_B = A_A - math.pi / 4 * a_params[f"{k}.D_rod"] ** 2
+        p_B = a_params["p_T"]
+        out[f"{k}.p_B0"] = p_B
+        out[f"{k}.p_A0"] = (m * G + p_B * A_B) / A_A
+    return out
+
+
+def crane(make, masses: dict[str, float], **params: float) -> Actuator:
+    probe = make("HydraulicCrane")
+    start = {**probe.start, **params}
+    # zero friction keeps the holding pressures exact
+    frictionless = {f"{k}.{f}": 0.0 for k in masses for f in ("F_C", "F_S", "b_visc")}
+    return make("HydraulicCrane", **params, **frictionless, **holding(start, masses)).init()
+
+
+def test_crane_holds_loads_without_a_jerk(make):
+    masses = {"main": 12000.0, "jib": 5000.0}
+    a = crane(make, masses)
+    v = lift(a, masses, 0.5)
+    assert max(abs(x) for x in v.values()) < 1e-4
+    assert abs(a.get("main.s")[0] - a.start["main.s"]) < 1e-4
+
+
+def test_crane_lifting_speed_is_load_independent_below_saturation(make):
+    """Load sensing: the pump keeps p_P at p_LS + dp_margin, so the main section's flow and
+    speed follow the command, whatever the load (within the regulator's band)."""
+    speeds = []
+    for m in (6000.0, 18000.0):
+        a = crane(make, {"main": m})
+        v = lift(a, {"main": m}, 1.5, **{"main.u": 0.4})["main"]
+        p_P, p_LS, Q_P = a.get("p_P", "p_LS", "Q_P")
+        p = a.params
+        assert p_P - p_LS == pytest.approx(p["dp_margin"], abs=p["dp_reg"])
+        assert Q_P < 0.9 * p["Q_pump"]  # not saturated
+        speeds.append(v)
+    A_A = math.pi / 4 * a.params["main.D_piston"] ** 2
+    K = a.params["main.Q_nom"] / math.sqrt(a.params["main.dp_nom"])
+    # orifice law at the LS margin: Q = K u sqrt(dp_margin +- dp_reg / 2)
+    assert speeds[0] == pytest.approx(K * 0.4 * math.sqrt(a.params["dp_margin"]) / A_A, rel=0.1)
+    assert speeds[1] == pytest.approx(speeds[0], rel=0.05)
+
+
+def test_crane_pump_flow_saturates_and_is_shared(make):
+    masses = {"main": 12000.0, "jib": 3000.0, "ext": 1000.0}
+    Q_pump = 1.5e-3
+    a = crane(make, masses, Q_pump=Q_pump)
+    v = lift(a, masses, 1.5, **{"main.u": 1.0, "jib.u": 1.0, "ext.u": 1.0})
+    p_P, p_LS, Q_P = a.get("p_P", "p_LS", "Q_P")
+    assert Q_P == pytest.approx(Q_pump, rel=1e-9)  # the pump is at full displacement
+    assert p_P < p_LS + a.params["dp_margin"] - 0.5 * a.params["dp_reg"]  # below LS target
+    flows = {k: v[k] * math.pi / 4 * a.params[f"{k}.D_piston"] ** 2 for k in masses}
+    assert sum(flows.values()) == pytest.approx(Q_pump, rel=0.02)  # all pump flow is used
+    assert flows["main"] < flows["ext"]  # the heaviest load gets the least flow
+
+
+def test_crane_fmi3_agrees_with_fmi2(make):
+    runs = []
+    for version in ("2.0", "3.0"):
+        a = make("HydraulicCrane", version).init()
+        rows = []
+        for _ in range(200):
+            a.set(**{"main.u": 0.6 * math.sin(9 * a.t), "slew.u": 0.5, "ext.s_dot": -0.02})
+            a.step(1e-3)
+            rows.append(a.get("p_P", "Q_P", "main.F", "slew.F", "ext.p_A"))
+        runs.append(np.array(rows))
+    assert np.allclose(runs[0], runs[1], rtol=1e-12, atol=0.0)

@@ -23,12 +23,11 @@ def test_build_all_covers_every_model_and_fmi_version(built):
     assert names == sorted(
         f"{m}{suffix}.fmu" for m in build.models() for suffix in ("", "_fmi3")
     )
-    assert {"HydraulicCylinder", "HydraulicSlew"} <= set(build.models())
+    assert {"HydraulicCylinder", "HydraulicSlew", "HydraulicCrane"} <= set(build.models())
 
 
-@pytest.mark.parametrize("index", range(4))
-def test_fmpy_validate_reports_no_problem(built, index):
-    assert validate_fmu(str(built[index])) == []
+def test_fmpy_validate_reports_no_problem(built):
+    assert {p.name: validate_fmu(str(p)) for p in built} == {p.name: [] for p in built}
 
 
 def test_fmus_ship_their_sources_and_declare_capabilities(built):
@@ -44,18 +43,22 @@ def test_fmus_ship_their_sources_and_declare_capabilities(built):
         assert flags["maxoutputderivativeorder"] == "1"
         assert {"sources/hydcore.c", "sources/engine.c", "sources/model_vars.h"} <= set(names)
         ports = {v.name: v for v in md.modelVariables}
-        assert {"u", "s", "s_dot"} <= {n for n, v in ports.items() if v.causality == "input"}
-        assert {"F", "p_A", "p_B", "Q_A", "Q_B", "P_hyd", "k_h"} <= {
-            n for n, v in ports.items() if v.causality == "output"
-        }
-        assert all(v.unit for n, v in ports.items() if n not in ("u", "x_v", "x_overlap",
-                                                                 "zeta_v"))
+        prefixes = [n[:-1] for n, v in ports.items() if n.endswith("u") and v.causality == "input"]
+        assert prefixes == ([""] if "Crane" not in path.name else
+                            ["pitch.", "slew.", "main.", "jib.", "ext."])
+        for p in prefixes:
+            assert all(ports[p + n].causality == "input" for n in ("u", "s", "s_dot"))
+            assert all(ports[p + n].causality == "output"
+                       for n in ("F", "p_A", "p_B", "Q_A", "Q_B", "P_hyd", "k_h"))
+        dimensionless = ("u", "x_v", "x_overlap", "zeta_v")
+        assert all(v.unit for n, v in ports.items() if n.split(".")[-1] not in dimensionless)
 
 
 def test_up_to_date_fmu_is_not_rebuilt(built):
-    before = built[0].stat().st_mtime_ns
-    assert build.fmu_path("HydraulicCylinder") == built[0]
-    assert built[0].stat().st_mtime_ns == before
+    path = build.fmu_file("HydraulicCylinder")
+    before = path.stat().st_mtime_ns
+    assert build.fmu_path("HydraulicCylinder") == path
+    assert path.stat().st_mtime_ns == before
 
 
 def test_builds_into_another_folder_on_demand(tmp_path, monkeypatch):

@@ -3,7 +3,9 @@
  * Valve: closed-centre 4/3 proportional valve, 2nd-order spool x'' = w^2 (u - x) - 2 z w x',
  * overlap x_overlap, orifice law Q = K_v x_e sqrt(dp) regularised below dp_lam
  * (Q = K_v x_e dp / (dp^2 + dp_lam^2)^(1/4), as Modelica's regRoot); the supply edge has a
- * load-holding check valve (no flow back into the supply line).
+ * load-holding check valve (no flow back into the supply line). Thresholds (check, relief and
+ * make-up valves, full opening, pump regulator) are rounded over DP_KINK / X_KINK so that
+ * the right-hand side has a continuous Jacobian.
  * Chambers: dp_A/dt = beta_A / V_A (Q_A - a_A s_dot - Q_int - Q_port,A),
  *           dp_B/dt = beta_B / V_B (-Q_B + a_B s_dot + Q_int - Q_port,B),
  * Q_int = C_int (p_A - p_B); Q_port = C_ext (p - p_T) + G_relief max(p - p_relief, 0)
@@ -12,7 +14,7 @@
  * Multibody Syst. Dyn. 50, 2020), reduced smoothly towards zero near vapour pressure.
  * Force: F = p_A a_A - p_B a_B - F_friction(s_dot) + F_end(s, s_dot).
  * Load-sensing pump (Hopsan-like, displacement dynamics neglected): the regulator drives the
- * pump flow Q = Q_pump clamp(1/2 + (p_target - p_P)/dp_reg, 0, 1) towards the pressure
+ * pump flow Q = Q_pump sat(1/2 + (p_target - p_P)/dp_reg) (sat: clamp to 0..1) towards the pressure
  * p_target = min(p_LS + dp_margin, p_S), where p_LS is the highest load pressure of the open
  * sections; dp_P/dt = beta_pump / V_pump (Q - sum of the sections' supply flows). When the
  * sections ask for more than Q_pump, the flow saturates and p_P falls below p_target.
@@ -27,6 +29,8 @@
 #define P_AIR (-0.9e5)  /* gauge pressure where the effective bulk modulus has halved (Pa) */
 #define DP_AIR 1.0e4    /* width of that transition (Pa) */
 #define X_LS 0.02       /* opening above which a section's LS port sees its load fully (1) */
+#define DP_KINK 1.0e4   /* cracking pressure / rounding width of valve thresholds (Pa) */
+#define X_KINK 1.0e-3   /* opening width over which overlap and full opening are rounded (1) */
 
 typedef struct {
     double x_v, V_A, V_B, beta_A, beta_B;
@@ -36,6 +40,25 @@ typedef struct {
 } Chambers;
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+/* max(x, 0) rounded quadratically over |x| < w (C1, exact outside): valves that open at a
+ * threshold (relief, check, make-up, saturation) get a continuous Jacobian, which the
+ * Rosenbrock method needs for its error estimate. */
+static double ramp(double x, double w) {
+    if (x >= w) return x;
+    if (x <= -w) return 0.0;
+    return (x + w) * (x + w) / (4.0 * w);
+}
+
+/* clamp(x, 0, 1) rounded the same way at both ends. */
+static double sat01(double x, double w) { return ramp(x, w) - ramp(x - 1.0, w); }
+
+/* clamp(x, 0, 1), exactly 0 for x <= 0 and rounded below 1. */
+static double sat_top(double x, double w) { return x <= 0.0 ? 0.0 : 1.0 - ramp(1.0 - x, w); }
+
+/* Pressure difference driving a valve that cracks at dp = 0 (closed exactly for dp <= 0,
+ * dp - DP_KINK above 2 DP_KINK: a cracking pressure of DP_KINK). */
+static double cracked(double dp) { return ramp(dp - DP_KINK, DP_KINK); }
 
 static double reg_sqrt(double dp, double dp_lam) { return dp / sqrt(sqrt(dp * dp + dp_lam * dp_lam)); }
 
@@ -47,16 +70,15 @@ static double beta_eff(const HydParams *p, double V_body, double V_hose, double 
 
 /* Signed metering-edge opening (-1..1) of spool position x after the overlap. */
 static double opening(const HydParams *p, double x) {
-    const double a = (fabs(x) - p->x_overlap) / (1.0 - p->x_overlap);
-    if (a <= 0.0) return 0.0;
-    return x > 0.0 ? fmin(a, 1.0) : -fmin(a, 1.0);
+    const double a = sat_top((fabs(x) - p->x_overlap) / (1.0 - p->x_overlap), X_KINK);
+    return x >= 0.0 ? a : -a;
 }
 
 /* Flow out of a chamber at pressure pr through external leakage, the port relief valve
  * (to tank above p_relief) and its anti-cavitation check valve (from tank below p_T). */
 static double port_valves(const HydParams *p, double pr) {
-    return p->C_ext * (pr - p->p_T) + p->G_relief * fmax(pr - p->p_relief, 0.0) -
-           p->G_makeup * fmax(p->p_T - pr, 0.0);
+    return p->C_ext * (pr - p->p_T) + p->G_relief * cracked(pr - p->p_relief) -
+           p->G_makeup * cracked(p->p_T - pr);
 }
 
 static void chambers(const HydParams *p, const HydInputs *in, const double y[HYD_NY],
@@ -71,15 +93,15 @@ static void chambers(const HydParams *p, const HydInputs *in, const double y[HYD
     c->beta_A = beta_eff(p, Vb_A, p->V_hose_A, p_A);
     c->beta_B = beta_eff(p, Vb_B, p->V_hose_B, p_B);
     const double xe = opening(p, c->x_v);
-    const double w_LS = fmin(fabs(xe) / X_LS, 1.0);
+    const double w_LS = sat_top(fabs(xe) / X_LS, X_KINK);
     if (xe >= 0.0) { /* P -> A, B -> T */
-        c->Q_A = p->K_v * xe * reg_sqrt(fmax(p_sup - p_A, 0.0), p->dp_lam);
+        c->Q_A = p->K_v * xe * reg_sqrt(cracked(p_sup - p_A), p->dp_lam);
         c->Q_B = p->K_v * xe * reg_sqrt(p_B - p->p_T, p->dp_lam);
         c->Q_P = c->Q_A;
         c->p_LS = p->p_T + w_LS * (p_A - p->p_T);
     } else {         /* A -> T, P -> B */
         c->Q_A = p->K_v * xe * reg_sqrt(p_A - p->p_T, p->dp_lam);
-        c->Q_B = p->K_v * xe * reg_sqrt(fmax(p_sup - p_B, 0.0), p->dp_lam);
+        c->Q_B = p->K_v * xe * reg_sqrt(cracked(p_sup - p_B), p->dp_lam);
         c->Q_P = -c->Q_B;
         c->p_LS = p->p_T + w_LS * (p_B - p->p_T);
     }
@@ -110,8 +132,8 @@ static double supply_pressure(const HydSystem *sys, const double *y) {
 }
 
 static double pump_flow(const HydSystem *sys, double p_P, double p_LS) {
-    const double target = fmin(p_LS + sys->dp_margin, sys->p_S);
-    return sys->Q_pump * clamp(0.5 + (target - p_P) / sys->dp_reg, 0.0, 1.0);
+    const double target = sys->p_S - ramp(sys->p_S - p_LS - sys->dp_margin, DP_KINK);
+    return sys->Q_pump * sat01(0.5 + (target - p_P) / sys->dp_reg, 0.02);
 }
 
 void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y) {
@@ -132,7 +154,7 @@ void hyd_rhs(const HydSystem *sys, const HydInputs in[], const double *y, double
     for (int k = 0; k < sys->n_act; k++) {
         actuator_rhs(&sys->act[k], &in[k], y + HYD_NY * k, p_sup, dy + HYD_NY * k, &c);
         Q_P += c.Q_P;
-        p_LS = fmax(p_LS, c.p_LS);
+        p_LS += ramp(c.p_LS - p_LS, DP_KINK); /* shuttle valves: the highest load */
     }
     if (sys->pump)
         dy[HYD_NY * sys->n_act] = sys->beta_pump / sys->V_pump * (pump_flow(sys, p_sup, p_LS) - Q_P);
@@ -167,7 +189,7 @@ void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, Hy
         Chambers c;
         chambers(p, &in[k], yk, p_sup, &c);
         Q_P += c.Q_P;
-        p_LS = fmax(p_LS, c.p_LS);
+        p_LS += ramp(c.p_LS - p_LS, DP_KINK);
         o->p_A = yk[HYD_PA];
         o->p_B = yk[HYD_PB];
         o->Q_A = c.Q_A;

@@ -42,12 +42,13 @@ static int lu_decompose(int n, double *a, int *piv) {
 }
 
 static void lu_solve(int n, double *a, int *piv, double *b) { /* non-const: gcc -Wmaybe-uninitialized */
-    for (int k = 0; k < n; k++) {
+    for (int k = 0; k < n; k++) { /* b = P b: the row swaps, in order */
         const double tmp = b[k];
         b[k] = b[piv[k]];
         b[piv[k]] = tmp;
-        for (int i = k + 1; i < n; i++) b[i] -= a[i * n + k] * b[k];
     }
+    for (int k = 0; k < n; k++)
+        for (int i = k + 1; i < n; i++) b[i] -= a[i * n + k] * b[k];
     for (int k = n - 1; k >= 0; k--) {
         for (int j = k + 1; j < n; j++) b[k] -= a[k * n + j] * b[j];
         b[k] /= a[k * n + k];
