@@ -1,0 +1,78 @@
+"""Mission throughput: simulated seconds per wall second (real-time factor) of the paper's
+first capture (8 s) at full fidelity for macro steps of 2 ms and 5 ms, against the
+kinematic-fidelity plant, plus the time spent inside each component's do_step.
+
+    python benchmarks/bench_mission.py
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections import defaultdict
+
+from cosim.master.component import Component
+from cosim.mission import run_mission
+
+STOP = 8.0
+
+
+def _timed(totals: dict[str, float]) -> None:
+    """Wrap every component class's do_step to add its wall time to ``totals``."""
+
+    def patch(cls: type[Component]) -> None:
+        step = cls.__dict__.get("do_step")
+        if step is None or getattr(step, "_timed", False):
+            return
+
+        def do_step(self: Component, t: float, h: float, _step=step) -> bool:
+            t0 = time.perf_counter()
+            try:
+                return _step(self, t, h)
+            finally:
+                totals[self.name] += time.perf_counter() - t0
+
+        do_step._timed = True  # type: ignore[attr-defined]
+        cls.do_step = do_step  # type: ignore[method-assign]
+
+    import cosim.control.controller
+    import cosim.hydraulics.fmu
+    import cosim.mechanics.component
+    import cosim.mission.plant
+    import cosim.sensing.component
+
+    for mod in (cosim.control.controller, cosim.hydraulics.fmu, cosim.mechanics.component,
+                cosim.mission.plant, cosim.sensing.component):
+        for obj in vars(mod).values():
+            if isinstance(obj, type) and issubclass(obj, Component) and obj is not Component:
+                patch(obj)
+
+
+def main() -> None:
+    totals: dict[str, float] = defaultdict(float)
+    _timed(totals)
+    rows = []
+    for fidelity, step in (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.005)):
+        totals.clear()
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            run = run_mission(out_dir=tmp, fidelity=fidelity, plots=False,
+                              overrides={"simulation.stop_time": STOP,
+                                         "simulation.step": step})
+            wall = time.perf_counter() - t0
+        master = run.result.stats.wall_time - sum(totals.values())
+        rows.append((fidelity, step, wall, STOP / run.result.stats.wall_time, dict(totals),
+                     master, run.supervisor.capture_errors))
+    for fidelity, step, wall, rtf, per, master, err in rows:
+        print(f"{fidelity:9s} H = {step * 1e3:.0f} ms: run {wall:6.2f} s wall (with set-up), "
+              f"real-time factor {rtf:5.2f}, capture error {err[0] if err else float('nan'):.3f} m")
+        share = ", ".join(f"{k} {v:.2f} s" for k, v in sorted(per.items(), key=lambda x: -x[1]))
+        print(f"          in do_step: {share}; outside do_step (master, input/output "
+              f"exchange, recorder) {master:.2f} s")
+    base = rows[1][3]
+    print(f"speed-up of 5 ms over 2 ms macro steps: {rows[2][3] / base:.2f}x; "
+          f"kinematic over full fidelity: {rows[0][3] / base:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
