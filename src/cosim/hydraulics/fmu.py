@@ -103,7 +103,7 @@ def file_sha256(path: Path) -> str:
 
 
 def _si_unit(unit: str) -> str:
-    return UNITS[unit][0] if unit in UNITS and UNITS[unit][0] != "1" else unit
+    return UNITS[unit][0] if unit in UNITS else unit
 
 
 class FMUComponent(Component):
@@ -182,6 +182,20 @@ class FMUComponent(Component):
         self._states: list[Any] = []
         self._t = 0.0
 
+    # names and units ----------------------------------------------------
+    def fmu_name(self, port: str) -> str:
+        """The FMU's own name of our port or parameter ``port``."""
+        return self._vars[port].name
+
+    def si_scale(self, port: str) -> float:
+        """Factor from the FMU's unit of ``port`` to SI (ours = factor * the FMU's value)."""
+        return self._factor[port]
+
+    def changed_parameters(self) -> dict[str, float]:
+        """Parameters that differ from the FMU's start values, by FMU name, in FMU units."""
+        return {self._vars[k].name: v / self._factor[k] for k, v in self.parameters.items()
+                if v != self._param0.get(k)}  # fmt: skip
+
     # set-up -------------------------------------------------------------
     def _vr_array(self, names: list[str]) -> Any:
         return (ctypes.c_uint32 * len(names))(*[self._vars[n].valueReference for n in names])
@@ -224,7 +238,7 @@ class FMUComponent(Component):
             (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(vr, raw)
 
     def _write_parameters(self) -> None:
-        changed = [k for k, v in self.parameters.items() if v != self._param0.get(k)]
+        changed = [k for k, v in self.parameters.items() if v != self._param0.get(k)]  # ours
         reals = [k for k in changed if self._vars[k].type in ("Real", "Float64")]
         self._set_real(reals, [self.parameters[k] for k in reals])
         for k in changed:

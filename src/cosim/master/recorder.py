@@ -180,11 +180,16 @@ def run_file(
     stop: float | None = None,
     step: float | None = None,
 ) -> RunResult:
-    """Build the system of a TOML file and run it as its ``[simulation]`` and
-    ``[recorder]`` tables say; ``stop``/``step`` (s) override them."""
+    """Build the system of a TOML file (or an SSP ``.ssp``/``.ssd``) and run it as its
+    ``[simulation]`` and ``[recorder]`` tables say; ``stop``/``step`` (s) override them."""
     from cosim.system import load_system
 
-    system, data = load_system(path)
+    if str(path).lower().endswith((".ssp", ".ssd")):
+        from cosim.master.ssp import import_ssp
+
+        system, data = import_ssp(path)
+    else:
+        system, data = load_system(path)
     sim = dict(data.get("simulation", {}))
     if step is not None:
         sim["step"] = step
