@@ -328,18 +328,39 @@ def fmu_trajectory(a: Actuator, name: str, h: float) -> tuple[np.ndarray, np.nda
     return np.array(ts), np.array(ps).T
 
 
-@pytest.mark.parametrize("h", [5e-4, 5e-3])
+@pytest.mark.parametrize("h", [1e-4, 5e-4, 5e-3, 1e-2])
 @pytest.mark.parametrize("scenario", list(SCENARIOS))
 def test_pressures_match_independent_radau_solution(make, scenario, h):
     a = make(u=SCENARIOS[scenario][1][0][1], s=0.3, p_A0=8e6, p_B0=3e6).init()
     t_ref, p_ref = reference_solution(scenario, a.params)
     t, p = fmu_trajectory(a, scenario, h)
+    keep = np.isclose(t / 5e-4, np.rint(t / 5e-4), atol=1e-6)  # points on the reference grid
+    t, p = t[keep], p[:, keep]
     idx = np.rint(t / 5e-4).astype(int)
     assert np.allclose(t_ref[idx], t, atol=1e-9)
     # relative error per point, with the tank-side pressures measured against 1 MPa
     rel = np.abs(p - p_ref[:, idx]) / np.maximum(np.abs(p_ref[:, idx]), 1e6)
     assert rel.max() < 5e-3, f"max relative pressure error {rel.max():.2e}"
     assert np.ptp(p_ref[0]) > 5e6  # the sequence exercises the chambers
+
+
+def test_variable_communication_steps_match_radau_solution(make):
+    """Steps drawn from 0.5..10 ms in random order (hitting the valve switches)."""
+    a = make(u=0.0, s=0.3, p_A0=8e6, p_B0=3e6).init()
+    t_ref, p_ref = reference_solution("blocked", a.params)
+    switches = {round(t / 5e-4): u for t, u in SCENARIOS["blocked"][1]}  # in 0.5 ms units
+    rng = np.random.default_rng(3)
+    k, err = 0, 0.0
+    while k < 4000:
+        nxt = min([j for j in switches if j > k] + [4000])
+        n = min(int(rng.choice([1, 2, 5, 10, 20])), nxt - k)
+        if k in switches:
+            a.set(u=switches[k])
+        a.step(n * 5e-4)
+        k += n
+        err = max(err, np.max(np.abs(a.get("p_A", "p_B") - p_ref[:, k])
+                              / np.maximum(np.abs(p_ref[:, k]), 1e6)))
+    assert a.t == pytest.approx(2.0) and err < 5e-3
 
 
 # ---- FMI features ------------------------------------------------------------------------
