@@ -21,6 +21,12 @@ int engine_error(Engine *e, int status, const char *fmt, ...) {
     return status;
 }
 
+const char *engine_log_category(int status) {
+    static const char *const names[] = {"logStatusOK", "logStatusWarning", "logStatusDiscard",
+                                        "logStatusError"};
+    return names[status >= 0 && status <= ENG_ERROR ? status : ENG_ERROR];
+}
+
 void engine_init(Engine *e, const char *name, EngineLogger log, void *env) {
     memset(e, 0, sizeof *e);
     snprintf(e->name, sizeof e->name, "%s", name ? name : MODEL_IDENTIFIER);

@@ -59,5 +59,7 @@ size_t engine_serialized_size(void);
 int engine_serialize(Engine *e, const EngineState *s, unsigned char *buf, size_t size);
 int engine_deserialize(Engine *e, const unsigned char *buf, size_t size, EngineState *s);
 int engine_error(Engine *e, int status, const char *fmt, ...);
+/* Log category of a status code ("logStatusError", ...), as declared in modelDescription. */
+const char *engine_log_category(int status);
 
 #endif

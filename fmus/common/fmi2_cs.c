@@ -11,9 +11,6 @@ typedef struct {
     int logging_on;
 } Component;
 
-static const char *const STATUS_CATEGORY[] = {"logStatusOK", "logStatusWarning",
-                                              "logStatusDiscard", "logStatusError"};
-
 /* The FMI 2 logger takes a printf format: pass the message with '%' escaped, which reads
  * right with importers that format and with those that print the format string as is. */
 static void log_message(void *env, int status, const char *message) {
@@ -27,7 +24,7 @@ static void log_message(void *env, int status, const char *message) {
     }
     fmt[j] = '\0';
     c->cb.logger(c->cb.componentEnvironment, c->eng.name, (fmi2Status)status,
-                 STATUS_CATEGORY[status], fmt);
+                 engine_log_category(status), fmt);
 }
 
 #define ENG(c) (&((Component *)(c))->eng)

@@ -12,13 +12,10 @@ typedef struct {
     int logging_on;
 } Instance;
 
-static const char *const STATUS_CATEGORY[] = {"logStatusOK", "logStatusWarning",
-                                              "logStatusDiscard", "logStatusError"};
-
 static void log_message(void *env, int status, const char *message) {
     Instance *c = env;
     if (c->log && (c->logging_on || status != ENG_OK))
-        c->log(c->env, (fmi3Status)status, STATUS_CATEGORY[status], message);
+        c->log(c->env, (fmi3Status)status, engine_log_category(status), message);
 }
 
 #define ENG(c) (&((Instance *)(c))->eng)

@@ -274,18 +274,12 @@ const GeometryFn ACT_GEOMETRY[N_ACT] = {row([a.geometry for a in model.actuators
 
 # ---- modelDescription.xml -------------------------------------------------------------------
 
-_CAUSALITY = {"independent": "independent", "parameter": "parameter", "input": "input",
-              "output": "output"}
-
-
-def _attrs(v: Variable) -> dict[str, str]:
-    """Causality, variability, initial and value attributes shared by FMI 2 and FMI 3."""
-    a = {"causality": _CAUSALITY[v.kind],
-         "variability": "fixed" if v.kind == "parameter" else "continuous"}
-    if v.kind == "parameter":
-        a["initial"] = "exact"
-    if v.kind == "output":
-        a["initial"] = "calculated"
+def _attrs(v: Variable) -> tuple[dict[str, str], dict[str, str]]:
+    """Causality/variability/initial attributes and value attributes (start, unit, min, max),
+    the same for FMI 2 and FMI 3."""
+    a = {"causality": v.kind, "variability": "fixed" if v.kind == "parameter" else "continuous"}
+    if v.kind in ("parameter", "output"):
+        a["initial"] = "exact" if v.kind == "parameter" else "calculated"
     values: dict[str, str] = {}
     if v.kind in ("parameter", "input"):
         values["start"] = _num(v.start or 0.0)
@@ -295,7 +289,7 @@ def _attrs(v: Variable) -> dict[str, str]:
         values["min"] = _num(v.min)
     if v.max is not None:
         values["max"] = _num(v.max)
-    return a | {"values": values}  # type: ignore[return-value]
+    return a, values
 
 
 def _unit_definitions(root: ET.Element, model: Model) -> None:
@@ -342,8 +336,7 @@ def _model_description(model: Model, fmi_version: str, sources: list[str]) -> by
     mv = ET.SubElement(root, "ModelVariables")
     vr = {v.name: i for i, v in enumerate(model.variables)}
     for i, v in enumerate(model.variables):
-        a = _attrs(v)
-        values = a.pop("values")
+        a, values = _attrs(v)
         if fmi3:
             ET.SubElement(mv, "Float64", {"name": v.name, "valueReference": str(i),
                                           "description": v.description, **a, **values})
