@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import exudyn as exu
 import exudyn.graphics as gfx
+import exudyn.itemInterface as eii
 import numpy as np
 from exudyn.rigidBodyUtilities import RigidBodyInertia
 
@@ -36,7 +37,7 @@ LINEAR_CYLINDERS = {0: "L_AB", 2: "L_CM", 3: "L_DE", 4: "L_HI"}
 #: the links of the jib linkage: pin at the origin, far pin at [length, 0, 0]
 _LINK_ENDS = {"link_GJ": ("G", "J", "l_GJ"), "link_JK": ("J", "K", "l_JK")}
 _CLOSURE_TOL = 1e-6
-_HEAD_STATIC_STIFFNESS = 1e4  # N m/rad, head pins, only during static solutions
+_HEAD_STATIC_STIFFNESS = 1e8  # N m/rad, head pins, only during static solutions
 _OUT = exu.OutputVariableType
 _CURRENT = exu.ConfigurationType.Current
 
@@ -157,6 +158,7 @@ class BoomModel:
         self._index_nodes()
         self._pin_local = self.rot0["extension"].T @ self.head_axes["shackle"]
         self._up_local = self.rot0["head"].T @ self.up
+        self._tool_local = self.kin.tool[:3, 3] - self.mech.bodies["extension"].com
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
         self._q_last = self.q0.copy()
@@ -295,11 +297,18 @@ class BoomModel:
         self.springs[1] = mbs.CreateTorsionalSpringDamper(
             name="slew_drive", itemNumbers=items, position=p["O2"], axis=self._axes0["O2"],
             stiffness=0.0, damping=0.0, show=False)
-        self.locks[1] = mbs.CreateGenericJoint(
-            name="lock_slew", itemNumbers=items, position=p["O2"],
-            rotationMatrixAxes=_axes_frame(self._axes0["O2"]),
-            constrainedAxes=[0, 0, 0, 0, 0, 1], show=False)
-        self._slew_marker1 = np.array(mbs.GetObject(self.locks[1])["rotationMarker1"])
+        # slew lock: a joint constraining only the rotation about the slew axis; its frame
+        # on the column is turned by -(theta2 - theta2_build) to lock at another angle
+        axes = _axes_frame(self._axes0["O2"])
+        frames = [(b, self.rot0[b].T @ axes, self.local(b, p["O2"])) for b in ("pitch", "column")]
+        markers = [mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.body[b],
+                                                     localHT=exu.HT(rotation=R, translation=t)))
+                   for b, R, t in frames]
+        self._slew_lock_frame = frames[1][1:]
+        self._slew_lock_marker = markers[1]
+        self.locks[1] = mbs.AddObject(eii.ObjectJointGeneric(
+            name="lock_slew", markerNumbers=markers, constrainedAxes=[0, 0, 0, 0, 0, 1],
+            visualization=eii.VObjectJointGeneric(show=False)))
         for i in range(len(ACTUATORS)):
             mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
 
@@ -338,8 +347,8 @@ class BoomModel:
         ss.timeIntegration.newton.relativeTolerance = o.relative_tolerance
         ss.staticSolver.verboseMode = 0
         ss.staticSolver.stabilizerODE2term = 1.0
-        ss.staticSolver.newton.relativeTolerance = 1e-10
-        ss.staticSolver.newton.absoluteTolerance = 1e-6
+        ss.staticSolver.newton.relativeTolerance = 1e-8
+        ss.staticSolver.newton.absoluteTolerance = 1e-4
         if o.sparse:
             ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
             ss.linearSolver.reuseAnalyzedPattern = True
@@ -421,6 +430,11 @@ class BoomModel:
         swing = np.array([np.arctan2(-(u @ ey), cz), np.arctan2(u @ ex, cz)])
         return head.p, swing, head.v
 
+    def tool_point(self, snap: dict[str, BodyState] | None = None) -> np.ndarray:
+        """World position (m) of the head's hanging point, from the extension body."""
+        ext = (snap or self.snapshot())["extension"]
+        return ext.point(self._tool_local)[0]
+
     def mechanical_energy(self) -> float:
         """Kinetic plus gravitational potential energy of all bodies (J), zero level at z=0
         of the world frame."""
@@ -456,7 +470,9 @@ class BoomModel:
         set_par = self.mbs.SetObjectParameter
         for i in LINEAR_CYLINDERS:
             set_par(self.locks[i], "distance", float(c[i] + (self.hi_offset if i == 4 else 0.0)))
-        set_par(self.locks[1], "rotationMarker1", self._slew_marker1 @ _rot_z(-(c[1] - self.q0[1])))
+        R, t = self._slew_lock_frame
+        self.mbs.SetMarkerParameter(self._slew_lock_marker, "localHT", exu.HT(
+            rotation=R @ _rot_z(-(c[1] - self.q0[1])), translation=t))
         for i in self.locks:
             set_par(self.locks[i], "activeConnector", True)
 
@@ -474,32 +490,40 @@ class BoomModel:
         out[1] = -float(self.mbs.GetObjectOutput(self.locks[1], _OUT.TorqueLocal)[2])
         return out
 
-    def solve_static(self) -> None:
-        """Static equilibrium from the current state; it becomes the initial state."""
+    def solve_static(self, head_swing: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Static equilibrium from the current state; it becomes the initial state, at rest.
+
+        The static solver sees no stiffness in the head's pins (gravity acts at the nodes;
+        the pendulum stiffness comes from constraint curvature, which its Jacobian omits, and
+        nothing resists the rotator), so stiff springs hold the shackle pin and the
+        perpendicular pin at their build-pose angles plus ``head_swing`` (rad), the rotator
+        at its build angle. At the build pose with zero swing the head hangs freely at rest
+        and the springs carry no moment.
+        """
         self._solver = None
-        # the static solver sees no stiffness in the hanging head's pins (gravity acts at the
-        # nodes, its pendulum stiffness comes only from constraint curvature, which the
-        # Jacobian omits, and nothing resists the rotator): light springs to the build angles
-        # make the problem regular; at the build pose they carry no moment
+        offsets = dict(zip(self._head_pins, (*head_swing, 0.0), strict=True))
+        set_par = self.mbs.SetObjectParameter
         for pin in self._head_pins:
-            self.mbs.SetObjectParameter(self.dampers[pin], "stiffness", _HEAD_STATIC_STIFFNESS)
+            set_par(self.dampers[pin], "stiffness", _HEAD_STATIC_STIFFNESS)
+            set_par(self.dampers[pin], "offset", offsets[pin])
         try:
             ok = exu.SolveStatic(self.mbs, self.settings, updateInitialValues=True)
         except exu.SolverError:
             ok = False
         finally:
             for pin in self._head_pins:
-                self.mbs.SetObjectParameter(self.dampers[pin], "stiffness", 0.0)
+                set_par(self.dampers[pin], "stiffness", 0.0)
+                set_par(self.dampers[pin], "offset", 0.0)
         if not ok:
             raise SimulationError("static solution of the boom failed (a pose outside the "
                                   "linkage's range, or unbalanced actuators)")
         n = self.mbs.systemData.ODE2Size()
         self.mbs.systemData.SetODE2Coordinates_t(np.zeros(n), exu.ConfigurationType.Initial)
 
-    def hold(self, c: np.ndarray | None = None) -> np.ndarray:
-        """Static initialisation: the boom at actuator values ``c`` (default: the build pose),
-        the head hanging at rest; returns the holding forces (N, N m) and applies them."""
-        c = self.kin.to_cylinders(self.q0) if c is None else np.asarray(c, dtype=float)
+    def hold(self) -> np.ndarray:
+        """Static initialisation at the build pose, the head hanging at rest: returns the
+        holding forces (N, N m; from the lock constraints' reactions) and applies them."""
+        c = self.kin.to_cylinders(self.q0)
         self.set_actuators(np.zeros(5), np.zeros(5), c)
         self.lock(c)
         self.solve_static()
@@ -555,18 +579,18 @@ class BoomModel:
                                   f"{self._solver.GetErrorString()}")
 
     def get_state(self) -> tuple:
-        """Snapshot of all system coordinates and their derivatives, and the time."""
+        """Snapshot of all system coordinates and velocities, the time and the head's mass."""
         sd = self.mbs.systemData
-        return (sd.GetTime(), sd.GetSystemState(), sd.GetODE2Coordinates_tt(),
-                self._q_last.copy(), dict(self.data))
+        return sd.GetTime(), sd.GetSystemState(), self._q_last.copy(), self.data["head"]
 
     def set_state(self, state: tuple) -> None:
-        """Restore a :meth:`get_state` snapshot."""
-        t, system, acc, q_last, data = state
+        """Restore a :meth:`get_state` snapshot; the solver restarts there at the next step
+        (consistent accelerations are recomputed)."""
+        t, system, q_last, head = state
         sd = self.mbs.systemData
-        sd.SetSystemState(system)
-        sd.SetODE2Coordinates_tt(acc)
-        sd.SetTime(t)
+        sd.SetSystemState(system, exu.ConfigurationType.Initial)
+        sd.SetSystemState(system, _CURRENT)
         self._q_last = q_last.copy()
-        if data["head"] is not self.data["head"]:
-            self._set_head_inertia(data["head"])
+        if head is not self.data["head"]:
+            self._set_head_inertia(head)
+        self._solver = None
