@@ -21,6 +21,7 @@
  */
 #include "hydcore.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -147,17 +148,47 @@ void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y) {
     if (sys->pump) y[HYD_NY * sys->n_act] = sys->p_T + sys->dp_margin + 0.5 * sys->dp_reg;
 }
 
+/* One actuator's derivatives and what it takes from the supply. */
+typedef struct {
+    double dy[HYD_NY];
+    double Q_P, p_LS;
+} Section;
+
+static void section(const HydSystem *sys, int k, const HydInputs *in, const double *yk,
+                    double p_sup, Section *r) {
+    Chambers c;
+    actuator_rhs(&sys->act[k], in, yk, p_sup, r->dy, &c);
+    r->Q_P = c.Q_P;
+    r->p_LS = c.p_LS;
+}
+
+/* Highest load pressure (shuttle valve chain, rounded) and total supply flow of the sections. */
+static void load_sense(const HydSystem *sys, const Section r[], double *p_LS, double *Q_P) {
+    *p_LS = sys->p_T;
+    *Q_P = 0.0;
+    for (int k = 0; k < sys->n_act; k++) {
+        *p_LS += ramp(r[k].p_LS - *p_LS, DP_KINK);
+        *Q_P += r[k].Q_P;
+    }
+}
+
+static double pump_rhs(const HydSystem *sys, double p_P, const Section r[]) {
+    double p_LS, Q_P;
+    load_sense(sys, r, &p_LS, &Q_P);
+    return sys->beta_pump / sys->V_pump * (pump_flow(sys, p_P, p_LS) - Q_P);
+}
+
+static void sections(const HydSystem *sys, const HydInputs in[], const double *y, double p_sup,
+                     Section r[]) {
+    for (int k = 0; k < sys->n_act; k++) section(sys, k, &in[k], y + HYD_NY * k, p_sup, &r[k]);
+}
+
 void hyd_rhs(const HydSystem *sys, const HydInputs in[], const double *y, double *dy) {
     const double p_sup = supply_pressure(sys, y);
-    double Q_P = 0.0, p_LS = sys->p_T;
-    Chambers c;
-    for (int k = 0; k < sys->n_act; k++) {
-        actuator_rhs(&sys->act[k], &in[k], y + HYD_NY * k, p_sup, dy + HYD_NY * k, &c);
-        Q_P += c.Q_P;
-        p_LS += ramp(c.p_LS - p_LS, DP_KINK); /* shuttle valves: the highest load */
-    }
-    if (sys->pump)
-        dy[HYD_NY * sys->n_act] = sys->beta_pump / sys->V_pump * (pump_flow(sys, p_sup, p_LS) - Q_P);
+    Section r[HYD_MAX_ACT];
+    sections(sys, in, y, p_sup, r);
+    for (int k = 0; k < sys->n_act; k++) memcpy(dy + HYD_NY * k, r[k].dy, sizeof r[k].dy);
+    if (sys->pump) dy[HYD_NY * sys->n_act] = pump_rhs(sys, p_sup, r);
 }
 
 /* Smooth Stribeck + viscous friction opposing s_dot. */
@@ -181,15 +212,16 @@ static double end_force(const HydParams *p, double s, double v) {
 void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, HydOutputs out[],
                  HydSupply *supply) {
     const double p_sup = supply_pressure(sys, y);
-    double Q_P = 0.0, p_LS = sys->p_T;
+    Section r[HYD_MAX_ACT];
+    double Q_P, p_LS;
     for (int k = 0; k < sys->n_act; k++) {
         const HydParams *p = &sys->act[k];
         const double *yk = y + HYD_NY * k;
         HydOutputs *o = &out[k];
         Chambers c;
         chambers(p, &in[k], yk, p_sup, &c);
-        Q_P += c.Q_P;
-        p_LS += ramp(c.p_LS - p_LS, DP_KINK);
+        r[k].Q_P = c.Q_P;
+        r[k].p_LS = c.p_LS;
         o->p_A = yk[HYD_PA];
         o->p_B = yk[HYD_PB];
         o->Q_A = c.Q_A;
@@ -200,6 +232,7 @@ void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, Hy
         o->P_hyd = o->p_A * c.Q_A - o->p_B * c.Q_B;
         o->k_h = c.beta_A * p->a_A * p->a_A / c.V_A + c.beta_B * p->a_B * p->a_B / c.V_B;
     }
+    load_sense(sys, r, &p_LS, &Q_P);
     supply->p_P = p_sup;
     supply->p_LS = p_LS;
     supply->Q_P = sys->pump ? pump_flow(sys, p_sup, p_LS) : Q_P;
@@ -210,30 +243,71 @@ void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, Hy
 typedef struct {
     const HydSystem *sys;
     const HydInputs *in0, *rate;
+    double scale[ROS_NMAX];
 } StepContext;
 
-static void rhs_at(const void *ctx, double t, const double *y, double *dy) {
-    const StepContext *c = ctx;
-    HydInputs in[HYD_MAX_ACT];
+static void inputs_at(const StepContext *c, double t, HydInputs in[]) {
     for (int k = 0; k < c->sys->n_act; k++) {
         in[k].u = c->in0[k].u + c->rate[k].u * t;
         in[k].s = c->in0[k].s + c->rate[k].s * t;
         in[k].s_dot = c->in0[k].s_dot + c->rate[k].s_dot * t;
     }
-    hyd_rhs(c->sys, in, y, dy);
+}
+
+static void rhs_at(const void *ctx, double t, const double *y, double *dy) {
+    HydInputs in[HYD_MAX_ACT];
+    inputs_at(ctx, t, in);
+    hyd_rhs(((const StepContext *)ctx)->sys, in, y, dy);
+}
+
+/* dfdy by forward differences that use the structure: a section's states act on its own
+ * derivatives and on the pump line only, so each column costs one section, not all. */
+static void jacobian_at(const void *ctx, double t, const double *y, double *J) {
+    const StepContext *c = ctx;
+    const HydSystem *sys = c->sys;
+    const int n = hyd_ny(sys), P = n - 1;
+    const double sq = sqrt(DBL_EPSILON), p_sup = supply_pressure(sys, y);
+    HydInputs in[HYD_MAX_ACT];
+    Section base[HYD_MAX_ACT], pert[HYD_MAX_ACT];
+    double yk[HYD_NY];
+    inputs_at(c, t, in);
+    sections(sys, in, y, p_sup, base);
+    const double fP = sys->pump ? pump_rhs(sys, p_sup, base) : 0.0;
+    memset(J, 0, (size_t)n * n * sizeof *J);
+    for (int k = 0; k < sys->n_act; k++) {
+        memcpy(pert, base, sizeof(Section) * sys->n_act);
+        for (int j = 0; j < HYD_NY; j++) {
+            const int col = HYD_NY * k + j;
+            const double dj = sq * fmax(fabs(y[col]), c->scale[col]);
+            memcpy(yk, y + HYD_NY * k, sizeof yk);
+            yk[j] += dj;
+            section(sys, k, &in[k], yk, p_sup, &pert[k]);
+            for (int i = 0; i < HYD_NY; i++)
+                J[(HYD_NY * k + i) * n + col] = (pert[k].dy[i] - base[k].dy[i]) / dj;
+            if (sys->pump) J[P * n + col] = (pump_rhs(sys, p_sup, pert) - fP) / dj;
+        }
+    }
+    if (sys->pump) { /* the supply pressure acts on every section */
+        const double dp = sq * fmax(fabs(p_sup), c->scale[P]);
+        sections(sys, in, y, p_sup + dp, pert);
+        for (int k = 0; k < sys->n_act; k++)
+            for (int i = 0; i < HYD_NY; i++)
+                J[(HYD_NY * k + i) * n + P] = (pert[k].dy[i] - base[k].dy[i]) / dp;
+        J[P * n + P] = (pump_rhs(sys, p_sup + dp, pert) - fP) / dp;
+    }
 }
 
 int hyd_integrate(const HydSystem *sys, const HydInputs in0[], const HydInputs rate[], double *y,
                   double H, double *h_int, char *msg, size_t nmsg) {
-    double scale[ROS_NMAX];
+    StepContext ctx = {sys, in0, rate, {0}};
     const int n = hyd_ny(sys);
     for (int k = 0; k < sys->n_act; k++) {
-        scale[HYD_NY * k + HYD_PA] = sys->p_S;
-        scale[HYD_NY * k + HYD_PB] = sys->p_S;
-        scale[HYD_NY * k + HYD_XV] = 1.0;
-        scale[HYD_NY * k + HYD_VV] = fmax(sys->act[k].omega_v, 1.0);
+        ctx.scale[HYD_NY * k + HYD_PA] = sys->p_S;
+        ctx.scale[HYD_NY * k + HYD_PB] = sys->p_S;
+        ctx.scale[HYD_NY * k + HYD_XV] = 1.0;
+        ctx.scale[HYD_NY * k + HYD_VV] = fmax(sys->act[k].omega_v, 1.0);
     }
-    if (sys->pump) scale[n - 1] = sys->p_S;
-    const StepContext ctx = {sys, in0, rate};
-    return ros_integrate(rhs_at, &ctx, n, y, scale, sys->rtol, H, h_int, msg, nmsg);
+    if (sys->pump) ctx.scale[n - 1] = sys->p_S;
+    return ros_integrate(rhs_at, jacobian_at, &ctx, n, y, ctx.scale, sys->rtol, H, h_int, msg,
+                         nmsg);
 }

@@ -57,22 +57,18 @@ static void lu_solve(int n, double *a, int *piv, double *b) { /* non-const: gcc 
 
 /* One step of size h from (t, y, f0). Writes the new state and its derivative and returns the
  * scaled error norm (inf on failure). */
-static double step(RosRhs f, const void *ctx, int n, const double *scale, double rtol, double t,
-                   double h, const double *y, const double *f0, double *y1, double *f1) {
+static double step(RosRhs f, RosJac jac, const void *ctx, int n, const double *scale,
+                   double rtol, double t, double h, const double *y, const double *f0,
+                   double *y1, double *f1) {
     const double d = 1.0 / (2.0 + SQRT2), e32 = 6.0 + SQRT2;
     const double sq = sqrt(DBL_EPSILON);
     double W[ROS_NMAX * ROS_NMAX], T[ROS_NMAX], yp[ROS_NMAX], fp[ROS_NMAX];
     double k1[ROS_NMAX], k2[ROS_NMAX], k3[ROS_NMAX], fm[ROS_NMAX];
     int piv[ROS_NMAX];
 
-    memcpy(yp, y, n * sizeof *yp);
-    for (int j = 0; j < n; j++) { /* W = I - h d J, J by forward differences */
-        const double dj = sq * fmax(fabs(y[j]), scale[j]);
-        yp[j] = y[j] + dj;
-        f(ctx, t, yp, fp);
-        yp[j] = y[j];
-        for (int i = 0; i < n; i++) W[i * n + j] = (i == j) - h * d * (fp[i] - f0[i]) / dj;
-    }
+    jac(ctx, t, y, W); /* W = I - h d J */
+    for (int i = 0; i < n * n; i++) W[i] *= -h * d;
+    for (int i = 0; i < n; i++) W[i * n + i] += 1.0;
     const double dt = sq * fmax(t + h, 1e-3);
     f(ctx, t + dt, y, fp);
     for (int i = 0; i < n; i++) T[i] = (fp[i] - f0[i]) / dt;
@@ -101,8 +97,8 @@ static double step(RosRhs f, const void *ctx, int n, const double *scale, double
     return (isfinite(err) && all_finite(y1, n) && all_finite(f1, n)) ? err : INFINITY;
 }
 
-int ros_integrate(RosRhs f, const void *ctx, int n, double *y, const double *scale, double rtol,
-                  double H, double *h_int, char *msg, size_t nmsg) {
+int ros_integrate(RosRhs f, RosJac jac, const void *ctx, int n, double *y, const double *scale,
+                  double rtol, double H, double *h_int, char *msg, size_t nmsg) {
     double t = 0.0, h = (*h_int > 0.0 && *h_int < H) ? *h_int : H;
     double yc[ROS_NMAX], f0[ROS_NMAX], y1[ROS_NMAX], f1[ROS_NMAX];
     const double h_min = 1e-13 * fmax(H, 1e-3);
@@ -125,7 +121,7 @@ int ros_integrate(RosRhs f, const void *ctx, int n, double *y, const double *sca
         }
         const int last = (t + h >= H * (1.0 - 1e-12));
         const double hh = last ? H - t : h;
-        const double err = step(f, ctx, n, scale, rtol, t, hh, yc, f0, y1, f1);
+        const double err = step(f, jac, ctx, n, scale, rtol, t, hh, yc, f0, y1, f1);
         const double fac = isfinite(err) ? 0.8 * pow(fmax(err, 1e-10), -1.0 / 3.0) : 0.1;
         if (err <= 1.0) {
             const double h_new = hh * clamp(fac, 0.2, 5.0);
