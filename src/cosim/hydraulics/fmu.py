@@ -268,6 +268,10 @@ class FMUComponent(Component):
         self._f_out = np.array([self._factor[q.name] for q in self.outputs])
         self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0))
         self._n_in, self._n_out = n_in, n_out
+        extra = (n_in,) if self.fmi3 else ()
+        self._set_args = (self._c, self._vr_in, n_in, self._buf_in, *extra)
+        self._get_args = (self._c, self._vr_out, n_out, self._buf_out,
+                          *((n_out,) if self.fmi3 else ()))  # fmt: skip
         if self.fmi3:
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
@@ -286,8 +290,7 @@ class FMUComponent(Component):
     def set_inputs(self, values: np.ndarray) -> None:
         if self._n_in:
             self._np_in[:] = values / self._f_in if self._scaled else values
-            status = self._set(self._c, self._vr_in, self._n_in, self._buf_in,
-                               *((self._n_in,) if self.fmi3 else ()))  # fmt: skip
+            status = self._set(*self._set_args)
             if status > 1:
                 self._fail("set inputs" + self._signals(self.inputs, values), status, self._t)
 
@@ -311,11 +314,42 @@ class FMUComponent(Component):
         return True
 
     def get_outputs(self) -> np.ndarray:
-        status = self._get(self._c, self._vr_out, self._n_out, self._buf_out,
-                           *((self._n_out,) if self.fmi3 else ()))  # fmt: skip
+        status = self._get(*self._get_args)
         if status > 1:
             self._fail("get outputs", status, self._t)
         return self._np_out * self._f_out if self._scaled else self._np_out.copy()
+
+    def fast_step(self, y: np.ndarray, off: int) -> tuple[Any, np.ndarray] | None:
+        """Zero-copy fast path for the master: the FMU writes its outputs straight into
+        ``y[off:off + n_outputs]``; returns ``(step(t, h) -> bool, input array)``, where
+        ``step`` sets the inputs, steps and gets the outputs. None if units are scaled."""
+        if self._scaled or not self._n_out:
+            return None
+        buf_out = (ctypes.c_double * self._n_out).from_address(y.ctypes.data + 8 * off)
+        self._buf_out = buf_out
+        self._np_out = y[off : off + self._n_out]
+        self._get_args = (*self._get_args[:3], buf_out, *self._get_args[4:])
+        set_real, do_step, get_real = self._set, self._step, self._get
+        set_args, get_args, c = self._set_args, self._get_args, self._c
+        step_args = self._step_args if self.fmi3 else (1,)
+        has_inputs = self._n_in > 0
+
+        def step(t: float, h: float) -> bool:
+            if has_inputs and set_real(*set_args) > 1:
+                self._fail("set inputs" + self._signals(self.inputs, self._np_in), 3, t)
+            status = do_step(c, t, h, *step_args) if not self.fmi3 else do_step(
+                c, t, h, True, *step_args)  # fmt: skip
+            if status:
+                if status == _DISCARD:
+                    return False
+                if status > 1:
+                    self._fail("doStep", status, t)
+            if get_real(*get_args) > 1:
+                self._fail("get outputs", 3, t + h)
+            self._t = t + h
+            return True
+
+        return step, self._np_in
 
     # rollback -----------------------------------------------------------
     def get_state(self) -> Any:

@@ -217,6 +217,10 @@ class Master:
             if any(u.rate != 1 for u in self.units):
                 raise ModelError("adaptive step and multi-rate components cannot be combined")
         self.stats = RunStats(do_steps={c.name: 0 for c in comps})
+        opt = self.options
+        fast = (not opt.adaptive and opt.extrapolation == 0 and not self.loops
+                and all(u.rate == 1 and not u.stiff for u in self.units))  # fmt: skip
+        self._fast: list[tuple[_Unit, Any]] | None = [] if fast else None
         self._hist_t: list[float] = []
         self._hist_y: list[np.ndarray] = []
         self._yscale = np.zeros(off)
@@ -488,8 +492,9 @@ class Master:
         for i, s in zip(which, states, strict=True):
             self.units[i].comp.free_state(s)
 
-    def _accept(self, t: float, h: float, y_new: np.ndarray) -> None:
-        y_old = self.y
+    def _accept(self, t: float, h: float, y_new: np.ndarray,
+                y_old: np.ndarray | None = None) -> None:  # fmt: skip
+        y_old = self.y if y_old is None else y_old
         for b in self.bonds:
             mech, hyd = self.units[b.mech], self.units[b.hyd]
             ds = y_new[b.s_out] - y_old[b.s_out]
@@ -500,11 +505,12 @@ class Master:
             b.energy.hydraulics_work += w_hyd
             b.energy.residual_abs += abs(w_mech - w_hyd)
         self.y = y_new
-        self._yscale = np.maximum(self._yscale, np.abs(y_new))
         self.k += 1
         self.t = self._t0 + self.k * h if not self.options.adaptive else t + h
-        self._hist_t = [self.t, *self._hist_t[:2]]
-        self._hist_y = [y_new, *self._hist_y[:2]]
+        if self._fast is None:
+            self._yscale = np.maximum(self._yscale, np.abs(y_new))
+            self._hist_t = [self.t, *self._hist_t[:2]]
+            self._hist_y = [y_new, *self._hist_y[:2]]
         st = self.stats
         st.steps += 1
         st.h_min, st.h_max, st.t_end = min(st.h_min, h), max(st.h_max, h), self.t
@@ -519,6 +525,7 @@ class Master:
         opt = self.options
         try:
             self.initialize(t0)
+            self._bind_fast()
             self.stats.t_end = t0
             if observer is not None:
                 observer.record(t0, self.y)
@@ -533,17 +540,62 @@ class Master:
                 if observer is not None:
                     observer.record(self.t, self.y)
         finally:
+            if self._fast is not None:
+                for u in self.units:
+                    self.stats.do_steps[u.comp.name] += self.stats.steps
             self.stats.wall_time = time.perf_counter() - wall
             self.terminate()
         return self.stats
 
     def _fixed_step(self, t: float, h: float) -> float:
         try:
-            y_new, _ = self._attempt(t, h)
+            if self._fast is not None:
+                y_old = self._fast_attempt(t, h)
+                self._accept(t, h, self.y, y_old)
+            else:
+                self._accept(t, h, self._attempt(t, h)[0])
         except _Reject as exc:
             raise SimulationError(exc.message) from None
-        self._accept(t, h, y_new)
         return h
+
+    def _bind_fast(self) -> None:
+        """Per scheduled unit: (unit, fast step function or None, its input array)."""
+        if self._fast is None:
+            return
+        self._fast = []
+        for unit in self.schedule:
+            u = self.units[unit[0]]
+            bound = u.comp.fast_step(self.y, u.off)
+            if bound is not None:
+                bound[1][:] = u.u
+                u.u = bound[1]
+            u.u_mean = u.u
+            self._fast.append((u, None if bound is None else bound[0]))
+
+    def _fast_attempt(self, t: float, h: float) -> np.ndarray:
+        """The fixed-step, zero-order-hold case without loops or interface stiffness: ``y``
+        updated in place, inputs gathered from it (Jacobi: from the copy of the old values,
+        which is returned)."""
+        y = self.y
+        y_old = y.copy()
+        y_in = y_old if self.options.algorithm == "jacobi" else y
+        for u, step in self._fast:
+            if u.src.size:
+                u.u[u.dst] = y_in[u.src] * u.scale
+            if step is not None:
+                ok = step(t, h)
+            else:
+                u.comp.set_inputs(u.u)
+                ok = u.comp.do_step(t, h)
+                if ok:
+                    y[u.off : u.off + u.n_out] = self._outputs(u, t + h)
+            if not ok:
+                raise _Reject(f"{u.comp.name} discarded the step from t = {t:.9g} s "
+                              f"(h = {h:g} s)")  # fmt: skip
+        if not np.isfinite(y).all():
+            bad = int(np.flatnonzero(~np.isfinite(y))[0])
+            raise _Reject(f"{self.signal_names[bad]} is not finite at t = {t + h:.9g} s")
+        return y_old
 
     def _adaptive_step(self, t: float, h: float) -> float:
         """Try steps from ``h`` down until one is accepted; returns the next step."""

@@ -81,6 +81,13 @@ class Component:
         """Restore a snapshot from :meth:`get_state`."""
         raise NotImplementedError(f"{self.name} cannot restore its state")
 
+    def fast_step(self, y: np.ndarray, off: int) -> tuple[Any, np.ndarray] | None:
+        """Optional zero-copy fast path (fixed step, zero-order hold): write the outputs
+        straight into ``y[off:off + len(outputs)]`` and return ``(step(t, h) -> bool,
+        input array)``; the master fills the input array, then calls ``step``, which sets
+        the inputs, steps and writes the outputs. Default None: the ordinary calls."""
+        return None
+
     def free_state(self, state: Any) -> None:
         """Release a snapshot the master no longer needs (default: nothing to do)."""
 
