@@ -420,6 +420,22 @@ def test_non_finite_input_is_rejected(make):
     assert any("s_dot" in m for m in a.messages)
 
 
+def test_failing_step_is_discarded_keeping_the_state(make):
+    """An input ramp that cannot be integrated (s_dot'' = 1e300 m/s2) gives Discard with a log
+    message; the state stays at the start of the step and the FMU goes on with sane inputs."""
+    a = make(u=0.5, p_A0=5e6).init()
+    a.step(1e-3)
+    before = a.get(*OUTPUTS)
+    a.fmu.setRealInputDerivatives([a.vr["s_dot"]], [1], [1e300])
+    with pytest.raises(FMICallException) as err:
+        a.fmu.doStep(a.t, 1.0)
+    assert err.value.status == 2 and "doStep" in a.messages[-1]  # fmi2Discard
+    assert np.array_equal(a.get(*OUTPUTS), before) and np.isfinite(before).all()
+    a.fmu.setRealInputDerivatives([a.vr["s_dot"]], [1], [0.0])
+    a.step(1e-3)
+    assert np.isfinite(a.get(*OUTPUTS)).all()
+
+
 def test_directional_derivative_of_force_wrt_velocity_is_friction_slope(make):
     a = make(s_dot=0.003).init()
     a.step(1e-3)
