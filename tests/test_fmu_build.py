@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import zipfile
 from xml.etree import ElementTree as ET
 
@@ -52,6 +53,23 @@ def test_fmus_ship_their_sources_and_declare_capabilities(built):
                        for n in ("F", "p_A", "p_B", "Q_A", "Q_B", "P_hyd", "k_h"))
         dimensionless = ("u", "x_v", "x_overlap", "zeta_v")
         assert all(v.unit for n, v in ports.items() if n.split(".")[-1] not in dimensionless)
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="needs cmake")
+def test_sources_rebuild_with_fmpy_cmake(built, tmp_path):
+    """The shipped sources/ are enough for another platform: fmpy's CMake build of them gives
+    a binary that simulates like ours (FMI 2 cylinder)."""
+    from fmpy import simulate_fmu
+    from fmpy.build import build_platform_binary
+
+    fmu = build.fmu_file("HydraulicCylinder")
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(tmp_path / "src", [n for n in zf.namelist() if not n.startswith("binaries")])
+    build_platform_binary(tmp_path / "src")
+    runs = [simulate_fmu(str(f), stop_time=0.3, start_values={"u": 0.5}, output=["p_A"])
+            for f in (fmu, tmp_path / "src")]
+    assert runs[1]["p_A"][-1] == pytest.approx(runs[0]["p_A"][-1], rel=1e-9)
+    assert runs[0]["p_A"][-1] > 1e7
 
 
 def test_up_to_date_fmu_is_not_rebuilt(built):
