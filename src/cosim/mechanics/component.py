@@ -40,14 +40,20 @@ class BoomMechanics(Component):
 
     ``machine``: machine file with ``[kinematics]``, ``[linkage]`` and ``[mechanics]``;
     ``q0``: initial joints (rad, rad, rad, rad, m), default the middle of the joint ranges;
-    ``options``: solver settings (generalized-alpha, at most ``max_step`` per solver step).
+    solver settings (see :class:`SolverOptions`): ``max_step`` (s, longer macro steps are
+    split), ``spectral_radius`` of generalized-alpha, Newton ``relative_tolerance``.
     """
 
     can_get_set_state = True
 
     def __init__(self, name: str = "boom", machine: str = "harvester.toml",
-                 q0: np.ndarray | None = None, options: SolverOptions | None = None) -> None:
+                 q0: list[float] | np.ndarray | None = None, max_step: float = 5e-3,
+                 spectral_radius: float = 0.9, relative_tolerance: float = 1e-8) -> None:
         super().__init__(name)
+        if max_step <= 0.0 or not 0.0 <= spectral_radius <= 1.0:
+            raise ModelError(f"{name}: need max_step > 0 s and 0 <= spectral_radius <= 1, got "
+                             f"{max_step}, {spectral_radius}")
+        options = SolverOptions(spectral_radius, relative_tolerance, max_step)
         self.kinematics = BoomKinematics.from_toml(machine)
         self.mechanics = MechanicsData.from_toml(machine)
         q0 = self.kinematics.joint_limits.mean(axis=1) if q0 is None else np.asarray(q0, float)
