@@ -31,7 +31,8 @@ def fmu_pair() -> System:
     s.add(FMUComponent("a", fmu_path("HydraulicCylinder"), parameters=PARAMS))
     s.add(FMUComponent("b", fmu_path("HydraulicCylinder"), port_map={"valve": "u"},
                        units={"valve": "%"}))  # fmt: skip
-    s.connect("a.x_v -> b.valve")  # b's valve said to be in %: exported as factor 100
+    # b's valve said to be in %: exported as a linear transformation, factor 100, offset 10
+    s.connect("a.x_v -> b.valve", offset=0.1)
     return s
 
 
@@ -43,7 +44,7 @@ def test_export_import_round_trip_gives_identical_run(tmp_path) -> None:
         names = zf.namelist()
         ssd = zf.read("SystemStructure.ssd").decode()
     assert "resources/a_HydraulicCylinder.fmu" in names
-    assert 'endConnector="u"' in ssd and 'factor="100.0"' in ssd  # FMU names and units
+    assert 'endConnector="u"' in ssd and 'factor="100.0" offset="10.0"' in ssd
     imported, data = import_ssp(tmp_path / "pair.ssp")
     assert data["simulation"]["stop_time"] == 0.1
     assert imported.components["a"].parameters["D_piston"] == 0.12

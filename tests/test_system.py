@@ -77,10 +77,11 @@ def test_units_are_converted_where_both_are_known() -> None:
     s = System()
     s.add(PiecewiseConstant("src", [0.0], [0.25], port="p", unit="MPa"))
     s.add(Gauge("g", "bar"))
-    conn = s.connect("src.p -> g.x")
+    conn = s.connect("src.p -> g.x", offset=1.0)
     assert conn.scale == pytest.approx(10.0)
-    res = simulate(s, MasterOptions(step=0.1), 0.3)
-    assert res.recorder["g.y"][-1] == pytest.approx(2.5)  # 0.25 MPa = 2.5 bar
+    for extrapolation in (0, 1):  # fast path and general path
+        res = simulate(s, MasterOptions(step=0.1, extrapolation=extrapolation), 0.3)
+        assert res.recorder["g.y"][-1] == pytest.approx(3.5)  # 0.25 MPa = 2.5 bar, + 1 bar
 
 
 def test_toml_system_builds_and_runs(tmp_path) -> None:

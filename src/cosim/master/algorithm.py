@@ -581,7 +581,7 @@ class Master:
         y_in = y_old if self.options.algorithm == "jacobi" else y
         for u, step in self._fast:
             if u.src.size:
-                u.u[u.dst] = y_in[u.src] * u.scale
+                u.u[u.dst] = y_in[u.src] * u.scale + u.offset
             if step is not None:
                 ok = step(t, h)
             else:

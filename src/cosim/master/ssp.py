@@ -4,7 +4,7 @@ the FMU part of a :class:`cosim.system.System` to an ``.ssp`` archive.
 Supported (what OMSimulator and libcosim write for flat systems of FMUs): components of
 type ``application/x-fmu-sharedlibrary``, their Real connectors, parameter bindings inline
 or in ``.ssv`` files, component-to-component connections with an optional linear
-transformation factor, and the default experiment. Nested systems, signal dictionaries and
+transformation, and the default experiment. Nested systems, signal dictionaries and
 connections to system-level connectors are reported as unsupported.
 """
 
@@ -112,13 +112,12 @@ def import_ssp(path: str | Path) -> tuple[System, dict[str, Any]]:
                              "connect components directly")  # fmt: skip
         c = system.connect(spec)
         lin = conn.find("ssc:LinearTransformation", NS)
-        if lin is not None:
-            if float(lin.get("offset", "0")) != 0.0:
-                raise ModelError(f"SSP {p}: connection {spec} has an offset; not supported")
+        if lin is not None:  # acts on the FMUs' own units: raw_dst = factor raw_src + offset
             src, dst = fmus[c.src], fmus[c.dst]
-            factor = float(lin.get("factor", "1")) * dst.si_scale(c.dst_port) / src.si_scale(
-                c.src_port)  # the SSP factor acts on the FMUs' own units
-            system.connections[-1] = type(c)(c.src, c.src_port, c.dst, c.dst_port, factor)
+            f_src, f_dst = src.si_scale(c.src_port), dst.si_scale(c.dst_port)
+            system.connections[-1] = type(c)(
+                c.src, c.src_port, c.dst, c.dst_port, float(lin.get("factor", "1")) * f_dst / f_src,
+                float(lin.get("offset", "0")) * f_dst)  # fmt: skip
     sim: dict[str, float] = {}
     exp = root.find("ssd:DefaultExperiment", NS)
     if exp is not None:
@@ -174,12 +173,14 @@ def export_ssp(system: System, path: str | Path, stop_time: float | None = None)
             left_out.append(f"connection {c}")
             continue
         src, dst = fmus[c.src], fmus[c.dst]
-        scale = c.scale * src.si_scale(c.src_port) / dst.si_scale(c.dst_port)
+        f_src, f_dst = src.si_scale(c.src_port), dst.si_scale(c.dst_port)
+        scale, offset = c.scale * f_src / f_dst, c.offset / f_dst
         el = ET.SubElement(conns_el, f"{{{NS['ssd']}}}Connection", {
             "startElement": c.src, "startConnector": src.fmu_name(c.src_port),
             "endElement": c.dst, "endConnector": dst.fmu_name(c.dst_port)})  # fmt: skip
-        if scale != 1.0:
-            ET.SubElement(el, f"{{{NS['ssc']}}}LinearTransformation", {"factor": repr(scale)})
+        if scale != 1.0 or offset != 0.0:
+            ET.SubElement(el, f"{{{NS['ssc']}}}LinearTransformation",
+                          {"factor": repr(scale), "offset": repr(offset)})  # fmt: skip
     if stop_time is not None:
         ET.SubElement(root, f"{{{NS['ssd']}}}DefaultExperiment",
                       {"startTime": "0", "stopTime": repr(float(stop_time))})  # fmt: skip
