@@ -220,6 +220,18 @@ def test_ideal_spool_follows_command_at_once(make, omega_v):
     assert -0.7 < dyn.get("x_v")[0] < 0.3  # the default spool lags
 
 
+@pytest.mark.parametrize("model", ["HydraulicCylinder", "HydraulicSlew"])
+def test_k_h_is_the_locked_stiffness_seen_by_the_mechanics(make, model):
+    """Valve closed, no leakage or friction: moving the piston by ds changes F by -k_h ds."""
+    a = make(model, u=0.0, C_int=0.0, F_C=0.0, F_S=0.0, b_visc=0.0, p_A0=10e6, p_B0=5e6).init()
+    v, dt = 0.01, 1e-5
+    a.set(s_dot=v)
+    a.fmu.setRealInputDerivatives([a.vr["s"]], [1], [v])
+    F0, k_h = a.get("F", "k_h")
+    a.step(dt)
+    assert (a.get("F")[0] - F0) / (v * dt) == pytest.approx(-k_h, rel=1e-3)
+
+
 def test_slew_torque_from_rack_areas(make):
     a = make("HydraulicSlew", s_dot=0.0).init()
     F, p_A, p_B = a.run(1.0, 1e-3, u=1.0)[:3]
