@@ -139,6 +139,12 @@ def _variable(name: str, attrs: dict, units: dict[str, str], start: object, **kw
                     min=attrs.get("min"), max=attrs.get("max"), **kw)
 
 
+def _check_names(where: str, given: dict, known: dict) -> None:
+    unknown = sorted(set(given) - set(known))
+    if unknown:
+        raise ModelError(f"{where}: unknown variables {', '.join(unknown)}")
+
+
 def _load_model(name: str) -> Model:
     """Read a model's table: system (and pump) variables, then each actuator's variables."""
     src = source_dir()
@@ -150,6 +156,7 @@ def _load_model(name: str) -> Model:
     pump = meta.get("supply", "constant") == "ls_pump"
     starts = spec.get("start", {})
     system = {**common["system"], **(common["pump"] if pump else {})}
+    _check_names(f"{name}/model.toml [start]", starts, system)
     variables = [Variable("time", "independent", "simulation time", unit="s")]
     variables += [_variable(n, a, {}, starts.get(n)) for n, a in system.items()]
     actuators: list[Actuator] = []
@@ -157,11 +164,17 @@ def _load_model(name: str) -> Model:
     tables = [src / "common" / "variables.toml", src / name / "model.toml"]
     for k, entry in enumerate(meta["actuators"]):
         kind_file = src / entry["kind"] / "model.toml"
-        kind = tomllib.loads(kind_file.read_text())["actuator"]
+        kind = tomllib.loads(kind_file.read_text()).get("actuator") if kind_file.is_file() else None
+        if kind is None:
+            raise ModelError(f"{name}/model.toml: actuator kind {entry['kind']!r} must be a model "
+                             "folder with an [actuator] table (HydraulicCylinder, HydraulicSlew)")
         actuators.append(Actuator(entry["name"], entry["kind"], kind["geometry"]))
         prefix = f"{entry['name']}." if entry["name"] else ""
         kind_starts = {**kind.get("start", {}), **entry.get("start", {})}
-        for base, attrs in {**common["actuator"], **kind["variables"]}.items():
+        table = {**common["actuator"], **kind["variables"]}
+        _check_names(f"{name}/model.toml, actuator {entry['name'] or entry['kind']!r}: start",
+                     kind_starts, table)
+        for base, attrs in table.items():
             deps = attrs.get("depends")
             variables.append(_variable(
                 prefix + base, attrs, kind["units"], kind_starts.get(base), base=base,
