@@ -59,7 +59,7 @@ class BoomMechanics(Component):
         q0 = self.kinematics.joint_limits.mean(axis=1) if q0 is None else np.asarray(q0, float)
         self.model = BoomModel(self.kinematics, self.mechanics, q0, options)
         self._hold = self.model.hold()
-        self._s, self._s_dot = self.model.actuators()
+        self._s = self.model.actuators()[0]
         self.inputs = [Port(f"F_{x}", "input", _F_UNITS[i], f"{x} actuator force, pushing "
                             "positive", start=float(self._hold[i]))
                        for i, x in enumerate(ACTUATORS)]
@@ -137,7 +137,5 @@ class BoomMechanics(Component):
         self._update_outputs()
 
     def _update_outputs(self) -> None:
-        snap = self.model.snapshot()
-        self._s, self._s_dot = self.model.actuators(snap)
-        head, swing, v = self.model.head(snap)
-        self._y = np.concatenate([self._s, self._s_dot, self.model.joints(snap), head, swing, v])
+        self._y = self.model.readout()
+        self._s = self._y[:5]

@@ -120,6 +120,24 @@ def _angular_velocity(e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
     return 2.0 * (e[:, :1] * dv - e_dot[:, :1] * ev + _cross(ev, dv))
 
 
+class Snapshot:
+    """States of all bodies (world frame) as arrays: ``p`` centres of mass (n, 3) (m), ``R``
+    rotations (n, 3, 3), ``v`` (m/s), ``w`` angular velocities (rad/s); the chassis is the
+    last row (at rest at the origin)."""
+
+    def __init__(self, index: dict[str, int], p: np.ndarray, R: np.ndarray, v: np.ndarray,
+                 w: np.ndarray) -> None:
+        self.index = index
+        self.p = np.vstack([p, np.zeros(3)])
+        self.R = np.concatenate([R, np.eye(3)[None]])
+        self.v = np.vstack([v, np.zeros(3)])
+        self.w = np.vstack([w, np.zeros(3)])
+
+    def __getitem__(self, name: str) -> BodyState:
+        i = self.index[name]
+        return BodyState(self.p[i], self.R[i], self.v[i], self.w[i])
+
+
 class BoomModel:
     """The boom as an Exudyn system, assembled at joint pose ``q0`` (rad, rad, rad, rad, m).
 
@@ -156,13 +174,13 @@ class BoomModel:
         self._build_friction()
         self.mbs.Assemble()
         self._index_nodes()
+        self._prepare_readout()
         self._pin_local = self.rot0["extension"].T @ self.head_axes["shackle"]
         self._up_local = self.rot0["head"].T @ self.up
         self._tool_local = self.kin.tool[:3, 3] - self.mech.bodies["extension"].com
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
         self._q_last = self.q0.copy()
-        self._dh_rx = [_rot_x(a) for a in kin.dh[:, 3]]
 
     # ------------------------------------------------------------------ building
     def _check_closure(self) -> None:
@@ -363,74 +381,89 @@ class BoomModel:
         self._ref = np.array([self.mbs.GetNodeParameter(self.node[n], "referenceCoordinates")
                               for n in self._names])
 
-    def snapshot(self) -> dict[str, BodyState]:
+    def snapshot(self) -> Snapshot:
         """Current state of every body (world frame), read in one pass."""
         sd = self.mbs.systemData
         c = self._ref + sd.GetODE2Coordinates(_CURRENT)[self._ltg]
         c_t = sd.GetODE2Coordinates_t(_CURRENT)[self._ltg]
-        R = _euler_parameters_to_rotation(c[:, 3:])
-        w = _angular_velocity(c[:, 3:], c_t[:, 3:])
-        return {n: BodyState(c[i, :3], R[i], c_t[i, :3], w[i]) for i, n in enumerate(self._names)}
+        return Snapshot(self._index, c[:, :3], _euler_parameters_to_rotation(c[:, 3:]),
+                        c_t[:, :3], _angular_velocity(c[:, 3:], c_t[:, 3:]))
 
-    def _frame_origin(self, name: str, st: BodyState) -> tuple[np.ndarray, np.ndarray]:
-        """World position and velocity of the body-frame origin (D-H frame origin)."""
-        return st.point(-self.mech.bodies[name].com)
+    def _prepare_readout(self) -> None:
+        """Index arrays for the vectorised read-out (after the bodies exist)."""
+        self._index = {n: i for i, n in enumerate(self._names)} | {"chassis": len(self._names)}
+        ends = [self.cyl_ends[i] for i in sorted(self.cyl_ends)]
+        self._cyl_a = np.array([self._index[e[0]] for e in ends])
+        self._cyl_b = np.array([self._index[e[2]] for e in ends])
+        self._cyl_la = np.array([e[1] for e in ends])
+        self._cyl_lb = np.array([e[3] for e in ends])
+        self._cyl_slot = np.array(sorted(self.cyl_ends))
+        chain = [self._index[n] for n in ("pitch", "column", "main", "jib")]
+        self._joint_child, self._joint_parent = np.array(chain), np.array(chain[:3])
+        self._rx_t = np.array([_rot_x(a).T for a in self.kin.dh[:4, 3]])
+        self._base_rot = self.kin.base[:3, :3]
+        self._o45 = np.array([self._index["jib"], self._index["extension"]])
+        self._com45 = -np.array([self.mech.bodies[n].com for n in ("jib", "extension")])
 
-    def joints(self, snap: dict[str, BodyState] | None = None) -> np.ndarray:
-        """Joint encoders (theta1..theta4 rad, d5 m) measured from the body poses."""
+    def readout(self, snap: Snapshot | None = None) -> np.ndarray:
+        """All measurements at once (23,): actuator values s (L_AB, theta2, L_CM, L_DE, d5;
+        m, rad) from the attachment points, their rates s_dot, joint encoders q (theta1..
+        theta4 rad, d5 m), head centre of mass (m), swing angles (rad), head velocity (m/s)."""
         snap = snap or self.snapshot()
-        R_prev = self.kin.base[:3, :3]
+        P, R, V, W = snap.p, snap.R, snap.v, snap.w
+        # cylinders between attachment points
+        ia, ib = self._cyl_a, self._cyl_b
+        ra = np.einsum("nij,nj->ni", R[ia], self._cyl_la)
+        rb = np.einsum("nij,nj->ni", R[ib], self._cyl_lb)
+        d = P[ib] + rb - P[ia] - ra
+        length = np.sqrt(np.einsum("ni,ni->n", d, d))
+        rate = np.einsum("ni,ni->n", d, V[ib] + _cross(W[ib], rb) - V[ia] - _cross(W[ia], ra))
+        # joint angles from R_prev^T R_i = Rz(theta_i + offset) Rx(alpha_i)
+        R_child = R[self._joint_child]
+        R_prev = np.concatenate([self._base_rot[None], R[self._joint_parent]])
+        Rz = np.transpose(R_prev, (0, 2, 1)) @ R_child @ self._rx_t
         q = np.empty(5)
-        for i, name in enumerate(("pitch", "column", "main", "jib")):
-            Rz = R_prev.T @ snap[name].R @ self._dh_rx[i].T
-            q[i] = np.arctan2(Rz[1, 0], Rz[0, 0]) - self.kin.dh[i, 0]
-            R_prev = snap[name].R
-        o4 = self._frame_origin("jib", snap["jib"])[0]
-        o5 = self._frame_origin("extension", snap["extension"])[0]
-        q[4] = snap["jib"].R[:, 2] @ (o5 - o4) - self.kin.dh[4, 1]
-        q[:4] = wrap_near(q[:4], self._q_last[:4])
+        q[:4] = wrap_near(np.arctan2(Rz[:, 1, 0], Rz[:, 0, 0]) - self.kin.dh[:4, 0],
+                          self._q_last[:4])
+        o = P[self._o45] + np.einsum("nij,nj->ni", R[self._o45], self._com45)
+        q[4] = R[self._o45[0]][:, 2] @ (o[1] - o[0]) - self.kin.dh[4, 1]
         self._q_last = q.copy()
-        return q
-
-    def actuators(self, snap: dict[str, BodyState] | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
-        """Actuator values s (L_AB, theta2, L_CM, L_DE, d5; m or rad) from the attachment
-        points and the slew pin, and their rates s_dot (m/s or rad/s)."""
-        snap = snap or self.snapshot()
         s, s_dot = np.empty(5), np.empty(5)
-        for i, (ba, la, bb, lb) in self.cyl_ends.items():
-            pa, va = snap[ba].point(la) if ba != "chassis" else (la, np.zeros(3))
-            pb, vb = snap[bb].point(lb)
-            d = pb - pa
-            s[i] = np.sqrt(d @ d)
-            s_dot[i] = d @ (vb - va) / s[i]
+        s[self._cyl_slot], s_dot[self._cyl_slot] = length, rate / length
         s[4] -= self.hi_offset
-        pitch, column = snap["pitch"], snap["column"]
-        R2 = pitch.R.T @ column.R @ self._dh_rx[1].T
-        s[1] = wrap_near(np.arctan2(R2[1, 0], R2[0, 0]) - self.kin.dh[1, 0], self._q_last[1])
-        s_dot[1] = pitch.R[:, 2] @ (column.w - pitch.w)
-        return s, s_dot
+        ip, ic = self._index["pitch"], self._index["column"]
+        s[1], s_dot[1] = q[1], R[ip][:, 2] @ (W[ic] - W[ip])
+        # head
+        ih, ie = self._index["head"], self._index["extension"]
+        a1 = R[ie] @ self._pin_local
+        ex = a1 - (a1 @ self.up) * self.up
+        ex /= np.sqrt(ex @ ex)
+        ey = _cross(self.up, ex)
+        u = R[ih] @ self._up_local
+        cz = u @ self.up
+        swing = [np.arctan2(-(u @ ey), cz), np.arctan2(u @ ex, cz)]
+        return np.concatenate([s, s_dot, q, P[ih], swing, V[ih]])
 
-    def head(self, snap: dict[str, BodyState] | None = None
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def joints(self, snap: Snapshot | None = None) -> np.ndarray:
+        """Joint encoders (theta1..theta4 rad, d5 m) measured from the body poses."""
+        return self.readout(snap)[10:15]
+
+    def actuators(self, snap: Snapshot | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Actuator values s (m, rad) and rates s_dot (m/s, rad/s); see :meth:`readout`."""
+        r = self.readout(snap)
+        return r[:5], r[5:10]
+
+    def head(self, snap: Snapshot | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.
 
         Swing angles of the head's rotator axis against the vertical: ``swing_pin`` is the
         rotation about the horizontal direction of the tip pin (swinging in the boom plane),
         ``swing_side`` the rotation about the horizontal normal to it (sideways swing).
         """
-        snap = snap or self.snapshot()
-        head, ext = snap["head"], snap["extension"]
-        a1 = ext.R @ self._pin_local
-        ex = a1 - (a1 @ self.up) * self.up
-        ex /= np.sqrt(ex @ ex)
-        ey = _cross(self.up, ex)
-        u = head.R @ self._up_local
-        cz = u @ self.up
-        swing = np.array([np.arctan2(-(u @ ey), cz), np.arctan2(u @ ex, cz)])
-        return head.p, swing, head.v
+        r = self.readout(snap)
+        return r[15:18], r[18:20], r[20:23]
 
-    def tool_point(self, snap: dict[str, BodyState] | None = None) -> np.ndarray:
+    def tool_point(self, snap: Snapshot | None = None) -> np.ndarray:
         """World position (m) of the head's hanging point, from the extension body."""
         ext = (snap or self.snapshot())["extension"]
         return ext.point(self._tool_local)[0]
