@@ -387,19 +387,25 @@ def _trajectory(a: Actuator, n: int, h: float) -> np.ndarray:
     return np.array(rows)
 
 
-def test_restored_state_reproduces_trajectory_exactly(make):
-    a = make().init()
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_restored_state_reproduces_trajectory_exactly(make, version):
+    a = make(version=version).init()
+    f = a.fmu
+    get, put, free, ser, deser = (
+        (f.getFMUState, f.setFMUState, f.freeFMUState, f.serializeFMUState, f.deserializeFMUState)
+        if a.fmi3 else
+        (f.getFMUstate, f.setFMUstate, f.freeFMUstate, f.serializeFMUstate, f.deSerializeFMUstate))
     _trajectory(a, 200, 1e-3)
-    state = a.fmu.getFMUstate()
+    state = get()
     t0 = a.t
     first = _trajectory(a, 300, 1e-3)
-    a.fmu.setFMUstate(state)
+    put(state)
     a.t = t0
     again = _trajectory(a, 300, 1e-3)
     assert np.array_equal(first, again)
-    blob = a.fmu.serializeFMUstate(state)
-    a.fmu.freeFMUstate(state)
-    a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(blob))
+    blob = ser(state)
+    free(state)
+    put(deser(blob))
     a.t = t0
     assert np.array_equal(first, _trajectory(a, 300, 1e-3))
 
