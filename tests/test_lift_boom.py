@@ -87,6 +87,26 @@ def test_jacobi_goes_unstable_where_gauss_seidel_is_accurate(setup, record_prope
     assert unstable is not None and unstable > sweep[0]
     gs = errors(setup, unstable, t_end=3.0)
     assert not gs["failed"] and gs["s"] < 1e-3, gs
+    # the coupling energy residual shows it: Jacobi creates energy at the bond
+    jac = errs[sweep.index(unstable)]["energy"]
+    assert jac["residual_J"] > 0.2 * abs(jac["mechanics_work_J"]), jac
+    assert abs(gs["energy"]["residual_J"]) < 0.01 * abs(gs["energy"]["hydraulics_work_J"]), gs
+
+
+def test_boom_rollback_repeats_a_step_exactly() -> None:
+    from cosim.mechanics.lift_boom import ExudynLiftBoom
+
+    boom = ExudynLiftBoom("boom")
+    boom.setup(0.0)
+    boom.set_inputs(np.array([1.1 * boom.geometry.holding_force(), 3e7]))
+    for k in range(5):
+        boom.do_step(k * 2e-3, 2e-3)
+    state = boom.get_state()
+    boom.do_step(0.01, 2e-3)
+    first = boom.get_outputs()
+    boom.set_state(state)
+    boom.do_step(0.01, 2e-3)
+    assert first[1] > 1e-4 and np.array_equal(boom.get_outputs(), first)
 
 
 def test_finite_difference_stiffness_matches_the_fmus_k_h(setup) -> None:

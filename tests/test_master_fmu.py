@@ -152,3 +152,35 @@ def test_unknown_fmu_parameter_and_bad_port_map() -> None:
         FMUComponent("cyl", fmu_path("HydraulicCylinder"), parameters={"D_pist": 0.1})
     with pytest.raises(ModelError, match="does not have"):
         FMUComponent("cyl", fmu_path("HydraulicCylinder"), port_map={"x": "position"})
+
+
+def test_python_reference_cylinder_matches_the_fmu() -> None:
+    """HydraulicCylinderPy (RK4) and the FMU configured like it (lift_boom.toml: ideal spool,
+    no friction): same pressures for a valve sequence at a moving piston."""
+    from cosim.master.python_components import HydraulicCylinderPy
+    from cosim.system import load_system
+
+    _, data = load_system("lift_boom.toml")
+    fmu_params = data["components"]["cyl"]["parameters"]
+    py_params = {k: fmu_params[k] for k in ("D_piston", "D_rod", "stroke", "V_dead_A",
+                                             "V_dead_B", "beta", "p_S", "p_T", "Q_nom",
+                                             "dp_nom", "p_A0", "p_B0")}  # fmt: skip
+    results = []
+    for cyl in (FMUComponent("cyl", fmu_path("HydraulicCylinder"), parameters=fmu_params),
+                HydraulicCylinderPy("cyl", s0=0.5, max_substep=1e-4, **py_params)):
+        s = System()
+        s.add(PiecewiseConstant("valve", [0.0, 0.05, 0.15], [0.0, 0.3, -0.2]))  # pressures stay
+        # within (0, p_S): no cavitation or relief, where the FMU models more than the reference
+        s.add(PiecewiseConstant("v", [0.0, 0.05, 0.15], [0.0, 0.05, -0.05], port="s_dot",
+                                unit="m/s"))  # fmt: skip
+        s.add(cyl)
+        s.connect("valve.u -> cyl.u")
+        s.connect("v.s_dot -> cyl.s_dot")
+        s.add(PiecewiseConstant("pos", [0.0, 0.1, 0.2], [0.5, 0.52, 0.5], port="s", unit="m"))
+        s.connect("pos.s -> cyl.s")
+        results.append(simulate(s, MasterOptions(step=1e-3), 0.3).recorder)
+    fmu, py = results
+    assert np.ptp(py["cyl.p_A"]) > 5e6
+    for name in ("cyl.p_A", "cyl.p_B", "cyl.F", "cyl.k_h"):
+        scale = np.max(np.abs(fmu[name]))
+        assert np.max(np.abs(fmu[name] - py[name])) < 1e-3 * scale, name  # FMU tol 1e-6

@@ -52,9 +52,13 @@ def error(h: float, algorithm: str, order: int) -> float:
 STEPS = [4e-3, 2e-3, 1e-3]
 
 
-@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
-@pytest.mark.parametrize(("order", "slope"), [(0, 1.0), (1, 2.0)])
+@pytest.mark.parametrize(("algorithm", "order", "slope"), [
+    ("jacobi", 0, 1.0), ("jacobi", 1, 2.0), ("jacobi", 2, 3.0),
+    ("gauss-seidel", 0, 1.0), ("gauss-seidel", 1, 2.0),
+])  # fmt: skip
 def test_global_error_order(algorithm: str, order: int, slope: float) -> None:
+    """Zero-order hold: order 1; linear extrapolation: 2; quadratic (Jacobi): 3. Gauss-Seidel
+    interpolates the fresh inputs linearly, which caps it at order 2."""
     errs = [error(h, algorithm, order) for h in STEPS]
     slopes = np.diff(np.log(errs)) / np.diff(np.log(STEPS))
     assert np.all(np.abs(slopes - slope) < 0.25), (errs, slopes)

@@ -73,7 +73,8 @@ class PowerBond:
 
 @dataclass
 class System:
-    """Components (by name), connections, power bonds and per-component step rates."""
+    """Components (by name), connections, power bonds, per-component step rates and where
+    each component came from (``sources``: its ``type``/``fmu`` entry, for run.json)."""
 
     name: str = "system"
     components: dict[str, Component] = field(default_factory=dict)

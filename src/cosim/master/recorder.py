@@ -139,7 +139,8 @@ def simulate(
         "options": dataclasses.asdict(options),
         "config": config or {},
         "components": {
-            name: {"class": type(c).__name__, "rate": system.rates[name],
+            name: {"class": f"{type(c).__module__}:{type(c).__name__}",
+                   "source": system.sources.get(name), "rate": system.rates[name],
                    "parameters": dict(c.parameters), **c.metadata()}
             for name, c in system.components.items()
         },  # fmt: skip
