@@ -157,7 +157,7 @@ def test_bad_cylinder_input(boom):
     c = boom.to_cylinders(boom.joint_limits.mean(axis=1))
     bad = c.copy()
     bad[3] = 3.5
-    with pytest.raises(ValueError, match=r"L_DE \(jib\) = 3.5 m .*\[2.1, 3.04\]"):
+    with pytest.raises(ValueError, match=r"L_DE \(jib\) = 3.5 m .*\[1.56, 2.4\]"):
         boom.to_joints(bad)
     with pytest.raises(ValueError, match=r"shape"):
         boom.to_joints(c[:4])
