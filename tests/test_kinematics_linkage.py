@@ -178,7 +178,11 @@ def test_model_errors_name_the_problem(data):
         BoomKinematics(bad)
     bad = copy.deepcopy(data)
     bad["linkage"]["points"]["K"]["body"] = "main"
-    with pytest.raises(ModelError, match="points.K.body"):
+    with pytest.raises(ModelError, match=r"points.K: need \{ body = .jib.,"):
+        BoomKinematics(bad)
+    bad = copy.deepcopy(data)
+    bad["kinematics"]["tool"][0][0] = 2.0
+    with pytest.raises(ModelError, match="tool must be a rigid transform"):
         BoomKinematics(bad)
     bad = copy.deepcopy(data)
     bad["kinematics"]["joint_limits"][4] = [1.0, 0.5]

@@ -81,6 +81,8 @@ class BoomKinematics:
     joint_types = "RRRRP"
 
     def __init__(self, data: dict, source: str = "<dict>") -> None:
+        """Build from the parsed machine file ``data`` (tables [kinematics] and [linkage]);
+        ``source`` names it in error messages. Raises ModelError on inconsistent data."""
         kin = data.get("kinematics")
         if not isinstance(kin, dict):
             raise ModelError(f"{source}: missing table [kinematics]")
@@ -105,6 +107,17 @@ class BoomKinematics:
             bad = np.nonzero(lim[:, 0] >= lim[:, 1])[0]
             if bad.size:
                 raise ModelError(f"{where}.{name}[{bad[0]}]: lower {lim[bad[0]]} must be < upper")
+        for name, T in (("base", self.base), ("tool", self.tool)):
+            R = T[:3, :3]
+            if not (
+                np.allclose(R @ R.T, np.eye(3), atol=1e-9)
+                and np.linalg.det(R) > 0
+                and np.allclose(T[3], [0.0, 0.0, 0.0, 1.0])
+            ):
+                raise ModelError(
+                    f"{where}.{name} must be a rigid transform (rotation with "
+                    "det +1, last row [0, 0, 0, 1])"
+                )
         if np.any(self.joint_rate_limits <= 0.0):
             raise ModelError(
                 f"{where}.joint_rate_limits must all be > 0, got {self.joint_rate_limits}"
@@ -149,20 +162,15 @@ class BoomKinematics:
             raise ModelError(f"{where}.rocker_branch = {branch!r}; use +1 or -1")
         self.point_body: dict[str, str] = {}
         self.points_local: dict[str, np.ndarray] = {}
-        for name in POINT_BODY:
-            entry = link["points"].get(name)
-            if not isinstance(entry, dict) or entry.get("body") not in BODIES:
-                raise ModelError(
-                    f"{where}.points.{name}: need {{ body = one of {BODIES}, xyz = [x, y, z] }}"
-                )
-            self.point_body[name] = entry["body"]
-            self.points_local[name] = _array(entry, "xyz", (3,), f"{where}.points.{name}")
         for name, body in POINT_BODY.items():
-            if self.point_body[name] != body:
+            entry = link["points"].get(name)
+            if not isinstance(entry, dict) or entry.get("body") != body:
                 raise ModelError(
-                    f"{where}.points.{name}.body = {self.point_body[name]!r}; "
-                    f"this mechanism needs {body!r}"
+                    f"{where}.points.{name}: need {{ body = {body!r}, xyz = [x, y, z] }} "
+                    f"(the point's coordinates in that body's frame, m)"
                 )
+            self.point_body[name] = body
+            self.points_local[name] = _array(entry, "xyz", (3,), f"{where}.points.{name}")
         if not np.allclose(self.points_local["J"], [self.link_lengths["l_GJ"], 0.0, 0.0]):
             raise ModelError(f"{where}.points.J must be [l_GJ, 0, 0] in the link_GJ frame")
         for name, axis_frame in (("O1", 0), ("O2", 1), ("O3", 2), ("O4", 3)):
