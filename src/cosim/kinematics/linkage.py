@@ -66,7 +66,8 @@ class CosineLaw:
     def __init__(self, F: np.ndarray, P: np.ndarray, theta_offset: float) -> None:
         self.r_F, beta_F = _polar(F)
         self.r_P, beta_P = _polar(P)
-        self.dz2 = float((P[2] - F[2]) ** 2) if len(F) > 2 and len(P) > 2 else 0.0
+        dz2 = float((P[2] - F[2]) ** 2) if len(F) > 2 and len(P) > 2 else 0.0
+        self._rr = self.r_F**2 + self.r_P**2 + dz2  # L^2 = rr - 2 r_F r_P cos(phi)
         self.shift = theta_offset + beta_P - beta_F
         self.sign = 1.0
 
@@ -76,8 +77,7 @@ class CosineLaw:
 
     def length(self, theta: np.ndarray) -> np.ndarray:
         """Cylinder length L (m) at joint angle ``theta`` (rad)."""
-        rr = self.r_F**2 + self.r_P**2 + self.dz2
-        return np.sqrt(rr - 2.0 * self.r_F * self.r_P * np.cos(self.phi(theta)))
+        return np.sqrt(self._rr - 2.0 * self.r_F * self.r_P * np.cos(self.phi(theta)))
 
     def rate(self, theta: np.ndarray) -> np.ndarray:
         """dL/dtheta (m/rad)."""
@@ -85,8 +85,7 @@ class CosineLaw:
 
     def cos_phi(self, length: np.ndarray) -> np.ndarray:
         """cos(phi) for cylinder length ``length`` (m); outside [-1, 1] if L cannot be built."""
-        rr = self.r_F**2 + self.r_P**2 + self.dz2
-        return (rr - np.asarray(length) ** 2) / (2.0 * self.r_F * self.r_P)
+        return (self._rr - np.asarray(length) ** 2) / (2.0 * self.r_F * self.r_P)
 
     def angle(self, length: np.ndarray, centre: float) -> np.ndarray:
         """Joint angle (rad) for cylinder length ``length`` (m), the branch nearest ``centre``.
