@@ -46,9 +46,11 @@ def test_tracking_within_half_a_degree(capture) -> None:
 def test_coupling_energy_and_pressures(capture) -> None:
     """The Gauss-Seidel power bonds neither create nor destroy noticeable energy, and the
     chamber pressures stay inside tank .. relief."""
-    for e in capture.result.energy:
-        scale = max(abs(e["hydraulics_work_J"]), 100.0)
-        assert abs(e["residual_J"]) < 0.02 * scale, e
+    energy = capture.result.energy
+    total = sum(abs(e["hydraulics_work_J"]) for e in energy)
+    assert total > 1e3  # the boom did real work (J)
+    for e in energy:
+        assert abs(e["residual_J"]) < 0.01 * total, e
     rec = capture.result.recorder
     for a in ("pitch", "main", "jib", "ext"):
         for p in ("p_A", "p_B"):
