@@ -127,3 +127,13 @@ def test_finite_difference_stiffness_matches_the_fmus_k_h(setup) -> None:
     k = np.array(k_fd[10:])
     assert np.all(np.abs(k[:, 0] / k[:, 1] - 1.0) < 0.05), k[np.argmax(np.abs(k[:, 0] / k[:, 1]))]
     assert master.stats.do_steps["cyl"] == 2 * master.stats.steps
+
+
+def test_interface_stiffness_keeps_large_steps_stable(setup) -> None:
+    """At a 40 ms macro step plain Gauss-Seidel creates energy and drifts away; with the
+    FMU's k_h fed to the mechanics the boom stays within 10 mm."""
+    with_k = errors(setup, 4e-2)
+    plain = errors(setup, 4e-2, stiffness="none")
+    assert not with_k["failed"] and with_k["s"] < 1e-2, with_k
+    assert plain["failed"] or plain["s"] > 5e-2, plain
+    assert abs(with_k["energy"]["residual_J"]) < 0.1 * abs(plain["energy"]["residual_J"])

@@ -265,6 +265,8 @@ class Master:
         if k_in is not None:
             mech.stiff.append((cb.f_in, k_in, mech.off + mech.comp.output_index(
                 f"s_dot_{b.actuator}")))
+            if mech.dst.size:  # a stiffness is held, never extrapolated
+                mech.held = mech.held | (mech.dst == k_in)
         if b.mode == "finite-difference":
             assert k_in is not None
             mech.fd_k.append((k_in, cb))
