@@ -8,7 +8,17 @@ Built from Python::
     sys.bond("boom", "lift", "cyl")           # F -> F_lift, s_lift -> s, s_dot_lift -> s_dot
     sys.connect("valve.u -> cyl.u")
 
-or from a TOML system file (see ``models/lift_boom.toml``) with :func:`load_system`.
+or from a TOML system file (see ``models/lift_boom.toml``) with :func:`load_system`::
+
+    bonds = [{ mechanics = "boom", actuator = "lift", hydraulics = "cyl" }]   # PowerBond keys
+    connections = ["valve.u -> cyl.u"]            # top-level keys come before any table
+    [system]      name = "lift_boom"
+    [simulation]  stop_time, step, algorithm, extrapolation, adaptive, rtol, ... (MasterOptions)
+    [components.<name>]  type = "package.module:Class"  or  fmu = "file.fmu" / "ModelName"
+                         rate = 1, parameters = {...}, port_map = {ours = "theirs"},
+                         units = {port = "bar"}   (the last two for FMUs)
+    [recorder]    signals = ["comp.port", ...], interval = 0.01
+
 Every connection is checked when it is made: unknown component or port, wrong causality,
 a unit mismatch (scaled where both units are known), an input connected twice.
 """

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 class Recorder:
     """Keeps chosen outputs (``comp.port``; default all) at an output ``interval`` (s;
-    ``None`` = every macro step)."""
+    ``None`` = every macro step): the first macro step at or after each multiple of it."""
 
     def __init__(self, master: Master, signals: list[str] | None = None,
                  interval: float | None = None) -> None:  # fmt: skip
