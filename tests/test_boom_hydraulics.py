@@ -1,0 +1,28 @@
+"""The whole boom on its five hydraulic FMUs through the master (cosim.mechanics.crane_demo):
+stable at 2 ms and 5 ms macro steps, joints tracking smooth setpoints with a simple PI per
+actuator while the head swings freely, and little energy created by the coupling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.mechanics import crane_demo
+
+
+@pytest.mark.parametrize("step", [2e-3, 5e-3])
+def test_hydraulic_boom_tracks_setpoints_and_the_coupling_conserves_energy(step: float) -> None:
+    out = crane_demo.run(step)
+    assert out.result.failure is None
+    assert out.result.recorder.time[-1] == pytest.approx(crane_demo.STOP)
+    # the moves are real: each moving joint travels its stroke and the head swings
+    swing = np.abs(out.result.recorder["boom.swing_side"]).max()
+    assert swing > 0.01
+    # tracking in steady motion and holds: within 0.5 deg (theta1..4) and 5 mm (d5)
+    assert np.all(out.tracking_error[:4] < np.radians(0.5)), np.degrees(out.tracking_error)
+    assert out.tracking_error[4] < 5e-3
+    # energy the coupling creates or destroys: below 1 % of the work through the bonds
+    work = sum(abs(b["hydraulics_work_J"]) for b in out.energy)
+    residual = sum(abs(b["residual_J"]) for b in out.energy)
+    assert work > 500.0
+    assert residual < 0.01 * work, out.energy
