@@ -4,8 +4,10 @@ directly with fmpy's ctypes functions in a bare loop doing the same exchange.
 
     python benchmarks/bench_master.py [N_FMUS] [STEPS]
 
-Prints the time per macro step of both, the ratio (target < 1.5) and the master's overhead
-per step, per component and per connection.
+Prints the time per macro step of both, the ratio (target < 1.5; the fast path: fixed
+step, zero-order hold) and the master's overhead per step, per component and per
+connection; the general path (input extrapolation) for comparison. The FMUs sit idle, the
+cheapest doStep, so the ratio is the worst case.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from cosim.master import Master, MasterOptions
 from cosim.system import System
 
 H = 1e-3  # s
+REPEAT = 5  # best of: the machine may be busy
 PARAMS = {"p_A0": 5e6, "p_B0": 3e6}
 
 
@@ -71,13 +74,14 @@ def bare_loop(n: int, steps: int) -> float:
     return wall / steps
 
 
-def master_loop(n: int, steps: int, algorithm: str) -> float:
+def master_loop(n: int, steps: int, algorithm: str, extrapolation: int = 0) -> float:
     """Seconds per macro step of Master.run on the same chain (initialisation excluded)."""
-    master = Master(make_system(n, algorithm), MasterOptions(step=H, algorithm=algorithm))
+    opts = MasterOptions(step=H, algorithm=algorithm, extrapolation=extrapolation)
+    master = Master(make_system(n, algorithm), opts)
     t_init = time.perf_counter()
     master.run(0.0, 1e-9 + 1e-6 * H)  # initialisation only: one tiny step
     init = time.perf_counter() - t_init
-    master = Master(make_system(n, algorithm), MasterOptions(step=H, algorithm=algorithm))
+    master = Master(make_system(n, algorithm), opts)
     t0 = time.perf_counter()
     master.run(0.0, steps * H)
     return (time.perf_counter() - t0 - init) / steps
@@ -86,13 +90,14 @@ def master_loop(n: int, steps: int, algorithm: str) -> float:
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 3
     steps = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
-    bare = min(bare_loop(n, steps) for _ in range(3))
+    bare = min(bare_loop(n, steps) for _ in range(REPEAT))
     print(f"{n} FMUs, {n - 1} connections, {steps} macro steps of {H * 1e3:g} ms")
-    print(f"bare fmpy loop      : {bare * 1e6:8.1f} us/step")
-    for alg in ("jacobi", "gauss-seidel"):
-        m = min(master_loop(n, steps, alg) for _ in range(3))
+    print(f"bare fmpy loop{'':16s}: {bare * 1e6:8.1f} us/step")
+    for alg, order in (("jacobi", 0), ("gauss-seidel", 0), ("gauss-seidel", 1)):
+        m = min(master_loop(n, steps, alg, order) for _ in range(REPEAT))
         over = m - bare
-        print(f"master {alg:13s}: {m * 1e6:8.1f} us/step  ratio {m / bare:5.2f}  overhead "
+        label = f"{alg}, extrap. {order}"
+        print(f"master {label:22s}: {m * 1e6:8.1f} us/step  ratio {m / bare:5.2f}  overhead "
               f"{over * 1e6:6.1f} us/step = {over / n * 1e6:5.1f} us/component, "
               f"{over / max(n - 1, 1) * 1e6:5.1f} us/connection")
 

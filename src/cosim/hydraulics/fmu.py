@@ -268,6 +268,11 @@ class FMUComponent(Component):
         self._f_out = np.array([self._factor[q.name] for q in self.outputs])
         self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0))
         self._n_in, self._n_out = n_in, n_out
+        if self.can_interpolate_inputs:
+            self._set_der = f["fmi2SetRealInputDerivatives"]
+            self._orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
+            self._buf_der = (ctypes.c_double * n_in)()
+            self._np_der = np.ctypeslib.as_array(self._buf_der)
         extra = (n_in,) if self.fmi3 else ()
         self._set_args = (self._c, self._vr_in, n_in, self._buf_in, *extra)
         self._get_args = (self._c, self._vr_out, n_out, self._buf_out,
@@ -297,9 +302,13 @@ class FMUComponent(Component):
     def set_input_derivatives(self, values: np.ndarray, order: int = 1) -> None:
         if not self.can_interpolate_inputs:
             super().set_input_derivatives(values, order)
-        raw = [float(v / f) for v, f in zip(values, self._f_in, strict=True)]
-        self.fmu.setRealInputDerivatives([self._vars[q.name].valueReference
-                                          for q in self.inputs], [order] * self._n_in, raw)
+        if order not in (1, 2):
+            raise ModelError(f"{self.name}: input derivative order {order} not supported")
+        self._np_der[:] = values / self._f_in
+        status = self._set_der(self._c, self._vr_in, self._n_in, self._orders[order - 1],
+                               self._buf_der)  # fmt: skip
+        if status > 1:
+            self._fail("set input derivatives", status, self._t)
 
     def do_step(self, t: float, h: float) -> bool:
         if self.fmi3:

@@ -142,7 +142,10 @@ class _Unit:
         self.u = np.array([p.start for p in comp.inputs], dtype=float)
         self.u_mean = self.u.copy()
         self.du: np.ndarray | None = None
+        self.du_buf = np.zeros(len(comp.inputs))
         self.ddu = np.zeros(len(comp.inputs))
+        self.c1 = np.zeros(0)  # end value (1, 1/2) or mean (1/2, 1/6) of v0 + d1 t + d2 t2/2
+        self.c2 = np.zeros(0)
         self.dst = np.zeros(0, dtype=np.intp)
         self.src = np.zeros(0, dtype=np.intp)
         self.src_unit = np.zeros(0, dtype=np.intp)
@@ -248,6 +251,8 @@ class Master:
                 u.held = np.array([self.units[s].rate > 1 for s in sunit], dtype=bool)
                 u.feedthrough = np.array([feeds_through(u.comp, u.comp.inputs[d].name)
                                           for d in dst], dtype=bool)  # fmt: skip
+                u.c1 = np.where(u.feedthrough, 1.0, 0.5)
+                u.c2 = np.where(u.feedthrough, 0.5, 1.0 / 6.0)
 
     def _compile_bond(self, b: PowerBond, index: dict[str, int]) -> _Bond:
         mi, hi = index[b.mechanics], index[b.hydraulics]
@@ -333,7 +338,7 @@ class Master:
         d2 = np.zeros_like(v0) if d2g is None else d2g[u.src]
         d1[u.held] = 0.0
         d2[u.held] = 0.0
-        poly = (v0.copy(), d1.copy(), d2.copy())
+        poly = (v0.copy(), d1.copy(), d2.copy()) if self.options.adaptive else None
         if fresh is not None:
             fr = fresh[u.src_unit]
             if fr.any():
@@ -348,21 +353,18 @@ class Master:
         u.u[u.dst] = s * v0 + u.offset
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
-        u.u_mean = u.u.copy()
-        span = np.where(u.feedthrough, big_h, big_h / 2)  # end value / mean over the step
-        u.u_mean[u.dst] += s * (d1 * span + d2 * span * np.where(u.feedthrough, big_h / 2,
-                                                                 big_h / 3))  # fmt: skip
+        u.u_mean = u.u.copy()  # end value (feedthrough) or mean over the step:
+        u.u_mean[u.dst] += s * (d1 * (u.c1 * big_h) + d2 * (u.c2 * big_h * big_h))
         # interface stiffness acts on the deviation from the motion at the step start:
         # F0 - k (s - s0 - s_dot0 tau) = (F0 + k s_dot0 tau) - k (s - s0)
         force_rate = [(f_in, u.u[k_in] * y_old[v_out]) for f_in, k_in, v_out in u.stiff]
         for f_in, rate in force_rate:
             u.u_mean[f_in] += rate * big_h / 2
         if u.comp.can_interpolate_inputs and big_h > 0.0:
-            u.du = np.zeros_like(u.u)
+            u.du = u.du_buf
             u.du[u.dst] = s * d1
             for f_in, rate in force_rate:
                 u.du[f_in] += rate
-            u.ddu = np.zeros_like(u.u)
             u.ddu[u.dst] = s * d2
             self._push(u, u.u)
         else:
@@ -381,7 +383,7 @@ class Master:
 
     def _outputs(self, u: _Unit, t: float) -> np.ndarray:
         out = u.comp.get_outputs()
-        if not np.all(np.isfinite(out)):
+        if not np.isfinite(out).all():
             bad = u.comp.outputs[int(np.flatnonzero(~np.isfinite(out))[0])].name
             raise _Reject(f"{u.comp.name}.{bad} is not finite at t = {t:.9g} s")
         return out
