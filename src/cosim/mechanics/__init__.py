@@ -3,7 +3,9 @@
 - :class:`MechanicsData` reads the ``[mechanics.*]`` mass tables of a machine file;
 - :class:`BoomModel` builds the Exudyn system (bodies, pins, the jib four-bar closed by a
   constraint, cylinder force elements, hanging head) and steps it;
-- :class:`BoomMechanics` is the component the co-simulation master drives.
+- :class:`BoomMechanics` is the component the co-simulation master drives;
+- :mod:`cosim.mechanics.crane_demo` runs the whole boom on its five hydraulic FMUs
+  (``python -m cosim.mechanics.crane_demo``).
 """
 
 from cosim.mechanics.component import BoomMechanics

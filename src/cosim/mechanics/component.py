@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import exudyn as exu
 import numpy as np
 
 from cosim.errors import ModelError, SimulationError
@@ -135,6 +136,11 @@ class BoomMechanics(Component):
         self.model.set_state(model_state)
         self._u, self._t = u.copy(), t
         self._update_outputs()
+
+    def metadata(self) -> dict[str, Any]:
+        return {"exudyn": exu.__version__, "machine": self.mechanics.source,
+                "q0": self.model.q0.tolist(), "boom_mass_kg": self.mechanics.total_boom_mass(),
+                "head_mass_kg": self.mechanics.total_head_mass()}
 
     def _update_outputs(self) -> None:
         self._y = self.model.readout()
