@@ -223,7 +223,8 @@ class Master:
         opt = self.options
         fast = (not opt.adaptive and opt.extrapolation == 0 and not self.loops
                 and all(u.rate == 1 and not u.stiff for u in self.units))  # fmt: skip
-        self._fast: list[tuple[_Unit, Any]] | None = [] if fast else None
+        self._fast: list[tuple[_Unit, Any, tuple[int, int] | None, bool]] | None = (
+            [] if fast else None)  # fmt: skip
         self._hist_t: list[float] = []
         self._hist_y: list[np.ndarray] = []
         self._yscale = np.zeros(off)
@@ -574,7 +575,11 @@ class Master:
                 bound[1][:] = u.u
                 u.u = bound[1]
             u.u_mean = u.u
-            self._fast.append((u, None if bound is None else bound[0]))
+            plain = bool(np.all(u.scale == 1.0) and np.all(u.offset == 0.0))
+            # one plain connection: a scalar copy, the cheapest exchange
+            scalar = (int(u.dst[0]), int(u.src[0])) if plain and u.src.size == 1 else None
+            self._fast.append((u, None if bound is None else bound[0], scalar,
+                               u.src.size > 0 and scalar is None))  # fmt: skip
 
     def _fast_attempt(self, t: float, h: float) -> np.ndarray:
         """The fixed-step, zero-order-hold case without loops or interface stiffness: ``y``
@@ -583,8 +588,10 @@ class Master:
         y = self.y
         y_old = y.copy()
         y_in = y_old if self.options.algorithm == "jacobi" else y
-        for u, step in self._fast:
-            if u.src.size:
+        for u, step, scalar, gather in self._fast:
+            if scalar is not None:
+                u.u[scalar[0]] = y_in[scalar[1]]
+            elif gather:
                 u.u[u.dst] = y_in[u.src] * u.scale + u.offset
             if step is not None:
                 ok = step(t, h)
