@@ -165,3 +165,43 @@ def test_multi_rate_component_steps_at_its_multiple() -> None:
     k = np.arange(x.size)
     expected = 0.05 * np.ceil(k / 5 - 1e-9)
     assert np.allclose(x, expected, atol=1e-12), np.column_stack([t, x, expected])
+
+
+class Picky(FallingMass):
+    """Discards (returns False from do_step) any step longer than 10 ms."""
+
+    def do_step(self, t: float, h: float) -> bool:
+        return h <= 0.01 + 1e-12 and super().do_step(t, h)
+
+
+def test_discarded_steps_are_retried_smaller_or_reported() -> None:
+    s = System()
+    s.add(Picky("picky"))
+    res = simulate(s, MasterOptions(step=0.05, adaptive=True, step_max=0.05), 0.3)
+    assert res.stats.rejected > 0 and res.stats.h_max <= 0.01 + 1e-12
+    assert res.recorder["picky.x"][-1] == pytest.approx(1.0 - 0.5 * G * 0.3**2, rel=1e-9)
+    res = simulate(s, MasterOptions(step=0.05), 0.3, raise_on_failure=False)
+    assert res.failure == "picky discarded the step from t = 0 s (h = 0.05 s)"
+
+
+def test_step_order_follows_feedthrough_and_power_bonds() -> None:
+    from cosim.master.python_components import HydraulicCylinderPy as Cylinder
+    from cosim.master.python_components import OscillatorMass1, OscillatorMass2
+
+    s = System()
+    s.add(OscillatorMass2("m2"))  # its force feeds x1 straight through: runs after m1
+    s.add(OscillatorMass1("m1"))
+    s.connect("m2.F -> m1.F")
+    s.connect("m1.x1 -> m2.x1")
+    s.connect("m1.v1 -> m2.v1")
+    assert [[m.units[i].comp.name for i in u] for m in [Master(s)] for u in m.schedule] == [
+        ["m1"], ["m2"]]  # fmt: skip
+    b = System()
+    b.add(Cylinder("cyl"))
+    b.add(FallingMass("mass"))
+    b.components["mass"].inputs = [Port("F_x", "input", "N"), Port("k_x", "input", "N/m")]
+    b.components["mass"].outputs = [Port("s_x", "output", "m", depends_on=()),
+                                    Port("s_dot_x", "output", "m/s", depends_on=())]
+    b.bond("mass", "x", "cyl")
+    master = Master(b)
+    assert [master.units[u[0]].comp.name for u in master.schedule] == ["mass", "cyl"]
