@@ -47,8 +47,7 @@ def bench_component(h: float) -> tuple[float, float, float]:
     solver = (time.perf_counter() - t0) / N_STEPS
     t0 = time.perf_counter()
     for _ in range(N_STEPS):
-        snap = model.snapshot()
-        model.actuators(snap), model.head(snap), model.joints(snap)
+        model.readout()
     readout = (time.perf_counter() - t0) / N_STEPS
     return total * 1e6, solver * 1e6, readout * 1e6
 
