@@ -14,6 +14,12 @@ Actuator order (arrays): pitch (L_AB), slew (theta2), main (L_CM), jib (L_DE), e
 (d5; its force acts along the extension cylinder H-I, which is parallel to the slide).
 Actuator sign: a positive force pushes the cylinder ends apart (positive torque turns the
 slew in +theta2).
+
+Cost (benchmarks/bench_boom.py): about 0.2-0.25 ms per solver step on one core; Exudyn's
+SolveSteps rebuilds and factorises the Newton Jacobian (146 unknowns, sparse LU) at every
+call, which sets the floor. The minimal-coordinate ObjectKinematicTree with markers for the
+cylinders and the loop closure measured about 8x slower on the same chain, so the redundant
+formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one iteration (~15 %).
 """
 
 from __future__ import annotations
