@@ -147,6 +147,15 @@ def test_bad_fmu_is_one_line_error_and_exit_2(tmp_path, capsys, case: str) -> No
     assert len(err) == 1 and needle in err[0], err
 
 
+def test_input_start_values_drive_an_unconnected_fmu(cylinder: str) -> None:
+    s = System()
+    s.add(FMUComponent("cyl", cylinder, parameters=PARAMS, start={"u": 0.4}))
+    rec = simulate(s, MasterOptions(step=H), 0.05).recorder
+    assert rec["cyl.Q_A"][-1] > 1e-4  # the open valve feeds chamber A (m3/s)
+    with pytest.raises(ModelError, match="not an input"):
+        FMUComponent("cyl", cylinder, start={"p_A": 1.0})
+
+
 def test_unknown_fmu_parameter_and_bad_port_map() -> None:
     with pytest.raises(ModelError, match="no parameter 'D_pist'"):
         FMUComponent("cyl", fmu_path("HydraulicCylinder"), parameters={"D_pist": 0.1})

@@ -16,7 +16,7 @@ or from a TOML system file (see ``models/lift_boom.toml``) with :func:`load_syst
     [simulation]  stop_time, step, algorithm, extrapolation, adaptive, rtol, ... (MasterOptions)
     [components.<name>]  type = "package.module:Class"  or  fmu = "file.fmu" / "ModelName"
                          rate = 1, parameters = {...}, port_map = {ours = "theirs"},
-                         units = {port = "bar"}   (the last two for FMUs)
+                         units = {port = "bar"}, start = {input = 0.3}   (FMUs)
     [recorder]    signals = ["comp.port", ...], interval = 0.01
 
 Every connection is checked when it is made: unknown component or port, wrong causality,
@@ -239,6 +239,7 @@ def _build_component(name: str, spec: dict[str, Any], base: Path) -> Component:
             parameters=params,
             port_map=spec.get("port_map", {}),
             units=spec.get("units", {}),
+            start=spec.get("start", {}),
         )
     if "type" not in spec:
         raise ModelError(f"{where}: give either 'type = \"module:Class\"' or 'fmu = \"...\"'")

@@ -8,11 +8,13 @@
 - The zip is unpacked into a private folder, refusing members whose paths escape it;
   a missing file or a corrupt zip is a :class:`cosim.errors.ModelError`.
 - Rollback (get/set state) when the FMU declares ``canGetAndSetFMUstate``.
+- ``start`` gives start values of inputs (``{ours: SI value}``), kept while unconnected.
 """
 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import hashlib
 import shutil
 import tempfile
@@ -116,8 +118,10 @@ class FMUComponent(Component):
         parameters: dict[str, float] | None = None,
         port_map: dict[str, str] | None = None,
         units: dict[str, str] | None = None,
+        start: dict[str, float] | None = None,
     ) -> None:
         super().__init__(name)
+        input_start = dict(start or {})
         self.path = resolve_fmu(path)
         check_fmu_zip(self.path)
         try:
@@ -152,9 +156,9 @@ class FMUComponent(Component):
             unit = unit or "1"
             self._factor[ours] = si_factor(unit)
             self._vars[ours] = v
-            start = float(v.start) * self._factor[ours] if v.type in real and v.start else 0.0
+            start0 = float(v.start) * self._factor[ours] if v.type in real and v.start else 0.0
             if v.causality == "input" and v.type in real:
-                ins.append(Port(ours, "input", _si_unit(unit), v.description or "", start))
+                ins.append(Port(ours, "input", _si_unit(unit), v.description or "", start0))
             elif v.causality == "output" and v.type in real:
                 outs.append((v, ours, unit))
             elif v.causality == "parameter" and v.variability != "constant" and v.start:
@@ -170,6 +174,13 @@ class FMUComponent(Component):
                 if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
             self.outputs.append(Port(ours, "output", _si_unit(unit), v.description or "",
                                      0.0, dep))  # fmt: skip
+        for key, value in input_start.items():  # start values of inputs (SI)
+            i = next((j for j, p in enumerate(ins) if p.name == key), None)
+            if i is None:
+                raise ModelError(f"{name}: start value for {key!r}, which is not an input of "
+                                 f"FMU {self.path.name} (inputs: "
+                                 f"{', '.join(p.name for p in ins) or 'none'})")  # fmt: skip
+            ins[i] = dataclasses.replace(ins[i], start=float(value))
         self.inputs = ins
         for key, value in (parameters or {}).items():
             if key not in self.parameters:
