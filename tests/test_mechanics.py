@@ -11,7 +11,7 @@ import pytest
 
 from cosim.errors import ModelError
 from cosim.kinematics.boom import BoomKinematics
-from cosim.mechanics import BoomMechanics, BoomModel, MechanicsData
+from cosim.mechanics import BoomMechanics, BoomModel, MechanicsData, SolverOptions
 from cosim.mechanics.data import MOVING_BODIES
 from cosim.paths import model_file
 
@@ -188,6 +188,22 @@ def test_state_rollback_repeats_the_same_steps() -> None:
             boom.do_step(i * 1e-3, 1e-3)
         runs.append(boom.get_outputs())
     np.testing.assert_allclose(runs[0], runs[1], rtol=1e-9, atol=1e-12)
+
+
+def test_solution_file_records_the_motion_for_the_viewer(tmp_path) -> None:
+    path = tmp_path / "boom.txt"
+    model = BoomModel(KIN, MECH, POSES[1], SolverOptions(solution_file=str(path),
+                                                        solution_period=0.01))
+    forces = model.hold()
+    model.set_actuators(forces + np.array([0.0, 0.0, 2e4, 0.0, 0.0]), np.zeros(5),
+                        KIN.to_cylinders(POSES[1]))
+    for i in range(100):
+        model.step(i * 1e-3, 1e-3)
+    model.finish()
+    rows = np.loadtxt(path, comments="#", delimiter=",")
+    assert rows.shape[0] >= 10  # every 10 ms over 0.1 s
+    assert rows[-1, 0] == pytest.approx(0.1)
+    assert np.abs(rows[-1, 1:] - rows[0, 1:]).max() > 1e-4  # the boom moved
 
 
 def _machine() -> dict:

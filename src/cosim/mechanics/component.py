@@ -137,6 +137,9 @@ class BoomMechanics(Component):
         self._u, self._t = u.copy(), t
         self._update_outputs()
 
+    def terminate(self) -> None:
+        self.model.finish()
+
     def metadata(self) -> dict[str, Any]:
         return {"exudyn": exu.__version__, "machine": self.mechanics.source,
                 "q0": self.model.q0.tolist(), "boom_mass_kg": self.mechanics.total_boom_mass(),

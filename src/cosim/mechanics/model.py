@@ -52,12 +52,17 @@ _CURRENT = exu.ConfigurationType.Current
 class SolverOptions:
     """Time integration: generalized-alpha with ``spectral_radius`` (1: no numerical
     damping), Newton ``relative_tolerance``; macro steps longer than ``max_step`` (s) are
-    split into equal solver steps; ``sparse`` selects the sparse linear solver."""
+    split into equal solver steps; ``sparse`` selects the sparse linear solver.
+    ``solution_file``: write Exudyn's coordinates file every ``solution_period`` (s) for
+    its SolutionViewer (``exudyn.interactive.SolutionViewer(model.mbs)`` where a display
+    exists); None writes nothing."""
 
     spectral_radius: float = 0.9
     relative_tolerance: float = 1e-8
     max_step: float = 5e-3
     sparse: bool = True
+    solution_file: str | None = None
+    solution_period: float = 0.02
 
 
 def _axes_frame(axis: np.ndarray) -> np.ndarray:
@@ -363,7 +368,10 @@ class BoomModel:
     def _make_settings(self) -> exu.SimulationSettings:
         o = self.options
         ss = exu.SimulationSettings()
-        ss.solution.file.write = False
+        ss.solution.file.write = o.solution_file is not None
+        if o.solution_file is not None:
+            ss.solution.file.name = o.solution_file
+            ss.solution.file.writePeriod = o.solution_period
         ss.solution.sensors.writeHeader = False
         ss.timeIntegration.verboseMode = 0
         ss.timeIntegration.generalizedAlpha.spectralRadius = o.spectral_radius
@@ -539,7 +547,7 @@ class BoomModel:
         at its build angle. At the build pose with zero swing the head hangs freely at rest
         and the springs carry no moment.
         """
-        self._solver = None
+        self.finish()
         offsets = dict(zip(self._head_pins, (*head_swing, 0.0), strict=True))
         set_par = self.mbs.SetObjectParameter
         for pin in self._head_pins:
@@ -603,7 +611,12 @@ class BoomModel:
         if not self._solver.InitializeSolver(self.mbs, self.settings):
             raise SimulationError(f"Exudyn solver initialisation failed: "
                                   f"{self._solver.GetErrorString()}")
-        self._h = h
+
+    def finish(self) -> None:
+        """Finalise the solver (closes the solution file); safe to call more than once."""
+        if self._solver is not None:
+            self._solver.FinalizeSolver(self.mbs, self.settings)
+            self._solver = None
 
     def step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h`` (s) without re-initialising the solver."""
@@ -632,4 +645,4 @@ class BoomModel:
         self._q_last = q_last.copy()
         if head is not self.data["head"]:
             self._set_head_inertia(head)
-        self._solver = None
+        self.finish()
