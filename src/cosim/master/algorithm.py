@@ -334,6 +334,9 @@ class Master:
             u.du = None
             self._push(u, u.u)
             return None
+        if self.options.extrapolation == 0 and not self.options.adaptive:
+            self._apply_hold(u, y_old, y_new, fresh, big_h)
+            return None
         v0 = y_old[u.src].copy()
         d1 = np.zeros_like(v0) if d1g is None else d1g[u.src]
         d2 = np.zeros_like(v0) if d2g is None else d2g[u.src]
@@ -356,9 +359,7 @@ class Master:
             u.u[k_in] = b.k
         u.u_mean = u.u.copy()  # end value (feedthrough) or mean over the step:
         u.u_mean[u.dst] += s * (d1 * (u.c1 * big_h) + d2 * (u.c2 * big_h * big_h))
-        # interface stiffness acts on the deviation from the motion at the step start:
-        # F0 - k (s - s0 - s_dot0 tau) = (F0 + k s_dot0 tau) - k (s - s0)
-        force_rate = [(f_in, u.u[k_in] * y_old[v_out]) for f_in, k_in, v_out in u.stiff]
+        force_rate = self._force_rates(u, y_old)
         for f_in, rate in force_rate:
             u.u_mean[f_in] += rate * big_h / 2
         if u.comp.can_interpolate_inputs and big_h > 0.0:
@@ -372,6 +373,36 @@ class Master:
             u.du = None
             self._push(u, u.u_mean)
         return poly
+
+    def _apply_hold(self, u: _Unit, y_old: np.ndarray, y_new: np.ndarray,
+                    fresh: np.ndarray | None, big_h: float) -> None:  # fmt: skip
+        """:meth:`_apply_inputs` for zero-order hold: latest values, no derivatives but the
+        force rate of interface stiffness."""
+        vals = y_old[u.src] if fresh is None else np.where(
+            fresh[u.src_unit], y_new[u.src], y_old[u.src])  # fmt: skip
+        u.u[u.dst] = u.scale * vals + u.offset
+        for k_in, b in u.fd_k:
+            u.u[k_in] = b.k
+        u.u_mean = u.u.copy()
+        u.du = None
+        if u.stiff and big_h > 0.0:
+            rates = self._force_rates(u, y_old)
+            if u.comp.can_interpolate_inputs:
+                u.du = u.du_buf
+                u.du[:] = 0.0
+                u.ddu[:] = 0.0
+                for f_in, rate in rates:
+                    u.du[f_in] = rate
+            for f_in, rate in rates:
+                u.u_mean[f_in] += rate * big_h / 2
+        self._push(u, u.u if u.du is not None else u.u_mean)
+
+    @staticmethod
+    def _force_rates(u: _Unit, y_old: np.ndarray) -> list[tuple[int, float]]:
+        """(F_x input, k s_dot0) per stiff bond: the interface stiffness acts on the
+        deviation from the motion at the step start, F0 - k (s - s0 - s_dot0 tau)
+        = (F0 + k s_dot0 tau) - k (s - s0)."""
+        return [(f_in, float(u.u[k_in] * y_old[v_out])) for f_in, k_in, v_out in u.stiff]
 
     @staticmethod
     def _push(u: _Unit, values: np.ndarray) -> None:
