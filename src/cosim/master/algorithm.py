@@ -444,11 +444,12 @@ class Master:
         comp.free_state(after)
         b.k = max(0.0, -(f_pert - f_nom) / (dv * big_h))
 
-    def _step_unit(self, i: int, t: float, h: float, ctx: dict[str, Any]) -> float:
-        """Step component ``i`` if due; returns its error-estimate ratio."""
+    def _step_unit(self, i: int, t: float, h: float, ctx: dict[str, Any]) -> None:
+        """Step component ``i`` if due; for the adaptive step, note the extrapolated inputs
+        (their sources step later) to compare with the sources' new values."""
         u = self.units[i]
         if self.k % u.rate:
-            return 0.0
+            return
         big_h = h * u.rate
         gs = self.options.algorithm == "gauss-seidel" or ctx["in_loop"]
         poly = self._apply_inputs(u, ctx["y_old"], ctx["y_new"], ctx["fresh"] if gs else None,
@@ -462,18 +463,16 @@ class Master:
             u.comp.free_state(before)
         ctx["y_new"][u.off : u.off + u.n_out] = out
         ctx["fresh"][i] = True
-        if poly is None or not self.options.adaptive:
-            return 0.0
+        if poly is None:
+            return
         v0, d1, d2 = poly
         pending = ~ctx["fresh_before"][u.src_unit] if gs else np.ones(u.src.size, bool)
-        if not pending.any():
-            return 0.0
-        pred = v0 + d1 * big_h + 0.5 * d2 * big_h**2
-        src = u.src[pending]
-        actual = ctx["y_new"][src]
-        tol = self._atol[src] + self.options.rtol * np.maximum(self._yscale[src], np.abs(actual))
-        ctx["pending"].append((src, pred[pending], tol))
-        return 0.0
+        if pending.any():
+            pred = (v0 + d1 * big_h + 0.5 * d2 * big_h**2)[pending]
+            src = u.src[pending]
+            tol = self._atol[src] + self.options.rtol * np.maximum(self._yscale[src],
+                                                                   np.abs(pred))  # fmt: skip
+            ctx["pending"].append((src, pred, tol))
 
     def _attempt(self, t: float, h: float) -> tuple[np.ndarray, float]:
         """One macro step from ``t``; returns y(t + h) and the error ratio (<= 1 accepts)."""
@@ -669,10 +668,6 @@ class Master:
     def energy(self) -> list[BondEnergy]:
         """Energy diagnostics of every power bond so far."""
         return [b.energy for b in self.bonds]
-
-    def value(self, ref: str) -> float:
-        """Current value of output ``comp.port``."""
-        return float(self.y[self.signal_index(ref)])
 
     def signal_index(self, ref: str) -> int:
         """Index of output ``comp.port`` in ``y``."""
