@@ -37,7 +37,8 @@ class MasterOptions:
     1 linear, 2 quadratic). ``adaptive``: vary the macro step between ``step_min`` and
     ``step_max`` so that the predicted-vs-actual input error stays below
     ``atol + rtol * |signal|max`` (``atol_units`` overrides ``atol`` for signals of a unit,
-    e.g. ``{"N": 1.0}``); needs every component to save its state.
+    e.g. ``{"N": 1.0}``) and the energy each power bond creates or destroys in a step below
+    ``atol_units["J"] + rtol * |work in the step|``; needs every component to save its state.
     ``loop_tol``/``loop_max_iter``: fixed-point iteration of algebraic loops.
     ``fd_velocity`` (m/s): velocity perturbation of a finite-difference interface stiffness.
     """
@@ -492,6 +493,12 @@ class Master:
         err = 0.0
         for src, pred, tol in ctx["pending"]:
             err = max(err, float(np.max(np.abs(ctx["y_new"][src] - pred) / tol)))
+        if self.options.adaptive:  # energy the coupling creates or destroys in this step
+            e_tol = self.options.atol_units.get("J", self.options.atol)
+            for b in self.bonds:
+                w_mech, w_hyd = self._bond_work(b, y_old, ctx["y_new"], h)
+                scale = e_tol + self.options.rtol * max(abs(w_mech), abs(w_hyd))
+                err = max(err, abs(w_mech - w_hyd) / scale)
         return ctx["y_new"], err
 
     def _iterate_loop(self, unit: list[int], t: float, h: float, ctx: dict[str, Any]) -> None:
@@ -527,15 +534,23 @@ class Master:
         for i, s in zip(which, states, strict=True):
             self.units[i].comp.free_state(s)
 
+    def _bond_work(self, b: _Bond, y_old: np.ndarray, y_new: np.ndarray,
+                   h: float) -> tuple[float, float]:  # fmt: skip
+        """Work (J) over the step received by the mechanics (its force, less the interface
+        stiffness, over its displacement) and delivered by the hydraulics (its mean force
+        over the displacement its velocity input implies)."""
+        mech, hyd = self.units[b.mech], self.units[b.hyd]
+        ds = y_new[b.s_out] - y_old[b.s_out]
+        k = mech.u_mean[b.k_in] if b.k_in is not None else 0.0
+        w_mech = mech.u_mean[b.f_in] * ds - 0.5 * k * ds * ds
+        w_hyd = 0.5 * (y_old[b.f_out] + y_new[b.f_out]) * hyd.u_mean[b.v_in] * h
+        return float(w_mech), float(w_hyd)
+
     def _accept(self, t: float, h: float, y_new: np.ndarray,
                 y_old: np.ndarray | None = None) -> None:  # fmt: skip
         y_old = self.y if y_old is None else y_old
         for b in self.bonds:
-            mech, hyd = self.units[b.mech], self.units[b.hyd]
-            ds = y_new[b.s_out] - y_old[b.s_out]
-            k = mech.u_mean[b.k_in] if b.k_in is not None else 0.0
-            w_mech = mech.u_mean[b.f_in] * ds - 0.5 * k * ds * ds
-            w_hyd = 0.5 * (y_old[b.f_out] + y_new[b.f_out]) * hyd.u_mean[b.v_in] * h
+            w_mech, w_hyd = self._bond_work(b, y_old, y_new, h)
             b.energy.mechanics_work += w_mech
             b.energy.hydraulics_work += w_hyd
             b.energy.residual_abs += abs(w_mech - w_hyd)
