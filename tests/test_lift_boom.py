@@ -137,3 +137,19 @@ def test_interface_stiffness_keeps_large_steps_stable(setup) -> None:
     assert not with_k["failed"] and with_k["s"] < 1e-2, with_k
     assert plain["failed"] or plain["s"] > 5e-2, plain
     assert abs(with_k["energy"]["residual_J"]) < 0.1 * abs(plain["energy"]["residual_J"])
+
+
+def test_adaptive_step_with_fmu_rollback_holds_the_accuracy(setup) -> None:
+    """Adaptive macro step (FMU and Exudyn state rollback; input prediction and bond energy
+    residual as error): 1 mm and 2% like the fixed 2 ms step, with a varying step."""
+    system, _ = load_system("lift_boom.toml")
+    opts = MasterOptions(step=1e-3, adaptive=True, rtol=3e-2, atol_units={"N": 10.0, "J": 1e-2},
+                         step_max=0.04, step_min=1e-5)  # fmt: skip
+    res = simulate(system, opts, T_END)
+    rec, ref = res.recorder, setup
+    assert res.stats.rejected > 0 and res.stats.forced == 0
+    assert res.stats.h_max > 20 * res.stats.h_min
+    assert np.max(np.abs(rec["boom.s_lift"] - np.interp(rec.time, ref["time"], ref["s"]))) < 1e-3
+    for p in ("p_A", "p_B"):
+        err = np.max(np.abs(rec[f"cyl.{p}"] - np.interp(rec.time, ref["time"], ref[p])))
+        assert err < 0.02 * np.max(np.abs(ref[p])), p
