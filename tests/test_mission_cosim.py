@@ -27,11 +27,13 @@ def test_capture_reaches_trunk_and_settles(capture) -> None:
     c = sup.control
     tree = load_stand("stand.toml").by_name("aspen1")
     target = tree.point_at_height(c["grip_height"]) + [0, 0, c["hang_length"]]
-    q_end = np.array([rec[f"boom.q{i}"][-1] for i in range(1, 6)])
-    assert np.linalg.norm(kin.forward(q_end)[:3, 3] - target) < c["settle_tol"]
-    # while the head is held for felling, the boom is calm: theta3 within 1 mrad
     t = rec.time
-    hold = t > sup.events[-1].t + 1.0
+    t_cap = next(e.t for e in sup.events if e.message.startswith("captured"))
+    k = int(np.searchsorted(t, t_cap + 2.0))
+    q_hold = np.array([rec[f"boom.q{i}"][k] for i in range(1, 6)])
+    assert np.linalg.norm(kin.forward(q_hold)[:3, 3] - target) < c["settle_tol"]
+    # while the head is held for felling, the boom is calm: theta3 within 1 mrad
+    hold = (t > t_cap + 1.0) & (t < t_cap + 3.0)  # the fell phase lasts 3.2 s
     assert hold.sum() > 10 and np.ptp(rec["boom.q3"][hold]) < 1e-3
 
 

@@ -92,15 +92,14 @@ class BoomController(Component):
         self._in[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        q = self._in[:5]
+        q = np.clip(self._in[:5], self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1])
         n_tr = 5 + 4 * N_TRUNKS
         tr = self._in[5:n_tr].reshape(N_TRUNKS, 4)
         trunks = tr[tr[:, 3] > 0.0]
         sup = self.supervisor
         q_des, qdot = sup.update(t, q, trunks)
         c_des = self.kin.to_cylinders(q_des)
-        c_meas = self.kin.to_cylinders(np.clip(q, self.kin.joint_limits[:, 0],
-                                               self.kin.joint_limits[:, 1]))
+        c_meas = self.kin.to_cylinders(q)
         c_rate = self.kin.cylinder_jacobian(q_des) @ qdot
         u = self.pid.step(c_des - c_meas, h, rate_ref=c_rate)
         if self.force_feedback:

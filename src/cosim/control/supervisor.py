@@ -79,6 +79,7 @@ class MissionSupervisor:
         self._q_hold = np.zeros(5)
         self._t_phase = 0.0
         self._arrived_at: float | None = None
+        self._tip_prev: tuple[np.ndarray, float] | None = None
         self._segments: list = []
 
     # ------------------------------------------------------------------ helpers
@@ -128,6 +129,7 @@ class MissionSupervisor:
     def _enter(self, t: float, q: np.ndarray) -> None:
         self.index += 1
         self._t_phase, self._arrived_at = t, None
+        self._tip_prev: tuple[np.ndarray, float] | None = None
         self._q_hold = self.planner.q_des.copy() if self.index > 0 else q.copy()
         if self.finished:
             self.t_complete = t
@@ -188,8 +190,13 @@ class MissionSupervisor:
             q_des, qdot, arrived = self.planner.step(target)
             if arrived:
                 self._arrived_at = self._arrived_at if self._arrived_at is not None else t
-                err = float(np.linalg.norm(self.kin.forward(q)[:3, 3] - target))
-                settled = err < float(self.control.get("settle_tol", 0.05))
+                tip = self.kin.forward(q)[:3, 3]
+                err = float(np.linalg.norm(tip - target))
+                speed = (float(np.linalg.norm(tip - self._tip_prev[0]) / (t - self._tip_prev[1]))
+                         if self._tip_prev is not None and t > self._tip_prev[1] else np.inf)
+                self._tip_prev = (tip, t)
+                settled = (err < float(self.control.get("settle_tol", 0.05))
+                           and speed < float(self.control.get("settle_speed", 0.05)))
                 if settled or t - self._arrived_at > float(self.control.get("settle_timeout", 3)):
                     self.capture_errors.append(err)
                     self._log(t, f"captured {self.phase['tree']}: tip error {err:.3f} m")
