@@ -23,6 +23,19 @@ def models_dir() -> Path:
     return root / "models" if root else _PKG / "data" / "models"
 
 
+def load_toml(name: str | Path, what: str = "model file") -> tuple[dict, Path]:
+    """Read a TOML ``what`` (a path, or a name in :func:`models_dir`): its tables and path."""
+    import tomllib
+
+    p = model_file(str(name))
+    try:
+        return tomllib.loads(p.read_text()), p
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        from cosim.errors import ModelError
+
+        raise ModelError(f"{what} {p} is not valid TOML: {exc}") from None
+
+
 def model_file(name: str) -> Path:
     """Resolve a model file: an existing path, or a name inside :func:`models_dir`."""
     p = Path(name)

@@ -26,7 +26,6 @@ a unit mismatch (scaled where both units are known), an input connected twice.
 from __future__ import annotations
 
 import importlib
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -274,11 +273,7 @@ def system_from_dict(data: dict[str, Any], base: Path | None = None) -> System:
 def load_system(path: str | Path) -> tuple[System, dict[str, Any]]:
     """Read a system TOML file; returns the system and the whole parsed file
     (its ``[simulation]`` and ``[recorder]`` tables configure the run)."""
-    from cosim.paths import model_file
+    from cosim.paths import load_toml
 
-    p = model_file(str(path))
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"system file {p}: invalid TOML ({exc})") from None
+    data, p = load_toml(path, "system file")
     return system_from_dict(data, p.parent), data

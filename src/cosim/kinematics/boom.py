@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,7 @@ from cosim.kinematics.names import (
     JOINT_SYMBOLS,
     JOINT_UNITS,
 )
-from cosim.paths import model_file
+from cosim.paths import load_toml
 
 BODIES = ("chassis", "pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
 #: every linkage point and the body it is fixed to in this mechanism
@@ -142,12 +141,7 @@ class BoomKinematics:
     @classmethod
     def from_toml(cls, path: str | Path = "harvester.toml") -> BoomKinematics:
         """Load a machine file (a path, or a name in the models folder, e.g. "harvester.toml")."""
-        p = model_file(str(path))
-        with open(p, "rb") as fh:
-            try:
-                data = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as exc:
-                raise ModelError(f"{p}: not valid TOML ({exc})") from exc
+        data, p = load_toml(path, "machine file")
         return cls(data, str(p))
 
     # ------------------------------------------------------------------ linkage set-up

@@ -27,7 +27,8 @@ from cosim.master.component import Component, Port
 from cosim.master.recorder import RunResult, simulate
 from cosim.mechanics.component import BoomMechanics
 from cosim.mechanics.model import ACTUATORS
-from cosim.mission.run import actuator_parameters, load_toml_table
+from cosim.mission.run import actuator_parameters
+from cosim.paths import load_toml
 from cosim.system import System
 
 Q0 = np.array([0.0, -0.3, 0.35, -1.3, 0.4])  # rad, rad, rad, rad, m
@@ -97,7 +98,7 @@ class DemoResult:
 def build_system(step: float) -> tuple[System, BoomKinematics]:
     """Boom, five FMUs and the controller, bonded and connected."""
     kin = BoomKinematics.from_toml("harvester.toml")
-    hyd = load_toml_table("hydraulics.toml")
+    hyd = load_toml("hydraulics.toml", "hydraulics file")[0]
     system = System(name="crane_demo")
     boom = system.add(BoomMechanics("boom", "harvester.toml", Q0))
     hold = boom.holding_forces()

@@ -14,14 +14,13 @@ pin axis at the tip, z up).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from cosim.errors import ModelError
-from cosim.paths import model_file
+from cosim.paths import load_toml
 
 #: boom bodies that carry mass (the chassis is the inertial frame)
 MOVING_BODIES = ("pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
@@ -80,12 +79,7 @@ class MechanicsData:
     @classmethod
     def from_toml(cls, path: str | Path = "harvester.toml") -> MechanicsData:
         """Read the ``[mechanics]`` tables of a machine file (path or name in models/)."""
-        p = model_file(str(path))
-        with open(p, "rb") as fh:
-            try:
-                data = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as exc:
-                raise ModelError(f"{p}: not valid TOML ({exc})") from exc
+        data, p = load_toml(path, "machine file")
         return cls.from_dict(data, str(p))
 
     @classmethod

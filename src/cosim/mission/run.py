@@ -8,7 +8,6 @@ actuators) for fast planner checks. Both use the same controller, laser and supe
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, simulate
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.scenario import Scenario, load_scenario
-from cosim.paths import model_file
+from cosim.paths import load_toml
 from cosim.sensing.component import LaserComponent
 from cosim.sensing.laser import LaserScanner
 from cosim.sensing.stand import Tree, load_stand
@@ -78,7 +77,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     if ctrl_rate < 1 or abs(ctrl_rate * step - dt) > 1e-9:
         raise ModelError(f"control period {dt} s must be a whole multiple of the macro step "
                          f"{step} s")
-    hyd = load_toml_table(machine.get("hydraulics", "hydraulics.toml"))
+    hyd = load_toml(machine.get("hydraulics", "hydraulics.toml"), "hydraulics file")[0]
     actuators = _actuator_models(scenario, hyd)
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
@@ -140,15 +139,6 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
         boom.attach_trunk(mass, np.zeros(3), inertia)
 
     sup.on_load = on_load
-
-
-def load_toml_table(name: str) -> dict[str, Any]:
-    """A TOML model file as a dict (a name in models/ or a path)."""
-    p = model_file(name)
-    try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{p} is not valid TOML: {exc}") from None
 
 
 def actuator_parameters(hyd: dict[str, Any], actuator: str, limits: np.ndarray,

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import copy
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import ModelError
-from cosim.paths import model_file
+from cosim.paths import load_toml
 
 REQUIRED_TABLES = ("machine", "initial", "control", "simulation", "phase")
 
@@ -47,11 +46,7 @@ class Scenario:
 
 def load_scenario(path: str | Path = "mission.toml") -> Scenario:
     """Read and check a scenario file."""
-    p = model_file(str(path))
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"scenario {p} is not valid TOML: {exc}") from None
+    data, p = load_toml(path, "scenario")
     missing = [t for t in REQUIRED_TABLES if t not in data]
     if missing:
         raise ModelError(f"scenario {p} lacks {missing} (see models/mission.toml for the layout)")

@@ -14,7 +14,6 @@ import csv
 import itertools
 import json
 import time
-import tomllib
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -22,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import CosimError, ModelError
-from cosim.paths import model_file
+from cosim.paths import load_toml
 
 RunCase = Callable[[dict[str, Any], Path], dict[str, float]]
 
@@ -58,11 +57,7 @@ class Sweep:
     @classmethod
     def from_toml(cls, path: str | Path) -> Sweep:
         """Read ``[sweep] mode``, ``[parameters]`` and ``[fixed]`` from a TOML file."""
-        p = model_file(str(path))
-        try:
-            data = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ModelError(f"sweep file {p} is not valid TOML: {exc}") from None
+        data, _ = load_toml(path, "sweep file")
         return cls(parameters=data.get("parameters", {}),
                    mode=data.get("sweep", {}).get("mode", "grid"),
                    fixed=data.get("fixed", {}))
