@@ -20,14 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.control.pid import DiscretePID, PIDGains, tune_pid
-from cosim.hydraulics.fmu import FMUComponent
+from cosim.hydraulics.actuators import add_actuators
 from cosim.kinematics.boom import BoomKinematics
 from cosim.master.algorithm import MasterOptions
 from cosim.master.component import Component, Port
 from cosim.master.recorder import RunResult, simulate
 from cosim.mechanics.component import BoomMechanics
 from cosim.mechanics.model import ACTUATORS
-from cosim.mission.run import actuator_parameters
 from cosim.paths import load_toml
 from cosim.system import System
 
@@ -101,15 +100,9 @@ def build_system(step: float) -> tuple[System, BoomKinematics]:
     hyd = load_toml("hydraulics.toml", "hydraulics file")[0]
     system = System(name="crane_demo")
     boom = system.add(BoomMechanics("boom", "harvester.toml", Q0))
-    hold = boom.holding_forces()
-    K_v, gains = np.empty(5), []
-    for i, a in enumerate(ACTUATORS):
-        params, fmu, offset = actuator_parameters(hyd, a, kin.cylinder_limits[i], hold[i])
-        system.add(FMUComponent(f"cyl_{a}", fmu, params))
-        system.bond("boom", a, f"cyl_{a}", position_offset=offset)
-        area = np.pi / 4 * params["D_piston"] ** 2 * params.get("r_pinion", 1.0)
-        K_v[i] = params["Q_nom"] / np.sqrt(params["dp_nom"]) * np.sqrt(0.5 * params["p_S"]) / area
-        gains.append(tune_pid(K_v[i], OMEGA_H[i], ZETA_H, CONTROL_PERIOD))
+    specs = add_actuators(system, boom, hyd, kin.cylinder_limits, ACTUATORS)
+    K_v = np.array([specs[a].K_v for a in ACTUATORS])
+    gains = [tune_pid(K_v[i], OMEGA_H[i], ZETA_H, CONTROL_PERIOD) for i in range(5)]
     rate = max(1, round(CONTROL_PERIOD / step))
     system.add(CylinderPI("ctrl", kin, gains, K_v, setpoint), rate=rate)
     for a in ACTUATORS:

@@ -17,6 +17,7 @@ import numpy as np
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import ModelError, SimulationError
+from cosim.hydraulics.actuators import add_actuators, no_load_speed
 from cosim.kinematics import BoomKinematics
 from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, simulate
@@ -52,10 +53,7 @@ def _actuator_models(scenario: Scenario, hyd: dict[str, Any]) -> dict[str, Actua
         if spec is None or "omega_h" not in spec:
             raise ModelError(f"scenario {scenario.path.name}: [control.actuators.{a}] needs "
                              "omega_h (rad/s) and zeta_h")
-        h = {**hyd.get("common", {}), **hyd.get("actuator", {}).get(a, {})}
-        A_A = np.pi / 4 * float(h["D_piston"]) ** 2 * float(h.get("r_pinion", 1.0))
-        K = float(h["Q_nom"]) / np.sqrt(float(h["dp_nom"]))
-        K_v = float(spec.get("K_v", K * np.sqrt(0.5 * float(h["p_S"])) / A_A))
+        K_v = float(spec.get("K_v", no_load_speed(hyd, a)))
         out[a] = ActuatorModel(K_v, float(spec["omega_h"]), float(spec.get("zeta_h", 0.2)))
     return out
 
@@ -115,19 +113,15 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
                         kin: BoomKinematics, q0: np.ndarray, sup: MissionSupervisor) -> None:
     """The Exudyn boom and one hydraulic FMU per actuator, bonded Gauss-Seidel with the
     FMUs' interface stiffness; chamber pressures start at the holding forces of ``q0``."""
-    from cosim.hydraulics.fmu import FMUComponent
     from cosim.mechanics.component import BoomMechanics
 
     boom = BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0)
     system.add(boom)
-    hold = boom.holding_forces()
-    for i, a in enumerate(ACTUATORS):
-        params, fmu, offset = actuator_parameters(hyd, a, kin.cylinder_limits[i], hold[i])
-        system.add(FMUComponent(f"cyl_{a}", fmu, params))
+    for a in add_actuators(system, boom, hyd, kin.cylinder_limits, ACTUATORS):
         system.connect(f"ctrl.u_{a} -> cyl_{a}.u")
-        system.bond("boom", a, f"cyl_{a}", position_offset=offset)
         system.connect(f"cyl_{a}.F -> ctrl.F_{a}")
-        system.connect(f"cyl_{a}.k_h -> ctrl.k_{a}")
+        if any(p.name == "k_h" for p in system.component(f"cyl_{a}").outputs):
+            system.connect(f"cyl_{a}.k_h -> ctrl.k_{a}")  # else: no force feedback
 
     def on_load(mass: float, tree: Tree | None) -> None:
         if tree is None:
@@ -139,38 +133,6 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
         boom.attach_trunk(mass, np.zeros(3), inertia)
 
     sup.on_load = on_load
-
-
-def actuator_parameters(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
-                        F_hold: float) -> tuple[dict[str, float], str, float]:
-    """FMU parameters, FMU name and position offset (m) for ``actuator`` from a hydraulics
-    file: common values, the actuator's own, its stroke from the cylinder range ``limits``
-    and initial chamber pressures that balance the holding force ``F_hold`` (N; N m)."""
-    table = hyd.get("actuator", {}).get(actuator)
-    if table is None:
-        raise ModelError(f"hydraulics file: [actuator.{actuator}] missing")
-    spec = {**hyd.get("common", {}), **table}
-    fmu = str(spec.pop("fmu", "HydraulicCylinder"))
-    p_low = float(spec.pop("p_low", 2.0e6))
-    params = {k: float(v) for k, v in spec.items()}
-    A_A = np.pi / 4 * params["D_piston"] ** 2
-    if actuator == "slew":  # rack and pinion: torque = (p_A - p_B) A r
-        A_A *= params["r_pinion"]
-        A_B, offset = A_A, 0.0
-        params["theta_range"] = float(limits[1] - limits[0])
-    else:
-        A_B = A_A - np.pi / 4 * params["D_rod"] ** 2
-        offset = -float(limits[0])
-        params["stroke"] = float(limits[1] - limits[0])
-    if F_hold >= 0:
-        params["p_B0"], params["p_A0"] = p_low, (F_hold + p_low * A_B) / A_A
-    else:
-        params["p_A0"], params["p_B0"] = p_low, (p_low * A_A - F_hold) / A_B
-    if max(params["p_A0"], params["p_B0"]) > params.get("p_S", np.inf):
-        raise ModelError(f"actuator {actuator}: holding force {F_hold:.0f} needs "
-                         f"{max(params['p_A0'], params['p_B0']) / 1e6:.1f} MPa, more than the "
-                         "supply; enlarge D_piston in the hydraulics file")
-    return params, fmu, offset
 
 
 def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "runs/mission",
