@@ -24,6 +24,7 @@ formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one iteration
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import exudyn as exu
@@ -79,11 +80,6 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _rot_x(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
 @dataclass
 class BodyState:
     """Current state of one body: ``p`` centre of mass (m), ``R`` rotation (body to world),
@@ -129,6 +125,34 @@ def _angular_velocity(e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
     omega = 2 (e0 ev' - e0' ev + ev x ev')."""
     ev, dv = e[:, 1:], e_dot[:, 1:]
     return 2.0 * (e[:, :1] * dv - e_dot[:, :1] * ev + _cross(ev, dv))
+
+
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[[0, 1, 2], [1, 2, 0], [2, 0, 1]] = 1.0
+_LEVI_CIVITA[[0, 2, 1], [2, 1, 0], [1, 0, 2]] = -1.0
+
+
+def _rotation_form(local: np.ndarray) -> np.ndarray:
+    """Symmetric B (16, 3) with R(e) @ local = (e e^T).ravel() @ B - local for unit Euler
+    parameters e (R as in :func:`_euler_parameters_to_rotation`, quadratic in e); its rate is
+    (2 e' e^T).ravel() @ B."""
+    B = np.zeros((4, 4, 3))
+    B[0, 0] = 2.0 * local
+    B[1:, 1:] = 2.0 * np.eye(3)[:, None, :] * local[None, :, None]
+    B[0, 1:] = 2.0 * np.einsum("cij,j->ic", _LEVI_CIVITA, local)
+    return (0.5 * (B + B.transpose(1, 0, 2))).reshape(16, 3)
+
+
+#: W (16, 3) with the world angular velocity of :func:`_angular_velocity` = (2 e' e^T).ravel() @ W
+_OMEGA_FORM = np.zeros((4, 4, 3))
+_OMEGA_FORM[1:, 0], _OMEGA_FORM[0, 1:] = np.eye(3), -np.eye(3)
+_OMEGA_FORM[1:, 1:] = np.einsum("cij->jic", _LEVI_CIVITA)
+_OMEGA_FORM = _OMEGA_FORM.reshape(16, 3)
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    """The matrix of a x (.)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
 class Snapshot:
@@ -185,9 +209,9 @@ class BoomModel:
         self._build_friction()
         self.mbs.Assemble()
         self._index_nodes()
-        self._prepare_readout()
         self._pin_local = self.rot0["extension"].T @ self.head_axes["shackle"]
         self._up_local = self.rot0["head"].T @ self.up
+        self._prepare_readout()
         self._tool_local = self.kin.tool[:3, 3] - self.mech.bodies["extension"].com
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
@@ -404,82 +428,141 @@ class BoomModel:
                         c_t[:, :3], _angular_velocity(c[:, 3:], c_t[:, 3:]))
 
     def _prepare_readout(self) -> None:
-        """Index arrays for the vectorised read-out (after the bodies exist)."""
+        """The read-out as one linear map (after the bodies exist): every measured vector
+        (cylinder spans, body axes, angular velocity, head point) is ``z @ map`` with
+        z = (e_b e_b^T of every body b, centres of mass, 1), and its rate is ``z' @ map`` with
+        z' = (2 e_b' e_b^T, velocities of the centres, 0)."""
         self._index = {n: i for i, n in enumerate(self._names)} | {"chassis": len(self._names)}
-        ends = [self.cyl_ends[i] for i in sorted(self.cyl_ends)]
-        self._cyl_a = np.array([self._index[e[0]] for e in ends])
-        self._cyl_b = np.array([self._index[e[2]] for e in ends])
-        self._cyl_la = np.array([e[1] for e in ends])
-        self._cyl_lb = np.array([e[3] for e in ends])
-        self._cyl_slot = np.array(sorted(self.cyl_ends))
-        chain = [self._index[n] for n in ("pitch", "column", "main", "jib")]
-        self._joint_child, self._joint_parent = np.array(chain), np.array(chain[:3])
-        self._rx_t = np.array([_rot_x(a).T for a in self.kin.dh[:4, 3]])
-        self._base_rot = self.kin.base[:3, :3]
-        self._o45 = np.array([self._index["jib"], self._index["extension"]])
-        self._com45 = -np.array([self.mech.bodies[n].com for n in ("jib", "extension")])
+        nb = len(self._names)
+        self._nquad = 16 * nb
+        self._ie, self._ip = self._ltg[:, 3:], self._ltg[:, :3].ravel()
+        self._ref_e = self._ref[:, 3:]
+        self._z = np.zeros((2, 19 * nb + 1))
+        self._z[0, -1] = 1.0
 
-    def readout(self, snap: Snapshot | None = None) -> np.ndarray:
+        def const(v: np.ndarray) -> np.ndarray:
+            m = np.zeros((self._z.shape[1], 3))
+            m[-1] = v
+            return m
+
+        def rot(body: str, local: np.ndarray) -> np.ndarray:
+            """The body-fixed vector ``local`` in the world frame."""
+            if body == "chassis":
+                return const(local)
+            m, i = const(-local), self._index[body]
+            m[16 * i:16 * i + 16] = _rotation_form(np.asarray(local, dtype=float))
+            return m
+
+        def point(body: str, local: np.ndarray) -> np.ndarray:
+            """The body point ``local`` (node frame) in the world frame."""
+            m = rot(body, local)
+            if body != "chassis":
+                i = self._index[body]
+                m[self._nquad + 3 * i:self._nquad + 3 * i + 3] = np.eye(3)
+                m[-1] += self._ref[i, :3]
+            return m
+
+        def omega(body: str) -> np.ndarray:
+            """Angular velocity (in the rate row only)."""
+            m, i = const(np.zeros(3)), self._index[body]
+            m[16 * i:16 * i + 16] = _OMEGA_FORM
+            return m
+
+        ex, ey, ez = np.eye(3)
+        chain = ["pitch", "column", "main", "jib"]
+        base = self.kin.base[:3, :3]
+        perp = np.eye(3) - np.outer(self.up, self.up)
+        com = {n: self.mech.bodies[n].com for n in ("jib", "extension")}
+        pin = rot("extension", self._pin_local)
+        vectors = {
+            "cyl": [point(b, lb) - point(a, la)
+                    for a, la, b, lb in (self.cyl_ends[i] for i in sorted(self.cyl_ends))],
+            "x_child": [rot(b, ex) for b in chain],
+            "x_parent": [const(base[:, 0])] + [rot(b, ex) for b in chain[:3]],
+            "y_parent": [const(base[:, 1])] + [rot(b, ey) for b in chain[:3]],
+            "z_jib": [rot("jib", ez)],
+            "o45": [point("extension", -com["extension"]) - point("jib", -com["jib"])],
+            "z_pitch": [rot("pitch", ez)],
+            "w_slew": [omega("column") - omega("pitch")],
+            "ex": [pin @ perp],
+            "ey": [pin @ (_skew(self.up) @ perp).T],
+            "u": [rot("head", self._up_local)],
+            "up": [const(self.up)],
+            "head": [point("head", np.zeros(3))],
+        }
+        first, k = {}, 0
+        for name, vs in vectors.items():
+            first[name], k = k, k + len(vs)
+        self._map = np.hstack([m for vs in vectors.values() for m in vs])
+        self._head_row, self._head_rate_row = first["head"], k + first["head"]
+
+        def pairs(a: str, b: str, n: int = 1, rate: bool = False) -> list[tuple[int, int]]:
+            """Dot products of vectors ``a`` with vectors (or rates) ``b``."""
+            return [(first[a] + j, first[b] + j + (k if rate else 0)) for j in range(n)]
+
+        dots = (pairs("cyl", "cyl", 4) + pairs("cyl", "cyl", 4, rate=True)
+                + pairs("x_parent", "x_child", 4) + pairs("y_parent", "x_child", 4)
+                + pairs("z_jib", "o45") + pairs("z_pitch", "w_slew", rate=True)
+                + pairs("ex", "ex") + pairs("u", "ex") + pairs("u", "ey") + pairs("u", "up"))
+        self._dot_a, self._dot_b = np.array(dots).T
+        self._cyl_slot = np.array(sorted(self.cyl_ends))
+        self._cyl_rate_slot = 5 + self._cyl_slot
+
+    def readout(self) -> np.ndarray:
         """All measurements at once (23,): actuator values s (L_AB, theta2, L_CM, L_DE, d5;
         m, rad) from the attachment points, their rates s_dot, joint encoders q (theta1..
-        theta4 rad, d5 m), head centre of mass (m), swing angles (rad), head velocity (m/s)."""
-        snap = snap or self.snapshot()
-        P, R, V, W = snap.p, snap.R, snap.v, snap.w
-        # cylinders between attachment points
-        ia, ib = self._cyl_a, self._cyl_b
-        ra = np.einsum("nij,nj->ni", R[ia], self._cyl_la)
-        rb = np.einsum("nij,nj->ni", R[ib], self._cyl_lb)
-        d = P[ib] + rb - P[ia] - ra
-        length = np.sqrt(np.einsum("ni,ni->n", d, d))
-        rate = np.einsum("ni,ni->n", d, V[ib] + _cross(W[ib], rb) - V[ia] - _cross(W[ia], ra))
-        # joint angles from R_prev^T R_i = Rz(theta_i + offset) Rx(alpha_i)
-        R_child = R[self._joint_child]
-        R_prev = np.concatenate([self._base_rot[None], R[self._joint_parent]])
-        Rz = np.transpose(R_prev, (0, 2, 1)) @ R_child @ self._rx_t
-        q = np.empty(5)
-        q[:4] = wrap_near(np.arctan2(Rz[:, 1, 0], Rz[:, 0, 0]) - self.kin.dh[:4, 0],
-                          self._q_last[:4])
-        o = P[self._o45] + np.einsum("nij,nj->ni", R[self._o45], self._com45)
-        q[4] = R[self._o45[0]][:, 2] @ (o[1] - o[0]) - self.kin.dh[4, 1]
-        self._q_last = q.copy()
-        s, s_dot = np.empty(5), np.empty(5)
-        s[self._cyl_slot], s_dot[self._cyl_slot] = length, rate / length
-        s[4] -= self.hi_offset
-        ip, ic = self._index["pitch"], self._index["column"]
-        s[1], s_dot[1] = q[1], R[ip][:, 2] @ (W[ic] - W[ip])
-        # head
-        ih, ie = self._index["head"], self._index["extension"]
-        a1 = R[ie] @ self._pin_local
-        ex = a1 - (a1 @ self.up) * self.up
-        ex /= np.sqrt(ex @ ex)
-        ey = _cross(self.up, ex)
-        u = R[ih] @ self._up_local
-        cz = u @ self.up
-        swing = [np.arctan2(-(u @ ey), cz), np.arctan2(u @ ex, cz)]
-        return np.concatenate([s, s_dot, q, P[ih], swing, V[ih]])
+        theta4 rad, d5 m), head centre of mass (m), swing angles (rad), head velocity (m/s).
 
-    def joints(self, snap: Snapshot | None = None) -> np.ndarray:
+        Joint angles from R_prev^T R_i = Rz(theta_i + offset) Rx(alpha_i), whose first column
+        is R_prev^T (x axis of body i); the slew rate is the relative angular velocity about
+        the slew axis; swing angles of the head's rotator axis u against the vertical."""
+        sd = self.mbs.systemData
+        x, v = sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)
+        e = x[self._ie] + self._ref_e
+        e_dot = v[self._ie]
+        e_dot -= e * np.einsum("ij,ij->i", e, e_dot)[:, None]  # tangent part, as in omega
+        z, nq = self._z, self._nquad
+        z[:, :nq] = (np.stack((e, 2.0 * e_dot))[..., None] * e[:, None, :]).reshape(2, nq)
+        z[0, nq:-1], z[1, nq:-1] = x[self._ip], v[self._ip]
+        y = (z @ self._map).reshape(-1, 3)
+        d = np.einsum("ij,ij->i", y[self._dot_a], y[self._dot_b])
+        out = np.empty(23)
+        length = np.sqrt(d[:4])
+        out[self._cyl_slot], out[self._cyl_rate_slot] = length, d[4:8] / length
+        dh = self.kin.dh
+        out[10:14] = wrap_near(np.arctan2(d[12:16], d[8:12]) - dh[:4, 0], self._q_last[:4])
+        out[14] = d[16] - dh[4, 1]
+        out[4] -= self.hi_offset
+        out[1], out[6] = out[11], d[17]
+        n_ex = math.sqrt(d[18])
+        out[18] = math.atan2(-d[20] / n_ex, d[21])
+        out[19] = math.atan2(d[19] / n_ex, d[21])
+        out[15:18], out[20:23] = y[self._head_row], y[self._head_rate_row]
+        self._q_last = out[10:15].copy()
+        return out
+
+    def joints(self) -> np.ndarray:
         """Joint encoders (theta1..theta4 rad, d5 m) measured from the body poses."""
-        return self.readout(snap)[10:15]
+        return self.readout()[10:15]
 
-    def actuators(self, snap: Snapshot | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def actuators(self) -> tuple[np.ndarray, np.ndarray]:
         """Actuator values s (m, rad) and rates s_dot (m/s, rad/s); see :meth:`readout`."""
-        r = self.readout(snap)
+        r = self.readout()
         return r[:5], r[5:10]
 
-    def head(self, snap: Snapshot | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def head(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.
 
         Swing angles of the head's rotator axis against the vertical: ``swing_pin`` is the
         rotation about the horizontal direction of the tip pin (swinging in the boom plane),
         ``swing_side`` the rotation about the horizontal normal to it (sideways swing).
         """
-        r = self.readout(snap)
+        r = self.readout()
         return r[15:18], r[18:20], r[20:23]
 
-    def tool_point(self, snap: Snapshot | None = None) -> np.ndarray:
+    def tool_point(self) -> np.ndarray:
         """World position (m) of the head's hanging point, from the extension body."""
-        ext = (snap or self.snapshot())["extension"]
+        ext = self.snapshot()["extension"]
         return ext.point(self._tool_local)[0]
 
     def mechanical_energy(self) -> float:
