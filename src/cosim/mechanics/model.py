@@ -45,6 +45,10 @@ LINEAR_CYLINDERS = {0: "L_AB", 2: "L_CM", 3: "L_DE", 4: "L_HI"}
 _LINK_ENDS = {"link_GJ": ("G", "J", "l_GJ"), "link_JK": ("J", "K", "l_JK")}
 _CLOSURE_TOL = 1e-6
 _HEAD_STATIC_STIFFNESS = 1e8  # N m/rad, head pins, only during static solutions
+#: a new Newton matrix when an interface stiffness moved by this fraction since the last one
+_JACOBIAN_STIFFNESS_CHANGE = 0.05
+#: ... or when the previous step needed more Newton iterations than this
+_JACOBIAN_MAX_ITERATIONS = 3
 _OUT = exu.OutputVariableType
 _CURRENT = exu.ConfigurationType.Current
 
@@ -216,6 +220,12 @@ class BoomModel:
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
         self._q_last = self.q0.copy()
+        self._stiffness = np.zeros(len(ACTUATORS))
+        self._jacobian_stiffness = self._stiffness.copy()
+        self._jacobian_h = 0.0
+        self._jacobian_stale = True
+        self._keep_jacobian = False
+        self.mbs.SetPreStepUserFunction(self._pre_step)
 
     # ------------------------------------------------------------------ building
     def _check_closure(self) -> None:
@@ -364,6 +374,13 @@ class BoomModel:
             visualization=eii.VObjectJointGeneric(show=False)))
         for i in range(len(ACTUATORS)):
             mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
+        # set_actuators: (item, parameter) of the stiffness, s0 and force of each actuator
+        names = {i: ("stiffness", "referenceLength", "force") for i in LINEAR_CYLINDERS}
+        names[1] = ("stiffness", "offset", "torque")
+        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(3)
+                                     for i in range(len(ACTUATORS))]
+        self._actuator_values = np.full(len(self._actuator_parameters), np.nan)
+        self._s0_offset = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset])
 
     def _build_friction(self) -> None:
         """Viscous joint friction as rotary / linear dampers (only where non-zero)."""
@@ -583,16 +600,15 @@ class BoomModel:
     def set_actuators(self, force: np.ndarray, stiffness: np.ndarray, s0: np.ndarray) -> None:
         """Over the coming steps actuator i pushes with ``force[i] - stiffness[i] (s_i - s0[i])``
         (N or N m; stiffness in N/m or N m/rad; s0 in m or rad)."""
+        values = np.concatenate((stiffness, s0 + self._s0_offset, -np.asarray(force)))
         set_par = self.mbs.SetObjectParameter
-        for i in LINEAR_CYLINDERS:
-            spring = self.springs[i]
-            set_par(spring, "stiffness", float(stiffness[i]))
-            set_par(spring, "referenceLength",
-                    float(s0[i] + (self.hi_offset if i == 4 else 0.0)))
-            set_par(spring, "force", -float(force[i]))
-        set_par(self.springs[1], "stiffness", float(stiffness[1]))
-        set_par(self.springs[1], "offset", float(s0[1] - self.q0[1]))
-        set_par(self.springs[1], "torque", -float(force[1]))
+        for j in np.flatnonzero(values != self._actuator_values).tolist():
+            set_par(*self._actuator_parameters[j], float(values[j]))
+        self._actuator_values = values
+        self._stiffness = values[:len(ACTUATORS)]
+        if np.any(np.abs(self._stiffness - self._jacobian_stiffness)
+                  > _JACOBIAN_STIFFNESS_CHANGE * np.abs(self._jacobian_stiffness)):
+            self._jacobian_stale = True
 
     def lock(self, c: np.ndarray) -> None:
         """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints."""
@@ -605,11 +621,13 @@ class BoomModel:
             rotation=R @ _rot_z(-(c[1] - self.q0[1])), translation=t))
         for i in self.locks:
             set_par(self.locks[i], "activeConnector", True)
+        self._jacobian_stale = True
 
     def unlock(self) -> None:
         """Release the actuator locks (the actuators are then force elements only)."""
         for i in self.locks:
             self.mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
+        self._jacobian_stale = True
 
     def _static_lock_forces(self) -> np.ndarray:
         """Actuator forces / torque (N, N m; pushing positive) that the locks exert after a
@@ -684,6 +702,7 @@ class BoomModel:
         self.mbs.SetObjectParameter(body, "inertia", rbi.GetInertia6D())
         self.mbs.SetObjectParameter(body, "centerOfMass", shift)
         self.data["head"] = data
+        self._jacobian_stale = True
 
     # ------------------------------------------------------------------ time stepping
     def start(self, t0: float, h: float) -> None:
@@ -694,6 +713,8 @@ class BoomModel:
         if not self._solver.InitializeSolver(self.mbs, self.settings):
             raise SimulationError(f"Exudyn solver initialisation failed: "
                                   f"{self._solver.GetErrorString()}")
+        self._it, self._conv = self._solver.it, self._solver.conv
+        self._jacobian_stale = True
 
     def finish(self) -> None:
         """Finalise the solver (closes the solution file); safe to call more than once."""
@@ -702,16 +723,37 @@ class BoomModel:
             self._solver = None
 
     def step(self, t: float, h: float) -> None:
-        """Advance from ``t`` to ``t + h`` (s) without re-initialising the solver."""
+        """Advance from ``t`` to ``t + h`` (s) without re-initialising the solver.
+
+        SolveSteps computes and factorises a new Newton matrix at its first step, which costs
+        more than the rest of a step; :meth:`_pre_step` keeps the previous one (modified
+        Newton across macro steps, the same tolerance) unless the solver step size or the
+        mass changed, an interface stiffness moved by more than 5 %, or the previous step
+        converged slowly. Exudyn still renews it within a step that converges badly."""
         if self._solver is None:
             self.start(t, min(h, self.options.max_step))
         n = max(1, int(np.ceil(h / self.options.max_step - 1e-9)))
-        it = self._solver.it
+        it, h_step = self._it, h / n
+        self._keep_jacobian = (not self._jacobian_stale and h_step == self._jacobian_h
+                               and it.newtonSteps <= _JACOBIAN_MAX_ITERATIONS)
+        jacobians = it.newtonJacobiCount
         it.endTime = t + h
-        it.currentStepSize = it.maxStepSize = it.initialStepSize = h / n
-        if not self._solver.SolveSteps(self.mbs, self.settings):
+        it.currentStepSize = it.maxStepSize = it.initialStepSize = h_step
+        ok = self._solver.SolveSteps(self.mbs, self.settings)
+        self._keep_jacobian = False
+        if it.newtonJacobiCount != jacobians:
+            self._jacobian_h, self._jacobian_stale = h_step, False
+            self._jacobian_stiffness = self._stiffness.copy()
+        if not ok:
             raise SimulationError(f"Exudyn step at t = {t} s, h = {h} s failed: "
                                   f"{self._solver.GetErrorString()}")
+
+    def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        """Exudyn pre-step hook: keep the Newton matrix at the first step of :meth:`step`."""
+        if self._keep_jacobian:
+            self._conv.jacobianUpdateRequested = False
+            self._keep_jacobian = False
+        return True
 
     def get_state(self) -> tuple:
         """Snapshot of all system coordinates and velocities, the time and the head's mass."""
