@@ -9,10 +9,17 @@ sources not yet stepped, interpolated between y(t) and y(t + h) for sources that
 (Gauss-Seidel). Components that cannot take input derivatives get the polynomial's mean
 over the step, which keeps the order of the coupling, or, for inputs with direct
 feedthrough to an output, its value at the end of the step (consistent outputs).
+
+Each step is numpy gathers on index arrays compiled before the run: a unit's input values
+come from ``[y(t) | y(t + h)]`` in one gather (held inputs and zero-order hold read the
+newest values), their derivatives from ``[live | extrapolated | 0]``, where the live entries
+of a source become its interpolation slope once it has stepped. Bond energies are buffered
+per step and summed in blocks, sequentially, as step-by-step sums would be.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -156,6 +163,27 @@ class _Unit:
         self.feedthrough = np.zeros(0, dtype=bool)
         self.fd_k: list[tuple[int, _Bond]] = []
         self.stiff: list[tuple[int, int, int]] = []  # (F_x input, k_x input, s_dot_x in y)
+        # compiled by Master._compile_steps
+        self.plain = True  # every connection has scale 1 and offset 0
+        self.idle = True  # no connected inputs, no interface stiffness
+        self.vidx = np.zeros(0, dtype=np.intp)  # input values in [y_old | y_new]
+        self.didx = np.zeros(0, dtype=np.intp)  # input derivatives in [live | frozen | 0]
+        self.pidx = np.zeros(0, dtype=np.intp)  # adaptive: sources not yet stepped, in y,
+        self.pdidx = np.zeros(0, dtype=np.intp)  # and their extrapolated derivatives
+        self.f_ins = np.zeros(0, dtype=np.intp)  # stiff bonds: F_x and k_x inputs, s_dot_x in y
+        self.k_ins = np.zeros(0, dtype=np.intp)
+        self.v_outs = np.zeros(0, dtype=np.intp)
+        self.fd_bonds: list[_Bond] = []  # finite-difference bonds with this unit as hydraulics
+        self.slope = False  # consumers read the live derivatives of its outputs
+        self.out = slice(off, off + self.n_out)
+        self.c_h = -1.0  # the big_h of c1h = c1 big_h and c2hh = c2 big_h^2
+        self.c1h = np.zeros(0)
+        self.c2hh = np.zeros(0)
+
+    def coefficients(self, big_h: float) -> None:
+        """c1 big_h and c2 big_h^2 for steps of ``big_h``."""
+        if big_h != self.c_h:
+            self.c_h, self.c1h, self.c2hh = big_h, self.c1 * big_h, self.c2 * big_h * big_h
 
 
 @dataclass
@@ -172,6 +200,90 @@ class _Bond:
     f_local: int  # hydraulic force in the hydraulics' outputs
     k: float = 0.0
     energy: BondEnergy = field(default_factory=lambda: BondEnergy(""))
+
+
+class _EnergyBuffer:
+    """Per accepted step the bond quantities (mean F_x, k_x and s_dot inputs; s_x and the
+    hydraulic force after the step; h); :meth:`flush` adds their work to the energies."""
+
+    BLOCK = 256  # steps
+
+    def __init__(self, bonds: list[_Bond]) -> None:
+        self.bonds = bonds
+        nb = len(bonds)
+        self.rows = np.zeros((self.BLOCK, 5 * nb + 1))
+        self.n = 0
+        self.sf = np.array([b.s_out for b in bonds] + [b.f_out for b in bonds], dtype=np.intp)
+        self.last = np.zeros(2 * nb)  # s_x and the force before the first buffered step
+        self.arrays: list[np.ndarray] = []
+        self.idx = np.zeros(0, dtype=np.intp)
+
+    def bind(self, units: list[_Unit], y: np.ndarray) -> None:
+        """Index the units' mean-input arrays (as the run will use them), then ``y``."""
+        members = sorted({i for b in self.bonds for i in (b.mech, b.hyd)})
+        self.arrays = [units[i].u_mean for i in members] + [np.zeros(1)]
+        start, zero = {}, 0  # where each member's inputs and the zero start
+        for i in members:
+            start[i], zero = zero, zero + units[i].u_mean.size
+        idx = ([start[b.mech] + b.f_in for b in self.bonds]
+               + [zero if b.k_in is None else start[b.mech] + b.k_in for b in self.bonds]
+               + [start[b.hyd] + b.v_in for b in self.bonds]
+               + list(zero + 1 + self.sf))  # fmt: skip
+        self.idx = np.array(idx, dtype=np.intp)
+        self.last = y[self.sf]
+        self.n = 0
+
+    def current(self, y_new: np.ndarray) -> np.ndarray:
+        """The quantities of the step ending in ``y_new`` (one row without h)."""
+        return np.concatenate([*self.arrays, y_new])[self.idx]
+
+    def record(self, y_new: np.ndarray, h: float) -> None:
+        """Buffer the accepted step ending in ``y_new``."""
+        row = self.rows[self.n]
+        np.concatenate([*self.arrays, y_new]).take(self.idx, out=row[:-1])
+        row[-1] = h
+        self.n += 1
+        if self.n == self.BLOCK:
+            self.flush()
+
+    @staticmethod
+    def work(q: np.ndarray, before: np.ndarray,
+             h: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """Work (J) per bond over each step (rows of ``q``, or one row) received by the
+        mechanics (its force, less the interface stiffness, over its displacement) and
+        delivered by the hydraulics (its mean force over the displacement its velocity input
+        implies); ``before``: s_x and force before the (first) step."""
+        nb = before.size // 2
+        f, k, v = q[..., :nb], q[..., nb : 2 * nb], q[..., 2 * nb : 3 * nb]
+        s_new, f_new = q[..., 3 * nb : 4 * nb], q[..., 4 * nb :]
+        if q.ndim == 2:
+            s_old = np.vstack([before[:nb], s_new[:-1]])
+            f_old = np.vstack([before[nb:], f_new[:-1]])
+        else:
+            s_old, f_old = before[:nb], before[nb:]
+        ds = s_new - s_old
+        w_mech = f * ds - 0.5 * k * ds * ds
+        w_hyd = 0.5 * (f_old + f_new) * v * h
+        return w_mech, w_hyd
+
+    def flush(self) -> None:
+        """Add the buffered steps' work to the bonds' energies (summed in step order)."""
+        if not self.n:
+            return
+        rows = self.rows[: self.n]
+        w_mech, w_hyd = self.work(rows[:, :-1], self.last, rows[:, -1:])
+        self.last = rows[-1, 3 * len(self.bonds) : -1].copy()
+        self.n = 0
+        energies = [b.energy for b in self.bonds]
+        so_far = [[e.mechanics_work for e in energies] + [e.hydraulics_work for e in energies]
+                  + [e.residual_abs for e in energies]]  # fmt: skip
+        terms = np.hstack([w_mech, w_hyd, np.abs(w_mech - w_hyd)])
+        # a running sum, step by step (np.sum would add in another order)
+        total = np.add.accumulate(np.vstack([so_far, terms]))[-1].tolist()
+        nb = len(energies)
+        for j, e in enumerate(energies):
+            e.mechanics_work, e.hydraulics_work = total[j], total[nb + j]
+            e.residual_abs = total[2 * nb + j]
 
 
 class Master:
@@ -229,8 +341,14 @@ class Master:
         self._hist_t: list[float] = []
         self._hist_y: list[np.ndarray] = []
         self._yscale = np.zeros(off)
+        self._order = opt.extrapolation
+        self._w = np.zeros(2 * off)  # [y(t) | y(t + h)] of the macro step being taken
+        self._y_new = self._w[off:]
+        self._d1 = np.zeros(2 * off + 1)  # input derivatives: [live | frozen | 0]
+        self._d2 = np.zeros(2 * off + 1)
+        self._compile_steps()
+        self._energy = _EnergyBuffer(self.bonds)
         self.t = self._t0 = 0.0
-        self.k = 0
 
     # compilation ----------------------------------------------------------
     def _compile_connections(self, index: dict[str, int]) -> None:
@@ -279,19 +397,52 @@ class Master:
             mech.fd_k.append((k_in, cb))
         return cb
 
+    def _compile_steps(self) -> None:
+        """Index arrays of the general path (see the module docstring). A unit reads the
+        newest values (Gauss-Seidel, or inside an algebraic loop) or those at the step start
+        (Jacobi); its sources are fresh if scheduled before it."""
+        n, order = self.y.size, self.options.extrapolation
+        pos: dict[int, int] = {}
+        start: dict[int, int] = {}  # position of the first unit of its loop group
+        newest: dict[int, bool] = {}
+        for unit in self.schedule:
+            first = len(pos)
+            for i in unit:
+                pos[i], start[i] = len(pos), first
+                newest[i] = self.options.algorithm == "gauss-seidel" or len(unit) > 1
+        for i, u in enumerate(self.units):
+            u.plain = bool(np.all(u.scale == 1.0) and np.all(u.offset == 0.0))
+            u.idle = u.src.size == 0 and not u.fd_k and not u.stiff
+            u.fd_bonds = [b for b in self.bonds
+                          if b.hyd == i and b.bond.mode == "finite-difference"]  # fmt: skip
+            cols = list(zip(*u.stiff, strict=True)) or [(), (), ()]
+            u.f_ins, u.k_ins, u.v_outs = (np.array(c, dtype=np.intp) for c in cols)
+            new = n if newest[i] else 0
+            if order == 0:
+                u.vidx = u.src + new
+            else:
+                u.vidx = np.where(u.held, u.src + new, u.src)
+                u.didx = np.where(u.held, 2 * n, u.src + (n - new))
+                for j in u.src_unit[~u.held]:
+                    self.units[j].slope = self.units[j].slope or newest[i]
+            pending = np.array([not newest[i] or pos[int(j)] >= start[i] for j in u.src_unit],
+                               dtype=bool)  # fmt: skip
+            u.pidx = u.src[pending]
+            u.pdidx = np.where(u.held, 2 * n, u.src + n)[pending]
+
     # life cycle -----------------------------------------------------------
     def initialize(self, t0: float) -> None:
         """Set up all components at ``t0`` (s) and propagate the initial outputs."""
         self.t, self.k, self._t0 = t0, 0, t0
         for u in self.units:
             u.comp.setup(t0)
-            self.y[u.off : u.off + u.n_out] = [p.start for p in u.comp.outputs]
+            self.y[u.out] = [p.start for p in u.comp.outputs]
         for unit in self.schedule:
             for _ in range(2 if len(unit) > 1 else 1):
                 for i in unit:
                     u = self.units[i]
-                    self._apply_inputs(u, self.y, self.y, None, 0.0, 0.0)
-                    self.y[u.off : u.off + u.n_out] = self._outputs(u, t0)
+                    self._initial_inputs(u)
+                    self.y[u.out] = self._outputs(u, t0)
         self._hist_t, self._hist_y = [t0], [self.y.copy()]
         self._yscale = np.abs(self.y)
 
@@ -304,119 +455,86 @@ class Master:
                 pass
 
     # inputs ---------------------------------------------------------------
-    def _extrapolation(self, order: int) -> tuple[np.ndarray, np.ndarray]:
-        """d/dt and d2/dt2 at the last accepted time of the polynomial through history."""
+    def _extrapolate(self) -> None:
+        """d/dt and d2/dt2 at the last accepted time of the polynomial through history,
+        into the frozen and live derivatives."""
+        if not self._order:
+            return
         ts, ys = self._hist_t, self._hist_y
-        order = min(order, len(ts) - 1)
-        zero = np.zeros_like(self.y)
-        if order == 0:
-            return zero, zero
-        f01 = (ys[0] - ys[1]) / (ts[0] - ts[1])
-        if order == 1:
-            return f01, zero
-        f12 = (ys[1] - ys[2]) / (ts[1] - ts[2])
-        f012 = (f01 - f12) / (ts[0] - ts[2])
-        return f01 + f012 * (ts[0] - ts[1]), 2.0 * f012
+        order = min(self._order, len(ts) - 1)
+        d1: np.ndarray | float = 0.0
+        d2: np.ndarray | float = 0.0
+        if order > 0:
+            d1 = f01 = (ys[0] - ys[1]) / (ts[0] - ts[1])
+        if order == 2:
+            f12 = (ys[1] - ys[2]) / (ts[1] - ts[2])
+            f012 = (f01 - f12) / (ts[0] - ts[2])
+            d1, d2 = f01 + f012 * (ts[0] - ts[1]), 2.0 * f012
+        n = self.y.size
+        self._d1[:n] = self._d1[n : 2 * n] = d1
+        self._d2[:n] = self._d2[n : 2 * n] = d2
 
-    def _apply_inputs(
-        self,
-        u: _Unit,
-        y_old: np.ndarray,
-        y_new: np.ndarray,
-        fresh: np.ndarray | None,
-        h: float,
-        big_h: float,
-        d1g: np.ndarray | None = None,
-        d2g: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """Set the inputs of ``u`` for a step of ``big_h``; returns the polynomial
-        (v0, d1, d2) of the extrapolated inputs in source units, for the error estimate."""
-        if u.src.size == 0 and not u.fd_k and not u.stiff:
-            u.du = None
-            self._push(u, u.u)
-            return None
-        if self.options.extrapolation == 0 and not self.options.adaptive:
-            self._apply_hold(u, y_old, y_new, fresh, big_h)
-            return None
-        v0 = y_old[u.src].copy()
-        d1 = np.zeros_like(v0) if d1g is None else d1g[u.src]
-        d2 = np.zeros_like(v0) if d2g is None else d2g[u.src]
-        d1[u.held] = 0.0
-        d2[u.held] = 0.0
-        poly = (v0.copy(), d1.copy(), d2.copy()) if self.options.adaptive else None
-        if fresh is not None:
-            fr = fresh[u.src_unit]
-            if fr.any():
-                new = y_new[u.src[fr]]
-                if self.options.extrapolation == 0 or h == 0.0:
-                    v0[fr], d1[fr] = new, 0.0
-                else:
-                    d1[fr] = np.where(u.held[fr], 0.0, (new - v0[fr]) / h)
-                    v0[fr] = np.where(u.held[fr], new, v0[fr])
-                d2[fr] = 0.0
-        s = u.scale
-        u.u[u.dst] = s * v0 + u.offset
+    def _initial_inputs(self, u: _Unit) -> None:
+        """Inputs from ``y`` during the initialisation, without derivatives."""
+        if u.src.size:
+            vals = self.y[u.src]
+            u.u[u.dst] = vals if u.plain else u.scale * vals + u.offset
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
-        u.u_mean = u.u.copy()  # end value (feedthrough) or mean over the step:
-        u.u_mean[u.dst] += s * (d1 * (u.c1 * big_h) + d2 * (u.c2 * big_h * big_h))
-        force_rate = self._force_rates(u, y_old)
-        for f_in, rate in force_rate:
-            u.u_mean[f_in] += rate * big_h / 2
-        if u.comp.can_interpolate_inputs and big_h > 0.0:
-            u.du = u.du_buf
-            u.du[u.dst] = s * d1
-            for f_in, rate in force_rate:
-                u.du[f_in] += rate
-            u.ddu[u.dst] = s * d2
-            self._push(u, u.u)
-        else:
-            u.du = None
-            self._push(u, u.u_mean)
-        return poly
-
-    def _apply_hold(self, u: _Unit, y_old: np.ndarray, y_new: np.ndarray,
-                    fresh: np.ndarray | None, big_h: float) -> None:  # fmt: skip
-        """:meth:`_apply_inputs` for zero-order hold: latest values, no derivatives but the
-        force rate of interface stiffness."""
-        vals = y_old[u.src] if fresh is None else np.where(
-            fresh[u.src_unit], y_new[u.src], y_old[u.src])  # fmt: skip
-        u.u[u.dst] = u.scale * vals + u.offset
-        for k_in, b in u.fd_k:
-            u.u[k_in] = b.k
-        u.u_mean = u.u.copy()
+        u.u_mean[:] = u.u
         u.du = None
-        if u.stiff and big_h > 0.0:
-            rates = self._force_rates(u, y_old)
-            if u.comp.can_interpolate_inputs:
-                u.du = u.du_buf
-                u.du[:] = 0.0
-                u.ddu[:] = 0.0
-                for f_in, rate in rates:
-                    u.du[f_in] = rate
-            for f_in, rate in rates:
-                u.u_mean[f_in] += rate * big_h / 2
+        u.comp.set_inputs(u.u)
+
+    def _set_inputs(self, u: _Unit, big_h: float) -> None:
+        """Set the inputs of ``u`` for a step of ``big_h``: zero-order hold of the newest
+        values, or the polynomial of the module docstring; plus the force rate of interface
+        stiffness. ``u.u_mean`` gets the inputs' mean (or end value) over the step."""
+        if u.idle:
+            u.du = None
+            u.comp.set_inputs(u.u)
+            return
+        vals = self._w[u.vidx]
+        u.u[u.dst] = vals if u.plain else u.scale * vals + u.offset
+        for k_in, b in u.fd_k:
+            u.u[k_in] = b.k
+        u.u_mean[:] = u.u
+        interp = u.comp.can_interpolate_inputs
+        u.du = u.du_buf if interp and (self._order or u.stiff) else None
+        if self._order:
+            u.coefficients(big_h)
+            d1 = self._d1[u.didx]
+            if self._order == 2:
+                d2 = self._d2[u.didx]
+                inc = d1 * u.c1h + d2 * u.c2hh
+            else:
+                inc = d1 * u.c1h
+            u.u_mean[u.dst] += inc if u.plain else u.scale * inc
+            if u.du is not None:
+                u.du[u.dst] = d1 if u.plain else u.scale * d1
+                if self._order == 2:
+                    u.ddu[u.dst] = d2 if u.plain else u.scale * d2
+        elif u.du is not None:
+            u.du[:] = 0.0
+        if u.stiff:  # interface stiffness acts on the deviation from the motion at the step
+            # start: F0 - k (s - s0 - s_dot0 tau) = (F0 + k s_dot0 tau) - k (s - s0)
+            rates = u.u[u.k_ins] * self.y[u.v_outs]
+            u.u_mean[u.f_ins] += rates * big_h / 2
+            if u.du is not None:
+                u.du[u.f_ins] += rates
         self._push(u, u.u if u.du is not None else u.u_mean)
 
-    @staticmethod
-    def _force_rates(u: _Unit, y_old: np.ndarray) -> list[tuple[int, float]]:
-        """(F_x input, k s_dot0) per stiff bond: the interface stiffness acts on the
-        deviation from the motion at the step start, F0 - k (s - s0 - s_dot0 tau)
-        = (F0 + k s_dot0 tau) - k (s - s0)."""
-        return [(f_in, float(u.u[k_in] * y_old[v_out])) for f_in, k_in, v_out in u.stiff]
-
-    @staticmethod
-    def _push(u: _Unit, values: np.ndarray) -> None:
+    def _push(self, u: _Unit, values: np.ndarray) -> None:
         """Hand input values (and the unit's derivatives, if any) to the component."""
         u.comp.set_inputs(values)
         if u.du is not None:
             u.comp.set_input_derivatives(u.du, 1)
-            if u.ddu.any():
+            if self._order == 2 and u.ddu.any():
                 u.comp.set_input_derivatives(u.ddu, 2)
 
     def _outputs(self, u: _Unit, t: float) -> np.ndarray:
         out = u.comp.get_outputs()
-        if not np.isfinite(out).all():
+        # one dot product: non-finite (or huge) values make it non-finite
+        if not math.isfinite(out.dot(out)) and not np.isfinite(out).all():
             bad = u.comp.outputs[int(np.flatnonzero(~np.isfinite(out))[0])].name
             raise _Reject(f"{u.comp.name}.{bad} is not finite at t = {t:.9g} s")
         return out
@@ -445,83 +563,83 @@ class Master:
         comp.free_state(after)
         b.k = max(0.0, -(f_pert - f_nom) / (dv * big_h))
 
-    def _step_unit(self, i: int, t: float, h: float, ctx: dict[str, Any]) -> None:
-        """Step component ``i`` if due; for the adaptive step, note the extrapolated inputs
-        (their sources step later) to compare with the sources' new values."""
+    def _step_unit(self, i: int, t: float, h: float,
+                   pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None) -> None:
+        """Step component ``i`` if due; for the adaptive step (``pending`` given), note the
+        extrapolated inputs (their sources step later) to compare with the sources' new
+        values."""
         u = self.units[i]
         if self.k % u.rate:
             return
         big_h = h * u.rate
-        gs = self.options.algorithm == "gauss-seidel" or ctx["in_loop"]
-        poly = self._apply_inputs(u, ctx["y_old"], ctx["y_new"], ctx["fresh"] if gs else None,
-                                  h, big_h, ctx["d1"], ctx["d2"])  # fmt: skip
-        fd = [b for b in self.bonds if b.hyd == i and b.bond.mode == "finite-difference"]
-        before = u.comp.get_state() if fd else None
+        self._set_inputs(u, big_h)
+        before = u.comp.get_state() if u.fd_bonds else None
         out = self._do_step(u, t, big_h)
-        for b in fd:
+        for b in u.fd_bonds:
             self._fd_stiffness(b, u, t, big_h, float(out[b.f_local]), before)
-        if fd:
+        if u.fd_bonds:
             u.comp.free_state(before)
-        ctx["y_new"][u.off : u.off + u.n_out] = out
-        ctx["fresh"][i] = True
-        if poly is None:
-            return
-        v0, d1, d2 = poly
-        pending = ~ctx["fresh_before"][u.src_unit] if gs else np.ones(u.src.size, bool)
-        if pending.any():
-            pred = (v0 + d1 * big_h + 0.5 * d2 * big_h**2)[pending]
-            src = u.src[pending]
+        y_new = self._y_new
+        y_new[u.out] = out
+        if u.slope:
+            self._d1[u.out] = (out - self.y[u.out]) / h
+            self._d2[u.out] = 0.0
+        if pending is not None and u.pidx.size:
+            src = u.pidx
+            pred = self.y[src] + self._d1[u.pdidx] * big_h + 0.5 * self._d2[u.pdidx] * big_h**2
             tol = self._atol[src] + self.options.rtol * np.maximum(self._yscale[src],
                                                                    np.abs(pred))  # fmt: skip
-            ctx["pending"].append((src, pred, tol))
+            pending.append((src, pred, tol))
 
     def _attempt(self, t: float, h: float) -> tuple[np.ndarray, float]:
-        """One macro step from ``t``; returns y(t + h) and the error ratio (<= 1 accepts)."""
-        y_old = self.y
-        d1, d2 = self._extrapolation(self.options.extrapolation)
-        n = len(self.units)
-        ctx: dict[str, Any] = {
-            "y_old": y_old, "y_new": y_old.copy(), "fresh": np.zeros(n, bool),
-            "d1": d1, "d2": d2, "in_loop": False, "pending": [],
-        }  # fmt: skip
+        """One macro step from ``t``; returns y(t + h) and (adaptive step) the error ratio
+        (<= 1 accepts)."""
+        n = self.y.size
+        self._w[:n] = self._y_new[:] = self.y
+        self._extrapolate()
+        adaptive = self.options.adaptive
+        pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = (
+            [] if adaptive else None)  # fmt: skip
         for unit in self.schedule:
-            ctx["fresh_before"] = ctx["fresh"].copy()
             if len(unit) == 1:
-                self._step_unit(unit[0], t, h, ctx)
+                self._step_unit(unit[0], t, h, pending)
             else:
-                self._iterate_loop(unit, t, h, ctx)
+                self._iterate_loop(unit, t, h, pending)
+        y_new = self._y_new.copy()
         err = 0.0
-        for src, pred, tol in ctx["pending"]:
-            err = max(err, float(np.max(np.abs(ctx["y_new"][src] - pred) / tol)))
-        if self.options.adaptive:  # energy the coupling creates or destroys in this step
+        if not adaptive:
+            return y_new, err
+        for src, pred, tol in pending or ():
+            err = max(err, float(np.max(np.abs(y_new[src] - pred) / tol)))
+        if self.bonds:  # energy the coupling creates or destroys in this step
             e_tol = self.options.atol_units.get("J", self.options.atol)
-            for b in self.bonds:
-                w_mech, w_hyd = self._bond_work(b, y_old, ctx["y_new"], h)
-                scale = e_tol + self.options.rtol * max(abs(w_mech), abs(w_hyd))
-                err = max(err, abs(w_mech - w_hyd) / scale)
-        return ctx["y_new"], err
+            w_mech, w_hyd = self._energy.work(self._energy.current(y_new),
+                                              self.y[self._energy.sf], h)  # fmt: skip
+            scale = e_tol + self.options.rtol * np.maximum(np.abs(w_mech), np.abs(w_hyd))
+            err = max(err, float(np.max(np.abs(w_mech - w_hyd) / scale)))
+        return y_new, err
 
-    def _iterate_loop(self, unit: list[int], t: float, h: float, ctx: dict[str, Any]) -> None:
+    def _iterate_loop(self, unit: list[int], t: float, h: float,
+                      pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None) -> None:
         states = [self.units[i].comp.get_state() for i in unit]
-        ctx["in_loop"] = True
         idx = np.concatenate([np.arange(self.units[i].off, self.units[i].off + self.units[i].n_out)
                               for i in unit])  # fmt: skip
         prev = None
         for it in range(self.options.loop_max_iter):
             self.stats.loop_iterations += 1
-            pending = len(ctx["pending"])
+            n_pending = len(pending) if pending is not None else 0
             for i in unit:
-                self._step_unit(i, t, h, ctx)
-            cur = ctx["y_new"][idx].copy()
+                self._step_unit(i, t, h, pending)
+            cur = self._y_new[idx].copy()
             if prev is not None and np.all(
                 np.abs(cur - prev) <= self.options.loop_tol * (1.0 + np.abs(cur))
             ):
-                ctx["in_loop"] = False
                 self._free(unit, states)
                 return
             prev = cur
             if it < self.options.loop_max_iter - 1:
-                del ctx["pending"][pending:]
+                if pending is not None:
+                    del pending[n_pending:]
                 for i, s in zip(unit, states, strict=True):
                     self.units[i].comp.set_state(s)
         self._free(unit, states)
@@ -534,31 +652,15 @@ class Master:
         for i, s in zip(which, states, strict=True):
             self.units[i].comp.free_state(s)
 
-    def _bond_work(self, b: _Bond, y_old: np.ndarray, y_new: np.ndarray,
-                   h: float) -> tuple[float, float]:  # fmt: skip
-        """Work (J) over the step received by the mechanics (its force, less the interface
-        stiffness, over its displacement) and delivered by the hydraulics (its mean force
-        over the displacement its velocity input implies)."""
-        mech, hyd = self.units[b.mech], self.units[b.hyd]
-        ds = y_new[b.s_out] - y_old[b.s_out]
-        k = mech.u_mean[b.k_in] if b.k_in is not None else 0.0
-        w_mech = mech.u_mean[b.f_in] * ds - 0.5 * k * ds * ds
-        w_hyd = 0.5 * (y_old[b.f_out] + y_new[b.f_out]) * hyd.u_mean[b.v_in] * h
-        return float(w_mech), float(w_hyd)
-
-    def _accept(self, t: float, h: float, y_new: np.ndarray,
-                y_old: np.ndarray | None = None) -> None:  # fmt: skip
-        y_old = self.y if y_old is None else y_old
-        for b in self.bonds:
-            w_mech, w_hyd = self._bond_work(b, y_old, y_new, h)
-            b.energy.mechanics_work += w_mech
-            b.energy.hydraulics_work += w_hyd
-            b.energy.residual_abs += abs(w_mech - w_hyd)
+    def _accept(self, t: float, h: float, y_new: np.ndarray) -> None:
+        if self.bonds:
+            self._energy.record(y_new, h)
         self.y = y_new
         self.k += 1
         self.t = self._t0 + self.k * h if not self.options.adaptive else t + h
-        if self._fast is None:
+        if self.options.adaptive:
             self._yscale = np.maximum(self._yscale, np.abs(y_new))
+        if self._order:
             self._hist_t = [self.t, *self._hist_t[:2]]
             self._hist_y = [y_new, *self._hist_y[:2]]
         st = self.stats
@@ -576,6 +678,7 @@ class Master:
         try:
             self.initialize(t0)
             self._bind_fast()
+            self._energy.bind(self.units, self.y)
             self.stats.t_end = t0
             if observer is not None:
                 observer.record(t0, self.y)
@@ -593,6 +696,7 @@ class Master:
             if self._fast is not None:
                 for u in self.units:
                     self.stats.do_steps[u.comp.name] += self.stats.steps
+            self._energy.flush()
             self.stats.wall_time = time.perf_counter() - wall
             self.terminate()
         return self.stats
@@ -600,8 +704,8 @@ class Master:
     def _fixed_step(self, t: float, h: float) -> float:
         try:
             if self._fast is not None:
-                y_old = self._fast_attempt(t, h)
-                self._accept(t, h, self.y, y_old)
+                self._fast_attempt(t, h)
+                self._accept(t, h, self.y)
             else:
                 self._accept(t, h, self._attempt(t, h)[0])
         except _Reject as exc:
@@ -626,13 +730,11 @@ class Master:
             self._fast.append((u, None if bound is None else bound[0], scalar,
                                u.src.size > 0 and scalar is None))  # fmt: skip
 
-    def _fast_attempt(self, t: float, h: float) -> np.ndarray:
+    def _fast_attempt(self, t: float, h: float) -> None:
         """The fixed-step, zero-order-hold case without loops or interface stiffness: ``y``
-        updated in place, inputs gathered from it (Jacobi: from the copy of the old values,
-        which is returned)."""
+        updated in place, inputs gathered from it (Jacobi: from a copy of the old values)."""
         y = self.y
-        y_old = y.copy()
-        y_in = y_old if self.options.algorithm == "jacobi" else y
+        y_in = y.copy() if self.options.algorithm == "jacobi" else y
         for u, step, scalar, gather in self._fast:
             if scalar is not None:
                 u.u[scalar[0]] = y_in[scalar[1]]
@@ -651,7 +753,6 @@ class Master:
         if not np.isfinite(y).all():
             bad = int(np.flatnonzero(~np.isfinite(y))[0])
             raise _Reject(f"{self.signal_names[bad]} is not finite at t = {t + h:.9g} s")
-        return y_old
 
     def _adaptive_step(self, t: float, h: float) -> float:
         """Try steps from ``h`` down until one is accepted; returns the next step."""
@@ -682,6 +783,7 @@ class Master:
     # results --------------------------------------------------------------
     def energy(self) -> list[BondEnergy]:
         """Energy diagnostics of every power bond so far."""
+        self._energy.flush()
         return [b.energy for b in self.bonds]
 
     def signal_index(self, ref: str) -> int:
