@@ -1,9 +1,11 @@
 """Throughput of the Exudyn boom component (cosim.mechanics.BoomMechanics).
 
 Prints microseconds per macro step (set_inputs + do_step + get_outputs) at 1, 2 and 5 ms,
-split into the Exudyn solver step and the Python read-out of the outputs, and the ratio to
-real time. The boom is driven away from its holding forces with interface stiffness, so the
-solver has real work (bodies moving, head swinging). Target: < 40 us per 1 ms step.
+split into the Exudyn solver step and the Python read-out of the outputs, the ratio to real
+time, and Newton iterations and Newton-matrix factorisations per step (the matrix is kept
+across macro steps while it converges well). The boom is driven away from its holding forces
+with interface stiffness, so the solver has real work (bodies moving, head swinging).
+Target: < 40 us per 1 ms step.
 
 Also compares the two Exudyn formulations on the same 10-link chain (pitch, slew, main, jib,
 extension, two linkage links closed by a planar pin, shackle, rotator, head; four cylinder
@@ -27,20 +29,23 @@ from cosim.mechanics import BoomMechanics
 N_STEPS = 2000
 
 
-def bench_component(h: float) -> tuple[float, float, float]:
-    """(us per macro step, us in the solver, us in the read-out) at macro step h (s)."""
+def bench_component(h: float) -> tuple[float, float, float, float, float]:
+    """(us per macro step, us in the solver, us in the read-out, Newton iterations and
+    Newton matrices per step of the first loop) at macro step h (s)."""
     boom = BoomMechanics(q0=[0.0, 0.3, 0.4, -1.2, 0.6])
     boom.setup(0.0)
     u = np.array([p.start for p in boom.inputs])
     u[:5] += [2e3, 5e2, 8e3, -4e3, 1e3]  # move away from the holding forces
     u[5:] = [2e8, 2e7, 3e8, 2e8, 5e7]  # interface stiffness of the locked cylinders
+    model = boom.model
+    iterations, jacobians = model.solver_counts()
     t0 = time.perf_counter()
     for i in range(N_STEPS):
         boom.set_inputs(u)
         boom.do_step(i * h, h)
         boom.get_outputs()
     total = (time.perf_counter() - t0) / N_STEPS
-    model = boom.model
+    iterations, jacobians = np.subtract(model.solver_counts(), (iterations, jacobians)) / N_STEPS
     t0 = time.perf_counter()
     for i in range(N_STEPS):
         model.step((N_STEPS + i) * h, h)
@@ -49,7 +54,7 @@ def bench_component(h: float) -> tuple[float, float, float]:
     for _ in range(N_STEPS):
         model.readout()
     readout = (time.perf_counter() - t0) / N_STEPS
-    return total * 1e6, solver * 1e6, readout * 1e6
+    return total * 1e6, solver * 1e6, readout * 1e6, iterations, jacobians
 
 
 # ---------------------------------------------------------------------- chain comparison
@@ -166,11 +171,12 @@ def bench_chain(build: object, h: float = 1e-3) -> float:
 
 def main() -> None:
     print(f"BoomMechanics, {N_STEPS} macro steps each (Exudyn {exu.__version__})")
-    print(f"{'h (ms)':>7} {'us/step':>9} {'solver':>8} {'read-out':>9} {'x real time':>12}")
+    print(f"{'h (ms)':>7} {'us/step':>9} {'solver':>8} {'read-out':>9} {'x real time':>12}"
+          f" {'Newton it.':>11} {'matrices':>9}")
     for h in (1e-3, 2e-3, 5e-3):
-        total, solver, readout = bench_component(h)
+        total, solver, readout, iterations, jacobians = bench_component(h)
         print(f"{h * 1e3:7.1f} {total:9.1f} {solver:8.1f} {readout:9.1f} "
-              f"{h * 1e6 / total:12.2f}")
+              f"{h * 1e6 / total:12.2f} {iterations:11.2f} {jacobians:9.3f}")
     print("target: < 40 us per 1 ms step")
     red, tree = bench_chain(_chain_redundant), bench_chain(_chain_tree)
     print("\n10-link chain (same topology), one SolveSteps call per 1 ms step:")

@@ -748,6 +748,12 @@ class BoomModel:
             raise SimulationError(f"Exudyn step at t = {t} s, h = {h} s failed: "
                                   f"{self._solver.GetErrorString()}")
 
+    def solver_counts(self) -> tuple[int, int]:
+        """Newton iterations and Newton-matrix factorisations since the solver started."""
+        if self._solver is None:
+            return 0, 0
+        return self._it.newtonStepsCount, self._it.newtonJacobiCount
+
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
         """Exudyn pre-step hook: keep the Newton matrix at the first step of :meth:`step`."""
         if self._keep_jacobian:
