@@ -15,11 +15,13 @@ Actuator order (arrays): pitch (L_AB), slew (theta2), main (L_CM), jib (L_DE), e
 Actuator sign: a positive force pushes the cylinder ends apart (positive torque turns the
 slew in +theta2).
 
-Cost (benchmarks/bench_boom.py): about 0.2-0.25 ms per solver step on one core; Exudyn's
-SolveSteps rebuilds and factorises the Newton Jacobian (146 unknowns, sparse LU) at every
-call, which sets the floor. The minimal-coordinate ObjectKinematicTree with markers for the
+Cost (benchmarks/bench_boom.py): about 0.1 ms per solver step on one core, about 3 Newton
+iterations of ~25 us each (residual, constraint reactions, sparse solve; 146 unknowns). A new
+Newton matrix (Jacobian and sparse LU, ~0.15 ms) is made only when needed, see :meth:`step`;
+Exudyn's SolveSteps alone would make one at every call. The read-out of all outputs is one
+matrix product (~35 us). The minimal-coordinate ObjectKinematicTree with markers for the
 cylinders and the loop closure measured about 8x slower on the same chain, so the redundant
-formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one iteration (~15 %).
+formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one iteration.
 """
 
 from __future__ import annotations
