@@ -175,6 +175,7 @@ class _Unit:
         self.v_outs = np.zeros(0, dtype=np.intp)
         self.fd_bonds: list[_Bond] = []  # finite-difference bonds with this unit as hydraulics
         self.slope = False  # consumers read the live derivatives of its outputs
+        self.step: Any = None  # bound Component.fast_step writing into y(t + h), if any
         self.out = slice(off, off + self.n_out)
         self.c_h = -1.0  # the big_h of c1h = c1 big_h and c2hh = c2 big_h^2
         self.c1h = np.zeros(0)
@@ -485,14 +486,14 @@ class Master:
         u.du = None
         u.comp.set_inputs(u.u)
 
-    def _set_inputs(self, u: _Unit, big_h: float) -> None:
-        """Set the inputs of ``u`` for a step of ``big_h``: zero-order hold of the newest
-        values, or the polynomial of the module docstring; plus the force rate of interface
-        stiffness. ``u.u_mean`` gets the inputs' mean (or end value) over the step."""
+    def _set_inputs(self, u: _Unit, big_h: float) -> np.ndarray:
+        """Inputs of ``u`` for a step of ``big_h``: zero-order hold of the newest values, or
+        the polynomial of the module docstring; plus the force rate of interface stiffness.
+        ``u.u_mean`` gets the inputs' mean (or end value) over the step, ``u.du``/``u.ddu``
+        the derivatives if the component takes them; returns the values to set."""
         if u.idle:
             u.du = None
-            u.comp.set_inputs(u.u)
-            return
+            return u.u
         vals = self._w[u.vidx]
         u.u[u.dst] = vals if u.plain else u.scale * vals + u.offset
         for k_in, b in u.fd_k:
@@ -521,7 +522,7 @@ class Master:
             u.u_mean[u.f_ins] += rates * big_h / 2
             if u.du is not None:
                 u.du[u.f_ins] += rates
-        self._push(u, u.u if u.du is not None else u.u_mean)
+        return u.u if u.du is not None else u.u_mean
 
     def _push(self, u: _Unit, values: np.ndarray) -> None:
         """Hand input values (and the unit's derivatives, if any) to the component."""
@@ -531,19 +532,26 @@ class Master:
             if self._order == 2 and u.ddu.any():
                 u.comp.set_input_derivatives(u.ddu, 2)
 
-    def _outputs(self, u: _Unit, t: float) -> np.ndarray:
-        out = u.comp.get_outputs()
+    @staticmethod
+    def _check(u: _Unit, out: np.ndarray, t: float) -> np.ndarray:
+        """``out`` if finite, else :class:`_Reject` naming the first bad output."""
         # one dot product: non-finite (or huge) values make it non-finite
         if not math.isfinite(out.dot(out)) and not np.isfinite(out).all():
             bad = u.comp.outputs[int(np.flatnonzero(~np.isfinite(out))[0])].name
             raise _Reject(f"{u.comp.name}.{bad} is not finite at t = {t:.9g} s")
         return out
 
-    def _do_step(self, u: _Unit, t: float, big_h: float) -> np.ndarray:
-        ok = u.comp.do_step(t, big_h)
+    def _outputs(self, u: _Unit, t: float) -> np.ndarray:
+        return self._check(u, u.comp.get_outputs(), t)
+
+    def _done(self, u: _Unit, ok: bool, t: float, big_h: float) -> None:
+        """Count a do_step of ``u``; :class:`_Reject` if it discarded the step."""
         self.stats.do_steps[u.comp.name] += 1
         if not ok:
             raise _Reject(f"{u.comp.name} discarded the step from t = {t:.9g} s (h = {big_h:g} s)")
+
+    def _do_step(self, u: _Unit, t: float, big_h: float) -> np.ndarray:
+        self._done(u, u.comp.do_step(t, big_h), t, big_h)
         return self._outputs(u, t + big_h)
 
     # stepping -------------------------------------------------------------
@@ -572,15 +580,19 @@ class Master:
         if self.k % u.rate:
             return
         big_h = h * u.rate
-        self._set_inputs(u, big_h)
-        before = u.comp.get_state() if u.fd_bonds else None
-        out = self._do_step(u, t, big_h)
-        for b in u.fd_bonds:
-            self._fd_stiffness(b, u, t, big_h, float(out[b.f_local]), before)
-        if u.fd_bonds:
-            u.comp.free_state(before)
-        y_new = self._y_new
-        y_new[u.out] = out
+        values = self._set_inputs(u, big_h)
+        if u.step is not None:  # sets the inputs (u.u), steps, writes the outputs in y_new
+            self._done(u, u.step(t, big_h), t, big_h)
+            out = self._check(u, self._y_new[u.out], t + big_h)
+        else:
+            self._push(u, values)
+            before = u.comp.get_state() if u.fd_bonds else None
+            out = self._do_step(u, t, big_h)
+            for b in u.fd_bonds:
+                self._fd_stiffness(b, u, t, big_h, float(out[b.f_local]), before)
+            if u.fd_bonds:
+                u.comp.free_state(before)
+            self._y_new[u.out] = out
         if u.slope:
             self._d1[u.out] = (out - self.y[u.out]) / h
             self._d2[u.out] = 0.0
@@ -678,6 +690,7 @@ class Master:
         try:
             self.initialize(t0)
             self._bind_fast()
+            self._bind_steps()
             self._energy.bind(self.units, self.y)
             self.stats.t_end = t0
             if observer is not None:
@@ -711,6 +724,21 @@ class Master:
         except _Reject as exc:
             raise SimulationError(exc.message) from None
         return h
+
+    def _bind_steps(self) -> None:
+        """General path: zero-copy steps (:meth:`Component.fast_step` into y(t + h)) for
+        units that set their inputs as they are, without derivatives: zero-order hold, no
+        interface stiffness, no finite-difference bond, not in an algebraic loop."""
+        if self._fast is not None or self._order:
+            return
+        for unit in self.schedule:
+            u = self.units[unit[0]]
+            if len(unit) > 1 or u.stiff or u.fd_bonds:
+                continue
+            bound = u.comp.fast_step(self._w, self.y.size + u.off)
+            if bound is not None:
+                bound[1][:] = u.u
+                u.u, u.step = bound[1], bound[0]
 
     def _bind_fast(self) -> None:
         """Per scheduled unit: (unit, fast step function or None, its input array)."""
