@@ -115,13 +115,13 @@ class BoomMechanics(Component):
         self._u = values.copy()
 
     def do_step(self, t: float, h: float) -> bool:
-        if not np.all(np.isfinite(self._u)):
+        if not np.isfinite(self._u).all():
             raise SimulationError(f"{self.name}: non-finite input at t = {t} s: {self._u}")
         self.model.set_actuators(self._u[:5], self._u[5:], self._s)
         self.model.step(t, h)
         self._t = t + h
         self._update_outputs()
-        if not np.all(np.isfinite(self._y)):
+        if not np.isfinite(self._y).all():
             raise SimulationError(f"{self.name}: the boom model diverged at t = {t + h} s")
         return True
 

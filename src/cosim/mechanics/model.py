@@ -452,10 +452,13 @@ class BoomModel:
         z = (e_b e_b^T of every body b, centres of mass, 1), and its rate is ``z' @ map`` with
         z' = (2 e_b' e_b^T, velocities of the centres, 0)."""
         self._index = {n: i for i, n in enumerate(self._names)} | {"chassis": len(self._names)}
-        nb = len(self._names)
+        nb, n2 = len(self._names), self.mbs.systemData.ODE2Size()
         self._nquad = 16 * nb
-        self._ie, self._ip = self._ltg[:, 3:], self._ltg[:, :3].ravel()
-        self._ref_e = self._ref[:, 3:]
+        # gathers from (coordinates, velocities): Euler parameters and their rates; positions
+        # and velocities of the centres of mass
+        self._gather_e = np.stack((self._ltg[:, 3:], n2 + self._ltg[:, 3:]))
+        self._gather_p = np.stack((self._ltg[:, :3].ravel(), n2 + self._ltg[:, :3].ravel()))
+        self._ref_e = np.stack((self._ref[:, 3:], np.zeros((nb, 4))))
         self._z = np.zeros((2, 19 * nb + 1))
         self._z[0, -1] = 1.0
 
@@ -536,13 +539,13 @@ class BoomModel:
         is R_prev^T (x axis of body i); the slew rate is the relative angular velocity about
         the slew axis; swing angles of the head's rotator axis u against the vertical."""
         sd = self.mbs.systemData
-        x, v = sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)
-        e = x[self._ie] + self._ref_e
-        e_dot = v[self._ie]
-        e_dot -= e * np.einsum("ij,ij->i", e, e_dot)[:, None]  # tangent part, as in omega
+        xv = np.concatenate((sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)))
+        e = xv[self._gather_e] + self._ref_e  # (e, e'), (2, bodies, 4)
+        e[1] -= e[0] * np.einsum("ij,ij->i", e[0], e[1])[:, None]  # tangent part, as in omega
+        e[1] *= 2.0
         z, nq = self._z, self._nquad
-        z[:, :nq] = (np.stack((e, 2.0 * e_dot))[..., None] * e[:, None, :]).reshape(2, nq)
-        z[0, nq:-1], z[1, nq:-1] = x[self._ip], v[self._ip]
+        z[:, :nq] = (e[..., None] * e[0][:, None, :]).reshape(2, nq)
+        z[:, nq:-1] = xv[self._gather_p]
         y = (z @ self._map).reshape(-1, 3)
         d = np.einsum("ij,ij->i", y[self._dot_a], y[self._dot_b])
         out = np.empty(23)
