@@ -199,22 +199,29 @@ def bare_product_loop(n: int, steps: int) -> float:
     return wall / steps
 
 
+class _Clock:
+    """Observer noting the wall time of the initial state and of the last step."""
+
+    def __init__(self) -> None:
+        self.first: float | None = None
+        self.last = 0.0
+
+    def record(self, t: float, y: np.ndarray) -> None:
+        self.last = time.perf_counter()
+        if self.first is None:
+            self.first = self.last
+
+
 def master_loop(n: int, steps: int, algorithm: str, extrapolation: int = 0,
                 product: bool = False) -> float:  # fmt: skip
-    """Seconds per macro step of Master.run on the same system (initialisation excluded)."""
+    """Seconds per macro step of Master.run on the same system (from the initial state to
+    the last step: initialisation and termination excluded)."""
     opts = MasterOptions(step=H, algorithm=algorithm, extrapolation=extrapolation)
-
-    def system() -> System:
-        return product_system(n) if product else make_system(n, algorithm)
-
-    master = Master(system(), opts)
-    t_init = time.perf_counter()
-    master.run(0.0, 1e-9 + 1e-6 * H)  # initialisation only: one tiny step
-    init = time.perf_counter() - t_init
-    master = Master(system(), opts)
-    t0 = time.perf_counter()
-    master.run(0.0, steps * H)
-    return (time.perf_counter() - t0 - init) / steps
+    system = product_system(n) if product else make_system(n, algorithm)
+    clock = _Clock()
+    Master(system, opts).run(0.0, steps * H, clock)
+    assert clock.first is not None
+    return (clock.last - clock.first) / steps
 
 
 def main() -> None:

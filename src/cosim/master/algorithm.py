@@ -164,7 +164,8 @@ class _Unit:
         self.fd_k: list[tuple[int, _Bond]] = []
         self.stiff: list[tuple[int, int, int]] = []  # (F_x input, k_x input, s_dot_x in y)
         # compiled by Master._compile_steps
-        self.plain = True  # every connection has scale 1 and offset 0
+        self.scaled = False  # a connection has a scale other than 1
+        self.shifted = False  # a connection has an offset
         self.idle = True  # no connected inputs, no interface stiffness
         self.vidx = np.zeros(0, dtype=np.intp)  # input values in [y_old | y_new]
         self.didx = np.zeros(0, dtype=np.intp)  # input derivatives in [live | frozen | 0]
@@ -180,6 +181,12 @@ class _Unit:
         self.c_h = -1.0  # the big_h of c1h = c1 big_h and c2hh = c2 big_h^2
         self.c1h = np.zeros(0)
         self.c2hh = np.zeros(0)
+
+    def convert(self, values: np.ndarray) -> np.ndarray:
+        """Source values to input values: scale * values + offset."""
+        if self.scaled:
+            values = self.scale * values
+        return values + self.offset if self.shifted else values
 
     def coefficients(self, big_h: float) -> None:
         """c1 big_h and c2 big_h^2 for steps of ``big_h``."""
@@ -412,7 +419,9 @@ class Master:
                 pos[i], start[i] = len(pos), first
                 newest[i] = self.options.algorithm == "gauss-seidel" or len(unit) > 1
         for i, u in enumerate(self.units):
-            u.plain = bool(np.all(u.scale == 1.0) and np.all(u.offset == 0.0))
+            u.scaled, u.shifted = bool(np.any(u.scale != 1.0)), bool(np.any(u.offset != 0.0))
+            if order == 0 and not u.stiff:  # the inputs are their mean over the step
+                u.u_mean = u.u
             u.idle = u.src.size == 0 and not u.fd_k and not u.stiff
             u.fd_bonds = [b for b in self.bonds
                           if b.hyd == i and b.bond.mode == "finite-difference"]  # fmt: skip
@@ -479,10 +488,11 @@ class Master:
         """Inputs from ``y`` during the initialisation, without derivatives."""
         if u.src.size:
             vals = self.y[u.src]
-            u.u[u.dst] = vals if u.plain else u.scale * vals + u.offset
+            u.u[u.dst] = u.convert(vals)
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
-        u.u_mean[:] = u.u
+        if u.u_mean is not u.u:
+            u.u_mean[:] = u.u
         u.du = None
         u.comp.set_inputs(u.u)
 
@@ -495,10 +505,11 @@ class Master:
             u.du = None
             return u.u
         vals = self._w[u.vidx]
-        u.u[u.dst] = vals if u.plain else u.scale * vals + u.offset
+        u.u[u.dst] = u.convert(vals)
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
-        u.u_mean[:] = u.u
+        if u.u_mean is not u.u:
+            u.u_mean[:] = u.u
         interp = u.comp.can_interpolate_inputs
         u.du = u.du_buf if interp and (self._order or u.stiff) else None
         if self._order:
@@ -509,11 +520,11 @@ class Master:
                 inc = d1 * u.c1h + d2 * u.c2hh
             else:
                 inc = d1 * u.c1h
-            u.u_mean[u.dst] += inc if u.plain else u.scale * inc
+            u.u_mean[u.dst] += u.scale * inc if u.scaled else inc
             if u.du is not None:
-                u.du[u.dst] = d1 if u.plain else u.scale * d1
+                u.du[u.dst] = u.scale * d1 if u.scaled else d1
                 if self._order == 2:
-                    u.ddu[u.dst] = d2 if u.plain else u.scale * d2
+                    u.ddu[u.dst] = u.scale * d2 if u.scaled else d2
         elif u.du is not None:
             u.du[:] = 0.0
         if u.stiff:  # interface stiffness acts on the deviation from the motion at the step
@@ -738,7 +749,8 @@ class Master:
             bound = u.comp.fast_step(self._w, self.y.size + u.off)
             if bound is not None:
                 bound[1][:] = u.u
-                u.u, u.step = bound[1], bound[0]
+                u.u = u.u_mean = bound[1]
+                u.step = bound[0]
 
     def _bind_fast(self) -> None:
         """Per scheduled unit: (unit, fast step function or None, its input array)."""
@@ -752,7 +764,7 @@ class Master:
                 bound[1][:] = u.u
                 u.u = bound[1]
             u.u_mean = u.u
-            plain = bool(np.all(u.scale == 1.0) and np.all(u.offset == 0.0))
+            plain = not u.scaled and not u.shifted
             # one plain connection: a scalar copy, the cheapest exchange
             scalar = (int(u.dst[0]), int(u.src[0])) if plain and u.src.size == 1 else None
             self._fast.append((u, None if bound is None else bound[0], scalar,
