@@ -27,6 +27,7 @@ from exudyn.rigidBodyUtilities import InertiaCuboid
 from cosim.mechanics import BoomMechanics
 
 N_STEPS = 2000
+REPEATS = 3  # each figure is the best of this many runs (the machine may be shared)
 
 
 def bench_component(h: float) -> tuple[float, float, float, float, float]:
@@ -170,11 +171,13 @@ def bench_chain(build: object, h: float = 1e-3) -> float:
 
 
 def main() -> None:
-    print(f"BoomMechanics, {N_STEPS} macro steps each (Exudyn {exu.__version__})")
+    print(f"BoomMechanics, {N_STEPS} macro steps each, best of {REPEATS} "
+          f"(Exudyn {exu.__version__})")
     print(f"{'h (ms)':>7} {'us/step':>9} {'solver':>8} {'read-out':>9} {'x real time':>12}"
           f" {'Newton it.':>11} {'matrices':>9}")
     for h in (1e-3, 2e-3, 5e-3):
-        total, solver, readout, iterations, jacobians = bench_component(h)
+        runs = np.array([bench_component(h) for _ in range(REPEATS)])
+        total, solver, readout, iterations, jacobians = runs.min(axis=0)
         print(f"{h * 1e3:7.1f} {total:9.1f} {solver:8.1f} {readout:9.1f} "
               f"{h * 1e6 / total:12.2f} {iterations:11.2f} {jacobians:9.3f}")
     print("target: < 40 us per 1 ms step")

@@ -606,14 +606,16 @@ class BoomModel:
         """Over the coming steps actuator i pushes with ``force[i] - stiffness[i] (s_i - s0[i])``
         (N or N m; stiffness in N/m or N m/rad; s0 in m or rad)."""
         values = np.concatenate((stiffness, s0 + self._s0_offset, -np.asarray(force)))
+        changed = np.flatnonzero(values != self._actuator_values).tolist()
         set_par = self.mbs.SetObjectParameter
-        for j in np.flatnonzero(values != self._actuator_values).tolist():
+        for j in changed:
             set_par(*self._actuator_parameters[j], float(values[j]))
         self._actuator_values = values
-        self._stiffness = values[:len(ACTUATORS)]
-        if np.any(np.abs(self._stiffness - self._jacobian_stiffness)
-                  > _JACOBIAN_STIFFNESS_CHANGE * np.abs(self._jacobian_stiffness)):
-            self._jacobian_stale = True
+        if changed and changed[0] < len(ACTUATORS):  # a stiffness changed
+            self._stiffness = values[:len(ACTUATORS)]
+            if np.any(np.abs(self._stiffness - self._jacobian_stiffness)
+                      > _JACOBIAN_STIFFNESS_CHANGE * np.abs(self._jacobian_stiffness)):
+                self._jacobian_stale = True
 
     def lock(self, c: np.ndarray) -> None:
         """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints."""
