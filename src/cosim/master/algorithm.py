@@ -482,7 +482,8 @@ class Master:
             d1, d2 = f01 + f012 * (ts[0] - ts[1]), 2.0 * f012
         n = self.y.size
         self._d1[:n] = self._d1[n : 2 * n] = d1
-        self._d2[:n] = self._d2[n : 2 * n] = d2
+        if self._order == 2:  # (else always zero)
+            self._d2[:n] = self._d2[n : 2 * n] = d2
 
     def _initial_inputs(self, u: _Unit) -> None:
         """Inputs from ``y`` during the initialisation, without derivatives."""
@@ -606,7 +607,8 @@ class Master:
             self._y_new[u.out] = out
         if u.slope:
             self._d1[u.out] = (out - self.y[u.out]) / h
-            self._d2[u.out] = 0.0
+            if self._order == 2:
+                self._d2[u.out] = 0.0
         if pending is not None and u.pidx.size:
             src = u.pidx
             pred = self.y[src] + self._d1[u.pdidx] * big_h + 0.5 * self._d2[u.pdidx] * big_h**2
