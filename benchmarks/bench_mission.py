@@ -10,6 +10,8 @@ from __future__ import annotations
 import tempfile
 import time
 from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
 
 from cosim.master.component import Component
 from cosim.mission import run_mission
@@ -18,22 +20,34 @@ STOP = 8.0
 
 
 def _timed(totals: dict[str, float]) -> None:
-    """Wrap every component class's do_step to add its wall time to ``totals``."""
+    """Wrap every component class's do_step (and the step of its zero-copy fast path) to
+    add its wall time to ``totals``."""
 
-    def patch(cls: type[Component]) -> None:
-        step = cls.__dict__.get("do_step")
-        if step is None or getattr(step, "_timed", False):
-            return
-
-        def do_step(self: Component, t: float, h: float, _step=step) -> bool:
+    def timed(name: str, step: Callable[..., bool]) -> Callable[..., bool]:
+        def run(*args: float) -> bool:
             t0 = time.perf_counter()
             try:
-                return _step(self, t, h)
+                return step(*args)
             finally:
-                totals[self.name] += time.perf_counter() - t0
+                totals[name] += time.perf_counter() - t0
 
-        do_step._timed = True  # type: ignore[attr-defined]
-        cls.do_step = do_step  # type: ignore[method-assign]
+        return run
+
+    def patch(cls: type[Component]) -> None:
+        if getattr(cls, "_timed", False):
+            return
+        cls._timed = True  # type: ignore[attr-defined]
+        step = cls.__dict__.get("do_step")
+        if step is not None:
+            cls.do_step = lambda self, t, h, _s=step: timed(self.name, _s)(self, t, h)
+        fast = cls.__dict__.get("fast_step")
+        if fast is not None:  # the master's zero-copy path bypasses do_step
+
+            def fast_step(self: Component, y: Any, off: int, _f=fast) -> Any:
+                res = _f(self, y, off)
+                return None if res is None else (timed(self.name, res[0]), res[1])
+
+            cls.fast_step = fast_step  # type: ignore[method-assign]
 
     import cosim.control.controller
     import cosim.hydraulics.fmu
