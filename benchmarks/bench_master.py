@@ -110,9 +110,9 @@ def product_system(n: int) -> System:
     return s
 
 
-def bare_loop(n: int, steps: int) -> float:
-    """Seconds per macro step: fmi2SetReal / fmi2DoStep / fmi2GetReal on preallocated arrays,
-    the chain exchange done with numpy, the same FMU instances the adapter makes."""
+def _raw_fmus(n: int) -> tuple:
+    """n set-up cylinder FMUs with their fmi2 functions, handles, value references and
+    preallocated ctypes/numpy input and output buffers, for the hand-written loops."""
     comps = [FMUComponent(f"c{i}", fmu_path("HydraulicCylinder"), parameters=PARAMS)
              for i in range(n)]  # fmt: skip
     for c in comps:
@@ -127,6 +127,15 @@ def bare_loop(n: int, steps: int) -> float:
     bufs_out = [(ctypes.c_double * n_out)() for _ in comps]
     np_in = [np.ctypeslib.as_array(b) for b in bufs_in]
     np_out = [np.ctypeslib.as_array(b) for b in bufs_out]
+    return (comps, n_in, n_out, set_real, do_step, get_real, handles, vr_in, vr_out,
+            bufs_in, bufs_out, np_in, np_out)
+
+
+def bare_loop(n: int, steps: int) -> float:
+    """Seconds per macro step: fmi2SetReal / fmi2DoStep / fmi2GetReal on preallocated arrays,
+    the chain exchange done with numpy, the same FMU instances the adapter makes."""
+    (comps, n_in, n_out, set_real, do_step, get_real, handles, vr_in, vr_out, bufs_in,
+     bufs_out, np_in, np_out) = _raw_fmus(n)
     iu, ix = comps[0].input_index("u"), comps[0].output_index("x_v")
     for k in range(n):
         np_in[k][:] = [p.start for p in comps[k].inputs]
@@ -152,20 +161,8 @@ def bare_product_loop(n: int, steps: int) -> float:
     steps, then the dampers with the cylinders' F + k s_dot h / 2 (the mean force of the
     interface stiffness) and k, then each FMU with its valve command, s and s_dot."""
     ctrl, mech = Valves(n), Dampers(n)
-    comps = [FMUComponent(f"c{i}", fmu_path("HydraulicCylinder"), parameters=PARAMS)
-             for i in range(n)]  # fmt: skip
-    for c in comps:
-        c.setup(0.0)
-    n_in, n_out = len(comps[0].inputs), len(comps[0].outputs)
-    f = comps[0].fmu._functions
-    set_real, do_step, get_real = f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"]
-    handles = [c.fmu.component for c in comps]
-    vr_in = [c._vr_in for c in comps]
-    vr_out = [c._vr_out for c in comps]
-    bufs_in = [(ctypes.c_double * n_in)() for _ in comps]
-    bufs_out = [(ctypes.c_double * n_out)() for _ in comps]
-    np_in = [np.ctypeslib.as_array(b) for b in bufs_in]
-    np_out = [np.ctypeslib.as_array(b) for b in bufs_out]
+    (comps, n_in, n_out, set_real, do_step, get_real, handles, vr_in, vr_out, bufs_in,
+     bufs_out, np_in, np_out) = _raw_fmus(n)
     i_f, i_k = comps[0].output_index("F"), comps[0].output_index("k_h")
     y_cyl = np.zeros((n, n_out))
     for k in range(n):
