@@ -18,6 +18,7 @@ from cosim.kinematics.names import (
     JOINT_UNITS,
 )
 from cosim.paths import load_toml
+from cosim.tables import number_array
 
 BODIES = ("chassis", "pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
 #: every linkage point and the body it is fixed to in this mechanism
@@ -57,18 +58,6 @@ _CHECK_SAMPLES = 801
 _MIN_TRANSMISSION_SINE = np.sin(np.radians(10.0))
 
 
-def _array(data: dict, key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
-    if key not in data:
-        raise ModelError(f"{where}: missing key {key!r}; add it (see models/harvester.toml)")
-    try:
-        arr = np.asarray(data[key], dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ModelError(f"{where}.{key}: expected numbers of shape {shape}") from exc
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise ModelError(f"{where}.{key}: expected finite numbers of shape {shape}, got {arr}")
-    return arr
-
-
 class BoomKinematics:
     """Kinematics of the 5-joint harvester boom (pitch, slew, main, jib, extension).
 
@@ -93,12 +82,12 @@ class BoomKinematics:
         if types != self.joint_types:
             raise ModelError(f"{where}.joint_types = {types!r}; this boom needs 'RRRRP'")
         self.source = source
-        self.dh = _array(kin, "dh", (5, 4), where)
-        self.base = _array(kin, "base", (4, 4), where)
-        self.tool = _array(kin, "tool", (4, 4), where)
-        self.joint_limits = _array(kin, "joint_limits", (5, 2), where)
-        self.joint_rate_limits = _array(kin, "joint_rate_limits", (5,), where)
-        self.cylinder_limits = _array(kin, "cylinder_limits", (5, 2), where)
+        self.dh = number_array(kin, "dh", (5, 4), where)
+        self.base = number_array(kin, "base", (4, 4), where)
+        self.tool = number_array(kin, "tool", (4, 4), where)
+        self.joint_limits = number_array(kin, "joint_limits", (5, 2), where)
+        self.joint_rate_limits = number_array(kin, "joint_rate_limits", (5,), where)
+        self.cylinder_limits = number_array(kin, "cylinder_limits", (5, 2), where)
         for name, lim in (
             ("joint_limits", self.joint_limits),
             ("cylinder_limits", self.cylinder_limits),
@@ -148,7 +137,7 @@ class BoomKinematics:
     def _load_linkage(self, link: dict | None, where: str) -> None:
         if not isinstance(link, dict) or not isinstance(link.get("points"), dict):
             raise ModelError(f"{where}: missing table [linkage] with [linkage.points]")
-        self.link_lengths = {k: float(_array(link, k, (), where)) for k in ("l_GJ", "l_JK")}
+        self.link_lengths = {k: float(number_array(link, k, (), where)) for k in ("l_GJ", "l_JK")}
         if min(self.link_lengths.values()) <= 0.0:
             raise ModelError(f"{where}: link lengths must be > 0, got {self.link_lengths}")
         branch = link.get("rocker_branch")
@@ -164,7 +153,7 @@ class BoomKinematics:
                     f"(the point's coordinates in that body's frame, m)"
                 )
             self.point_body[name] = body
-            self.points_local[name] = _array(entry, "xyz", (3,), f"{where}.points.{name}")
+            self.points_local[name] = number_array(entry, "xyz", (3,), f"{where}.points.{name}")
         if not np.allclose(self.points_local["J"], [self.link_lengths["l_GJ"], 0.0, 0.0]):
             raise ModelError(f"{where}.points.J must be [l_GJ, 0, 0] in the link_GJ frame")
         for name, axis_frame in (("O1", 0), ("O2", 1), ("O3", 2), ("O4", 3)):

@@ -21,6 +21,7 @@ import numpy as np
 
 from cosim.errors import ModelError
 from cosim.paths import load_toml
+from cosim.tables import number_array
 
 #: boom bodies that carry mass (the chassis is the inertial frame)
 MOVING_BODIES = ("pitch", "column", "main", "jib", "extension", "link_GJ", "link_JK")
@@ -102,7 +103,7 @@ class MechanicsData:
             tab = {**tab, "com": [0.0, 0.0, -below]}
             head[n] = HangingBody(length, below, _body(tab, where))
         where = f"{source} [mechanics]"
-        gravity = _vector(mech, "gravity", 3, where)
+        gravity = number_array(mech, "gravity", (3,), where)
         damping = {k: _number(mech, k, where, minimum=0.0, default=0.0)
                    for k in ("joint_damping", "slide_damping")}
         damping.update({k: _number(head_tab, k, f"{where}.head", minimum=0.0, default=0.0)
@@ -144,28 +145,17 @@ def _number(tab: dict, key: str, where: str, minimum: float | None = None,
     return float(value)
 
 
-def _vector(tab: dict, key: str, n: int, where: str) -> np.ndarray:
-    if key not in tab:
-        raise ModelError(f"{where}: missing {key!r}; add a list of {n} numbers")
-    try:
-        arr = np.asarray(tab[key], dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ModelError(f"{where}.{key}: expected {n} numbers, got {tab[key]!r}") from exc
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ModelError(f"{where}.{key}: expected {n} finite numbers, got {tab[key]!r}")
-    return arr
-
-
 def _body(tab: dict, where: str) -> BodyData:
     mass = _number(tab, "mass", where)
     if mass <= 0.0:
         raise ModelError(f"{where}.mass = {mass}: a rigid body needs a mass > 0 kg")
-    com = _vector(tab, "com", 3, where)
+    com = number_array(tab, "com", (3,), where)
     raw = tab.get("inertia")
     if raw is None:
         raise ModelError(f"{where}: missing 'inertia'; add [Ixx, Iyy, Izz] (kg m^2 about the "
                          "centre of mass)")
-    values = _vector({"inertia": raw}, "inertia", len(raw) if len(raw) in (3, 6) else 3, where)
+    n = len(raw) if isinstance(raw, list) and len(raw) in (3, 6) else 3
+    values = number_array(tab, "inertia", (n,), where)
     xx, yy, zz = values[:3]
     yz, xz, xy = values[3:] if values.size == 6 else (0.0, 0.0, 0.0)
     inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
