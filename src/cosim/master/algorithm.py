@@ -225,6 +225,7 @@ class _EnergyBuffer:
         self.last = np.zeros(2 * nb)  # s_x and the force before the first buffered step
         self.arrays: list[np.ndarray] = []
         self.idx = np.zeros(0, dtype=np.intp)
+        self.last_work: tuple[np.ndarray, np.ndarray] | None = None
 
     def bind(self, units: list[_Unit], y: np.ndarray) -> None:
         """Index the units' mean-input arrays (as the run will use them), then ``y``."""
@@ -274,10 +275,22 @@ class _EnergyBuffer:
         w_hyd = 0.5 * (f_old + f_new) * v * h
         return w_mech, w_hyd
 
+    def last_step(self) -> tuple[np.ndarray, np.ndarray]:
+        """Work (J) per bond of the last recorded step: (mechanics received, hydraulics
+        delivered); zeros before the first step."""
+        if not self.n:
+            nb = len(self.bonds)
+            return (self.last_work if self.last_work is not None
+                    else (np.zeros(nb), np.zeros(nb)))  # fmt: skip
+        before = self.rows[self.n - 2, 3 * len(self.bonds) : -1] if self.n > 1 else self.last
+        row = self.rows[self.n - 1]
+        return self.work(row[:-1], before, row[-1])
+
     def flush(self) -> None:
         """Add the buffered steps' work to the bonds' energies (summed in step order)."""
         if not self.n:
             return
+        self.last_work = self.last_step()
         rows = self.rows[: self.n]
         w_mech, w_hyd = self.work(rows[:, :-1], self.last, rows[:, -1:])
         self.last = rows[-1, 3 * len(self.bonds) : -1].copy()
@@ -827,6 +840,12 @@ class Master:
         """Energy diagnostics of every power bond so far."""
         self._energy.flush()
         return [b.energy for b in self.bonds]
+
+    def step_work(self) -> tuple[np.ndarray, np.ndarray]:
+        """Work (J) per bond (order of :attr:`bonds`) over the last accepted macro step:
+        received by the mechanics and delivered by the hydraulics; their difference is the
+        energy the coupling created in that step."""
+        return self._energy.last_step()
 
     def signal_index(self, ref: str) -> int:
         """Index of output ``comp.port`` in ``y``."""
