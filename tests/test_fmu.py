@@ -2,7 +2,8 @@
 
 The FMUs are driven directly through fmpy (independent of cosim.hydraulics.fmu). The
 reference is a separate Python implementation of the model equations (documented in
-fmus/common/hydcore.c) integrated by scipy's Radau at rtol 1e-9.
+fmus/common/hydcore.c; tests/hydref.py, shared with the coupling reference) integrated by
+scipy's Radau at rtol 1e-9.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from fmpy.fmi2 import (
     fmi2Error,
 )
 from fmpy.fmi3 import FMU3Slave
+from hydref import Cylinder, areas
 from scipy.integrate import solve_ivp
 
 from cosim.hydraulics.build import fmu_path
@@ -148,10 +150,6 @@ def make(unzipped):
             a.fmu.freeInstance()
 
 
-def areas(p: dict[str, float]) -> tuple[float, float]:
-    return math.pi / 4 * p["D_piston"] ** 2, math.pi / 4 * (p["D_piston"] ** 2 - p["D_rod"] ** 2)
-
-
 # ---- blocked piston, holding, flow balance -------------------------------------------------
 
 
@@ -245,49 +243,12 @@ def test_slew_torque_from_rack_areas(make):
 
 
 def reference_rhs(p: dict[str, float]):
-    """dy/dt of (p_A, p_B, x_v, v_v) as written in fmus/common/hydcore.c, in numpy."""
-    A_A, A_B = areas(p)
-    K = p["Q_nom"] / math.sqrt(p["dp_nom"])
-    G_rel = p["Q_nom"] / (0.05 * p["p_relief"])
-    w, z = p["omega_v"], p["zeta_v"]
-
-    def beta(V_body, V_hose, pr):
-        V = V_body + V_hose
-        inv = 1 / p["beta"] + V_body / V / p["beta_cyl"] + V_hose / V / p["beta_hose"]
-        return 1 / (inv * (1 + math.exp(-(pr + 0.9e5) / 1e4)))
-
-    def ramp(x, w):  # max(x, 0) rounded over |x| < w
-        return x if x >= w else 0.0 if x <= -w else (x + w) ** 2 / (4 * w)
-
-    def cracked(dp):  # a valve opening at dp = 0 with a 1e4 Pa rounded threshold
-        return ramp(dp - 1e4, 1e4)
-
-    def port(pr):  # external leakage, relief valve, anti-cavitation check valve
-        return (p["C_ext"] * (pr - p["p_T"]) + G_rel * cracked(pr - p["p_relief"])
-                - p["Q_nom"] / p["dp_makeup"] * cracked(p["p_T"] - pr))
-
-    def orifice(x, dp):
-        return K * x * dp / (dp * dp + p["dp_lam"] ** 2) ** 0.25
+    """dy/dt of (p_A, p_B, x_v, v_v) as written in fmus/common/hydcore.c (tests/hydref.py),
+    the piston moving at s_dot from s0."""
+    cyl = Cylinder(p, defaults=False)
 
     def rhs(t, y, u, s0, s_dot):
-        p_A, p_B, x, v = y
-        s = min(max(s0 + s_dot * t, 0.0), p["stroke"])
-        VbA, VbB = p["V_dead_A"] + A_A * s, p["V_dead_B"] + A_B * (p["stroke"] - s)
-        xe = math.copysign(1 - ramp(1 - abs(x), 1e-3), x) if x else 0.0  # no overlap
-        if xe >= 0:  # the supply edge has a load-holding check valve
-            Q_A, Q_B = orifice(xe, cracked(p["p_S"] - p_A)), orifice(xe, p_B - p["p_T"])
-        else:
-            Q_A, Q_B = orifice(xe, p_A - p["p_T"]), orifice(xe, cracked(p["p_S"] - p_B))
-        Q_int = p["C_int"] * (p_A - p_B)
-        out_A = Q_int + port(p_A)
-        out_B = -Q_int + port(p_B)
-        VA, VB = VbA + p["V_hose_A"], VbB + p["V_hose_B"]
-        return [
-            beta(VbA, p["V_hose_A"], p_A) / VA * (Q_A - A_A * s_dot - out_A),
-            beta(VbB, p["V_hose_B"], p_B) / VB * (-Q_B + A_B * s_dot - out_B),
-            v,
-            w * w * (u - x) - 2 * z * w * v,
-        ]
+        return cyl.rhs(y, u, min(max(s0 + s_dot * t, 0.0), p["stroke"]), s_dot)
 
     return rhs
 
