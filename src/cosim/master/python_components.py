@@ -165,6 +165,77 @@ class PiecewiseConstant(Component):
         self._y[0] = self.value_on(state) if state > self.times[0] else self.values[0]
 
 
+class PiecewiseLinear(Component):
+    """A signal source through the points (``times[i]``, ``values[i]``), linear in between
+    and constant outside (a valve command ramped, as an operator or a controller does).
+
+    After a step to ``t + h`` the output is the signal's mean over [t, t + h] (the value a
+    consumer holds over the step: its integral, e.g. the valve's flow, stays exact; the
+    same convention as :class:`PiecewiseConstant`); at the start time it is the value there.
+    :meth:`value` gives the signal itself, e.g. for a reference solution.
+    """
+
+    can_get_set_state = True
+
+    def __init__(
+        self,
+        name: str,
+        times: Sequence[float],
+        values: Sequence[float],
+        port: str = "u",
+        unit: str = "1",
+    ) -> None:
+        super().__init__(name)
+        self.times = np.asarray(times, dtype=float)
+        self.values = np.asarray(values, dtype=float)
+        if self.times.ndim != 1 or self.times.shape != self.values.shape or self.times.size == 0:
+            raise ModelError(f"{name}: times and values must be non-empty and of equal length")
+        if np.any(np.diff(self.times) <= 0.0):
+            raise ModelError(f"{name}: times must increase strictly")
+        # integral of the signal from times[0] at each point (trapezoids)
+        self._area = np.concatenate(
+            [[0.0], np.cumsum(np.diff(self.times) * 0.5 * (self.values[1:] + self.values[:-1]))])
+        self.outputs = [Port(port, "output", unit, start=float(self.values[0]), depends_on=())]
+        self._y = np.array([self.values[0]])
+        self.t = 0.0
+
+    def value(self, t: float) -> float:
+        """The signal at time ``t`` (s)."""
+        return float(np.interp(t, self.times, self.values))
+
+    def integral(self, t: float) -> float:
+        """Integral of the signal from ``times[0]`` to ``t`` (s; negative before it)."""
+        t0, t1 = self.times[0], self.times[-1]
+        if t <= t0:
+            return (t - t0) * float(self.values[0])
+        if t >= t1:
+            return float(self._area[-1]) + (t - t1) * float(self.values[-1])
+        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        return float(self._area[i]) + (t - self.times[i]) * 0.5 * (
+            float(self.values[i]) + self.value(t))
+
+    def setup(self, t0: float) -> None:
+        self.t = t0
+        self._y[0] = self.value(t0)
+
+    def set_inputs(self, values: np.ndarray) -> None:
+        """No inputs."""
+
+    def do_step(self, t: float, h: float) -> bool:
+        self.t = t + h
+        self._y[0] = (self.integral(t + h) - self.integral(t)) / h
+        return True
+
+    def get_outputs(self) -> np.ndarray:
+        return self._y.copy()
+
+    def get_state(self) -> tuple[float, float]:
+        return (self.t, float(self._y[0]))
+
+    def set_state(self, state: tuple[float, float]) -> None:
+        self.t, self._y[0] = state
+
+
 class OscillatorMass1(OdeComponent):
     """Mass m1 (kg) on a wall spring k1 (N/m) and damper d1 (N.s/m), pushed by the
     coupling force F (N); outputs its position x1 (m) and velocity v1 (m/s)."""
