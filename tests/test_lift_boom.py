@@ -98,7 +98,7 @@ def test_boom_rollback_repeats_a_step_exactly() -> None:
 
     boom = ExudynLiftBoom("boom")
     boom.setup(0.0)
-    boom.set_inputs(np.array([1.1 * boom.geometry.holding_force(), 3e7]))
+    boom.set_inputs(np.array([1.1 * boom.geometry.holding_force(), 3e7, 1e4]))
     for k in range(5):
         boom.do_step(k * 2e-3, 2e-3)
     state = boom.get_state()
@@ -140,10 +140,12 @@ def test_interface_stiffness_keeps_large_steps_stable(setup) -> None:
 
 
 def test_adaptive_step_with_fmu_rollback_holds_the_accuracy(setup) -> None:
-    """Adaptive macro step (FMU and Exudyn state rollback; input prediction and bond energy
-    residual as error): 1 mm and 2% like the fixed 2 ms step, with a varying step."""
+    """Adaptive macro step (FMU and Exudyn state rollback; the bond forces' deviation from
+    the interface model and the bond energy residual as error): 1 mm and 2% with a varying
+    step. The force error is relative to the largest force (40 kN), so rtol 1e-3 allows
+    40 N a step: the lossless boom rings forever and keeps every phase error."""
     system, _ = load_system("lift_boom.toml")
-    opts = MasterOptions(step=1e-3, adaptive=True, rtol=3e-2, atol_units={"N": 10.0, "J": 1e-2},
+    opts = MasterOptions(step=1e-3, adaptive=True, rtol=1e-3, atol_units={"N": 10.0, "J": 1e-2},
                          step_max=0.04, step_min=1e-5)  # fmt: skip
     res = simulate(system, opts, T_END)
     rec, ref = res.recorder, setup

@@ -188,6 +188,7 @@ static void outputs_of(const Engine *e, const HydSystem *sys, const double *v, d
         vout[vr[A_Q_B]] = o[k].Q_B;
         vout[vr[A_P_hyd]] = o[k].P_hyd;
         vout[vr[A_k_h]] = o[k].k_h;
+        vout[vr[A_d_h]] = o[k].d_h;
         vout[vr[A_x_v]] = o[k].x_v;
     }
 #if HAS_PUMP

@@ -12,7 +12,9 @@
  *   - G_makeup max(p_T - p, 0): external leakage, port relief and anti-cavitation valves;
  * 1/beta = 1/beta_oil + (V_body/V)/beta_cyl + (V_hose/V)/beta_hose (Rahikainen et al.,
  * Multibody Syst. Dyn. 50, 2020), reduced smoothly towards zero near vapour pressure.
- * Force: F = p_A a_A - p_B a_B - F_friction(s_dot) + F_end(s, s_dot).
+ * Force: F = p_A a_A - p_B a_B - F_friction(s_dot) + F_end(s, s_dot). Interface outputs for
+ * the mechanics' implicit solve: k_h = -dF/ds through the locked chambers, d_h = -dF/ds_dot
+ * (friction slope, viscous friction, cushion damping).
  * Load-sensing pump (Hopsan-like, displacement dynamics neglected): the regulator drives the
  * pump flow Q = Q_pump sat(1/2 + (p_target - p_P)/dp_reg) (sat: clamp to 0..1) towards the pressure
  * p_target = min(p_LS + dp_margin, p_S), where p_LS is the highest load pressure of the open
@@ -197,6 +199,24 @@ static double friction(const HydParams *p, double v) {
     return (p->F_C + (p->F_S - p->F_C) * exp(-r * r)) * tanh(v / p->v_eps) + p->b_visc * v;
 }
 
+/* d(friction)/d(s_dot), clipped at zero (the Stribeck drop is not damping the mechanics can
+ * integrate implicitly). */
+static double friction_slope(const HydParams *p, double v) {
+    const double r = v / p->v_S, e = exp(-r * r), th = tanh(v / p->v_eps);
+    const double level = p->F_C + (p->F_S - p->F_C) * e;
+    const double slope = level * (1.0 - th * th) / p->v_eps
+                         - (p->F_S - p->F_C) * e * 2.0 * r / p->v_S * th + p->b_visc;
+    return fmax(slope, 0.0);
+}
+
+/* Cushion damping acting at (s, v): on the side the actuator is moving into. */
+static double cushion_damping(const HydParams *p, double s, double v) {
+    if (p->s_cushion <= 0.0) return 0.0;
+    const double w_lo = clamp((p->s_min + p->s_cushion - s) / p->s_cushion, 0.0, 1.0);
+    const double w_hi = clamp((s - p->s_max + p->s_cushion) / p->s_cushion, 0.0, 1.0);
+    return p->d_cushion * (v < 0.0 ? w_lo : v > 0.0 ? w_hi : fmax(w_lo, w_hi));
+}
+
 /* End cushions (damping growing linearly over the last s_cushion, only against motion into
  * the end) and stiff end stops beyond the stroke ends. */
 static double end_force(const HydParams *p, double s, double v) {
@@ -231,6 +251,7 @@ void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, Hy
                end_force(p, in[k].s, in[k].s_dot);
         o->P_hyd = o->p_A * c.Q_A - o->p_B * c.Q_B;
         o->k_h = c.beta_A * p->a_A * p->a_A / c.V_A + c.beta_B * p->a_B * p->a_B / c.V_B;
+        o->d_h = friction_slope(p, in[k].s_dot) + cushion_damping(p, in[k].s, in[k].s_dot);
     }
     load_sense(sys, r, &p_LS, &Q_P);
     supply->p_P = p_sup;

@@ -49,7 +49,8 @@ typedef struct {
 
 typedef struct { double u, s, s_dot; } HydInputs;
 
-typedef struct { double F, p_A, p_B, Q_A, Q_B, P_hyd, k_h, x_v; } HydOutputs;
+/* k_h = -dF/ds of the locked actuator, d_h = -dF/ds_dot (friction slope, viscous, cushion) */
+typedef struct { double F, p_A, p_B, Q_A, Q_B, P_hyd, k_h, d_h, x_v; } HydOutputs;
 
 typedef struct { double p_P, Q_P, p_LS; } HydSupply; /* pump pressure, flow, LS pressure */
 

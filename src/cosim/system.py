@@ -63,6 +63,10 @@ class PowerBond:
     ``k_<actuator>`` input (N/m) comes from the hydraulics' ``stiffness`` output
     (``mode`` "output"), from a finite difference the master makes with rollback
     ("finite-difference"), or is not used ("none"); "auto" picks the first possible.
+    With an interface stiffness, the hydraulics' ``damping`` output (N s/m, -dF/ds_dot),
+    where it has one, drives the mechanics' ``d_<actuator>`` input (where it has one), so
+    velocity-dependent forces (friction slope, cushions) are implicit in the mechanics too;
+    ``damped`` says whether that connection was made.
     """
 
     mechanics: str
@@ -73,6 +77,8 @@ class PowerBond:
     velocity: str = "s_dot"
     stiffness: str = "k_h"
     mode: StiffnessMode = "auto"
+    damping: str = "d_h"
+    damped: bool = False
 
     @property
     def name(self) -> str:
@@ -165,6 +171,7 @@ class System:
         stiffness: str = "k_h",
         mode: StiffnessMode = "auto",
         position_offset: float = 0.0,
+        damping: str = "d_h",
     ) -> PowerBond:
         """Connect a cylinder power bond (see :class:`PowerBond`) and record it.
         ``position_offset`` (m) is added to the mechanics' ``s_<actuator>`` on its way to
@@ -190,7 +197,12 @@ class System:
         elif mode not in ("finite-difference", "none"):
             raise ModelError(f"bond {b.name}: unknown stiffness mode {mode!r} "
                              "(auto, output, finite-difference, none)")  # fmt: skip
-        b = PowerBond(mechanics, actuator, hydraulics, force, position, velocity, stiffness, mode)
+        damped = (mode != "none" and any(p.name == f"d_{actuator}" for p in mech.inputs)
+                  and any(p.name == damping for p in hyd.outputs))  # fmt: skip
+        if damped:
+            self.connect(f"{hydraulics}.{damping} -> {mechanics}.d_{actuator}")
+        b = PowerBond(mechanics, actuator, hydraulics, force, position, velocity, stiffness, mode,
+                      damping, damped)  # fmt: skip
         self.bonds.append(b)
         return b
 

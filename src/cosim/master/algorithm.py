@@ -34,6 +34,7 @@ if TYPE_CHECKING:
     from cosim.system import PowerBond, System
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
+Coupling = Literal["consistent", "predicted"]
 
 
 @dataclass
@@ -48,6 +49,9 @@ class MasterOptions:
     ``atol_units["J"] + rtol * |work in the step|``; needs every component to save its state.
     ``loop_tol``/``loop_max_iter``: fixed-point iteration of algebraic loops.
     ``fd_velocity`` (m/s): velocity perturbation of a finite-difference interface stiffness.
+    ``coupling``: the interface model of power bonds with a stiffness (see
+    :class:`Master`): "consistent" (default) or "predicted" (the spring centred on the
+    position predicted from the step-start velocity, as in coupling-notes.md).
     """
 
     step: float = 1e-3
@@ -62,6 +66,7 @@ class MasterOptions:
     loop_tol: float = 1e-10
     loop_max_iter: int = 50
     fd_velocity: float = 1e-3
+    coupling: Coupling = "consistent"
 
     def check(self) -> None:
         """Raise :class:`ModelError` naming the first invalid option."""
@@ -69,6 +74,8 @@ class MasterOptions:
             raise ModelError(f"macro step must be > 0 s, got {self.step}")
         if self.algorithm not in ("jacobi", "gauss-seidel"):
             raise ModelError(f"algorithm {self.algorithm!r} unknown (jacobi, gauss-seidel)")
+        if self.coupling not in ("consistent", "predicted"):
+            raise ModelError(f"coupling {self.coupling!r} unknown (consistent, predicted)")
         if self.extrapolation not in (0, 1, 2):
             raise ModelError(f"extrapolation order must be 0, 1 or 2, got {self.extrapolation}")
         if self.adaptive and not (0 < self.step_min <= self.step <= self.step_max):
@@ -162,7 +169,8 @@ class _Unit:
         self.held = np.zeros(0, dtype=bool)
         self.feedthrough = np.zeros(0, dtype=bool)
         self.fd_k: list[tuple[int, _Bond]] = []
-        self.stiff: list[tuple[int, int, int]] = []  # (F_x input, k_x input, s_dot_x in y)
+        # (F_x input, k_x input, d_x input or -1, s_dot_x in y, s_x in y, force in y, scale)
+        self.stiff: list[tuple[int, int, int, int, int, int, float]] = []
         # compiled by Master._compile_steps
         self.scaled = False  # a connection has a scale other than 1
         self.shifted = False  # a connection has an offset
@@ -171,9 +179,26 @@ class _Unit:
         self.didx = np.zeros(0, dtype=np.intp)  # input derivatives in [live | frozen | 0]
         self.pidx = np.zeros(0, dtype=np.intp)  # adaptive: sources not yet stepped, in y,
         self.pdidx = np.zeros(0, dtype=np.intp)  # and their extrapolated derivatives
-        self.f_ins = np.zeros(0, dtype=np.intp)  # stiff bonds: F_x and k_x inputs, s_dot_x in y
-        self.k_ins = np.zeros(0, dtype=np.intp)
+        self.f_ins = np.zeros(0, dtype=np.intp)  # stiff bonds: F_x, k_x and d_x inputs (d_x:
+        self.k_ins = np.zeros(0, dtype=np.intp)  # 0 where none), s_dot_x, s_x and the
+        self.d_ins = np.zeros(0, dtype=np.intp)  # hydraulic force in y, its scale
+        self.damped = np.zeros(0)  # 1.0 where the bond has a damping input
         self.v_outs = np.zeros(0, dtype=np.intp)
+        self.s_outs = np.zeros(0, dtype=np.intp)
+        self.f_srcs = np.zeros(0, dtype=np.intp)
+        self.f_scale = np.zeros(0)
+        self.phi = np.zeros(0)  # the force rates of the step being taken (N/s)
+        self.p_stiff = np.zeros(0, dtype=np.intp)  # bond forces among the pending sources
+        self.t_start = self.t_prev = math.nan  # consistent coupling: this and the last step
+        self.y_start: np.ndarray | None = None  # start, and ``y`` there
+        self.y_prev: np.ndarray | None = None
+        # consistent coupling, as the hydraulics of bonds: s and s_dot inputs, the y index
+        # of s_x and the scale and offset of its connection
+        self.bs_in = np.zeros(0, dtype=np.intp)
+        self.bv_in = np.zeros(0, dtype=np.intp)
+        self.bs_src = np.zeros(0, dtype=np.intp)
+        self.bs_scale = np.zeros(0)
+        self.bs_off = np.zeros(0)
         self.fd_bonds: list[_Bond] = []  # finite-difference bonds with this unit as hydraulics
         self.slope = False  # consumers read the live derivatives of its outputs
         self.step: Any = None  # bound Component.fast_step writing into y(t + h), if any
@@ -206,23 +231,28 @@ class _Bond:
     s_in: int  # hydraulics input s
     v_in: int  # hydraulics input s_dot
     f_local: int  # hydraulic force in the hydraulics' outputs
+    d_in: int | None  # mechanics input d_x
+    sd_out: int  # global y index of s_dot_x
     k: float = 0.0
     energy: BondEnergy = field(default_factory=lambda: BondEnergy(""))
 
 
 class _EnergyBuffer:
-    """Per accepted step the bond quantities (mean F_x, k_x and s_dot inputs; s_x and the
-    hydraulic force after the step; h); :meth:`flush` adds their work to the energies."""
+    """Per accepted step the bond quantities (mean F_x, k_x, d_x and s_dot inputs; s_x,
+    s_dot_x and the hydraulic force after the step; h); :meth:`flush` adds their work to the
+    energies."""
 
     BLOCK = 256  # steps
+    NQ = 7  # quantities per bond and step, before h
 
     def __init__(self, bonds: list[_Bond]) -> None:
         self.bonds = bonds
         nb = len(bonds)
-        self.rows = np.zeros((self.BLOCK, 5 * nb + 1))
+        self.rows = np.zeros((self.BLOCK, self.NQ * nb + 1))
         self.n = 0
-        self.sf = np.array([b.s_out for b in bonds] + [b.f_out for b in bonds], dtype=np.intp)
-        self.last = np.zeros(2 * nb)  # s_x and the force before the first buffered step
+        self.sf = np.array([b.s_out for b in bonds] + [b.sd_out for b in bonds]
+                           + [b.f_out for b in bonds], dtype=np.intp)  # fmt: skip
+        self.last = np.zeros(3 * nb)  # s_x, s_dot_x, force before the first buffered step
         self.arrays: list[np.ndarray] = []
         self.idx = np.zeros(0, dtype=np.intp)
         self.last_work: tuple[np.ndarray, np.ndarray] | None = None
@@ -236,6 +266,7 @@ class _EnergyBuffer:
             start[i], zero = zero, zero + units[i].u_mean.size
         idx = ([start[b.mech] + b.f_in for b in self.bonds]
                + [zero if b.k_in is None else start[b.mech] + b.k_in for b in self.bonds]
+               + [zero if b.d_in is None else start[b.mech] + b.d_in for b in self.bonds]
                + [start[b.hyd] + b.v_in for b in self.bonds]
                + list(zero + 1 + self.sf))  # fmt: skip
         self.idx = np.array(idx, dtype=np.intp)
@@ -259,19 +290,18 @@ class _EnergyBuffer:
     def work(q: np.ndarray, before: np.ndarray,
              h: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """Work (J) per bond over each step (rows of ``q``, or one row) received by the
-        mechanics (its force, less the interface stiffness, over its displacement) and
-        delivered by the hydraulics (its mean force over the displacement its velocity input
-        implies); ``before``: s_x and force before the (first) step."""
-        nb = before.size // 2
-        f, k, v = q[..., :nb], q[..., nb : 2 * nb], q[..., 2 * nb : 3 * nb]
-        s_new, f_new = q[..., 3 * nb : 4 * nb], q[..., 4 * nb :]
-        if q.ndim == 2:
-            s_old = np.vstack([before[:nb], s_new[:-1]])
-            f_old = np.vstack([before[nb:], f_new[:-1]])
-        else:
-            s_old, f_old = before[:nb], before[nb:]
-        ds = s_new - s_old
-        w_mech = f * ds - 0.5 * k * ds * ds
+        mechanics (its force F_x - k_x (s - s0) - d_x (s_dot - s_dot0) over its motion, the
+        velocity linear over the step) and delivered by the hydraulics (its mean force over
+        the displacement its velocity input implies); ``before``: s_x, s_dot_x and force
+        before the (first) step."""
+        nb = before.size // 3
+        f, k, d, v = (q[..., j * nb : (j + 1) * nb] for j in range(4))
+        new = q[..., 4 * nb :]
+        old = np.vstack([before, new[:-1]]) if q.ndim == 2 else before
+        s_old, sd_old, f_old = old[..., :nb], old[..., nb : 2 * nb], old[..., 2 * nb :]
+        s_new, sd_new, f_new = new[..., :nb], new[..., nb : 2 * nb], new[..., 2 * nb :]
+        ds, dv = s_new - s_old, sd_new - sd_old
+        w_mech = f * ds - 0.5 * k * ds * ds - d * h * dv * (0.5 * sd_old + dv / 3.0)
         w_hyd = 0.5 * (f_old + f_new) * v * h
         return w_mech, w_hyd
 
@@ -282,7 +312,8 @@ class _EnergyBuffer:
             nb = len(self.bonds)
             return (self.last_work if self.last_work is not None
                     else (np.zeros(nb), np.zeros(nb)))  # fmt: skip
-        before = self.rows[self.n - 2, 3 * len(self.bonds) : -1] if self.n > 1 else self.last
+        first = 4 * len(self.bonds)
+        before = self.rows[self.n - 2, first:-1] if self.n > 1 else self.last
         row = self.rows[self.n - 1]
         return self.work(row[:-1], before, row[-1])
 
@@ -293,7 +324,7 @@ class _EnergyBuffer:
         self.last_work = self.last_step()
         rows = self.rows[: self.n]
         w_mech, w_hyd = self.work(rows[:, :-1], self.last, rows[:, -1:])
-        self.last = rows[-1, 3 * len(self.bonds) : -1].copy()
+        self.last = rows[-1, 4 * len(self.bonds) : -1].copy()
         self.n = 0
         energies = [b.energy for b in self.bonds]
         so_far = [[e.mechanics_work for e in energies] + [e.hydraulics_work for e in energies]
@@ -399,6 +430,7 @@ class Master:
         mi, hi = index[b.mechanics], index[b.hydraulics]
         mech, hyd = self.units[mi], self.units[hi]
         k_in = mech.comp.input_index(f"k_{b.actuator}") if b.mode != "none" else None
+        d_in = mech.comp.input_index(f"d_{b.actuator}") if b.damped else None
         f_local = hyd.comp.output_index(b.force)
         cb = _Bond(
             bond=b, mech=mi, hyd=hi,
@@ -406,13 +438,16 @@ class Master:
             s_out=mech.off + mech.comp.output_index(f"s_{b.actuator}"),
             f_out=hyd.off + f_local,
             s_in=hyd.comp.input_index(b.position), v_in=hyd.comp.input_index(b.velocity),
-            f_local=f_local, energy=BondEnergy(b.name),
+            f_local=f_local, d_in=d_in,
+            sd_out=mech.off + mech.comp.output_index(f"s_dot_{b.actuator}"),
+            energy=BondEnergy(b.name),
         )  # fmt: skip
         if k_in is not None:
-            mech.stiff.append((cb.f_in, k_in, mech.off + mech.comp.output_index(
-                f"s_dot_{b.actuator}")))
-            if mech.dst.size:  # a stiffness is held, never extrapolated
-                mech.held = mech.held | (mech.dst == k_in)
+            f_scale = float(mech.scale[mech.dst == cb.f_in][0])
+            mech.stiff.append((cb.f_in, k_in, -1 if d_in is None else d_in, cb.sd_out,
+                               cb.s_out, cb.f_out, f_scale))  # fmt: skip
+            if mech.dst.size:  # stiffness and damping are held, never extrapolated
+                mech.held = mech.held | (mech.dst == k_in) | (mech.dst == d_in)
         if b.mode == "finite-difference":
             assert k_in is not None
             mech.fd_k.append((k_in, cb))
@@ -433,13 +468,18 @@ class Master:
                 newest[i] = self.options.algorithm == "gauss-seidel" or len(unit) > 1
         for i, u in enumerate(self.units):
             u.scaled, u.shifted = bool(np.any(u.scale != 1.0)), bool(np.any(u.offset != 0.0))
-            if order == 0 and not u.stiff:  # the inputs are their mean over the step
-                u.u_mean = u.u
-            u.idle = u.src.size == 0 and not u.fd_k and not u.stiff
             u.fd_bonds = [b for b in self.bonds
                           if b.hyd == i and b.bond.mode == "finite-difference"]  # fmt: skip
-            cols = list(zip(*u.stiff, strict=True)) or [(), (), ()]
-            u.f_ins, u.k_ins, u.v_outs = (np.array(c, dtype=np.intp) for c in cols)
+            self._compile_bond_inputs(u, i, pos)
+            if order == 0 and not u.stiff and not u.bs_in.size:  # inputs = their mean
+                u.u_mean = u.u
+            u.idle = u.src.size == 0 and not u.fd_k and not u.stiff
+            cols = list(zip(*u.stiff, strict=True)) or [()] * 7
+            u.f_ins, u.k_ins, u.d_ins, u.v_outs, u.s_outs, u.f_srcs = (
+                np.array(c, dtype=np.intp) for c in cols[:6])  # fmt: skip
+            u.f_scale = np.array(cols[6], dtype=float)
+            u.damped = (u.d_ins >= 0).astype(float)
+            u.d_ins = np.maximum(u.d_ins, 0)
             new = n if newest[i] else 0
             if order == 0:
                 u.vidx = u.src + new
@@ -452,6 +492,27 @@ class Master:
                                dtype=bool)  # fmt: skip
             u.pidx = u.src[pending]
             u.pdidx = np.where(u.held, 2 * n, u.src + n)[pending]
+            # bond forces among them: predicted by the interface model, not extrapolated
+            where = {int(src): j for j, src in enumerate(u.pidx)}
+            u.p_stiff = np.array([where.get(int(f), -1) for f in u.f_srcs], dtype=np.intp)
+
+    def _compile_bond_inputs(self, u: _Unit, i: int, pos: dict[int, int]) -> None:
+        """Consistent coupling: the s and s_dot inputs of unit ``i`` that are the hydraulic
+        side of a bond with interface stiffness whose mechanics steps before it at the same
+        rate (Gauss-Seidel), so that the hydraulics sees the mechanics' new displacement."""
+        if self.options.coupling != "consistent" or self.options.algorithm != "gauss-seidel":
+            return
+        rows = []
+        for b in self.bonds:
+            if (b.hyd != i or b.k_in is None or pos[b.mech] >= pos[i]
+                    or self.units[b.mech].rate != u.rate):  # fmt: skip
+                continue
+            j = int(np.flatnonzero(u.dst == b.s_in)[0])
+            rows.append((b.s_in, b.v_in, b.s_out, u.scale[j], u.offset[j]))
+        if rows:
+            cols = list(zip(*rows, strict=True))
+            u.bs_in, u.bv_in, u.bs_src = (np.array(c, dtype=np.intp) for c in cols[:3])
+            u.bs_scale, u.bs_off = np.array(cols[3]), np.array(cols[4])
 
     # life cycle -----------------------------------------------------------
     def initialize(self, t0: float) -> None:
@@ -525,7 +586,7 @@ class Master:
         if u.u_mean is not u.u:
             u.u_mean[:] = u.u
         interp = u.comp.can_interpolate_inputs
-        u.du = u.du_buf if interp and (self._order or u.stiff) else None
+        u.du = u.du_buf if interp and (self._order or u.stiff or u.bs_in.size) else None
         if self._order:
             u.coefficients(big_h)
             d1 = self._d1[u.didx]
@@ -541,13 +602,57 @@ class Master:
                     u.ddu[u.dst] = u.scale * d2 if u.scaled else d2
         elif u.du is not None:
             u.du[:] = 0.0
-        if u.stiff:  # interface stiffness acts on the deviation from the motion at the step
-            # start: F0 - k (s - s0 - s_dot0 tau) = (F0 + k s_dot0 tau) - k (s - s0)
-            rates = u.u[u.k_ins] * self.y[u.v_outs]
+        if u.stiff:
+            u.phi = rates = self._force_rates(u)
             u.u_mean[u.f_ins] += rates * big_h / 2
             if u.du is not None:
                 u.du[u.f_ins] += rates
+        if u.bs_in.size:
+            self._bond_motion(u, big_h)
         return u.u if u.du is not None else u.u_mean
+
+    def _force_rates(self, u: _Unit) -> np.ndarray:
+        """Rates (N/s) of the bond forces on the mechanics ``u`` at frozen motion, for
+        F0 + phi tau - k (s - s0) over the step. "predicted": phi = k s_dot0, a spring about
+        the position the step-start velocity predicts (the flow feeds that velocity exactly).
+        "consistent": phi from the unit's previous step, (dF + k ds + d ds_dot) / dt, the
+        force change the hydraulics made there at frozen motion (flow and valve), without
+        what the spring and the damper explain: an extrapolated damper force would be an
+        explicit damper, unstable for d H / m > 2 (cushions, friction near rest)."""
+        if self.options.coupling == "predicted":
+            return u.u[u.k_ins] * self.y[u.v_outs]
+        if self.t != u.t_start:  # a new step (not a retry after a rollback)
+            u.t_prev, u.y_prev = u.t_start, u.y_start
+            u.t_start, u.y_start = self.t, self.y
+        y0, y1 = u.y_prev, self.y
+        if y0 is None or not self.t > u.t_prev:
+            return np.zeros(u.f_ins.size)
+        df = u.f_scale * (y1[u.f_srcs] - y0[u.f_srcs])
+        df += u.u[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
+        df += u.damped * u.u[u.d_ins] * (y1[u.v_outs] - y0[u.v_outs])
+        return df / (self.t - u.t_prev)
+
+    def _interface_force(self, u: _Unit, big_h: float) -> np.ndarray:
+        """The bond forces (source units) at the end of the step that the mechanics ``u``
+        assumed, F0 + phi H - k ds - d ds_dot, from its new outputs: in the adaptive step
+        their deviation from the hydraulics' is the coupling's local error."""
+        y0, y1 = self.y, self._y_new
+        ds, dv = y1[u.s_outs] - y0[u.s_outs], y1[u.v_outs] - y0[u.v_outs]
+        change = u.phi * big_h - u.u[u.k_ins] * ds - u.damped * u.u[u.d_ins] * dv
+        return y0[u.f_srcs] + change / u.f_scale
+
+    def _bond_motion(self, u: _Unit, big_h: float) -> None:
+        """The hydraulic side of bonds (consistent coupling): the displacement the
+        mechanics made over the step, s from s(t) to s(t + H) and s_dot with mean
+        (s(t + H) - s(t)) / H, so the chambers see the volume change the mechanics did; as
+        a line ending at s_dot(t + H) where the component interpolates inputs, else held."""
+        s0 = u.bs_scale * self.y[u.bs_src] + u.bs_off
+        s1, sd1 = u.u[u.bs_in], u.u[u.bv_in]
+        v_mean = (s1 - s0) / big_h
+        if u.du is not None:
+            u.u[u.bs_in], u.u[u.bv_in] = s0, 2.0 * v_mean - sd1
+            u.du[u.bs_in], u.du[u.bv_in] = v_mean, 2.0 * (sd1 - v_mean) / big_h
+        u.u_mean[u.bv_in] = v_mean
 
     def _push(self, u: _Unit, values: np.ndarray) -> None:
         """Hand input values (and the unit's derivatives, if any) to the component."""
@@ -625,6 +730,8 @@ class Master:
         if pending is not None and u.pidx.size:
             src = u.pidx
             pred = self.y[src] + self._d1[u.pdidx] * big_h + 0.5 * self._d2[u.pdidx] * big_h**2
+            if u.stiff and (u.p_stiff >= 0).all():
+                pred[u.p_stiff] = self._interface_force(u, big_h)
             tol = self._atol[src] + self.options.rtol * np.maximum(self._yscale[src],
                                                                    np.abs(pred))  # fmt: skip
             pending.append((src, pred, tol))
@@ -759,7 +866,7 @@ class Master:
             return
         for unit in self.schedule:
             u = self.units[unit[0]]
-            if len(unit) > 1 or u.stiff or u.fd_bonds:
+            if len(unit) > 1 or u.stiff or u.fd_bonds or u.bs_in.size:
                 continue
             bound = u.comp.fast_step(self._w, self.y.size + u.off)
             if bound is not None:

@@ -2,11 +2,13 @@
 
 Ports (shared convention, actuators x in pitch, slew, main, jib, ext):
 
-- inputs ``F_x`` (N; N m for slew), pushing positive, and ``k_x`` (N/m; N m/rad for slew),
-  the hydraulic interface stiffness (default 0). Over a macro step the actuator acts with
-  ``F_x - k_x (s_x - s_x0)``, ``s_x0`` being its value at the step start: the stiff part of
-  the hydraulics is then implicit in the mechanics' solver (Gauss-Seidel with interface
-  stiffness, see /work/shared/reference/coupling-notes.md).
+- inputs ``F_x`` (N; N m for slew), pushing positive, ``k_x`` (N/m; N m/rad for slew),
+  the hydraulic interface stiffness, and ``d_x`` (N s/m; N m s/rad), the interface damping
+  (both default 0). Over a macro step the actuator acts with
+  ``F_x - k_x (s_x - s_x0) - d_x (s_dot_x - s_dot_x0)``, ``s_x0`` and ``s_dot_x0`` being the
+  values at the step start: the stiff and the velocity-dependent parts of the hydraulics
+  (chambers; friction, cushions) are then implicit in the mechanics' solver (the bond's
+  interface model, cosim.master.algorithm).
 - outputs ``s_x`` (L_AB, theta2, L_CM, L_DE, d5 in m or rad) and ``s_dot_x`` from the
   attachment points; joint encoders ``q1..q5`` (theta1..theta4 rad, d5 m); head centre of
   mass ``head_x, head_y, head_z`` (m), swing angles ``swing_pin, swing_side`` (rad) and
@@ -66,6 +68,8 @@ class BoomMechanics(Component):
                        for i, x in enumerate(ACTUATORS)]
         self.inputs += [Port(f"k_{x}", "input", _K_UNITS[i], f"{x} interface stiffness")
                         for i, x in enumerate(ACTUATORS)]
+        self.inputs += [Port(f"d_{x}", "input", f"{_F_UNITS[i]}.s/{_S_UNITS[i]}",
+                             f"{x} interface damping") for i, x in enumerate(ACTUATORS)]
         self.outputs = [Port(f"s_{x}", "output", _S_UNITS[i], _S_NAMES[i],
                              start=float(self._s[i]), depends_on=())
                         for i, x in enumerate(ACTUATORS)]
@@ -117,7 +121,8 @@ class BoomMechanics(Component):
     def do_step(self, t: float, h: float) -> bool:
         if not np.isfinite(self._u).all():
             raise SimulationError(f"{self.name}: non-finite input at t = {t} s: {self._u}")
-        self.model.set_actuators(self._u[:5], self._u[5:], self._s)
+        u = self._u
+        self.model.set_actuators(u[:5], u[5:10], self._s, u[10:], self._y[5:10])
         self.model.step(t, h)
         self._t = t + h
         self._update_outputs()

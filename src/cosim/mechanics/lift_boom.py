@@ -6,9 +6,10 @@ from the ground point A to the boom point B (at ``b_mount`` along the boom). Gra
 in -y. The cylinder length is L = |B - A| = offset + s, with the piston position s (m).
 
 Component ports (convention of all mechanics components, actuator name ``lift``):
-inputs ``F_lift`` (N, pushing positive) and ``k_lift`` (N/m); outputs ``s_lift`` (m),
-``s_dot_lift`` (m/s) and the boom angle ``theta`` (rad). Over a macro step the boom feels
-F_lift - k_lift (s - s_start) (interface-stiffness Gauss-Seidel, coupling-notes.md).
+inputs ``F_lift`` (N, pushing positive), ``k_lift`` (N/m) and ``d_lift`` (N s/m); outputs
+``s_lift`` (m), ``s_dot_lift`` (m/s) and the boom angle ``theta`` (rad). Over a macro step the
+boom feels F_lift - k_lift (s - s_start) - d_lift (s_dot - s_dot_start), both terms
+implicit in its solver (interface model of the bond, cosim.master.algorithm).
 """
 
 from __future__ import annotations
@@ -145,7 +146,8 @@ class ExudynLiftBoom(Component):
         s0 = self.geometry.s0()
         self.inputs = [Port("F_lift", "input", "N", "cylinder force, pushing positive",
                             self.geometry.holding_force()),
-                       Port("k_lift", "input", "N/m", "interface stiffness of the cylinder")]
+                       Port("k_lift", "input", "N/m", "interface stiffness of the cylinder"),
+                       Port("d_lift", "input", "N.s/m", "interface damping of the cylinder")]
         self.outputs = [Port("s_lift", "output", "m", "piston position", s0, ()),
                         Port("s_dot_lift", "output", "m/s", "piston velocity", 0.0, ()),
                         Port("theta", "output", "rad", "boom angle", self.geometry.theta0, ())]
@@ -185,20 +187,22 @@ class ExudynLiftBoom(Component):
         self._u[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        force, k = float(self._u[0]), float(self._u[1])
-        if k < 0.0:
-            raise SimulationError(f"{self.name}.k_lift = {k} N/m < 0 at t = {t:.9g} s")
+        force, k, d = (float(x) for x in self._u)
+        if k < 0.0 or d < 0.0:
+            raise SimulationError(f"{self.name}: k_lift = {k} N/m and d_lift = {d} N s/m must "
+                                  f"be >= 0 at t = {t:.9g} s")  # fmt: skip
         mbs = self._mbs
         mbs.SetObjectParameter(self._spring, "stiffness", k)
+        mbs.SetObjectParameter(self._spring, "damping", d)
         mbs.SetObjectParameter(self._spring, "referenceLength", self._y[0] + self.geometry.offset)
-        mbs.SetObjectParameter(self._spring, "force", -force)
+        mbs.SetObjectParameter(self._spring, "force", -(force + d * self._y[1]))
         self._consistent_start(t)
         n = max(1, int(np.ceil(h / self.max_substep - 1e-9)))
         it = self._solver.it
         it.startTime = it.currentTime = t
         it.endTime = t + h
         it.numberOfSteps = n
-        it.initialStepSize = it.currentStepSize = h / n
+        it.initialStepSize = it.currentStepSize = it.maxStepSize = h / n
         try:
             ok = self._solver.SolveSteps(mbs, self._ss)
         except RuntimeError as exc:

@@ -222,7 +222,7 @@ class BoomModel:
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
         self._q_last = self.q0.copy()
-        self._stiffness = np.zeros(len(ACTUATORS))
+        self._stiffness = np.zeros(2 * len(ACTUATORS))  # interface stiffness and damping
         self._jacobian_stiffness = self._stiffness.copy()
         self._jacobian_h = 0.0
         self._jacobian_stale = True
@@ -376,10 +376,11 @@ class BoomModel:
             visualization=eii.VObjectJointGeneric(show=False)))
         for i in range(len(ACTUATORS)):
             mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
-        # set_actuators: (item, parameter) of the stiffness, s0 and force of each actuator
-        names = {i: ("stiffness", "referenceLength", "force") for i in LINEAR_CYLINDERS}
-        names[1] = ("stiffness", "offset", "torque")
-        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(3)
+        # set_actuators: (item, parameter) of the stiffness, s0, force and damping of each
+        names = {i: ("stiffness", "referenceLength", "force", "damping")
+                 for i in LINEAR_CYLINDERS}  # fmt: skip
+        names[1] = ("stiffness", "offset", "torque", "damping")
+        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(4)
                                      for i in range(len(ACTUATORS))]
         self._actuator_values = np.full(len(self._actuator_parameters), np.nan)
         self._s0_offset = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset])
@@ -399,7 +400,6 @@ class BoomModel:
                 self.dampers[name] = self.mbs.CreateTorsionalSpringDamper(
                     name=f"damper_{name}", itemNumbers=[self.body[a], self.body[b]],
                     position=pos, axis=axis, damping=d, show=False)
-        self.mbs.SetObjectParameter(self.springs[1], "damping", m.joint_damping)
         if m.slide_damping > 0.0:
             o5, z4 = self._frames0["extension"][:3, 3], self._axes0["extension"]
             self.dampers["slide"] = self.mbs.CreateSpringDamper(
@@ -602,20 +602,36 @@ class BoomModel:
         return energy
 
     # ------------------------------------------------------------------ actuation and locks
-    def set_actuators(self, force: np.ndarray, stiffness: np.ndarray, s0: np.ndarray) -> None:
-        """Over the coming steps actuator i pushes with ``force[i] - stiffness[i] (s_i - s0[i])``
-        (N or N m; stiffness in N/m or N m/rad; s0 in m or rad)."""
-        values = np.concatenate((stiffness, s0 + self._s0_offset, -np.asarray(force)))
+    def set_actuators(self, force: np.ndarray, stiffness: np.ndarray, s0: np.ndarray,
+                      damping: np.ndarray | None = None,
+                      s_dot0: np.ndarray | None = None) -> None:  # fmt: skip
+        """Over the coming steps actuator i pushes with ``force[i] - stiffness[i] (s_i - s0[i])
+        - damping[i] (s_dot_i - s_dot0[i])`` (N or N m; stiffness in N/m or N m/rad, damping
+        in N s/m or N m s/rad; s0 in m or rad, s_dot0 in m/s or rad/s); both terms are
+        implicit in the solver."""
+        n = len(ACTUATORS)
+        d = np.zeros(n) if damping is None else np.asarray(damping, dtype=float)
+        push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
+        d_slew = d.copy()
+        d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
+        values = np.concatenate((stiffness, s0 + self._s0_offset, -push, d_slew))
         changed = np.flatnonzero(values != self._actuator_values).tolist()
         set_par = self.mbs.SetObjectParameter
         for j in changed:
             set_par(*self._actuator_parameters[j], float(values[j]))
         self._actuator_values = values
-        if changed and changed[0] < len(ACTUATORS):  # a stiffness changed
-            self._stiffness = values[:len(ACTUATORS)]
-            if np.any(np.abs(self._stiffness - self._jacobian_stiffness)
-                      > _JACOBIAN_STIFFNESS_CHANGE * np.abs(self._jacobian_stiffness)):
+        if changed and (changed[0] < n or changed[-1] >= 3 * n):  # stiffness or damping
+            self._stiffness = np.concatenate((values[:n], d))
+            if self._interface_moved():
                 self._jacobian_stale = True
+
+    def _interface_moved(self) -> bool:
+        """Whether the interface stiffness or damping in the iteration matrix, k + 2 d / h,
+        moved by more than 5 % since the Newton matrix was made."""
+        n, h = len(ACTUATORS), max(self._jacobian_h, 1e-12)
+        now = self._stiffness[:n] + 2.0 * self._stiffness[n:] / h
+        then = self._jacobian_stiffness[:n] + 2.0 * self._jacobian_stiffness[n:] / h
+        return bool(np.any(np.abs(now - then) > _JACOBIAN_STIFFNESS_CHANGE * np.abs(then)))
 
     def lock(self, c: np.ndarray) -> None:
         """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints."""
@@ -744,16 +760,25 @@ class BoomModel:
         self._keep_jacobian = (not self._jacobian_stale and h_step == self._jacobian_h
                                and it.newtonSteps <= _JACOBIAN_MAX_ITERATIONS)
         jacobians = it.newtonJacobiCount
+        # each macro step starts exactly at the master's time: Exudyn's accumulated time
+        # drifts (1e-10 s after 1e5 steps) and it would then add a garbage remainder step
+        it.currentTime = it.startTime = t
+        self.mbs.systemData.SetTime(t, _CURRENT)
         it.endTime = t + h
         it.currentStepSize = it.maxStepSize = it.initialStepSize = h_step
-        ok = self._solver.SolveSteps(self.mbs, self.settings)
+        try:
+            ok = self._solver.SolveSteps(self.mbs, self.settings)
+        except Exception as exc:  # noqa: BLE001 - Exudyn raises its own InternalError
+            ok, self._failure = False, str(exc)
+        else:
+            self._failure = ""
         self._keep_jacobian = False
         if it.newtonJacobiCount != jacobians:
             self._jacobian_h, self._jacobian_stale = h_step, False
             self._jacobian_stiffness = self._stiffness.copy()
         if not ok:
-            raise SimulationError(f"Exudyn step at t = {t} s, h = {h} s failed: "
-                                  f"{self._solver.GetErrorString()}")
+            raise SimulationError(f"Exudyn step at t = {t:.9g} s, h = {h:g} s failed: "
+                                  f"{self._failure or self._solver.GetErrorString()}")
 
     def solver_counts(self) -> tuple[int, int]:
         """Newton iterations and Newton-matrix factorisations since the solver started."""
