@@ -14,4 +14,25 @@ class ModelError(CosimError, ValueError):
 
 
 class SimulationError(CosimError):
-    """A run failed (an FMU error, a NaN output, a diverging solver)."""
+    """A run failed (an FMU error, a NaN output, a diverging solver).
+
+    ``status`` is the run status it stands for (see :mod:`cosim.status`): "failed" here,
+    "unstable" for :class:`UnstableRun`; the CLI exits with that status's code.
+    """
+
+    status = "failed"
+
+
+class UnstableRun(SimulationError):
+    """The run diverged or a watchdog check tripped (coupling energy, pressure bounds,
+    oscillation at the macro-step frequency, non-finite values, Newton failure).
+
+    ``trip`` (if any) is the watchdog's record of it: check, bond or signal, time (s),
+    measured value and limit.
+    """
+
+    status = "unstable"
+
+    def __init__(self, message: str, trip: dict | None = None) -> None:
+        super().__init__(message)
+        self.trip = trip

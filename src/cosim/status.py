@@ -1,0 +1,59 @@
+"""The run status vocabulary, one for run.json, report.md, sweep rows and the exit code.
+
+=========================== ==== =============================================================
+status                      exit meaning
+=========================== ==== =============================================================
+completed                   0    the run reached its end (the mission: every phase done) and
+                                 every check passed
+completed-with-violations   1    as completed, but named limits were exceeded (joint rates,
+                                 capture error outside tolerance)
+(bad input)                 2    a missing or invalid file, option or parameter; nothing ran
+unstable                    3    a watchdog check tripped (coupling energy, pressure bounds,
+                                 oscillation at the macro-step frequency) or the solution
+                                 diverged (non-finite values, Newton failure); with
+                                 ``on_unstable = "warn"`` the run went on, its results are
+                                 still not to be trusted
+failed                      4    a component failed (an FMU error, a discarded step)
+incomplete                  5    the stop time came before the mission ended
+=========================== ==== =============================================================
+
+A sweep exits with the code of its worst case (failed > unstable > incomplete >
+completed-with-violations > completed).
+"""
+
+from __future__ import annotations
+
+import re
+
+COMPLETED = "completed"
+VIOLATIONS = "completed-with-violations"
+INCOMPLETE = "incomplete"
+UNSTABLE = "unstable"
+FAILED = "failed"
+
+STATUSES = (COMPLETED, VIOLATIONS, INCOMPLETE, UNSTABLE, FAILED)  # worst last
+EXIT_CODES = {COMPLETED: 0, VIOLATIONS: 1, UNSTABLE: 3, FAILED: 4, INCOMPLETE: 5}
+BAD_INPUT_EXIT = 2
+
+#: failure messages that show divergence rather than a broken component
+_DIVERGENCE = re.compile(r"not finite|non-finite|diverged|Exudyn step .* failed|Exudyn failed|"
+                         r"Newton|did not converge", re.IGNORECASE)
+
+
+def failure_status(message: str) -> str:
+    """``unstable`` for a failure message that shows divergence (non-finite outputs or
+    state, a diverged model, an Exudyn / Newton failure, an algebraic loop that did not
+    converge), else ``failed``."""
+    return UNSTABLE if _DIVERGENCE.search(message) else FAILED
+
+
+def worst(statuses: list[str] | tuple[str, ...]) -> str:
+    """The most severe of ``statuses`` (``completed`` for none); unknown ones count as
+    failed."""
+    rank = {s: i for i, s in enumerate(STATUSES)}
+    return max(statuses, key=lambda s: rank.get(s, len(STATUSES)), default=COMPLETED)
+
+
+def exit_code(status: str) -> int:
+    """The command line's exit code of ``status`` (unknown: as failed)."""
+    return EXIT_CODES.get(status, EXIT_CODES[FAILED])
