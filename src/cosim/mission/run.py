@@ -149,7 +149,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     system, sup, kin = build_mission_system(sc, fid)
     sim = sc["simulation"]
     options = MasterOptions(step=float(sim["step"]),
-                            algorithm=sim.get("algorithm", "gauss-seidel"))
+                            algorithm=sim.get("algorithm", "gauss-seidel"),
+                            coupling=sim.get("coupling", "consistent"))
     out = Path(out_dir)
     result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
                       interval=float(sim.get("output_interval", 0.02)),

@@ -1,0 +1,61 @@
+"""The hydraulic FMUs' interface outputs for the mechanics' implicit solve: d_h = -dF/ds_dot
+(friction slope, viscous friction, cushion damping), checked against a finite difference of
+the FMU's own force output at a fixed state (outputs are functions of state and inputs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.hydraulics.build import fmu_path
+from cosim.hydraulics.fmu import FMUComponent
+
+
+def force_and_damping(model: str, s: float, v: float, dv: float = 1e-6,
+                      **params: float) -> tuple[float, float]:  # fmt: skip
+    """Central difference -dF/ds_dot at (s, v) and the FMU's d_h there."""
+    c = FMUComponent("a", fmu_path(model), parameters=params)
+    c.setup(0.0)
+    try:
+        names = [p.name for p in c.inputs]
+        i_s, i_v = names.index("s"), names.index("s_dot")
+        outs = [p.name for p in c.outputs]
+        u = np.array([p.start for p in c.inputs])
+        u[i_s] = s
+
+        def at(vel: float) -> np.ndarray:
+            u[i_v] = vel
+            c.set_inputs(u)
+            return c.get_outputs()
+
+        f_hi, f_lo = at(v + dv)[outs.index("F")], at(v - dv)[outs.index("F")]
+        return -(f_hi - f_lo) / (2 * dv), float(at(v)[outs.index("d_h")])
+    finally:
+        c.terminate()
+
+
+@pytest.mark.parametrize("v", [0.05, -0.02, 2e-4, 0.3])
+def test_d_h_is_minus_dF_dsdot_mid_stroke(v: float) -> None:
+    """Friction (Stribeck + tanh Coulomb + viscous) away from the ends: d_h is its slope,
+    up to F_S / v_eps near rest (the regularisation) and b_visc when moving fast."""
+    fd, d_h = force_and_damping("HydraulicCylinder", 0.45, v)
+    assert d_h >= 0.0
+    assert d_h == pytest.approx(max(fd, 0.0), rel=1e-4, abs=1.0)
+
+
+def test_d_h_includes_the_cushion_only_moving_into_the_end() -> None:
+    """Inside the 20 mm cushion at the retracted end (s = 5 mm, weight 0.75): moving in
+    (v < 0) adds 0.75 d_cushion, moving out adds nothing."""
+    d_cushion, b_visc = 5e5, 2000.0
+    fd_in, d_in = force_and_damping("HydraulicCylinder", 0.005, -0.05, d_cushion=d_cushion,
+                                    b_visc=b_visc)  # fmt: skip
+    fd_out, d_out = force_and_damping("HydraulicCylinder", 0.005, 0.05, d_cushion=d_cushion,
+                                      b_visc=b_visc)  # fmt: skip
+    assert d_in == pytest.approx(fd_in, rel=1e-4)
+    assert d_out == pytest.approx(fd_out, rel=1e-4)
+    assert d_in - d_out == pytest.approx(0.75 * d_cushion, rel=1e-3)
+
+
+def test_slew_d_h_in_rotational_units() -> None:
+    fd, d_h = force_and_damping("HydraulicSlew", 0.0, 0.1)
+    assert d_h > 0.0 and d_h == pytest.approx(fd, rel=1e-4)
