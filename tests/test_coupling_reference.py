@@ -9,7 +9,8 @@ monolithic reference of tests/test_lift_boom.py (HydraulicActuatorSimple).
 
 Targets (issue 8): piston position within 1 mm and cap pressure within 5 % of its peak at
 a 5 ms macro step, 2 mm and 10 % at 10 ms; the observed convergence order from 2.5, 5 and
-10 ms at least about 1.
+10 ms at least about 1. The same targets on lift_boom.toml (no losses), against the same
+kind of reference.
 """
 
 from __future__ import annotations
@@ -40,18 +41,18 @@ def ref() -> dict[str, np.ndarray]:
 
 
 @cache
-def _run(h: float) -> tuple[dict[str, np.ndarray], dict, str | None]:
-    system, _ = load_system(MODEL)
+def _run(h: float, model: str = MODEL) -> tuple[dict[str, np.ndarray], dict, str | None]:
+    system, _ = load_system(model)
     res = simulate(system, MasterOptions(step=h), T_END, raise_on_failure=False)
     rec = res.recorder
     return ({"time": rec.time, "s": rec["boom.s_lift"], "p_A": rec["cyl.p_A"]}, res.energy[0],
             res.failure)  # fmt: skip
 
 
-def errors(ref: dict[str, np.ndarray], h: float) -> dict:
+def errors(ref: dict[str, np.ndarray], h: float, model: str = MODEL) -> dict:
     """Max position error (m) and max cap-pressure error over the peak reference cap
     pressure of the default scheme at macro step h (s), the bond energy, the failure."""
-    run, energy, failure = _run(h)
+    run, energy, failure = _run(h, model)
     t = run["time"]
     i = np.rint(t / GRID).astype(int)
     assert np.allclose(i * GRID, t, atol=1e-9)  # every macro step is a reference point
@@ -95,7 +96,7 @@ def lossless() -> tuple[dict, dict[str, np.ndarray], dict[str, np.ndarray]]:
         "dp_nom", "p_B0")})  # fmt: skip
     exu = monolithic_reference(LiftBoomParameters(), cyl, valve["times"], valve["values"],
                                T_END, step=GRID)  # fmt: skip
-    return data, lbr.solve(data, T_END, rtol=1e-9, grid=GRID), exu
+    return data, lbr.solve(data, T_END, rtol=1e-10, grid=GRID), exu
 
 
 def _deviation(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> tuple[float, float, float]:
@@ -157,6 +158,18 @@ def test_cosim_convergence_order(ref, record_property) -> None:
     assert order["p_A"] >= 0.9, order
     # and each halving of the step gains: no error floor, no instability creeping in
     assert all(a["s"] < b["s"] for a, b in zip(errs, errs[1:], strict=False)), errs
+
+
+@pytest.mark.parametrize("h", sorted(TARGETS))
+def test_cosim_without_losses_within_issue_targets(lossless, h: float, record_property) -> None:
+    """The same targets on lift_boom.toml (no losses, valve steps, ringing at 9-10 Hz through
+    every hold): the harder case for the pressure, against the same kind of reference."""
+    e = errors(lossless[1], h, "lift_boom.toml")
+    record_property("s_error_mm", e["s"] * 1e3)
+    record_property("p_A_error_percent", e["p_A"] * 100)
+    max_s, max_p = TARGETS[h]
+    assert not e["failed"], e["failed"]
+    assert e["s"] <= max_s and e["p_A"] <= max_p, e
 
 
 # ---- the valve ramp source -------------------------------------------------------------
