@@ -15,16 +15,21 @@ p_A (%). Schemes:
 - ``consistent``: the new default (``coupling = "consistent"``), where it exists
 
 Per run: the errors, the bond's coupling energy (``RunResult.energy[0]``: signed residual
-created by the coupling, its sum of magnitudes per step, the hydraulic work), whether the
-master reported a failure, and the wall time of the run.
+created by the coupling, its sum of magnitudes per step, the hydraulic work), the run's
+status (completed, unstable, failed; ``@t`` where it stopped early: then the errors and
+energies are those up to there), the wall time of the run, and the observed order of the
+position error between a step and the one before. ``--no-watchdog`` runs every case to the
+end (where the watchdog exists).
 
     python benchmarks/bench_coupling.py [--steps 1,2,5,10,20] [--models lift_boom.toml,...]
+                                        [--no-watchdog]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import sys
 import time
 from pathlib import Path
@@ -43,6 +48,7 @@ MODELS = ("lift_boom.toml", "lift_boom_losses.toml")
 STEPS_MS = (1.0, 2.0, 5.0, 10.0, 20.0)
 GRID = 1e-4  # s, reference grid
 HAS_COUPLING = "coupling" in {f.name for f in dataclasses.fields(MasterOptions)}
+HAS_WATCHDOG = "watchdog" in inspect.signature(simulate).parameters
 
 # name: (algorithm, bond mode, MasterOptions.coupling or None for the options' default)
 SCHEMES = {
@@ -65,7 +71,8 @@ def options(h: float, algorithm: str, coupling: str | None) -> MasterOptions | N
         return None
 
 
-def run(model: str, ref: dict[str, np.ndarray], h: float, scheme: str) -> dict | None:
+def run(model: str, ref: dict[str, np.ndarray], h: float, scheme: str,
+        watchdog: bool = True) -> dict | None:  # fmt: skip
     algorithm, mode, coupling = SCHEMES[scheme]
     opts = options(h, algorithm, coupling)
     if opts is None:
@@ -73,8 +80,10 @@ def run(model: str, ref: dict[str, np.ndarray], h: float, scheme: str) -> dict |
     _, data = load_system(model)
     data["bonds"][0]["mode"] = mode
     system = system_from_dict(data, model_file(model).parent)
+    stop = float(data["simulation"]["stop_time"])
+    kw = {} if not HAS_WATCHDOG else {"watchdog": watchdog}
     t0 = time.perf_counter()
-    res = simulate(system, opts, float(data["simulation"]["stop_time"]), raise_on_failure=False)
+    res = simulate(system, opts, stop, raise_on_failure=False, **kw)
     wall = time.perf_counter() - t0
     rec = res.recorder
     t = rec.time
@@ -83,8 +92,12 @@ def run(model: str, ref: dict[str, np.ndarray], h: float, scheme: str) -> dict |
         s_err = np.nanmax(np.abs(rec["boom.s_lift"] - ref["s"][i])) if t.size else np.nan
         p_err = (np.nanmax(np.abs(rec["cyl.p_A"] - ref["p_A"][i])) / np.max(ref["p_A"])
                  if t.size else np.nan)  # fmt: skip
+    t_last = float(t[-1]) if t.size else 0.0
+    status = getattr(res, "status", "failed" if res.failure else "completed")
+    if t_last < stop - 1e-9:
+        status += f"@{t_last:.3g}"
     return {"s_mm": s_err * 1e3, "p_pct": p_err * 100, "energy": res.energy[0], "wall": wall,
-            "failed": res.failure, "t_last": float(t[-1]) if t.size else 0.0}  # fmt: skip
+            "status": status, "ok": res.failure is None and status == "completed"}
 
 
 def fmt(x: float, width: int, prec: int) -> str:
@@ -100,11 +113,15 @@ def main() -> None:
     ap.add_argument("--steps", default=",".join(f"{s:g}" for s in STEPS_MS),
                     help="macro steps in ms, comma-separated")  # fmt: skip
     ap.add_argument("--models", default=",".join(MODELS), help="system files, comma-separated")
+    ap.add_argument("--no-watchdog", action="store_true",
+                    help="run every case to the end (errors over the whole run)")  # fmt: skip
     args = ap.parse_args()
     steps = [float(s) * 1e-3 for s in args.steps.split(",")]
     models = args.models.split(",")
     print(f"MasterOptions.coupling: {'present' if HAS_COUPLING else 'absent (landed main)'}; "
-          f"default {getattr(MasterOptions(), 'coupling', 'n/a')!r}")
+          f"default {getattr(MasterOptions(), 'coupling', 'n/a')!r}; watchdog "
+          f"{'off' if args.no_watchdog or not HAS_WATCHDOG else 'on'} (a run it stops: "
+          "errors up to the stop)")
     for model in models:
         t0 = time.perf_counter()
         ref = lbr.solve(model, rtol=1e-10, grid=GRID)
@@ -112,26 +129,25 @@ def main() -> None:
               f"peak p_A {np.max(ref['p_A']) / 1e6:.2f} MPa, s {ref['s'].min():.3f}.."
               f"{ref['s'].max():.3f} m")
         head = (f"{'scheme':<11}{'H ms':>6}{'s mm':>10}{'p_A %':>9}{'resid J':>11}"
-                f"{'|resid| J':>11}{'W_hyd J':>11}  {'failed':<8}{'wall s':>7}{'order s':>9}")
+                f"{'|resid| J':>11}{'W_hyd J':>11}  {'status':<17}{'wall s':>7}{'order s':>9}")
         print(head)
         print("-" * len(head))
         for scheme in SCHEMES:
             prev: tuple[float, float] | None = None
             for h in steps:
-                r = run(model, ref, h, scheme)
+                r = run(model, ref, h, scheme, watchdog=not args.no_watchdog)
                 if r is None:
                     print(f"{scheme:<11}{h * 1e3:>6g}  n/a: MasterOptions has no coupling field")
                     continue
                 en = r["energy"]
-                order = ""
-                if prev is not None and r["s_mm"] > 0 and prev[1] > 0:
+                order = ""  # between this step and the previous, both runs complete
+                if prev is not None and r["ok"] and r["s_mm"] > 0:
                     order = f"{np.log(r['s_mm'] / prev[1]) / np.log(h / prev[0]):>9.2f}"
-                prev = (h, r["s_mm"])
-                failed = f"t={r['t_last']:.3g}" if r["failed"] else "no"
+                prev = (h, r["s_mm"]) if r["ok"] else None
                 print(f"{scheme:<11}{h * 1e3:>6g}{fmt(r['s_mm'], 10, 3)}{fmt(r['p_pct'], 9, 2)}"
                       f"{fmt(en['residual_J'], 11, 2)}{fmt(en['residual_abs_J'], 11, 2)}"
-                      f"{fmt(en['hydraulics_work_J'], 11, 1)}  {failed:<8}{r['wall']:>7.2f}"
-                      f"{order}")  # fmt: skip
+                      f"{fmt(en['hydraulics_work_J'], 11, 1)}  {r['status']:<17}"
+                      f"{r['wall']:>7.2f}{order}")  # fmt: skip
             print()
 
 

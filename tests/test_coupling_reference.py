@@ -45,13 +45,16 @@ def _run(h: float, model: str = MODEL) -> tuple[dict[str, np.ndarray], dict, str
     system, _ = load_system(model)
     res = simulate(system, MasterOptions(step=h), T_END, raise_on_failure=False)
     rec = res.recorder
+    status = getattr(res, "status", "completed")  # the watchdog's verdict, where it exists
+    failure = res.failure or (None if status == "completed" else status)
     return ({"time": rec.time, "s": rec["boom.s_lift"], "p_A": rec["cyl.p_A"]}, res.energy[0],
-            res.failure)  # fmt: skip
+            failure)  # fmt: skip
 
 
 def errors(ref: dict[str, np.ndarray], h: float, model: str = MODEL) -> dict:
     """Max position error (m) and max cap-pressure error over the peak reference cap
-    pressure of the default scheme at macro step h (s), the bond energy, the failure."""
+    pressure of the default scheme at macro step h (s), the bond energy, the failure (or
+    the run's status if not completed)."""
     run, energy, failure = _run(h, model)
     t = run["time"]
     i = np.rint(t / GRID).astype(int)
