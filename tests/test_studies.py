@@ -40,7 +40,7 @@ def test_grid_and_zip_cases() -> None:
 def test_sweep_matches_small_angle_theory_and_keeps_failures(tmp_path: Path) -> None:
     sweep = Sweep({"L": [0.5, 2.0, -1.0], "a0": [0.01]})
     res = run_sweep(pendulum_period, sweep, tmp_path, executor="thread", workers=2)
-    ok = [r for r in res.rows if r["status"] == "ok"]
+    ok = [r for r in res.rows if r["status"] == "completed"]
     assert len(ok) == 2 and len(res.failed) == 1
     assert "L=-1.0 must be positive" in res.failed[0]["error"]
     for r in ok:  # half the period is found by the first zero crossing of the velocity

@@ -1,7 +1,9 @@
 """The ``cosim`` command line: ``cosim run``, ``cosim fmus build``, ``cosim sweep`` ...
 
 Every user-facing failure (a :class:`cosim.errors.CosimError` or ``ValueError``) is printed
-as one line on stderr with exit code 2, never as a traceback.
+as one line on stderr with exit code 2, never as a traceback. A run's exit code is its
+status's (:mod:`cosim.status`): 0 completed, 1 completed-with-violations, 3 unstable,
+4 failed, 5 incomplete; a sweep's is that of its worst case.
 """
 
 from __future__ import annotations
@@ -10,7 +12,8 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, RunError
+from cosim.status import BAD_INPUT_EXIT, exit_code
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -23,12 +26,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise CosimError(f"--set {item!r} must be written key=value, e.g. control.vel=0.8")
         overrides[key.strip()] = _parse_value(value.strip())
     run = run_mission(scenario=args.scenario, out_dir=args.out, macro_step=args.step,
-                      fidelity=args.fidelity, overrides=overrides)
+                      fidelity=args.fidelity, overrides=overrides, on_unstable=args.on_unstable)
     st = run.result.stats
-    print(f"mission {run.result.info['status']}: {len(run.supervisor.events)} events, "
+    _print_findings(run.result.info.get("violations", []), run.result.warnings)
+    print(f"mission {run.result.status}: {len(run.supervisor.events)} events, "
           f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md and plots "
           f"in {run.folder}")
-    return 0
+    return exit_code(run.result.status)
+
+
+def _print_findings(violations: list[str], warnings: list[str]) -> None:
+    for v in violations:
+        print(f"cosim: violation: {v}", file=sys.stderr)
+    for w in warnings:
+        print(f"cosim: warning: {w}", file=sys.stderr)
 
 
 def _parse_value(text: str) -> object:
@@ -49,8 +60,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     res = run_sweep(mission_case, sweep, args.out, workers=args.workers,
                     executor="dask" if args.dask is not None else args.executor,
                     dask_address=args.dask or None)
-    print(f"{len(res.rows)} cases, {len(res.failed)} failed; table in {res.path}")
-    return 1 if res.failed else 0
+    counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
+    print(f"{len(res.rows)} cases ({counts}); table in {res.path}")
+    return exit_code(res.status)
 
 
 def _cmd_fmus_build(args: argparse.Namespace) -> int:
@@ -64,9 +76,20 @@ def _cmd_fmus_build(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from cosim.master.recorder import run_file
 
-    res = run_file(args.system, out_dir=args.out, stop=args.stop, step=args.step)
-    print(f"results written to {res.folder} ({res.stats.steps} macro steps)")
-    return 0
+    res = run_file(args.system, out_dir=args.out, stop=args.stop, step=args.step,
+                   on_unstable=args.on_unstable, raise_on_failure=False)
+    _print_findings([], res.warnings)
+    if res.failure:
+        print(f"cosim: {res.status}: {res.failure}", file=sys.stderr)
+        if not res.stats.steps and res.status == "failed":
+            return BAD_INPUT_EXIT  # nothing ran: a component refused its inputs
+    print(f"{res.status}: results written to {res.folder} ({res.stats.steps} macro steps, "
+          f"t = {res.stats.t_end:g} s)")
+    return exit_code(res.status)
+
+
+_ON_UNSTABLE_HELP = ("when a watchdog check trips: stop the run (default) or warn and go on; "
+                     "the status is 'unstable' (exit 3) either way")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="cosim: Exudyn boom + hydraulic FMUs; kinematic: ideal actuators")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario value, e.g. --set control.vel=0.8 (repeatable)")
+    run.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
+                     help=_ON_UNSTABLE_HELP)
     run.set_defaults(func=_cmd_run)
 
     simu = sub.add_parser("simulate", help="run a system TOML file through the master")
@@ -89,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     simu.add_argument("--out", default="runs/simulate", help="run folder (signals.csv, run.json)")
     simu.add_argument("--stop", type=float, default=None, help="stop time in s (override)")
     simu.add_argument("--step", type=float, default=None, help="macro step in s (override)")
+    simu.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
+                      help=_ON_UNSTABLE_HELP)
     simu.set_defaults(func=_cmd_simulate)
 
     sw = sub.add_parser("sweep", help="run a design study: a mission per parameter case")
@@ -114,6 +141,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
+    except RunError as exc:  # the run started: its results are written
+        print(f"cosim: {exc.status}: {exc}", file=sys.stderr)
+        return exit_code(exc.status) if exc.started else BAD_INPUT_EXIT
     except (CosimError, ValueError, FileNotFoundError) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 2

@@ -23,7 +23,20 @@ class SimulationError(CosimError):
     status = "failed"
 
 
-class UnstableRun(SimulationError):
+class RunError(SimulationError):
+    """A run that started ended early with ``status`` "failed" or "unstable"; what it
+    computed is written (run.json, signals.csv). The CLI exits with the status's code
+    (:mod:`cosim.status`); other :class:`SimulationError` before a run are bad input, and
+    so is a failure before the first macro step (``started`` False: a component that does
+    not initialise with its parameters)."""
+
+    def __init__(self, message: str, status: str = "failed", started: bool = True) -> None:
+        super().__init__(message)
+        self.status = status
+        self.started = started
+
+
+class UnstableRun(RunError):
     """The run diverged or a watchdog check tripped (coupling energy, pressure bounds,
     oscillation at the macro-step frequency, non-finite values, Newton failure).
 
@@ -31,8 +44,6 @@ class UnstableRun(SimulationError):
     measured value and limit.
     """
 
-    status = "unstable"
-
     def __init__(self, message: str, trip: dict | None = None) -> None:
-        super().__init__(message)
+        super().__init__(message, "unstable")
         self.trip = trip

@@ -36,15 +36,25 @@ EXIT_CODES = {COMPLETED: 0, VIOLATIONS: 1, UNSTABLE: 3, FAILED: 4, INCOMPLETE: 5
 BAD_INPUT_EXIT = 2
 
 #: failure messages that show divergence rather than a broken component
-_DIVERGENCE = re.compile(r"not finite|non-finite|diverged|Exudyn step .* failed|Exudyn failed|"
-                         r"Newton|did not converge", re.IGNORECASE)
+_DIVERGENCE = re.compile(r"diverged|Exudyn step .* failed|Exudyn failed|Newton|"
+                         r"did not converge", re.IGNORECASE)
+_NON_FINITE = re.compile(r"not finite|non-finite", re.IGNORECASE)
 
 
-def failure_status(message: str) -> str:
-    """``unstable`` for a failure message that shows divergence (non-finite outputs or
-    state, a diverged model, an Exudyn / Newton failure, an algebraic loop that did not
-    converge), else ``failed``."""
-    return UNSTABLE if _DIVERGENCE.search(message) else FAILED
+def failure_status(message: str, coupled: list[str] | None = None) -> str:
+    """``unstable`` for a failure message that shows divergence: a diverged model, an
+    Exudyn / Newton failure, an algebraic loop that did not converge, or a non-finite
+    output or state of a component in ``coupled`` (the power-bonded ones; None: any);
+    else ``failed`` (a broken component, or a source that produced a non-finite value)."""
+    if _DIVERGENCE.search(message):
+        return UNSTABLE
+    if _NON_FINITE.search(message):
+        if coupled is None:
+            return UNSTABLE
+        names = "|".join(re.escape(n) for n in coupled)
+        if names and re.match(rf"(?:{names})[.:]", message):
+            return UNSTABLE
+    return FAILED
 
 
 def worst(statuses: list[str] | tuple[str, ...]) -> str:

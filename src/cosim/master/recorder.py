@@ -1,6 +1,8 @@
 """Recorder and run folder: ``signals.csv`` (time plus one column per signal, unit in the
-header) and ``run.json`` (configuration, versions, FMU GUIDs and hashes, step statistics,
-wall time, real-time factor, coupling energy residuals, and the failure if any).
+header, and min/max envelopes of the bonded hydraulic signals) and ``run.json``
+(configuration, versions, FMU GUIDs and hashes, step statistics, wall time, real-time
+factor, coupling energy residuals, the status, the watchdog's checks and trips, and the
+failure if any).
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ import dataclasses
 import json
 import platform
 import sys
+import warnings
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -16,8 +19,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.errors import SimulationError
+from cosim.errors import ModelError, RunError, SimulationError, UnstableRun
 from cosim.master.algorithm import Master, MasterOptions, RunStats
+from cosim.master.watchdog import (
+    Observers,
+    UnstableWarning,
+    Watchdog,
+    WatchdogOptions,
+    bond_signals,
+)
+from cosim.status import COMPLETED, UNSTABLE, failure_status
 
 if TYPE_CHECKING:
     from cosim.system import System
@@ -25,19 +36,53 @@ if TYPE_CHECKING:
 
 class Recorder:
     """Keeps chosen outputs (``comp.port``; default all) at an output ``interval`` (s;
-    ``None`` = every macro step): the first macro step at or after each multiple of it."""
+    ``None`` = every macro step): the first macro step at or after each multiple of it.
+
+    With an interval, the signals in ``envelope`` (default: the bonded hydraulic signals
+    among the recorded ones: bond forces and the bonded components' chamber pressures) also
+    get their smallest and largest value over the macro steps each row stands for (those
+    after the previous row, up to and including its own), so ringing faster than the
+    interval stays visible: ``rec["cyl_main.p_A:max"]``, :meth:`envelope`, and the columns
+    ``cyl_main.p_A:min [Pa]``, ``cyl_main.p_A:max [Pa]`` of signals.csv. :meth:`close`
+    (called by :func:`simulate`) adds the last step as a row if it was not recorded, so a
+    run that ends between rows (or fails) keeps its last state.
+
+    Per macro step the cost is one numpy ``take`` into a block buffer; rows and envelopes
+    are made at the recorded steps.
+    """
+
+    BLOCK = 64  # steps buffered between rows before their envelope is folded
 
     def __init__(self, master: Master, signals: list[str] | None = None,
-                 interval: float | None = None) -> None:  # fmt: skip
+                 interval: float | None = None,
+                 envelope: list[str] | None = None) -> None:  # fmt: skip
         self.names = list(signals) if signals else list(master.signal_names)
         self.index = np.array([master.signal_index(n) for n in self.names], dtype=np.intp)
         self.units = [master.signal_units[i] for i in self.index]
         if interval is not None and not interval > 0.0:
-            raise SimulationError(f"recorder interval must be > 0 s, got {interval}")
+            raise ModelError(f"recorder interval must be > 0 s, got {interval}")
         self.interval = interval
         self._next = -np.inf
         self._t: list[float] = []
         self._rows: list[np.ndarray] = []
+        if envelope is None:
+            bonded = [master.signal_names[i] for b in bond_signals(master)
+                      for i in (b.force, *(j for j, _ in b.pressures))]  # fmt: skip
+            envelope = [n for n in dict.fromkeys(bonded) if n in self.names]
+        if interval is None:
+            envelope = []
+        missing = [n for n in envelope if n not in self.names]
+        if missing:
+            raise ModelError(f"recorder envelope signals {missing} are not recorded")
+        self.envelope_names = list(envelope)
+        self._ecols = np.array([self.names.index(n) for n in envelope], dtype=np.intp)
+        self._lo: list[np.ndarray] = []
+        self._hi: list[np.ndarray] = []
+        self._block = np.zeros((self.BLOCK, len(self.names)))
+        self._brows = list(self._block)  # row views: y.take(..., out=row)
+        self._k = 0  # steps in the block since the last row
+        self._t_last = -np.inf
+        self._folded: tuple[np.ndarray, np.ndarray] | None = None
 
     def record(self, t: float, y: np.ndarray) -> None:
         """Observer hook of :meth:`Master.run`."""
@@ -45,10 +90,45 @@ class Recorder:
             self._t.append(t)
             self._rows.append(y[self.index])
             return
+        k = self._k
+        y.take(self.index, out=self._brows[k])
+        self._k = k + 1
+        self._t_last = t
         if t >= self._next - 1e-9 * self.interval:
-            self._t.append(t)
-            self._rows.append(y[self.index])
+            self._row(t)
             self._next = (np.floor(t / self.interval + 1e-9) + 1.0) * self.interval
+        elif k + 1 == self.BLOCK:
+            self._fold()
+
+    def _fold(self) -> None:
+        """Fold the block's envelope (all but its last step, kept for :meth:`close`)."""
+        part = self._block[: self._k - 1, self._ecols]
+        lo, hi = part.min(axis=0), part.max(axis=0)
+        if self._folded is not None:
+            lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
+        self._folded = (lo, hi)
+        self._block[0] = self._block[self._k - 1]
+        self._k = 1
+
+    def _row(self, t: float) -> None:
+        """A row at ``t`` from the block's last step, its envelope over the block."""
+        k = self._k
+        self._t.append(t)
+        self._rows.append(self._block[k - 1].copy())
+        if self._ecols.size:
+            part = self._block[:k, self._ecols]
+            lo, hi = part.min(axis=0), part.max(axis=0)
+            if self._folded is not None:
+                lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
+            self._lo.append(lo)
+            self._hi.append(hi)
+        self._folded = None
+        self._k = 0
+
+    def close(self) -> None:
+        """Record the last step as a row if it was not (the run ended between rows)."""
+        if self.interval is not None and self._k:
+            self._row(self._t_last)
 
     @property
     def time(self) -> np.ndarray:
@@ -56,19 +136,40 @@ class Recorder:
         return np.asarray(self._t)
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """Recorded values of signal ``comp.port``."""
+        """Recorded values of signal ``comp.port``; ``comp.port:min`` / ``comp.port:max``:
+        its envelope (see the class docstring)."""
+        base, _, which = name.rpartition(":")
+        if which in ("min", "max") and base in self.envelope_names:
+            lo, hi = self.envelope(base)
+            return lo if which == "min" else hi
         if name not in self.names:
             raise KeyError(f"signal {name!r} was not recorded; recorded: {', '.join(self.names)}")
         j = self.names.index(name)
         return np.array([r[j] for r in self._rows])
 
+    def envelope(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Smallest and largest value of ``name`` over the macro steps of each row."""
+        if name not in self.envelope_names:
+            raise KeyError(f"signal {name!r} has no envelope; enveloped: "
+                           f"{', '.join(self.envelope_names) or 'none'}")
+        j = self.envelope_names.index(name)
+        return np.array([r[j] for r in self._lo]), np.array([r[j] for r in self._hi])
+
     def write_csv(self, path: Path) -> None:
-        """``time [s], comp.port [unit], ...``"""
-        header = ",".join(["time [s]"] + [f"{n} [{u}]" for n, u in zip(self.names, self.units,
-                                                                        strict=True)])
-        rows = np.array(self._rows).reshape(len(self._t), len(self.names))
-        data = np.column_stack([self.time, rows])
-        np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
+        """``time [s], comp.port [unit], ..., comp.port:min [unit], comp.port:max [unit]``"""
+        cols = [f"{n} [{u}]" for n, u in zip(self.names, self.units, strict=True)]
+        eunits = [self.units[j] for j in self._ecols]
+        for n, u in zip(self.envelope_names, eunits, strict=True):
+            cols += [f"{n}:min [{u}]", f"{n}:max [{u}]"]
+        header = ",".join(["time [s]", *cols])
+        n = len(self._t)
+        data = [self.time[:, None], np.array(self._rows).reshape(n, len(self.names))]
+        if self.envelope_names:
+            lo = np.array(self._lo).reshape(n, -1)
+            hi = np.array(self._hi).reshape(n, -1)
+            data.append(np.stack([lo, hi], axis=2).reshape(n, -1))
+        np.savetxt(path, np.hstack(data), delimiter=",", header=header, comments="",
+                   fmt="%.12g")
 
 
 def _json_safe(obj: Any) -> Any:
@@ -96,7 +197,8 @@ def _versions() -> dict[str, str]:
 
 @dataclass
 class RunResult:
-    """What a run produced: the recorder, step statistics, energy diagnostics, failure."""
+    """What a run produced: the recorder, step statistics, energy diagnostics, failure,
+    its status (:mod:`cosim.status`) and the watchdog's summary and warnings."""
 
     recorder: Recorder
     stats: RunStats
@@ -104,6 +206,23 @@ class RunResult:
     failure: str | None = None
     folder: Path | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    status: str = COMPLETED
+    watchdog: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def watchdog_options(watchdog: WatchdogOptions | dict[str, Any] | bool | None,
+                     ) -> WatchdogOptions:  # fmt: skip
+    """:class:`WatchdogOptions` from ``True``/``None`` (defaults), ``False`` (off), a
+    ``[watchdog]`` table or options."""
+    if isinstance(watchdog, WatchdogOptions):
+        watchdog.check()
+        return watchdog
+    if watchdog is None or watchdog is True:
+        return WatchdogOptions()
+    if watchdog is False:
+        return WatchdogOptions(enabled=False)
+    return WatchdogOptions.from_table(watchdog)
 
 
 def simulate(
@@ -116,26 +235,55 @@ def simulate(
     interval: float | None = None,
     config: dict[str, Any] | None = None,
     raise_on_failure: bool = True,
+    watchdog: WatchdogOptions | dict[str, Any] | bool | None = True,
 ) -> RunResult:
     """Run ``system`` from ``t0`` to ``stop`` (s); write the run folder if ``out_dir``.
 
-    A failed run still writes what it computed, with the failure in ``run.json``; then
-    the :class:`SimulationError` is raised (unless ``raise_on_failure`` is False).
+    The :class:`~cosim.master.watchdog.Watchdog` checks the run (``watchdog``: options, a
+    ``[watchdog]`` table, True for the defaults, False for none). The result's ``status``
+    is ``completed``, ``unstable`` (a check tripped, also with ``on_unstable = "warn"``,
+    or the run diverged) or ``failed``. A run that stops early still writes what it
+    computed, with the failure and the watchdog's findings in ``run.json``; then
+    :class:`~cosim.errors.UnstableRun` or :class:`SimulationError` is raised (unless
+    ``raise_on_failure`` is False).
     """
     master = Master(system, options)
     rec = Recorder(master, signals, interval)
+    dog = Watchdog(master, watchdog_options(watchdog))
     failure = None
-    try:
-        master.run(t0, stop, rec)
-    except SimulationError as exc:
-        failure = str(exc)
-    result = RunResult(rec, master.stats, [e.as_dict() for e in master.energy()], failure)
+    status = COMPLETED
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnstableWarning)
+        try:
+            master.run(t0, stop, Observers(rec, dog))
+            dog.finish()
+        except UnstableRun as exc:
+            failure, status = str(exc), UNSTABLE
+        except SimulationError as exc:
+            failure = str(exc)
+            coupled = sorted({n for b in system.bonds for n in (b.mechanics, b.hydraulics)})
+            status = failure_status(failure, coupled)
+            try:  # what the watchdog saw of the last steps (findings only)
+                dog.finish()
+            except UnstableRun:
+                pass
+    for w in caught:  # other warnings go on to the caller
+        if not issubclass(w.category, UnstableWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    rec.close()
+    if dog.tripped and status == COMPLETED:
+        status = UNSTABLE  # on_unstable = "warn": the run went on, it is still unstable
+    result = RunResult(rec, master.stats, [e.as_dict() for e in master.energy()], failure,
+                       status=status, watchdog=dog.summary(),
+                       warnings=[t["message"] for t in dog.trips if t["action"] == "warn"])
     result.info = {
         "system": system.name,
-        "status": "failed" if failure else "completed",
+        "status": status,
         "failure": failure,
+        "warnings": result.warnings,
         "t0_s": t0,
         "stop_s": stop,
+        "t_end_s": master.stats.t_end,
         "options": dataclasses.asdict(options),
         "config": config or {},
         "components": {
@@ -152,17 +300,30 @@ def simulate(
         "versions": _versions(),
         "step_stats": master.stats.as_dict(t0),
         "coupling_energy": result.energy,
+        "watchdog": result.watchdog,
+        "recorder": {"interval_s": interval, "envelope": rec.envelope_names},
     }
     if out_dir is not None:
         folder = Path(out_dir)
         folder.mkdir(parents=True, exist_ok=True)
         rec.write_csv(folder / "signals.csv")
-        text = json.dumps(_json_safe(result.info), indent=2, default=str)
-        (folder / "run.json").write_text(text + "\n")
+        write_run_json(folder, result.info)
         result.folder = folder
     if failure and raise_on_failure:
-        raise SimulationError(failure)
+        raise run_error(failure, status, master.stats.steps > 0)
     return result
+
+
+def run_error(message: str, status: str, started: bool = True) -> RunError:
+    """The exception of a run that ended with ``status`` (unstable or failed); ``started``:
+    whether it took a macro step (else its inputs are to blame)."""
+    return UnstableRun(message) if status == UNSTABLE else RunError(message, status, started)
+
+
+def write_run_json(folder: Path, info: dict[str, Any]) -> None:
+    """``run.json`` of ``info`` (non-finite numbers as null)."""
+    text = json.dumps(_json_safe(info), indent=2, default=str)
+    (folder / "run.json").write_text(text + "\n")
 
 
 def options_from_table(table: dict[str, Any]) -> MasterOptions:
@@ -170,7 +331,7 @@ def options_from_table(table: dict[str, Any]) -> MasterOptions:
     names = {f.name for f in dataclasses.fields(MasterOptions)}
     extra = set(table) - names - {"start_time", "stop_time"}
     if extra:
-        raise SimulationError(f"[simulation] has unknown keys {sorted(extra)}; known: "
+        raise ModelError(f"[simulation] has unknown keys {sorted(extra)}; known: "
                               f"{sorted(names | {'start_time', 'stop_time'})}")  # fmt: skip
     return MasterOptions(**{k: v for k, v in table.items() if k in names})
 
@@ -180,9 +341,12 @@ def run_file(
     out_dir: str | Path | None = None,
     stop: float | None = None,
     step: float | None = None,
+    on_unstable: str | None = None,
+    raise_on_failure: bool = True,
 ) -> RunResult:
     """Build the system of a TOML file (or an SSP ``.ssp``/``.ssd``) and run it as its
-    ``[simulation]`` and ``[recorder]`` tables say; ``stop``/``step`` (s) override them."""
+    ``[simulation]``, ``[recorder]`` and ``[watchdog]`` tables say; ``stop``/``step`` (s)
+    and ``on_unstable`` ("stop", "warn") override them."""
     from cosim.system import load_system
 
     if str(path).lower().endswith((".ssp", ".ssd")):
@@ -197,8 +361,13 @@ def run_file(
     options = options_from_table(sim)
     stop_time = stop if stop is not None else sim.get("stop_time")
     if stop_time is None:
-        raise SimulationError(f"{path}: no stop time; set [simulation] stop_time or --stop")
+        raise ModelError(f"{path}: no stop time; set [simulation] stop_time or --stop")
+    table = dict(data.get("watchdog", {}))
+    if on_unstable is not None:
+        table["on_unstable"] = on_unstable
+    dog = WatchdogOptions.from_table(table)
     rec = data.get("recorder", {})
     return simulate(system, options, float(stop_time), float(sim.get("start_time", 0.0)),
                     out_dir=out_dir, signals=rec.get("signals"), interval=rec.get("interval"),
-                    config=data)  # fmt: skip
+                    config=data, raise_on_failure=raise_on_failure,
+                    watchdog=dog)  # fmt: skip

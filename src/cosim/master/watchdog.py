@@ -291,7 +291,7 @@ class Watchdog:
                            f"{what} of the bond against {rtol:g} x its gross work "
                            f"{self._gross[j]:.4g} J + {opt.energy_atol:g} J: the coupling "
                            "creates or destroys energy; reduce the macro step or couple "
-                           "more strongly (Gauss-Seidel with interface stiffness)")
+                           "more strongly")
 
     def _check_pressures(self, data: np.ndarray, times: np.ndarray, h: int) -> None:
         if not self._p.size:
@@ -341,7 +341,7 @@ class Watchdog:
             period = np.pi / np.arcsin(min(rough[j] / 2.0, 1.0))
             self._trip("oscillation", self.osc_names[j], t, float(value[j]),
                        opt.oscillation_limit, "",
-                       f"mean |second difference| / scale over {x.shape[0]} macro steps in "
+                       f"mean |second difference| / scale over {d2.shape[0]} macro steps in "
                        f"{self._o_run[j]} consecutive windows; roughness {rough[j]:.2f} "
                        f"(a period of about {period:.1f} macro steps): the coupling "
                        "chatters; reduce the macro step or couple more strongly")
@@ -396,7 +396,12 @@ class Watchdog:
                 "scale": float(self._o_scale[j])}
             for j, n in enumerate(self.osc_names)
         }  # fmt: skip
+        names = self.master.signal_names
+        bonds = {b.bond: {"force": names[b.force], "position": names[b.position],
+                          "rate": None if b.rate is None else names[b.rate],
+                          "pressures": [names[i] for i, _ in b.pressures]}
+                 for b in self.bonds}  # fmt: skip
         return {"enabled": self.active, "options": dataclasses.asdict(self.options),
-                "steps_checked": self._seen,
+                "steps_checked": self._seen, "bonds": bonds,
                 "checks": {"energy": energy, "pressure": pressure, "oscillation": osc},
                 "trips": self.trips}

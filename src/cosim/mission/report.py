@@ -62,28 +62,74 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
     spans = phase_spans(run, float(t[-1]))
     if plots:
         _plots(run, t, q, q_des, qdot, c, tip, spans)
+    info = run.result.info
+    status = info.get("status", run.result.status)
     lines = ["# Mission report", "",
-             f"Status: **{run.result.info.get('status')}**"
-             + (f" ({run.result.failure})" if run.result.failure else ""), "",
-             "## Phases (simulated vs the paper's Figures 9-14)", "",
-             "| # | phase | start (s) | end (s) | duration (s) | paper duration (s) |",
-             "|---|---|---|---|---|---|"]
+             f"Status: **{status}**"
+             + (f" ({run.result.failure})" if run.result.failure else ""), ""]
+    violations = info.get("violations", [])
+    if violations or run.result.warnings:
+        lines += ["## Violations and warnings", ""]
+        lines += [f"- **violation**: {v}" for v in violations]
+        lines += [f"- **watchdog warning**: {w}" for w in run.result.warnings]
+        lines.append("")
+    lines += ["## Phases (simulated vs the paper's Figures 9-14)", "",
+              "| # | phase | start (s) | end (s) | duration (s) | paper duration (s) |",
+              "|---|---|---|---|---|---|"]
     for i, (kind, t0, t1) in enumerate(spans):
         paper = PAPER_PHASES[i][2] - PAPER_PHASES[i][1] if i < len(PAPER_PHASES) else float("nan")
         lines.append(f"| {i + 1} | {kind} | {t0:.2f} | {t1:.2f} | {t1 - t0:.2f} | {paper:.1f} |")
     lines += ["", "## Maximum joint velocities (paper's Table 4) against the limits", "",
-              "| joint | max abs rate | limit | unit |", "|---|---|---|---|"]
+              "| joint | max abs rate | limit | unit | |", "|---|---|---|---|---|"]
     for i in range(5):
         unit = "m/s" if i == 4 else "rad/s"
-        lines.append(f"| {JOINT_NAMES[i]} | {np.abs(qdot[:, i]).max():.3f} | "
-                     f"{kin.joint_rate_limits[i]:.3f} | {unit} |")
+        peak, lim = np.abs(qdot[:, i]).max(), kin.joint_rate_limits[i]
+        flag = "**above the limit**" if peak > lim else "ok"
+        lines.append(f"| {JOINT_NAMES[i]} | {peak:.3f} | {lim:.3f} | {unit} | {flag} |")
+    lines += _watchdog_lines(run.result.watchdog)
     lines += ["", "## Events", ""]
     lines += [f"- {e.t:7.2f} s  [{e.kind}] {e.message}" for e in run.supervisor.events]
-    st = run.result.info.get("step_stats", {})
+    st = info.get("step_stats", {})
     lines += ["", "## Run", "",
               f"- laser fixes used by the capture planner: {run.supervisor.laser_fixes}",
               f"- step statistics: {st}", ""]
     (out / "report.md").write_text("\n".join(lines))
+
+
+def _watchdog_lines(summary: dict) -> list[str]:
+    """report.md's watchdog section: trips, and per bond the worst value of each check
+    against its limit."""
+    if not summary.get("enabled"):
+        return []
+    checks = summary["checks"]
+    lines = ["", "## Watchdog (run-time checks)", ""]
+    for tr in summary.get("trips", []):
+        lines.append(f"- **tripped** ({tr['action']}): {tr['message']}")
+    if summary.get("trips"):
+        lines.append("")
+    lines += ["| bond | gross work (J) | energy error (J) / limit | signed residual (J) / limit "
+              "| oscillation F / limit | check |", "|---|---|---|---|---|---|"]
+    osc = checks["oscillation"]
+    tripped = {tr["where"] for tr in summary.get("trips", [])}
+    for bond, e in checks["energy"].items():
+        a, sg = e["abs"], e["signed"]
+        sig = summary["bonds"][bond]
+        force = osc.get(sig["force"])
+        o = f"{force['worst']:.3f} / {force['limit']:g}" if force else "-"
+        bad = bool({bond, sig["force"], sig["rate"]} & tripped)
+        lines.append(f"| {bond} | {e['gross_work_J']:.4g} | {a['value_J']:.4g} / "
+                     f"{a['limit_J']:.4g} | {sg['value_J']:.4g} / {sg['limit_J']:.4g} | {o} | "
+                     f"{'**tripped**' if bad else 'ok'} |")
+    press = checks["pressure"]
+    if press:
+        lines += ["", "| pressure | min (MPa) | max (MPa) | bounds (MPa) | steps out | check |",
+                  "|---|---|---|---|---|---|"]
+        for n, v in press.items():
+            flag = "**tripped**" if n in tripped else ("out at times" if v["steps_out"] else "ok")
+            lines.append(f"| {n} | {v['min_Pa'] / 1e6:.2f} | {v['max_Pa'] / 1e6:.2f} | "
+                         f"{v['lower_Pa'] / 1e6:.2f} .. {v['upper_Pa'] / 1e6:.2f} | "
+                         f"{v['steps_out']} | {flag} |")
+    return lines
 
 
 def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
@@ -111,17 +157,35 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     fig.savefig(out / "joints.png", dpi=110)
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharex=True)
-    for ax, i, lab in zip(axes, (2, 3), ("L_CM main cylinder (m)", "L_DE jib cylinder (m)"),
+    rec = run.result.recorder
+    pressures = all(f"cyl_{a}.p_A" in rec.names for a in ("main", "jib"))
+    fig, axes = plt.subplots(2 if pressures else 1, 2, figsize=(11, 7 if pressures else 3.8),
+                             sharex=True, squeeze=False)  # fmt: skip
+    for ax, i, lab in zip(axes[0], (2, 3), ("L_CM main cylinder (m)", "L_DE jib cylinder (m)"),
                           strict=True):
         _shade(ax, spans)
         ax.plot(t, c[:, i])
         ax.axhline(kin.cylinder_limits[i, 0], color="k", lw=0.6, ls=":")
         ax.axhline(kin.cylinder_limits[i, 1], color="k", lw=0.6, ls=":")
         ax.set_ylabel(lab)
-        ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
-    fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends")
+    if pressures:  # chamber pressures, shaded: min .. max over the macro steps of each row
+        for ax, a in zip(axes[1], ("main", "jib"), strict=True):
+            _shade(ax, spans)
+            for port, colour in (("p_A", "C0"), ("p_B", "C3")):
+                name = f"cyl_{a}.{port}"
+                if name in rec.envelope_names:
+                    lo, hi = rec.envelope(name)
+                    ax.fill_between(t, lo / 1e6, hi / 1e6, color=colour, alpha=0.3, lw=0)
+                ax.plot(t, rec[name] / 1e6, color=colour, lw=0.8, label=port)
+            ax.set_ylabel(f"{a} cylinder pressure (MPa)")
+            ax.legend(loc="upper right")
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends"
+                 + ("; chamber pressures, shaded: min-max over the macro steps" if pressures
+                    else ""))  # fmt: skip
     fig.tight_layout()
     fig.savefig(out / "cylinders.png", dpi=110)
     plt.close(fig)
@@ -163,7 +227,6 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     fig.savefig(out / "joint_rates.png", dpi=110)
     plt.close(fig)
 
-    rec = run.result.recorder
     if "boom.swing_pin" in rec.names:
         fig, ax = plt.subplots(figsize=(11, 3.5))
         _shade(ax, spans)

@@ -7,6 +7,7 @@ actuators) for fast planner checks. Both use the same controller, laser and supe
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,17 +17,20 @@ import numpy as np
 
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
 from cosim.control.supervisor import MissionSupervisor
-from cosim.errors import ModelError, SimulationError
+from cosim.errors import ModelError
 from cosim.hydraulics.actuators import add_actuators, no_load_speed
 from cosim.kinematics import BoomKinematics
+from cosim.kinematics.names import JOINT_NAMES
 from cosim.master.algorithm import MasterOptions
-from cosim.master.recorder import RunResult, simulate
+from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
+from cosim.master.watchdog import WatchdogOptions
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.scenario import Scenario, load_scenario
 from cosim.paths import load_toml
 from cosim.sensing.component import LaserComponent
 from cosim.sensing.laser import LaserScanner
 from cosim.sensing.stand import Tree, load_stand
+from cosim.status import COMPLETED, INCOMPLETE, VIOLATIONS
 from cosim.system import System
 
 FIDELITIES = ("kinematic", "cosim")
@@ -135,16 +139,61 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     sup.on_load = on_load
 
 
+def mission_checks(run: MissionRun) -> tuple[str, list[str]]:
+    """The mission's status (:mod:`cosim.status`) and its named violations.
+
+    The run's own status (``unstable``, ``failed``) comes first; then ``incomplete`` if the
+    stop time came before the last phase ended; then ``completed-with-violations`` if a
+    joint's largest rate (from the recorded joints) exceeded its limit or a capture ended
+    (by ``settle_timeout``) with the tip farther than ``settle_tol`` from its target."""
+    result, sup, kin = run.result, run.supervisor, run.kin
+    violations = []
+    rec = result.recorder
+    if len(rec.time) > 2:
+        q = np.column_stack([rec[f"boom.q{i}"] for i in range(1, 6)])
+        rates = np.abs(np.gradient(q, rec.time, axis=0)).max(axis=0)
+        for i in np.flatnonzero(rates > kin.joint_rate_limits):
+            unit = "m/s" if i == 4 else "rad/s"
+            violations.append(f"joint {i + 1} ({JOINT_NAMES[i]}) rate {rates[i]:.3f} {unit} "
+                              f"above its limit {kin.joint_rate_limits[i]:.3f} {unit}")
+    tol = float(sup.control.get("settle_tol", 0.05))
+    captures = [e for e in sup.events if e.message.startswith("captured")]
+    for e, err in zip(captures, sup.capture_errors, strict=False):
+        if err > tol:
+            violations.append(f"capture at {e.t:.2f} s ended {err:.3f} m from its target "
+                              f"(settle_tol {tol:.3f} m)")
+    if result.status != COMPLETED:
+        return result.status, violations
+    if sup.t_complete is None:
+        return INCOMPLETE, violations
+    return (VIOLATIONS if violations else COMPLETED), violations
+
+
 def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "runs/mission",
                 macro_step: float | None = None, fidelity: str | None = None,
-                overrides: dict[str, Any] | None = None, plots: bool = True) -> MissionRun:
+                overrides: dict[str, Any] | None = None, plots: bool = True,
+                watchdog: WatchdogOptions | dict[str, Any] | bool | None = None,
+                on_unstable: str | None = None) -> MissionRun:
     """Run a mission scenario and write ``signals.csv``, ``run.json``, ``events.json``,
-    ``report.md`` and the plots into ``out_dir``. A failure keeps what was computed."""
+    ``report.md`` and the plots into ``out_dir``. A failure keeps what was computed.
+
+    ``watchdog``: options of the run-time checks (default: the scenario's ``[watchdog]``
+    table, if any, over the defaults); ``on_unstable`` ("stop", "warn") overrides theirs.
+    The status (``run.result.status``, in run.json and report.md) is ``completed``,
+    ``completed-with-violations``, ``incomplete`` (returned), ``unstable`` or ``failed``
+    (raised as :class:`~cosim.errors.UnstableRun` / :class:`SimulationError` after the
+    results are written)."""
     sc = load_scenario(scenario)
     if overrides:
         sc = sc.with_overrides(overrides)
     if macro_step is not None:
         sc = sc.with_overrides({"simulation.step": macro_step})
+    if watchdog is None or watchdog is True:
+        watchdog = dict(sc.get("watchdog", {}))
+    dog = watchdog_options(watchdog)
+    if on_unstable is not None:
+        dog = dataclasses.replace(dog, on_unstable=on_unstable)
+        dog.check()
     fid = fidelity or sc["simulation"].get("fidelity", "cosim")
     system, sup, kin = build_mission_system(sc, fid)
     sim = sc["simulation"]
@@ -155,13 +204,20 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
                       interval=float(sim.get("output_interval", 0.02)),
                       config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
-                      raise_on_failure=False)
+                      raise_on_failure=False, watchdog=dog)
     run = MissionRun(result, sup, out, kin)
+    status, violations = mission_checks(run)
+    result.status = status
+    result.info.update(status=status, violations=violations, mission={
+        "complete": sup.t_complete is not None, "t_complete_s": sup.t_complete,
+        "capture_errors_m": list(sup.capture_errors)})
+    write_run_json(out, result.info)
     events = [e.__dict__ for e in sup.events]
     (out / "events.json").write_text(json.dumps(events, indent=1, default=float) + "\n")
     from cosim.mission.report import write_report
 
     write_report(run, plots=plots)
     if result.failure:
-        raise SimulationError(f"mission failed: {result.failure} (partial results in {out})")
+        raise run_error(f"mission {status}: {result.failure} (partial results in {out})",
+                        status, result.stats.steps > 0)
     return run

@@ -8,11 +8,12 @@ from typing import Any
 import numpy as np
 
 
-def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, float]:
+def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     """Run the mission with ``case`` (dotted scenario overrides; ``scenario`` and
     ``fidelity`` keys choose the file and the plant) and return its metrics: mission
     time and first capture time (s), peak joint rates (rad/s, m/s), the largest capture
-    error (m) and the wall time (s)."""
+    error (m), the wall time (s) and the run's ``status`` (completed,
+    completed-with-violations, incomplete; an unstable or failed run raises)."""
     from cosim.mission.run import run_mission
 
     case = dict(case)
@@ -26,6 +27,6 @@ def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, float]:
     out = {"mission_time_s": sup.t_complete if sup.t_complete is not None else float("nan"),
            "first_capture_s": captured[0] if captured else float("nan"),
            "capture_error_max_m": max(sup.capture_errors, default=float("nan")),
-           "wall_s": run.result.stats.wall_time}
+           "wall_s": run.result.stats.wall_time, "status": run.result.status}
     out.update({f"max_rate_q{i + 1}": float(qdot[i]) for i in range(5)})
     return out

@@ -22,8 +22,9 @@ from typing import Any
 
 from cosim.errors import CosimError, ModelError
 from cosim.paths import load_toml
+from cosim.status import COMPLETED, FAILED, STATUSES, UNSTABLE, worst
 
-RunCase = Callable[[dict[str, Any], Path], dict[str, float]]
+RunCase = Callable[[dict[str, Any], Path], dict[str, Any]]
 
 
 @dataclass
@@ -72,8 +73,20 @@ class SweepResult:
 
     @property
     def failed(self) -> list[dict[str, Any]]:
-        """Rows of the cases that raised."""
-        return [r for r in self.rows if r["status"] != "ok"]
+        """Rows of the cases without a trustworthy result (status unstable or failed)."""
+        return [r for r in self.rows if r["status"] in (UNSTABLE, FAILED)]
+
+    @property
+    def status(self) -> str:
+        """The worst status of the cases (the sweep's exit code is its code)."""
+        return worst([r["status"] for r in self.rows])
+
+    def counts(self) -> dict[str, int]:
+        """How many cases ended with each status."""
+        out: dict[str, int] = {}
+        for r in self.rows:
+            out[r["status"]] = out.get(r["status"], 0) + 1
+        return out
 
 
 def _run_one(run_case: RunCase, index: int, case: dict[str, Any], out_dir: str,
@@ -83,10 +96,14 @@ def _run_one(run_case: RunCase, index: int, case: dict[str, Any], out_dir: str,
     t0 = time.perf_counter()
     row: dict[str, Any] = {"case": index, **case}
     try:
-        row.update(run_case(case, case_dir))
-        row.update(status="ok", error="")
+        result = dict(run_case(case, case_dir))
+        status = str(result.pop("status", COMPLETED))
+        row.update(result)
+        row.update(status=status, error="")
     except Exception as exc:  # noqa: BLE001 - a failing case is data, not a crash
-        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+        status = getattr(exc, "status", FAILED)
+        row.update(status=status if status in STATUSES else FAILED,
+                   error=f"{type(exc).__name__}: {exc}")
     row["wall_s"] = time.perf_counter() - t0
     (case_dir / "case.json").write_text(json.dumps(row, indent=1, default=str))
     return row
