@@ -250,7 +250,7 @@ def simulate(
     master = Master(system, options)
     rec = Recorder(master, signals, interval)
     dog = Watchdog(master, watchdog_options(watchdog))
-    failure = None
+    failure = trip = None
     status = COMPLETED
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UnstableWarning)
@@ -258,7 +258,7 @@ def simulate(
             master.run(t0, stop, Observers(rec, dog))
             dog.finish()
         except UnstableRun as exc:
-            failure, status = str(exc), UNSTABLE
+            failure, status, trip = str(exc), UNSTABLE, exc.trip
         except SimulationError as exc:
             failure = str(exc)
             coupled = sorted({n for b in system.bonds for n in (b.mechanics, b.hydraulics)})
@@ -310,14 +310,17 @@ def simulate(
         write_run_json(folder, result.info)
         result.folder = folder
     if failure and raise_on_failure:
-        raise run_error(failure, status, master.stats.steps > 0)
+        raise run_error(failure, status, master.stats.steps > 0, trip)
     return result
 
 
-def run_error(message: str, status: str, started: bool = True) -> RunError:
+def run_error(message: str, status: str, started: bool = True,
+              trip: dict[str, Any] | None = None) -> RunError:  # fmt: skip
     """The exception of a run that ended with ``status`` (unstable or failed); ``started``:
-    whether it took a macro step (else its inputs are to blame)."""
-    return UnstableRun(message) if status == UNSTABLE else RunError(message, status, started)
+    whether it took a macro step (else its inputs are to blame); ``trip``: the watchdog's."""
+    if status == UNSTABLE:
+        return UnstableRun(message, trip)
+    return RunError(message, status, started)
 
 
 def write_run_json(folder: Path, info: dict[str, Any]) -> None:

@@ -218,6 +218,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
 
     write_report(run, plots=plots)
     if result.failure:
+        trip = next((t for t in result.watchdog.get("trips", []) if t["action"] == "stop"),
+                    None)  # fmt: skip
         raise run_error(f"mission {status}: {result.failure} (partial results in {out})",
-                        status, result.stats.steps > 0)
+                        status, result.stats.steps > 0, trip)
     return run
