@@ -32,12 +32,12 @@ def setup():
 
 
 def errors(ref, step: float, algorithm: str = "gauss-seidel", t_end: float = T_END,
-           stiffness: str = "auto"):
+           stiffness: str = "auto", watchdog: bool = True):
     _, data = load_system("lift_boom.toml")
     data["bonds"][0]["mode"] = stiffness
     system = system_from_dict(data, model_file("lift_boom.toml").parent)
     res = simulate(system, MasterOptions(step=step, algorithm=algorithm), t_end,
-                   raise_on_failure=False)  # fmt: skip
+                   raise_on_failure=False, watchdog=watchdog)  # fmt: skip
     rec = res.recorder
     t = rec.time
     out = {"failed": res.failure is not None, "energy": res.energy[0]}
@@ -75,9 +75,11 @@ def test_cosim_10ms_stable_within_5mm(setup) -> None:
 def test_jacobi_goes_unstable_where_gauss_seidel_is_accurate(setup, record_property) -> None:
     """Plain Jacobi (zero-order hold both ways, no interface stiffness) on the first lift
     (3 s): the smallest step of the sweep where it fails (position error above 5 mm) is
-    recorded; Gauss-Seidel at that step stays within 1 mm."""
+    recorded; Gauss-Seidel at that step stays within 1 mm. The watchdog is off: the runs go
+    on to show the energy Jacobi creates (test_watchdog.py: it stops them as unstable)."""
     sweep = (1e-3, 2e-3, 3e-3, 5e-3)
-    errs = [errors(setup, h, "jacobi", t_end=3.0, stiffness="none") for h in sweep]
+    errs = [errors(setup, h, "jacobi", t_end=3.0, stiffness="none", watchdog=False)
+            for h in sweep]  # fmt: skip
     bad = [h for h, e in zip(sweep, errs, strict=True) if e["failed"] or e["s"] > 5e-3]
     unstable = min(bad) if bad else None
     record_property("jacobi_unstable_step_s", unstable)
@@ -131,9 +133,10 @@ def test_finite_difference_stiffness_matches_the_fmus_k_h(setup) -> None:
 
 def test_interface_stiffness_keeps_large_steps_stable(setup) -> None:
     """At a 40 ms macro step plain Gauss-Seidel creates energy and drifts away; with the
-    FMU's k_h fed to the mechanics the boom stays within 10 mm."""
-    with_k = errors(setup, 4e-2)
-    plain = errors(setup, 4e-2, stiffness="none")
+    FMU's k_h fed to the mechanics the boom stays within 10 mm (the watchdog off: with k_h
+    the pressure error is 34 % at this step, which it reports as unstable)."""
+    with_k = errors(setup, 4e-2, watchdog=False)
+    plain = errors(setup, 4e-2, stiffness="none", watchdog=False)
     assert not with_k["failed"] and with_k["s"] < 1e-2, with_k
     assert plain["failed"] or plain["s"] > 5e-2, plain
     assert abs(with_k["energy"]["residual_J"]) < 0.1 * abs(plain["energy"]["residual_J"])

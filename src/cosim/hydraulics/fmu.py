@@ -138,6 +138,7 @@ class FMUComponent(Component):
         self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
         self.can_interpolate_inputs = (not self.fmi3) and bool(
             md.coSimulation.canInterpolateInputs)
+        self.can_get_output_rates = int(md.coSimulation.maxOutputDerivativeOrder or 0) >= 1
         theirs = {v.name: v for v in md.modelVariables}
         port_map = dict(port_map or {})
         for ours, their in port_map.items():
@@ -284,6 +285,11 @@ class FMUComponent(Component):
             self._orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
             self._buf_der = (ctypes.c_double * n_in)()
             self._np_der = np.ctypeslib.as_array(self._buf_der)
+        if self.can_get_output_rates:
+            self._get_der = f[f"{p}GetOutputDerivatives" if self.fmi3
+                              else "fmi2GetRealOutputDerivatives"]  # fmt: skip
+            self._zero_der = np.zeros(n_in)
+            self._der_args: dict[tuple[int, ...], Any] = {}
         extra = (n_in,) if self.fmi3 else ()
         self._set_args = (self._c, self._vr_in, n_in, self._buf_in, *extra)
         self._get_args = (self._c, self._vr_out, n_out, self._buf_out,
@@ -320,6 +326,25 @@ class FMUComponent(Component):
                                self._buf_der)  # fmt: skip
         if status > 1:
             self._fail("set input derivatives", status, self._t)
+
+    def output_rates(self, indices: np.ndarray) -> np.ndarray:
+        if not self.can_get_output_rates:
+            return super().output_rates(indices)
+        if self.can_interpolate_inputs:  # the inputs held: no input derivatives
+            self.set_input_derivatives(self._zero_der)
+        key = tuple(int(i) for i in indices)
+        args = self._der_args.get(key)
+        if args is None:  # ctypes arrays made once per set of outputs
+            n = len(key)
+            out = (ctypes.c_double * n)()
+            args = self._der_args[key] = (
+                (self._c, (ctypes.c_uint * n)(*(self._vr_out[i] for i in key)), n,
+                 (ctypes.c_int * n)(*([1] * n)), out, *((n,) if self.fmi3 else ())),
+                np.ctypeslib.as_array(out), self._f_out[list(key)])  # fmt: skip
+        status = self._get_der(*args[0])
+        if status > 1:
+            self._fail("get output derivatives", status, self._t)
+        return args[1] * args[2]
 
     def do_step(self, t: float, h: float) -> bool:
         if self.fmi3:

@@ -188,6 +188,8 @@ class _Unit:
         self.f_srcs = np.zeros(0, dtype=np.intp)
         self.f_scale = np.zeros(0)
         self.phi = np.zeros(0)  # the force rates of the step being taken (N/s)
+        # bonds whose hydraulics gives output rates: (position in stiff, component, index)
+        self.rate_srcs: list[tuple[int, Component, np.ndarray]] = []
         self.p_stiff = np.zeros(0, dtype=np.intp)  # bond forces among the pending sources
         self.t_start = self.t_prev = math.nan  # consistent coupling: this and the last step
         self.y_start: np.ndarray | None = None  # start, and ``y`` there
@@ -444,6 +446,9 @@ class Master:
         )  # fmt: skip
         if k_in is not None:
             f_scale = float(mech.scale[mech.dst == cb.f_in][0])
+            if hyd.comp.can_get_output_rates and self.options.coupling == "consistent":
+                mech.rate_srcs.append((len(mech.stiff), hyd.comp,
+                                       np.array([f_local], dtype=np.intp)))  # fmt: skip
             mech.stiff.append((cb.f_in, k_in, -1 if d_in is None else d_in, cb.sd_out,
                                cb.s_out, cb.f_out, f_scale))  # fmt: skip
             if mech.dst.size:  # stiffness and damping are held, never extrapolated
@@ -615,22 +620,31 @@ class Master:
         """Rates (N/s) of the bond forces on the mechanics ``u`` at frozen motion, for
         F0 + phi tau - k (s - s0) over the step. "predicted": phi = k s_dot0, a spring about
         the position the step-start velocity predicts (the flow feeds that velocity exactly).
-        "consistent": phi from the unit's previous step, (dF + k ds + d ds_dot) / dt, the
-        force change the hydraulics made there at frozen motion (flow and valve), without
-        what the spring and the damper explain: an extrapolated damper force would be an
-        explicit damper, unstable for d H / m > 2 (cushions, friction near rest)."""
+        "consistent": phi = dF/dt + k s_dot(t), the force rate at frozen motion (flow and
+        valve), from the hydraulics' output derivative at held inputs where it has one;
+        else from the unit's previous step, (dF + k ds + d ds_dot) / dt, without what the
+        spring and the damper explain (an extrapolated damper force would be an explicit
+        damper, unstable for d H / m > 2: cushions, friction near rest). The output
+        derivative is better: a secant over a step through friction's kink at rest is not
+        the tangent d, and its rest would be extrapolated as an explicit force."""
+        y1 = self.y
         if self.options.coupling == "predicted":
-            return u.u[u.k_ins] * self.y[u.v_outs]
+            return u.u[u.k_ins] * y1[u.v_outs]
         if self.t != u.t_start:  # a new step (not a retry after a rollback)
             u.t_prev, u.y_prev = u.t_start, u.y_start
-            u.t_start, u.y_start = self.t, self.y
-        y0, y1 = u.y_prev, self.y
+            u.t_start, u.y_start = self.t, y1
+        y0 = u.y_prev
         if y0 is None or not self.t > u.t_prev:
-            return np.zeros(u.f_ins.size)
-        df = u.f_scale * (y1[u.f_srcs] - y0[u.f_srcs])
-        df += u.u[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
-        df += u.damped * u.u[u.d_ins] * (y1[u.v_outs] - y0[u.v_outs])
-        return df / (self.t - u.t_prev)
+            rates = np.zeros(u.f_ins.size)
+        else:
+            df = u.f_scale * (y1[u.f_srcs] - y0[u.f_srcs])
+            df += u.u[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
+            df += u.damped * u.u[u.d_ins] * (y1[u.v_outs] - y0[u.v_outs])
+            rates = df / (self.t - u.t_prev)
+        for j, comp, idx in u.rate_srcs:
+            rates[j] = (u.f_scale[j] * comp.output_rates(idx)[0]
+                        + u.u[u.k_ins[j]] * y1[u.v_outs[j]])  # fmt: skip
+        return rates
 
     def _interface_force(self, u: _Unit, big_h: float) -> np.ndarray:
         """The bond forces (source units) at the end of the step that the mechanics ``u``

@@ -45,6 +45,7 @@ class Component:
     parameters: dict[str, float]
     can_get_set_state: bool = False
     can_interpolate_inputs: bool = False
+    can_get_output_rates: bool = False
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -63,6 +64,11 @@ class Component:
         """Time derivatives of the inputs over the coming step (only if
         :attr:`can_interpolate_inputs`); ``order`` 1 is d/dt in unit/s."""
         raise NotImplementedError(f"{self.name} cannot take input derivatives")
+
+    def output_rates(self, indices: np.ndarray) -> np.ndarray:
+        """d/dt (unit/s) of the outputs at ``indices`` now, at the current state with the
+        inputs held (only if :attr:`can_get_output_rates`; FMI output derivatives)."""
+        raise NotImplementedError(f"{self.name} cannot give output rates")
 
     def do_step(self, t: float, h: float) -> bool:
         """Advance from ``t`` to ``t + h`` (s). Return False to reject the step (discard);
