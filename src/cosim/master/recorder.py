@@ -75,7 +75,13 @@ class Recorder:
         if missing:
             raise ModelError(f"recorder envelope signals {missing} are not recorded")
         self.envelope_names = list(envelope)
-        self._ecols = np.array([self.names.index(n) for n in envelope], dtype=np.intp)
+        # the block keeps the enveloped signals first (their extremes are one slice)
+        ecols = [self.names.index(n) for n in envelope]
+        order = ecols + [j for j in range(len(self.names)) if j not in set(ecols)]
+        self._ne = len(ecols)
+        self._bidx = self.index[order]
+        self._col = np.empty(len(order), dtype=np.intp)  # block column of each signal
+        self._col[order] = np.arange(len(order))
         self._lo: list[np.ndarray] = []
         self._hi: list[np.ndarray] = []
         self._block = np.zeros((self.BLOCK, len(self.names)))
@@ -88,10 +94,10 @@ class Recorder:
         """Observer hook of :meth:`Master.run`."""
         if self.interval is None:
             self._t.append(t)
-            self._rows.append(y[self.index])
+            self._rows.append(y[self._bidx])
             return
         k = self._k
-        y.take(self.index, out=self._brows[k])
+        y.take(self._bidx, out=self._brows[k])
         self._k = k + 1
         self._t_last = t
         if t >= self._next - 1e-9 * self.interval:
@@ -102,7 +108,7 @@ class Recorder:
 
     def _fold(self) -> None:
         """Fold the block's envelope (all but its last step, kept for :meth:`close`)."""
-        part = self._block[: self._k - 1, self._ecols]
+        part = self._block[: self._k - 1, : self._ne]
         lo, hi = part.min(axis=0), part.max(axis=0)
         if self._folded is not None:
             lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
@@ -115,14 +121,14 @@ class Recorder:
         k = self._k
         self._t.append(t)
         self._rows.append(self._block[k - 1].copy())
-        if self._ecols.size:
-            part = self._block[:k, self._ecols]
+        if self._ne:
+            part = self._block[:k, : self._ne]
             lo, hi = part.min(axis=0), part.max(axis=0)
             if self._folded is not None:
                 lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
+                self._folded = None
             self._lo.append(lo)
             self._hi.append(hi)
-        self._folded = None
         self._k = 0
 
     def close(self) -> None:
@@ -144,7 +150,7 @@ class Recorder:
             return lo if which == "min" else hi
         if name not in self.names:
             raise KeyError(f"signal {name!r} was not recorded; recorded: {', '.join(self.names)}")
-        j = self.names.index(name)
+        j = self._col[self.names.index(name)]
         return np.array([r[j] for r in self._rows])
 
     def envelope(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -158,12 +164,13 @@ class Recorder:
     def write_csv(self, path: Path) -> None:
         """``time [s], comp.port [unit], ..., comp.port:min [unit], comp.port:max [unit]``"""
         cols = [f"{n} [{u}]" for n, u in zip(self.names, self.units, strict=True)]
-        eunits = [self.units[j] for j in self._ecols]
+        eunits = [self.units[self.names.index(n)] for n in self.envelope_names]
         for n, u in zip(self.envelope_names, eunits, strict=True):
             cols += [f"{n}:min [{u}]", f"{n}:max [{u}]"]
         header = ",".join(["time [s]", *cols])
         n = len(self._t)
-        data = [self.time[:, None], np.array(self._rows).reshape(n, len(self.names))]
+        rows = np.array(self._rows).reshape(n, len(self.names))[:, self._col]
+        data = [self.time[:, None], rows]
         if self.envelope_names:
             lo = np.array(self._lo).reshape(n, -1)
             hi = np.array(self._hi).reshape(n, -1)

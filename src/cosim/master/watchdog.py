@@ -3,13 +3,15 @@
 A :class:`Watchdog` is an observer of :meth:`Master.run` (like the recorder; combine them
 with :class:`Observers`). Per accepted macro step it copies the bonded signals (bond force,
 cylinder position and rate, chamber pressures) into a block buffer, one numpy ``take``;
-every ``window`` steps it checks the block, vectorised:
+every ``window`` steps it checks the block, vectorised (about 3 us per macro step on the
+mission, ``benchmarks/bench_watchdog.py``):
 
 - **coupling energy** per power bond: the cumulative sum of the per-step energy error
   ``|w_mech - w_hyd|`` (the master's ``residual_abs``) and the signed cumulative residual
   against ``rtol * gross work + atol``, where the gross work is the sum over steps of
   ``|mean bond force x displacement|`` (the work that crossed the bond either way; the
-  hydraulics' ``sum |w_hyd|`` to first order), checked from ``energy_min_time`` on;
+  hydraulics' ``sum |w_hyd|`` to first order), judged from ``energy_min_time`` on, every
+  ``ENERGY_INTERVAL`` (0.5 s) of simulated time and at the end;
 - **pressures** of bonded hydraulic components (outputs ``p_A``, ``p_B`` or
   ``<prefix>.p_A``...) outside ``[p_min, p_relief (1 + relief_margin)]`` (``p_relief`` the
   component's parameter; without one only the lower bound) in more than
@@ -33,9 +35,10 @@ warning while the run goes on (``"warn"``). :meth:`Watchdog.summary` (run.json's
 ``watchdog``) gives every check's worst value and limit per bond or signal, and the trips.
 
 Thresholds (the defaults) were set on the project's own runs; the numbers are in
-``README.md`` ("Watchdog"): the mission at 2 ms and the lift boom with Gauss-Seidel up to
-10 ms stay below half of every limit, the mission at 5 ms (chatter from about 31 s) and
-plain Jacobi at 10 ms on the lift boom trip.
+``README.md`` ("Watchdog"): good runs (the mission at 2 and 5 ms, the lift boom with
+Gauss-Seidel up to 20 ms) stay below half of every limit; the mission at 5 ms on the
+coupling before the consistent interface model (chatter from about 31 s) and plain Jacobi
+on the lift boom trip.
 """
 
 from __future__ import annotations
@@ -86,7 +89,7 @@ class WatchdogOptions:
 
     enabled: bool = True
     on_unstable: OnUnstable = "stop"
-    window: int = 32
+    window: int = 64
     energy_rtol: float = 0.5
     energy_signed_rtol: float = 0.01
     energy_atol: float = 100.0
@@ -186,26 +189,22 @@ class Watchdog:
         opt.check()
         self.bonds = bond_signals(master)
         names, units = master.signal_names, master.signal_units
-        cols: dict[int, int] = {}
-
-        def col(i: int) -> int:
-            return cols.setdefault(i, len(cols))
-
-        self._f = np.array([col(b.force) for b in self.bonds], dtype=np.intp)
-        self._s = np.array([col(b.position) for b in self.bonds], dtype=np.intp)
-        osc = [b.force for b in self.bonds] + [b.rate for b in self.bonds if b.rate is not None]
-        osc = list(dict.fromkeys(osc))
+        # buffer columns, each group a slice: positions | forces | rates | pressures
+        rates = [b.rate for b in self.bonds if b.rate is not None]
+        press = list(dict.fromkeys(i for b in self.bonds for i, _ in b.pressures))
+        nb, nr = len(self.bonds), len(rates)
+        self._S, self._F = slice(0, nb), slice(nb, 2 * nb)
+        self._O, self._P = slice(nb, 2 * nb + nr), slice(2 * nb + nr, 2 * nb + nr + len(press))
+        osc = [b.force for b in self.bonds] + rates
         self.osc_names = [names[i] for i in osc]
-        self._o = np.array([col(i) for i in osc], dtype=np.intp)
         floors = opt.oscillation_floor
         self._o_scale = np.array([floors.get(units[i], 0.0) for i in osc]) + 1e-300
-        press = list(dict.fromkeys(i for b in self.bonds for i, _ in b.pressures))
         upper = {i: hi for b in self.bonds for i, hi in b.pressures}
         self.p_names = [names[i] for i in press]
-        self._p = np.array([col(i) for i in press], dtype=np.intp)
         self._p_lo = np.full(len(press), opt.p_min)
         self._p_hi = np.array([upper[i] * (1.0 + opt.relief_margin) for i in press])
-        self._idx = np.array(list(cols), dtype=np.intp)
+        self._idx = np.array([b.position for b in self.bonds] + osc + press, dtype=np.intp)
+        cols = self._idx
         w, self._keep = opt.window, max(2, opt.pressure_window - 1)
         self._buf = np.zeros((self._keep + w, len(cols)))
         self._rows = [self._buf[self._keep + k] for k in range(w)]
@@ -213,8 +212,10 @@ class Watchdog:
         self._k = 0  # rows in the current block
         self._seen = 0  # rows checked before it (history rows valid: min(seen, keep))
         self._t0: float | None = None
+        self._t_judged = -np.inf
         self.active = opt.enabled and bool(self.bonds)
-        nb, no, npr = len(self.bonds), len(osc), len(press)
+        no, npr = len(osc), len(press)
+        self._windows = 0
         self._gross = np.zeros(nb)
         self._e_abs = np.zeros(nb)
         self._e_signed = np.zeros(nb)
@@ -241,9 +242,14 @@ class Watchdog:
             self._check()
 
     def finish(self) -> None:
-        """Check the steps since the last full window (call after the run)."""
-        if self.active and self._k:
+        """Check the steps since the last full window and judge the energy (call after the
+        run)."""
+        if not self.active:
+            return
+        if self._k:
             self._check()
+        if self._seen:  # the energy verdict at the end
+            self._judge_energy(float(self._times[self._keep - 1]), final=True)
 
     # checks ---------------------------------------------------------------
     def _check(self) -> None:
@@ -253,6 +259,7 @@ class Watchdog:
         times = self._times[keep - h : keep + n]
         if self._t0 is None:
             self._t0 = float(times[0])
+        self._windows += 1
         try:
             self._check_pressures(data, times, h)
             self._check_oscillation(data, times, h)
@@ -267,14 +274,23 @@ class Watchdog:
 
     def _check_energy(self, data: np.ndarray, times: np.ndarray, h: int) -> None:
         start = max(h - 1, 0)  # the block's steps, each from the row before it
-        f, s = data[start:, self._f], data[start:, self._s]
+        f, s = data[start:, self._F], data[start:, self._S]
         if f.shape[0] > 1:
-            self._gross += np.abs(0.5 * (f[1:] + f[:-1]) * np.diff(s, axis=0)).sum(axis=0)
-        for j, e in enumerate(self.master.energy()):
-            self._e_abs[j], self._e_signed[j] = e.residual_abs, e.residual
-        t = float(times[-1])
+            self._gross += np.abs((f[1:] + f[:-1]) * (s[1:] - s[:-1])).sum(axis=0) * 0.5
+        self._judge_energy(float(times[-1]))
+
+    #: simulated time (s) between energy verdicts: the master's energy() sums its buffered
+    #: steps at a fixed cost of about 80 us; the gross work is summed every window
+    ENERGY_INTERVAL = 0.5
+
+    def _judge_energy(self, t: float, final: bool = False) -> None:
         if t - self._t0 < self.options.energy_min_time - 1e-12:
             return
+        if not final and t - self._t_judged < self.ENERGY_INTERVAL - 1e-12:
+            return
+        self._t_judged = t
+        for j, e in enumerate(self.master.energy()):
+            self._e_abs[j], self._e_signed[j] = e.residual_abs, e.residual
         opt = self.options
         for c, (value, rtol, check) in enumerate(
                 ((self._e_abs, opt.energy_rtol, "energy"),
@@ -283,7 +299,11 @@ class Watchdog:
             ratio = value / limit
             worst = self._e_worst[c]
             better = ratio > worst[:, 0]
-            worst[better] = np.column_stack([ratio, value, limit, np.full_like(ratio, t)])[better]
+            if better.any():
+                worst[better] = np.column_stack([ratio, value, limit,
+                                                 np.full_like(ratio, t)])[better]
+            if not (ratio > 1.0).any():
+                continue
             for j in np.flatnonzero(ratio > 1.0):
                 what = ("summed per-step energy error" if c == 0
                         else "signed energy residual (created > 0)")
@@ -294,15 +314,16 @@ class Watchdog:
                            "more strongly")
 
     def _check_pressures(self, data: np.ndarray, times: np.ndarray, h: int) -> None:
-        if not self._p.size:
+        if not self.p_names:
             return
-        p = data[:, self._p]
+        p = data[:, self._P]
         block = p[h:]
-        np.minimum(self._p_min, block.min(axis=0), out=self._p_min)
-        np.maximum(self._p_max, block.max(axis=0), out=self._p_max)
-        out = (p < self._p_lo) | (p > self._p_hi)
-        if not out[h:].any():
+        lo, hi = block.min(axis=0), block.max(axis=0)
+        np.minimum(self._p_min, lo, out=self._p_min)
+        np.maximum(self._p_max, hi, out=self._p_max)
+        if not ((lo < self._p_lo).any() or (hi > self._p_hi).any()):
             return
+        out = (p < self._p_lo) | (p > self._p_hi)
         self._p_out += out[h:].sum(axis=0)
         w = self.options.pressure_window
         cs = np.vstack([np.zeros((1, p.shape[1]), dtype=int), np.cumsum(out, axis=0)])
@@ -321,22 +342,26 @@ class Watchdog:
                        f"{1 + self.options.relief_margin:g})")
 
     def _check_oscillation(self, data: np.ndarray, times: np.ndarray, h: int) -> None:
-        x = data[max(h - 2, 0):, self._o]
+        x = data[max(h - 2, 0):, self._O]
         if x.shape[0] < 3:
             return
         np.maximum(self._o_scale, np.abs(x).max(axis=0), out=self._o_scale)
-        d1 = np.abs(np.diff(x, axis=0))
-        d2 = np.abs(np.diff(x, 2, axis=0))
-        tv, tv2 = d1[1:].sum(axis=0), d2.sum(axis=0)
-        value = d2.mean(axis=0) / self._o_scale
-        rough = np.divide(tv2, tv, out=np.zeros_like(tv), where=tv > 0)
+        d1 = x[1:] - x[:-1]
+        d2 = d1[1:] - d1[:-1]
+        a2 = np.abs(d2).sum(axis=0)
+        value = a2 / (d2.shape[0] * self._o_scale)
+        rough = a2 / np.maximum(np.abs(d1[1:]).sum(axis=0), 1e-300)
         opt = self.options
-        fast = rough > opt.oscillation_roughness
-        t = float(times[-1])
-        better = fast & (value > self._o_worst[:, 0])
-        self._o_worst[better] = np.column_stack([value, rough, np.full_like(value, t)])[better]
-        hit = fast & (value > opt.oscillation_limit)
+        cand = value * (rough > opt.oscillation_roughness)  # 0 where the motion is smooth
+        better = cand > self._o_worst[:, 0]
+        if better.any():
+            self._o_worst[better] = np.column_stack(
+                [value, rough, np.full_like(value, float(times[-1]))])[better]
+        hit = cand > opt.oscillation_limit
+        if not (hit.any() or self._o_run.any()):
+            return
         self._o_run = np.where(hit, self._o_run + 1, 0)
+        t = float(times[-1])
         for j in np.flatnonzero(self._o_run >= opt.oscillation_windows):
             period = np.pi / np.arcsin(min(rough[j] / 2.0, 1.0))
             self._trip("oscillation", self.osc_names[j], t, float(value[j]),
