@@ -148,6 +148,20 @@ def test_oscillation_check_alone_catches_the_chatter(tmp_path: Path) -> None:
     assert max(v["worst"] for v in good.watchdog["checks"]["oscillation"].values()) < 0.1
 
 
+def test_watchdog_only_watches(tmp_path: Path) -> None:
+    """Signals and bond energies are bit-identical with the watchdog on and off (it reads
+    the master's energy mid-run; the sums stay in step order)."""
+    runs = []
+    for dog in (True, False):
+        system, _ = load_system(LIFT)
+        runs.append(simulate(system, MasterOptions(step=5e-3), 4.0, watchdog=dog))
+    on, off = runs
+    assert on.watchdog["enabled"] and not off.watchdog["enabled"]
+    assert on.energy == off.energy
+    for name in on.recorder.names:
+        np.testing.assert_array_equal(on.recorder[name], off.recorder[name])
+
+
 # ---------------------------------------------------------------- envelopes
 
 
