@@ -11,7 +11,6 @@ import dataclasses
 import json
 import platform
 import sys
-import warnings
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -23,7 +22,6 @@ from cosim.errors import ModelError, RunError, SimulationError, UnstableRun
 from cosim.master.algorithm import Master, MasterOptions, RunStats
 from cosim.master.watchdog import (
     Observers,
-    UnstableWarning,
     Watchdog,
     WatchdogOptions,
     bond_signals,
@@ -256,27 +254,22 @@ def simulate(
     """
     master = Master(system, options)
     rec = Recorder(master, signals, interval)
-    dog = Watchdog(master, watchdog_options(watchdog))
+    dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
     failure = trip = None
     status = COMPLETED
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", UnstableWarning)
-        try:
-            master.run(t0, stop, Observers(rec, dog))
+    try:
+        master.run(t0, stop, Observers(rec, dog))
+        dog.finish()
+    except UnstableRun as exc:
+        failure, status, trip = str(exc), UNSTABLE, exc.trip
+    except SimulationError as exc:
+        failure = str(exc)
+        coupled = sorted({n for b in system.bonds for n in (b.mechanics, b.hydraulics)})
+        status = failure_status(failure, coupled)
+        try:  # what the watchdog saw of the last steps (findings only)
             dog.finish()
-        except UnstableRun as exc:
-            failure, status, trip = str(exc), UNSTABLE, exc.trip
-        except SimulationError as exc:
-            failure = str(exc)
-            coupled = sorted({n for b in system.bonds for n in (b.mechanics, b.hydraulics)})
-            status = failure_status(failure, coupled)
-            try:  # what the watchdog saw of the last steps (findings only)
-                dog.finish()
-            except UnstableRun:
-                pass
-    for w in caught:  # other warnings go on to the caller
-        if not issubclass(w.category, UnstableWarning):
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        except UnstableRun:
+            pass
     rec.close()
     if dog.tripped and status == COMPLETED:
         status = UNSTABLE  # on_unstable = "warn": the run went on, it is still unstable

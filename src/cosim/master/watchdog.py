@@ -183,8 +183,12 @@ class Watchdog:
     :class:`Observers` holding it) as the observer of :meth:`Master.run`, then call
     :meth:`finish` to check the last partial window."""
 
-    def __init__(self, master: Master, options: WatchdogOptions | None = None) -> None:
+    def __init__(self, master: Master, options: WatchdogOptions | None = None,
+                 emit_warnings: bool = True) -> None:  # fmt: skip
+        """``emit_warnings``: with ``on_unstable = "warn"``, a trip also issues an
+        :class:`UnstableWarning` (it is always in :attr:`trips`)."""
         self.master = master
+        self.emit_warnings = emit_warnings
         self.options = opt = options or WatchdogOptions()
         opt.check()
         self.bonds = bond_signals(master)
@@ -385,7 +389,8 @@ class Watchdog:
         trip["message"] = message
         if self.options.on_unstable == "stop":
             raise UnstableRun(message, trip)
-        warnings.warn(message, UnstableWarning, stacklevel=2)
+        if self.emit_warnings:
+            warnings.warn(message, UnstableWarning, stacklevel=2)
 
     # results --------------------------------------------------------------
     @property
