@@ -66,7 +66,7 @@ def test_chattering_jacobi_run_is_unstable_with_exit_3(tmp_path: Path, capsys) -
     assert trip["where"] in info["failure"] and trip["check"] in info["failure"]
     assert abs(trip["value"]) > abs(trip["limit"])
     # the run stopped at the trip (within one check window), well before its stop time
-    window = info["watchdog"]["options"]["window"] * 1e-2
+    window = info["watchdog"]["window_steps"] * 1e-2
     assert info["t_end_s"] < 10.0 and abs(info["t_end_s"] - trip["t_s"]) <= window
     with (out / "signals.csv").open() as f:
         rows = list(csv.reader(f))
@@ -411,3 +411,25 @@ def test_mission_statuses_and_exit_codes(tmp_path: Path) -> None:
                                         fixed={"scenario": scenario, "fidelity": "kinematic"}),
                     tmp_path / "sweep", executor="serial")  # fmt: skip
     assert [r["status"] for r in res.rows] == ["incomplete"] and res.status == "incomplete"
+
+
+def test_unstable_mission_through_cosim_run(tmp_path: Path, capsys) -> None:
+    """The full-fidelity mission with plain Jacobi at 10 ms rings up at once: `cosim run`
+    stops it, exits 3, and run.json, report.md and signals.csv say what happened."""
+    out = tmp_path / "jacobi"
+    code = main(["run", "--step", "0.01", "--set", 'simulation.algorithm="jacobi"',
+                 "--set", "simulation.stop_time=4.0", "--out", str(out)])
+    assert code == 3
+    err = capsys.readouterr().err
+    assert err.startswith("cosim: unstable: mission unstable: watchdog:") and "Traceback" not in err
+    info = run_json(out)
+    trip = info["watchdog"]["trips"][0]
+    bonded = info["watchdog"]["bonds"]
+    names = set(bonded) | {n for b in bonded.values() for n in (b["force"], b["rate"],
+                                                                *b["pressures"])}
+    assert info["status"] == "unstable" and trip["where"] in names
+    assert trip["t_s"] <= info["t_end_s"] < 4.0
+    report = (out / "report.md").read_text()
+    assert "Status: **unstable**" in report and "**tripped**" in report
+    table = np.loadtxt(out / "signals.csv", delimiter=",", skiprows=1)
+    assert table[-1, 0] == pytest.approx(info["t_end_s"])

@@ -44,6 +44,7 @@ on the lift boom trip.
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -72,7 +73,8 @@ class WatchdogOptions:
 
     ``enabled``: run the checks at all. ``on_unstable``: "stop" raises
     :class:`~cosim.errors.UnstableRun` at the first trip, "warn" records it and goes on.
-    ``window`` (macro steps): how often the checks run and the oscillation window.
+    ``window`` (macro steps): how often the checks run and the oscillation window, at most;
+    fewer where that is longer than ``window_time`` (s), but at least 32 steps.
 
     Coupling energy per bond, from ``energy_min_time`` (s) on: trip when the summed per-step
     error exceeds ``energy_rtol * gross + energy_atol`` (J), or the signed residual exceeds
@@ -90,6 +92,7 @@ class WatchdogOptions:
     enabled: bool = True
     on_unstable: OnUnstable = "stop"
     window: int = 64
+    window_time: float = 0.128
     energy_rtol: float = 0.5
     energy_signed_rtol: float = 0.01
     energy_atol: float = 100.0
@@ -113,6 +116,8 @@ class WatchdogOptions:
                                  f"got {getattr(self, name)!r}")
         if self.window < 3:
             raise ModelError(f"watchdog window must be >= 3 macro steps, got {self.window}")
+        if not self.window_time > 0.0:
+            raise ModelError(f"watchdog window_time must be > 0 s, got {self.window_time}")
         if not 0 <= self.pressure_steps < self.pressure_window:
             raise ModelError("watchdog pressure_steps must be >= 0 and below pressure_window")
         for name in ("energy_rtol", "energy_signed_rtol", "energy_atol", "energy_min_time",
@@ -209,7 +214,12 @@ class Watchdog:
         self._p_hi = np.array([upper[i] * (1.0 + opt.relief_margin) for i in press])
         self._idx = np.array([b.position for b in self.bonds] + osc + press, dtype=np.intp)
         cols = self._idx
-        w, self._keep = opt.window, max(2, opt.pressure_window - 1)
+        step = getattr(getattr(master, "options", None), "step", None)
+        w = opt.window
+        if step:  # about window_time of simulated time, 32 .. window steps
+            w = min(w, max(32, math.ceil(opt.window_time / step - 1e-9)))
+        self.window = w
+        self._keep = max(2, opt.pressure_window - 1)
         self._buf = np.zeros((self._keep + w, len(cols)))
         self._rows = [self._buf[self._keep + k] for k in range(w)]
         self._times = np.zeros(self._keep + w)
@@ -242,7 +252,7 @@ class Watchdog:
         y.take(self._idx, out=self._rows[k])
         self._times[self._keep + k] = t
         self._k = k + 1
-        if k + 1 == self.options.window:
+        if k + 1 == self.window:
             self._check()
 
     def finish(self) -> None:
@@ -432,6 +442,6 @@ class Watchdog:
                           "pressures": [names[i] for i, _ in b.pressures]}
                  for b in self.bonds}  # fmt: skip
         return {"enabled": self.active, "options": dataclasses.asdict(self.options),
-                "steps_checked": self._seen, "bonds": bonds,
+                "window_steps": self.window, "steps_checked": self._seen, "bonds": bonds,
                 "checks": {"energy": energy, "pressure": pressure, "oscillation": osc},
                 "trips": self.trips}
