@@ -5,7 +5,8 @@ the recorder's 20 ms grid with the reference run (default 1 ms, consistent coupl
 head position (max |dx|, m), joint angles (max, rad / m), cap and rod pressures of every
 cylinder (max error relative to that cylinder's peak reference pressure), net cylinder work
 per bond (relative to the reference's), event times (max shift, s), the run's status and
-its real-time factor. Runs go in parallel processes.
+its real-time factor. The watchdog warns instead of stopping a run, so its status shows.
+Runs go in parallel processes.
 
     python benchmarks/bench_mission_convergence.py                      # 1 ms vs 2, 5, 10 ms
     python benchmarks/bench_mission_convergence.py --steps 0.002 0.005 --ref 0.0005
@@ -31,7 +32,7 @@ def run(step: float, coupling: str, stop: float, folder: str) -> dict[str, Any]:
 
     out = Path(folder) / f"{coupling}_{step:g}"
     try:
-        mission = run_mission(out_dir=out, macro_step=step, plots=False,
+        mission = run_mission(out_dir=out, macro_step=step, plots=False, on_unstable="warn",
                               overrides={"simulation.stop_time": stop,
                                          "simulation.coupling": coupling})  # fmt: skip
         result, failure = mission.result, None

@@ -48,9 +48,10 @@ class BoomMechanics(Component):
     """
 
     can_get_set_state = True
+    can_interpolate_inputs = True  # the forces ramp with their first derivatives
 
     def __init__(self, name: str = "boom", machine: str = "harvester.toml",
-                 q0: list[float] | np.ndarray | None = None, max_step: float = 5e-3,
+                 q0: list[float] | np.ndarray | None = None, max_step: float = 2.5e-3,
                  spectral_radius: float = 0.9, relative_tolerance: float = 1e-8) -> None:
         super().__init__(name)
         if max_step <= 0.0 or not 0.0 <= spectral_radius <= 1.0:
@@ -90,6 +91,7 @@ class BoomMechanics(Component):
         self.outputs += [Port(f"head_v{a}", "output", "m/s", f"head velocity, {a}",
                               depends_on=()) for a in "xyz"]
         self._u = np.array([p.start for p in self.inputs])
+        self._du = np.zeros(self._u.size)
         self._y = np.zeros(len(self.outputs))
         self._t = 0.0
 
@@ -117,12 +119,19 @@ class BoomMechanics(Component):
         if values.shape != self._u.shape:
             raise ModelError(f"{self.name}: expected {self._u.size} inputs, got {values.shape}")
         self._u = values.copy()
+        self._du[:] = 0.0
+
+    def set_input_derivatives(self, values: np.ndarray, order: int = 1) -> None:
+        """d/dt of the inputs over the coming step (order 1; the forces ramp linearly, so
+        second derivatives are not used)."""
+        if order == 1:
+            self._du[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
         if not np.isfinite(self._u).all():
             raise SimulationError(f"{self.name}: non-finite input at t = {t} s: {self._u}")
         u = self._u
-        self.model.set_actuators(u[:5], u[5:10], self._s, u[10:], self._y[5:10])
+        self.model.set_actuators(u[:5], u[5:10], self._s, u[10:], self._y[5:10], self._du[:5])
         self.model.step(t, h)
         self._t = t + h
         self._update_outputs()

@@ -66,7 +66,7 @@ class SolverOptions:
 
     spectral_radius: float = 0.9
     relative_tolerance: float = 1e-8
-    max_step: float = 5e-3
+    max_step: float = 2.5e-3
     sparse: bool = True
     solution_file: str | None = None
     solution_period: float = 0.02
@@ -376,13 +376,19 @@ class BoomModel:
             visualization=eii.VObjectJointGeneric(show=False)))
         for i in range(len(ACTUATORS)):
             mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
-        # set_actuators: (item, parameter) of the stiffness, s0, force and damping of each
-        names = {i: ("stiffness", "referenceLength", "force", "damping")
+        # set_actuators: (item, parameter) of the stiffness, s0 and damping of each, and of
+        # the force, which _pre_step ramps over a macro step
+        names = {i: ("stiffness", "referenceLength", "damping", "force")
                  for i in LINEAR_CYLINDERS}  # fmt: skip
-        names[1] = ("stiffness", "offset", "torque", "damping")
-        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(4)
-                                     for i in range(len(ACTUATORS))]
+        names[1] = ("stiffness", "offset", "damping", "torque")
+        n = len(ACTUATORS)
+        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(3)
+                                     for i in range(n)]  # fmt: skip
+        self._force_parameters = [(self.springs[i], names[i][3]) for i in range(n)]
         self._actuator_values = np.full(len(self._actuator_parameters), np.nan)
+        self._force_values = np.full(n, np.nan)
+        self._push = self._push_rate = np.zeros(n)
+        self._t_macro = 0.0
         self._s0_offset = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset])
 
     def _build_friction(self) -> None:
@@ -603,27 +609,40 @@ class BoomModel:
 
     # ------------------------------------------------------------------ actuation and locks
     def set_actuators(self, force: np.ndarray, stiffness: np.ndarray, s0: np.ndarray,
-                      damping: np.ndarray | None = None,
-                      s_dot0: np.ndarray | None = None) -> None:  # fmt: skip
-        """Over the coming steps actuator i pushes with ``force[i] - stiffness[i] (s_i - s0[i])
-        - damping[i] (s_dot_i - s_dot0[i])`` (N or N m; stiffness in N/m or N m/rad, damping
-        in N s/m or N m s/rad; s0 in m or rad, s_dot0 in m/s or rad/s); both terms are
-        implicit in the solver."""
+                      damping: np.ndarray | None = None, s_dot0: np.ndarray | None = None,
+                      force_rate: np.ndarray | None = None) -> None:  # fmt: skip
+        """Over the coming macro step (from its start, tau = 0) actuator i pushes with
+        ``force[i] + force_rate[i] tau - stiffness[i] (s_i - s0[i]) - damping[i] (s_dot_i -
+        s_dot0[i])`` (N or N m; rate in N/s or N m/s; stiffness in N/m or N m/rad, damping in
+        N s/m or N m s/rad; s0 in m or rad, s_dot0 in m/s or rad/s); spring and damper are
+        implicit in the solver, the force follows the ramp at the end of every solver step,
+        so it does not jump between macro steps (a jump would reach the first solver step a
+        step late through the carried accelerations: first order in the solver step)."""
         n = len(ACTUATORS)
         d = np.zeros(n) if damping is None else np.asarray(damping, dtype=float)
-        push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
+        self._push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
+        self._push_rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, float)
+        self._set_forces(0.0)
         d_slew = d.copy()
         d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
-        values = np.concatenate((stiffness, s0 + self._s0_offset, -push, d_slew))
+        values = np.concatenate((stiffness, s0 + self._s0_offset, d_slew))
         changed = np.flatnonzero(values != self._actuator_values).tolist()
         set_par = self.mbs.SetObjectParameter
         for j in changed:
             set_par(*self._actuator_parameters[j], float(values[j]))
         self._actuator_values = values
-        if changed and (changed[0] < n or changed[-1] >= 3 * n):  # stiffness or damping
+        if changed and (changed[0] < n or changed[-1] >= 2 * n):  # stiffness or damping
             self._stiffness = np.concatenate((values[:n], d))
             if self._interface_moved():
                 self._jacobian_stale = True
+
+    def _set_forces(self, tau: float) -> None:
+        """The actuators' forces at ``tau`` (s) into the macro step (the changed ones)."""
+        forces = -(self._push + self._push_rate * tau)
+        set_par = self.mbs.SetObjectParameter
+        for j in np.flatnonzero(forces != self._force_values).tolist():
+            set_par(*self._force_parameters[j], float(forces[j]))
+        self._force_values = forces
 
     def _interface_moved(self) -> bool:
         """Whether the interface stiffness or damping in the iteration matrix, k + 2 d / h,
@@ -762,7 +781,7 @@ class BoomModel:
         jacobians = it.newtonJacobiCount
         # each macro step starts exactly at the master's time: Exudyn's accumulated time
         # drifts (1e-10 s after 1e5 steps) and it would then add a garbage remainder step
-        it.currentTime = it.startTime = t
+        it.currentTime = it.startTime = self._t_macro = t
         self.mbs.systemData.SetTime(t, _CURRENT)
         it.endTime = t + h
         it.currentStepSize = it.maxStepSize = it.initialStepSize = h_step
@@ -787,7 +806,10 @@ class BoomModel:
         return self._it.newtonStepsCount, self._it.newtonJacobiCount
 
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
-        """Exudyn pre-step hook: keep the Newton matrix at the first step of :meth:`step`."""
+        """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
+        the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
+        if self._push_rate.any():
+            self._set_forces(t - self._t_macro)
         if self._keep_jacobian:
             self._conv.jacobianUpdateRequested = False
             self._keep_jacobian = False
