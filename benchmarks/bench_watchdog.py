@@ -1,5 +1,5 @@
 """Cost of the run-time checks and the recorder in the master's loop, on the mission at
-full fidelity (first capture, 8 s at 2 ms: 4000 macro steps): microseconds per macro step
+full fidelity (first capture, 8 s at 2 ms and 5 ms macro steps): microseconds per macro step
 spent in ``Watchdog.record`` (including its checks every window) and in
 ``Recorder.record`` (rows every 20 ms with the min/max envelopes of the bonded hydraulic
 signals), each measured around the call, less the cost of the timing itself; and the
@@ -18,7 +18,7 @@ from cosim.master.watchdog import Observers, Watchdog
 from cosim.mission.run import build_mission_system
 from cosim.mission.scenario import load_scenario
 
-STOP, STEP = 8.0, 0.002
+STOP = 8.0
 
 
 class Timed:
@@ -39,10 +39,10 @@ class Nothing:
         pass
 
 
-def run(watchdog: bool) -> dict[str, float]:
-    sc = load_scenario("mission.toml").with_overrides({"simulation.step": STEP})
+def run(watchdog: bool, step: float) -> dict[str, float]:
+    sc = load_scenario("mission.toml").with_overrides({"simulation.step": step})
     system, _, _ = build_mission_system(sc, "cosim")
-    master = Master(system, MasterOptions(step=STEP, algorithm="gauss-seidel",
+    master = Master(system, MasterOptions(step=step, algorithm="gauss-seidel",
                                           coupling=sc["simulation"].get("coupling",
                                                                         "consistent")))
     rec = Timed(Recorder(master, None, 0.02))
@@ -67,10 +67,11 @@ def run(watchdog: bool) -> dict[str, float]:
 
 
 def main() -> None:
-    for watchdog in (False, True, False, True):
-        res = run(watchdog)
-        print(f"watchdog {'on ' if watchdog else 'off'}: "
-              + ", ".join(f"{k} {v:.2f}" for k, v in res.items()))
+    for step in (0.002, 0.005):
+        for watchdog in (False, True, False, True):
+            res = run(watchdog, step)
+            print(f"{step * 1e3:g} ms, watchdog {'on ' if watchdog else 'off'}: "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in res.items()))
 
 
 if __name__ == "__main__":
