@@ -107,12 +107,9 @@ class OdeComponent(Component):
         self.t, self.x, self._u, self._du, self._ddu = t, x.copy(), u.copy(), du.copy(), ddu.copy()
 
 
-class PiecewiseConstant(Component):
-    """A signal source: output ``port`` equals ``values[i]`` for ``times[i] <= t < times[i+1]``.
-
-    After a step to ``t + h`` the output is the value held over that step (the left limit
-    at ``t + h``), so a consumer stepped after it sees the switch at the right time.
-    """
+class _Schedule(Component):
+    """A signal source with one output ``port`` given by points (``times[i]``,
+    ``values[i]``) (s, ``unit``), times strictly increasing."""
 
     can_get_set_state = True
 
@@ -127,13 +124,21 @@ class PiecewiseConstant(Component):
         super().__init__(name)
         self.times = np.asarray(times, dtype=float)
         self.values = np.asarray(values, dtype=float)
-        if self.times.shape != self.values.shape or self.times.size == 0:
+        if self.times.ndim != 1 or self.times.shape != self.values.shape or self.times.size == 0:
             raise ModelError(f"{name}: times and values must be non-empty and of equal length")
         if np.any(np.diff(self.times) <= 0.0):
             raise ModelError(f"{name}: times must increase strictly")
         self.outputs = [Port(port, "output", unit, start=float(self.values[0]), depends_on=())]
         self._y = np.array([self.values[0]])
         self.t = 0.0
+
+
+class PiecewiseConstant(_Schedule):
+    """A signal source: output ``port`` equals ``values[i]`` for ``times[i] <= t < times[i+1]``.
+
+    After a step to ``t + h`` the output is the value held over that step (the left limit
+    at ``t + h``), so a consumer stepped after it sees the switch at the right time.
+    """
 
     def value_on(self, t: float) -> float:
         """The value held just before time ``t`` (s); switch times within ``TIME_EPS`` of
@@ -165,7 +170,7 @@ class PiecewiseConstant(Component):
         self._y[0] = self.value_on(state) if state > self.times[0] else self.values[0]
 
 
-class PiecewiseLinear(Component):
+class PiecewiseLinear(_Schedule):
     """A signal source through the points (``times[i]``, ``values[i]``), linear in between
     and constant outside (a valve command ramped, as an operator or a controller does).
 
@@ -175,8 +180,6 @@ class PiecewiseLinear(Component):
     :meth:`value` gives the signal itself, e.g. for a reference solution.
     """
 
-    can_get_set_state = True
-
     def __init__(
         self,
         name: str,
@@ -185,19 +188,10 @@ class PiecewiseLinear(Component):
         port: str = "u",
         unit: str = "1",
     ) -> None:
-        super().__init__(name)
-        self.times = np.asarray(times, dtype=float)
-        self.values = np.asarray(values, dtype=float)
-        if self.times.ndim != 1 or self.times.shape != self.values.shape or self.times.size == 0:
-            raise ModelError(f"{name}: times and values must be non-empty and of equal length")
-        if np.any(np.diff(self.times) <= 0.0):
-            raise ModelError(f"{name}: times must increase strictly")
+        super().__init__(name, times, values, port, unit)
         # integral of the signal from times[0] at each point (trapezoids)
         self._area = np.concatenate(
             [[0.0], np.cumsum(np.diff(self.times) * 0.5 * (self.values[1:] + self.values[:-1]))])
-        self.outputs = [Port(port, "output", unit, start=float(self.values[0]), depends_on=())]
-        self._y = np.array([self.values[0]])
-        self.t = 0.0
 
     def value(self, t: float) -> float:
         """The signal at time ``t`` (s)."""
