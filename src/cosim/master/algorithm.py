@@ -10,6 +10,15 @@ sources not yet stepped, interpolated between y(t) and y(t + h) for sources that
 over the step, which keeps the order of the coupling, or, for inputs with direct
 feedthrough to an output, its value at the end of the step (consistent outputs).
 
+Power bonds with an interface stiffness (Gauss-Seidel, mechanics first) share one interface
+model over the step (``coupling = "consistent"``): the mechanics gets the bond force as
+F(t) + phi tau with its derivative phi, the force rate at frozen motion, and applies
+-k (s - s(t)) - d (s_dot - s_dot(t)) implicitly (the hydraulics' ``k_h`` and ``d_h``); the
+hydraulics then gets the displacement the mechanics made (s from s(t) to s(t + H), s_dot of
+mean (s(t + H) - s(t)) / H). In the adaptive step the bond force's deviation from that model
+at the step end is its error. ``"predicted"`` keeps the earlier spring about
+s(t) + s_dot(t) tau with phi = k s_dot(t) (coupling-notes.md).
+
 Each step is numpy gathers on index arrays compiled before the run: a unit's input values
 come from ``[y(t) | y(t + h)]`` in one gather (held inputs and zero-order hold read the
 newest values), their derivatives from ``[live | extrapolated | 0]``, where the live entries
@@ -257,7 +266,6 @@ class _EnergyBuffer:
         self.last = np.zeros(3 * nb)  # s_x, s_dot_x, force before the first buffered step
         self.arrays: list[np.ndarray] = []
         self.idx = np.zeros(0, dtype=np.intp)
-        self.last_work: tuple[np.ndarray, np.ndarray] | None = None
 
     def bind(self, units: list[_Unit], y: np.ndarray) -> None:
         """Index the units' mean-input arrays (as the run will use them), then ``y``."""
@@ -307,23 +315,10 @@ class _EnergyBuffer:
         w_hyd = 0.5 * (f_old + f_new) * v * h
         return w_mech, w_hyd
 
-    def last_step(self) -> tuple[np.ndarray, np.ndarray]:
-        """Work (J) per bond of the last recorded step: (mechanics received, hydraulics
-        delivered); zeros before the first step."""
-        if not self.n:
-            nb = len(self.bonds)
-            return (self.last_work if self.last_work is not None
-                    else (np.zeros(nb), np.zeros(nb)))  # fmt: skip
-        first = 4 * len(self.bonds)
-        before = self.rows[self.n - 2, first:-1] if self.n > 1 else self.last
-        row = self.rows[self.n - 1]
-        return self.work(row[:-1], before, row[-1])
-
     def flush(self) -> None:
         """Add the buffered steps' work to the bonds' energies (summed in step order)."""
         if not self.n:
             return
-        self.last_work = self.last_step()
         rows = self.rows[: self.n]
         w_mech, w_hyd = self.work(rows[:, :-1], self.last, rows[:, -1:])
         self.last = rows[-1, 4 * len(self.bonds) : -1].copy()
@@ -961,12 +956,6 @@ class Master:
         """Energy diagnostics of every power bond so far."""
         self._energy.flush()
         return [b.energy for b in self.bonds]
-
-    def step_work(self) -> tuple[np.ndarray, np.ndarray]:
-        """Work (J) per bond (order of :attr:`bonds`) over the last accepted macro step:
-        received by the mechanics and delivered by the hydraulics; their difference is the
-        energy the coupling created in that step."""
-        return self._energy.last_step()
 
     def signal_index(self, ref: str) -> int:
         """Index of output ``comp.port`` in ``y``."""
