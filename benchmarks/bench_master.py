@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from cosim.hydraulics.build import fmu_path
-from cosim.hydraulics.fmu import FMUComponent
+from cosim.fmi.fmu import FMUComponent
 from cosim.master import Component, Master, MasterOptions, Port
 from cosim.system import System
 

@@ -50,12 +50,12 @@ def _timed(totals: dict[str, float]) -> None:
             cls.fast_step = fast_step  # type: ignore[method-assign]
 
     import cosim.control.controller
-    import cosim.hydraulics.fmu
+    import cosim.fmi.fmu
     import cosim.mechanics.component
     import cosim.mission.plant
     import cosim.sensing.component
 
-    for mod in (cosim.control.controller, cosim.hydraulics.fmu, cosim.mechanics.component,
+    for mod in (cosim.control.controller, cosim.fmi.fmu, cosim.mechanics.component,
                 cosim.mission.plant, cosim.sensing.component):
         for obj in vars(mod).values():
             if isinstance(obj, type) and issubclass(obj, Component) and obj is not Component:

@@ -1,6 +1,6 @@
 """Physics and FMI behaviour of the HydraulicCylinder / HydraulicSlew FMUs (issue 3).
 
-The FMUs are driven directly through fmpy (independent of cosim.hydraulics.fmu). The
+The FMUs are driven directly through fmpy (independent of cosim.fmi.fmu). The
 reference is a separate Python implementation of the model equations (documented in
 fmus/common/hydcore.c; tests/hydref.py, shared with the coupling reference) integrated by
 scipy's Radau at rtol 1e-9.

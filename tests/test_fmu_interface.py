@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
-from cosim.hydraulics.fmu import FMUComponent
 
 
 def force_and_damping(model: str, s: float, v: float, dv: float = 1e-6,

@@ -12,8 +12,8 @@ from fmpy import simulate_fmu
 
 from cosim.cli import main
 from cosim.errors import ModelError, SimulationError
+from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
-from cosim.hydraulics.fmu import FMUComponent
 from cosim.master import MasterOptions, simulate
 from cosim.master.python_components import PiecewiseConstant
 from cosim.system import System

@@ -10,8 +10,8 @@ import pytest
 
 from cosim.cli import main
 from cosim.errors import ModelError
+from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
-from cosim.hydraulics.fmu import FMUComponent
 from cosim.master import MasterOptions, simulate
 from cosim.master.python_components import PiecewiseConstant
 from cosim.master.ssp import export_ssp, import_ssp

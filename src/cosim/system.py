@@ -242,7 +242,7 @@ def _build_component(name: str, spec: dict[str, Any], base: Path) -> Component:
     where = f"component {name!r}"
     params = dict(spec.get("parameters", {}))
     if "fmu" in spec:
-        from cosim.hydraulics.fmu import FMUComponent, resolve_fmu
+        from cosim.fmi.fmu import FMUComponent, resolve_fmu
 
         return FMUComponent(
             name,

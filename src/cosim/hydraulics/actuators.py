@@ -2,7 +2,7 @@
 
 Each ``[actuator.<name>]`` table (over ``[common]``) names its FMU (ours, or any vendor
 FMU: ``fmu`` a path, ``port_map = {ours = "theirs"}`` and ``units`` as for
-:class:`~cosim.hydraulics.fmu.FMUComponent`) and sizes the actuator: ``D_piston``,
+:class:`~cosim.fmi.fmu.FMUComponent`) and sizes the actuator: ``D_piston``,
 ``D_rod`` (m; ``r_pinion`` m for the rack-and-pinion slew), ``Q_nom`` (m^3/s) at ``dp_nom``
 (Pa), ``p_S`` (Pa)... Derived here: the stroke from the cylinder range, the piston position
 offset (the FMU's ``s`` is the pin-to-pin length minus the retracted length) and initial
@@ -95,7 +95,7 @@ def add_actuators(system: Any, boom: Any, hyd: dict[str, Any], limits: np.ndarra
     """Add one FMU ``cyl_<a>`` per actuator to ``system`` and bond it to the mechanics
     component ``boom`` (Gauss-Seidel, the FMU's interface stiffness); pressures start at
     the boom's holding forces."""
-    from cosim.hydraulics.fmu import FMUComponent
+    from cosim.fmi.fmu import FMUComponent
 
     hold = boom.holding_forces()
     specs = {}

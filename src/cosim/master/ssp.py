@@ -64,7 +64,7 @@ def _parameters(comp: ET.Element, base: Path) -> dict[str, float]:
 
 
 def _extract_ssp(path: Path) -> tuple[Path, Path]:
-    from cosim.hydraulics.fmu import check_fmu_zip, safe_extract
+    from cosim.fmi.fmu import check_fmu_zip, safe_extract
 
     check_fmu_zip(path)
     folder = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
@@ -80,7 +80,7 @@ def _extract_ssp(path: Path) -> tuple[Path, Path]:
 def import_ssp(path: str | Path) -> tuple[System, dict[str, Any]]:
     """Build a System of FMU components from an ``.ssp`` or ``.ssd``; returns it and the
     run settings found (``{"simulation": {"start_time", "stop_time"}}``)."""
-    from cosim.hydraulics.fmu import FMUComponent
+    from cosim.fmi.fmu import FMUComponent
 
     p = Path(path)
     if not p.is_file():
@@ -131,7 +131,7 @@ def export_ssp(system: System, path: str | Path, stop_time: float | None = None)
     """Write the FMU components of ``system``, their changed parameters and the connections
     between them to an ``.ssp`` archive (FMUs under ``resources/``, names as in the FMUs).
     Returns what was left out (non-FMU components, connections touching them)."""
-    from cosim.hydraulics.fmu import FMUComponent
+    from cosim.fmi.fmu import FMUComponent
 
     fmus = {n: c for n, c in system.components.items() if isinstance(c, FMUComponent)}
     if not fmus:
