@@ -1,31 +1,125 @@
-"""The ``cosim`` command line: ``cosim run``, ``cosim fmus build``, ``cosim sweep`` ...
+"""The cosim command line: co-simulate the harvester boom, any system file, or a sweep.
 
-Every user-facing failure (a :class:`cosim.errors.CosimError` or ``ValueError``) is printed
-as one line on stderr with exit code 2, never as a traceback. A run's exit code is its
-status's (:mod:`cosim.status`): 0 completed, 1 completed-with-violations, 3 unstable,
-4 failed, 5 incomplete; a sweep's is that of its worst case.
+Every user-facing failure (a bad option, file, parameter or FMU) is printed as one line on
+stderr naming the input and the fix, with exit code 2, never as a traceback; options are
+checked before any simulation starts. A run's exit code is its status's
+(:mod:`cosim.status`): 0 completed, 1 completed-with-violations, 3 unstable, 4 failed,
+5 incomplete; a sweep's is that of its worst case.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
 
+from cosim import __version__
 from cosim.errors import CosimError, RunError
 from cosim.status import BAD_INPUT_EXIT, exit_code
 
+_EPILOG_STATUS = ("exit codes: 0 completed, 1 completed-with-violations, 2 bad input, "
+                  "3 unstable, 4 failed, 5 incomplete")
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line naming the option, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(BAD_INPUT_EXIT, f"cosim: error: {message} (see '{self.prog} --help')\n")
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Help with defaults and the descriptions' line breaks (examples) kept."""
+
+
+def _positive_float(text: str) -> float:
+    """An option value that must be a finite number > 0 (s)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; give seconds, e.g. "
+                                         "0.005") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a number of seconds > 0, e.g. 0.005")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    """An option value that must be a whole number >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number; e.g. 2") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 1, e.g. 2")
+    return v
+
+
+def _parse_value(text: str) -> object:
+    """A ``--set`` value: a number or TOML-like literal where possible, else the string."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _overrides(items: list[str]) -> dict[str, object]:
+    """``--set key=value`` items as scenario overrides (values checked by the scenario)."""
+    overrides = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise CosimError(f"--set {item!r} must be written key=value, e.g. "
+                             "--set control.vel=0.8")
+        overrides[key.strip()] = _parse_value(value.strip())
+    return overrides
+
+
+def out_folder(arg: str, overwrite: bool) -> Path:
+    """The run folder for ``--out arg``: ``arg`` itself if new, empty, or ``overwrite``;
+    else (it holds an earlier run) the first free ``arg-2``, ``arg-3`` ...; created and
+    checked to be writable before anything runs."""
+    from cosim.mission.run import prepare_out
+
+    out = Path(arg)
+    if out.exists() and not out.is_dir():
+        raise CosimError(f"--out {arg}: is a file, not a folder; name a new folder, e.g. "
+                         f"--out {arg}-run")
+    if not overwrite and _holds_run(out):
+        k = 2
+        while _holds_run(out.with_name(f"{out.name}-{k}")) or \
+                out.with_name(f"{out.name}-{k}").is_file():
+            k += 1
+        out = out.with_name(f"{out.name}-{k}")
+        print(f"cosim: {arg} holds an earlier run; writing to {out} (--overwrite to reuse "
+              f"{arg})", file=sys.stderr)
+    try:
+        return prepare_out(out)
+    except CosimError as exc:
+        raise CosimError(f"--out {arg}: {exc}".replace(" (--out)", "")) from None
+
+
+def _holds_run(p: Path) -> bool:
+    return p.is_dir() and any((p / n).exists() for n in ("run.json", "results.csv",
+                                                         "signals.csv"))
+
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from cosim.mission import run_mission
+    from cosim.mission import load_scenario, run_mission
 
-    overrides = {}
-    for item in args.set:
-        key, eq, value = item.partition("=")
-        if not eq or not key:
-            raise CosimError(f"--set {item!r} must be written key=value, e.g. control.vel=0.8")
-        overrides[key.strip()] = _parse_value(value.strip())
-    run = run_mission(scenario=args.scenario, out_dir=args.out, macro_step=args.step,
+    overrides = _overrides(args.set)
+    sc = load_scenario(args.scenario)  # bad keys and values end here, before any run
+    sc = sc.with_overrides(overrides) if overrides else sc
+    if args.step is not None:
+        sc.with_overrides({"simulation.step": args.step})
+    default = "runs/mission-kinematic" if args.fidelity == "kinematic" else "runs/mission"
+    out = out_folder(args.out or default, args.overwrite)
+    run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
                       fidelity=args.fidelity, overrides=overrides, on_unstable=args.on_unstable)
     st = run.result.stats
     _print_findings(run.result.info.get("violations", []), run.result.warnings)
@@ -42,23 +136,16 @@ def _print_findings(violations: list[str], warnings: list[str]) -> None:
         print(f"cosim: warning: {w}", file=sys.stderr)
 
 
-def _parse_value(text: str) -> object:
-    """A ``--set`` value: a number or TOML-like literal where possible, else the string."""
-    import tomllib
-
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from cosim.studies.mission import mission_case
-    from cosim.studies.sweep import Sweep, run_sweep
+    from cosim.studies.sweep import Sweep, check_dask, run_sweep
 
     sweep = Sweep.from_toml(args.sweep)
-    res = run_sweep(mission_case, sweep, args.out, workers=args.workers,
-                    executor="dask" if args.dask is not None else args.executor,
+    executor = "dask" if args.dask is not None else args.executor
+    if executor == "dask" and args.dask:
+        check_dask(args.dask)
+    out = out_folder(args.out, args.overwrite)
+    res = run_sweep(mission_case, sweep, out, workers=args.workers, executor=executor,
                     dask_address=args.dask or None)
     counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
     print(f"{len(res.rows)} cases ({counts}); table in {res.path}")
@@ -66,17 +153,27 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_fmus_build(args: argparse.Namespace) -> int:
-    from cosim.hydraulics.build import build_all
+    from cosim.hydraulics.build import build_all, fmu_file, models
 
+    def stamp(p: Path) -> float | None:
+        return p.stat().st_mtime_ns if p.is_file() else None
+
+    try:
+        before = {str(fmu_file(m, v)): stamp(fmu_file(m, v)) for m in models()
+                  for v in ("2.0", "3.0")}
+    except Exception:  # noqa: BLE001 - only for the message; build_all reports real errors
+        before = {}
     for path in build_all(force=args.force):
-        print(f"built {path}")
+        state = "built" if stamp(path) != before.get(str(path), -1) else "up to date"
+        print(f"{state}: {path}")
     return 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from cosim.master.recorder import run_file
 
-    res = run_file(args.system, out_dir=args.out, stop=args.stop, step=args.step,
+    out = out_folder(args.out, args.overwrite)
+    res = run_file(args.system, out_dir=out, stop=args.stop, step=args.step,
                    on_unstable=args.on_unstable, raise_on_failure=False)
     _print_findings([], res.warnings)
     if res.failure:
@@ -88,48 +185,116 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return exit_code(res.status)
 
 
-_ON_UNSTABLE_HELP = ("when a watchdog check trips: stop the run (default) or warn and go on; "
-                     "the status is 'unstable' (exit 3) either way")
+_ON_UNSTABLE_HELP = ("when a watchdog check trips: stop the run or warn and go on; the "
+                     "status is 'unstable' (exit 3) either way (default: the file's "
+                     "[watchdog] on_unstable, else stop)")
+_OVERWRITE_HELP = "write into --out even if it holds an earlier run (else: a new -2, -3 folder)"
+
+_RUN_DESCRIPTION = """\
+Co-simulate the paper's mission (capture, fell, drag, process, move, capture, fell): the
+Exudyn boom, five hydraulic FMUs, the controller and the laser. Writes signals.csv,
+run.json, events.json, report.md and the plots to the run folder; the status is the exit
+code. Files the scenario names (machine, stand, hydraulics, FMUs) are looked up next to it
+first, then in the package's models.
+
+examples:
+  cosim run
+  cosim run --fidelity kinematic
+  cosim run --step 0.002 --set control.vel=0.8 --out runs/fast
+  cosim run --scenario my/mission.toml --set simulation.stop_time=20
+"""
+
+_SIMULATE_DESCRIPTION = """\
+Run any system file (components, connections, bonds) through the master; writes
+signals.csv and run.json to the run folder.
+
+example:
+  cosim simulate lift_boom.toml --stop 5 --out runs/lift
+"""
+
+_SWEEP_DESCRIPTION = """\
+Run a design study: one mission per parameter case of a sweep file ([parameters]
+name = [values], [fixed]); writes results.csv (one row per case, with its status) and a
+folder per case. Exit code: the worst case's.
+
+examples:
+  cosim sweep sweep_vel.toml --workers 2
+  cosim sweep sweep_vel.toml --dask tcp://scheduler:8786
+"""
+
+_FMUS_DESCRIPTION = """\
+Compile the hydraulic FMUs from their C sources (fmus/<Model>/, FMI 2.0 and 3.0) where they
+are missing or older than their sources; says "up to date" otherwise. The FMUs go to fmus/
+of a checkout, or to the user cache for an installed package; each path is printed.
+
+example:
+  cosim fmus build --force
+"""
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``cosim`` command."""
-    p = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="cosim", description=__doc__.splitlines()[0], epilog=_EPILOG_STATUS,
+                formatter_class=_Formatter)
+    p.add_argument("--version", action="version", version=f"cosim {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           parser_class=_Parser)
 
-    run = sub.add_parser("run", help="run the paper's mission (capture/fell/drag/process/move)")
-    run.add_argument("--scenario", default="mission.toml", help="scenario TOML (models/ name)")
-    run.add_argument("--out", default="runs/mission", help="run folder for results and plots")
-    run.add_argument("--step", type=float, default=None, help="macro step in s (override)")
+    run = sub.add_parser("run", help="co-simulate the paper's mission", formatter_class=_Formatter,
+                         description=_RUN_DESCRIPTION, epilog=_EPILOG_STATUS)
+    run.add_argument("--scenario", default="mission.toml",
+                     help="scenario TOML: a path, or a name in the package's models")
+    run.add_argument("--out", default=None,
+                     help="run folder (default runs/mission, runs/mission-kinematic)")
+    run.add_argument("--overwrite", action="store_true", help=_OVERWRITE_HELP)
+    run.add_argument("--step", type=_positive_float, default=None,
+                     help="macro step in s, dividing control.dt (default: the scenario's "
+                          "simulation.step, 0.005)")
     run.add_argument("--fidelity", choices=("cosim", "kinematic"), default=None,
-                     help="cosim: Exudyn boom + hydraulic FMUs; kinematic: ideal actuators")
+                     help="cosim: Exudyn boom + hydraulic FMUs; kinematic: ideal actuators "
+                          "(default: the scenario's)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario value, e.g. --set control.vel=0.8 (repeatable)")
     run.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
                      help=_ON_UNSTABLE_HELP)
     run.set_defaults(func=_cmd_run)
 
-    simu = sub.add_parser("simulate", help="run a system TOML file through the master")
-    simu.add_argument("system", help="system TOML file (path or models/ name)")
-    simu.add_argument("--out", default="runs/simulate", help="run folder (signals.csv, run.json)")
-    simu.add_argument("--stop", type=float, default=None, help="stop time in s (override)")
-    simu.add_argument("--step", type=float, default=None, help="macro step in s (override)")
+    simu = sub.add_parser("simulate", help="run a system TOML file through the master",
+                          formatter_class=_Formatter, description=_SIMULATE_DESCRIPTION,
+                          epilog=_EPILOG_STATUS)
+    simu.add_argument("system", help="system TOML file: a path, or a name in the package's "
+                                     "models")
+    simu.add_argument("--out", default="runs/simulate", help="run folder")
+    simu.add_argument("--overwrite", action="store_true", help=_OVERWRITE_HELP)
+    simu.add_argument("--stop", type=_positive_float, default=None,
+                      help="stop time in s (default: the file's)")
+    simu.add_argument("--step", type=_positive_float, default=None,
+                      help="macro step in s (default: the file's)")
     simu.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
                       help=_ON_UNSTABLE_HELP)
     simu.set_defaults(func=_cmd_simulate)
 
-    sw = sub.add_parser("sweep", help="run a design study: a mission per parameter case")
-    sw.add_argument("sweep", help="sweep TOML ([parameters] name = [values], [fixed])")
-    sw.add_argument("--out", default="runs/sweep", help="folder for results.csv and cases")
-    sw.add_argument("--workers", type=int, default=None, help="parallel workers")
-    sw.add_argument("--executor", choices=("process", "thread", "serial"), default="process")
+    sw = sub.add_parser("sweep", help="run a design study: a mission per parameter case",
+                        formatter_class=_Formatter, description=_SWEEP_DESCRIPTION,
+                        epilog=_EPILOG_STATUS)
+    sw.add_argument("sweep", help="sweep TOML: a path, or a name in the package's models")
+    sw.add_argument("--out", default="runs/sweep", help="folder for results.csv and the cases")
+    sw.add_argument("--overwrite", action="store_true", help=_OVERWRITE_HELP)
+    sw.add_argument("--workers", type=_positive_int, default=None,
+                    help="parallel workers (default: one per core)")
+    sw.add_argument("--executor", choices=("process", "thread", "serial"), default="process",
+                    help="where the cases run: local processes, threads, or one after another")
     sw.add_argument("--dask", nargs="?", const="", default=None, metavar="ADDRESS",
-                    help="run on Dask: a scheduler address, or none for a local cluster")
+                    help="run on Dask: a scheduler address (tcp://host:8786), or none for a "
+                         "local cluster")
     sw.set_defaults(func=_cmd_sweep)
 
-    fmus = sub.add_parser("fmus", help="hydraulic FMUs")
-    fsub = fmus.add_subparsers(dest="fmus_command", required=True)
-    fb = fsub.add_parser("build", help="compile fmus/<Model>/ C sources into fmus/<Model>.fmu")
+    fmus = sub.add_parser("fmus", help="the hydraulic FMUs", formatter_class=_Formatter,
+                          description="The hydraulic FMUs built from the C sources in fmus/.")
+    fsub = fmus.add_subparsers(dest="fmus_command", required=True, metavar="COMMAND",
+                               parser_class=_Parser)
+    fb = fsub.add_parser("build", help="build the FMUs that are missing or stale",
+                         formatter_class=_Formatter, description=_FMUS_DESCRIPTION)
     fb.add_argument("--force", action="store_true", help="rebuild even when up to date")
     fb.set_defaults(func=_cmd_fmus_build)
     return p
@@ -137,19 +302,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version, a bad option
+        return int(exc.code or 0)
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
     except RunError as exc:  # the run started: its results are written
-        print(f"cosim: {exc.status}: {exc}", file=sys.stderr)
+        print(f"cosim: {exc.status}: {_one_line(exc)}", file=sys.stderr)
         return exit_code(exc.status) if exc.started else BAD_INPUT_EXIT
-    except (CosimError, ValueError, FileNotFoundError) as exc:
-        print(f"cosim: error: {exc}", file=sys.stderr)
-        return 2
+    except (CosimError, ValueError, FileNotFoundError, FileExistsError,
+            NotADirectoryError, PermissionError) as exc:
+        print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
+        return BAD_INPUT_EXIT
     except KeyboardInterrupt:
-        print("cosim: interrupted", file=sys.stderr)
+        print("cosim: interrupted (results so far are in the run folder)", file=sys.stderr)
         return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line."""
+    return " ".join(str(exc).split("\n")[0].split()) if str(exc).strip() else type(exc).__name__
 
 
 if __name__ == "__main__":

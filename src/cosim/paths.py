@@ -36,6 +36,33 @@ def load_toml(name: str | Path, what: str = "model file") -> tuple[dict, Path]:
         raise ModelError(f"{what} {p} is not valid TOML: {exc}") from None
 
 
+def resolve_included(name: str | Path, base: Path | None, what: str = "model file") -> Path:
+    """A file that another file names: an absolute path, else relative to the folder
+    ``base`` of the naming file, else a name in :func:`models_dir`; resolved (absolute).
+
+    :class:`~cosim.errors.ModelError` naming ``what`` and the folders looked in if none
+    exists."""
+    p = Path(name)
+    candidates = [p] if p.is_absolute() else [*([base / p] if base else []), models_dir() / p]
+    if not p.suffix:
+        candidates += [c.with_suffix(".toml") for c in candidates]
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    from cosim.errors import ModelError
+
+    where = " and ".join(dict.fromkeys(str(c.parent) for c in candidates))
+    raise ModelError(f"{what} {str(name)!r} not found (looked in {where}); fix the name or "
+                     "put the file next to the file that names it")
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def model_file(name: str) -> Path:
     """Resolve a model file: an existing path, or a name inside :func:`models_dir`."""
     p = Path(name)

@@ -50,6 +50,12 @@ class MissionSupervisor:
     laser_fixes: int = 0
     capture_errors: list[float] = field(default_factory=list)
     t_complete: float | None = None
+    #: why the mission stopped before its end (a missed capture, the head below ground);
+    #: None while it goes on or when it completed
+    aborted: str | None = None
+    #: captures that did not settle within ``settle_tol`` by ``settle_timeout``: time (s),
+    #: tree and the measured tip error (m)
+    missed: list[tuple[float, str, float]] = field(default_factory=list)
     #: called when the head grips a felled stem (its mass in kg and the tree) or lets go
     #: (0, None): the plant adds or removes the payload
     on_load: Callable[[float, Tree | None], None] | None = None
@@ -96,6 +102,29 @@ class MissionSupervisor:
     def _log(self, t: float, message: str) -> None:
         kind = self.phase["kind"] if 0 <= self.index < len(self.phases) else "end"
         self.events.append(Event(t, self.index, kind, message))
+
+    @property
+    def ground_z(self) -> float:
+        """Ground height (m, {0}) under the stand: the lowest tree base (0 without trees)."""
+        return min((t.ground_z for t in self.stand.trees), default=0.0)
+
+    def _abort(self, t: float, q_hold: np.ndarray, reason: str) -> None:
+        """Stop the mission: hold ``q_hold`` (the boom stays where it is) from ``t`` (s)."""
+        self.aborted = reason
+        self._q_hold = np.asarray(q_hold, float).copy()
+        self._log(t, f"mission stopped: {reason}")
+
+    def _check_ground(self, t: float, q: np.ndarray) -> bool:
+        """True (and the mission stopped) when the claws, ``hang_length`` below the
+        measured tip, are below the ground: a broken sensor, a mis-signed actuator or an
+        implausible target, never a state to grip or drag from."""
+        tip = self.kin.forward(q)[:3, 3]
+        claws = tip[2] - float(self.control.get("hang_length", 1.2))
+        if claws < self.ground_z:
+            self._abort(t, q, f"head below ground: claws at z = {claws:.2f} m, ground at "
+                              f"{self.ground_z:.2f} m (measured tip {np.round(tip, 2).tolist()} m)")
+            return True
+        return False
 
     def capture_target(self, tree_name: str, trunks: np.ndarray) -> np.ndarray:
         """Tip target (m, {0}) for gripping ``tree_name``: the laser's estimate (rows
@@ -176,7 +205,7 @@ class MissionSupervisor:
                 ) -> tuple[np.ndarray, np.ndarray]:
         if self.index < 0:
             self._enter(t, q)
-        if self.finished:
+        if self.finished or self.aborted is not None or self._check_ground(t, q):
             return self._q_hold, np.zeros(5)
         kind = self.phase["kind"]
         if kind in ("fell", "process"):
@@ -197,10 +226,18 @@ class MissionSupervisor:
                 self._tip_prev = (tip, t)
                 settled = (err < float(self.control.get("settle_tol", 0.05))
                            and speed < float(self.control.get("settle_speed", 0.05)))
-                if settled or t - self._arrived_at > float(self.control.get("settle_timeout", 3)):
+                tol = float(self.control.get("settle_tol", 0.05))
+                timeout = float(self.control.get("settle_timeout", 3))
+                if settled or (err <= tol and t - self._arrived_at > timeout):
                     self.capture_errors.append(err)
                     self._log(t, f"captured {self.phase['tree']}: tip error {err:.3f} m")
                     self._enter(t, q)
+                elif t - self._arrived_at > timeout:  # a capture that never got there
+                    tree = self.phase["tree"]
+                    self.missed.append((t, tree, err))
+                    self._abort(t, q_des, f"missed {tree}: tip {err:.3f} m from its target "
+                                          f"{timeout:g} s after arrival (settle_tol {tol:.3f} m)")
+                    return self._q_hold, np.zeros(5)
             return q_des, qdot
         # drag / move: follow the path segments
         q_des, qdot, done = self.follower.step_path()

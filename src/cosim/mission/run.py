@@ -26,7 +26,7 @@ from cosim.master.recorder import RunResult, run_error, simulate, watchdog_optio
 from cosim.master.watchdog import WatchdogOptions
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.scenario import Scenario, load_scenario
-from cosim.paths import load_toml
+from cosim.paths import file_digest, load_toml
 from cosim.sensing.component import LaserComponent
 from cosim.sensing.laser import LaserScanner
 from cosim.sensing.stand import Tree, load_stand
@@ -68,8 +68,10 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     if fidelity not in FIDELITIES:
         raise ModelError(f"fidelity {fidelity!r} unknown (one of {FIDELITIES})")
     machine, ctrl_cfg, sim = scenario["machine"], scenario["control"], scenario["simulation"]
-    kin = BoomKinematics.from_toml(machine.get("kinematics", "harvester.toml"))
-    stand = load_stand(machine.get("stand", "stand.toml"))
+    machine = {**machine, **{k: str(scenario.model_path(k)) for k in ("kinematics", "stand",
+                                                                      "hydraulics")}}
+    kin = BoomKinematics.from_toml(machine["kinematics"])
+    stand = load_stand(machine["stand"])
     q0 = kin.check_joints(np.asarray(scenario["initial"]["q"], float))
     sup = MissionSupervisor(kin, stand, scenario["phase"], ctrl_cfg,
                             held=tuple(machine.get("held_joints", [0])))
@@ -79,7 +81,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     if ctrl_rate < 1 or abs(ctrl_rate * step - dt) > 1e-9:
         raise ModelError(f"control period {dt} s must be a whole multiple of the macro step "
                          f"{step} s")
-    hyd = load_toml(machine.get("hydraulics", "hydraulics.toml"), "hydraulics file")[0]
+    hyd = _resolve_fmus(*load_toml(machine["hydraulics"], "hydraulics file"))
     actuators = _actuator_models(scenario, hyd)
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
@@ -113,6 +115,32 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     return system, sup, kin
 
 
+def _resolve_fmus(hyd: dict[str, Any], path: Path) -> dict[str, Any]:
+    """``hyd`` with each ``fmu = "<file>"`` that exists next to the hydraulics file ``path``
+    made absolute (our FMUs by name, e.g. "HydraulicCylinder", stay names)."""
+    hyd = {**hyd, "actuator": {k: dict(v) for k, v in hyd.get("actuator", {}).items()}}
+    if "common" in hyd:
+        hyd["common"] = dict(hyd["common"])
+    for table in [hyd.get("common", {}), *hyd["actuator"].values()]:
+        fmu = table.get("fmu")
+        if isinstance(fmu, str) and not Path(fmu).is_absolute():
+            here = path.parent / fmu
+            if here.is_file():
+                table["fmu"] = str(here.resolve())
+    return hyd
+
+
+def fmu_files(hyd_path: Path) -> dict[str, dict[str, str]]:
+    """The FMU files a hydraulics file names by path (resolved next to it), with SHA-256."""
+    hyd = _resolve_fmus(*load_toml(hyd_path, "hydraulics file"))
+    out = {}
+    for a, table in hyd.get("actuator", {}).items():
+        fmu = table.get("fmu", hyd.get("common", {}).get("fmu"))
+        if isinstance(fmu, str) and Path(fmu).is_file():
+            out[f"fmu.{a}"] = {"path": str(Path(fmu).resolve()), "sha256": file_digest(fmu)}
+    return out
+
+
 def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, Any],
                         kin: BoomKinematics, q0: np.ndarray, sup: MissionSupervisor) -> None:
     """The Exudyn boom and one hydraulic FMU per actuator, bonded Gauss-Seidel with the
@@ -139,13 +167,106 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     sup.on_load = on_load
 
 
+def _head(rec: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """Recorded time (s) and head position (m, rows x y z: the multibody head's centre of
+    mass; the kinematic plant's claws), if the run recorded it."""
+    try:
+        return rec.time, np.column_stack([rec[f"boom.head_{c}"] for c in "xyz"])
+    except (KeyError, ValueError):
+        return None
+
+
+def _axis_distance(tree: Tree, p: np.ndarray) -> np.ndarray:
+    """Horizontal distance (m) of points ``p`` (rows x y z) from ``tree``'s axis at their
+    heights."""
+    a = tree.axis
+    axis = tree.base[None, :] + a[None, :] * ((p[:, 2] - tree.ground_z) / a[2])[:, None]
+    return np.hypot(p[:, 0] - axis[:, 0], p[:, 1] - axis[:, 1])
+
+
+def ground_truth(run: MissionRun) -> tuple[list[dict[str, Any]], list[str]]:
+    """Each capture judged on the truth, and the truth's violations.
+
+    Per capture (the supervisor's ``captured`` events): the supervisor's encoder-based tip
+    error (m), the real head's horizontal distance (m) from the real trunk axis of the stand
+    at capture and its largest value through the hold (until the tree is felled), against
+    ``control.grip_tol`` (default 0.10 m: the claws close on a stem whose axis is this close
+    to their centre). Over the run: the head below the ground, and the head inside a
+    standing stem other than the one being captured."""
+    sup, rec = run.supervisor, run.result.recorder
+    head = _head(rec)
+    if head is None or len(head[0]) == 0:
+        return [], []
+    t, p = head
+    grip_tol = float(sup.control.get("grip_tol", 0.10))
+    events = sup.events
+    captures, violations = [], []
+    cap_events = [e for e in events if e.message.startswith("captured")]
+    for e, enc in zip(cap_events, sup.capture_errors, strict=False):
+        name = e.message.split()[1].rstrip(":")
+        tree = sup.stand.by_name(name)
+        felled = next((f.t for f in events if f.t >= e.t
+                       and f.message.startswith(f"felled {name}:")), t[-1])
+        hold = (t >= e.t) & (t <= felled)
+        k = min(int(np.searchsorted(t, e.t)), len(t) - 1)
+        d_cap = float(_axis_distance(tree, p[k:k + 1])[0])
+        d_hold = float(_axis_distance(tree, p[hold]).max()) if hold.any() else d_cap
+        captures.append({"tree": name, "t_s": round(e.t, 3), "encoder_error_m": enc,
+                         "axis_error_m": d_cap, "axis_error_hold_max_m": d_hold,
+                         "grip_tol_m": grip_tol})
+        if max(d_cap, d_hold) > grip_tol:
+            violations.append(f"capture of {name} at {e.t:.2f} s: the real head is "
+                              f"{max(d_cap, d_hold):.3f} m from the trunk axis "
+                              f"(grip_tol {grip_tol:.3f} m; encoders said {enc:.3f} m)")
+    below = np.flatnonzero(p[:, 2] < sup.ground_z)
+    if len(below):
+        violations.append(f"head below ground from t = {t[below[0]]:.2f} s: down to z = "
+                          f"{p[:, 2].min():.2f} m (ground {sup.ground_z:.2f} m)")
+    # the tree being worked on: from the start of its capture to its felling
+    starts = {e.message.split()[1].rstrip(":"): e.t for e in events
+              if e.kind == "capture" and e.message.startswith("capture ")}
+    ends = {e.message.split()[1].rstrip(":"): e.t for e in events
+            if e.message.startswith("felled ")}
+    for tree in sup.stand.trees:
+        inside = (_axis_distance(tree, p) < tree.radius) & (p[:, 2] > tree.ground_z) & \
+            (p[:, 2] < tree.ground_z + tree.height)
+        if tree.name in starts:
+            inside &= t < starts[tree.name]
+        if tree.name in ends:
+            inside &= t < ends[tree.name]
+        if inside.any():
+            violations.append(f"head through the stem of {tree.name} at t = "
+                              f"{t[np.argmax(inside)]:.2f} s")
+    return captures, violations
+
+
+def prepare_out(out_dir: str | Path, what: str = "run folder") -> Path:
+    """Create the run folder ``out_dir`` and check it takes files before anything runs;
+    :class:`ModelError` naming it and the fix if it is a file or not writable."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ModelError(f"{what} {out} is a file, not a folder; name a new folder (--out)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".cosim-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ModelError(f"{what} {out} cannot be written ({exc.strerror or exc}); choose a "
+                         "writable folder (--out)") from None
+    return out
+
+
 def mission_checks(run: MissionRun) -> tuple[str, list[str]]:
     """The mission's status (:mod:`cosim.status`) and its named violations.
 
     The run's own status (``unstable``, ``failed``) comes first; then ``incomplete`` if the
     stop time came before the last phase ended; then ``completed-with-violations`` if a
-    joint's largest rate (from the recorded joints) exceeded its limit or a capture ended
-    (by ``settle_timeout``) with the tip farther than ``settle_tol`` from its target."""
+    joint's largest rate (from the recorded joints) exceeded its limit, a capture missed
+    (the tip farther than ``settle_tol`` after ``settle_timeout``: the mission stops
+    there), the supervisor stopped the mission (head below ground), or the truth
+    (:func:`ground_truth`) shows a grip outside ``grip_tol``, the head below the ground or
+    through a stem."""
     result, sup, kin = run.result, run.supervisor, run.kin
     violations = []
     rec = result.recorder
@@ -157,14 +278,16 @@ def mission_checks(run: MissionRun) -> tuple[str, list[str]]:
             violations.append(f"joint {i + 1} ({JOINT_NAMES[i]}) rate {rates[i]:.3f} {unit} "
                               f"above its limit {kin.joint_rate_limits[i]:.3f} {unit}")
     tol = float(sup.control.get("settle_tol", 0.05))
-    captures = [e for e in sup.events if e.message.startswith("captured")]
-    for e, err in zip(captures, sup.capture_errors, strict=False):
-        if err > tol:
-            violations.append(f"capture at {e.t:.2f} s ended {err:.3f} m from its target "
-                              f"(settle_tol {tol:.3f} m)")
+    for t_miss, tree, err in sup.missed:
+        violations.append(f"missed capture of {tree} at {t_miss:.2f} s: tip {err:.3f} m from "
+                          f"its target after settle_timeout (settle_tol {tol:.3f} m); "
+                          "mission stopped")
+    if sup.aborted is not None and not sup.missed:
+        violations.append(f"mission stopped: {sup.aborted}")
+    violations += ground_truth(run)[1]
     if result.status != COMPLETED:
         return result.status, violations
-    if sup.t_complete is None:
+    if sup.t_complete is None and sup.aborted is None:
         return INCOMPLETE, violations
     return (VIOLATIONS if violations else COMPLETED), violations
 
@@ -195,12 +318,14 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         dog = dataclasses.replace(dog, on_unstable=on_unstable)
         dog.check()
     fid = fidelity or sc["simulation"].get("fidelity", "cosim")
+    model_files = sc.model_files()
+    model_files.update(fmu_files(Path(model_files["hydraulics"]["path"])))
     system, sup, kin = build_mission_system(sc, fid)
     sim = sc["simulation"]
     options = MasterOptions(step=float(sim["step"]),
                             algorithm=sim.get("algorithm", "gauss-seidel"),
                             coupling=sim.get("coupling", "consistent"))
-    out = Path(out_dir)
+    out = prepare_out(out_dir)
     result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
                       interval=float(sim.get("output_interval", 0.02)),
                       config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
@@ -208,11 +333,16 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     run = MissionRun(result, sup, out, kin)
     status, violations = mission_checks(run)
     result.status = status
+    captures = ground_truth(run)[0]
     result.info.update(status=status, violations=violations, mission={
         "complete": sup.t_complete is not None, "t_complete_s": sup.t_complete,
-        "capture_errors_m": list(sup.capture_errors)})
+        "stopped": sup.aborted, "capture_errors_m": list(sup.capture_errors),
+        "captures": captures,
+        "missed": [{"t_s": t, "tree": n, "encoder_error_m": e} for t, n, e in sup.missed]},
+        model_files=model_files)
     write_run_json(out, result.info)
-    events = [e.__dict__ for e in sup.events]
+    events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
+               "message": e.message} for e in sup.events]  # phases counted from 1
     (out / "events.json").write_text(json.dumps(events, indent=1, default=float) + "\n")
     from cosim.mission.report import write_report
 

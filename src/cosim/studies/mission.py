@@ -12,7 +12,8 @@ def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     """Run the mission with ``case`` (dotted scenario overrides; ``scenario`` and
     ``fidelity`` keys choose the file and the plant) and return its metrics: mission
     time and first capture time (s), peak joint rates (rad/s, m/s), the largest capture
-    error (m), the wall time (s) and the run's ``status`` (completed,
+    tip error (encoders, m), the real head's largest distance from the trunk axis (m), the
+    number of violations, the wall time (s) and the run's ``status`` (completed,
     completed-with-violations, incomplete; an unstable or failed run raises)."""
     from cosim.mission.run import run_mission
 
@@ -28,5 +29,9 @@ def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, Any]:
            "first_capture_s": captured[0] if captured else float("nan"),
            "capture_error_max_m": max(sup.capture_errors, default=float("nan")),
            "wall_s": run.result.stats.wall_time, "status": run.result.status}
+    truth = run.result.info.get("mission", {}).get("captures", [])
+    out["capture_axis_error_max_m"] = max((c["axis_error_hold_max_m"] for c in truth),
+                                          default=float("nan"))
+    out["violations"] = len(run.result.info.get("violations", []))
     out.update({f"max_rate_q{i + 1}": float(qdot[i]) for i in range(5)})
     return out

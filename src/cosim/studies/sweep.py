@@ -113,7 +113,12 @@ def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int
               executor: str = "process", dask_address: str | None = None) -> SweepResult:
     """Run every case of ``sweep``; ``executor`` is "process" (default), "thread", "serial"
     or "dask" (``dask_address`` of a scheduler, or a local cluster when None)."""
+    if workers is not None and workers < 1:
+        raise ModelError(f"sweep workers = {workers}: give at least 1 (--workers 2), or none "
+                         "for one per core")
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ModelError(f"sweep folder {out} is a file, not a folder; name a new one (--out)")
     out.mkdir(parents=True, exist_ok=True)
     cases = sweep.cases()
     rows: list[dict[str, Any]] = []
@@ -142,6 +147,32 @@ def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int
     rows.sort(key=lambda r: r["case"])
     _write_table(table, rows, columns)
     return SweepResult(rows, table)
+
+
+def check_dask(address: str, timeout: float = 5.0) -> None:
+    """:class:`CosimError` naming ``address`` unless a Dask scheduler answers there within
+    ``timeout`` (s)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise CosimError("--dask needs dask: pip install 'cosim[dask]'") from None
+    import logging
+
+    quiet = [logging.getLogger(n) for n in ("distributed", "distributed.comm", "tornado")]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        with Client(address, timeout=timeout):
+            pass
+    except Exception as exc:  # noqa: BLE001 - any failure to connect is the same to a user
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise CosimError(f"--dask {address}: no Dask scheduler answers there ({reason[:120]}); "
+                         "start one with 'dask scheduler' and give its tcp://host:port, or "
+                         "give --dask without an address for a local cluster") from None
+    finally:
+        for lg, lv in zip(quiet, levels, strict=True):
+            lg.setLevel(lv)
 
 
 def _run_dask(run_case: RunCase, cases: list[dict[str, Any]], out: str, workers: int | None,
