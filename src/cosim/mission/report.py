@@ -47,6 +47,17 @@ def _shade(ax, spans: list[tuple[str, float, float]]) -> None:
         ax.axvspan(t0, t1, color=_COLOURS.get(kind, "#fff"), lw=0, zorder=0)
 
 
+def _phase_legend(fig, spans: list[tuple[str, float, float]]) -> None:
+    """A figure legend of the phase colours (the kinds that occur, in mission order)."""
+    from matplotlib.patches import Patch
+
+    kinds = list(dict.fromkeys(k for k, _, _ in spans))
+    if kinds:
+        fig.legend([Patch(color=_COLOURS.get(k, "#fff")) for k in kinds],
+                   [f"{k} phase" for k in kinds], loc="lower center", ncol=len(kinds),
+                   frameon=False)
+
+
 def write_report(run: MissionRun, plots: bool = True) -> None:
     """Write ``report.md`` and (if ``plots``) the PNG figures into the run folder."""
     rec, out, kin = run.result.recorder, run.folder, run.kin
@@ -73,6 +84,8 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
         lines += [f"- **violation**: {v}" for v in violations]
         lines += [f"- **watchdog warning**: {w}" for w in run.result.warnings]
         lines.append("")
+    lines += _check_lines(run, np.abs(qdot).max(axis=0))
+    lines += _capture_lines(info.get("mission", {}))
     lines += ["## Phases (simulated vs the paper's Figures 9-14)", "",
               "| # | phase | start (s) | end (s) | duration (s) | paper duration (s) |",
               "|---|---|---|---|---|---|"]
@@ -89,11 +102,104 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
     lines += _watchdog_lines(run.result.watchdog)
     lines += ["", "## Events", ""]
     lines += [f"- {e.t:7.2f} s  [{e.kind}] {e.message}" for e in run.supervisor.events]
-    st = info.get("step_stats", {})
+    lines += _energy_lines(info.get("coupling_energy", []))
     lines += ["", "## Run", "",
-              f"- laser fixes used by the capture planner: {run.supervisor.laser_fixes}",
-              f"- step statistics: {st}", ""]
+              f"- laser fixes used by the capture planner: {run.supervisor.laser_fixes}", ""]
+    lines += _step_lines(info.get("step_stats", {}))
+    files = info.get("model_files", {})
+    if files:
+        lines += ["", "| model file | path | SHA-256 |", "|---|---|---|"]
+        lines += [f"| {k} | {v['path']} | {v['sha256'][:12]} |" for k, v in files.items()]
+    lines.append("")
     (out / "report.md").write_text("\n".join(lines))
+
+
+def _check_lines(run: MissionRun, peak_rates: np.ndarray) -> list[str]:
+    """report.md's table of checks, each pass or fail."""
+    info, sup, kin = run.result.info, run.supervisor, run.kin
+    mission = info.get("mission", {})
+    violations = info.get("violations", [])
+    caps = mission.get("captures", [])
+    dog = run.result.watchdog or {}
+    rows = [
+        ("mission complete (every phase done)", sup.t_complete is not None,
+         f"at {sup.t_complete:.2f} s" if sup.t_complete is not None else
+         (sup.aborted or "stop time reached first")),
+        ("joint rates within their limits", bool(np.all(peak_rates <= kin.joint_rate_limits)),
+         "peak / limit " + ", ".join(f"{p / lim:.2f}" for p, lim in
+                                     zip(peak_rates, kin.joint_rate_limits, strict=True))),
+        ("captures settled within settle_tol (encoders)", not sup.missed,
+         f"{len(sup.capture_errors)} captured, {len(sup.missed)} missed"),
+        ("grips within grip_tol (real head vs real trunk axis)",
+         all(max(c["axis_error_m"], c["axis_error_hold_max_m"]) <= c["grip_tol_m"]
+             for c in caps),
+         ", ".join(f"{c['tree']} {c['axis_error_hold_max_m']:.3f} m" for c in caps) or "-"),
+        ("head above the ground", not any(v.startswith("head below ground") for v in violations)
+         and not (sup.aborted or "").startswith("head below ground"), ""),
+        ("head never through a standing stem",
+         not any(v.startswith("head through") for v in violations), ""),
+        ("watchdog (energy, pressures, oscillation)",
+         not dog.get("trips") if dog.get("enabled") else None,
+         f"{len(dog.get('trips', []))} trips" if dog.get("enabled") else
+         "not run (no power bonds)"),
+    ]
+    lines = ["## Checks", "", "| check | result | detail |", "|---|---|---|"]
+    lines += [f"| {name} | {'n/a' if ok is None else 'pass' if ok else '**fail**'} | {detail} |"
+              for name, ok, detail in rows]
+    return [*lines, ""]
+
+
+def _capture_lines(mission: dict) -> list[str]:
+    """report.md's captures: the supervisor's (encoder) error beside the truth's."""
+    caps = mission.get("captures", [])
+    missed = mission.get("missed", [])
+    if not caps and not missed:
+        return []
+    lines = ["## Captures: encoders against the truth", "",
+             "The supervisor's tip error is its encoders' forward kinematics against the laser's "
+             "target; the truth is the plant's head (the multibody head's centre of mass; the "
+             "kinematic plant's claws) and its horizontal distance from the stand's "
+             "trunk axis at the head's height, at capture and at worst through the hold (until "
+             "the tree is felled).", "",
+             "| tree | time (s) | tip error, encoders (m) | head to axis at capture (m) | "
+             "worst through the hold (m) | grip_tol (m) | |", "|---|---|---|---|---|---|---|"]
+    for c in caps:
+        worst = max(c["axis_error_m"], c["axis_error_hold_max_m"])
+        flag = "ok" if worst <= c["grip_tol_m"] else "**outside**"
+        lines.append(f"| {c['tree']} | {c['t_s']:.2f} | {c['encoder_error_m']:.3f} | "
+                     f"{c['axis_error_m']:.3f} | {c['axis_error_hold_max_m']:.3f} | "
+                     f"{c['grip_tol_m']:.3f} | {flag} |")
+    for m in missed:
+        lines.append(f"| {m['tree']} | {m['t_s']:.2f} | {m['encoder_error_m']:.3f} | - | - | - | "
+                     "**missed** |")
+    return [*lines, ""]
+
+
+def _energy_lines(energy: list[dict]) -> list[str]:
+    """report.md's coupling energy per cylinder: work each side did and what the coupling
+    created or lost."""
+    if not energy:
+        return []
+    lines = ["", "## Coupling energy per cylinder", "",
+             "| bond | hydraulics work (J) | mechanics work (J) | residual (J) | "
+             "summed abs step error (J) |", "|---|---|---|---|---|"]
+    lines += [f"| {e['bond']} | {e['hydraulics_work_J']:.1f} | {e['mechanics_work_J']:.1f} | "
+              f"{e['residual_J']:.3f} | {e['residual_abs_J']:.3f} |" for e in energy]
+    return lines
+
+
+def _step_lines(st: dict) -> list[str]:
+    """report.md's step statistics as a table."""
+    if not st:
+        return []
+    lines = ["| step statistic | value |", "|---|---|"]
+    for k, v in st.items():
+        if isinstance(v, dict):
+            v = ", ".join(f"{n} {x}" for n, x in v.items())
+        elif isinstance(v, float):
+            v = f"{v:.4g}"
+        lines.append(f"| {k.replace('_', ' ')} | {v} |")
+    return lines
 
 
 def _watchdog_lines(summary: dict) -> list[str]:
@@ -132,6 +238,19 @@ def _watchdog_lines(summary: dict) -> list[str]:
     return lines
 
 
+def _path_marks(ax, x: np.ndarray, y: np.ndarray, legend: bool = True) -> None:
+    """Start (green circle), end (red square) and arrows along a path, every 1/8 of it."""
+    ax.plot(x[0], y[0], "o", color="green", ms=8, label="start" if legend else None, zorder=5)
+    ax.plot(x[-1], y[-1], "s", color="red", ms=8, label="end" if legend else None, zorder=5)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    if s[-1] <= 0:
+        return
+    for f in np.arange(1, 8) / 8:
+        k = min(int(np.searchsorted(s, f * s[-1])), len(x) - 2)
+        ax.annotate("", xy=(x[k + 1], y[k + 1]), xytext=(x[k], y[k]),
+                    arrowprops=dict(arrowstyle="-|>", color="k", lw=1.0, mutation_scale=14))
+
+
 def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
            qdot: np.ndarray, c: np.ndarray, tip: np.ndarray,
            spans: list[tuple[str, float, float]]) -> None:
@@ -153,7 +272,8 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     fig.suptitle("Joint displacements (paper Figs. 9-12)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _phase_legend(fig, spans)
     fig.savefig(out / "joints.png", dpi=110)
     plt.close(fig)
 
@@ -186,13 +306,15 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends"
                  + ("; chamber pressures, shaded: min-max over the macro steps" if pressures
                     else ""))  # fmt: skip
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _phase_legend(fig, spans)
     fig.savefig(out / "cylinders.png", dpi=110)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     ax = axes[0]
     ax.plot(tip[:, 0], tip[:, 1], "k-", lw=1.2, label="tip path")
+    _path_marks(ax, tip[:, 0], tip[:, 1])
     for tree in run.supervisor.stand.trees:
         ax.add_patch(plt.Circle((tree.x, tree.y), max(tree.radius, 0.12), color="sienna"))
         ax.annotate(tree.name, (tree.x, tree.y), textcoords="offset points", xytext=(5, 5))
@@ -205,6 +327,7 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     ax.grid(alpha=0.3)
     ax = axes[1]
     ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], "k-")
+    _path_marks(ax, np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], legend=False)
     ax.set_xlabel("radius from slew axis (m)")
     ax.set_ylabel("tip height (m)")
     ax.set_title("Side view")
@@ -220,10 +343,15 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
         lim = kin.joint_rate_limits[i]
         ax.axhline(lim, color="r", lw=0.7, ls="--")
         ax.axhline(-lim, color="r", lw=0.7, ls="--")
-        ax.set_ylabel(f"{JOINT_NAMES[i]} rate")
+        ax.set_ylabel(f"{JOINT_NAMES[i]} rate ({'m/s' if i == 4 else 'rad/s'})")
         ax.grid(alpha=0.3)
+    axes[0, 0].plot([], [], "r--", lw=0.7, label="limit")
+    axes[0, 0].legend(loc="upper right")
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
     fig.suptitle("Joint velocities and their limits (paper Table 4)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _phase_legend(fig, spans)
     fig.savefig(out / "joint_rates.png", dpi=110)
     plt.close(fig)
 
