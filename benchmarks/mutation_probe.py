@@ -1,0 +1,147 @@
+"""Mutation probe (issue 15): does the test suite notice a broken product?
+
+Each named fault is one textual change to the sources (Python or the FMUs' C, whose FMUs
+the copy then rebuilds on first use). For every fault the script clones the repository at
+``--rev`` into its own folder under ``--work`` (never touching the checkout it runs from),
+optionally lays the checkout's current ``tests/`` over it (``--tests-from-worktree``),
+applies the fault, and runs the named test files with ``PYTHONPATH`` on the copy's ``src``.
+A fault is *caught* when at least one test fails; the failing tests are listed.
+
+    python benchmarks/mutation_probe.py                      # all faults, HEAD
+    python benchmarks/mutation_probe.py relief bond-order    # some of them
+    python benchmarks/mutation_probe.py --rev 813188f        # the suite before issue 15
+    python benchmarks/mutation_probe.py --tests tests/test_fmu.py relief
+
+Outside CI: each fault runs its test files afresh (FMU rebuilds, missions), 1-5 min each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Fault:
+    name: str
+    what: str
+    edits: tuple[tuple[str, str, str], ...]  # (file, exact old text, new text)
+    tests: tuple[str, ...]  # the test files relevant to it
+
+
+FAULTS = (
+    Fault("relief", "FMU port relief valve removed",
+          (("fmus/common/hydcore.c", "p->G_relief * cracked(pr - p->p_relief)", "0.0"),),
+          ("tests/test_fmu.py", "tests/test_fmu_interface.py", "tests/test_mutations_fmu.py",
+           "tests/test_boom_hydraulics.py")),
+    Fault("stops-cushions", "FMU end stops and cushions removed",
+          (("fmus/common/hydcore.c", "if (p->s_cushion <= 0.0) return 0.0;", "return 0.0;"),
+           ("fmus/common/hydcore.c",
+            "double F = p->k_stop * (fmax(p->s_min - s, 0.0) - fmax(s - p->s_max, 0.0));\n"
+            "    if (p->s_cushion > 0.0) {",
+            "double F = 0.0;\n    if (0) {")),
+          ("tests/test_fmu.py", "tests/test_fmu_interface.py", "tests/test_mutations_fmu.py",
+           "tests/test_boom_hydraulics.py")),
+    Fault("bond-order", "bond order reversed (hydraulics stepped before the mechanics)",
+          # (swapping the bond's edge in graph.step_order is no fault: the bond's own
+          # connections, s -> position with feedthrough, already order the mechanics first)
+          (("src/cosim/master/algorithm.py", "sched = step_order(system, groups)\n",
+            "sched = sorted(step_order(system, groups), key=lambda u: not set(u) & "
+            "{b.hydraulics for b in system.bonds})\n"),),
+          ("tests/test_master_algorithms.py", "tests/test_master_fmu.py",
+           "tests/test_mutations_master.py", "tests/test_coupling_reference.py")),
+    Fault("ssp-factor", "SSP import transformation factor x0.1",
+          (("src/cosim/master/ssp.py", 'float(lin.get("factor", "1")) * f_dst / f_src',
+            '0.1 * float(lin.get("factor", "1")) * f_dst / f_src'),),
+          ("tests/test_master_ssp.py", "tests/test_mutations_master.py")),
+    Fault("laser-bias", "laser target biased by 5 cm",
+          (("src/cosim/control/supervisor.py",
+            "centre = np.array([trunks[k, 0], trunks[k, 1], z_grip])",
+            "centre = np.array([trunks[k, 0] + 0.05, trunks[k, 1], z_grip])"),),
+          ("tests/test_mission.py", "tests/test_sensing.py", "tests/test_control.py",
+           "tests/test_mutations_mission.py")),
+    Fault("rate-limiter", "joint-rate limiter disabled (in the mission: kinematics unit "
+          "tests excluded)",
+          (("src/cosim/kinematics/boom.py",
+            "factor = 1.0 if ratio <= 1.0 else 1.0 / ratio", "factor = 1.0"),),
+          ("tests/test_mission.py", "tests/test_control.py", "tests/test_mutations_mission.py")),
+)
+
+
+def _run(cmd: list[str], cwd: Path, env: dict | None = None, timeout: float = 1800) -> tuple[
+        int, str]:  # fmt: skip
+    p = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    return p.returncode, p.stdout + p.stderr
+
+
+def probe(fault: Fault, rev: str, work: Path, overlay: bool, tests: list[str] | None,
+          keep: bool) -> tuple[bool | None, list[str], str]:  # fmt: skip
+    """(caught, failing tests, note); caught None when the fault did not apply."""
+    dest = work / fault.name
+    shutil.rmtree(dest, ignore_errors=True)
+    code, out = _run(["git", "clone", "-q", "--no-hardlinks", str(ROOT), str(dest)], work)
+    if code:
+        raise SystemExit(f"git clone failed: {out}")
+    _run(["git", "checkout", "-q", rev], dest)
+    if overlay:
+        shutil.rmtree(dest / "tests")
+        shutil.copytree(ROOT / "tests", dest / "tests",
+                        ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    for file, old, new in fault.edits:
+        path = dest / file
+        text = path.read_text()
+        if text.count(old) != 1:
+            return None, [], f"{file}: the text to change occurs {text.count(old)} times"
+        path.write_text(text.replace(old, new))
+    files = [t for t in (tests or fault.tests) if (dest / t).is_file()]
+    env = {**os.environ, "PYTHONPATH": str(dest / "src"), "COSIM_FMU_DIR": str(dest / "fmus")}
+    env.pop("COSIM_MODELS_DIR", None)
+    code, out = _run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rfE",
+                      *files], dest, env)  # fmt: skip
+    failed = sorted(set(re.findall(r"^FAILED (\S+)", out, re.M)))
+    errors = sorted(set(re.findall(r"^ERROR (\S+)", out, re.M)))
+    if not keep:
+        shutil.rmtree(dest, ignore_errors=True)
+    tail = out.strip().splitlines()[-1] if out.strip() else ""
+    return bool(failed or errors or code not in (0, 5)), failed + errors, tail
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("faults", nargs="*", help="names of faults (default: all): "
+                    + ", ".join(f.name for f in FAULTS))  # fmt: skip
+    ap.add_argument("--rev", default="HEAD", help="commit to clone (default HEAD)")
+    ap.add_argument("--tests", nargs="*", help="test files instead of each fault's own")
+    ap.add_argument("--tests-from-worktree", action="store_true",
+                    help="use this checkout's tests/ (uncommitted tests too)")
+    ap.add_argument("--work", type=Path, default=None, help="folder for the copies")
+    ap.add_argument("--keep", action="store_true", help="keep the copies")
+    args = ap.parse_args(argv)
+    chosen = [f for f in FAULTS if not args.faults or f.name in args.faults]
+    unknown = set(args.faults) - {f.name for f in FAULTS}
+    if unknown:
+        ap.error(f"unknown faults {sorted(unknown)}")
+    work = args.work or Path(tempfile.mkdtemp(prefix="cosim-mutants-"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"| fault | caught | by | ({args.rev}, copies in {work}) |\n|---|---|---|---|")
+    missed = 0
+    for f in chosen:
+        caught, by, note = probe(f, args.rev, work, args.tests_from_worktree, args.tests,
+                                 args.keep)  # fmt: skip
+        missed += caught is False
+        verdict = {None: "not applied", True: "yes", False: "**no**"}[caught]
+        print(f"| {f.what} | {verdict} | {', '.join(by) or '-'} | {note} |", flush=True)
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
