@@ -1,53 +1,119 @@
-"""A vendor FMU with other variable names replaces ours through the hydraulics file alone."""
+"""A third party's cylinder FMU (tests/data/vendor_cylinder: its own C model, names, units
+and signs: valve in %, rod position in mm as retraction from full extension, velocity as its
+rate, rod force in kN positive pulling, pressures in bar, no k_h) swapped in through the
+hydraulics file alone: port maps with unit, sign and offset, parameters under its names."""
 
 from __future__ import annotations
 
-import re
-import zipfile
 from pathlib import Path
 
 import numpy as np
+import pytest
+from vendor_fmus import build_test_fmu
 
-from cosim.hydraulics.build import fmu_path
+from cosim.errors import ModelError
+from cosim.fmi.fmu import FMUComponent
 from cosim.mission import run_mission
 from cosim.paths import load_toml
 
-RENAME = {"u": "valve_cmd", "s": "x_piston", "s_dot": "v_piston", "F": "force",
-          "k_h": "stiffness", "p_A0": "pA_start", "p_B0": "pB_start", "stroke": "Stroke"}
+MAP = """port_map = { u = "valveCommand", \
+s = { name = "rodPosition", scale = -1, offset = "stroke" }, \
+s_dot = { name = "rodVelocity", scale = -1 }, F = { name = "rodForce", scale = -1 }, \
+p_A = "pressureCap", p_B = "pressureRod", D_piston = "boreDiameter", D_rod = "rodDiameter", \
+stroke = "strokeLength", p_S = "supplyPressure", p_T = "tankPressure", Q_nom = "ratedFlow", \
+dp_nom = "ratedPressureDrop", beta = "oilBulkModulus", p_relief = "reliefPressure", \
+omega_v = "valveNaturalFrequency", zeta_v = "valveDamping", p_A0 = "capPressureStart", \
+p_B0 = "rodPressureStart" }
+fmu_parameters = { deadVolumeCap = 0.8, deadVolumeRod = "0.8 l" }"""
 
 
-def _vendor_copy(dest: Path) -> Path:
-    """Our HydraulicCylinder FMU with its variables renamed, as another vendor's would be."""
-    src = fmu_path("HydraulicCylinder")
-    out = dest / "VendorCylinder.fmu"
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                text = data.decode()
-                for ours, theirs in RENAME.items():
-                    text = re.sub(rf'name="{re.escape(ours)}"', f'name="{theirs}"', text)
-                data = text.encode()
-            zout.writestr(item, data)
+@pytest.fixture(scope="module")
+def vendor(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_test_fmu("VendorCylinder", tmp_path_factory.mktemp("vendor"), "vendor_cylinder")
+
+
+def _hydraulics(tmp: Path, fmu: Path, table: str) -> Path:
+    text = Path(load_toml("hydraulics.toml")[1]).read_text()
+    old = '[actuator.main]\nfmu = "HydraulicCylinder"'
+    assert old in text
+    out = tmp / "hydraulics_vendor.toml"
+    out.write_text(text.replace(old, f'[actuator.main]\nfmu = "{fmu}"\n{table}'))
     return out
 
 
-def test_vendor_cylinder_swapped_in_by_configuration(tmp_path: Path) -> None:
-    vendor = _vendor_copy(tmp_path)
-    port_map = "{ " + ", ".join(f'{o} = "{t}"' for o, t in RENAME.items()) + " }"
-    text = (Path(load_toml("hydraulics.toml")[1])).read_text()
-    text = text.replace('[actuator.main]\nfmu = "HydraulicCylinder"',
-                        f'[actuator.main]\nfmu = "{vendor}"\nport_map = {port_map}')
-    assert str(vendor) in text
-    swapped = tmp_path / "hydraulics_vendor.toml"
-    swapped.write_text(text)
+def test_vendor_conventions_map_to_ours(vendor: Path) -> None:
+    """Through the map the vendor's pulling kN force at a retraction in mm reads as our
+    pushing N at an extension in m; parameters convert from our SI names to its units."""
+    stroke = 0.8
+    c = FMUComponent("cyl", vendor, {"supplyPressure": 200, "boreDiameter": "0.14 m",
+                                     "reliefPressure": "30 MPa"},
+                     port_map={"u": "valveCommand", "F": {"name": "rodForce", "scale": -1},
+                               "p_S": "supplyPressure", "p_A": "pressureCap",
+                               "s": {"name": "rodPosition", "scale": -1, "offset": stroke},
+                               "s_dot": {"name": "rodVelocity", "scale": -1}})  # fmt: skip
+    assert c.parameters["p_S"] == pytest.approx(200e5)  # its name, its unit (bar)
+    c.parameters["p_S"] = 24e6  # ours, SI: 240 bar
+    assert [p.unit for p in c.inputs] == ["1", "m", "m/s"]
+    assert c.changed_parameters()["boreDiameter"] == pytest.approx(140.0)  # mm
+    c.setup(0.0)
+    try:
+        c.set_inputs(np.array([1.0, 0.2, 0.0]))  # full extend command, 0.2 m out: 600 mm in
+        assert c._np_in[:3].tolist() == pytest.approx([100.0, 600.0, 0.0])
+        for k in range(100):
+            c.do_step(k * 0.01, 0.01)
+        y = dict(zip([p.name for p in c.outputs], c.get_outputs(), strict=False))
+    finally:
+        c.terminate()
+    A = np.pi / 4 * 0.14**2
+    assert y["p_A"] == pytest.approx(24e6, rel=1e-3)  # bar -> Pa, at supply
+    assert y["F"] > 0.9 * 24e6 * A  # pushes: positive in our convention
+
+
+def test_bad_maps_and_units_named(vendor: Path) -> None:
+    with pytest.raises(ModelError, match=r"cyl: units entry 'p_A': unknown unit 'Bar'"):
+        FMUComponent("cyl", vendor, units={"p_A": "Bar"})
+    with pytest.raises(ModelError, match=r"port_map entry 's': unknown unit 'MM'"):
+        FMUComponent("cyl", vendor, port_map={"s": {"name": "rodPosition", "unit": "MM"}})
+    with pytest.raises(ModelError, match=r"unknown key 'sign'"):
+        FMUComponent("cyl", vendor, port_map={"F": {"name": "rodForce", "sign": -1}})
+    with pytest.raises(ModelError, match=r"parameter 'supplyPressure': unknown unit 'Bar'"):
+        FMUComponent("cyl", vendor, {"supplyPressure": "210 Bar"})
+    with pytest.raises(ModelError, match=r"does not have.*rodForce"):
+        FMUComponent("cyl", vendor, port_map={"F": "force"})
+
+
+def test_vendor_cylinder_swapped_into_the_mission(vendor: Path, tmp_path: Path,
+                                                  capfd: pytest.CaptureFixture[str]) -> None:
+    """The main cylinder replaced by the vendor's through hydraulics.toml alone: same start
+    (force balance), same joint trajectories within what the two models' physics explain."""
+    swapped = _hydraulics(tmp_path, vendor, MAP)
     common = {"simulation.stop_time": 2.0}
     ours = run_mission(out_dir=tmp_path / "ours", fidelity="cosim", plots=False,
                        overrides=common)
     theirs = run_mission(out_dir=tmp_path / "theirs", fidelity="cosim", plots=False,
                          overrides={**common, "machine.hydraulics": str(swapped)})
+    assert "k_h by the adapter's rolled-back finite difference" in capfd.readouterr().err
     comp = theirs.result.info["components"]["cyl_main"]
-    assert "VendorCylinder" in str(comp)
-    for sig in ("boom.q3", "cyl_main.p_A", "cyl_main.F"):
-        a, b = ours.result.recorder[sig], theirs.result.recorder[sig]
-        assert np.ptp(a) > 0 and np.array_equal(a, b), sig
+    assert "VendorCylinder" in comp["fmu"] and comp["source"]["dropped_parameters"] == []
+    assert comp["slope"]["negative"] == 0
+    assert "ctrl.k_main" not in theirs.result.info["unconnected_inputs"]  # force feedback on
+    assert ours.result.info["status"] == theirs.result.info["status"]
+    r1, r2 = ours.result.recorder, theirs.result.recorder
+    assert r2["cyl_main.F"][0] == pytest.approx(r1["cyl_main.F"][0], rel=1e-9)  # no jerk
+    for q in ("boom.q2", "boom.q3", "boom.q4", "boom.q5"):
+        assert np.ptp(r1[q]) > 1e-3, q
+        assert np.max(np.abs(r1[q] - r2[q])) < 0.02 * np.ptp(r1[q]), q
+    F1, F2 = r1["cyl_main.F"], r2["cyl_main.F"]
+    assert np.max(np.abs(F1 - F2)) < 0.01 * np.max(np.abs(F1))
+
+
+def test_vendor_fmu_without_our_parameters(vendor: Path, tmp_path: Path) -> None:
+    """Without mapping our parameter names the vendor FMU still loads: [common] keys and
+    initial pressures it lacks are not sent, and the run reports what it lost."""
+    swapped = _hydraulics(tmp_path, vendor, MAP.split(", D_piston")[0] + " }")
+    run = run_mission(out_dir=tmp_path / "run", fidelity="cosim", plots=False,
+                      overrides={"simulation.stop_time": 0.05,
+                                 "machine.hydraulics": str(swapped)})
+    src = run.result.info["components"]["cyl_main"]["source"]
+    assert {"p_A0", "p_B0", "p_relief", "omega_v", "p_S"} <= set(src["dropped_parameters"])
+    assert any("initial chamber pressures" in x for x in src["lost"])

@@ -2,9 +2,18 @@
 
 - Value references are resolved once; the step loop calls fmpy's ctypes functions
   (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) on preallocated arrays.
-- ``port_map`` renames a vendor FMU's variables to our port names (``{ours: theirs}``).
-- Units: a variable whose unit (declared, or given in ``units`` as ``{ours: unit}``) is a
-  known non-SI unit (bar, mm, l/min, ...) is exposed in SI; values are scaled both ways.
+- ``port_map`` maps our port and parameter names to a vendor FMU's variables
+  (``{ours: theirs}``), each entry a name or a table ``{name, unit, scale, offset}``:
+  ``ours = scale * SI(theirs) + offset`` (``offset`` in our SI unit), so
+  ``s = {name = "rodPosition", unit = "mm", scale = -1, offset = 0.9}`` is
+  ``s = 0.9 m - rodPosition`` and ``F = {name = "rodForce", unit = "kN", scale = -1}`` a
+  force in kN positive pulling.
+- Units: a variable whose unit (declared, or given in ``units`` as ``{ours: unit}`` or in its
+  ``port_map`` entry) is a known non-SI unit (bar, mm, l/min, ...) is exposed in SI; values
+  are scaled both ways. A unit given by the user must be known (:data:`UNITS`).
+- ``parameters``: under our (mapped) names in SI; under an FMU's own unmapped name in that
+  variable's unit (declared or given), as its vendor documents it; a string ``"210 bar"``
+  gives the unit explicitly.
 - The zip is unpacked into a private folder, refusing members whose paths escape it;
   a missing file or a corrupt zip is a :class:`cosim.errors.ModelError`.
 - Rollback (get/set state) when the FMU declares ``canGetAndSetFMUstate``.
@@ -17,6 +26,7 @@ import ctypes
 import dataclasses
 import hashlib
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
@@ -28,7 +38,7 @@ from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError
 from cosim.master.component import Component, Port
-from cosim.master.units import UNITS, si_factor
+from cosim.master.units import UNITS, conversion_factor, si_factor
 
 _DISCARD = 2
 
@@ -108,6 +118,74 @@ def _si_unit(unit: str) -> str:
     return UNITS[unit][0] if unit in UNITS else unit
 
 
+MAP_KEYS = ("name", "unit", "scale", "offset")
+_SLOPE_UNITS = {("N", "m/s"): "N/m", ("N.m", "rad/s"): "N.m/rad"}
+
+
+@dataclasses.dataclass(frozen=True)
+class PortMap:
+    """One ``port_map`` entry: our port or parameter is ``scale * SI(name) + offset``."""
+
+    name: str
+    unit: str | None = None
+    scale: float = 1.0
+    offset: float = 0.0
+
+
+def _known_unit(unit: Any, where: str) -> str:
+    if not isinstance(unit, str) or unit not in UNITS:
+        raise ModelError(f"{where}: unknown unit {unit!r}; use one of "
+                         + ", ".join(sorted(u for u in UNITS if u)))
+    return unit
+
+
+def parse_port_map(comp: str, port_map: dict[str, Any]) -> dict[str, PortMap]:
+    """``port_map`` entries (a name, or a table with ``name``, ``unit``, ``scale``,
+    ``offset``) as :class:`PortMap`; bad entries raise one :class:`ModelError` each."""
+    out = {}
+    for ours, entry in port_map.items():
+        where = f"{comp}: port_map entry {ours!r}"
+        if isinstance(entry, PortMap):
+            out[ours] = entry
+            continue
+        if isinstance(entry, str):
+            entry = {"name": entry}
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            raise ModelError(f"{where} must be the FMU's variable name or a table "
+                             '{name = "theirs", unit = "mm", scale = -1, offset = 0.9}')
+        bad = [k for k in entry if k not in MAP_KEYS]
+        if bad:
+            raise ModelError(f"{where}: unknown key {bad[0]!r} (keys: {', '.join(MAP_KEYS)})")
+        unit = entry.get("unit")
+        if unit is not None:
+            _known_unit(unit, where)
+        try:
+            scale, offset = float(entry.get("scale", 1.0)), float(entry.get("offset", 0.0))
+        except (TypeError, ValueError):
+            raise ModelError(f"{where}: scale and offset must be numbers") from None
+        if scale == 0.0 or not np.isfinite(scale) or not np.isfinite(offset):
+            raise ModelError(f"{where}: scale must be a finite non-zero number, offset finite")
+        out[ours] = PortMap(entry["name"], unit, scale, offset)
+    return out
+
+
+def parse_quantity(value: Any, where: str) -> tuple[float, str | None]:
+    """A number, or a string ``"210 bar"``: (value, unit or None)."""
+    if isinstance(value, bool):
+        return float(value), None
+    if isinstance(value, (int, float)):
+        return float(value), None
+    if isinstance(value, str):
+        num, _, unit = value.strip().partition(" ")
+        try:
+            x = float(num)
+        except ValueError:
+            raise ModelError(f"{where}: {value!r} is not a number or 'number unit' "
+                             "(e.g. '210 bar')") from None
+        return x, (_known_unit(unit.strip(), where) if unit.strip() else None)
+    raise ModelError(f"{where}: {value!r} is not a number or 'number unit' (e.g. '210 bar')")
+
+
 class FMUComponent(Component):
     """A co-simulation FMU (FMI 2.0 or 3.0) as a component. See the module docstring."""
 
@@ -119,7 +197,13 @@ class FMUComponent(Component):
         port_map: dict[str, str] | None = None,
         units: dict[str, str] | None = None,
         start: dict[str, float] | None = None,
+        slope: dict[str, Any] | None = None,
     ) -> None:
+        """``slope = {output = "k_h", of = "F", by = "s_dot", dv = 1e-3}`` adds an output
+        ``k_h = -d(F)/d(x)`` (the locked stiffness of a cylinder without one) measured at every
+        step by a second, rolled-back step with the input ``by`` raised by ``dv``:
+        ``-(F(by + dv) - F) / (dv h)``; needs ``canGetAndSetFMUstate``. Negative values
+        are passed on as 0 and reported (:meth:`metadata`, ``slope_negative``)."""
         super().__init__(name)
         input_start = dict(start or {})
         self.path = resolve_fmu(path)
@@ -140,31 +224,42 @@ class FMUComponent(Component):
             md.coSimulation.canInterpolateInputs)
         self.can_get_output_rates = int(md.coSimulation.maxOutputDerivativeOrder or 0) >= 1
         theirs = {v.name: v for v in md.modelVariables}
-        port_map = dict(port_map or {})
-        for ours, their in port_map.items():
-            if their not in theirs:
-                raise ModelError(f"{name}: port_map maps {ours!r} to {their!r}, which FMU "
-                                 f"{self.path.name} does not have")  # fmt: skip
-        self._ours = {their: ours for ours, their in port_map.items()}
+        maps = parse_port_map(name, dict(port_map or {}))
+        for ours, m in maps.items():
+            if m.name not in theirs:
+                raise ModelError(f"{name}: port_map maps {ours!r} to {m.name!r}, which FMU "
+                                 f"{self.path.name} does not have (its variables: "
+                                 f"{', '.join(theirs)})")  # fmt: skip
+        self.port_map = maps
+        self._ours = {m.name: ours for ours, m in maps.items()}
         units = dict(units or {})
+        for ours, unit in units.items():
+            _known_unit(unit, f"{name}: units entry {ours!r}")
         real = ("Real", "Float64")
         self._vars: dict[str, Any] = {}
         self._factor: dict[str, float] = {}
+        self._offset: dict[str, float] = {}
+        self._unit: dict[str, str] = {}
         ins, outs = [], []
         for v in md.modelVariables:
             ours = self._ours.get(v.name, v.name)
-            unit = units.get(ours) or v.unit or (v.declaredType.unit if v.declaredType else None)
+            m = maps.get(ours, PortMap(v.name))
+            unit = (m.unit or units.get(ours) or v.unit
+                    or (v.declaredType.unit if v.declaredType else None))  # fmt: skip
             unit = unit or "1"
-            self._factor[ours] = si_factor(unit)
+            self._unit[ours] = unit
+            self._factor[ours] = si_factor(unit) * m.scale
+            self._offset[ours] = m.offset
             self._vars[ours] = v
-            start0 = float(v.start) * self._factor[ours] if v.type in real and v.start else 0.0
+            start0 = (float(v.start) * self._factor[ours] + m.offset
+                      if v.type in real and v.start else 0.0)  # fmt: skip
             if v.causality == "input" and v.type in real:
                 ins.append(Port(ours, "input", _si_unit(unit), v.description or "", start0))
             elif v.causality == "output" and v.type in real:
                 outs.append((v, ours, unit))
             elif v.causality == "parameter" and v.variability != "constant" and v.start:
                 value = float(v.start == "true") if v.type == "Boolean" else float(v.start)
-                self.parameters[ours] = value * self._factor[ours]
+                self.parameters[ours] = value * self._factor[ours] + m.offset
         self._param0 = dict(self.parameters)
         input_names = {p.name for p in ins}
         deps = {u.variable.name: u.dependencies for u in md.outputs}
@@ -183,30 +278,81 @@ class FMUComponent(Component):
                                  f"{', '.join(p.name for p in ins) or 'none'})")  # fmt: skip
             ins[i] = dataclasses.replace(ins[i], start=float(value))
         self.inputs = ins
+        self._slope: tuple[int, int, float] | None = None
+        self.slope_report: dict[str, Any] = {}
+        if slope:
+            self._setup_slope(dict(slope))
         for key, value in (parameters or {}).items():
+            if key not in self.parameters and self._ours.get(key) in self.parameters:
+                ours = self._ours[key]  # a mapped parameter under the FMU's name: its unit
+                x, unit = parse_quantity(value, f"{name}: parameter {key!r}")
+                self.parameters[ours] = (self._parameter_si(ours, value) if unit else
+                                         x * self._factor[ours] + self._offset[ours])
+                continue
             if key not in self.parameters:
                 known = ", ".join(self.parameters) or "none"
                 raise ModelError(f"{name}: FMU {self.path.name} has no parameter {key!r} "
                                  f"(its parameters: {known})")  # fmt: skip
-            self.parameters[key] = float(value)
+            self.parameters[key] = self._parameter_si(key, value)
         self.fmu: Any = None
         self._tmp: Path | None = None
         self._states: list[Any] = []
         self._t = 0.0
 
+    def _setup_slope(self, slope: dict[str, Any]) -> None:
+        where = f"{self.name}: slope {slope}"
+        out, of, by = slope.get("output", "k_h"), slope.get("of", "F"), slope.get("by", "s_dot")
+        i_of = next((i for i, q in enumerate(self.outputs) if q.name == of), None)
+        i_by = next((i for i, q in enumerate(self.inputs) if q.name == by), None)
+        if i_of is None or i_by is None:
+            raise ModelError(f"{where}: needs output {of!r} and input {by!r} of FMU "
+                             f"{self.path.name}; map them in port_map")  # fmt: skip
+        if any(q.name == out for q in self.outputs):
+            raise ModelError(f"{where}: FMU {self.path.name} already has an output {out!r}")
+        if not self.can_get_set_state:
+            raise ModelError(f"{where}: FMU {self.path.name} cannot save its state "
+                             "(canGetAndSetFMUstate); the slope needs a rolled-back step")
+        dv = float(slope.get("dv", 1e-3))
+        if not dv > 0:
+            raise ModelError(f"{where}: dv must be > 0")
+        f_unit = self.outputs[i_of].unit
+        v_unit = self.inputs[i_by].unit
+        self._slope = (i_of, i_by, dv)
+        unit = _SLOPE_UNITS.get((f_unit, v_unit), f"{f_unit}/({v_unit}.s)")
+        self.outputs.append(Port(out, "output", unit,
+                                 f"-d{of}/d(integral {by}) by a rolled-back step"))  # fmt: skip
+        self.slope_report = {"output": out, "of": of, "by": by, "dv": dv, "negative": 0,
+                             "min": None, "first_negative_t": None}  # fmt: skip
+        self._k = 0.0
+
     # names and units ----------------------------------------------------
+    def _parameter_si(self, key: str, value: Any) -> float:
+        """A given parameter value in SI: see the module docstring for its unit."""
+        x, unit = parse_quantity(value, f"{self.name}: parameter {key!r}")
+        if unit is not None:
+            own = self._unit[key]
+            return conversion_factor(unit, _si_unit(own) if own in UNITS else own,
+                                     f"{self.name}: parameter {key!r}") * x  # fmt: skip
+        if key in self.port_map:  # our name: SI
+            return x
+        return x * self._factor[key] + self._offset[key]  # the FMU's own name: its unit
+
     def fmu_name(self, port: str) -> str:
         """The FMU's own name of our port or parameter ``port``."""
         return self._vars[port].name
 
     def si_scale(self, port: str) -> float:
-        """Factor from the FMU's unit of ``port`` to SI (ours = factor * the FMU's value)."""
+        """Factor from the FMU's unit of ``port`` to SI (ours = factor * theirs + offset)."""
         return self._factor[port]
+
+    def si_offset(self, port: str) -> float:
+        """Offset (SI) of ``port``'s map: ours = factor * theirs + offset."""
+        return self._offset[port]
 
     def changed_parameters(self) -> dict[str, float]:
         """Parameters that differ from the FMU's start values, by FMU name, in FMU units."""
-        return {self._vars[k].name: v / self._factor[k] for k, v in self.parameters.items()
-                if v != self._param0.get(k)}  # fmt: skip
+        return {self._vars[k].name: (v - self._offset[k]) / self._factor[k]
+                for k, v in self.parameters.items() if v != self._param0.get(k)}  # fmt: skip
 
     # set-up -------------------------------------------------------------
     def _vr_array(self, names: list[str]) -> Any:
@@ -241,11 +387,14 @@ class FMUComponent(Component):
             raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
                                   f"t = {t0:g} s ({exc})") from None
         self._compile()
+        if self._n_in:  # the start values, as set_inputs would have left them
+            self._np_in[:] = (np.array([q.start for q in self.inputs]) - self._o_in) / self._f_in
         self._t = t0
 
     def _set_real(self, names: list[str], values: list[float]) -> None:
         if names:
-            raw = [v / self._factor[n] for n, v in zip(names, values, strict=True)]
+            raw = [(v - self._offset[n]) / self._factor[n]
+                   for n, v in zip(names, values, strict=True)]  # fmt: skip
             vr = [self._vars[n].valueReference for n in names]
             (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(vr, raw)
 
@@ -257,9 +406,12 @@ class FMUComponent(Component):
             v = self._vars[k]
             if v.type in ("Integer", "Int32"):
                 (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(
-                    [v.valueReference], [int(self.parameters[k])])
+                    [v.valueReference], [int(round(self._raw(k)))])
             elif v.type == "Boolean":
-                self.fmu.setBoolean([v.valueReference], [bool(self.parameters[k])])
+                self.fmu.setBoolean([v.valueReference], [bool(self._raw(k))])
+
+    def _raw(self, k: str) -> float:
+        return (self.parameters[k] - self._offset[k]) / self._factor[k]
 
     def _compile(self) -> None:
         """Preallocated ctypes arrays and the raw ctypes functions for the step loop."""
@@ -269,16 +421,20 @@ class FMUComponent(Component):
         self._get = f[f"{p}GetFloat64" if self.fmi3 else "fmi2GetReal"]
         self._step = f[f"{p}DoStep"]
         self._c = self.fmu.component
-        n_in, n_out = len(self.inputs), len(self.outputs)
+        n_in = len(self.inputs)
+        n_out = len(self.outputs) - (self._slope is not None)
         self._vr_in = self._vr_array([q.name for q in self.inputs])
-        self._vr_out = self._vr_array([q.name for q in self.outputs])
+        self._vr_out = self._vr_array([q.name for q in self.outputs[:n_out]])
         self._buf_in = (ctypes.c_double * n_in)()
         self._buf_out = (ctypes.c_double * n_out)()
         self._np_in = np.ctypeslib.as_array(self._buf_in) if n_in else np.zeros(0)
         self._np_out = np.ctypeslib.as_array(self._buf_out) if n_out else np.zeros(0)
         self._f_in = np.array([self._factor[q.name] for q in self.inputs])
-        self._f_out = np.array([self._factor[q.name] for q in self.outputs])
-        self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0))
+        self._f_out = np.array([self._factor[q.name] for q in self.outputs[:n_out]])
+        self._o_in = np.array([self._offset[q.name] for q in self.inputs])
+        self._o_out = np.array([self._offset[q.name] for q in self.outputs[:n_out]])
+        self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0)
+                            or np.any(self._o_in != 0.0) or np.any(self._o_out != 0.0))
         self._n_in, self._n_out = n_in, n_out
         if self.can_interpolate_inputs:
             self._set_der = f["fmi2SetRealInputDerivatives"]
@@ -311,7 +467,7 @@ class FMUComponent(Component):
     # step loop ----------------------------------------------------------
     def set_inputs(self, values: np.ndarray) -> None:
         if self._n_in:
-            self._np_in[:] = values / self._f_in if self._scaled else values
+            self._np_in[:] = (values - self._o_in) / self._f_in if self._scaled else values
             status = self._set(*self._set_args)
             if status > 1:
                 self._fail("set inputs" + self._signals(self.inputs, values), status, self._t)
@@ -347,6 +503,45 @@ class FMUComponent(Component):
         return args[1] * args[2]
 
     def do_step(self, t: float, h: float) -> bool:
+        if self._slope is not None:
+            return self._slope_step(t, h)
+        return self._do_step(t, h)
+
+    def _slope_step(self, t: float, h: float) -> bool:
+        """The step with the slope output: a perturbed step, rollback, the nominal step."""
+        i_of, i_by, dv = self._slope
+        u = self._np_in * self._f_in + self._o_in  # the inputs set, SI
+        state = self.fmu.getFMUState()
+        try:
+            u_pert = u.copy()
+            u_pert[i_by] += dv
+            self.set_inputs(u_pert)
+            if not self._do_step(t, h):
+                return False
+            f_pert = float(self._fmu_outputs()[i_of])
+            self.fmu.setFMUState(state)
+            self._t = t
+            self.set_inputs(u)
+        finally:
+            self.fmu.freeFMUState(state)
+        if not self._do_step(t, h):
+            return False
+        k = -(f_pert - float(self._fmu_outputs()[i_of])) / (dv * h)
+        if not k >= 0.0:
+            r = self.slope_report
+            if r["negative"] == 0:
+                r["first_negative_t"] = t
+                print(f"warning: {self.name}: finite-difference {r['output']} of FMU "
+                      f"{self.path.name} is negative ({k:.4g}) at t = {t:.6g} s; the "
+                      "interface takes 0 there (count and minimum in run.json)",
+                      file=sys.stderr)  # fmt: skip
+            r["negative"] += 1
+            r["min"] = k if r["min"] is None or not k >= r["min"] else r["min"]
+            k = 0.0
+        self._k = k
+        return True
+
+    def _do_step(self, t: float, h: float) -> bool:
         if self.fmi3:
             status = self._step(self._c, t, h, True, *self._step_args)
         else:
@@ -358,17 +553,23 @@ class FMUComponent(Component):
         self._t = t + h
         return True
 
-    def get_outputs(self) -> np.ndarray:
+    def _fmu_outputs(self) -> np.ndarray:
         status = self._get(*self._get_args)
         if status > 1:
             self._fail("get outputs", status, self._t)
-        return self._np_out * self._f_out if self._scaled else self._np_out.copy()
+        if self._scaled:
+            return self._np_out * self._f_out + self._o_out
+        return self._np_out.copy()
+
+    def get_outputs(self) -> np.ndarray:
+        y = self._fmu_outputs()
+        return y if self._slope is None else np.append(y, self._k)
 
     def fast_step(self, y: np.ndarray, off: int) -> tuple[Any, np.ndarray] | None:
         """Zero-copy fast path for the master: the FMU writes its outputs straight into
         ``y[off:off + n_outputs]``; returns ``(step(t, h) -> bool, input array)``, where
         ``step`` sets the inputs, steps and gets the outputs. None if units are scaled."""
-        if self._scaled or not self._n_out:
+        if self._scaled or not self._n_out or self._slope is not None:
             return None
         buf_out = (ctypes.c_double * self._n_out).from_address(y.ctypes.data + 8 * off)
         self._buf_out = buf_out
@@ -440,4 +641,5 @@ class FMUComponent(Component):
             "fmi_version": md.fmiVersion,
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
+            **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
         }

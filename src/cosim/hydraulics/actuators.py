@@ -1,16 +1,27 @@
 """The boom's hydraulic actuators from a hydraulics file (``models/hydraulics.toml``).
 
 Each ``[actuator.<name>]`` table (over ``[common]``) names its FMU (ours, or any vendor
-FMU: ``fmu`` a path, ``port_map = {ours = "theirs"}`` and ``units`` as for
-:class:`~cosim.fmi.fmu.FMUComponent`) and sizes the actuator: ``D_piston``,
-``D_rod`` (m; ``r_pinion`` m for the rack-and-pinion slew), ``Q_nom`` (m^3/s) at ``dp_nom``
-(Pa), ``p_S`` (Pa)... Derived here: the stroke from the cylinder range, the piston position
-offset (the FMU's ``s`` is the pin-to-pin length minus the retracted length) and initial
-chamber pressures that balance the holding force, so a run starts without a jerk.
+FMU: ``fmu`` a path, ``port_map`` and ``units`` as for :class:`~cosim.fmi.fmu.FMUComponent`)
+and sizes the actuator: ``D_piston``, ``D_rod`` (m; ``r_pinion`` m for the rack-and-pinion
+slew), ``Q_nom`` (m^3/s) at ``dp_nom`` (Pa), ``p_S`` (Pa)... Derived here: the stroke from
+the cylinder range, the piston position offset (the FMU's ``s`` is the pin-to-pin length
+minus the retracted length) and initial chamber pressures that balance the holding force,
+so a run starts without a jerk.
+
+A vendor FMU: ``port_map`` entries may take their ``offset`` from one of these parameters
+by name (``s = {name = "rodPosition", unit = "mm", scale = -1, offset = "stroke"}``);
+``fmu_parameters = {theirName = value}`` sets the FMU's own parameters (its units, or
+``"210 bar"``). Only the parameters the FMU has (under our names or mapped) are sent; what
+it lacks is reported once at the start and kept in run.json (``source`` of the component):
+no ``k_h`` output (then ``stiffness = "finite-difference"``, the default where the FMU can
+save its state: the adapter adds ``k_h`` from a rolled-back step, which keeps the
+interface stiffness and the controller's force feedback; ``"none"``: neither), no initial
+pressures, no relief setting.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,7 +29,8 @@ import numpy as np
 
 from cosim.errors import ModelError
 
-ADAPTER_KEYS = ("port_map", "units")
+ADAPTER_KEYS = ("port_map", "units", "fmu_parameters")
+STIFFNESS = ("finite-difference", "none")
 
 
 @dataclass
@@ -31,7 +43,8 @@ class ActuatorSpec:
     parameters: dict[str, float]
     position_offset: float
     K_v: float
-    adapter: dict[str, dict[str, str]] = field(default_factory=dict)
+    adapter: dict[str, dict[str, Any]] = field(default_factory=dict)
+    stiffness: str = "finite-difference"
 
 
 def _table(hyd: dict[str, Any], actuator: str) -> dict[str, Any]:
@@ -65,6 +78,10 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     spec = _table(hyd, actuator)
     fmu = str(spec.pop("fmu", "HydraulicCylinder"))
     adapter = {k: dict(spec.pop(k)) for k in ADAPTER_KEYS if k in spec}
+    stiffness = str(spec.pop("stiffness", "finite-difference"))
+    if stiffness not in STIFFNESS:
+        raise ModelError(f"hydraulics file: [actuator.{actuator}] stiffness = {stiffness!r}; "
+                         f"use one of {', '.join(STIFFNESS)} (for an FMU without k_h)")
     p_low = float(spec.pop("p_low", 2.0e6))
     try:
         params = {k: float(v) for k, v in spec.items()}
@@ -87,7 +104,68 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
         raise ModelError(f"actuator {actuator}: holding force {F_hold:.0f} needs "
                          f"{max(params['p_A0'], params['p_B0']) / 1e6:.1f} MPa, more than the "
                          "supply; enlarge D_piston in the hydraulics file")
-    return ActuatorSpec(actuator, fmu, params, offset, no_load_speed(hyd, actuator), adapter)
+    if "port_map" in adapter:
+        adapter["port_map"] = _resolve_offsets(adapter["port_map"], params, actuator)
+    return ActuatorSpec(actuator, fmu, params, offset, no_load_speed(hyd, actuator), adapter,
+                        stiffness)
+
+
+def _resolve_offsets(port_map: dict[str, Any], params: dict[str, float],
+                     actuator: str) -> dict[str, Any]:
+    """``port_map`` with each ``offset`` that names one of our parameters (e.g. "stroke")
+    replaced by its value (SI)."""
+    out = {}
+    for ours, entry in port_map.items():
+        if isinstance(entry, dict) and isinstance(entry.get("offset"), str):
+            key = entry["offset"]
+            if key not in params:
+                raise ModelError(f"hydraulics file: [actuator.{actuator}] port_map entry "
+                                 f"{ours!r}: offset {key!r} is neither a number nor one of "
+                                 f"the actuator's parameters ({', '.join(sorted(params))})")
+            entry = {**entry, "offset": params[key]}
+        out[ours] = entry
+    return out
+
+
+LOSSES = {  # what an actuator loses when its FMU lacks one of our variables
+    "p_A0": "no initial chamber pressures (the FMU starts from its own; expect a jerk at t = 0)",
+    "p_relief": "no relief setting (the FMU keeps its own)",
+}
+
+
+def build_actuator(spec: ActuatorSpec, name: str) -> tuple[Any, dict[str, Any]]:
+    """The FMU component ``name`` of ``spec`` with the parameters it has, and what it
+    lacked: ``{"fmu", "dropped_parameters", "lost"}`` (also printed once to stderr)."""
+    from cosim.fmi.fmu import FMUComponent
+
+    adapter = dict(spec.adapter)
+    fmu_params = adapter.pop("fmu_parameters", {})
+    probe = FMUComponent(name, spec.fmu, **adapter)
+    has_k = any(p.name == "k_h" for p in probe.outputs)
+    slope = None
+    lost = []
+    if not has_k:
+        if spec.stiffness == "finite-difference" and probe.can_get_set_state:
+            slope = {"output": "k_h", "of": "F", "by": "s_dot"}
+            lost.append("no k_h output: k_h by the adapter's rolled-back finite difference "
+                        "(an extra FMU step per macro step); force feedback on it")
+        else:
+            lost.append("no k_h output and no finite difference (stiffness = 'none' or no "
+                        "state saving): no interface stiffness, controller force feedback off")
+    if not any(p.name == "d_h" for p in probe.outputs):
+        lost.append("no d_h output: no interface damping")
+    sent = {k: v for k, v in spec.parameters.items() if k in probe.parameters}
+    dropped = sorted(set(spec.parameters) - set(sent))
+    lost += [why for k, why in LOSSES.items() if k in dropped]
+    comp = FMUComponent(name, spec.fmu, fmu_params, slope=slope, **adapter)
+    comp.parameters.update(sent)  # ours: SI, whatever unit the FMU declares
+    info = {"fmu": spec.fmu, "dropped_parameters": dropped, "lost": lost}
+    if dropped or lost:
+        print(f"note: {name} ({probe.path.name}): " + "; ".join(
+            lost + ([f"parameters it does not have: {', '.join(dropped)}"] if dropped else [])),
+            file=sys.stderr)  # fmt: skip
+    return comp, info
+
 
 
 def add_actuators(system: Any, boom: Any, hyd: dict[str, Any], limits: np.ndarray,
@@ -95,13 +173,13 @@ def add_actuators(system: Any, boom: Any, hyd: dict[str, Any], limits: np.ndarra
     """Add one FMU ``cyl_<a>`` per actuator to ``system`` and bond it to the mechanics
     component ``boom`` (Gauss-Seidel, the FMU's interface stiffness); pressures start at
     the boom's holding forces."""
-    from cosim.fmi.fmu import FMUComponent
-
     hold = boom.holding_forces()
     specs = {}
     for i, a in enumerate(actuators):
         spec = actuator_spec(hyd, a, limits[i], hold[i])
-        system.add(FMUComponent(f"cyl_{a}", spec.fmu, spec.parameters, **spec.adapter))
+        comp, info = build_actuator(spec, f"cyl_{a}")
+        system.add(comp)
+        system.sources[comp.name] = info
         system.bond(boom.name, a, f"cyl_{a}", position_offset=spec.position_offset)
         specs[a] = spec
     return specs

@@ -174,7 +174,9 @@ def export_ssp(system: System, path: str | Path, stop_time: float | None = None)
             continue
         src, dst = fmus[c.src], fmus[c.dst]
         f_src, f_dst = src.si_scale(c.src_port), dst.si_scale(c.dst_port)
-        scale, offset = c.scale * f_src / f_dst, c.offset / f_dst
+        o_src, o_dst = src.si_offset(c.src_port), dst.si_offset(c.dst_port)
+        scale = c.scale * f_src / f_dst
+        offset = (c.scale * o_src + c.offset - o_dst) / f_dst
         el = ET.SubElement(conns_el, f"{{{NS['ssd']}}}Connection", {
             "startElement": c.src, "startConnector": src.fmu_name(c.src_port),
             "endElement": c.dst, "endConnector": dst.fmu_name(c.dst_port)})  # fmt: skip
