@@ -16,7 +16,8 @@ or from a TOML system file (see ``models/lift_boom.toml``) with :func:`load_syst
     [simulation]  stop_time, step, algorithm, extrapolation, adaptive, rtol, ... (MasterOptions)
     [components.<name>]  type = "package.module:Class"  or  fmu = "file.fmu" / "ModelName"
                          rate = 1, parameters = {...}, port_map = {ours = "theirs"},
-                         units = {port = "bar"}, start = {input = 0.3}   (FMUs)
+                         units = {port = "bar"}, start = {input = 0.3},
+                         isolate = true, timeout = 60.0 (s)   (FMUs; see cosim.fmi)
     [recorder]    signals = ["comp.port", ...], interval = 0.01
 
 Every connection is checked when it is made: unknown component or port, wrong causality,
@@ -242,15 +243,18 @@ def _build_component(name: str, spec: dict[str, Any], base: Path) -> Component:
     where = f"component {name!r}"
     params = dict(spec.get("parameters", {}))
     if "fmu" in spec:
-        from cosim.fmi.fmu import FMUComponent, resolve_fmu
+        from cosim.fmi import make_fmu
+        from cosim.fmi.fmu import resolve_fmu
 
-        return FMUComponent(
+        return make_fmu(
             name,
             resolve_fmu(spec["fmu"], base),
             parameters=params,
             port_map=spec.get("port_map", {}),
             units=spec.get("units", {}),
             start=spec.get("start", {}),
+            isolate=spec.get("isolate"),
+            timeout=spec.get("timeout"),
         )
     if "type" not in spec:
         raise ModelError(f"{where}: give either 'type = \"module:Class\"' or 'fmu = \"...\"'")

@@ -25,6 +25,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import hashlib
+import os
 import shutil
 import sys
 import tempfile
@@ -103,6 +104,31 @@ def safe_extract(fmu: Path, dest: Path) -> Path:
     except zipfile.BadZipFile as exc:
         raise _corrupt(fmu, exc) from None
     return root
+
+
+_STALE_CHECKED = False
+
+
+def remove_stale_folders() -> list[Path]:
+    """Remove the FMU folders ``cosim_<pid>_*`` in the temp folder left by processes that
+    no longer run (a killed run); once per process. Returns what was removed."""
+    global _STALE_CHECKED
+    if _STALE_CHECKED:
+        return []
+    _STALE_CHECKED = True
+    removed = []
+    for d in Path(tempfile.gettempdir()).glob("cosim_*_*"):
+        pid = d.name.split("_")[1]
+        if not (pid.isdigit() and d.is_dir()) or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d)
+        except PermissionError:
+            pass
+    return removed
 
 
 def file_sha256(path: Path) -> str:
@@ -363,7 +389,8 @@ class FMUComponent(Component):
         from fmpy.fmi3 import FMU3Slave
 
         self.terminate()
-        self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{self.name}_"))
+        remove_stale_folders()
+        self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{os.getpid()}_{self.name}_"))
         safe_extract(self.path, self._tmp)
         md = self.md
         common = {"unzipDirectory": str(self._tmp), "instanceName": self.name,

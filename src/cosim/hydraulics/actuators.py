@@ -16,7 +16,8 @@ it lacks is reported once at the start and kept in run.json (``source`` of the c
 no ``k_h`` output (then ``stiffness = "finite-difference"``, the default where the FMU can
 save its state: the adapter adds ``k_h`` from a rolled-back step, which keeps the
 interface stiffness and the controller's force feedback; ``"none"``: neither), no initial
-pressures, no relief setting.
+pressures, no relief setting. ``isolate = true`` (and ``timeout``, s) runs the FMU in a
+worker process (:mod:`cosim.fmi.worker`): a crash or a hang fails the run with a message.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numpy as np
 from cosim.errors import ModelError
 
 ADAPTER_KEYS = ("port_map", "units", "fmu_parameters")
+WORKER_KEYS = ("isolate", "timeout")
 STIFFNESS = ("finite-difference", "none")
 
 
@@ -77,7 +79,8 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     (N; N m) at the start."""
     spec = _table(hyd, actuator)
     fmu = str(spec.pop("fmu", "HydraulicCylinder"))
-    adapter = {k: dict(spec.pop(k)) for k in ADAPTER_KEYS if k in spec}
+    adapter: dict[str, Any] = {k: dict(spec.pop(k)) for k in ADAPTER_KEYS if k in spec}
+    adapter.update({k: spec.pop(k) for k in WORKER_KEYS if k in spec})
     stiffness = str(spec.pop("stiffness", "finite-difference"))
     if stiffness not in STIFFNESS:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] stiffness = {stiffness!r}; "
@@ -136,10 +139,12 @@ LOSSES = {  # what an actuator loses when its FMU lacks one of our variables
 def build_actuator(spec: ActuatorSpec, name: str) -> tuple[Any, dict[str, Any]]:
     """The FMU component ``name`` of ``spec`` with the parameters it has, and what it
     lacked: ``{"fmu", "dropped_parameters", "lost"}`` (also printed once to stderr)."""
+    from cosim.fmi import make_fmu
     from cosim.fmi.fmu import FMUComponent
 
     adapter = dict(spec.adapter)
     fmu_params = adapter.pop("fmu_parameters", {})
+    isolate, timeout = adapter.pop("isolate", None), adapter.pop("timeout", None)
     probe = FMUComponent(name, spec.fmu, **adapter)
     has_k = any(p.name == "k_h" for p in probe.outputs)
     slope = None
@@ -157,7 +162,8 @@ def build_actuator(spec: ActuatorSpec, name: str) -> tuple[Any, dict[str, Any]]:
     sent = {k: v for k, v in spec.parameters.items() if k in probe.parameters}
     dropped = sorted(set(spec.parameters) - set(sent))
     lost += [why for k, why in LOSSES.items() if k in dropped]
-    comp = FMUComponent(name, spec.fmu, fmu_params, slope=slope, **adapter)
+    comp = make_fmu(name, spec.fmu, fmu_params, slope=slope, isolate=isolate,
+                    timeout=timeout, **adapter)
     comp.parameters.update(sent)  # ours: SI, whatever unit the FMU declares
     info = {"fmu": spec.fmu, "dropped_parameters": dropped, "lost": lost}
     if dropped or lost:
