@@ -63,3 +63,29 @@ def test_coupling_energy_and_pressures(capture) -> None:
 def test_run_folder(capture) -> None:
     folder = Path(capture.folder)
     assert (folder / "signals.csv").is_file() and (folder / "run.json").is_file()
+
+
+def test_capture_judged_on_the_real_head(capture) -> None:
+    """run.json's capture record gives the real (Exudyn) head's distance from the real trunk
+    axis beside the encoder-based tip error; recomputed here from the recorded head and the
+    stand file: they agree, the grip is within grip_tol, and the truth is not the encoders'
+    number (the head hangs and swings: the two differ by more than a millimetre)."""
+    import json
+
+    info = json.loads((Path(capture.folder) / "run.json").read_text())
+    (cap,) = info["mission"]["captures"]
+    assert cap["tree"] == "aspen1"
+    tree = load_stand("stand.toml").by_name("aspen1")
+    rec = capture.result.recorder
+    t = rec.time
+    head = np.column_stack([rec[f"boom.head_{c}"] for c in "xyz"])
+    k = int(np.searchsorted(t, cap["t_s"]))
+    axis = tree.point_at_height(head[k, 2])
+    d = float(np.hypot(*(head[k, :2] - axis[:2])))
+    assert abs(d - cap["axis_error_m"]) < 2e-3
+    assert 0.0 < cap["axis_error_m"] <= cap["axis_error_hold_max_m"] < cap["grip_tol_m"]
+    assert abs(cap["axis_error_m"] - cap["encoder_error_m"]) > 1e-3
+    assert cap["encoder_error_m"] == capture.supervisor.capture_errors[0]
+    # the head is above the ground all along
+    assert head[:, 2].min() > tree.ground_z
+    assert info["status"] in ("incomplete", "completed")

@@ -12,9 +12,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from cosim import __version__
 from cosim.errors import CosimError, RunError
@@ -119,14 +120,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc.with_overrides({"simulation.step": args.step})
     default = "runs/mission-kinematic" if args.fidelity == "kinematic" else "runs/mission"
     out = out_folder(args.out or default, args.overwrite)
-    run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
-                      fidelity=args.fidelity, overrides=overrides, on_unstable=args.on_unstable)
+    stop = float(sc["simulation"].get("stop_time", 60.0))
+    with _progress(args.quiet, total=stop, unit="s", desc="mission") as bar:
+        wall0 = time.perf_counter()
+
+        def progress(t: float, phase: str) -> None:
+            bar.update(t - bar.n)
+            wall = time.perf_counter() - wall0
+            bar.set_postfix_str(f"phase {phase}, {t / wall if wall > 0 else 0:.1f}x real time",
+                                refresh=False)
+
+        run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
+                          fidelity=args.fidelity, overrides=overrides,
+                          on_unstable=args.on_unstable, progress=progress)
+        bar.update(run.result.stats.t_end - bar.n)
     st = run.result.stats
     _print_findings(run.result.info.get("violations", []), run.result.warnings)
     print(f"mission {run.result.status}: {len(run.supervisor.events)} events, "
           f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md and plots "
           f"in {run.folder}")
     return exit_code(run.result.status)
+
+
+def _progress(quiet: bool, count: str = "{n:.1f}/{total:g}", **kwargs: object) -> Any:
+    """A tqdm progress bar on stderr; silent with ``--quiet`` or when stderr is no terminal."""
+    from tqdm import tqdm
+
+    return tqdm(disable=quiet or not sys.stderr.isatty(), leave=False, dynamic_ncols=True,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| " + count + " {unit} "
+                           "[{elapsed}<{remaining}{postfix}]", **kwargs)
 
 
 def _print_findings(violations: list[str], warnings: list[str]) -> None:
@@ -145,8 +167,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if executor == "dask" and args.dask:
         check_dask(args.dask)
     out = out_folder(args.out, args.overwrite)
-    res = run_sweep(mission_case, sweep, out, workers=args.workers, executor=executor,
-                    dask_address=args.dask or None)
+    counts: dict[str, int] = {}
+    with _progress(args.quiet, "{n}/{total}", total=len(sweep.cases()), unit="cases",
+                   desc="sweep") as bar:
+
+        def on_row(row: dict, n: int) -> None:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+            bar.update(1)
+            bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in counts.items()), refresh=False)
+
+        res = run_sweep(mission_case, sweep, out, workers=args.workers, executor=executor,
+                        dask_address=args.dask or None, on_row=on_row)
     counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
     print(f"{len(res.rows)} cases ({counts}); table in {res.path}")
     return exit_code(res.status)
@@ -188,6 +219,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 _ON_UNSTABLE_HELP = ("when a watchdog check trips: stop the run or warn and go on; the "
                      "status is 'unstable' (exit 3) either way (default: the file's "
                      "[watchdog] on_unstable, else stop)")
+_QUIET_HELP = ("no progress bar (it shows only on a terminal: simulated time, real-time "
+               "factor and phase; a sweep's finished cases by status and the time left)")
 _OVERWRITE_HELP = "write into --out even if it holds an earlier run (else: a new -2, -3 folder)"
 
 _RUN_DESCRIPTION = """\
@@ -257,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scenario value, e.g. --set control.vel=0.8 (repeatable)")
     run.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
                      help=_ON_UNSTABLE_HELP)
+    run.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
     run.set_defaults(func=_cmd_run)
 
     simu = sub.add_parser("simulate", help="run a system TOML file through the master",
@@ -287,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--dask", nargs="?", const="", default=None, metavar="ADDRESS",
                     help="run on Dask: a scheduler address (tcp://host:8786), or none for a "
                          "local cluster")
+    sw.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
     sw.set_defaults(func=_cmd_sweep)
 
     fmus = sub.add_parser("fmus", help="the hydraulic FMUs", formatter_class=_Formatter,

@@ -59,6 +59,10 @@ class MissionSupervisor:
     #: called when the head grips a felled stem (its mass in kg and the tree) or lets go
     #: (0, None): the plant adds or removes the payload
     on_load: Callable[[float, Tree | None], None] | None = None
+    #: called about every ``progress_interval`` s of simulated time with the time (s) and a
+    #: label of the phase ("2/7 fell"): the command line's progress bar
+    on_progress: Callable[[float, str], None] | None = None
+    progress_interval: float = 0.25
 
     def __post_init__(self) -> None:
         c = self.control
@@ -87,6 +91,7 @@ class MissionSupervisor:
         self._arrived_at: float | None = None
         self._tip_prev: tuple[np.ndarray, float] | None = None
         self._segments: list = []
+        self._next_progress = 0.0
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -194,6 +199,12 @@ class MissionSupervisor:
                ) -> tuple[np.ndarray, np.ndarray]:
         """Desired joints and joint rates for the control period starting at ``t`` (s),
         from measured joints ``q`` and detected trunks (rows x, y, z, r in m)."""
+        if self.on_progress is not None and t >= self._next_progress:
+            self._next_progress = t + self.progress_interval
+            n = len(self.phases)
+            label = ("stopped" if self.aborted else "done" if self.finished else
+                     f"{self.index + 1}/{n} {self.phase['kind']}" if self.index >= 0 else "start")
+            self.on_progress(t, label)
         try:
             return self._update(t, q, trunks)
         except LimitError as exc:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -296,10 +297,12 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                 macro_step: float | None = None, fidelity: str | None = None,
                 overrides: dict[str, Any] | None = None, plots: bool = True,
                 watchdog: WatchdogOptions | dict[str, Any] | bool | None = None,
-                on_unstable: str | None = None) -> MissionRun:
+                on_unstable: str | None = None,
+                progress: Callable[[float, str], None] | None = None) -> MissionRun:
     """Run a mission scenario and write ``signals.csv``, ``run.json``, ``events.json``,
     ``report.md`` and the plots into ``out_dir``. A failure keeps what was computed.
 
+    ``progress(t, phase)`` (if given) is called about every 0.25 s of simulated time.
     ``watchdog``: options of the run-time checks (default: the scenario's ``[watchdog]``
     table, if any, over the defaults); ``on_unstable`` ("stop", "warn") overrides theirs.
     The status (``run.result.status``, in run.json and report.md) is ``completed``,
@@ -321,6 +324,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     model_files = sc.model_files()
     model_files.update(fmu_files(Path(model_files["hydraulics"]["path"])))
     system, sup, kin = build_mission_system(sc, fid)
+    sup.on_progress = progress
     sim = sc["simulation"]
     options = MasterOptions(step=float(sim["step"]),
                             algorithm=sim.get("algorithm", "gauss-seidel"),

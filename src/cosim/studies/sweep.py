@@ -110,9 +110,11 @@ def _run_one(run_case: RunCase, index: int, case: dict[str, Any], out_dir: str,
 
 
 def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int | None = None,
-              executor: str = "process", dask_address: str | None = None) -> SweepResult:
+              executor: str = "process", dask_address: str | None = None,
+              on_row: Callable[[dict[str, Any], int], None] | None = None) -> SweepResult:
     """Run every case of ``sweep``; ``executor`` is "process" (default), "thread", "serial"
-    or "dask" (``dask_address`` of a scheduler, or a local cluster when None)."""
+    or "dask" (``dask_address`` of a scheduler, or a local cluster when None).
+    ``on_row(row, n_cases)`` (if given) sees each finished case's row."""
     if workers is not None and workers < 1:
         raise ModelError(f"sweep workers = {workers}: give at least 1 (--workers 2), or none "
                          "for one per core")
@@ -128,6 +130,8 @@ def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int
     def record(row: dict[str, Any]) -> None:
         rows.append(row)
         _write_table(table, rows, columns)
+        if on_row is not None:
+            on_row(row, len(cases))
 
     if executor == "serial":
         for i, c in enumerate(cases):

@@ -1,0 +1,235 @@
+"""The ``cosim`` command as a user meets it: run in subprocesses from a temporary folder far
+from the checkout, with scenarios copied there; bad input, statuses, run folders, help."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cosim.paths import model_file
+
+COSIM = [sys.executable, "-m", "cosim"]
+
+
+def cosim(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run ``cosim args`` in ``cwd`` (outside the checkout) and return what it did."""
+    env = {**os.environ, "COLUMNS": "100"}
+    env.pop("COSIM_MODELS_DIR", None)
+    return subprocess.run([*COSIM, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.fixture()
+def user(tmp_path: Path) -> Path:
+    """A user's working folder, with a plain file in it (for ``--out`` mistakes)."""
+    (tmp_path / "notes.txt").write_text("not a folder\n")
+    return tmp_path
+
+
+def _copy_models(dest: Path, names: tuple[str, ...] = ("mission.toml", "harvester.toml",
+                                                        "stand.toml", "hydraulics.toml"),
+                 ) -> Path:
+    dest.mkdir(parents=True, exist_ok=True)
+    for n in names:
+        shutil.copy(model_file(n), dest / n)
+    return dest
+
+
+# every bad input: (arguments, what the one line must name)
+BAD_INPUTS = [
+    (["run", "--step", "0"], "--step"),
+    (["run", "--step", "-1"], "--step"),
+    (["run", "--step", "abc"], "--step"),
+    (["run", "--step", "0.003"], "control.dt"),
+    (["run", "--set", "control.vel=fast"], "control.vel"),
+    (["run", "--set", "control.vel=-1"], "0 < control.vel <= 2"),
+    (["run", "--set", "control.nope=1"], "'nope'"),
+    (["run", "--set", "control.vel"], "key=value"),
+    (["run", "--set", "simulation.stop_time=0"], "simulation.stop_time"),
+    (["run", "--out", "notes.txt"], "--out notes.txt"),
+    (["run", "--out", "/proc/x"], "--out /proc/x"),
+    (["run", "--scenario", "nothere.toml"], "nothere.toml"),
+    (["run", "--fidelity", "exact"], "--fidelity"),
+    (["simulate", "lift_boom.toml", "--out", "notes.txt"], "--out notes.txt"),
+    (["simulate", "lift_boom.toml", "--stop", "0"], "--stop"),
+    (["sweep", "sweep_vel.toml", "--out", "notes.txt"], "--out notes.txt"),
+    (["sweep", "sweep_vel.toml", "--workers", "0"], "--workers"),
+    (["sweep", "sweep_vel.toml", "--dask", "tcp://127.0.0.1:9"], "--dask tcp://127.0.0.1:9"),
+    (["frobnicate"], "frobnicate"),
+]
+
+
+@pytest.mark.parametrize(("args", "needle"), BAD_INPUTS, ids=[" ".join(a) for a, _ in BAD_INPUTS])
+def test_bad_input_is_one_line_exit_2_before_any_run(user: Path, args: list[str],
+                                                    needle: str) -> None:
+    t0 = time.perf_counter()
+    res = cosim(*args, cwd=user)
+    wall = time.perf_counter() - t0
+    err = res.stderr.strip()
+    assert res.returncode == 2, (res.returncode, err)
+    assert len(err.splitlines()) == 1, err
+    assert "Traceback" not in err and err.startswith("cosim: error:"), err
+    assert needle in err, err
+    # checked before anything ran: no results anywhere, and well under a run's time
+    assert not list(user.rglob("signals.csv")) and not list(user.rglob("run.json"))
+    assert wall < 12.0, wall
+    assert (user / "notes.txt").read_text() == "not a folder\n"
+
+
+def test_version_and_help(user: Path) -> None:
+    from cosim import __version__
+
+    res = cosim("--version", cwd=user)
+    assert res.returncode == 0 and res.stdout.strip() == f"cosim {__version__}"
+    top = cosim("--help", cwd=user).stdout
+    assert "``" not in top and ":mod:" not in top  # no raw docstring markup
+    for sub in ("run", "simulate", "sweep"):
+        res = cosim(sub, "--help", cwd=user)
+        assert res.returncode == 0
+        assert "example" in res.stdout and "default" in res.stdout, sub
+        assert "exit codes" in res.stdout
+    assert "--executor" in cosim("sweep", "--help", cwd=user).stdout
+    assert "user cache" in cosim("fmus", "build", "--help", cwd=user).stdout
+
+
+def test_fmus_build_says_up_to_date(user: Path) -> None:
+    cosim("fmus", "build", cwd=user)  # builds what is stale
+    res = cosim("fmus", "build", cwd=user)
+    lines = res.stdout.strip().splitlines()
+    assert res.returncode == 0 and len(lines) >= 2
+    assert all(line.startswith("up to date: ") and line.endswith(".fmu") for line in lines)
+
+
+def test_scenario_far_from_the_checkout_uses_its_own_files(tmp_path: Path) -> None:
+    """A scenario copied with its machine, stand and hydraulics files (one FMU by file name)
+    uses those files, not the package's: its trees are renamed, so the package's stand
+    would not even know them; run.json lists each resolved file with its hash."""
+    from cosim.hydraulics.build import fmu_path
+
+    far = _copy_models(tmp_path / "projects" / "site7")
+    stand = (far / "stand.toml").read_text()
+    assert 'name = "aspen1"' in stand
+    (far / "stand.toml").write_text(stand.replace('"aspen1"', '"local1"'))
+    sc = (far / "mission.toml").read_text()
+    (far / "mission.toml").write_text(sc.replace('tree = "aspen1"', 'tree = "local1"'))
+    shutil.copy(fmu_path("HydraulicCylinder"), far / "my_main.fmu")
+    hyd = (far / "hydraulics.toml").read_text()
+    ours = '[actuator.main]\nfmu = "HydraulicCylinder"\n'
+    assert ours in hyd
+    (far / "hydraulics.toml").write_text(
+        hyd.replace(ours, '[actuator.main]\nfmu = "my_main.fmu"\n'))
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    res = cosim("run", "--scenario", str(far / "mission.toml"), "--set",
+                "simulation.stop_time=0.3", "--out", "out", cwd=work)
+    assert res.returncode == 5, res.stderr  # incomplete: stopped after 0.3 s, no traceback
+    assert "Traceback" not in res.stderr
+    info = json.loads((work / "out" / "run.json").read_text())
+    files = info["model_files"]
+    for key in ("scenario", "kinematics", "stand", "hydraulics"):
+        assert Path(files[key]["path"]).parent == far.resolve(), (key, files[key])
+        assert len(files[key]["sha256"]) == 64
+    assert files["fmu.main"]["path"] == str((far / "my_main.fmu").resolve())
+    assert info["status"] == "incomplete"
+    events = json.loads((work / "out" / "events.json").read_text())
+    assert events[0]["phase"] == 1 and "local1" in events[0]["message"]
+
+
+def _short_kinematic(tmp_path: Path, *extra: str, out: str = "out") -> subprocess.CompletedProcess:
+    return cosim("run", "--fidelity", "kinematic", "--set", "simulation.stop_time=12.0",
+                 "--out", out, *extra, cwd=tmp_path)
+
+
+def test_missed_capture_stops_the_mission(tmp_path: Path) -> None:
+    """A tolerance the boom cannot meet: the capture is missed after settle_timeout, the
+    tree is not felled, the mission stops, exit 1 with the violation named."""
+    res = _short_kinematic(tmp_path, "--set", "control.settle_tol=0.001", "--set",
+                           "control.settle_timeout=1.0")
+    assert res.returncode == 1, res.stderr
+    assert "missed capture of aspen1" in res.stderr and "Traceback" not in res.stderr
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["status"] == "completed-with-violations"
+    assert info["mission"]["missed"][0]["tree"] == "aspen1"
+    assert info["mission"]["captures"] == [] and not info["mission"]["complete"]
+    messages = [e["message"] for e in json.loads((tmp_path / "out" / "events.json").read_text())]
+    assert not any(m.startswith("felled") for m in messages), messages
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "| captures settled within settle_tol (encoders) | **fail** |" in report
+    assert "**missed**" in report
+
+
+def test_head_below_ground_is_a_violation(tmp_path: Path) -> None:
+    """Ground raised above the claws (a stand 1 m up, the claws start 0.81 m up): the
+    supervisor stops at once and the run says why; it is never 'completed'."""
+    far = _copy_models(tmp_path / "site", ("mission.toml", "stand.toml"))
+    stand = far / "stand.toml"
+    assert "\nground_z = 0.0\n" in stand.read_text()
+    stand.write_text(stand.read_text().replace("\nground_z = 0.0\n", "\nground_z = 1.0\n"))
+    res = _short_kinematic(tmp_path, "--scenario", str(far / "mission.toml"), "--set",
+                           "simulation.stop_time=2.0")
+    assert res.returncode == 1, res.stderr
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["status"] == "completed-with-violations"
+    assert any("head below ground" in v for v in info["violations"]), info["violations"]
+    assert info["mission"]["stopped"].startswith("head below ground")
+
+
+def test_earlier_run_folder_is_kept(tmp_path: Path) -> None:
+    """A second run into the same --out goes to out-2 (printed); --overwrite reuses out."""
+    args = ("--set", "simulation.stop_time=0.5")
+    assert _short_kinematic(tmp_path, *args).returncode == 5
+    first = (tmp_path / "out" / "run.json").read_text()
+    res = _short_kinematic(tmp_path, *args)
+    assert res.returncode == 5 and "writing to out-2" in res.stderr
+    assert (tmp_path / "out" / "run.json").read_text() == first
+    assert (tmp_path / "out-2" / "run.json").is_file() and "out-2" in res.stdout
+    res = _short_kinematic(tmp_path, *args, "--overwrite")
+    assert res.returncode == 5 and not (tmp_path / "out-3").exists()
+    assert (tmp_path / "out" / "run.json").stat().st_mtime_ns > 0
+
+
+def _on_terminal(args: list[str], cwd: Path) -> tuple[int, str]:
+    """Run ``cosim args`` with stdout and stderr on a pseudo-terminal (120 columns)."""
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+    proc = subprocess.Popen([*COSIM, *args], cwd=cwd, stdin=slave, stdout=slave, stderr=slave,
+                            close_fds=True)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(master)
+    return proc.wait(timeout=120), out.decode(errors="replace")
+
+
+def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
+    """On a terminal `cosim run` shows simulated time, real-time factor and phase; with
+    --quiet, or piped, nothing but the result line."""
+    args = ["run", "--fidelity", "kinematic", "--set", "simulation.stop_time=10.0"]
+    code, text = _on_terminal([*args, "--out", "a"], tmp_path)
+    bars = [s for s in text.split("\r") if "mission:" in s and "%|" in s]
+    assert code == 5 and bars, text
+    assert any("phase 2/7 fell" in b and "x real time" in b for b in bars), bars
+    assert "/10 s" in bars[-1]
+    code, text = _on_terminal([*args, "--out", "b", "--quiet"], tmp_path)
+    assert code == 5 and "%|" not in text and "mission incomplete" in text
+    res = cosim(*args, "--out", "c", cwd=tmp_path)
+    assert res.returncode == 5 and "%|" not in res.stderr and res.stderr.strip() == ""
