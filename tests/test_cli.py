@@ -233,3 +233,49 @@ def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
     assert code == 5 and "%|" not in text and "mission incomplete" in text
     res = cosim(*args, "--out", "c", cwd=tmp_path)
     assert res.returncode == 5 and "%|" not in res.stderr and res.stderr.strip() == ""
+
+
+def test_rate_violation_is_marked(tmp_path: Path) -> None:
+    """A machine file with a tight jib rate limit (0.05 rad/s) and a capture-and-fell
+    mission: the inner loop overshoots the planner's limited rate, and the run says so:
+    exit 1, the violation named, the report's table marks the jib; the peak rate is
+    recomputed here from signals.csv."""
+    import numpy as np
+
+    far = _copy_models(tmp_path / "site", ("mission.toml", "harvester.toml"))
+    machine = (far / "harvester.toml").read_text()
+    jib = "    0.45,   # theta4 (rad/s): jib"
+    assert jib in machine
+    (far / "harvester.toml").write_text(machine.replace(jib, "    0.05,   # theta4 (rad/s): jib"))
+    sc = (far / "mission.toml").read_text()
+    starts = [i for i in range(len(sc)) if sc.startswith("[[phase]]", i)]
+    (far / "mission.toml").write_text(sc[:starts[2]] + sc[sc.index("# Inner-loop"):])
+    res = cosim("run", "--scenario", str(far / "mission.toml"), "--fidelity", "kinematic",
+                "--set", "simulation.stop_time=30.0", "--out", "out", cwd=tmp_path)
+    assert res.returncode == 1, res.stderr
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["status"] == "completed-with-violations" and info["mission"]["complete"]
+    assert [v for v in info["violations"] if "jib" in v and "above its limit" in v]
+    rows = (tmp_path / "out" / "signals.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    data = np.array([r.split(",") for r in rows[1:]], float)
+    t, q4 = data[:, head.index("time [s]")], data[:, head.index("boom.q4 [rad]")]
+    assert np.abs(np.gradient(q4, t)).max() > 0.05
+    assert "| jib |" in (report := (tmp_path / "out" / "report.md").read_text())
+    assert [ln for ln in report.splitlines() if ln.startswith("| jib |")
+            and "**above the limit**" in ln]
+    assert "| joint rates within their limits | **fail** |" in report
+
+
+def test_readme_commands_work_outside_the_checkout(tmp_path: Path) -> None:
+    """`cosim simulate lift_boom.toml` (a name: the package's models) from a folder far
+    from the checkout; `--set machine.stand=<file>` relative to the working folder."""
+    res = cosim("simulate", "lift_boom.toml", "--stop", "0.05", "--out", "lift", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "lift" / "run.json").read_text())["status"] == "completed"
+    shutil.copy(model_file("stand.toml"), tmp_path / "mine.toml")
+    res = cosim("run", "--fidelity", "kinematic", "--set", 'machine.stand="mine.toml"', "--set",
+                "simulation.stop_time=0.2", "--out", "m", cwd=tmp_path)
+    assert res.returncode == 5, res.stderr
+    info = json.loads((tmp_path / "m" / "run.json").read_text())
+    assert info["model_files"]["stand"]["path"] == str((tmp_path / "mine.toml").resolve())

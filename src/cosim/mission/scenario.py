@@ -123,9 +123,12 @@ class Scenario:
 
     def model_path(self, key: str) -> Path:
         """The resolved path of the file that ``[machine] key`` names ("kinematics",
-        "stand", "hydraulics"): next to the scenario first, then the package's models."""
+        "stand", "hydraulics"): next to the scenario first (in the working folder for a
+        ``--set machine.<key>=...``), then the package's models."""
         default, what = next((d, w) for k, d, w in INCLUDED if k == key)
         name = self.data["machine"].get(key, default)
+        if f"machine.{key}" in self.overridden:
+            return resolve_included(name, Path.cwd(), f"--set machine.{key}: {what}")
         return resolve_included(name, self.path.parent, f"{what} {key} =")
 
     def model_files(self) -> dict[str, dict[str, str]]:
