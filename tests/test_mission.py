@@ -97,3 +97,63 @@ def test_failure_mid_run_keeps_partial_results(tmp_path: Path) -> None:
     assert info["status"] == "failed" and "drag" in info["failure"]
     assert (tmp_path / "out" / "signals.csv").stat().st_size > 10_000
     assert "failed" in (tmp_path / "out" / "report.md").read_text()
+
+
+class _Recorded:
+    """A stand-in for a recorder: time (s) and recorded signals by name."""
+
+    def __init__(self, t: np.ndarray, signals: dict[str, np.ndarray]) -> None:
+        self.time, self._signals = t, signals
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._signals[name]
+
+
+def _with_head(mission, head: np.ndarray):
+    """The mission's run with its recorded head path replaced by ``head`` (rows x y z, m)."""
+    import dataclasses
+
+    rec = mission.result.recorder
+    t = rec.time
+    signals = {f"boom.head_{c}": head[:, j] for j, c in enumerate("xyz")}
+    result = dataclasses.replace(mission.result, recorder=_Recorded(t, signals))
+    return dataclasses.replace(mission, result=result)
+
+
+def test_truth_checks_see_what_the_encoders_do_not(mission) -> None:
+    """The ground-truth checks on made-up head paths: exact at the trunk, a grip 0.2 m off
+    the axis, the head dipping below the ground, the head through a stem it is not
+    gripping; and the recorded kinematic run passes them."""
+    from cosim.mission.run import ground_truth
+
+    rec, sup = mission.result.recorder, mission.supervisor
+    t = rec.time
+    real = np.column_stack([rec[f"boom.head_{c}"] for c in "xyz"])
+    captures, violations = ground_truth(mission)
+    assert [c["tree"] for c in captures] == ["aspen1", "aspen2"] and violations == []
+    for c in captures:  # the kinematic plant's claws are where its encoders say
+        assert c["axis_error_m"] < sup.control["settle_tol"] + 0.02
+    cap1 = captures[0]["t_s"]
+    felled1 = next(e.t for e in sup.events if e.message.startswith("felled aspen1"))
+    hold = (t >= cap1) & (t <= felled1)
+    aspen1 = sup.stand.by_name("aspen1")
+    at_axis = real.copy()
+    at_axis[hold, :2] = [aspen1.x, aspen1.y]
+    caps, v = ground_truth(_with_head(mission, at_axis))
+    assert caps[0]["axis_error_hold_max_m"] < 1e-9 and v == []
+    off = at_axis.copy()
+    off[hold & (t > cap1 + 1.0), 0] += 0.2  # slips 0.2 m off during the felling
+    caps, v = ground_truth(_with_head(mission, off))
+    assert caps[0]["axis_error_m"] < 1e-9
+    assert abs(caps[0]["axis_error_hold_max_m"] - 0.2) < 1e-9
+    assert len(v) == 1 and "aspen1" in v[0] and "grip_tol" in v[0]
+    low = real.copy()
+    low[len(t) // 2, 2] = -0.3
+    v = ground_truth(_with_head(mission, low))[1]
+    assert len(v) == 1 and v[0].startswith("head below ground") and "-0.30" in v[0]
+    through = real.copy()
+    aspen3 = sup.stand.by_name("aspen3")
+    k = len(t) // 3
+    through[k] = [aspen3.x + 0.05, aspen3.y, 2.0]
+    v = ground_truth(_with_head(mission, through))[1]
+    assert v == [f"head through the stem of aspen3 at t = {t[k]:.2f} s"]
