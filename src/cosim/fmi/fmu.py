@@ -44,6 +44,18 @@ from cosim.master.units import UNITS, conversion_factor, si_factor
 _DISCARD = 2
 
 
+class TerminationRequested(SimulationError):
+    """The FMU asked to end the simulation (FMI 2 Discard + fmi2Terminated, FMI 3
+    ``terminateSimulation``) at time ``t`` (s): the end of the run, not a failure."""
+
+    def __init__(self, message: str, t: float) -> None:
+        super().__init__(message)
+        self.t = t
+
+    def __reduce__(self) -> tuple[Any, tuple[str, float]]:  # across the worker's pipe
+        return type(self), (str(self), self.t)
+
+
 def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:
     """An FMU file: a path (absolute, relative to ``base`` or to the working folder), or
     the name of one of our FMUs built from ``fmus/`` (e.g. "HydraulicCylinder")."""
@@ -142,6 +154,61 @@ def file_sha256(path: Path) -> str:
 
 def _si_unit(unit: str) -> str:
     return UNITS[unit][0] if unit in UNITS else unit
+
+
+_KINDS = {"Real": "real", "Float64": "real", "Float32": "float", "Integer": "int",
+          "Enumeration": "int", **{t: "int" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32",
+          "UInt32", "Int64", "UInt64")}, "Boolean": "bool", "String": "text",
+          "Binary": "text"}  # fmt: skip
+
+
+_INT_RANGE = {t: ((-(2 ** (b - 1)), 2 ** (b - 1) - 1) if t[0] == "I" else (0, 2**b - 1))
+              for t, b in (("Int8", 8), ("UInt8", 8), ("Int16", 16), ("UInt16", 16),
+                           ("Int32", 32), ("UInt32", 32), ("Int64", 64), ("UInt64", 64))}
+_INT_RANGE["Integer"] = _INT_RANGE["Enumeration"] = _INT_RANGE["Int32"]
+
+
+def _kind(fmi_type: str) -> str | None:
+    """real (the Float64 fast path), float, int, bool, text or None (not supported)."""
+    return _KINDS.get(fmi_type)
+
+
+def _array_size(v: Any, theirs: dict[str, Any]) -> int | None:
+    """Number of elements of an FMI 3 array variable (None: a scalar)."""
+    dims = getattr(v, "dimensions", None) or []
+    if not dims:
+        return None
+    n = 1
+    for d in dims:
+        if d.start is not None:
+            n *= int(d.start)
+        else:
+            ref = d.variable if d.variable is not None else next(
+                (w for w in theirs.values() if w.valueReference == d.valueReference), None)
+            if ref is None or ref.start is None:
+                raise ModelError(f"array variable {v.name!r}: dimension without a size "
+                                 "(structural parameter without start)")
+            n *= int(ref.start)
+    return n
+
+
+def _starts(v: Any, n: int) -> list[float]:
+    """Start values of a variable's elements as numbers (0 where none)."""
+    if v.start is None or v.start == "":
+        return [0.0] * n
+    parts = str(v.start).split()
+    if v.type == "Boolean":
+        vals = [1.0 if x in ("true", "1") else 0.0 for x in parts]
+    else:
+        try:
+            vals = [float(x) for x in parts]
+        except ValueError:
+            raise ModelError(f"variable {v.name!r}: start {v.start!r} is not numeric") from None
+    if len(vals) == 1 and n > 1:
+        vals *= n
+    if len(vals) != n:
+        raise ModelError(f"variable {v.name!r}: {len(vals)} start values for {n} elements")
+    return vals
 
 
 MAP_KEYS = ("name", "unit", "scale", "offset")
@@ -249,6 +316,7 @@ class FMUComponent(Component):
         self.can_interpolate_inputs = (not self.fmi3) and bool(
             md.coSimulation.canInterpolateInputs)
         self.can_get_output_rates = int(md.coSimulation.maxOutputDerivativeOrder or 0) >= 1
+        self.can_vary_step = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
         theirs = {v.name: v for v in md.modelVariables}
         maps = parse_port_map(name, dict(port_map or {}))
         for ours, m in maps.items():
@@ -261,41 +329,69 @@ class FMUComponent(Component):
         units = dict(units or {})
         for ours, unit in units.items():
             _known_unit(unit, f"{name}: units entry {ours!r}")
-        real = ("Real", "Float64")
         self._vars: dict[str, Any] = {}
         self._factor: dict[str, float] = {}
         self._offset: dict[str, float] = {}
         self._unit: dict[str, str] = {}
-        ins, outs = [], []
+        self.text_parameters: dict[str, str] = {}  # String (and Binary, hex) parameters
+        self.skipped: dict[str, str] = {}  # FMU variables that are no port, and why
+        sizes = {v.name: _array_size(v, theirs) for v in md.modelVariables}
+        ins: list[Port] = []
+        outs: list[tuple[Any, str, str]] = []
+        typed_ins: list[Port] = []
         for v in md.modelVariables:
             ours = self._ours.get(v.name, v.name)
             m = maps.get(ours, PortMap(v.name))
             unit = (m.unit or units.get(ours) or v.unit
                     or (v.declaredType.unit if v.declaredType else None))  # fmt: skip
             unit = unit or "1"
-            self._unit[ours] = unit
-            self._factor[ours] = si_factor(unit) * m.scale
-            self._offset[ours] = m.offset
-            self._vars[ours] = v
-            start0 = (float(v.start) * self._factor[ours] + m.offset
-                      if v.type in real and v.start else 0.0)  # fmt: skip
-            if v.causality == "input" and v.type in real:
-                ins.append(Port(ours, "input", _si_unit(unit), v.description or "", start0))
-            elif v.causality == "output" and v.type in real:
-                outs.append((v, ours, unit))
-            elif v.causality == "parameter" and v.variability != "constant" and v.start:
-                value = float(v.start == "true") if v.type == "Boolean" else float(v.start)
-                self.parameters[ours] = value * self._factor[ours] + m.offset
+            kind = _kind(v.type)
+            n = sizes[v.name]
+            names = [ours] if n is None else [f"{ours}[{i + 1}]" for i in range(n)]
+            for el in names:
+                self._unit[el] = unit
+                self._factor[el] = si_factor(unit) * m.scale if kind != "bool" else 1.0
+                self._offset[el] = m.offset if kind != "bool" else 0.0
+                self._vars[el] = v
+            if v.causality == "structuralParameter":
+                self.skipped[v.name] = "structural parameter: read only (array sizes)"
+                continue
+            if v.causality not in ("input", "output", "parameter"):
+                continue
+            if v.causality == "parameter" and v.variability == "constant":
+                continue
+            if kind == "text":
+                if v.causality == "parameter":
+                    self.text_parameters[ours] = v.start or ""
+                else:
+                    self.skipped[v.name] = f"{v.type} {v.causality}: no numeric signal"
+                continue
+            if kind is None or n == 0:
+                self.skipped[v.name] = f"{v.type} {v.causality}: not supported"
+                continue
+            starts = _starts(v, len(names))
+            for el, x0 in zip(names, starts, strict=True):
+                value = x0 * self._factor[el] + self._offset[el]
+                if v.causality == "input":
+                    port = Port(el, "input", _si_unit(unit) if kind != "bool" else "1",
+                                v.description or "", value)  # fmt: skip
+                    (ins if kind == "real" else typed_ins).append(port)
+                elif v.causality == "output":
+                    outs.append((v, el, unit))
+                else:
+                    self.parameters[el] = value
         self._param0 = dict(self.parameters)
+        ins += typed_ins  # Float64 first: one ctypes array for them in the step loop
         input_names = {p.name for p in ins}
         deps = {u.variable.name: u.dependencies for u in md.outputs}
-        for v, ours, unit in outs:
+        real_outs = [o for o in outs if _kind(o[0].type) == "real"]
+        for v, ours, unit in real_outs + [o for o in outs if _kind(o[0].type) != "real"]:
             d = deps.get(v.name)
             dep = None if d is None else tuple(
                 self._ours.get(x.name, x.name) for x in d
                 if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
-            self.outputs.append(Port(ours, "output", _si_unit(unit), v.description or "",
-                                     0.0, dep))  # fmt: skip
+            self.outputs.append(Port(ours, "output", _si_unit(unit) if _kind(v.type) != "bool"
+                                     else "1", v.description or "", 0.0, dep))  # fmt: skip
         for key, value in input_start.items():  # start values of inputs (SI)
             i = next((j for j, p in enumerate(ins) if p.name == key), None)
             if i is None:
@@ -309,6 +405,9 @@ class FMUComponent(Component):
         if slope:
             self._setup_slope(dict(slope))
         for key, value in (parameters or {}).items():
+            if self._ours.get(key, key) in self.text_parameters:
+                self.text_parameters[self._ours.get(key, key)] = str(value)
+                continue
             if key not in self.parameters and self._ours.get(key) in self.parameters:
                 ours = self._ours[key]  # a mapped parameter under the FMU's name: its unit
                 x, unit = parse_quantity(value, f"{name}: parameter {key!r}")
@@ -381,9 +480,6 @@ class FMUComponent(Component):
                 for k, v in self.parameters.items() if v != self._param0.get(k)}  # fmt: skip
 
     # set-up -------------------------------------------------------------
-    def _vr_array(self, names: list[str]) -> Any:
-        return (ctypes.c_uint32 * len(names))(*[self._vars[n].valueReference for n in names])
-
     def setup(self, t0: float) -> None:
         from fmpy.fmi2 import FMU2Slave
         from fmpy.fmi3 import FMU3Slave
@@ -408,34 +504,73 @@ class FMUComponent(Component):
                 self.fmu.enterInitializationMode(startTime=t0)
             else:
                 self.fmu.enterInitializationMode()
-            self._set_real([p.name for p in self.inputs], [p.start for p in self.inputs])
+            self._set_values([p.name for p in self.inputs], [p.start for p in self.inputs])
             self.fmu.exitInitializationMode()
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions here
             raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
                                   f"t = {t0:g} s ({exc})") from None
         self._compile()
         if self._n_in:  # the start values, as set_inputs would have left them
-            self._np_in[:] = (np.array([q.start for q in self.inputs]) - self._o_in) / self._f_in
+            x0 = np.array([q.start for q in self.inputs[:self._n_in]])
+            self._np_in[:] = (x0 - self._o_in) / self._f_in
         self._t = t0
 
-    def _set_real(self, names: list[str], values: list[float]) -> None:
-        if names:
-            raw = [(v - self._offset[n]) / self._factor[n]
-                   for n, v in zip(names, values, strict=True)]  # fmt: skip
-            vr = [self._vars[n].valueReference for n in names]
-            (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(vr, raw)
+    def _groups(self, names: list[str]) -> list[tuple[Any, list[str]]]:
+        """``names`` grouped by FMU variable (the elements of an array together)."""
+        out: list[tuple[Any, list[str]]] = []
+        for n in names:
+            v = self._vars[n]
+            if out and out[-1][0] is v:
+                out[-1][1].append(n)
+            else:
+                out.append((v, [n]))
+        return out
+
+    def _accessor(self, v: Any, op: str) -> Any:
+        t = v.type
+        if not self.fmi3:
+            t = {"Enumeration": "Integer"}.get(t, t)
+        else:
+            t = {"Enumeration": "Int64"}.get(t, t)
+        return getattr(self.fmu, f"{op}{t}")
+
+    def _to_raw(self, v: Any, name: str, value: float) -> Any:
+        raw = (value - self._offset[name]) / self._factor[name]
+        kind = _kind(v.type)
+        if kind == "int":  # rounded and held within the type's range (64-bit: as floats go)
+            lo, hi = _INT_RANGE.get(v.type, _INT_RANGE["Int32"])
+            return min(max(int(round(raw)), lo), hi)
+        return bool(raw) if kind == "bool" else raw
+
+    def _set_values(self, names: list[str], values: list[float]) -> None:
+        """Set variables of any numeric type (SI, ours) through fmpy (the slow path)."""
+        value = dict(zip(names, values, strict=True))
+        for v, els in self._groups(names):
+            self._accessor(v, "set")([v.valueReference],
+                                     [self._to_raw(v, n, value[n]) for n in els])
+
+    def _get_values(self, names: list[str]) -> list[float]:
+        """Values (SI, ours) of variables of any numeric type through fmpy."""
+        out: list[float] = []
+        for v, els in self._groups(names):
+            get = self._accessor(v, "get")
+            raw = get([v.valueReference], len(els)) if self.fmi3 else get([v.valueReference])
+            out += [float(r) * self._factor[n] + self._offset[n]
+                    for n, r in zip(els, raw, strict=True)]  # fmt: skip
+        return out
 
     def _write_parameters(self) -> None:
-        changed = [k for k, v in self.parameters.items() if v != self._param0.get(k)]  # ours
-        reals = [k for k in changed if self._vars[k].type in ("Real", "Float64")]
-        self._set_real(reals, [self.parameters[k] for k in reals])
-        for k in changed:
+        changed = {self._vars[k].name for k, v in self.parameters.items()
+                   if v != self._param0.get(k)}  # fmt: skip
+        names = [k for k in self.parameters if self._vars[k].name in changed]  # whole arrays
+        self._set_values(names, [self.parameters[k] for k in names])
+        for k, text in self.text_parameters.items():
             v = self._vars[k]
-            if v.type in ("Integer", "Int32"):
-                (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(
-                    [v.valueReference], [int(round(self._raw(k)))])
-            elif v.type == "Boolean":
-                self.fmu.setBoolean([v.valueReference], [bool(self._raw(k))])
+            if text != (v.start or ""):
+                if v.type == "Binary":
+                    self.fmu.setBinary([v.valueReference], [bytes.fromhex(text)])
+                else:
+                    self.fmu.setString([v.valueReference], [text])
 
     def _raw(self, k: str) -> float:
         return (self.parameters[k] - self._offset[k]) / self._factor[k]
@@ -448,18 +583,24 @@ class FMUComponent(Component):
         self._get = f[f"{p}GetFloat64" if self.fmi3 else "fmi2GetReal"]
         self._step = f[f"{p}DoStep"]
         self._c = self.fmu.component
-        n_in = len(self.inputs)
-        n_out = len(self.outputs) - (self._slope is not None)
-        self._vr_in = self._vr_array([q.name for q in self.inputs])
-        self._vr_out = self._vr_array([q.name for q in self.outputs[:n_out]])
+        real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
+        n_all_out = len(self.outputs) - (self._slope is not None)
+        real_out = [q.name for q in self.outputs[:n_all_out]
+                    if _kind(self._vars[q.name].type) == "real"]  # fmt: skip
+        n_in, n_out = len(real_in), len(real_out)
+        self._typed_in = [q.name for q in self.inputs[n_in:]]
+        self._typed_out = [q.name for q in self.outputs[n_out:n_all_out]]
+        vr_in, vr_out = self._unique_vrs(real_in), self._unique_vrs(real_out)
+        self._vr_in = (ctypes.c_uint32 * len(vr_in))(*vr_in)
+        self._vr_out = (ctypes.c_uint32 * len(vr_out))(*vr_out)
         self._buf_in = (ctypes.c_double * n_in)()
         self._buf_out = (ctypes.c_double * n_out)()
         self._np_in = np.ctypeslib.as_array(self._buf_in) if n_in else np.zeros(0)
         self._np_out = np.ctypeslib.as_array(self._buf_out) if n_out else np.zeros(0)
-        self._f_in = np.array([self._factor[q.name] for q in self.inputs])
-        self._f_out = np.array([self._factor[q.name] for q in self.outputs[:n_out]])
-        self._o_in = np.array([self._offset[q.name] for q in self.inputs])
-        self._o_out = np.array([self._offset[q.name] for q in self.outputs[:n_out]])
+        self._f_in = np.array([self._factor[q] for q in real_in])
+        self._f_out = np.array([self._factor[q] for q in real_out])
+        self._o_in = np.array([self._offset[q] for q in real_in])
+        self._o_out = np.array([self._offset[q] for q in real_out])
         self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0)
                             or np.any(self._o_in != 0.0) or np.any(self._o_out != 0.0))
         self._n_in, self._n_out = n_in, n_out
@@ -474,13 +615,18 @@ class FMUComponent(Component):
             self._zero_der = np.zeros(n_in)
             self._der_args: dict[tuple[int, ...], Any] = {}
         extra = (n_in,) if self.fmi3 else ()
-        self._set_args = (self._c, self._vr_in, n_in, self._buf_in, *extra)
-        self._get_args = (self._c, self._vr_out, n_out, self._buf_out,
+        self._set_args = (self._c, self._vr_in, len(vr_in), self._buf_in, *extra)
+        self._get_args = (self._c, self._vr_out, len(vr_out), self._buf_out,
                           *((n_out,) if self.fmi3 else ()))  # fmt: skip
+        self._u_typed = [q.start for q in self.inputs[n_in:]]
         if self.fmi3:
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
             self._step_args = (*[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))
+
+    def _unique_vrs(self, names: list[str]) -> list[int]:
+        """Value references of ``names``, one per variable (FMI 3 arrays: all elements)."""
+        return [v.valueReference for v, _ in self._groups(names)]
 
     def _fail(self, what: str, status: int, t: float) -> None:
         label = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}.get(status, str(status))
@@ -493,6 +639,15 @@ class FMUComponent(Component):
 
     # step loop ----------------------------------------------------------
     def set_inputs(self, values: np.ndarray) -> None:
+        if self._typed_in:
+            self._u_typed = list(values[self._n_in:])
+            try:
+                self._set_values(self._typed_in, self._u_typed)
+            except FMICallException as exc:
+                raise SimulationError(f"{self.name}: FMU {self.path.name}: set inputs "
+                                      f"{', '.join(self._typed_in)} failed at t = "
+                                      f"{self._t:.9g} s ({exc})") from None  # fmt: skip
+            values = values[:self._n_in]
         if self._n_in:
             self._np_in[:] = (values - self._o_in) / self._f_in if self._scaled else values
             status = self._set(*self._set_args)
@@ -504,7 +659,7 @@ class FMUComponent(Component):
             super().set_input_derivatives(values, order)
         if order not in (1, 2):
             raise ModelError(f"{self.name}: input derivative order {order} not supported")
-        self._np_der[:] = values / self._f_in
+        self._np_der[:] = values[:self._n_in] / self._f_in
         status = self._set_der(self._c, self._vr_in, self._n_in, self._orders[order - 1],
                                self._buf_der)  # fmt: skip
         if status > 1:
@@ -537,7 +692,7 @@ class FMUComponent(Component):
     def _slope_step(self, t: float, h: float) -> bool:
         """The step with the slope output: a perturbed step, rollback, the nominal step."""
         i_of, i_by, dv = self._slope
-        u = self._np_in * self._f_in + self._o_in  # the inputs set, SI
+        u = np.concatenate([self._np_in * self._f_in + self._o_in, self._u_typed])  # SI
         state = self.fmu.getFMUState()
         try:
             u_pert = u.copy()
@@ -574,19 +729,44 @@ class FMUComponent(Component):
         else:
             status = self._step(self._c, t, h, 1)
         if status == _DISCARD:
+            self._check_terminated(t)
             return False
         if status > 1:
             self._fail("doStep", status, t)
+        if self.fmi3 and self._flags[1].value:
+            self._terminated(t + h)
         self._t = t + h
         return True
+
+    def _check_terminated(self, t: float) -> None:
+        """FMI 2: a discarded step of an FMU that asks to end the run (fmi2Terminated)."""
+        if not self.fmi3:
+            try:
+                done = self.fmu.getBooleanStatus(3)  # fmi2Terminated
+                last = self.fmu.getRealStatus(2)  # fmi2LastSuccessfulTime
+            except Exception:  # noqa: BLE001 - optional in FMI 2, many FMUs return an error
+                return
+            if done:
+                self._terminated(last if last >= t else t)
+
+    def _terminated(self, t: float) -> None:
+        self._t = t
+        raise TerminationRequested(f"{self.name}: FMU {self.path.name} requested to end the "
+                                   f"simulation at t = {t:.9g} s", t)
 
     def _fmu_outputs(self) -> np.ndarray:
         status = self._get(*self._get_args)
         if status > 1:
             self._fail("get outputs", status, self._t)
-        if self._scaled:
-            return self._np_out * self._f_out + self._o_out
-        return self._np_out.copy()
+        y = self._np_out * self._f_out + self._o_out if self._scaled else self._np_out.copy()
+        if self._typed_out:
+            try:
+                y = np.concatenate([y, self._get_values(self._typed_out)])
+            except FMICallException as exc:
+                raise SimulationError(f"{self.name}: FMU {self.path.name}: get outputs "
+                                      f"{', '.join(self._typed_out)} failed at t = "
+                                      f"{self._t:.9g} s ({exc})") from None  # fmt: skip
+        return y
 
     def get_outputs(self) -> np.ndarray:
         y = self._fmu_outputs()
@@ -596,7 +776,9 @@ class FMUComponent(Component):
         """Zero-copy fast path for the master: the FMU writes its outputs straight into
         ``y[off:off + n_outputs]``; returns ``(step(t, h) -> bool, input array)``, where
         ``step`` sets the inputs, steps and gets the outputs. None if units are scaled."""
-        if self._scaled or not self._n_out or self._slope is not None:
+        if (self._scaled or not self._n_out or self._slope is not None or self._typed_in
+                or self._typed_out or len(self._vr_in) != self._n_in
+                or len(self._vr_out) != self._n_out):
             return None
         buf_out = (ctypes.c_double * self._n_out).from_address(y.ctypes.data + 8 * off)
         self._buf_out = buf_out
@@ -606,6 +788,7 @@ class FMUComponent(Component):
         set_args, get_args, c = self._set_args, self._get_args, self._c
         step_args = self._step_args if self.fmi3 else (1,)
         has_inputs = self._n_in > 0
+        fmi3, flags = self.fmi3, getattr(self, "_flags", None)
 
         def step(t: float, h: float) -> bool:
             if has_inputs and set_real(*set_args) > 1:
@@ -614,9 +797,12 @@ class FMUComponent(Component):
                 c, t, h, True, *step_args)  # fmt: skip
             if status:
                 if status == _DISCARD:
+                    self._check_terminated(t)
                     return False
                 if status > 1:
                     self._fail("doStep", status, t)
+            elif fmi3 and flags[1].value:
+                self._terminated(t + h)
             if get_real(*get_args) > 1:
                 self._fail("get outputs", 3, t + h)
             self._t = t + h
@@ -669,4 +855,6 @@ class FMUComponent(Component):
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
+            **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
+            **({"text_parameters": dict(self.text_parameters)} if self.text_parameters else {}),
         }
