@@ -14,10 +14,13 @@ DATA = Path(__file__).parent / "data"
 
 
 def build_test_fmu(name: str, dest: Path, source_dir: str | None = None) -> Path:
-    """``dest/<name>.fmu`` from ``tests/data/<source_dir>/`` (its C files and
-    modelDescription.xml; the binary named after the model identifier ``name``)."""
+    """``dest/<name>.fmu`` from ``tests/data/<source_dir>/`` (its C files, its
+    modelDescription.xml, FMI 2 or 3, and its resources/; the binary named after the model
+    identifier ``name``)."""
     src = DATA / (source_dir or name.lower())
-    lib = f"binaries/{fmpy.platform}/{name}{fmpy.sharedLibraryExtension}"
+    fmi3 = 'fmiVersion="3.0"' in (src / "modelDescription.xml").read_text()
+    platform = fmpy.platform_tuple if fmi3 else fmpy.platform
+    lib = f"binaries/{platform}/{name}{fmpy.sharedLibraryExtension}"
     so = dest / f"{name}_build" / lib
     so.parent.mkdir(parents=True, exist_ok=True)
     cmd = [*c_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-D_DEFAULT_SOURCE",
@@ -30,4 +33,6 @@ def build_test_fmu(name: str, dest: Path, source_dir: str | None = None) -> Path
         zf.write(so, lib)
         for c in sorted(src.glob("*.c")):
             zf.write(c, f"sources/{c.name}")
+        for r in sorted((src / "resources").glob("*")):
+            zf.write(r, f"resources/{r.name}")
     return out
