@@ -1,0 +1,115 @@
+"""Sweeps on their real executors (issue 15: only an in-process Dask cluster was tested, so
+nothing was ever pickled): the default ``process`` executor, a Dask cluster that
+``run_sweep`` starts itself (worker processes: the case function and the rows cross process
+boundaries), and ``cosim sweep`` with ``--dask`` on a scheduler of its own and with local
+processes, with the exit code of the worst case.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main
+from cosim.status import exit_code
+from cosim.studies.sweep import Sweep, run_sweep
+
+
+def square_case(case: dict, out_dir: Path) -> dict:
+    """y = x^2 + c; x < 0 raises (a failing case). Records which process ran it."""
+    x = case["x"]
+    if x < 0:
+        raise ValueError(f"x = {x} must be >= 0")
+    (out_dir / "done.txt").write_text(repr(x))
+    return {"y": x * x + case["c"], "pid": os.getpid()}
+
+
+SWEEP = Sweep({"x": [1.0, 2.0, 3.0, -1.0]}, fixed={"c": 0.5})
+
+
+def _check_rows(res, out: Path) -> set[int]:
+    """The rows' values against y = x^2 + c, the failing case recorded, results.csv and the
+    case folders written; returns the worker pids."""
+    rows = sorted(res.rows, key=lambda r: r["case"])
+    assert [r["case"] for r in rows] == [0, 1, 2, 3]
+    for r in rows[:3]:
+        assert r["status"] == "completed" and r["y"] == r["x"] ** 2 + 0.5, r
+        assert (out / f"case{r['case']:04d}" / "done.txt").read_text() == repr(r["x"])
+    bad = rows[3]
+    assert bad["status"] == "failed" and bad["error"] == "ValueError: x = -1.0 must be >= 0"
+    assert res.status == "failed" and exit_code(res.status) == 4
+    with (out / "results.csv").open() as f:
+        table = sorted(csv.DictReader(f), key=lambda r: int(r["case"]))
+    assert [float(r["y"]) for r in table[:3]] == [r["y"] for r in rows[:3]]
+    assert json.loads((out / "case0003" / "case.json").read_text())["status"] == "failed"
+    return {int(r["pid"]) for r in rows[:3]}
+
+
+def test_process_executor_is_the_default_and_runs_in_other_processes(tmp_path) -> None:
+    res = run_sweep(square_case, SWEEP, tmp_path, workers=2)
+    pids = _check_rows(res, tmp_path)
+    assert os.getpid() not in pids
+
+
+def test_self_started_dask_cluster_pickles_the_case_function(tmp_path) -> None:
+    """No address: run_sweep starts a LocalCluster of worker processes. This module is not
+    importable there (tests/ is not on the workers' path), so the function travels by value
+    (cloudpickle), as a study script's would."""
+    pytest.importorskip("dask.distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        res = run_sweep(square_case, SWEEP, tmp_path, workers=2, executor="dask")
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    pids = _check_rows(res, tmp_path)
+    assert os.getpid() not in pids
+
+
+def _sweep_file(path: Path, stop_time: float, vel: list) -> Path:
+    path.write_text('[sweep]\nmode = "grid"\n[parameters]\n"control.vel" = '
+                    f'{vel!r}\n[fixed]\nfidelity = "kinematic"\n'
+                    f'"simulation.stop_time" = {stop_time!r}\n')  # fmt: skip
+    return path
+
+
+def test_cli_sweep_on_a_dask_scheduler_exits_with_the_worst_status(tmp_path) -> None:
+    """``cosim sweep --dask tcp://...`` against a scheduler with one worker process: two
+    kinematic missions stopped at 8 s, both ``incomplete`` (the first capture ends at about
+    6 s, the mission at 51 s): exit 5, two rows, the sooner capture at the higher speed."""
+    distributed = pytest.importorskip("dask.distributed")
+    sweep = _sweep_file(tmp_path / "short.toml", 8.0, [0.4, 0.8])
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        code = main(["sweep", str(sweep), "--dask", cluster.scheduler_address,
+                     "--out", str(tmp_path / "out")])  # fmt: skip
+    assert code == 5
+    with (tmp_path / "out" / "results.csv").open() as f:
+        rows = sorted(csv.DictReader(f), key=lambda r: float(r["control.vel"]))
+    assert [r["status"] for r in rows] == ["incomplete", "incomplete"]
+    slow, fast = (float(r["first_capture_s"]) for r in rows)
+    assert fast < slow < 8.0
+
+
+def test_cli_sweep_local_processes_exit_codes(tmp_path) -> None:
+    """The default executor from the command line: a full kinematic mission ``completed``
+    (exit 0); with a case whose override is wrong added, that case is ``failed`` and the
+    sweep exits 4; an unreachable scheduler is bad input (2) before anything runs."""
+    good = _sweep_file(tmp_path / "good.toml", 60.0, [0.6])
+    assert main(["sweep", str(good), "--workers", "1", "--out", str(tmp_path / "a")]) == 0
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sweep]\nmode = "zip"\n[parameters]\n"control.vel" = [0.6, 0.6]\n'
+                   '"simulation.stop_time" = [1.0, "soon"]\n[fixed]\nfidelity = "kinematic"\n')
+    assert main(["sweep", str(bad), "--workers", "2", "--out", str(tmp_path / "b")]) == 4
+    with (tmp_path / "b" / "results.csv").open() as f:
+        rows = sorted(csv.DictReader(f), key=lambda r: int(r["case"]))
+    assert [r["status"] for r in rows] == ["incomplete", "failed"]
+    assert main(["sweep", str(good), "--dask", "tcp://127.0.0.1:9", "--out",
+                 str(tmp_path / "c")]) == 2  # fmt: skip
+    assert not (tmp_path / "c" / "results.csv").exists()
