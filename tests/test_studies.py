@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.errors import ModelError
-from cosim.studies.sweep import Sweep, run_sweep
+from cosim.studies.sweep import Sweep, check_dask, run_sweep
 
 
 def pendulum_period(case: dict, out_dir: Path) -> dict[str, float]:
@@ -39,7 +39,10 @@ def test_grid_and_zip_cases() -> None:
 
 def test_sweep_matches_small_angle_theory_and_keeps_failures(tmp_path: Path) -> None:
     sweep = Sweep({"L": [0.5, 2.0, -1.0], "a0": [0.01]})
-    res = run_sweep(pendulum_period, sweep, tmp_path, executor="thread", workers=2)
+    seen: list[tuple[str, int]] = []
+    res = run_sweep(pendulum_period, sweep, tmp_path, executor="thread", workers=2,
+                    on_row=lambda row, n: seen.append((row["status"], n)))
+    assert sorted(seen) == [("completed", 3), ("completed", 3), ("failed", 3)]  # progress
     ok = [r for r in res.rows if r["status"] == "completed"]
     assert len(ok) == 2 and len(res.failed) == 1
     assert "L=-1.0 must be positive" in res.failed[0]["error"]
@@ -49,6 +52,11 @@ def test_sweep_matches_small_angle_theory_and_keeps_failures(tmp_path: Path) -> 
         table = list(csv.DictReader(f))
     assert [int(r["case"]) for r in table] == [0, 1, 2]
     assert (tmp_path / "case0001" / "done.txt").is_file()
+    with pytest.raises(ModelError, match="workers = 0"):
+        run_sweep(pendulum_period, sweep, tmp_path / "w0", workers=0)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ModelError, match="is a file"):
+        run_sweep(pendulum_period, sweep, tmp_path / "file")
 
 
 def test_dask_executor_equals_serial(tmp_path: Path) -> None:
@@ -57,6 +65,7 @@ def test_dask_executor_equals_serial(tmp_path: Path) -> None:
     sweep = Sweep({"L": [1.0, 3.0], "a0": [0.5, 1.5]})
     serial = run_sweep(pendulum_period, sweep, tmp_path / "serial", executor="serial")
     with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+        check_dask(cluster.scheduler_address)  # a live scheduler answers: no error
         dask = run_sweep(pendulum_period, sweep, tmp_path / "dask", executor="dask",
                          dask_address=cluster.scheduler_address)
     assert [r["period"] for r in dask.rows] == [r["period"] for r in serial.rows]
