@@ -279,3 +279,13 @@ def test_readme_commands_work_outside_the_checkout(tmp_path: Path) -> None:
     assert res.returncode == 5, res.stderr
     info = json.loads((tmp_path / "m" / "run.json").read_text())
     assert info["model_files"]["stand"]["path"] == str((tmp_path / "mine.toml").resolve())
+
+
+def test_kinematic_run_has_its_own_default_folder(tmp_path: Path) -> None:
+    """`cosim run --fidelity kinematic` never lands in the full-fidelity runs/mission."""
+    res = cosim("run", "--fidelity", "kinematic", "--set", "simulation.stop_time=0.2",
+                cwd=tmp_path)
+    assert res.returncode == 5, res.stderr
+    assert (tmp_path / "runs" / "mission-kinematic" / "run.json").is_file()
+    assert not (tmp_path / "runs" / "mission").exists()
+    assert "runs/mission-kinematic" in res.stdout

@@ -339,7 +339,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     result.status = status
     captures = ground_truth(run)[0]
     result.info.update(status=status, violations=violations, mission={
-        "complete": sup.t_complete is not None, "t_complete_s": sup.t_complete,
+        "complete": sup.t_complete is not None,
+        "t_complete_s": None if sup.t_complete is None else round(sup.t_complete, 6),
         "stopped": sup.aborted, "capture_errors_m": list(sup.capture_errors),
         "captures": captures,
         "missed": [{"t_s": t, "tree": n, "encoder_error_m": e} for t, n, e in sup.missed]},
