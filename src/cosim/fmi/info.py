@@ -1,0 +1,41 @@
+"""What an FMU offers (``cosim fmu info FILE.fmu``): FMI version, capabilities, ports with
+causality, type, unit and start, parameters, and the variables that are no port."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cosim.fmi.fmu import FMUComponent
+
+
+def describe(path: str | Path) -> str:
+    """A text table of the FMU at ``path`` as the adapter sees it (units: the FMU's own)."""
+    c = FMUComponent("fmu", path)
+    md, cs = c.md, c.md.coSimulation
+    caps = {
+        "canGetAndSetFMUstate": c.can_get_set_state,
+        "canInterpolateInputs": c.can_interpolate_inputs,
+        "maxOutputDerivativeOrder": int(cs.maxOutputDerivativeOrder or 0),
+        "canHandleVariableCommunicationStepSize": c.can_vary_step,
+    }
+    lines = [f"{c.path.name}: {md.modelName}, FMI {md.fmiVersion} co-simulation "
+             f"({md.generationTool or 'unknown tool'})",
+             "capabilities: " + ", ".join(f"{k} {v}" for k, v in caps.items())]  # fmt: skip
+    for title, ports in (("inputs", c.inputs), ("outputs", c.outputs)):
+        lines.append(f"{title}:")
+        for p in ports:
+            v = c._vars[p.name]
+            raw = (p.start - c._offset[p.name]) / c._factor[p.name]
+            start = f", start {raw:g}" if p.causality == "input" else ""
+            lines.append(f"  {p.name:28s} {v.type:11s} [{c._unit[p.name]}]{start}"
+                         f"{'  ' + v.description if v.description else ''}")  # fmt: skip
+    lines.append("parameters:")
+    for k, x in c.parameters.items():
+        v = c._vars[k]
+        raw = (x - c._offset[k]) / c._factor[k]
+        lines.append(f"  {k:28s} {v.type:11s} [{c._unit[k]}] = {raw:g}")
+    for k, text in c.text_parameters.items():
+        lines.append(f"  {k:28s} {c._vars[k].type:11s} = {text!r}")
+    if c.skipped:
+        lines.append("not ports: " + "; ".join(f"{k} ({why})" for k, why in c.skipped.items()))
+    return "\n".join(lines)

@@ -1,0 +1,46 @@
+"""``cosim fmu check --as cylinder`` (cosim.hydraulics.check) catches a vendor cylinder mapped
+with a sign missing and names the fix; ``cosim fmu info`` (cosim.fmi.info) lists what an FMU
+offers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from vendor_fmus import build_test_fmu
+
+from cosim.errors import ModelError
+from cosim.fmi.info import describe
+from cosim.hydraulics.build import fmu_path
+from cosim.hydraulics.check import check_cylinder
+
+GOOD = {"u": "valveCommand", "s": {"name": "rodPosition", "scale": -1, "offset": 0.8},
+        "s_dot": {"name": "rodVelocity", "scale": -1}, "F": {"name": "rodForce", "scale": -1}}
+
+
+@pytest.fixture(scope="module")
+def vendor(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_test_fmu("VendorCylinder", tmp_path_factory.mktemp("vendor"), "vendor_cylinder")
+
+
+def test_ours_and_the_mapped_vendor_pass(vendor: Path) -> None:
+    ours = check_cylinder(fmu_path("HydraulicCylinder"))
+    assert len(ours) == 3 and all(f.ok for f in ours), "\n".join(map(str, ours))
+    theirs = check_cylinder(vendor, GOOD, stroke=0.8)
+    assert len(theirs) == 2 and all(f.ok for f in theirs), "\n".join(map(str, theirs))
+
+
+def test_a_missing_sign_is_caught_with_the_fix(vendor: Path) -> None:
+    no_f = check_cylinder(vendor, {**GOOD, "F": "rodForce"}, stroke=0.8)
+    assert not no_f[0].ok and "F: scale = -1" in no_f[0].detail
+    no_v = check_cylinder(vendor, {**GOOD, "s_dot": "rodVelocity"}, stroke=0.8)
+    assert no_v[0].ok and not no_v[1].ok and "s_dot: scale = -1" in no_v[1].detail
+    with pytest.raises(ModelError, match=r"no u, s, s_dot, F \(output\) through the port map"):
+        check_cylinder(vendor)
+
+
+def test_info_lists_ports_units_and_parameters(vendor: Path) -> None:
+    text = describe(vendor)
+    assert "FMI 2.0 co-simulation" in text and "canGetAndSetFMUstate True" in text
+    assert "rodPosition                  Real        [mm], start 400" in text
+    assert "faultMode                    Integer     [1] = 0" in text
