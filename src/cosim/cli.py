@@ -32,8 +32,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(BAD_INPUT_EXIT, f"cosim: error: {message} (see '{self.prog} --help')\n")
 
 
-class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Help with defaults and the descriptions' line breaks (examples) kept."""
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Help with each option's default (where the help does not tell it) and the
+    descriptions' line breaks (examples) kept."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if "default" in text or d in (None, False, [], argparse.SUPPRESS) or not \
+                action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
 
 
 def _positive_float(text: str) -> float:
@@ -287,7 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="cosim: Exudyn boom + hydraulic FMUs; kinematic: ideal actuators "
                           "(default: the scenario's)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a scenario value, e.g. --set control.vel=0.8 (repeatable)")
+                     help="override a scenario value, e.g. --set control.vel=0.8 (repeatable; "
+                          "default: none)")
     run.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
                      help=_ON_UNSTABLE_HELP)
     run.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
