@@ -5,7 +5,8 @@ split into the Exudyn solver step and the Python read-out of the outputs, the ra
 time, and Newton iterations and Newton-matrix factorisations per step (the matrix is kept
 across macro steps while it converges well). The boom is driven away from its holding forces
 with interface stiffness, so the solver has real work (bodies moving, head swinging).
-Target: < 40 us per 1 ms step.
+Target: < 40 us per 1 ms step. Each figure: the median of interleaved repeats after a
+warm-up, with its min-max; a row's figures all from its median run.
 
 Also compares the two Exudyn formulations on the same 10-link chain (pitch, slew, main, jib,
 extension, two linkage links closed by a planar pin, shackle, rotator, head; four cylinder
@@ -17,7 +18,9 @@ Run: python benchmarks/bench_boom.py
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import exudyn as exu
 import exudyn.itemInterface as eii
@@ -26,36 +29,43 @@ from exudyn.rigidBodyUtilities import InertiaCuboid
 
 from cosim.mechanics import BoomMechanics
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import header, interleaved  # noqa: E402
+
 N_STEPS = 2000
-REPEATS = 3  # each figure is the best of this many runs (the machine may be shared)
+REPEATS = 5  # interleaved runs per figure after a warm-up (the machine may be shared)
+WARMUP = 1
 
 
 def bench_component(h: float) -> tuple[float, float, float, float, float]:
-    """(us per macro step, us in the solver, us in the read-out, Newton iterations and
-    Newton matrices per step of the first loop) at macro step h (s)."""
+    """One run of N_STEPS macro steps at h (s): (us per macro step, of which us in
+    set_inputs + do_step (the Exudyn solve) and us in get_outputs (the read-out), Newton
+    iterations and Newton matrices per step). Both parts are timed around each call of the
+    same loop, so they add up to the total (less the loop's own ~0.1 us)."""
     boom = BoomMechanics(q0=[0.0, 0.3, 0.4, -1.2, 0.6])
     boom.setup(0.0)
     u = np.array([p.start for p in boom.inputs])
     u[:5] += [2e3, 5e2, 8e3, -4e3, 1e3]  # move away from the holding forces
-    u[5:] = [2e8, 2e7, 3e8, 2e8, 5e7]  # interface stiffness of the locked cylinders
+    names = [p.name for p in boom.inputs]
+    k = [names.index(f"k_{a}") for a in ("pitch", "slew", "main", "jib", "ext")]
+    u[k] = [2e8, 2e7, 3e8, 2e8, 5e7]  # interface stiffness of the locked cylinders
     model = boom.model
     iterations, jacobians = model.solver_counts()
-    t0 = time.perf_counter()
+    clock = time.perf_counter
+    solver = readout = 0.0
+    t_start = clock()
     for i in range(N_STEPS):
+        t0 = clock()
         boom.set_inputs(u)
         boom.do_step(i * h, h)
+        t1 = clock()
         boom.get_outputs()
-    total = (time.perf_counter() - t0) / N_STEPS
+        readout += clock() - t1
+        solver += t1 - t0
+    total = (clock() - t_start) / N_STEPS
     iterations, jacobians = np.subtract(model.solver_counts(), (iterations, jacobians)) / N_STEPS
-    t0 = time.perf_counter()
-    for i in range(N_STEPS):
-        model.step((N_STEPS + i) * h, h)
-    solver = (time.perf_counter() - t0) / N_STEPS
-    t0 = time.perf_counter()
-    for _ in range(N_STEPS):
-        model.readout()
-    readout = (time.perf_counter() - t0) / N_STEPS
-    return total * 1e6, solver * 1e6, readout * 1e6, iterations, jacobians
+    boom.terminate()
+    return total * 1e6, solver / N_STEPS * 1e6, readout / N_STEPS * 1e6, iterations, jacobians
 
 
 # ---------------------------------------------------------------------- chain comparison
@@ -171,20 +181,26 @@ def bench_chain(build: object, h: float = 1e-3) -> float:
 
 
 def main() -> None:
-    print(f"BoomMechanics, {N_STEPS} macro steps each, best of {REPEATS} "
-          f"(Exudyn {exu.__version__})")
-    print(f"{'h (ms)':>7} {'us/step':>9} {'solver':>8} {'read-out':>9} {'x real time':>12}"
-          f" {'Newton it.':>11} {'matrices':>9}")
-    for h in (1e-3, 2e-3, 5e-3):
-        runs = np.array([bench_component(h) for _ in range(REPEATS)])
-        total, solver, readout, iterations, jacobians = runs.min(axis=0)
-        print(f"{h * 1e3:7.1f} {total:9.1f} {solver:8.1f} {readout:9.1f} "
+    print(f"BoomMechanics, {N_STEPS} macro steps a run (Exudyn {exu.__version__}); "
+          + header(REPEATS, WARMUP))
+    print(f"{'h (ms)':>7} {'us/step [min-max]':>22} {'solver':>8} {'read-out':>9} "
+          f"{'x real time':>12} {'Newton it.':>11} {'matrices':>9}")
+    steps = (1e-3, 2e-3, 5e-3)
+    runs = interleaved({h: (lambda h=h: bench_component(h)) for h in steps}, REPEATS,
+                       WARMUP, key=lambda r: r[0])  # fmt: skip
+    for h in steps:
+        r = runs[h]
+        total, solver, readout, iterations, jacobians = r.median_run
+        print(f"{h * 1e3:7.1f} {r.fmt():>22} {solver:8.1f} {readout:9.1f} "
               f"{h * 1e6 / total:12.2f} {iterations:11.2f} {jacobians:9.3f}")
     print("target: < 40 us per 1 ms step")
-    red, tree = bench_chain(_chain_redundant), bench_chain(_chain_tree)
-    print("\n10-link chain (same topology), one SolveSteps call per 1 ms step:")
-    print(f"  redundant rigid bodies:          {red:8.1f} us/step")
-    print(f"  ObjectKinematicTree + markers:   {tree:8.1f} us/step  (ratio {tree / red:.2f})")
+    chain = interleaved({"red": lambda: bench_chain(_chain_redundant),
+                         "tree": lambda: bench_chain(_chain_tree)}, REPEATS, WARMUP)
+    red, tree = chain["red"], chain["tree"]
+    print("\n10-link chain (same topology), one SolveSteps call per 1 ms step, us/step:")
+    print(f"  redundant rigid bodies:          {red.fmt()}")
+    print(f"  ObjectKinematicTree + markers:   {tree.fmt()}  (ratio of medians "
+          f"{tree.median / red.median:.2f})")
 
 
 if __name__ == "__main__":

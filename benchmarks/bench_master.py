@@ -23,8 +23,8 @@ import time
 
 import numpy as np
 
-from cosim.hydraulics.build import fmu_path
 from cosim.fmi.fmu import FMUComponent
+from cosim.hydraulics.build import fmu_path
 from cosim.master import Component, Master, MasterOptions, Port
 from cosim.system import System
 
