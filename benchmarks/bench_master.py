@@ -20,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,8 +29,12 @@ from cosim.hydraulics.build import fmu_path
 from cosim.master import Component, Master, MasterOptions, Port
 from cosim.system import System
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import Runs, header, interleaved  # noqa: E402
+
 H = 1e-3  # s
-REPEAT = 5  # best of: the machine may be busy
+REPEAT = 5  # interleaved runs per figure (the machine may be busy): their median, min-max
+WARMUP = 1
 PARAMS = {"p_A0": 5e6, "p_B0": 3e6}
 RATE = 5  # of the controller in the product-like case
 S0 = 0.45  # m, the cylinders' start position
@@ -224,22 +229,31 @@ def master_loop(n: int, steps: int, algorithm: str, extrapolation: int = 0,
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 3
     steps = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
-    bare = min(bare_loop(n, steps) for _ in range(REPEAT))
-    print(f"{n} FMUs, {n - 1} connections, {steps} macro steps of {H * 1e3:g} ms")
-    print(f"bare fmpy loop{'':16s}: {bare * 1e6:8.1f} us/step")
-    for alg, order in (("jacobi", 0), ("gauss-seidel", 0), ("gauss-seidel", 1)):
-        m = min(master_loop(n, steps, alg, order) for _ in range(REPEAT))
+    cases = (("jacobi", 0), ("gauss-seidel", 0), ("gauss-seidel", 1))
+    variants = {"bare": lambda: bare_loop(n, steps)}
+    variants.update({c: (lambda c=c: master_loop(n, steps, *c)) for c in cases})
+    runs = interleaved(variants, REPEAT, WARMUP)
+    bare = runs["bare"].median
+    print(f"{n} FMUs, {n - 1} connections, {steps} macro steps of {H * 1e3:g} ms; "
+          + header(REPEAT, WARMUP) + " (us/step)")
+    us = {k: Runs([v * 1e6 for v in r.values], r.details) for k, r in runs.items()}
+    print(f"bare fmpy loop{'':16s}: {us['bare'].fmt()}")
+    for alg, order in cases:
+        m = runs[(alg, order)].median
         over = m - bare
         label = f"{alg}, extrap. {order}"
-        print(f"master {label:22s}: {m * 1e6:8.1f} us/step  ratio {m / bare:5.2f}  overhead "
+        print(f"master {label:22s}: {us[(alg, order)].fmt()}  ratio {m / bare:5.2f}  overhead "
               f"{over * 1e6:6.1f} us/step = {over / n * 1e6:5.1f} us/component, "
               f"{over / max(n - 1, 1) * 1e6:5.1f} us/connection")
-    bare = min(bare_product_loop(n, steps) for _ in range(REPEAT))
-    m = min(master_loop(n, steps, "gauss-seidel", product=True) for _ in range(REPEAT))
+    prod = interleaved({"bare": lambda: bare_product_loop(n, steps),
+                        "master": lambda: master_loop(n, steps, "gauss-seidel", product=True)},
+                       REPEAT, WARMUP)  # fmt: skip
+    bare, m = prod["bare"].median, prod["master"].median
     over = m - bare
+    fmt = {k: Runs([v * 1e6 for v in r.values], r.details).fmt() for k, r in prod.items()}
     print(f"product-like: {n} FMUs bonded with k_h to one mechanics, controller at rate {RATE}")
-    print(f"bare loop{'':21s}: {bare * 1e6:8.1f} us/step")
-    print(f"master {'gauss-seidel, bonds k_h':22s}: {m * 1e6:8.1f} us/step  ratio {m / bare:5.2f}"
+    print(f"bare loop{'':21s}: {fmt['bare']}")
+    print(f"master {'gauss-seidel, bonds k_h':22s}: {fmt['master']}  ratio {m / bare:5.2f}"
           f"  overhead {over * 1e6:6.1f} us/step = {over / (n + 2) * 1e6:5.1f} us/component")
 
 
