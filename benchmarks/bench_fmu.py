@@ -3,7 +3,8 @@ through fmpy (FMU2Slave loop with setReal / doStep / getReal per step, as a mast
 
     python benchmarks/bench_fmu.py [--model HydraulicCylinder] [--seconds 20]
 
-The driver is compiled from the sources inside the built FMU, so both measure the same code.
+The driver is compiled (once) from the sources inside the built FMU, so both measure the same
+code; C and fmpy runs alternate, after a warm-up, and each figure is a median with min-max.
 Scenario: valve command 0.8 sin(2 pi 0.5 t), piston velocity 0.05 cos(2 pi 0.5 t) m/s.
 """
 
@@ -12,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 import subprocess
+import sys
 import tempfile
 import time
 import zipfile
@@ -21,6 +23,11 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.hydraulics.build import c_compiler, fmu_path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import header, interleaved  # noqa: E402
+
+WARMUP = 1
 
 DRIVER = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -70,19 +77,23 @@ int main(int argc, char **argv) {
 """
 
 
-def bench_c(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
-    """Microseconds per step and the mean force, from the compiled C driver."""
-    with tempfile.TemporaryDirectory() as tmp:
-        with zipfile.ZipFile(fmu) as zf:
-            zf.extractall(tmp, [n for n in zf.namelist() if n.startswith("sources/")])
-        src = Path(tmp) / "sources"
-        (src / "driver.c").write_text(DRIVER)
-        exe = Path(tmp) / "driver"
-        c_files = [str(p) for p in src.glob("*.c") if not p.name.startswith("fmi")]
-        subprocess.run([*c_compiler(), "-O2", "-std=c99", f"-I{src}", *c_files, "-o", str(exe),
-                        "-lm"], check=True)
-        out = subprocess.run([str(exe), repr(h), repr(t_end)], check=True, capture_output=True,
-                             text=True).stdout.split()
+def compile_driver(fmu: Path, folder: Path) -> Path:
+    """The C driver built from the sources inside ``fmu``, in ``folder``."""
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder, [n for n in zf.namelist() if n.startswith("sources/")])
+    src = folder / "sources"
+    (src / "driver.c").write_text(DRIVER)
+    exe = folder / "driver"
+    c_files = [str(p) for p in src.glob("*.c") if not p.name.startswith("fmi")]
+    subprocess.run([*c_compiler(), "-O2", "-std=c99", f"-I{src}", *c_files, "-o", str(exe),
+                    "-lm"], check=True)  # fmt: skip
+    return exe
+
+
+def bench_c(exe: Path, h: float, t_end: float) -> tuple[float, float]:
+    """Microseconds per step and the mean force, from one run of the compiled C driver."""
+    out = subprocess.run([str(exe), repr(h), repr(t_end)], check=True, capture_output=True,
+                         text=True).stdout.split()  # fmt: skip
     return float(out[0]), float(out[1])
 
 
@@ -122,18 +133,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default="HydraulicCylinder")
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated time per run (s)")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved runs per figure")
     args = ap.parse_args()
     fmu = fmu_path(args.model)
-    print(f"{args.model}: {args.seconds:g} s simulated per run")
-    print(f"{'step':>8} {'C us/step':>10} {'fmpy us/step':>13} {'fmpy/C':>7} {'rt factor C':>12}")
-    for h in (1e-4, 1e-3, 5e-3, 1e-2):
-        c_us, c_mean = bench_c(fmu, h, args.seconds)
-        py_us, py_mean = bench_fmpy(fmu, h, min(args.seconds, 20000 * h))
-        mark = "  <- 1 ms" if h == 1e-3 else ""
-        print(f"{h * 1e3:6.1f}ms {c_us:10.2f} {py_us:13.2f} {py_us / c_us:7.1f} "
-              f"{h * 1e6 / c_us:12.0f}{mark}")
-        if abs(c_mean - py_mean) > 1e-6 * max(abs(c_mean), 1.0) and args.seconds <= 20000 * h:
-            print(f"  warning: mean force differs, C {c_mean} vs fmpy {py_mean}")
+    print(f"{args.model}: {args.seconds:g} s simulated per C run; "
+          + header(args.repeats, WARMUP) + " (us/step)")
+    print(f"{'step':>8} {'C us/step [min-max]':>22} {'fmpy us/step [min-max]':>24} {'fmpy/C':>7} "
+          f"{'rt factor C':>12}")
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = compile_driver(fmu, Path(tmp))
+        for h in (1e-4, 1e-3, 5e-3, 1e-2):
+            t_py = min(args.seconds, 20000 * h)
+            runs = interleaved({"c": lambda h=h: bench_c(exe, h, args.seconds),
+                                "py": lambda h=h, t=t_py: bench_fmpy(fmu, h, t)},
+                               args.repeats, WARMUP, key=lambda r: r[0])  # fmt: skip
+            c, py = runs["c"], runs["py"]
+            mark = "  <- 1 ms" if h == 1e-3 else ""
+            print(f"{h * 1e3:6.1f}ms {c.fmt(digits=2):>22} {py.fmt(digits=2):>24} "
+                  f"{py.median / c.median:7.1f} {h * 1e6 / c.median:12.0f}{mark}")
+            c_mean, py_mean = c.details[0][1], py.details[0][1]
+            if abs(c_mean - py_mean) > 1e-6 * max(abs(c_mean), 1.0) and t_py == args.seconds:
+                print(f"  warning: mean force differs, C {c_mean} vs fmpy {py_mean}")
 
 
 if __name__ == "__main__":
