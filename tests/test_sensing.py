@@ -44,18 +44,33 @@ def test_noise_free_ranges_equal_geometry() -> None:
 
 
 def test_extraction_finds_stand_trunks_within_tolerance() -> None:
+    """The stand seen from (3, 0, 1.3) m over 270 deg, 20 noise seeds (range noise 5 mm,
+    2 % dropouts): every trunk hit by 10 or more beams is found, once. Achieved over the 60
+    fits (3 visible trunks, 11-14 hits each, on the visible half of 22-31 cm trunks):
+    centre error median 3-5 mm, max 16 mm; radius error mean 0.6 mm, max 13 mm. Asserted:
+    median centre error below 1 cm (2x), every centre within 2.5 cm (1.5x), mean radius
+    error within 3 mm (an unbiased fit: 5x the achieved, as its spread over 60 fits is
+    about 0.5 mm), every radius within 2 cm (1.5x)."""
     stand = load_stand("stand.toml")
-    scanner = LaserScanner(sigma=0.005, dropout=0.02, seed=3, fov=np.deg2rad(270))
-    scan = scanner.scan(_pose(3.0, 0.0, 1.3), stand)
-    found = extract_trunks(scan)
-    hits = np.bincount(scan.hit[scan.hit >= 0], minlength=len(stand))
-    visible = {k for k in range(len(stand)) if hits[k] >= 10}
-    assert len(visible) >= 3
-    assert len(found) == len(visible)
-    for tree in (stand.trees[k] for k in visible):
-        est = min(found, key=lambda e: np.linalg.norm(e.centre[:2] - tree.point_at_height(1.3)[:2]))
-        assert np.linalg.norm(est.centre[:2] - tree.point_at_height(est.centre[2])[:2]) < 0.03
-        assert est.radius == pytest.approx(tree.radius, abs=0.02)
+    centre_err, radius_err = [], []
+    for seed in range(20):
+        scanner = LaserScanner(sigma=0.005, dropout=0.02, seed=seed, fov=np.deg2rad(270))
+        scan = scanner.scan(_pose(3.0, 0.0, 1.3), stand)
+        found = extract_trunks(scan)
+        hits = np.bincount(scan.hit[scan.hit >= 0], minlength=len(stand))
+        visible = {k for k in range(len(stand)) if hits[k] >= 10}
+        assert len(visible) >= 3
+        assert len(found) == len(visible)
+        for tree in (stand.trees[k] for k in visible):
+            est = min(found, key=lambda e: np.linalg.norm(
+                e.centre[:2] - tree.point_at_height(1.3)[:2]))  # fmt: skip
+            centre_err.append(np.linalg.norm(
+                est.centre[:2] - tree.point_at_height(est.centre[2])[:2]))  # fmt: skip
+            radius_err.append(est.radius - tree.radius)
+    assert np.median(centre_err) < 0.01, np.median(centre_err)
+    assert max(centre_err) < 0.025, max(centre_err)
+    assert abs(np.mean(radius_err)) < 0.003, np.mean(radius_err)
+    assert np.max(np.abs(radius_err)) < 0.02, np.max(np.abs(radius_err))
 
 
 def test_multilayer_scan_recovers_lean_axis() -> None:
