@@ -2,19 +2,34 @@
 first capture (8 s) at full fidelity for macro steps of 2 ms and 5 ms, against the
 kinematic-fidelity plant, plus the time spent inside each component's do_step.
 
-    python benchmarks/bench_mission.py
+    python benchmarks/bench_mission.py [--repeats 3]
+
+The real-time factor comes from uninstrumented runs (the master's own wall clock of the
+stepping, set-up excluded): one warm-up of each configuration, then ``--repeats`` rounds of
+all configurations in turn, median with min-max. The split by component comes from one
+further run with every do_step wrapped in a timer (which costs a few us a call, so it is
+kept out of the real-time factor). The capture error is the head's distance from the true
+trunk axis at the capture (run.json's ``mission.captures``), not from the laser's target.
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from cosim.master.component import Component
 from cosim.mission import run_mission
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import header, interleaved  # noqa: E402
+
+WARMUP = 1
 
 STOP = 8.0
 
@@ -62,30 +77,48 @@ def _timed(totals: dict[str, float]) -> None:
                 patch(obj)
 
 
+CONFIGS = (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.005))
+
+
+def run_once(fidelity: str, step: float) -> tuple[float, float, Any]:
+    """(real-time factor, wall time with set-up (s), the run) of one mission run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        run = run_mission(out_dir=tmp, fidelity=fidelity, plots=False,
+                          overrides={"simulation.stop_time": STOP, "simulation.step": step})
+        wall = time.perf_counter() - t0
+    return STOP / run.result.stats.wall_time, wall, run
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    runs = interleaved({c: (lambda c=c: run_once(*c)) for c in CONFIGS}, args.repeats, WARMUP,
+                       key=lambda r: r[0])  # fmt: skip
     totals: dict[str, float] = defaultdict(float)
-    _timed(totals)
-    rows = []
-    for fidelity, step in (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.005)):
+    _timed(totals)  # from here on every do_step is timed
+    split = {}
+    for c in CONFIGS:
         totals.clear()
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            run = run_mission(out_dir=tmp, fidelity=fidelity, plots=False,
-                              overrides={"simulation.stop_time": STOP,
-                                         "simulation.step": step})
-            wall = time.perf_counter() - t0
-        master = run.result.stats.wall_time - sum(totals.values())
-        rows.append((fidelity, step, wall, STOP / run.result.stats.wall_time, dict(totals),
-                     master, run.supervisor.capture_errors))
-    for fidelity, step, wall, rtf, per, master, err in rows:
-        print(f"{fidelity:9s} H = {step * 1e3:.0f} ms: run {wall:6.2f} s wall (with set-up), "
-              f"real-time factor {rtf:5.2f}, capture error {err[0] if err else float('nan'):.3f} m")
+        _, _, run = run_once(*c)
+        split[c] = (dict(totals), run.result.stats.wall_time - sum(totals.values()))
+    print(f"first {STOP:g} s of the mission; real-time factor: " + header(args.repeats, WARMUP))
+    for c in CONFIGS:
+        fidelity, step = c
+        r = runs[c]
+        _, wall, run = r.median_run
+        caps = run.result.info.get("mission", {}).get("captures", [])
+        axis = ", ".join(f"{k['tree']} {k['axis_error_m']:.3f} m" for k in caps) or "none"
+        print(f"{fidelity:9s} H = {step * 1e3:.0f} ms: real-time factor {r.fmt(digits=2)}, "
+              f"run {wall:6.2f} s wall (with set-up); capture error to the trunk axis: {axis}")
+        per, master = split[c]
         share = ", ".join(f"{k} {v:.2f} s" for k, v in sorted(per.items(), key=lambda x: -x[1]))
-        print(f"          in do_step: {share}; outside do_step (master, input/output "
-              f"exchange, recorder) {master:.2f} s")
-    base = rows[1][3]
-    print(f"speed-up of 5 ms over 2 ms macro steps: {rows[2][3] / base:.2f}x; "
-          f"kinematic over full fidelity: {rows[0][3] / base:.1f}x")
+        print(f"          in do_step (timed run): {share}; outside do_step (master, "
+              f"input/output exchange, recorder) {master:.2f} s")
+    base = runs[CONFIGS[1]].median
+    print(f"speed-up of 5 ms over 2 ms macro steps: {runs[CONFIGS[2]].median / base:.2f}x; "
+          f"kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x (medians)")
 
 
 if __name__ == "__main__":
