@@ -117,3 +117,26 @@ def test_folders_of_killed_runs_removed(vendor: Path) -> None:
     fmu_mod._STALE_CHECKED = False
     removed = fmu_mod.remove_stale_folders()
     assert set(left) <= set(removed) and not any(p.exists() for p in left)
+
+
+def test_interrupt_while_waiting_ends_the_worker(vendor: Path) -> None:
+    """Ctrl-C (KeyboardInterrupt) in a call that hangs: the worker is killed, its folder
+    removed, and the component can be set up again."""
+    import signal
+    import threading
+
+    def ctrl_c() -> None:  # to the process, received by the main thread (as a terminal's)
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        os.kill(os.getpid(), signal.SIGINT)
+
+    c = make_fmu("cyl", vendor, {"faultMode": 2, "faultTime": 0.0}, isolate=True, timeout=10.0)
+    c.setup(0.0)
+    timer = threading.Timer(0.3, ctrl_c)
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        c.do_step(0.0, 0.01)
+    assert c._proc is None and not _leftovers()
+    c.parameters["faultMode"] = 0
+    c.setup(0.0)
+    assert c.do_step(0.0, 0.01)
+    c.terminate()

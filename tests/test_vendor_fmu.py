@@ -84,9 +84,11 @@ def test_bad_maps_and_units_named(vendor: Path) -> None:
 
 def test_vendor_cylinder_swapped_into_the_mission(vendor: Path, tmp_path: Path,
                                                   capfd: pytest.CaptureFixture[str]) -> None:
-    """The main cylinder replaced by the vendor's through hydraulics.toml alone: same start
-    (force balance), same joint trajectories within what the two models' physics explain."""
-    swapped = _hydraulics(tmp_path, vendor, MAP)
+    """The main cylinder replaced by the vendor's through hydraulics.toml alone (in a worker
+    process): same start (force balance), same joint trajectories within what the two
+    models' physics explain (over the whole mission: joints within 0.3 % of their travel,
+    force within 2.7 % of its peak; see the README)."""
+    swapped = _hydraulics(tmp_path, vendor, MAP + "\nisolate = true")  # in a worker process
     common = {"simulation.stop_time": 2.0}
     ours = run_mission(out_dir=tmp_path / "ours", fidelity="cosim", plots=False,
                        overrides=common)
@@ -95,6 +97,7 @@ def test_vendor_cylinder_swapped_into_the_mission(vendor: Path, tmp_path: Path,
     assert "k_h by the adapter's rolled-back finite difference" in capfd.readouterr().err
     comp = theirs.result.info["components"]["cyl_main"]
     assert "VendorCylinder" in comp["fmu"] and comp["source"]["dropped_parameters"] == []
+    assert comp["isolated"] is True
     assert comp["slope"]["negative"] == 0
     assert "ctrl.k_main" not in theirs.result.info["unconnected_inputs"]  # force feedback on
     assert ours.result.info["status"] == theirs.result.info["status"]

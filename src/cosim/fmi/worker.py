@@ -98,6 +98,9 @@ class IsolatedFMU(FMUComponent):
             code = self._reap()
             raise SimulationError(f"{self.name}: FMU {self.path.name} crashed in {op}{when} "
                                   f"({_signal_name(code)}); the worker process died") from None
+        except BaseException:  # Ctrl-C while waiting: the worker's reply is lost, end it
+            self._kill()
+            raise
         if status == "ok":
             return value
         if status == "discard":
