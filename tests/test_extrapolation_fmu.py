@@ -134,15 +134,15 @@ def test_fmi2_order1_takes_the_extrapolated_slope_and_is_second_order(spool_ref,
     assert _late_error(t0, x0, spool_ref) > 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason="bug (issue 15 report): the master sends 2nd input "
-                   "derivatives to an FMI 2 FMU that takes only 1st (HydraulicCylinder: "
-                   "'input derivatives of order 2 are not supported'); the run fails at "
-                   "t = 0.02 s instead of being refused or falling back to order 1")
-def test_fmi2_order2_follows_the_quadratic(spool_ref) -> None:
-    """Order 2 extrapolates the quadratic exactly: what is left is the FMU's integrator
-    (rtol 1e-6 of the spool's 0.4): asserted below 1e-5."""
+def test_fmi2_order2_sends_first_derivatives_only(spool_ref, monkeypatch) -> None:
+    """An FMI 2 FMU takes first input derivatives (``max_input_derivative_order`` 1; the
+    HydraulicCylinder refuses order 2): at extrapolation order 2 the master sends the
+    quadratic's value and slope at each step start and no second derivative, and the FMU
+    follows to the accuracy of a line over a step (below 1e-4, as order 1)."""
+    spy = Spy(monkeypatch)
     t, x = _signal_run("2.0", 2)
-    assert _late_error(t, x, spool_ref) < 1e-5
+    assert spy.derivatives and all(order == 1 for order, _ in spy.derivatives)
+    assert _late_error(t, x, spool_ref) < 1e-4
 
 
 @pytest.mark.parametrize("order", (1, 2))
@@ -212,14 +212,12 @@ def test_extrapolated_lift_boom_is_never_reported_good_when_it_is_not(version, o
         assert res.status != "completed", (res.status, ds, dp)
 
 
-@pytest.mark.xfail(strict=True, reason="bug (issue 15 report): with extrapolation 1 or 2 the "
-                   "lift boom's bond goes wrong through the FMU adapter (5 ms: 6.7 mm / 28 % "
-                   "FMI 2, 18 mm / 30 % FMI 3; the watchdog stops it at 0.64 s) where order "
-                   "0 is within 0.01 / 0.09 mm; the master neither converges nor refuses")
 @pytest.mark.parametrize(("version", "order"), CASES)
 def test_extrapolated_lift_boom_within_targets_or_refused(version, order, lift_ref) -> None:
     """Either the master refuses the option for a bonded FMU before the first step, or the
-    run meets the issue-8 targets at 5 ms (1 mm, 5 % of the peak cap pressure)."""
+    run meets the issue-8 targets at 5 ms (1 mm, 5 % of the peak cap pressure). Achieved:
+    FMI 2 0.28 mm / 0.87 %, FMI 3 0.051 mm / 0.51 % (orders 1 and 2 alike: the bond force is
+    not extrapolated, the interface model predicts it; the valve command is a ramp)."""
     from cosim.errors import ModelError
 
     try:
@@ -232,16 +230,14 @@ def test_extrapolated_lift_boom_within_targets_or_refused(version, order, lift_r
 
 
 @pytest.mark.parametrize("h", sorted(TARGETS))
-def test_order0_lift_boom_fmi2_and_fmi3_agree_within_targets(h: float, lift_ref_full,
-                                                             request) -> None:
+def test_order0_lift_boom_fmi2_and_fmi3_agree_within_targets(h: float,
+                                                             lift_ref_full) -> None:
     """The whole 10 s cycle (lift, hold, lower with its quick stop, hold). Order 0: FMI 2
     achieves 0.0094 / 0.063 mm and 0.10 / 0.33 % at 5 / 10 ms, FMI 3 (no input ramps: FMI 3
     takes no input derivatives, so the FMU sees s and s_dot constant over each step)
-    0.086 mm / 1.2 % at 5 ms and 3.5 mm / 56 % at 10 ms, ``completed``: the issue-8 targets
-    hold for both versions at 5 ms, and at 10 ms only for FMI 2 (marked: a bug, reported)."""
-    if h == 1e-2:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="bug (issue 15 report): the "
-                            "FMI 3 lift boom at 10 ms is 3.5 mm / 56 % off and 'completed'"))
+    0.062 mm / 0.90 % at 5 ms and 0.47 mm / 6.5 % at 10 ms (its force belongs to the step's
+    mean velocity; the master moves it to the boom's along d_h), ``completed``: the issue-8
+    targets hold for both versions at 5 and 10 ms."""
     max_s, max_p = TARGETS[h]
     for version in ("2.0", "3.0"):
         res = _lift(version, h, 0, 10.0)

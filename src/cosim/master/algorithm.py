@@ -203,13 +203,18 @@ class _Unit:
         self.t_start = self.t_prev = math.nan  # consistent coupling: this and the last step
         self.y_start: np.ndarray | None = None  # start, and ``y`` there
         self.y_prev: np.ndarray | None = None
-        # consistent coupling, as the hydraulics of bonds: s and s_dot inputs, the y index
-        # of s_x and the scale and offset of its connection
+        # consistent coupling, as the hydraulics of bonds: s and s_dot inputs, the y indexes
+        # of s_x and s_dot_x and the scales and offset of their connections
         self.bs_in = np.zeros(0, dtype=np.intp)
         self.bv_in = np.zeros(0, dtype=np.intp)
         self.bs_src = np.zeros(0, dtype=np.intp)
+        self.bv_src = np.zeros(0, dtype=np.intp)
         self.bs_scale = np.zeros(0)
         self.bs_off = np.zeros(0)
+        self.bv_scale = np.zeros(0)
+        # as the mechanics of such bonds whose hydraulics holds s_dot at its mean over the
+        # step (no input derivatives): (position in stiff, hydraulics, its s_dot input, scale)
+        self.mean_v: list[tuple[int, _Unit, int, float]] = []
         self.fd_bonds: list[_Bond] = []  # finite-difference bonds with this unit as hydraulics
         self.slope = False  # consumers read the live derivatives of its outputs
         self.step: Any = None  # bound Component.fast_step writing into y(t + h), if any
@@ -446,8 +451,10 @@ class Master:
                                        np.array([f_local], dtype=np.intp)))  # fmt: skip
             mech.stiff.append((cb.f_in, k_in, -1 if d_in is None else d_in, cb.sd_out,
                                cb.s_out, cb.f_out, f_scale))  # fmt: skip
-            if mech.dst.size:  # stiffness and damping are held, never extrapolated
-                mech.held = mech.held | (mech.dst == k_in) | (mech.dst == d_in)
+            if mech.dst.size:  # force, stiffness and damping are held, never extrapolated:
+                # the interface model predicts the force over the step
+                mech.held = (mech.held | (mech.dst == cb.f_in) | (mech.dst == k_in)
+                             | (mech.dst == d_in))  # fmt: skip
         if b.mode == "finite-difference":
             assert k_in is not None
             mech.fd_k.append((k_in, cb))
@@ -508,11 +515,17 @@ class Master:
                     or self.units[b.mech].rate != u.rate):  # fmt: skip
                 continue
             j = int(np.flatnonzero(u.dst == b.s_in)[0])
-            rows.append((b.s_in, b.v_in, b.s_out, u.scale[j], u.offset[j]))
+            v_scale = float(u.scale[np.flatnonzero(u.dst == b.v_in)[0]])
+            rows.append((b.s_in, b.v_in, b.s_out, b.sd_out, u.scale[j], u.offset[j], v_scale))
+            if not u.comp.can_interpolate_inputs:
+                mech = self.units[b.mech]
+                pos_f = next(k for k, st in enumerate(mech.stiff) if st[0] == b.f_in)
+                mech.mean_v.append((pos_f, u, b.v_in, v_scale))
         if rows:
             cols = list(zip(*rows, strict=True))
-            u.bs_in, u.bv_in, u.bs_src = (np.array(c, dtype=np.intp) for c in cols[:3])
-            u.bs_scale, u.bs_off = np.array(cols[3]), np.array(cols[4])
+            u.bs_in, u.bv_in, u.bs_src, u.bv_src = (np.array(c, dtype=np.intp)
+                                                    for c in cols[:4])  # fmt: skip
+            u.bs_scale, u.bs_off, u.bv_scale = (np.array(c) for c in cols[4:])
 
     # life cycle -----------------------------------------------------------
     def initialize(self, t0: float) -> None:
@@ -603,6 +616,11 @@ class Master:
         elif u.du is not None:
             u.du[:] = 0.0
         if u.stiff:
+            for j, hyd, v_in, v_scale in u.mean_v:  # the force at s_dot(t), not at the mean
+                corr = u.damped[j] * u.u[u.d_ins[j]] * (
+                    self.y[u.v_outs[j]] - hyd.u_mean[v_in] / v_scale)
+                u.u[u.f_ins[j]] -= corr
+                u.u_mean[u.f_ins[j]] -= corr
             u.phi = rates = self._force_rates(u)
             u.u_mean[u.f_ins] += rates * big_h / 2
             if u.du is not None:
@@ -654,13 +672,19 @@ class Master:
         """The hydraulic side of bonds (consistent coupling): the displacement the
         mechanics made over the step, s from s(t) to s(t + H) and s_dot with mean
         (s(t + H) - s(t)) / H, so the chambers see the volume change the mechanics did; as
-        a line ending at s_dot(t + H) where the component interpolates inputs, else held."""
+        a line ending at s_dot(t + H) where the component interpolates inputs, else held (its
+        force then belongs to that mean velocity: the mechanics moves it to its own s_dot(t)
+        along d_h)."""
         s0 = u.bs_scale * self.y[u.bs_src] + u.bs_off
-        s1, sd1 = u.u[u.bs_in], u.u[u.bv_in]
+        s1 = u.bs_scale * self._y_new[u.bs_src] + u.bs_off
+        sd1 = u.bv_scale * self._y_new[u.bv_src]
         v_mean = (s1 - s0) / big_h
         if u.du is not None:
             u.u[u.bs_in], u.u[u.bv_in] = s0, 2.0 * v_mean - sd1
             u.du[u.bs_in], u.du[u.bv_in] = v_mean, 2.0 * (sd1 - v_mean) / big_h
+        else:
+            u.u[u.bs_in], u.u[u.bv_in] = s1, v_mean
+            u.u_mean[u.bs_in] = s1
         u.u_mean[u.bv_in] = v_mean
 
     def _push(self, u: _Unit, values: np.ndarray) -> None:
@@ -668,7 +692,7 @@ class Master:
         u.comp.set_inputs(values)
         if u.du is not None:
             u.comp.set_input_derivatives(u.du, 1)
-            if self._order == 2 and u.ddu.any():
+            if self._order == 2 and u.comp.max_input_derivative_order >= 2 and u.ddu.any():
                 u.comp.set_input_derivatives(u.ddu, 2)
 
     @staticmethod

@@ -45,6 +45,8 @@ class Component:
     parameters: dict[str, float]
     can_get_set_state: bool = False
     can_interpolate_inputs: bool = False
+    #: highest order of :meth:`set_input_derivatives` it takes (FMI 2 FMUs: first)
+    max_input_derivative_order: int = 1
     can_get_output_rates: bool = False
 
     def __init__(self, name: str) -> None:

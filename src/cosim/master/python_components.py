@@ -28,6 +28,7 @@ class OdeComponent(Component):
 
     can_get_set_state = True
     can_interpolate_inputs = True
+    max_input_derivative_order = 2
 
     def __init__(self, name: str, max_substep: float) -> None:
         super().__init__(name)
