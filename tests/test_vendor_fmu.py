@@ -120,3 +120,27 @@ def test_vendor_fmu_without_our_parameters(vendor: Path, tmp_path: Path) -> None
     src = run.result.info["components"]["cyl_main"]["source"]
     assert {"p_A0", "p_B0", "p_relief", "omega_v", "p_S"} <= set(src["dropped_parameters"])
     assert any("initial chamber pressures" in x for x in src["lost"])
+
+
+def test_system_file_vendor_with_slope(vendor: Path) -> None:
+    """In a system file: the vendor FMU mapped, with k_h by the adapter's finite difference
+    (the locked stiffness of its chambers: positive, of the order of beta A^2 / V)."""
+    from cosim.system import system_from_dict
+
+    data = {"components": {"cyl": {
+        "fmu": str(vendor), "slope": {"output": "k_h", "of": "F", "by": "s_dot"},
+        "port_map": {"u": "valveCommand", "F": {"name": "rodForce", "scale": -1},
+                     "s": {"name": "rodPosition", "scale": -1, "offset": 0.8},
+                     "s_dot": {"name": "rodVelocity", "scale": -1}}}}}  # fmt: skip
+    c = system_from_dict(data).component("cyl")
+    c.setup(0.0)
+    try:
+        c.do_step(0.0, 0.005)
+        k = c.get_outputs()[c.output_index("k_h")]
+    finally:
+        c.terminate()
+    A, a = np.pi / 4 * 0.125**2, np.pi / 4 * (0.125**2 - 0.07**2)  # its defaults, half-way
+    k_locked = 1.6e9 * (A**2 / (0.8e-3 + A * 0.4) + a**2 / (0.8e-3 + a * 0.4))  # 6.9e7 N/m
+    # measured 1.16e8: at rest its Coulomb friction's tanh slope (300 N per 1 mm/s) counts
+    # as stiffness over the step, 300 tanh(1) / (1 mm/s 5 ms) = 4.6e7 N/m
+    assert 1.0 < k / k_locked < 2.5

@@ -17,7 +17,8 @@ or from a TOML system file (see ``models/lift_boom.toml``) with :func:`load_syst
     [components.<name>]  type = "package.module:Class"  or  fmu = "file.fmu" / "ModelName"
                          rate = 1, parameters = {...}, port_map = {ours = "theirs"},
                          units = {port = "bar"}, start = {input = 0.3},
-                         isolate = true, timeout = 60.0 (s)   (FMUs; see cosim.fmi)
+                         isolate = true, timeout = 60.0 (s),
+                         slope = {output = "k_h", of = "F", by = "s_dot"}  (FMUs; cosim.fmi)
     [recorder]    signals = ["comp.port", ...], interval = 0.01
 
 Every connection is checked when it is made: unknown component or port, wrong causality,
@@ -253,6 +254,7 @@ def _build_component(name: str, spec: dict[str, Any], base: Path) -> Component:
             port_map=spec.get("port_map", {}),
             units=spec.get("units", {}),
             start=spec.get("start", {}),
+            slope=spec.get("slope"),
             isolate=spec.get("isolate"),
             timeout=spec.get("timeout"),
         )
