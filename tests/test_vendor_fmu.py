@@ -108,6 +108,20 @@ def test_vendor_cylinder_swapped_into_the_mission(vendor: Path, tmp_path: Path,
         assert np.max(np.abs(r1[q] - r2[q])) < 0.02 * np.ptp(r1[q]), q
     F1, F2 = r1["cyl_main.F"], r2["cyl_main.F"]
     assert np.max(np.abs(F1 - F2)) < 0.01 * np.max(np.abs(F1))
+    # the vendor FMU without initial pressures: the hold phase before t = 0 balances it
+    no_p0 = MAP.replace(', p_A0 = "capPressureStart", p_B0 = "rodPressureStart"', "")
+    assert "capPressureStart" not in no_p0
+    held = run_mission(out_dir=tmp_path / "held", fidelity="cosim", plots=False,
+                       overrides={**common, "machine.hydraulics": str(
+                           _hydraulics(tmp_path, vendor, no_p0))})  # fmt: skip
+    info = held.result.info["components"]["cyl_main"]
+    assert {"p_A0", "p_B0"} <= set(info["source"]["dropped_parameters"])
+    assert any("hold phase" in x for x in info["source"]["lost"])
+    r3 = held.result.recorder
+    assert info["settle"]["reached"] == pytest.approx(r1["cyl_main.F"][0], rel=1e-4)
+    assert r3["cyl_main.F"][0] == pytest.approx(r1["cyl_main.F"][0], rel=1e-4)  # no jerk
+    for q in ("boom.q2", "boom.q3", "boom.q4", "boom.q5"):
+        assert np.max(np.abs(r1[q] - r3[q])) < 0.02 * np.ptp(r1[q]), q
 
 
 def test_vendor_fmu_without_our_parameters(vendor: Path, tmp_path: Path) -> None:

@@ -291,13 +291,19 @@ class FMUComponent(Component):
         units: dict[str, str] | None = None,
         start: dict[str, float] | None = None,
         slope: dict[str, Any] | None = None,
+        settle: dict[str, Any] | None = None,
     ) -> None:
         """``slope = {output = "k_h", of = "F", by = "s_dot", dv = 1e-3}`` adds an output
         ``k_h = -d(F)/d(x)`` (the locked stiffness of a cylinder without one) measured at every
         step by a second, rolled-back step with the input ``by`` raised by ``dv``:
         ``-(F(by + dv) - F) / (dv h)``; needs ``canGetAndSetFMUstate``. Negative values
-        are passed on as 0 and reported (:meth:`metadata`, ``slope_negative``)."""
+        are passed on as 0 and reported (:meth:`metadata`, ``slope_negative``).
+        ``settle = {input, output, target, scale, gain, time, hold}``: a hold phase of
+        ``time`` s before the start that drives an output to a target (see :meth:`_settle`),
+        for an FMU that cannot take a consistent initial state as parameters."""
         super().__init__(name)
+        self.settle = dict(settle or {})
+        self.settle_report: dict[str, Any] = {}
         input_start = dict(start or {})
         self.path = resolve_fmu(path)
         check_fmu_zip(self.path)
@@ -484,6 +490,9 @@ class FMUComponent(Component):
         from fmpy.fmi2 import FMU2Slave
         from fmpy.fmi3 import FMU3Slave
 
+        t_user = t0
+        if self.settle:
+            t0 = t0 - float(self.settle.get("time", 1.0))  # the hold phase runs before t0
         self.terminate()
         remove_stale_folders()
         self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{os.getpid()}_{self.name}_"))
@@ -514,6 +523,40 @@ class FMUComponent(Component):
             x0 = np.array([q.start for q in self.inputs[:self._n_in]])
             self._np_in[:] = (x0 - self._o_in) / self._f_in
         self._t = t0
+        if self.settle:
+            self._settle(t0, t_user)
+
+    def _settle(self, t0: float, t1: float) -> None:
+        """Hold phase from ``t0`` to ``t1`` (s): input ``input`` by a proportional loop
+        ``u = clip(gain (target - y) / scale, lo, hi)`` drives output ``output`` to
+        ``target``, then ``hold`` s (default 0.1) at the input's start value; the other
+        inputs at their start values. Reached values in :attr:`settle_report`."""
+        st = self.settle
+        i_u, i_y = self.input_index(st["input"]), self.output_index(st["output"])
+        target, scale = float(st["target"]), float(st.get("scale", 1.0))
+        gain, h = float(st.get("gain", 2.0)), float(st.get("step", 1e-3))
+        lo, hi = st.get("limits", (-1.0, 1.0))
+        hold = float(st.get("hold", 0.1))
+        x = np.array([q.start for q in self.inputs], dtype=float)
+        n = max(1, int(round((t1 - t0) / h)))
+        n_hold = min(n - 1, int(round(hold / h)))
+        y = self.get_outputs()
+        for k in range(n):
+            t = t0 + (t1 - t0) * k / n
+            x[i_u] = (self.inputs[i_u].start if k >= n - n_hold else
+                      float(np.clip(gain * (target - y[i_y]) / scale, lo, hi)))  # fmt: skip
+            self.set_inputs(x)
+            if not self._do_step(t, (t1 - t0) / n):
+                raise SimulationError(f"{self.name}: FMU {self.path.name} discarded a step "
+                                      f"of its hold phase at t = {t:.6g} s")
+            y = self.get_outputs()
+        self._t = t1
+        err = float(y[i_y] - target)
+        self.settle_report = {"output": st["output"], "target": target, "reached": float(y[i_y]),
+                              "error": err, "time_s": t1 - t0}  # fmt: skip
+        if abs(err) > 0.01 * max(abs(target), scale * 1e-3):
+            print(f"warning: {self.name}: the hold phase of FMU {self.path.name} brought "
+                  f"{st['output']} to {y[i_y]:.6g}, not {target:.6g}", file=sys.stderr)
 
     def _groups(self, names: list[str]) -> list[tuple[Any, list[str]]]:
         """``names`` grouped by FMU variable (the elements of an array together)."""
@@ -856,5 +899,6 @@ class FMUComponent(Component):
             "generation_tool": md.generationTool,
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
             **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
+            **({"settle": dict(self.settle_report)} if self.settle_report else {}),
             **({"text_parameters": dict(self.text_parameters)} if self.text_parameters else {}),
         }

@@ -263,7 +263,7 @@ def _serve(conn: Connection) -> None:
                     comp.free_state(s)
                 value = None
             elif op == "metadata":
-                value = {k: v for k, v in comp.metadata().items() if k == "slope"}
+                value = {k: v for k, v in comp.metadata().items() if k in ("slope", "settle")}
             elif op == "exit":
                 comp.terminate()
                 conn.send(("ok", None))

@@ -16,8 +16,10 @@ it lacks is reported once at the start and kept in run.json (``source`` of the c
 no ``k_h`` output (then ``stiffness = "finite-difference"``, the default where the FMU can
 save its state: the adapter adds ``k_h`` from a rolled-back step, which keeps the
 interface stiffness and the controller's force feedback; ``"none"``: neither), no initial
-pressures, no relief setting. ``isolate = true`` (and ``timeout``, s) runs the FMU in a
-worker process (:mod:`cosim.fmi.worker`): a crash or a hang fails the run with a message.
+pressures (then a hold phase of 1 s before the start drives its force to the holding force
+through its valve: no jerk at the start), no relief setting. ``isolate = true`` (and
+``timeout``, s) runs the FMU in a worker process (:mod:`cosim.fmi.worker`): a crash or a
+hang fails the run with a message.
 """
 
 from __future__ import annotations
@@ -47,6 +49,8 @@ class ActuatorSpec:
     K_v: float
     adapter: dict[str, dict[str, Any]] = field(default_factory=dict)
     stiffness: str = "finite-difference"
+    F_hold: float = 0.0
+    F_max: float = 1.0
 
 
 def _table(hyd: dict[str, Any], actuator: str) -> dict[str, Any]:
@@ -110,7 +114,7 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     if "port_map" in adapter:
         adapter["port_map"] = _resolve_offsets(adapter["port_map"], params, actuator)
     return ActuatorSpec(actuator, fmu, params, offset, no_load_speed(hyd, actuator), adapter,
-                        stiffness)
+                        stiffness, float(F_hold), float(params.get("p_S", 2e7)) * A_A)
 
 
 def _resolve_offsets(port_map: dict[str, Any], params: dict[str, float],
@@ -131,9 +135,9 @@ def _resolve_offsets(port_map: dict[str, Any], params: dict[str, float],
 
 
 LOSSES = {  # what an actuator loses when its FMU lacks one of our variables
-    "p_A0": "no initial chamber pressures (the FMU starts from its own; expect a jerk at t = 0)",
     "p_relief": "no relief setting (the FMU keeps its own)",
 }
+SETTLE_TIME = 1.0  # s, hold phase before the start of an FMU without initial pressures
 
 
 def build_actuator(spec: ActuatorSpec, name: str) -> tuple[Any, dict[str, Any]]:
@@ -162,7 +166,17 @@ def build_actuator(spec: ActuatorSpec, name: str) -> tuple[Any, dict[str, Any]]:
     sent = {k: v for k, v in spec.parameters.items() if k in probe.parameters}
     dropped = sorted(set(spec.parameters) - set(sent))
     lost += [why for k, why in LOSSES.items() if k in dropped]
-    comp = make_fmu(name, spec.fmu, fmu_params, slope=slope, isolate=isolate,
+    settle = None
+    if "p_A0" in dropped:
+        if {"u", "s", "s_dot"} <= {p.name for p in probe.inputs}:
+            settle = {"input": "u", "output": "F", "target": spec.F_hold,
+                      "scale": spec.F_max, "time": SETTLE_TIME}  # fmt: skip
+            lost.append(f"no initial chamber pressures: a {SETTLE_TIME:g} s hold phase before "
+                        f"the start brings F to the holding force {spec.F_hold:.6g}")
+        else:
+            lost.append("no initial chamber pressures (the FMU starts from its own; expect a "
+                        "jerk at the start)")
+    comp = make_fmu(name, spec.fmu, fmu_params, slope=slope, settle=settle, isolate=isolate,
                     timeout=timeout, **adapter)
     comp.parameters.update(sent)  # ours: SI, whatever unit the FMU declares
     info = {"fmu": spec.fmu, "dropped_parameters": dropped, "lost": lost}
