@@ -87,7 +87,7 @@ def test_vendor_cylinder_swapped_into_the_mission(vendor: Path, tmp_path: Path,
     """The main cylinder replaced by the vendor's through hydraulics.toml alone (in a worker
     process): same start (force balance), same joint trajectories within what the two
     models' physics explain (over the whole mission: joints within 0.3 % of their travel,
-    force within 2.7 % of its peak; see the README)."""
+    force within 2.4 % of its peak; see the README)."""
     swapped = _hydraulics(tmp_path, vendor, MAP + "\nisolate = true")  # in a worker process
     common = {"simulation.stop_time": 2.0}
     ours = run_mission(out_dir=tmp_path / "ours", fidelity="cosim", plots=False,
