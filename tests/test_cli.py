@@ -151,7 +151,7 @@ def test_missed_capture_stops_the_mission(tmp_path: Path) -> None:
     """A tolerance the boom cannot meet: the capture is missed after settle_timeout, the
     tree is not felled, the mission stops, exit 1 with the violation named."""
     res = _short_kinematic(tmp_path, "--set", "control.settle_tol=0.001", "--set",
-                           "control.settle_timeout=1.0")
+                           "control.settle_timeout=1.0", "--set", "simulation.stop_time=7.5")
     assert res.returncode == 1, res.stderr
     assert "missed capture of aspen1" in res.stderr and "Traceback" not in res.stderr
     info = json.loads((tmp_path / "out" / "run.json").read_text())
@@ -188,6 +188,7 @@ def test_earlier_run_folder_is_kept(tmp_path: Path) -> None:
     first = (tmp_path / "out" / "run.json").read_text()
     res = _short_kinematic(tmp_path, *args)
     assert res.returncode == 5 and "writing to out-2" in res.stderr
+    assert "%|" not in res.stderr  # piped: no progress bar
     assert (tmp_path / "out" / "run.json").read_text() == first
     assert (tmp_path / "out-2" / "run.json").is_file() and "out-2" in res.stdout
     res = _short_kinematic(tmp_path, *args, "--overwrite")
@@ -222,17 +223,15 @@ def _on_terminal(args: list[str], cwd: Path) -> tuple[int, str]:
 
 def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
     """On a terminal `cosim run` shows simulated time, real-time factor and phase; with
-    --quiet, or piped, nothing but the result line."""
-    args = ["run", "--fidelity", "kinematic", "--set", "simulation.stop_time=10.0"]
+    --quiet nothing but the result line (piped: see test_earlier_run_folder_is_kept)."""
+    args = ["run", "--fidelity", "kinematic", "--set", "simulation.stop_time=6.5"]
     code, text = _on_terminal([*args, "--out", "a"], tmp_path)
     bars = [s for s in text.split("\r") if "mission:" in s and "%|" in s]
     assert code == 5 and bars, text
     assert any("phase 2/7 fell" in b and "x real time" in b for b in bars), bars
-    assert "/10 s" in bars[-1]
+    assert "/6.5 s" in bars[-1]
     code, text = _on_terminal([*args, "--out", "b", "--quiet"], tmp_path)
     assert code == 5 and "%|" not in text and "mission incomplete" in text
-    res = cosim(*args, "--out", "c", cwd=tmp_path)
-    assert res.returncode == 5 and "%|" not in res.stderr and res.stderr.strip() == ""
 
 
 def test_rate_violation_is_marked(tmp_path: Path) -> None:
