@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from cosim.errors import ModelError, SimulationError
+from cosim.master.bonds import Bond, BondEnergy, EnergyBuffer
 from cosim.master.component import Component
 from cosim.master.graph import algebraic_loops, feeds_through, loop_groups, step_order
 
@@ -89,32 +90,6 @@ class MasterOptions:
             raise ModelError(f"extrapolation order must be 0, 1 or 2, got {self.extrapolation}")
         if self.adaptive and not (0 < self.step_min <= self.step <= self.step_max):
             raise ModelError("adaptive step needs 0 < step_min <= step <= step_max")
-
-
-@dataclass
-class BondEnergy:
-    """Energy (J) over the run of one power bond: what the hydraulics delivered, what the
-    mechanics received, and their difference (created by the coupling when > 0)."""
-
-    name: str
-    hydraulics_work: float = 0.0
-    mechanics_work: float = 0.0
-    residual_abs: float = 0.0
-
-    @property
-    def residual(self) -> float:
-        """Energy created by the coupling (J): mechanics work minus hydraulic work."""
-        return self.mechanics_work - self.hydraulics_work
-
-    def as_dict(self) -> dict[str, float | str]:
-        """For run.json."""
-        return {
-            "bond": self.name,
-            "hydraulics_work_J": self.hydraulics_work,
-            "mechanics_work_J": self.mechanics_work,
-            "residual_J": self.residual,
-            "residual_abs_J": self.residual_abs,
-        }
 
 
 @dataclass
@@ -177,7 +152,7 @@ class _Unit:
         self.offset = np.zeros(0)
         self.held = np.zeros(0, dtype=bool)
         self.feedthrough = np.zeros(0, dtype=bool)
-        self.fd_k: list[tuple[int, _Bond]] = []
+        self.fd_k: list[tuple[int, Bond]] = []
         # (F_x input, k_x input, d_x input or -1, s_dot_x in y, s_x in y, force in y, scale)
         self.stiff: list[tuple[int, int, int, int, int, int, float]] = []
         # compiled by Master._compile_steps
@@ -215,7 +190,7 @@ class _Unit:
         # as the mechanics of such bonds whose hydraulics holds s_dot at its mean over the
         # step (no input derivatives): (position in stiff, hydraulics, its s_dot input, scale)
         self.mean_v: list[tuple[int, _Unit, int, float]] = []
-        self.fd_bonds: list[_Bond] = []  # finite-difference bonds with this unit as hydraulics
+        self.fd_bonds: list[Bond] = []  # finite-difference bonds with this unit as hydraulics
         self.slope = False  # consumers read the live derivatives of its outputs
         self.step: Any = None  # bound Component.fast_step writing into y(t + h), if any
         self.out = slice(off, off + self.n_out)
@@ -233,111 +208,6 @@ class _Unit:
         """c1 big_h and c2 big_h^2 for steps of ``big_h``."""
         if big_h != self.c_h:
             self.c_h, self.c1h, self.c2hh = big_h, self.c1 * big_h, self.c2 * big_h * big_h
-
-
-@dataclass
-class _Bond:
-    bond: PowerBond
-    mech: int
-    hyd: int
-    f_in: int  # mechanics input F_x
-    k_in: int | None  # mechanics input k_x
-    s_out: int  # global y index of s_x
-    f_out: int  # global y index of the hydraulic force
-    s_in: int  # hydraulics input s
-    v_in: int  # hydraulics input s_dot
-    f_local: int  # hydraulic force in the hydraulics' outputs
-    d_in: int | None  # mechanics input d_x
-    sd_out: int  # global y index of s_dot_x
-    k: float = 0.0
-    energy: BondEnergy = field(default_factory=lambda: BondEnergy(""))
-
-
-class _EnergyBuffer:
-    """Per accepted step the bond quantities (mean F_x, k_x, d_x and s_dot inputs; s_x,
-    s_dot_x and the hydraulic force after the step; h); :meth:`flush` adds their work to the
-    energies."""
-
-    BLOCK = 256  # steps
-    NQ = 7  # quantities per bond and step, before h
-
-    def __init__(self, bonds: list[_Bond]) -> None:
-        self.bonds = bonds
-        nb = len(bonds)
-        self.rows = np.zeros((self.BLOCK, self.NQ * nb + 1))
-        self.n = 0
-        self.sf = np.array([b.s_out for b in bonds] + [b.sd_out for b in bonds]
-                           + [b.f_out for b in bonds], dtype=np.intp)  # fmt: skip
-        self.last = np.zeros(3 * nb)  # s_x, s_dot_x, force before the first buffered step
-        self.arrays: list[np.ndarray] = []
-        self.idx = np.zeros(0, dtype=np.intp)
-
-    def bind(self, units: list[_Unit], y: np.ndarray) -> None:
-        """Index the units' mean-input arrays (as the run will use them), then ``y``."""
-        members = sorted({i for b in self.bonds for i in (b.mech, b.hyd)})
-        self.arrays = [units[i].u_mean for i in members] + [np.zeros(1)]
-        start, zero = {}, 0  # where each member's inputs and the zero start
-        for i in members:
-            start[i], zero = zero, zero + units[i].u_mean.size
-        idx = ([start[b.mech] + b.f_in for b in self.bonds]
-               + [zero if b.k_in is None else start[b.mech] + b.k_in for b in self.bonds]
-               + [zero if b.d_in is None else start[b.mech] + b.d_in for b in self.bonds]
-               + [start[b.hyd] + b.v_in for b in self.bonds]
-               + list(zero + 1 + self.sf))  # fmt: skip
-        self.idx = np.array(idx, dtype=np.intp)
-        self.last = y[self.sf]
-        self.n = 0
-
-    def current(self, y_new: np.ndarray) -> np.ndarray:
-        """The quantities of the step ending in ``y_new`` (one row without h)."""
-        return np.concatenate([*self.arrays, y_new])[self.idx]
-
-    def record(self, y_new: np.ndarray, h: float) -> None:
-        """Buffer the accepted step ending in ``y_new``."""
-        row = self.rows[self.n]
-        np.concatenate([*self.arrays, y_new]).take(self.idx, out=row[:-1])
-        row[-1] = h
-        self.n += 1
-        if self.n == self.BLOCK:
-            self.flush()
-
-    @staticmethod
-    def work(q: np.ndarray, before: np.ndarray,
-             h: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-        """Work (J) per bond over each step (rows of ``q``, or one row) received by the
-        mechanics (its force F_x - k_x (s - s0) - d_x (s_dot - s_dot0) over its motion, the
-        velocity linear over the step) and delivered by the hydraulics (its mean force over
-        the displacement its velocity input implies); ``before``: s_x, s_dot_x and force
-        before the (first) step."""
-        nb = before.size // 3
-        f, k, d, v = (q[..., j * nb : (j + 1) * nb] for j in range(4))
-        new = q[..., 4 * nb :]
-        old = np.vstack([before, new[:-1]]) if q.ndim == 2 else before
-        s_old, sd_old, f_old = old[..., :nb], old[..., nb : 2 * nb], old[..., 2 * nb :]
-        s_new, sd_new, f_new = new[..., :nb], new[..., nb : 2 * nb], new[..., 2 * nb :]
-        ds, dv = s_new - s_old, sd_new - sd_old
-        w_mech = f * ds - 0.5 * k * ds * ds - d * h * dv * (0.5 * sd_old + dv / 3.0)
-        w_hyd = 0.5 * (f_old + f_new) * v * h
-        return w_mech, w_hyd
-
-    def flush(self) -> None:
-        """Add the buffered steps' work to the bonds' energies (summed in step order)."""
-        if not self.n:
-            return
-        rows = self.rows[: self.n]
-        w_mech, w_hyd = self.work(rows[:, :-1], self.last, rows[:, -1:])
-        self.last = rows[-1, 4 * len(self.bonds) : -1].copy()
-        self.n = 0
-        energies = [b.energy for b in self.bonds]
-        so_far = [[e.mechanics_work for e in energies] + [e.hydraulics_work for e in energies]
-                  + [e.residual_abs for e in energies]]  # fmt: skip
-        terms = np.hstack([w_mech, w_hyd, np.abs(w_mech - w_hyd)])
-        # a running sum, step by step (np.sum would add in another order)
-        total = np.add.accumulate(np.vstack([so_far, terms]))[-1].tolist()
-        nb = len(energies)
-        for j, e in enumerate(energies):
-            e.mechanics_work, e.hydraulics_work = total[j], total[nb + j]
-            e.residual_abs = total[2 * nb + j]
 
 
 class Master:
@@ -401,7 +271,7 @@ class Master:
         self._d1 = np.zeros(2 * off + 1)  # input derivatives: [live | frozen | 0]
         self._d2 = np.zeros(2 * off + 1)
         self._compile_steps()
-        self._energy = _EnergyBuffer(self.bonds)
+        self._energy = EnergyBuffer(self.bonds)
         self.t = self._t0 = 0.0
 
     # compilation ----------------------------------------------------------
@@ -428,13 +298,13 @@ class Master:
                 u.c1 = np.where(u.feedthrough, 1.0, 0.5)
                 u.c2 = np.where(u.feedthrough, 0.5, 1.0 / 6.0)
 
-    def _compile_bond(self, b: PowerBond, index: dict[str, int]) -> _Bond:
+    def _compile_bond(self, b: PowerBond, index: dict[str, int]) -> Bond:
         mi, hi = index[b.mechanics], index[b.hydraulics]
         mech, hyd = self.units[mi], self.units[hi]
         k_in = mech.comp.input_index(f"k_{b.actuator}") if b.mode != "none" else None
         d_in = mech.comp.input_index(f"d_{b.actuator}") if b.damped else None
         f_local = hyd.comp.output_index(b.force)
-        cb = _Bond(
+        cb = Bond(
             bond=b, mech=mi, hyd=hi,
             f_in=mech.comp.input_index(f"F_{b.actuator}"), k_in=k_in,
             s_out=mech.off + mech.comp.output_index(f"s_{b.actuator}"),
@@ -718,7 +588,7 @@ class Master:
         return self._outputs(u, t + big_h)
 
     # stepping -------------------------------------------------------------
-    def _fd_stiffness(self, b: _Bond, u: _Unit, t: float, big_h: float, f_nom: float,
+    def _fd_stiffness(self, b: Bond, u: _Unit, t: float, big_h: float, f_nom: float,
                       before: Any) -> None:
         """k = -dF/ds over the step: repeat the hydraulics' step from the snapshot ``before``
         with the velocity input raised by ``fd_velocity``, then restore the nominal state."""
