@@ -43,6 +43,9 @@ class BondEnergy:
 
 @dataclass
 class Bond:
+    """A power bond as the master indexes it: its units, their inputs and outputs, and the
+    finite-difference stiffness ``k`` (N/m) where the bond makes one."""
+
     bond: PowerBond
     mech: int
     hyd: int
