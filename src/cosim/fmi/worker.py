@@ -12,7 +12,7 @@ component, the FMU file, the call, the simulated time and the signal or exit cod
 master turns into a ``failed`` run with the results so far written. The worker's folder
 (the unpacked FMU) is made and removed by this process, also when the worker is killed.
 Rollback states stay in the worker (a handle here). Inputs are sent with the step and the
-outputs come back with it: one round trip per macro step.
+outputs come back with it: one round trip of raw float64s per macro step (about 60 us).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import pickle
 import shutil
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
@@ -35,6 +36,7 @@ from cosim.errors import CosimError, SimulationError
 from cosim.fmi.fmu import FMUComponent
 
 DEFAULT_TIMEOUT = 60.0
+_STEP = struct.Struct("=cdd?")  # fast step message: b"S", t, h, inputs follow
 STARTUP = 30.0  # s, allowed on top of the timeout for the worker's start (Python, imports)
 
 
@@ -80,20 +82,21 @@ class IsolatedFMU(FMUComponent):
         child.close()
         self._conn = Connection(parent.detach())
 
-    def _call(self, op: str, *args: Any, t: float | None = None, extra: float = 0.0) -> Any:
+    def _roundtrip(self, payload: bytes, op: str, t: float | None, extra: float) -> bytes:
+        """Send one message, wait at most ``timeout + extra`` s for the reply."""
         if self._conn is None:
             raise SimulationError(f"{self.name}: FMU {self.path.name} worker is not running "
                                   f"({op} before setup or after a failure)")  # fmt: skip
         when = f" at t = {self._t if t is None else t:.9g} s"
         try:
-            self._conn.send((op, args))
+            self._conn.send_bytes(payload)
             if not self._conn.poll(self.timeout + extra):
                 self._kill()
                 raise SimulationError(
                     f"{self.name}: FMU {self.path.name} hung: {op}{when} did not return "
                     f"within {self.timeout + extra:g} s (the worker was killed; set a larger "
                     "'timeout' if the FMU is just slow)")  # fmt: skip
-            status, value = self._conn.recv()
+            return self._conn.recv_bytes()
         except (EOFError, OSError, BrokenPipeError):
             code = self._reap()
             raise SimulationError(f"{self.name}: FMU {self.path.name} crashed in {op}{when} "
@@ -101,11 +104,18 @@ class IsolatedFMU(FMUComponent):
         except BaseException:  # Ctrl-C while waiting: the worker's reply is lost, end it
             self._kill()
             raise
+
+    @staticmethod
+    def _reply(msg: bytes) -> Any:
+        status, value = pickle.loads(msg)
         if status == "ok":
             return value
         if status == "discard":
             return False
         raise value
+
+    def _call(self, op: str, *args: Any, t: float | None = None, extra: float = 0.0) -> Any:
+        return self._reply(self._roundtrip(pickle.dumps((op, args)), op, t, extra))
 
     def _reap(self) -> int:
         proc, self._proc = self._proc, None
@@ -163,13 +173,19 @@ class IsolatedFMU(FMUComponent):
         self._dirty = False
 
     def do_step(self, t: float, h: float) -> bool:
-        res = self._call("step", self._inputs if self._dirty else None, t, h, t=t)
+        """One round trip of raw bytes: ``S``, t, h, the inputs; ``O`` and the outputs back
+        (``D``: discarded; else a pickled error)."""
+        head = _STEP.pack(b"S", t, h, self._dirty)
+        msg = self._roundtrip(head + (self._inputs.tobytes() if self._dirty else b""),
+                              "step", t, 0.0)  # fmt: skip
         self._dirty = False
-        if res is False:
+        if msg[:1] == b"O":
+            self._y = np.frombuffer(msg, dtype=float, offset=8).copy()
+            self._t = t + h
+            return True
+        if msg[:1] == b"D":
             return False
-        self._y = np.asarray(res, dtype=float)
-        self._t = t + h
-        return True
+        return self._reply(msg)
 
     def get_outputs(self) -> np.ndarray:
         if self._dirty:
@@ -221,10 +237,22 @@ def _serve(conn: Connection) -> None:
     states: dict[int, Any] = {}
     while True:
         try:
-            op, args = conn.recv()
+            msg = conn.recv_bytes()
         except (EOFError, OSError):
             break
+        op = "step"
         try:
+            if msg[:1] == b"S":  # the step loop's fast path: raw float64s
+                _, t, h, has_u = _STEP.unpack_from(msg)
+                if has_u:
+                    comp.set_inputs(np.frombuffer(msg, dtype=float, offset=_STEP.size))
+                if comp.do_step(t, h):
+                    conn.send_bytes(b"O" + bytes(7) + np.ascontiguousarray(
+                        comp.get_outputs(), dtype=float).tobytes())  # fmt: skip
+                else:
+                    conn.send_bytes(b"D")
+                continue
+            op, args = pickle.loads(msg)
             if op == "init":
                 path, name, kwargs, params, t0 = args
                 comp = FMUComponent(name, path, **kwargs)
@@ -233,14 +261,6 @@ def _serve(conn: Connection) -> None:
                 value: Any = None
             elif comp is None:
                 raise SimulationError(f"worker: {op} before init")
-            elif op == "step":
-                u, t, h = args
-                if u is not None:
-                    comp.set_inputs(u)
-                value = comp.get_outputs() if comp.do_step(t, h) else False
-                if value is False:
-                    conn.send(("discard", None))
-                    continue
             elif op == "set_get":
                 comp.set_inputs(args[0])
                 value = comp.get_outputs()
@@ -266,17 +286,17 @@ def _serve(conn: Connection) -> None:
                 value = {k: v for k, v in comp.metadata().items() if k in ("slope", "settle")}
             elif op == "exit":
                 comp.terminate()
-                conn.send(("ok", None))
+                conn.send_bytes(pickle.dumps(("ok", None)))
                 break
             else:
                 raise SimulationError(f"worker: unknown call {op!r}")
-            conn.send(("ok", value))
+            conn.send_bytes(pickle.dumps(("ok", value)))
         except Exception as exc:  # noqa: BLE001 - passed on to the parent, which raises it
             try:
-                pickle.dumps(exc)
+                pickle.loads(pickle.dumps(exc))
             except Exception:  # noqa: BLE001
                 exc = SimulationError(str(exc))
-            conn.send(("error", exc))
+            conn.send_bytes(pickle.dumps(("error", exc)))
     if comp is not None:
         comp.terminate()
 
