@@ -228,7 +228,7 @@ def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
     code, text = _on_terminal([*args, "--out", "a"], tmp_path)
     bars = [s for s in text.split("\r") if "mission:" in s and "%|" in s]
     assert code == 5 and bars, text
-    assert any("phase 2/7 fell" in b and "x real time" in b for b in bars), bars
+    assert any("phase 1/7 capture" in b and "x real time" in b for b in bars), bars
     assert "/6.5 s" in bars[-1]
     code, text = _on_terminal([*args, "--out", "b", "--quiet"], tmp_path)
     assert code == 5 and "%|" not in text and "mission incomplete" in text
