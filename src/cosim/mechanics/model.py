@@ -386,8 +386,9 @@ class BoomModel:
                                      for i in range(n)]  # fmt: skip
         self._force_parameters = [(self.springs[i], names[i][3]) for i in range(n)]
         self._actuator_values = np.full(len(self._actuator_parameters), np.nan)
-        self._force_values = np.full(n, np.nan)
-        self._push = self._push_rate = np.zeros(n)
+        self._force_values = [math.nan] * n  # as set (N, N m; Exudyn's sign)
+        self._push, self._push_rate = [0.0] * n, [0.0] * n  # lists: 5 floats are faster
+        self._ramping = False
         self._t_macro = 0.0
         self._s0_offset = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset])
 
@@ -620,8 +621,10 @@ class BoomModel:
         step late through the carried accelerations: first order in the solver step)."""
         n = len(ACTUATORS)
         d = np.zeros(n) if damping is None else np.asarray(damping, dtype=float)
-        self._push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
-        self._push_rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, float)
+        push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
+        rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, dtype=float)
+        self._push, self._push_rate = push.tolist(), rate.tolist()
+        self._ramping = bool(rate.any())
         self._set_forces(0.0)
         d_slew = d.copy()
         d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
@@ -638,11 +641,13 @@ class BoomModel:
 
     def _set_forces(self, tau: float) -> None:
         """The actuators' forces at ``tau`` (s) into the macro step (the changed ones)."""
-        forces = -(self._push + self._push_rate * tau)
-        set_par = self.mbs.SetObjectParameter
-        for j in np.flatnonzero(forces != self._force_values).tolist():
-            set_par(*self._force_parameters[j], float(forces[j]))
-        self._force_values = forces
+        set_par, last = self.mbs.SetObjectParameter, self._force_values
+        for j, (push, rate, (item, name)) in enumerate(zip(
+                self._push, self._push_rate, self._force_parameters, strict=True)):
+            force = -(push + rate * tau)
+            if force != last[j]:
+                set_par(item, name, force)
+                last[j] = force
 
     def _interface_moved(self) -> bool:
         """Whether the interface stiffness or damping in the iteration matrix, k + 2 d / h,
@@ -808,7 +813,7 @@ class BoomModel:
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
         """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
-        if self._push_rate.any():
+        if self._ramping:
             self._set_forces(t - self._t_macro)
         if self._keep_jacobian:
             self._conv.jacobianUpdateRequested = False
