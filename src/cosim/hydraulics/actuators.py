@@ -17,13 +17,15 @@ no ``k_h`` output (then ``stiffness = "finite-difference"``, the default where t
 save its state: the adapter adds ``k_h`` from a rolled-back step, which keeps the
 interface stiffness and the controller's force feedback; ``"none"``: neither), no initial
 pressures (then a hold phase of 1 s before the start drives its force to the holding force
-through its valve: no jerk at the start), no relief setting. ``isolate = true`` (and
-``timeout``, s) runs the FMU in a worker process (:mod:`cosim.fmi.worker`): a crash or a
-hang fails the run with a message.
+through its valve: no jerk at the start), no relief setting. An FMU given as a file runs in
+a worker process (:mod:`cosim.fmi.worker`; ``isolate = false`` to keep it in this one,
+``timeout`` in s): a crash or a hang fails the run with a message. Ours (by model name) run
+in this process unless ``isolate = true`` or ``COSIM_ISOLATE_FMUS`` says otherwise.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass, field
 from typing import Any
@@ -134,6 +136,13 @@ def _resolve_offsets(port_map: dict[str, Any], params: dict[str, float],
     return out
 
 
+def _ours(fmu: str) -> bool:
+    """True for one of our FMUs named by model (e.g. "HydraulicCylinder"), not a file."""
+    from cosim.hydraulics.build import models
+
+    return fmu in models()
+
+
 LOSSES = {  # what an actuator loses when its FMU lacks one of our variables
     "p_relief": "no relief setting (the FMU keeps its own)",
 }
@@ -143,12 +152,14 @@ SETTLE_TIME = 1.0  # s, hold phase before the start of an FMU without initial pr
 def build_actuator(spec: ActuatorSpec, name: str) -> tuple[Any, dict[str, Any]]:
     """The FMU component ``name`` of ``spec`` with the parameters it has, and what it
     lacked: ``{"fmu", "dropped_parameters", "lost"}`` (also printed once to stderr)."""
-    from cosim.fmi import make_fmu
+    from cosim.fmi import ISOLATE_ENV, make_fmu
     from cosim.fmi.fmu import FMUComponent
 
     adapter = dict(spec.adapter)
     fmu_params = adapter.pop("fmu_parameters", {})
     isolate, timeout = adapter.pop("isolate", None), adapter.pop("timeout", None)
+    if isolate is None and os.environ.get(ISOLATE_ENV) is None:
+        isolate = not _ours(spec.fmu)  # a vendor's FMU (a file): in a worker by default
     probe = FMUComponent(name, spec.fmu, **adapter)
     has_k = any(p.name == "k_h" for p in probe.outputs)
     slope = None
