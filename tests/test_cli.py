@@ -156,13 +156,16 @@ def test_missed_capture_stops_the_mission(tmp_path: Path) -> None:
     assert "missed capture of aspen1" in res.stderr and "Traceback" not in res.stderr
     info = json.loads((tmp_path / "out" / "run.json").read_text())
     assert info["status"] == "completed-with-violations"
-    assert info["mission"]["missed"][0]["tree"] == "aspen1"
+    (missed,) = info["mission"]["missed"]
+    assert missed["tree"] == "aspen1" and missed["encoder_error_m"] > 0.001
+    assert 0.0 < missed["axis_error_m"] < 1.0  # the truth at the miss, beside the encoders
     assert info["mission"]["captures"] == [] and not info["mission"]["complete"]
     messages = [e["message"] for e in json.loads((tmp_path / "out" / "events.json").read_text())]
     assert not any(m.startswith("felled") for m in messages), messages
     report = (tmp_path / "out" / "report.md").read_text()
     assert "| captures settled within settle_tol (encoders) | **fail** |" in report
     assert "**missed**" in report
+    assert "| grips within grip_tol (real head vs real trunk axis) | n/a |" in report
 
 
 def test_head_below_ground_is_a_violation(tmp_path: Path) -> None:

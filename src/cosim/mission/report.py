@@ -132,7 +132,7 @@ def _check_lines(run: MissionRun, peak_rates: np.ndarray) -> list[str]:
          f"{len(sup.capture_errors)} captured, {len(sup.missed)} missed"),
         ("grips within grip_tol (real head vs real trunk axis)",
          all(max(c["axis_error_m"], c["axis_error_hold_max_m"]) <= c["grip_tol_m"]
-             for c in caps),
+             for c in caps) if caps else None,
          ", ".join(f"{c['tree']} {c['axis_error_hold_max_m']:.3f} m" for c in caps) or "-"),
         ("head above the ground", not any(v.startswith("head below ground") for v in violations)
          and not (sup.aborted or "").startswith("head below ground"), ""),
@@ -170,8 +170,9 @@ def _capture_lines(mission: dict) -> list[str]:
                      f"{c['axis_error_m']:.3f} | {c['axis_error_hold_max_m']:.3f} | "
                      f"{c['grip_tol_m']:.3f} | {flag} |")
     for m in missed:
-        lines.append(f"| {m['tree']} | {m['t_s']:.2f} | {m['encoder_error_m']:.3f} | - | - | - | "
-                     "**missed** |")
+        truth = m.get("axis_error_m")
+        lines.append(f"| {m['tree']} | {m['t_s']:.2f} | {m['encoder_error_m']:.3f} | "
+                     f"{'-' if truth is None else f'{truth:.3f}'} | - | - | **missed** |")
     return [*lines, ""]
 
 

@@ -185,6 +185,16 @@ def _axis_distance(tree: Tree, p: np.ndarray) -> np.ndarray:
     return np.hypot(p[:, 0] - axis[:, 0], p[:, 1] - axis[:, 1])
 
 
+def _truth_at(run: MissionRun, tree_name: str, t: float) -> float | None:
+    """The real head's horizontal distance (m) from ``tree_name``'s axis at time ``t`` (s)."""
+    head = _head(run.result.recorder)
+    if head is None or len(head[0]) == 0:
+        return None
+    k = min(int(np.searchsorted(head[0], t)), len(head[0]) - 1)
+    tree = run.supervisor.stand.by_name(tree_name)
+    return float(_axis_distance(tree, head[1][k:k + 1])[0])
+
+
 def ground_truth(run: MissionRun) -> tuple[list[dict[str, Any]], list[str]]:
     """Each capture judged on the truth, and the truth's violations.
 
@@ -343,7 +353,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         "t_complete_s": None if sup.t_complete is None else round(sup.t_complete, 6),
         "stopped": sup.aborted, "capture_errors_m": list(sup.capture_errors),
         "captures": captures,
-        "missed": [{"t_s": t, "tree": n, "encoder_error_m": e} for t, n, e in sup.missed]},
+        "missed": [{"t_s": t, "tree": n, "encoder_error_m": e,
+                    "axis_error_m": _truth_at(run, n, t)} for t, n, e in sup.missed]},
         model_files=model_files)
     write_run_json(out, result.info)
     events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
