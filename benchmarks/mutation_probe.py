@@ -51,12 +51,19 @@ FAULTS = (
             "double F = 0.0;\n    if (0) {")),
           ("tests/test_fmu.py", "tests/test_fmu_interface.py", "tests/test_mutations_fmu.py",
            "tests/test_boom_hydraulics.py")),
-    Fault("bond-order", "bond order reversed (hydraulics stepped before the mechanics)",
-          # (swapping the bond's edge in graph.step_order is no fault: the bond's own
-          # connections, s -> position with feedthrough, already order the mechanics first)
+    Fault("bond-order", "bond order reversed (hydraulics stepped before the mechanics: the "
+          "schedule re-sorted in Master)",
           (("src/cosim/master/algorithm.py", "sched = step_order(system, groups)\n",
             "sched = sorted(step_order(system, groups), key=lambda u: not set(u) & "
             "{b.hydraulics for b in system.bonds})\n"),),
+          ("tests/test_master_algorithms.py", "tests/test_master_fmu.py",
+           "tests/test_mutations_master.py", "tests/test_coupling_reference.py")),
+    Fault("bond-rule", "bond edge reversed in graph.step_order (decides only where the "
+          "hydraulics declares no feedthrough from s: elsewhere the s -> F feedthrough orders "
+          "the mechanics first anyway)",
+          (("src/cosim/master/graph.py",
+            "a, b = unit_of[bond.mechanics], unit_of[bond.hydraulics]",
+            "b, a = unit_of[bond.mechanics], unit_of[bond.hydraulics]"),),
           ("tests/test_master_algorithms.py", "tests/test_master_fmu.py",
            "tests/test_mutations_master.py", "tests/test_coupling_reference.py")),
     Fault("ssp-factor", "SSP import transformation factor x0.1",

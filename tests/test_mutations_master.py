@@ -23,6 +23,7 @@ import pytest
 from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
 from cosim.master import Master, MasterOptions, simulate
+from cosim.master.component import Component, Port
 from cosim.master.python_components import PiecewiseConstant
 from cosim.master.ssp import export_ssp, import_ssp
 from cosim.paths import model_file
@@ -156,3 +157,26 @@ def test_ssp_import_restores_the_si_connection_and_b_follows_it(ssp_file: str) -
     assert rec["b.x_v"][-1] == pytest.approx(0.5 * rec["a.x_v"][-1] + 0.1, abs=1e-6)
     orig = simulate(_pair(), MasterOptions(step=1e-3), 0.4).recorder
     np.testing.assert_allclose(rec["b.x_v"], orig["b.x_v"], rtol=1e-12, atol=1e-15)
+
+
+class _Stub(Component):
+    """Ports only: what the step order is computed from."""
+
+    def __init__(self, name: str, inputs: list[str], outputs: list[str]) -> None:
+        super().__init__(name)
+        self.inputs = [Port(n, "input") for n in inputs]
+        self.outputs = [Port(n, "output", depends_on=()) for n in outputs]  # no feedthrough
+
+
+def test_bond_rule_orders_mechanics_first_without_feedthrough() -> None:
+    """A hydraulic component that declares no feedthrough (a vendor FMU whose outputs list
+    no dependencies) gives the step order nothing to go by but the bond: the mechanics must
+    still come first, even defined after it (in the lift boom the s -> F feedthrough
+    orders them anyway, so this is the case where the bond rule itself decides)."""
+    from cosim.master.graph import step_order
+
+    s = System("stubs")
+    s.add(_Stub("hyd", ["s", "s_dot"], ["F", "k_h"]))
+    s.add(_Stub("mech", ["F_lift", "k_lift"], ["s_lift", "s_dot_lift"]))
+    s.bond("mech", "lift", "hyd")
+    assert step_order(s, []) == [["mech"], ["hyd"]]
