@@ -93,3 +93,24 @@ def test_bad_typed_parameters(fmus: dict[str, Path]) -> None:
         FMUComponent("t", fmus["typed"], {"gain": "high"})
     with pytest.raises(ModelError, match=r"has no parameter 'Label'"):
         FMUComponent("t", fmus["typed"], {"Label": "x"})
+
+
+def test_termination_request_ends_the_run_completed(fmus: dict[str, Path]) -> None:
+    """Through the master: the run ends at the request, ``completed``, with what the FMU
+    said in run.json; the rows up to the last accepted step are kept."""
+    s = System("stop")
+    s.add(FMUComponent("t", fmus["typed"], {"stop_after": 0.3}))
+    res = simulate(s, MasterOptions(step=0.1), 1.0)
+    assert res.status == "completed" and res.failure is None
+    assert res.info["terminated"]["t_s"] == pytest.approx(0.3)
+    assert "requested to end the simulation" in res.info["terminated"]["reason"]
+    assert res.recorder.time[-1] == pytest.approx(0.2)
+
+
+def test_adaptive_step_refuses_an_fmu_with_a_fixed_step(fmus: dict[str, Path]) -> None:
+    c = FMUComponent("t", fmus["typed"], {})
+    c.can_vary_step = False  # as an FMU declaring canHandleVariableCommunicationStepSize false
+    s = System("fixed")
+    s.add(c)
+    with pytest.raises(ModelError, match="t cannot vary its communication step"):
+        simulate(s, MasterOptions(step=0.1, adaptive=True, step_min=1e-3, step_max=0.2), 1.0)

@@ -23,6 +23,18 @@ class SimulationError(CosimError):
     status = "failed"
 
 
+class TerminationRequested(SimulationError):
+    """A component (an FMU: FMI 2 Discard + fmi2Terminated, FMI 3 ``terminateSimulation``)
+    asked to end the simulation at time ``t`` (s): the end of the run, not a failure."""
+
+    def __init__(self, message: str, t: float) -> None:
+        super().__init__(message)
+        self.t = t
+
+    def __reduce__(self) -> tuple[type, tuple[str, float]]:  # across a worker's pipe
+        return type(self), (str(self), self.t)
+
+
 class RunError(SimulationError):
     """A run that started ended early with ``status`` "failed" or "unstable"; what it
     computed is written (run.json, signals.csv). The CLI exits with the status's code

@@ -37,23 +37,11 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
-from cosim.errors import ModelError, SimulationError
+from cosim.errors import ModelError, SimulationError, TerminationRequested
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor, si_factor
 
 _DISCARD = 2
-
-
-class TerminationRequested(SimulationError):
-    """The FMU asked to end the simulation (FMI 2 Discard + fmi2Terminated, FMI 3
-    ``terminateSimulation``) at time ``t`` (s): the end of the run, not a failure."""
-
-    def __init__(self, message: str, t: float) -> None:
-        super().__init__(message)
-        self.t = t
-
-    def __reduce__(self) -> tuple[Any, tuple[str, float]]:  # across the worker's pipe
-        return type(self), (str(self), self.t)
 
 
 def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:

@@ -105,6 +105,9 @@ class RunStats:
     do_steps: dict[str, int] = field(default_factory=dict)
     wall_time: float = 0.0
     t_end: float = 0.0
+    # finite-difference stiffness that came out negative (used as 0), per bond: how often,
+    # the most negative value (N/m) and when first (s)
+    negative_stiffness: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def as_dict(self, t0: float) -> dict[str, Any]:
         """For run.json (with the real-time factor, simulated / wall time)."""
@@ -117,6 +120,7 @@ class RunStats:
             "step_min_s": self.h_min if self.steps else None,
             "step_max_s": self.h_max if self.steps else None,
             "do_step_calls": self.do_steps,
+            "negative_fd_stiffness": self.negative_stiffness,
             "wall_time_s": self.wall_time,
             "real_time_factor": sim / self.wall_time if self.wall_time > 0 else None,
         }
@@ -256,6 +260,11 @@ class Master:
                                  "save its state; use a fixed step")  # fmt: skip
             if any(u.rate != 1 for u in self.units):
                 raise ModelError("adaptive step and multi-rate components cannot be combined")
+            fixed = [c.name for c in comps if not c.can_vary_step]
+            if fixed:
+                raise ModelError(f"adaptive step needs components that take any step size, but "
+                                 f"{', '.join(fixed)} cannot vary its communication step; use "
+                                 "a fixed step")  # fmt: skip
         self.stats = RunStats(do_steps={c.name: 0 for c in comps})
         opt = self.options
         fast = (not opt.adaptive and opt.extrapolation == 0 and not self.loops
@@ -602,7 +611,13 @@ class Master:
         f_pert = self._do_step(u, t, big_h)[b.f_local]
         comp.set_state(after)
         comp.free_state(after)
-        b.k = max(0.0, -(f_pert - f_nom) / (dv * big_h))
+        k = -(f_pert - f_nom) / (dv * big_h)
+        if k < 0.0:  # not a spring the mechanics can take: used as 0, reported
+            neg = self.stats.negative_stiffness.setdefault(
+                b.bond.name, {"count": 0, "min_N_per_m": k, "first_t_s": t})
+            neg["count"] += 1
+            neg["min_N_per_m"] = min(neg["min_N_per_m"], k)
+        b.k = max(0.0, k)
 
     def _step_unit(self, i: int, t: float, h: float,
                    pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None) -> None:

@@ -48,6 +48,7 @@ class Component:
     #: highest order of :meth:`set_input_derivatives` it takes (FMI 2 FMUs: first)
     max_input_derivative_order: int = 1
     can_get_output_rates: bool = False
+    can_vary_step: bool = True  # takes macro steps of any size (the adaptive step needs it)
 
     def __init__(self, name: str) -> None:
         self.name = name

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.errors import ModelError, RunError, SimulationError, UnstableRun
+from cosim.errors import ModelError, RunError, SimulationError, TerminationRequested, UnstableRun
 from cosim.master.algorithm import Master, MasterOptions, RunStats
 from cosim.master.watchdog import (
     Observers,
@@ -255,10 +255,13 @@ def simulate(
     master = Master(system, options)
     rec = Recorder(master, signals, interval)
     dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
-    failure = trip = None
+    failure = trip = terminated = None
     status = COMPLETED
     try:
         master.run(t0, stop, Observers(rec, dog))
+        dog.finish()
+    except TerminationRequested as exc:  # a component ended the run: completed there
+        terminated = {"t_s": exc.t, "reason": str(exc)}
         dog.finish()
     except UnstableRun as exc:
         failure, status, trip = str(exc), UNSTABLE, exc.trip
@@ -284,6 +287,7 @@ def simulate(
         "t0_s": t0,
         "stop_s": stop,
         "t_end_s": master.stats.t_end,
+        "terminated": terminated,
         "options": dataclasses.asdict(options),
         "config": config or {},
         "components": {
