@@ -238,33 +238,34 @@ def test_progress_on_a_terminal_only(tmp_path: Path) -> None:
 
 
 def test_rate_violation_is_marked(tmp_path: Path) -> None:
-    """A machine file with a tight jib rate limit (0.05 rad/s) and a capture-and-fell
-    mission: the inner loop overshoots the planner's limited rate, and the run says so:
-    exit 1, the violation named, the report's table marks the jib; the peak rate is
-    recomputed here from signals.csv."""
+    """A machine file allowing the held pitch joint 0.001 rad/s and a capture-and-fell
+    mission at full fidelity: the planner never moves the pitch, but its cylinder gives
+    under the boom's changing load (hydraulic compliance), and the run says so: exit 1, the
+    violation named, the report's table marks the pitch; the peak rate is recomputed here
+    from signals.csv."""
     import numpy as np
 
     far = _copy_models(tmp_path / "site", ("mission.toml", "harvester.toml"))
     machine = (far / "harvester.toml").read_text()
-    jib = "    0.45,   # theta4 (rad/s): jib"
-    assert jib in machine
-    (far / "harvester.toml").write_text(machine.replace(jib, "    0.05,   # theta4 (rad/s): jib"))
+    pitch = "    0.10,   # theta1 (rad/s)"
+    assert pitch in machine
+    (far / "harvester.toml").write_text(machine.replace(pitch, "    0.001,  # theta1 (rad/s)"))
     sc = (far / "mission.toml").read_text()
     starts = [i for i in range(len(sc)) if sc.startswith("[[phase]]", i)]
     (far / "mission.toml").write_text(sc[:starts[2]] + sc[sc.index("# Inner-loop"):])
-    res = cosim("run", "--scenario", str(far / "mission.toml"), "--fidelity", "kinematic",
-                "--set", "simulation.stop_time=30.0", "--out", "out", cwd=tmp_path)
+    res = cosim("run", "--scenario", str(far / "mission.toml"), "--set",
+                "simulation.stop_time=12.0", "--out", "out", cwd=tmp_path)
     assert res.returncode == 1, res.stderr
     info = json.loads((tmp_path / "out" / "run.json").read_text())
     assert info["status"] == "completed-with-violations" and info["mission"]["complete"]
-    assert [v for v in info["violations"] if "jib" in v and "above its limit" in v]
+    assert [v for v in info["violations"] if "pitch" in v and "above its limit" in v]
     rows = (tmp_path / "out" / "signals.csv").read_text().splitlines()
     head = rows[0].split(",")
     data = np.array([r.split(",") for r in rows[1:]], float)
-    t, q4 = data[:, head.index("time [s]")], data[:, head.index("boom.q4 [rad]")]
-    assert np.abs(np.gradient(q4, t)).max() > 0.05
-    assert "| jib |" in (report := (tmp_path / "out" / "report.md").read_text())
-    assert [ln for ln in report.splitlines() if ln.startswith("| jib |")
+    t, q1 = data[:, head.index("time [s]")], data[:, head.index("boom.q1 [rad]")]
+    assert np.abs(np.gradient(q1, t)).max() > 0.001
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert [ln for ln in report.splitlines() if ln.startswith("| pitch |")
             and "**above the limit**" in ln]
     assert "| joint rates within their limits | **fail** |" in report
 
