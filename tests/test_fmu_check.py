@@ -1,5 +1,5 @@
-"""``cosim fmu check --as cylinder`` (cosim.hydraulics.check) catches a vendor cylinder mapped
-with a sign missing and names the fix; ``cosim fmu info`` (cosim.fmi.info) lists what an FMU
+"""``cosim fmus check`` (cosim.hydraulics.check) catches a vendor cylinder mapped
+with a sign missing and names the fix; ``cosim fmus info`` (cosim.fmi.info) lists what an FMU
 offers."""
 
 from __future__ import annotations
@@ -44,3 +44,28 @@ def test_info_lists_ports_units_and_parameters(vendor: Path) -> None:
     assert "FMI 2.0 co-simulation" in text and "canGetAndSetFMUstate True" in text
     assert "rodPosition                  Real        [mm], start 400" in text
     assert "faultMode                    Integer     [1] = 0" in text
+
+
+MAP = """stroke = 0.8
+[port_map]
+u = "valveCommand"
+s = {{ name = "rodPosition", scale = -1, offset = 0.8 }}
+s_dot = {{ name = "rodVelocity", scale = -1 }}
+F = {F}
+"""
+
+
+def test_cosim_fmus_check_exit_codes(vendor: Path, tmp_path: Path, capsys) -> None:
+    """Through the command line: exit 0 with the right map, 1 with the force's sign missing
+    (the fix printed), 2 for a file that is not there."""
+    from cosim.cli import main
+
+    good, bad = tmp_path / "good.toml", tmp_path / "bad.toml"
+    good.write_text(MAP.format(F='{ name = "rodForce", scale = -1 }'))
+    bad.write_text(MAP.format(F='"rodForce"'))
+    assert main(["fmus", "check", str(vendor), "--map", str(good)]) == 0
+    assert main(["fmus", "check", str(vendor), "--map", str(bad)]) == 1
+    assert "F: scale = -1" in capsys.readouterr().out
+    assert main(["fmus", "check", str(tmp_path / "none.fmu")]) == 2
+    assert main(["fmus", "info", str(vendor)]) == 0
+    assert "rodPosition" in capsys.readouterr().out

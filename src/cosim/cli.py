@@ -209,6 +209,25 @@ def _cmd_fmus_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_fmus_info(args: argparse.Namespace) -> int:
+    from cosim.fmi.info import describe
+
+    print(describe(args.fmu))
+    return 0
+
+
+def _cmd_fmus_check(args: argparse.Namespace) -> int:
+    from cosim.hydraulics.check import check_cylinder
+    from cosim.paths import load_toml
+
+    spec = load_toml(args.map, "port map file")[0] if args.map else {}
+    findings = check_cylinder(args.fmu, spec.get("port_map"), spec.get("units"),
+                              spec.get("parameters"), spec.get("stroke"))  # fmt: skip
+    for f in findings:
+        print(f)
+    return 0 if all(f.ok for f in findings) else 1
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from cosim.master.recorder import run_file
 
@@ -342,6 +361,22 @@ def build_parser() -> argparse.ArgumentParser:
                          formatter_class=_Formatter, description=_FMUS_DESCRIPTION)
     fb.add_argument("--force", action="store_true", help="rebuild even when up to date")
     fb.set_defaults(func=_cmd_fmus_build)
+    fi = fsub.add_parser("info", help="what the adapter sees of any FMU file",
+                         formatter_class=_Formatter,
+                         description="Capabilities, ports (our names), units and parameters "
+                                     "of an FMI 2.0 / 3.0 co-simulation FMU.")
+    fi.add_argument("fmu", help="the .fmu file")
+    fi.set_defaults(func=_cmd_fmus_info)
+    fc = fsub.add_parser("check", help="test a vendor cylinder FMU through a port map",
+                         formatter_class=_Formatter,
+                         description="Valve step, free stroke both ways and k_h of a cylinder "
+                                     "FMU through the port map of MAP (a TOML file with "
+                                     "[port_map], [units] and [parameters] tables as in "
+                                     "hydraulics.toml, and the stroke in m); exit 1 if a "
+                                     "check fails, each naming the port and the fix.")
+    fc.add_argument("fmu", help="the .fmu file")
+    fc.add_argument("--map", help="TOML file with port_map / units / parameters")
+    fc.set_defaults(func=_cmd_fmus_check)
     return p
 
 

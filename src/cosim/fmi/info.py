@@ -1,4 +1,4 @@
-"""What an FMU offers (``cosim fmu info FILE.fmu``): FMI version, capabilities, ports with
+"""What an FMU offers (``cosim fmus info FILE.fmu``): FMI version, capabilities, ports with
 causality, type, unit and start, parameters, and the variables that are no port."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Is a cylinder FMU, through its port map, consistent with our convention? A short standard
-test (``cosim fmu check FILE.fmu --as cylinder``): ``F`` (N) positive pushes (extends),
+test (``cosim fmus check FILE.fmu --map MAP.toml``): ``F`` (N) positive pushes (extends),
 ``s`` (m) grows and ``s_dot`` (m/s) is positive as the rod extends, ``u`` (1) positive
 extends, ``k_h`` (N/m) >= 0.
 
