@@ -23,6 +23,7 @@ import numpy as np
 
 from cosim.control.pid import DiscretePID, PIDGains, tune_pid
 from cosim.control.supervisor import MissionSupervisor
+from cosim.errors import TerminationRequested
 from cosim.master.component import Component, Port
 
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
@@ -45,12 +46,16 @@ class ActuatorModel:
 
 class BoomController(Component):
     """Inner PID loops + mission supervisor, stepped at the control period; ``q0`` are the
-    initial joints (rad, m); ``tau_hp`` (s) the high-pass time constant of force feedback."""
+    initial joints (rad, m); ``tau_hp`` (s) the high-pass time constant of force feedback;
+    ``end_after_stop`` (s): when the supervisor stops the mission (a missed capture, the
+    head below ground) the boom holds that long, then the run ends (TerminationRequested)."""
 
     def __init__(self, name: str, supervisor: MissionSupervisor,
                  actuators: dict[str, ActuatorModel], q0: np.ndarray,
-                 force_feedback: bool = False, tau_hp: float = 0.5) -> None:
+                 force_feedback: bool = False, tau_hp: float = 0.5,
+                 end_after_stop: float = 2.0) -> None:
         super().__init__(name)
+        self.end_after_stop = end_after_stop
         self.supervisor = supervisor
         self.kin = supervisor.kin
         self.dt = supervisor.dt
@@ -97,6 +102,10 @@ class BoomController(Component):
         tr = self._in[5:n_tr].reshape(N_TRUNKS, 4)
         trunks = tr[tr[:, 3] > 0.0]
         sup = self.supervisor
+        if sup.t_aborted is not None and t >= sup.t_aborted + self.end_after_stop:
+            raise TerminationRequested(f"{self.name}: the mission stopped at t = "
+                                       f"{sup.t_aborted:.2f} s ({sup.aborted}); the run ends "
+                                       f"{self.end_after_stop:g} s later", t)  # fmt: skip
         q_des, qdot = sup.update(t, q, trunks)
         c_des = self.kin.to_cylinders(q_des)
         c_meas = self.kin.to_cylinders(q)

@@ -53,6 +53,7 @@ class MissionSupervisor:
     #: why the mission stopped before its end (a missed capture, the head below ground);
     #: None while it goes on or when it completed
     aborted: str | None = None
+    t_aborted: float | None = None  # when it stopped (s)
     #: captures that did not settle within ``settle_tol`` by ``settle_timeout``: time (s),
     #: tree and the measured tip error (m)
     missed: list[tuple[float, str, float]] = field(default_factory=list)
@@ -115,7 +116,7 @@ class MissionSupervisor:
 
     def _abort(self, t: float, q_hold: np.ndarray, reason: str) -> None:
         """Stop the mission: hold ``q_hold`` (the boom stays where it is) from ``t`` (s)."""
-        self.aborted = reason
+        self.aborted, self.t_aborted = reason, t
         self._q_hold = np.asarray(q_hold, float).copy()
         self._log(t, f"mission stopped: {reason}")
 
