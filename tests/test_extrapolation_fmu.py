@@ -20,12 +20,12 @@ import warnings
 import lift_boom_reference as lbr
 import numpy as np
 import pytest
+from clock_source import ClockSource
 from scipy.integrate import solve_ivp
 
 from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
 from cosim.master import MasterOptions, simulate
-from cosim.master.component import Component, Port
 from cosim.paths import model_file
 from cosim.system import System, system_from_dict
 
@@ -38,34 +38,14 @@ def u_exact(t):
     return C[0] + C[1] * t + C[2] * t * t
 
 
-class Quadratic(Component):
+class Quadratic(ClockSource):
     """u(t) at the end of each step; no inputs."""
 
-    can_get_set_state = True
-
     def __init__(self) -> None:
-        super().__init__("src")
-        self.outputs = [Port("u", "output", "1", depends_on=())]
-        self.t = 0.0
+        super().__init__("src", "u", "1")
 
-    def setup(self, t0: float) -> None:
-        self.t = t0
-
-    def set_inputs(self, values: np.ndarray) -> None:
-        pass
-
-    def do_step(self, t: float, h: float) -> bool:
-        self.t = t + h
-        return True
-
-    def get_outputs(self) -> np.ndarray:
-        return np.array([u_exact(self.t)])
-
-    def get_state(self) -> float:
-        return self.t
-
-    def set_state(self, state: float) -> None:
-        self.t = state
+    def value(self, t: float) -> float:
+        return u_exact(t)
 
 
 @pytest.fixture(scope="module")

@@ -20,47 +20,27 @@ import warnings
 
 import numpy as np
 import pytest
+from clock_source import ClockSource
 
 from cosim.cli import main
 from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
 from cosim.master import MasterOptions, simulate
-from cosim.master.component import Component, Port
 from cosim.system import System
 
 T_JUMP = 0.05
 
 
-class Jump(Component):
+class Jump(ClockSource):
     """Output ``v`` (m/s): 0 before ``t_jump``, ``value`` from then on (end-of-step value)."""
 
-    can_get_set_state = True
-
     def __init__(self, name: str = "src", t_jump: float = T_JUMP, value: float = 1e200) -> None:
-        super().__init__(name)
-        self.outputs = [Port("v", "output", "m/s", depends_on=())]
+        super().__init__(name, "v", "m/s")
         self.parameters = {"t_jump": float(t_jump), "value": float(value)}
-        self.t = 0.0
 
-    def setup(self, t0: float) -> None:
-        self.t = t0
-
-    def set_inputs(self, values: np.ndarray) -> None:
-        pass
-
-    def do_step(self, t: float, h: float) -> bool:
-        self.t = t + h
-        return True
-
-    def get_outputs(self) -> np.ndarray:
+    def value(self, t: float) -> float:
         p = self.parameters
-        return np.array([p["value"] if self.t >= p["t_jump"] - 1e-12 else 0.0])
-
-    def get_state(self) -> float:
-        return self.t
-
-    def set_state(self, state: float) -> None:
-        self.t = state
+        return p["value"] if t >= p["t_jump"] - 1e-12 else 0.0
 
 
 def _system(version: str, value: float, scale: float = 1.0) -> System:
