@@ -353,8 +353,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
     sw.set_defaults(func=_cmd_sweep)
 
-    fmus = sub.add_parser("fmus", help="the hydraulic FMUs", formatter_class=_Formatter,
-                          description="The hydraulic FMUs built from the C sources in fmus/.")
+    fmus = sub.add_parser("fmus", aliases=["fmu"], formatter_class=_Formatter,
+                          help="build our FMUs; describe and check any FMU",
+                          description="Build the hydraulic FMUs from the C sources in fmus/; "
+                                      "describe any FMU file; check a vendor cylinder FMU.")
     fsub = fmus.add_subparsers(dest="fmus_command", required=True, metavar="COMMAND",
                                parser_class=_Parser)
     fb = fsub.add_parser("build", help="build the FMUs that are missing or stale",
@@ -376,6 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "check fails, each naming the port and the fix.")
     fc.add_argument("fmu", help="the .fmu file")
     fc.add_argument("--map", help="TOML file with port_map / units / parameters")
+    fc.add_argument("--as", dest="kind", choices=["cylinder"], default="cylinder",
+                    help="the standard test to run (a cylinder: valve step, free stroke, k_h)")
     fc.set_defaults(func=_cmd_fmus_check)
     return p
 
