@@ -313,3 +313,16 @@ def test_sweep_rows_have_statuses_and_the_worst_is_the_exit_code(tmp_path: Path)
     assert rows[3.0]["status"] == "failed" and "0 < control.vel <= 2" in rows[3.0]["error"]
     res = cosim("sweep", "s.toml", "--executor", "serial", "--out", "sw", cwd=tmp_path)
     assert res.returncode == 4 and (tmp_path / "sw-2" / "results.csv").is_file()
+
+
+def test_simulate_progress_on_a_terminal(tmp_path: Path) -> None:
+    """`cosim simulate` on a terminal: simulated time of the stop time and the real-time
+    factor; --quiet: none."""
+    code, text = _on_terminal(["simulate", "lift_boom.toml", "--stop", "2", "--out", "a"],
+                              tmp_path)
+    bars = [s for s in text.split("\r") if "lift_boom:" in s and "%|" in s]
+    assert code == 0 and bars, text
+    assert any("/2 s" in b and "x real time" in b for b in bars), bars
+    code, text = _on_terminal(["simulate", "lift_boom.toml", "--stop", "2", "--out", "b",
+                               "--quiet"], tmp_path)
+    assert code == 0 and "%|" not in text, text

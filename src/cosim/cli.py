@@ -232,8 +232,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from cosim.master.recorder import run_file
 
     out = out_folder(args.out, args.overwrite)
-    res = run_file(args.system, out_dir=out, stop=args.stop, step=args.step,
-                   on_unstable=args.on_unstable, raise_on_failure=False)
+    name = Path(args.system).stem
+    with _progress(args.quiet, total=args.stop or 1.0, unit="s", desc=name) as bar:
+        wall0 = time.perf_counter()
+
+        def progress(t: float, stop: float) -> None:
+            bar.total = stop
+            bar.update(t - bar.n)
+            wall = time.perf_counter() - wall0
+            bar.set_postfix_str(f"{t / wall if wall > 0 else 0:.1f}x real time", refresh=False)
+
+        res = run_file(args.system, out_dir=out, stop=args.stop, step=args.step,
+                       on_unstable=args.on_unstable, raise_on_failure=False, progress=progress)
     _print_findings([], res.warnings)
     if res.failure:
         print(f"cosim: {res.status}: {res.failure}", file=sys.stderr)
@@ -335,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="macro step in s (default: the file's)")
     simu.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
                       help=_ON_UNSTABLE_HELP)
+    simu.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
     simu.set_defaults(func=_cmd_simulate)
 
     sw = sub.add_parser("sweep", help="run a design study: a mission per parameter case",

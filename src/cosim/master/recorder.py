@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import platform
 import sys
 from dataclasses import dataclass, field
@@ -241,8 +242,10 @@ def simulate(
     config: dict[str, Any] | None = None,
     raise_on_failure: bool = True,
     watchdog: WatchdogOptions | dict[str, Any] | bool | None = True,
+    observer: Any = None,
 ) -> RunResult:
     """Run ``system`` from ``t0`` to ``stop`` (s); write the run folder if ``out_dir``.
+    ``observer.record(t, y)`` (if given) also sees every accepted step, e.g. a progress bar.
 
     The :class:`~cosim.master.watchdog.Watchdog` checks the run (``watchdog``: options, a
     ``[watchdog]`` table, True for the defaults, False for none). The result's ``status``
@@ -258,7 +261,7 @@ def simulate(
     failure = trip = terminated = None
     status = COMPLETED
     try:
-        master.run(t0, stop, Observers(rec, dog))
+        master.run(t0, stop, Observers(rec, dog, observer))
         dog.finish()
     except TerminationRequested as exc:  # a component ended the run: completed there
         terminated = {"t_s": exc.t, "reason": str(exc)}
@@ -343,6 +346,18 @@ def options_from_table(table: dict[str, Any]) -> MasterOptions:
     return MasterOptions(**{k: v for k, v in table.items() if k in names})
 
 
+class _Progress:
+    """An observer calling ``report(t, stop)`` every 1 % of the simulated time."""
+
+    def __init__(self, report: Any, stop: float) -> None:
+        self.report, self.stop, self.next = report, stop, -math.inf
+
+    def record(self, t: float, y: np.ndarray) -> None:
+        if t >= self.next:
+            self.report(t, self.stop)
+            self.next = t + 0.01 * self.stop
+
+
 def run_file(
     path: str | Path,
     out_dir: str | Path | None = None,
@@ -350,10 +365,12 @@ def run_file(
     step: float | None = None,
     on_unstable: str | None = None,
     raise_on_failure: bool = True,
+    progress: Any = None,
 ) -> RunResult:
     """Build the system of a TOML file (or an SSP ``.ssp``/``.ssd``) and run it as its
     ``[simulation]``, ``[recorder]`` and ``[watchdog]`` tables say; ``stop``/``step`` (s)
-    and ``on_unstable`` ("stop", "warn") override them."""
+    and ``on_unstable`` ("stop", "warn") override them. ``progress(t, stop)`` (if given) is
+    called about every 1 % of the run's simulated time."""
     from cosim.system import load_system
 
     if str(path).lower().endswith((".ssp", ".ssd")):
@@ -376,5 +393,6 @@ def run_file(
     rec = data.get("recorder", {})
     return simulate(system, options, float(stop_time), float(sim.get("start_time", 0.0)),
                     out_dir=out_dir, signals=rec.get("signals"), interval=rec.get("interval"),
-                    config=data, raise_on_failure=raise_on_failure,
-                    watchdog=dog)  # fmt: skip
+                    config=data, raise_on_failure=raise_on_failure, watchdog=dog,
+                    observer=None if progress is None else _Progress(progress, float(stop_time)))
+
