@@ -57,19 +57,24 @@ def test_reference_moves_and_is_converged(setup) -> None:
     assert np.max(np.abs(coarse["s"] - fine["s"])) < 1e-4  # 0.1 mm: a reference for 1 mm
 
 
-def test_cosim_2ms_within_1mm_and_2_percent(setup) -> None:
+def test_cosim_2ms_within_tenths_of_a_mm_and_percent(setup) -> None:
+    """Consistent coupling at 2 ms: achieved 0.059 mm, p_A 0.24 % (p_B alike) of the peak,
+    net coupling energy 1.6 J and step-by-step |residual| 5.2 J of 152 J through the bond
+    (1.1 % and 3.4 %); bounded at 2.5x and 2x: 0.15 mm, 0.6 %, 2 %, 7 %."""
     e = errors(setup, 2e-3)
     assert not e["failed"]
-    assert e["s"] < 1e-3, e
-    assert e["p_A"] < 0.02 and e["p_B"] < 0.02, e
-    # coupling energy: the residual is a small part of the work exchanged
+    assert e["s"] < 1.5e-4, e
+    assert e["p_A"] < 0.006 and e["p_B"] < 0.006, e
     en = e["energy"]
-    assert abs(en["residual_J"]) < 0.05 * abs(en["hydraulics_work_J"]) + 10.0, en
+    assert abs(en["residual_J"]) < 0.02 * abs(en["hydraulics_work_J"]), en
+    assert en["residual_abs_J"] < 0.07 * abs(en["hydraulics_work_J"]), en
 
 
-def test_cosim_10ms_stable_within_5mm(setup) -> None:
+def test_cosim_10ms_stable_within_a_mm(setup) -> None:
+    """At 10 ms: achieved 0.34 mm and p_A 4.2 % of the peak (the lossless boom rings for
+    ever: phase drift); bounded at 1 mm (issue 8: 2 mm) and 8 % (issue 8: 10 %)."""
     e = errors(setup, 1e-2)
-    assert not e["failed"] and e["s"] < 5e-3, e
+    assert not e["failed"] and e["s"] < 1e-3 and e["p_A"] < 0.08, e
 
 
 def test_jacobi_goes_unstable_where_gauss_seidel_is_accurate(setup, record_property) -> None:

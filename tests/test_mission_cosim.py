@@ -38,11 +38,14 @@ def test_capture_reaches_trunk_and_settles(capture) -> None:
 
 
 def test_tracking_within_half_a_degree(capture) -> None:
+    """Joints against the controller's desired joints over the capture: achieved at both
+    steps, max / median, slew 0.36 / 0.16 deg, main 0.095 / 0.040, jib 0.14 / 0.065; bounded
+    at half a degree (the paper's tracking class) for the max and 0.2 deg for the median."""
     rec = capture.result.recorder
     for i in (2, 3, 4):
         err = np.abs(rec[f"boom.q{i}"] - rec[f"ctrl.q_des{i}"])
-        assert err.max() < np.deg2rad(0.5) * 4, f"q{i}"        # transients on the way
-        assert np.median(err) < np.deg2rad(0.5), f"q{i}"
+        assert err.max() < np.deg2rad(0.5), f"q{i}"
+        assert np.median(err) < np.deg2rad(0.2), f"q{i}"
 
 
 def test_coupling_energy_and_pressures(capture) -> None:
