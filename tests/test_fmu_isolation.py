@@ -104,7 +104,7 @@ def test_bad_worker_options(vendor: Path) -> None:
 
 def test_folders_of_killed_runs_removed(vendor: Path) -> None:
     """A run killed with SIGKILL leaves its unpacked FMU; the next run removes it."""
-    import cosim.fmi.fmu as fmu_mod
+    import cosim.fmi.files as files
 
     code = ("import sys, os, signal; sys.path.insert(0, 'src')\n"
             "from cosim.fmi.fmu import FMUComponent\n"
@@ -114,8 +114,8 @@ def test_folders_of_killed_runs_removed(vendor: Path) -> None:
     assert dead.returncode == -9
     left = list(Path(tempfile.gettempdir()).glob(f"cosim_{int(dead.stdout)}_cyl_*"))
     assert left
-    fmu_mod._STALE_CHECKED = False
-    removed = fmu_mod.remove_stale_folders()
+    files._STALE_CHECKED = False
+    removed = files.remove_stale_folders()
     assert set(left) <= set(removed) and not any(p.exists() for p in left)
 
 

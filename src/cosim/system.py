@@ -245,7 +245,7 @@ def _build_component(name: str, spec: dict[str, Any], base: Path) -> Component:
     params = dict(spec.get("parameters", {}))
     if "fmu" in spec:
         from cosim.fmi import make_fmu
-        from cosim.fmi.fmu import resolve_fmu
+        from cosim.fmi.files import resolve_fmu
 
         return make_fmu(
             name,

@@ -14,8 +14,8 @@
 - ``parameters``: under our (mapped) names in SI; under an FMU's own unmapped name in that
   variable's unit (declared or given), as its vendor documents it; a string ``"210 bar"``
   gives the unit explicitly.
-- The zip is unpacked into a private folder, refusing members whose paths escape it;
-  a missing file or a corrupt zip is a :class:`cosim.errors.ModelError`.
+- The zip is unpacked into a private folder (:mod:`cosim.fmi.files`); a missing file or a
+  corrupt zip is a :class:`cosim.errors.ModelError`. Port maps: :mod:`cosim.fmi.portmap`.
 - Rollback (get/set state) when the FMU declares ``canGetAndSetFMUstate``.
 - ``start`` gives start values of inputs (``{ours: SI value}``), kept while unconnected.
 """
@@ -24,13 +24,11 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
-import hashlib
 import os
 import shutil
 import sys
 import tempfile
-import zipfile
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,106 +36,18 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError, TerminationRequested
+from cosim.fmi.files import (
+    check_fmu_zip,
+    file_sha256,
+    remove_stale_folders,
+    resolve_fmu,
+    safe_extract,
+)
+from cosim.fmi.portmap import SLOPE_UNITS, PortMap, known_unit, parse_port_map, parse_quantity
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor, si_factor
 
 _DISCARD = 2
-
-
-def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:
-    """An FMU file: a path (absolute, relative to ``base`` or to the working folder), or
-    the name of one of our FMUs built from ``fmus/`` (e.g. "HydraulicCylinder")."""
-    p = Path(spec)
-    candidates = [p] if p.is_absolute() else [p, *([base / p] if base else [])]
-    for c in candidates:
-        if c.is_file():
-            return c.resolve()
-    if p.suffix != ".fmu" and p.name == str(spec):
-        try:
-            from cosim.hydraulics.build import fmu_path
-        except ImportError:
-            fmu_path = None
-        if fmu_path is not None:
-            return Path(fmu_path(str(spec)))
-    where = ", ".join(str(c.parent.resolve()) for c in candidates)
-    raise ModelError(f"FMU file {str(spec)!r} not found (looked in {where}); build it with "
-                     "'cosim fmus build' or fix the path")  # fmt: skip
-
-
-def _corrupt(fmu: Path, exc: Exception) -> ModelError:
-    return ModelError(f"FMU {fmu} is not a valid zip archive ({exc}); the file is corrupt "
-                      "or not an FMU, rebuild or download it again")
-
-
-def _check_members(fmu: Path, zf: zipfile.ZipFile, root: Path) -> None:
-    for info in zf.infolist():
-        name = PurePosixPath(info.filename.replace("\\", "/"))
-        target = (root / name).resolve()
-        if name.is_absolute() or ".." in name.parts or not target.is_relative_to(root):
-            raise ModelError(f"FMU {fmu} holds the path {info.filename!r} that escapes its "
-                             "folder; refusing to unpack it (rebuild the FMU)")
-        if (info.external_attr >> 16) & 0o170000 == 0o120000:
-            raise ModelError(f"FMU {fmu} holds a symbolic link {info.filename!r}; refusing "
-                             "to unpack it (rebuild the FMU)")
-
-
-def check_fmu_zip(fmu: Path) -> None:
-    """Raise :class:`ModelError` if the FMU is not a sound zip or holds paths that would
-    escape the folder it is unpacked into (absolute, '..', symbolic links)."""
-    try:
-        with zipfile.ZipFile(fmu) as zf:
-            _check_members(fmu, zf, Path(tempfile.gettempdir()).resolve() / "fmu")
-            bad = zf.testzip()
-    except (zipfile.BadZipFile, OSError) as exc:
-        raise _corrupt(fmu, exc) from None
-    if bad is not None:
-        raise _corrupt(fmu, ValueError(f"bad CRC of {bad}"))
-
-
-def safe_extract(fmu: Path, dest: Path) -> Path:
-    """Unpack the FMU zip into ``dest`` after the checks of :func:`check_fmu_zip`."""
-    root = dest.resolve()
-    try:
-        with zipfile.ZipFile(fmu) as zf:
-            _check_members(fmu, zf, root)
-            zf.extractall(root)
-    except zipfile.BadZipFile as exc:
-        raise _corrupt(fmu, exc) from None
-    return root
-
-
-_STALE_CHECKED = False
-
-
-def remove_stale_folders() -> list[Path]:
-    """Remove the FMU folders ``cosim_<pid>_*`` in the temp folder left by processes that
-    no longer run (a killed run); once per process. Returns what was removed."""
-    global _STALE_CHECKED
-    if _STALE_CHECKED:
-        return []
-    _STALE_CHECKED = True
-    removed = []
-    for d in Path(tempfile.gettempdir()).glob("cosim_*_*"):
-        pid = d.name.split("_")[1]
-        if not (pid.isdigit() and d.is_dir()) or int(pid) == os.getpid():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            shutil.rmtree(d, ignore_errors=True)
-            removed.append(d)
-        except PermissionError:
-            pass
-    return removed
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 hex digest of a file."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _si_unit(unit: str) -> str:
@@ -199,74 +109,6 @@ def _starts(v: Any, n: int) -> list[float]:
     return vals
 
 
-MAP_KEYS = ("name", "unit", "scale", "offset")
-_SLOPE_UNITS = {("N", "m/s"): "N/m", ("N.m", "rad/s"): "N.m/rad"}
-
-
-@dataclasses.dataclass(frozen=True)
-class PortMap:
-    """One ``port_map`` entry: our port or parameter is ``scale * SI(name) + offset``."""
-
-    name: str
-    unit: str | None = None
-    scale: float = 1.0
-    offset: float = 0.0
-
-
-def _known_unit(unit: Any, where: str) -> str:
-    if not isinstance(unit, str) or unit not in UNITS:
-        raise ModelError(f"{where}: unknown unit {unit!r}; use one of "
-                         + ", ".join(sorted(u for u in UNITS if u)))
-    return unit
-
-
-def parse_port_map(comp: str, port_map: dict[str, Any]) -> dict[str, PortMap]:
-    """``port_map`` entries (a name, or a table with ``name``, ``unit``, ``scale``,
-    ``offset``) as :class:`PortMap`; bad entries raise one :class:`ModelError` each."""
-    out = {}
-    for ours, entry in port_map.items():
-        where = f"{comp}: port_map entry {ours!r}"
-        if isinstance(entry, PortMap):
-            out[ours] = entry
-            continue
-        if isinstance(entry, str):
-            entry = {"name": entry}
-        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
-            raise ModelError(f"{where} must be the FMU's variable name or a table "
-                             '{name = "theirs", unit = "mm", scale = -1, offset = 0.9}')
-        bad = [k for k in entry if k not in MAP_KEYS]
-        if bad:
-            raise ModelError(f"{where}: unknown key {bad[0]!r} (keys: {', '.join(MAP_KEYS)})")
-        unit = entry.get("unit")
-        if unit is not None:
-            _known_unit(unit, where)
-        try:
-            scale, offset = float(entry.get("scale", 1.0)), float(entry.get("offset", 0.0))
-        except (TypeError, ValueError):
-            raise ModelError(f"{where}: scale and offset must be numbers") from None
-        if scale == 0.0 or not np.isfinite(scale) or not np.isfinite(offset):
-            raise ModelError(f"{where}: scale must be a finite non-zero number, offset finite")
-        out[ours] = PortMap(entry["name"], unit, scale, offset)
-    return out
-
-
-def parse_quantity(value: Any, where: str) -> tuple[float, str | None]:
-    """A number, or a string ``"210 bar"``: (value, unit or None)."""
-    if isinstance(value, bool):
-        return float(value), None
-    if isinstance(value, (int, float)):
-        return float(value), None
-    if isinstance(value, str):
-        num, _, unit = value.strip().partition(" ")
-        try:
-            x = float(num)
-        except ValueError:
-            raise ModelError(f"{where}: {value!r} is not a number or 'number unit' "
-                             "(e.g. '210 bar')") from None
-        return x, (_known_unit(unit.strip(), where) if unit.strip() else None)
-    raise ModelError(f"{where}: {value!r} is not a number or 'number unit' (e.g. '210 bar')")
-
-
 class FMUComponent(Component):
     """A co-simulation FMU (FMI 2.0 or 3.0) as a component. See the module docstring."""
 
@@ -322,7 +164,7 @@ class FMUComponent(Component):
         self._ours = {m.name: ours for ours, m in maps.items()}
         units = dict(units or {})
         for ours, unit in units.items():
-            _known_unit(unit, f"{name}: units entry {ours!r}")
+            known_unit(unit, f"{name}: units entry {ours!r}")
         self._vars: dict[str, Any] = {}
         self._factor: dict[str, float] = {}
         self._offset: dict[str, float] = {}
@@ -437,7 +279,7 @@ class FMUComponent(Component):
         f_unit = self.outputs[i_of].unit
         v_unit = self.inputs[i_by].unit
         self._slope = (i_of, i_by, dv)
-        unit = _SLOPE_UNITS.get((f_unit, v_unit), f"{f_unit}/({v_unit}.s)")
+        unit = SLOPE_UNITS.get((f_unit, v_unit), f"{f_unit}/({v_unit}.s)")
         self.outputs.append(Port(out, "output", unit,
                                  f"-d{of}/d(integral {by}) by a rolled-back step"))  # fmt: skip
         self.slope_report = {"output": out, "of": of, "by": by, "dv": dv, "negative": 0,

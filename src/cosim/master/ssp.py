@@ -64,7 +64,7 @@ def _parameters(comp: ET.Element, base: Path) -> dict[str, float]:
 
 
 def _extract_ssp(path: Path) -> tuple[Path, Path]:
-    from cosim.fmi.fmu import check_fmu_zip, safe_extract
+    from cosim.fmi.files import check_fmu_zip, safe_extract
 
     check_fmu_zip(path)
     folder = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
