@@ -8,6 +8,7 @@ All of them can save and restore their state (rollback) and take input derivativ
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -133,6 +134,12 @@ class _Schedule(Component):
         self._y = np.array([self.values[0]])
         self.t = 0.0
 
+    def set_inputs(self, values: np.ndarray) -> None:
+        """No inputs."""
+
+    def get_outputs(self) -> np.ndarray:
+        return self._y.copy()
+
 
 class PiecewiseConstant(_Schedule):
     """A signal source: output ``port`` equals ``values[i]`` for ``times[i] <= t < times[i+1]``.
@@ -152,16 +159,10 @@ class PiecewiseConstant(_Schedule):
         i = int(np.searchsorted(self.times, t0 + TIME_EPS, side="right")) - 1
         self._y[0] = self.values[max(i, 0)]
 
-    def set_inputs(self, values: np.ndarray) -> None:
-        """No inputs."""
-
     def do_step(self, t: float, h: float) -> bool:
         self.t = t + h
         self._y[0] = self.value_on(t + h)
         return True
-
-    def get_outputs(self) -> np.ndarray:
-        return self._y.copy()
 
     def get_state(self) -> float:
         return self.t
@@ -181,17 +182,10 @@ class PiecewiseLinear(_Schedule):
     :meth:`value` gives the signal itself, e.g. for a reference solution.
     """
 
-    def __init__(
-        self,
-        name: str,
-        times: Sequence[float],
-        values: Sequence[float],
-        port: str = "u",
-        unit: str = "1",
-    ) -> None:
-        super().__init__(name, times, values, port, unit)
-        # integral of the signal from times[0] at each point (trapezoids)
-        self._area = np.concatenate(
+    @functools.cached_property
+    def _area(self) -> np.ndarray:
+        """Integral of the signal from times[0] at each point (trapezoids)."""
+        return np.concatenate(
             [[0.0], np.cumsum(np.diff(self.times) * 0.5 * (self.values[1:] + self.values[:-1]))])
 
     def value(self, t: float) -> float:
@@ -213,16 +207,10 @@ class PiecewiseLinear(_Schedule):
         self.t = t0
         self._y[0] = self.value(t0)
 
-    def set_inputs(self, values: np.ndarray) -> None:
-        """No inputs."""
-
     def do_step(self, t: float, h: float) -> bool:
         self.t = t + h
         self._y[0] = (self.integral(t + h) - self.integral(t)) / h
         return True
-
-    def get_outputs(self) -> np.ndarray:
-        return self._y.copy()
 
     def get_state(self) -> tuple[float, float]:
         return (self.t, float(self._y[0]))
