@@ -526,8 +526,8 @@ class Master:
             u.t_prev, u.y_prev = u.t_start, u.y_start
             u.t_start, u.y_start = self.t, y1
         y0 = u.y_prev
-        if y0 is None or not self.t > u.t_prev:
-            rates = np.zeros(u.f_ins.size)
+        if y0 is None or not self.t > u.t_prev or len(u.rate_srcs) == u.f_ins.size:
+            rates = np.zeros(u.f_ins.size)  # (every rate from the hydraulics, below)
         else:
             df = u.f_scale * (y1[u.f_srcs] - y0[u.f_srcs])
             df += u.u[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
