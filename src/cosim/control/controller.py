@@ -1,6 +1,7 @@
 """The supervisory controller as a co-simulation component.
 
-Inputs: joint encoders ``q1..q5`` (rad, m) and up to :data:`N_TRUNKS` trunk estimates from
+Inputs: joint encoders ``q1..q5`` (rad, m) and up to ``N_TRUNKS`` (the laser's slots,
+:mod:`cosim.sensing.component`) trunk estimates from
 the laser (``trunk{k}_x/_y/_z/_r``, m; ``r = 0`` marks an empty slot). Outputs: valve commands
 ``u_pitch .. u_ext`` (1, -1..1), desired joints ``q_des1..5``, the phase index and the mass
 held by the head ``m_load`` (kg). Inner loop: one discrete PID per actuator on the cylinder
@@ -25,13 +26,13 @@ from cosim.control.pid import DiscretePID, PIDGains, tune_pid
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import TerminationRequested
 from cosim.master.component import Component, Port
+from cosim.sensing.component import N_TRUNKS
 
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 ACTUATOR_UNITS = ("m", "rad", "m", "m", "m")
 JOINT_UNITS = ("rad", "rad", "rad", "rad", "m")
 F_UNITS = ("N", "N.m", "N", "N", "N")
 K_UNITS = ("N/m", "N.m/rad", "N/m", "N/m", "N/m")
-N_TRUNKS = 3
 
 
 @dataclass(frozen=True)

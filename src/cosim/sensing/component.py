@@ -13,11 +13,13 @@ import math
 
 import numpy as np
 
-from cosim.control.controller import N_TRUNKS
 from cosim.master.component import Component, Port
 from cosim.sensing.laser import LaserScanner
 from cosim.sensing.stand import Stand
 from cosim.sensing.trunks import extract_trunks
+
+#: trunk slots of the scanner's outputs (the nearest trunks found, empty slots r = 0)
+N_TRUNKS = 3
 
 
 class LaserComponent(Component):
