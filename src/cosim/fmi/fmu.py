@@ -445,9 +445,6 @@ class FMUComponent(Component):
                 else:
                     self.fmu.setString([v.valueReference], [text])
 
-    def _raw(self, k: str) -> float:
-        return (self.parameters[k] - self._offset[k]) / self._factor[k]
-
     def _compile(self) -> None:
         """Preallocated ctypes arrays and the raw ctypes functions for the step loop."""
         f = self.fmu._functions
