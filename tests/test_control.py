@@ -22,13 +22,13 @@ def _sampled_plant(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return Ad, Bd, Cd
 
 
-def _simulate(pid: DiscretePID, dt: float, ref: np.ndarray) -> np.ndarray:
+def _simulate(pid: DiscretePID, dt: float, ref: np.ndarray, u_max: float = 1.0) -> np.ndarray:
     Ad, Bd, Cd = _sampled_plant(dt)
     x = np.zeros((3, 1))
     y = np.zeros(len(ref))
     for k, r in enumerate(ref):
         y[k] = (Cd @ x).item()
-        u = pid.step(np.array([r - y[k]]), dt)
+        u = pid.step(np.array([r - y[k]]), dt, u_max=u_max)
         x = Ad @ x + Bd * u[0]
     return y
 
@@ -66,6 +66,18 @@ def test_saturation_and_anti_windup() -> None:
     # saturated: the piston runs at the full-command speed K_v (after the resonance decays)
     assert (y[150] - y[100]) / (50 * dt) == pytest.approx(K_V, rel=0.02)
     assert y.max() < 0.5 * 1.05 and abs(y[-1] - 0.5) < 1e-3
+
+
+def test_command_clamp_below_full_opening_holds_its_speed_without_windup() -> None:
+    """Clamped at u_max = 0.2 (the controller's clamp at a joint's rate limit), the same
+    0.5 m step runs at 0.2 K_v (2 %, as at full command) and overshoots by 0.11 % (the
+    full-command run's 0.57 % scaled with the speed): asserted below 0.5 %. The integrator
+    holds while the command is clamped; integrating until |u| = 1 instead overshoots 1.8 %."""
+    dt = 0.01
+    pid = DiscretePID([tune_pid(K_V, OMEGA_H, ZETA_H, dt)])
+    y = _simulate(pid, dt, np.full(1500, 0.5), u_max=0.2)
+    assert (y[500] - y[200]) / (300 * dt) == pytest.approx(0.2 * K_V, rel=0.02)
+    assert y.max() < 0.5 * 1.005 and abs(y[-1] - 0.5) < 1e-3
 
 
 def test_too_slow_sampling_is_refused() -> None:

@@ -144,13 +144,17 @@ def test_rate_limiter_engages_and_holds_the_planned_rates(limited, mission) -> N
     assert limited.supervisor.finished
 
 
-@pytest.mark.xfail(strict=True, reason="bug (issue 15 report): with the limiter engaged the "
-                   "controller's PID correction on top of the rate feedforward drives the jib "
-                   "2.5 % over its limit; the run ends completed-with-violations")
 def test_rate_limited_mission_keeps_measured_rates_at_or_under_the_limits(limited) -> None:
     """The measured joints (the boom, recorded every 20 ms) at or under their limits, and
-    the run completed without violations."""
+    the run completed without violations (the mission's own check). The controller clamps
+    each valve command at the no-load speed of the joint's rate limit (the smallest dc/dq
+    within the travel over a period and the actuator's lag): without it the PID's integral,
+    holding the spool lag it learnt while the planner accelerated, drove the jib 2.5 % past
+    its limit once the planner's rate levelled off. The jib still runs at its limit
+    (0.9993 of it achieved; asserted above 0.99), so the bound is met by the clamp, not by
+    a slow run."""
     lim = limited.kin.joint_rate_limits
     peak = _peak_rates(limited.result.recorder, "boom.q")
     assert limited.result.status == "completed", limited.result.status
     assert np.all(peak <= lim), peak / lim
+    assert np.max(peak / lim) > 0.99, peak / lim

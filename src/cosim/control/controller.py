@@ -6,8 +6,9 @@ the laser (``trunk{k}_x/_y/_z/_r``, m; ``r = 0`` marks an empty slot). Outputs: 
 ``u_pitch .. u_ext`` (1, -1..1), desired joints ``q_des1..5``, the phase index and the mass
 held by the head ``m_load`` (kg). Inner loop: one discrete PID per actuator on the cylinder
 variable (L_AB, theta2, L_CM, L_DE, d5) computed from joint feedback, with velocity
-feedforward ``dc/dq q_dot``. With ``force_feedback`` the controller also reads each
-actuator's force ``F_x`` (N; N m) and locked stiffness ``k_x`` (N/m; N m/rad) and adds
+feedforward ``dc/dq q_dot``, each command clamped at the no-load speed of its joint's rate
+limit (``BoomController._rate_limited_u``). With ``force_feedback`` the controller also
+reads each actuator's force ``F_x`` (N; N m) and locked stiffness ``k_x`` (N/m; N m/rad) and adds
 high-pass filtered force feedback ``u -= omega_h / (K_v k_x) (F_x - F_x,lowpass)``: the
 valve then yields to force changes like a dashpot of ``k_x / omega_h`` in series with the
 oil column, which damps the lightly damped hydraulic-mechanical mode (dynamic pressure
@@ -82,6 +83,7 @@ class BoomController(Component):
             for a in ACTUATORS]
         self._K_v = np.array([actuators[a].K_v for a in ACTUATORS])
         self._omega_h = np.array([actuators[a].omega_h for a in ACTUATORS])
+        self._lag = np.array([2 * actuators[a].zeta_h / actuators[a].omega_h for a in ACTUATORS])
         self._F_lp: np.ndarray | None = None
         ff = 1.0 / self._K_v
         self.pid = DiscretePID(self.gains, feedforward=ff)
@@ -111,19 +113,34 @@ class BoomController(Component):
         c_des = self.kin.to_cylinders(q_des)
         c_meas = self.kin.to_cylinders(q)
         c_rate = self.kin.cylinder_jacobian(q_des) @ qdot
-        u = self.pid.step(c_des - c_meas, h, rate_ref=c_rate)
+        u_max = self._rate_limited_u(q, h)
+        u = self.pid.step(c_des - c_meas, h, rate_ref=c_rate, u_max=u_max)
         if self.force_feedback:
             F, k = self._in[n_tr:n_tr + 5], self._in[n_tr + 5:n_tr + 10]
             if self._F_lp is None:
                 self._F_lp = F.copy()
             self._F_lp += (F - self._F_lp) * h / (self.tau_hp + h)
             gain = np.where(k > 0, self._omega_h / (self._K_v * np.maximum(k, 1e-9)), 0.0)
-            u = np.clip(u - gain * (F - self._F_lp), -1.0, 1.0)
+            u = np.clip(u - gain * (F - self._F_lp), -u_max, u_max)
         self._out[:5] = u
         self._out[5:10] = q_des
         self._out[10] = sup.index
         self._out[11] = sup.load_mass
         return True
+
+    def _rate_limited_u(self, q: np.ndarray, h: float) -> np.ndarray:
+        """The valve commands (1, <= 1) whose no-load speed K_v u is each joint's rate limit
+        near the measured joints ``q``: the smallest dc/dq within the travel at the limit,
+        either way, over one period ``h`` (s) and the actuator's lag 2 zeta_h / omega_h
+        (the spool follows the command that late, so the joint has moved on that far). The
+        PID's correction, whose integral keeps the lag it learnt while the planner
+        accelerated, then cannot drive a joint past the limit the planner's rates keep."""
+        lim = self.kin.joint_rate_limits
+        reach = lim * (h + self._lag)
+        lo, hi = self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1]
+        dcdq = np.min([np.abs(np.diag(self.kin.cylinder_jacobian(np.clip(q + k * reach, lo, hi))))
+                       for k in (-1.0, 0.0, 1.0)], axis=0)  # fmt: skip
+        return np.minimum(1.0, dcdq * lim / self._K_v)
 
     def get_outputs(self) -> np.ndarray:
         return self._out.copy()

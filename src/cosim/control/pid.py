@@ -89,9 +89,10 @@ class DiscretePID:
         self._d = np.zeros(n)
 
     def step(self, error: np.ndarray, dt: float, rate_ref: np.ndarray | None = None,
-             ) -> np.ndarray:
-        """Valve commands (1, in [-1, 1]) for ``error`` = reference - measurement (m or rad)
-        over one period ``dt`` (s); ``rate_ref`` (m/s) adds velocity feedforward."""
+             u_max: np.ndarray | float = 1.0) -> np.ndarray:
+        """Valve commands (1, in [-u_max, u_max], u_max <= 1) for ``error`` = reference -
+        measurement (m or rad) over one period ``dt`` (s); ``rate_ref`` (m/s) adds velocity
+        feedforward. The integrator holds where the command is clamped (anti-windup)."""
         if self._e_prev is not None:
             raw = (error - self._e_prev) / dt
             a = dt / (self.Tf + dt)
@@ -100,6 +101,6 @@ class DiscretePID:
         ff = 0.0 if rate_ref is None else self.feedforward * rate_ref
         u = self.Kp * error + self.Ki * (self.integral + error * dt) + self.Kd * self._d + ff
         # integrate only where the output is not saturated in the error's direction
-        sat = (np.abs(u) >= 1.0) & (np.sign(u) == np.sign(error))
+        sat = (np.abs(u) >= u_max) & (np.sign(u) == np.sign(error))
         self.integral = np.where(sat, self.integral, self.integral + error * dt)
-        return np.clip(u, -1.0, 1.0)
+        return np.clip(u, -u_max, u_max)
