@@ -58,7 +58,7 @@ FAULTS = (
             "{b.hydraulics for b in system.bonds})\n"),),
           ("tests/test_master_algorithms.py", "tests/test_master_fmu.py",
            "tests/test_mutations_master.py", "tests/test_coupling_reference.py",
-           "tests/test_mutations_energy.py")),
+           "tests/test_mission_cosim.py")),
     Fault("bond-rule", "bond edge reversed in graph.step_order (decides only where the "
           "hydraulics declares no feedthrough from s: elsewhere the s -> F feedthrough orders "
           "the mechanics first anyway)",

@@ -37,7 +37,11 @@ def test_mission_runs_all_phases_in_order(mission) -> None:
 
 def test_captures_end_at_the_trunks(mission) -> None:
     """At each capture's end the measured tip is above the true trunk at grip height
-    (target rebuilt here from the stand file and the scenario, not from the supervisor)."""
+    (target rebuilt here from the stand file and the scenario, not from the supervisor):
+    1.6 cm (aspen1) and 1.9 cm (aspen2, leaning) achieved; bounded by the planner's
+    arrival tolerance ``tol`` (3 cm, 1.6x the worst): the planner stops its tip within tol
+    of the laser's target, whose own error is millimetres (tests/test_mutations_mission.py),
+    so a target biased by centimetres shows here."""
     sc = load_scenario("mission.toml")
     stand = load_stand(sc["machine"]["stand"])
     c = sc["control"]
@@ -51,7 +55,7 @@ def test_captures_end_at_the_trunks(mission) -> None:
         tree = stand.by_name(e.message.split()[1].rstrip(":"))
         target = tree.point_at_height(c["grip_height"]) + [0, 0, c["hang_length"]]
         k = int(np.searchsorted(t, e.t))
-        assert np.linalg.norm(tip[k] - target) < c["settle_tol"] + 0.02  # laser noise
+        assert np.linalg.norm(tip[k] - target) < c["tol"]
     assert mission.supervisor.laser_fixes > 100  # the loop closed on laser estimates
 
 
@@ -60,7 +64,7 @@ def test_joint_rates_and_held_pitch(mission) -> None:
     q = np.column_stack([rec[f"boom.q{i}"] for i in range(1, 6)])
     qdot = np.gradient(q, rec.time, axis=0)
     limits = mission.kin.joint_rate_limits
-    assert np.all(np.abs(qdot).max(axis=0) <= limits * 1.05)
+    assert np.all(np.abs(qdot).max(axis=0) <= limits)  # the mission's own check, exactly
     assert np.ptp(q[:, 0]) < 1e-9  # the pitch joint is held, as in the paper
     assert np.abs(qdot[:, 1]).max() > 0.05  # the slew really moved
 
@@ -131,8 +135,10 @@ def test_truth_checks_see_what_the_encoders_do_not(mission) -> None:
     real = np.column_stack([rec[f"boom.head_{c}"] for c in "xyz"])
     captures, violations = ground_truth(mission)
     assert [c["tree"] for c in captures] == ["aspen1", "aspen2"] and violations == []
-    for c in captures:  # the kinematic plant's claws are where its encoders say
-        assert c["axis_error_m"] < sup.control["settle_tol"] + 0.02
+    for c in captures:  # the kinematic plant's claws are where its encoders say: within
+        assert c["axis_error_m"] < sup.control["tol"]  # tol, as the tip (1.6-1.7 cm achieved)
+        # the two differ by the laser target's error against the truth: millimetres
+        assert c["axis_error_m"] == pytest.approx(c["encoder_error_m"], abs=5e-3)
     cap1 = captures[0]["t_s"]
     felled1 = next(e.t for e in sup.events if e.message.startswith("felled aspen1"))
     hold = (t >= cap1) & (t <= felled1)

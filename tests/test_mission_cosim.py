@@ -48,14 +48,34 @@ def test_tracking_within_half_a_degree(capture) -> None:
         assert np.median(err) < np.deg2rad(0.2), f"q{i}"
 
 
-def test_coupling_energy_and_pressures(capture) -> None:
-    """The Gauss-Seidel power bonds neither create nor destroy noticeable energy, and the
-    chamber pressures stay inside tank .. relief."""
-    energy = capture.result.energy
-    total = sum(abs(e["hydraulics_work_J"]) for e in energy)
-    assert total > 1e3  # the boom did real work (J)
-    for e in energy:
-        assert abs(e["residual_J"]) < 0.01 * total, e
+def test_coupling_energy_and_pressures(capture, request: pytest.FixtureRequest) -> None:
+    """Every power bond agrees with itself on the work of every macro step, and the chamber
+    pressures stay inside tank .. relief (fully open at 1.05 p_relief = 27.3 MPa: 1.06).
+
+    ``residual_abs_J`` of a bond is the sum over macro steps of |w_mech - w_hyd| (what the
+    net residual cancels over out-and-back moves, issue 15). Achieved at 2 / 5 ms over this
+    capture (J of per-step error; work): pitch (held) 0.015 / 0.039 (0.3-0.6 J), slew
+    0.030 / 0.17 (64 J), main 0.018 / 0.094 (4.6 kJ), jib 0.069 / 0.43 (5.3 kJ), ext
+    0.30 / 0.65 (563 J). Bounds:
+
+    - every bond: 3e-3 (H / 5 ms) of its work + 0.1 J: 1.7-2.7x the achieved for slew,
+      ext and pitch (0.1 J, 2.6x the held pitch's error, whose work is too small to scale
+      with); the error falls at least linearly with H (ext, the slowest: 2.2x for 2.5x);
+    - bonds above 1 kJ: 2.5e-4 (H / 5 ms)^2 of their work: their errors are second order
+      in H (5.1x and 6.2x for 2.5x), 3.1x the jib's at both steps.
+
+    The earlier "predicted" coupling had 85-390 % of the pitch bond's work and 5.8-10.6 % of
+    all work; today it trips the watchdog on the pitch cylinder's pressure at 4.4 s."""
+    h = request.node.callspec.params["capture"]  # the macro step (s)
+    energy = {e["bond"]: e for e in capture.result.energy}
+    assert set(energy) == {f"boom.{a}" for a in ("pitch", "slew", "main", "jib", "ext")}
+    assert sum(abs(energy[f"boom.{a}"]["hydraulics_work_J"]) > 1e3 for a in ("main", "jib")) == 2
+    for name, e in energy.items():
+        work = max(abs(e["hydraulics_work_J"]), abs(e["mechanics_work_J"]))
+        assert e["residual_abs_J"] <= 3e-3 * (h / 5e-3) * work + 0.1, (name, e)
+        assert abs(e["residual_J"]) <= e["residual_abs_J"] + 1e-12, (name, e)
+        if work > 1e3:
+            assert e["residual_abs_J"] <= 2.5e-4 * (h / 5e-3) ** 2 * work, (name, e)
     rec = capture.result.recorder
     for a in ("pitch", "main", "jib", "ext"):
         for p in ("p_A", "p_B"):
