@@ -82,7 +82,7 @@ def test_mission_sweep_faster_tip_captures_sooner(tmp_path: Path) -> None:
     assert not res.failed, res.failed
     slow, fast = res.rows
     assert fast["first_capture_s"] < slow["first_capture_s"]
-    assert fast["max_rate_q2"] > slow["max_rate_q2"]
+    assert fast["rate_max_q2"] > slow["rate_max_q2"]
     assert fast["capture_error_max_m"] < 0.08
     bad = run_sweep(mission_case, Sweep({"control.nope": [1]}), tmp_path / "bad",
                     executor="serial")

@@ -97,19 +97,21 @@ def test_cli_sweep_on_a_dask_scheduler_exits_with_the_worst_status(tmp_path) -> 
     assert fast < slow < 8.0
 
 
-def test_cli_sweep_local_processes_exit_codes(tmp_path) -> None:
+def test_cli_sweep_local_processes_exit_codes(tmp_path, capsys) -> None:
     """The default executor from the command line: a full kinematic mission ``completed``
-    (exit 0); with a case whose override is wrong added, that case is ``failed`` and the
-    sweep exits 4; an unreachable scheduler is bad input (2) before anything runs."""
+    (exit 0); a study with a case whose override is wrong is bad input (2), named by its
+    case and key before any case runs; so is an unreachable scheduler."""
     good = _sweep_file(tmp_path / "good.toml", 60.0, [0.6])
     assert main(["sweep", str(good), "--workers", "1", "--out", str(tmp_path / "a")]) == 0
     bad = tmp_path / "bad.toml"
     bad.write_text('[sweep]\nmode = "zip"\n[parameters]\n"control.vel" = [0.6, 0.6]\n'
                    '"simulation.stop_time" = [1.0, "soon"]\n[fixed]\nfidelity = "kinematic"\n')
-    assert main(["sweep", str(bad), "--workers", "2", "--out", str(tmp_path / "b")]) == 4
-    with (tmp_path / "b" / "results.csv").open() as f:
-        rows = sorted(csv.DictReader(f), key=lambda r: int(r["case"]))
-    assert [r["status"] for r in rows] == ["incomplete", "failed"]
+    capsys.readouterr()
+    assert main(["sweep", str(bad), "--workers", "2", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cosim: error: sweep file bad.toml, case 1: --set "
+                          "simulation.stop_time=soon: simulation.stop_time needs a number")
+    assert "Traceback" not in err and not (tmp_path / "b" / "results.csv").exists()
     assert main(["sweep", str(good), "--dask", "tcp://127.0.0.1:9", "--out",
                  str(tmp_path / "c")]) == 2  # fmt: skip
     assert not (tmp_path / "c" / "results.csv").exists()

@@ -168,27 +168,49 @@ def _print_findings(violations: list[str], warnings: list[str]) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from cosim.studies.mission import mission_case
+    from cosim.mission.run import prepare_out
+    from cosim.studies.mission import check_case, mission_case, mission_fingerprint
+    from cosim.studies.report import write_study
     from cosim.studies.sweep import Sweep, check_dask, run_sweep
 
     sweep = Sweep.from_toml(args.sweep)
+    cases = sweep.cases()
+    for i, case in enumerate(cases):
+        try:
+            check_case(case)
+        except CosimError as exc:
+            raise CosimError(f"{sweep.where}, case {i}: {_one_line(exc)}") from None
     executor = "dask" if args.dask is not None else args.executor
     if executor == "dask" and args.dask:
         check_dask(args.dask)
-    out = out_folder(args.out, args.overwrite)
+    study = Path(args.out)
+    resume = not args.overwrite and (study / "results.csv").is_file()
+    out = prepare_out(study, "--out") if resume else out_folder(args.out, args.overwrite)
     counts: dict[str, int] = {}
-    with _progress(args.quiet, "{n}/{total}", total=len(sweep.cases()), unit="cases",
+    t0 = time.perf_counter()
+    with _progress(args.quiet, "{n}/{total}", total=len(cases), unit="cases",
                    desc="sweep") as bar:
 
         def on_row(row: dict, n: int) -> None:
             counts[row["status"]] = counts.get(row["status"], 0) + 1
             bar.update(1)
             bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in counts.items()), refresh=False)
+            if bar.disable and not args.quiet:  # no terminal: a line per case
+                print(f"case {row['case']} {row['status']} ({row.get('wall_s', 0.0):.1f} s); "
+                      f"{sum(counts.values())}/{n} done", file=sys.stderr, flush=True)
 
         res = run_sweep(mission_case, sweep, out, workers=args.workers, executor=executor,
-                        dask_address=args.dask or None, on_row=on_row)
-    counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
-    print(f"{len(res.rows)} cases ({counts}); table in {res.path}")
+                        dask_address=args.dask or None, on_row=on_row,
+                        fingerprint=mission_fingerprint, resume=not args.overwrite,
+                        case_timeout=sweep.options.get("case_timeout"))
+    wall = time.perf_counter() - t0
+    written = write_study(sweep, res.rows, out, wall_s=wall)
+    for s in written["skipped"]:
+        print(f"cosim: warning: {s}", file=sys.stderr)
+    counts_text = ", ".join(f"{n} {s}" for s, n in res.counts().items())
+    resumed = f", {res.resumed} finished before" if res.resumed else ""
+    print(f"{len(res.rows)} cases ({counts_text}{resumed}) in {wall:.1f} s; table in "
+          f"{res.path}, summary in {out / 'study.md'}")
     return exit_code(res.status)
 
 
@@ -284,9 +306,12 @@ example:
 """
 
 _SWEEP_DESCRIPTION = """\
-Run a design study: one mission per parameter case of a sweep file ([parameters]
-name = [values], [fixed]); writes results.csv (one row per case, with its status) and a
-folder per case. Exit code: the worst case's.
+Run a design study: one mission per case of a study file ([study] plan = grid, zip, lhs,
+sobol, saltelli or morris; [parameters] lists, ranges or distributions; [fixed]); writes
+results.csv and results.parquet (one row per case: parameters, metrics, status, folder),
+study.md, the plots (scatter, Pareto front, sensitivity) and a folder per case. Rerun with
+the same --out to resume: finished cases (same values, same model files) are skipped.
+Exit code: the worst case's.
 
 examples:
   cosim sweep sweep_vel.toml --workers 2
@@ -353,7 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
                         epilog=_EPILOG_STATUS)
     sw.add_argument("sweep", help="sweep TOML: a path, or a name in the package's models")
     sw.add_argument("--out", default="runs/sweep", help="folder for results.csv and the cases")
-    sw.add_argument("--overwrite", action="store_true", help=_OVERWRITE_HELP)
+    sw.add_argument("--overwrite", action="store_true",
+                    help="run every case again into --out (else: a study in --out is "
+                         "resumed, its finished cases skipped)")
     sw.add_argument("--workers", type=_positive_int, default=None,
                     help="parallel workers (default: one per core)")
     sw.add_argument("--executor", choices=("process", "thread", "serial"), default="process",

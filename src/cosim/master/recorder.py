@@ -245,7 +245,8 @@ def simulate(
     observer: Any = None,
 ) -> RunResult:
     """Run ``system`` from ``t0`` to ``stop`` (s); write the run folder if ``out_dir``.
-    ``observer.record(t, y)`` (if given) also sees every accepted step, e.g. a progress bar.
+    ``observer.record(t, y)`` (if given) also sees every accepted step, e.g. a progress bar;
+    its ``bind(master)``, if it has one, is called first (to look up signal indices).
 
     The :class:`~cosim.master.watchdog.Watchdog` checks the run (``watchdog``: options, a
     ``[watchdog]`` table, True for the defaults, False for none). The result's ``status``
@@ -258,6 +259,8 @@ def simulate(
     master = Master(system, options)
     rec = Recorder(master, signals, interval)
     dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
+    if hasattr(observer, "bind"):
+        observer.bind(master)
     failure = trip = terminated = None
     status = COMPLETED
     try:

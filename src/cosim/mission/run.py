@@ -308,11 +308,13 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                 overrides: dict[str, Any] | None = None, plots: bool = True,
                 watchdog: WatchdogOptions | dict[str, Any] | bool | None = None,
                 on_unstable: str | None = None,
-                progress: Callable[[float, str], None] | None = None) -> MissionRun:
+                progress: Callable[[float, str], None] | None = None,
+                observer: Any = None) -> MissionRun:
     """Run a mission scenario and write ``signals.csv``, ``run.json``, ``events.json``,
     ``report.md`` and the plots into ``out_dir``. A failure keeps what was computed.
 
-    ``progress(t, phase)`` (if given) is called about every 0.25 s of simulated time.
+    ``progress(t, phase)`` (if given) is called about every 0.25 s of simulated time;
+    ``observer`` (if given) sees every macro step (:func:`~cosim.master.recorder.simulate`).
     ``watchdog``: options of the run-time checks (default: the scenario's ``[watchdog]``
     table, if any, over the defaults); ``on_unstable`` ("stop", "warn") overrides theirs.
     The status (``run.result.status``, in run.json and report.md) is ``completed``,
@@ -343,7 +345,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
                       interval=float(sim.get("output_interval", 0.02)),
                       config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
-                      raise_on_failure=False, watchdog=dog)
+                      raise_on_failure=False, watchdog=dog, observer=observer)
     run = MissionRun(result, sup, out, kin)
     status, violations = mission_checks(run)
     result.status = status

@@ -1,75 +1,57 @@
-"""Parameter sweeps for design studies: many runs, locally in processes or on Dask.
+"""Run a design study's cases, locally in processes or on Dask, resumably.
 
-A :class:`Sweep` expands parameter values into cases (full grid or zipped lists); a case
-is a dict of dotted override names (``"hydraulics.main.p_S"``) to values. :func:`run_sweep`
-calls a picklable ``run_case(case, out_dir) -> dict[str, float]`` for each case and writes
-one row per finished case to ``results.csv`` at once, so a sweep that fails half-way keeps
-every result it has. A case that raises is recorded with its error and does not stop the
-sweep.
+:func:`run_sweep` calls a picklable ``run_case(case, out_dir) -> dict`` for each case of a
+:class:`~cosim.studies.plans.Sweep` (a dict of dotted override names to values) in its own
+folder ``case<i>/``. Each finished case writes its row to ``case<i>/case.json`` at once
+(atomically: a temporary file renamed), so a study killed mid-way loses only the cases
+that were running. A row carries the case's ``key``: the SHA-256 of its values and of the
+model files it reads (``fingerprint``); rerunning the study skips every case whose folder
+holds a row with the same key. ``results.csv`` is rewritten (atomically) at most every
+second while cases finish, and at the end, so many quick cases do not spend their time
+rewriting the table.
+
+On the ``process`` executor each case runs in a process of its own (forked): a case whose
+process dies (a segfault, the OOM killer) is retried once, then recorded ``failed`` with
+the signal; a case past ``case_timeout`` is killed and recorded ``failed``. A case that
+raises is recorded with its error. No case stops the others.
 """
 
 from __future__ import annotations
 
 import csv
-import itertools
+import hashlib
 import json
+import math
+import multiprocessing as mp
+import os
+import signal
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import CosimError, ModelError
-from cosim.paths import load_toml
 from cosim.status import COMPLETED, FAILED, STATUSES, UNSTABLE, worst
+from cosim.studies.plans import Sweep
+
+__all__ = ["Sweep", "SweepResult", "case_key", "check_dask", "run_sweep"]
 
 RunCase = Callable[[dict[str, Any], Path], dict[str, Any]]
-
-
-@dataclass
-class Sweep:
-    """Parameter values to combine: ``mode`` "grid" (all combinations) or "zip"."""
-
-    parameters: dict[str, list[Any]]
-    mode: str = "grid"
-    fixed: dict[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if self.mode not in ("grid", "zip"):
-            raise ModelError(f"sweep mode {self.mode!r} unknown (use 'grid' or 'zip')")
-        if not self.parameters:
-            raise ModelError("sweep has no parameters (add [parameters] name = [values])")
-        for name, values in self.parameters.items():
-            if not isinstance(values, list) or not values:
-                raise ModelError(f"sweep parameter {name!r} needs a non-empty list of values")
-        if self.mode == "zip" and len({len(v) for v in self.parameters.values()}) != 1:
-            lens = {k: len(v) for k, v in self.parameters.items()}
-            raise ModelError(f"sweep mode 'zip' needs equally long value lists, got {lens}")
-
-    def cases(self) -> list[dict[str, Any]]:
-        """All cases, each the fixed values updated by one combination."""
-        names = list(self.parameters)
-        combos: Iterator[tuple[Any, ...]] = (
-            itertools.product(*self.parameters.values()) if self.mode == "grid"
-            else zip(*self.parameters.values(), strict=True))
-        return [{**self.fixed, **dict(zip(names, c, strict=True))} for c in combos]
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> Sweep:
-        """Read ``[sweep] mode``, ``[parameters]`` and ``[fixed]`` from a TOML file."""
-        data, _ = load_toml(path, "sweep file")
-        return cls(parameters=data.get("parameters", {}),
-                   mode=data.get("sweep", {}).get("mode", "grid"),
-                   fixed=data.get("fixed", {}))
+Fingerprint = Callable[[dict[str, Any]], dict[str, str]]
+EXECUTORS = ("process", "thread", "serial", "dask")
+TABLE_INTERVAL = 1.0  # s between rewrites of results.csv while cases finish
 
 
 @dataclass
 class SweepResult:
-    """Rows of the results table (case values, metrics, ``status``, ``error``, ``wall_s``)."""
+    """Rows of the results table (case values, metrics, ``status``, ``error``, ``wall_s``,
+    ``folder``, ``key``); ``resumed``: how many were finished before this run."""
 
     rows: list[dict[str, Any]]
     path: Path
+    resumed: int = 0
 
     @property
     def failed(self) -> list[dict[str, Any]]:
@@ -89,68 +71,190 @@ class SweepResult:
         return out
 
 
+def case_key(case: dict[str, Any], files: dict[str, str] | None = None) -> str:
+    """SHA-256 (hex) of a case's values and of its model files' digests ``files``."""
+    text = json.dumps({"case": case, "files": files or {}}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` to ``path`` atomically (a killed writer leaves the old file or none)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=str))
+    tmp.replace(path)
+
+
+def _case_dir(out: str | Path, index: int) -> Path:
+    return Path(out) / f"case{index:04d}"
+
+
+def _row_head(index: int, case: dict[str, Any], key: str) -> dict[str, Any]:
+    return {"case": index, **case, "folder": _case_dir("", index).name, "key": key}
+
+
 def _run_one(run_case: RunCase, index: int, case: dict[str, Any], out_dir: str,
-             ) -> dict[str, Any]:
-    case_dir = Path(out_dir) / f"case{index:04d}"
+             key: str = "") -> dict[str, Any]:
+    """Run one case in its folder and write its row (``case.json``)."""
+    case_dir = _case_dir(out_dir, index)
     case_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"case": index, **case}
+    row = _row_head(index, case, key)
     try:
         result = dict(run_case(case, case_dir))
         status = str(result.pop("status", COMPLETED))
         row.update(result)
-        row.update(status=status, error="")
+        row.update(status=status, error=row.get("error", ""))
     except Exception as exc:  # noqa: BLE001 - a failing case is data, not a crash
         status = getattr(exc, "status", FAILED)
         row.update(status=status if status in STATUSES else FAILED,
                    error=f"{type(exc).__name__}: {exc}")
     row["wall_s"] = time.perf_counter() - t0
-    (case_dir / "case.json").write_text(json.dumps(row, indent=1, default=str))
+    _write_json(case_dir / "case.json", row)
     return row
+
+
+def _failed_row(index: int, case: dict[str, Any], out: str, key: str, error: str,
+                wall: float) -> dict[str, Any]:
+    row = {**_row_head(index, case, key), "status": FAILED, "error": error, "wall_s": wall}
+    _case_dir(out, index).mkdir(parents=True, exist_ok=True)
+    _write_json(_case_dir(out, index) / "case.json", row)
+    return row
+
+
+def _die_with_parent() -> None:
+    """Linux: ask for SIGKILL when the study process dies, so a killed study leaves no case
+    running on (a rerun would run it a second time, concurrently)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _child(conn: Any, run_case: RunCase, index: int, case: dict[str, Any], out: str,
+           key: str) -> None:
+    _die_with_parent()
+    try:
+        conn.send(_run_one(run_case, index, case, out, key))
+    finally:
+        conn.close()
+
+
+def _death(code: int | None) -> str:
+    if code is not None and code < 0:
+        try:
+            return signal.Signals(-code).name
+        except ValueError:
+            return f"signal {-code}"
+    return f"exit code {code}"
+
+
+def _run_isolated(run_case: RunCase, index: int, case: dict[str, Any], out: str, key: str,
+                  timeout: float | None, retries: int = 1) -> dict[str, Any]:
+    """One case in a forked process of its own; retried once if that process dies."""
+    ctx = mp.get_context("fork")
+    t0 = time.perf_counter()
+    deaths = []
+    for _ in range(retries + 1):
+        recv, send = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_child, args=(send, run_case, index, case, out, key),
+                           name=f"cosim-case{index}")
+        proc.start()
+        send.close()
+        if not recv.poll(timeout):
+            proc.kill()
+            proc.join()
+            recv.close()
+            return _failed_row(index, case, out, key, f"case_timeout: the case ran longer "
+                               f"than {timeout:g} s and was stopped", time.perf_counter() - t0)
+        try:
+            row = recv.recv()
+        except EOFError:
+            row = None
+        recv.close()
+        proc.join()
+        if row is not None:
+            return row
+        deaths.append(_death(proc.exitcode))
+    return _failed_row(index, case, out, key, f"worker process died ({', '.join(deaths)}), "
+                       f"{len(deaths)} attempts", time.perf_counter() - t0)
+
+
+def finished_rows(out: Path, keys: list[str]) -> dict[int, dict[str, Any]]:
+    """Rows of the cases already finished in ``out``: ``case<i>/case.json`` holding the
+    same key as case ``i`` of this run."""
+    done = {}
+    for i, key in enumerate(keys):
+        path = _case_dir(out, i) / "case.json"
+        try:
+            row = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if row.get("key") == key and row.get("status") in STATUSES:
+            done[i] = row
+    return done
 
 
 def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int | None = None,
               executor: str = "process", dask_address: str | None = None,
-              on_row: Callable[[dict[str, Any], int], None] | None = None) -> SweepResult:
-    """Run every case of ``sweep``; ``executor`` is "process" (default), "thread", "serial"
-    or "dask" (``dask_address`` of a scheduler, or a local cluster when None).
-    ``on_row(row, n_cases)`` (if given) sees each finished case's row."""
+              on_row: Callable[[dict[str, Any], int], None] | None = None,
+              fingerprint: Fingerprint | None = None,
+              case_timeout: float | None = None, resume: bool = True) -> SweepResult:
+    """Run every case of ``sweep`` not finished before; ``executor`` is "process"
+    (default: a process per case), "thread", "serial" or "dask" (``dask_address`` of a
+    scheduler, or a local cluster when None). ``fingerprint(case)`` gives the digests of
+    the model files a case reads (part of its key); ``case_timeout`` (s, process
+    executor) stops a case that runs longer; ``resume`` False runs the finished cases
+    again. ``on_row(row, n_cases)`` (if given) sees each
+    finished case's row, those finished before first."""
     if workers is not None and workers < 1:
         raise ModelError(f"sweep workers = {workers}: give at least 1 (--workers 2), or none "
                          "for one per core")
+    if executor not in EXECUTORS:
+        raise ModelError(f"sweep executor {executor!r} unknown ({', '.join(EXECUTORS)})")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ModelError(f"sweep folder {out} is a file, not a folder; name a new one (--out)")
     out.mkdir(parents=True, exist_ok=True)
     cases = sweep.cases()
+    keys = [case_key(c, fingerprint(c) if fingerprint else None) for c in cases]
+    done = finished_rows(out, keys) if resume else {}
     rows: list[dict[str, Any]] = []
     table = out / "results.csv"
     columns = ["case", *sweep.fixed, *sweep.parameters]
 
+    last = [-math.inf]
+
     def record(row: dict[str, Any]) -> None:
         rows.append(row)
-        _write_table(table, rows, columns)
+        if time.monotonic() - last[0] > TABLE_INTERVAL:  # each row is in its case.json
+            _write_table(table, sorted(rows, key=lambda r: r["case"]), columns)
+            last[0] = time.monotonic()
         if on_row is not None:
             on_row(row, len(cases))
 
+    for i in sorted(done):
+        record(done[i])
+    todo = [(i, cases[i], keys[i]) for i in range(len(cases)) if i not in done]
     if executor == "serial":
-        for i, c in enumerate(cases):
-            record(_run_one(run_case, i, c, str(out)))
+        for i, c, k in todo:
+            record(_run_one(run_case, i, c, str(out), k))
     elif executor in ("process", "thread"):
-        pool_cls = ProcessPoolExecutor if executor == "process" else ThreadPoolExecutor
-        with pool_cls(max_workers=workers) as pool:
-            futs: list[Future] = [pool.submit(_run_one, run_case, i, c, str(out))
-                                  for i, c in enumerate(cases)]
+        with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+            if executor == "process":
+                futs = [pool.submit(_run_isolated, run_case, i, c, str(out), k, case_timeout)
+                        for i, c, k in todo]
+            else:
+                futs = [pool.submit(_run_one, run_case, i, c, str(out), k) for i, c, k in todo]
             for f in as_completed(futs):
                 record(f.result())
-    elif executor == "dask":
-        for row in _run_dask(run_case, cases, str(out), workers, dask_address):
-            record(row)
     else:
-        raise ModelError(f"sweep executor {executor!r} unknown (process, thread, serial, dask)")
+        for row in _run_dask(run_case, todo, str(out), workers, dask_address):
+            record(row)
     rows.sort(key=lambda r: r["case"])
     _write_table(table, rows, columns)
-    return SweepResult(rows, table)
+    return SweepResult(rows, table, resumed=len(done))
 
 
 def check_dask(address: str, timeout: float = 5.0) -> None:
@@ -179,8 +283,10 @@ def check_dask(address: str, timeout: float = 5.0) -> None:
             lg.setLevel(lv)
 
 
-def _run_dask(run_case: RunCase, cases: list[dict[str, Any]], out: str, workers: int | None,
-              address: str | None) -> Iterator[dict[str, Any]]:
+def _run_dask(run_case: RunCase, todo: list[tuple[int, dict[str, Any], str]], out: str,
+              workers: int | None, address: str | None) -> Iterator[dict[str, Any]]:
+    """Rows of the cases ``todo`` run on Dask; a case whose worker died (Dask retries it on
+    another, then gives KilledWorker) or that Dask could not run is recorded failed."""
     try:
         from dask.distributed import Client, LocalCluster
         from dask.distributed import as_completed as dask_completed
@@ -192,10 +298,16 @@ def _run_dask(run_case: RunCase, cases: list[dict[str, Any]], out: str, workers:
                                dashboard_address=None)
     try:
         with Client(address or cluster) as client:
-            futs = [client.submit(_run_one, run_case, i, c, out, pure=False)
-                    for i, c in enumerate(cases)]
-            for f in dask_completed(futs):
-                yield f.result()
+            t0 = time.perf_counter()
+            futs = {client.submit(_run_one, run_case, i, c, out, k, pure=False): (i, c, k)
+                    for i, c, k in todo}
+            for f in dask_completed(list(futs)):
+                try:
+                    yield f.result()
+                except Exception as exc:  # noqa: BLE001 - the worker died or was lost
+                    i, c, k = futs[f]
+                    yield _failed_row(i, c, out, k, f"Dask could not run the case "
+                                      f"({type(exc).__name__}: {exc})", time.perf_counter() - t0)
     finally:
         if cluster is not None:
             cluster.close()
@@ -203,7 +315,7 @@ def _run_dask(run_case: RunCase, cases: list[dict[str, Any]], out: str, workers:
 
 def _write_table(path: Path, rows: list[dict[str, Any]], first: list[str]) -> None:
     cols = list(dict.fromkeys(first + [k for r in rows for k in r]))
-    tmp = path.with_suffix(".tmp")
+    tmp = path.with_name(f".{path.name}.tmp")
     with tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols)
         w.writeheader()

@@ -1,0 +1,195 @@
+"""A mission case's metrics, from its run folder and a log of every macro step.
+
+The status, the violations, the captures and the coupling work come from the run's own
+``run.json`` and ``events.json`` (the vocabulary of ``cosim run``: :mod:`cosim.status`);
+what needs every macro step (energy, flows, peak pressures, relief time, joint rates, head
+swing) from a :class:`StepLog` that saw the run. Units: SI, in each name's suffix.
+
+Energy (J): ``E_supply_J`` = integral of ``sum_k p_S,k Q_S,k`` (gauge supply pressure times
+the flow each valve section draws from its supply port: ``Q_A`` while the spool is on the
+P->A side, ``-Q_B`` on the P->B side); ``E_cyl_J`` = integral of ``sum_k P_hyd,k`` (the
+hydraulic power into the actuator ports, ``p_A Q_A - p_B Q_B``); ``W_cyl_J`` = the net
+mechanical work of the cylinders on the boom (run.json ``coupling_energy``, the mechanics'
+side), per cylinder ``W_<a>_J``. The trapezoid rule over the macro steps.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
+_CYL = ("p_A", "p_B", "Q_A", "Q_B", "P_hyd", "x_v")
+_BOOM = [f"q{i}" for i in range(1, 6)] + ["swing_pin", "swing_side"]
+
+
+class StepLog:
+    """An observer of a run that keeps the signals the metrics need at every macro step:
+    the joints and head swing of ``boom``, and the chamber pressures, valve flows, port
+    power and spool of each ``cyl_<actuator>`` present."""
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+        self._index: np.ndarray = np.zeros(0, dtype=np.intp)
+        self._t: list[float] = []
+        self._rows: list[np.ndarray] = []
+
+    def bind(self, master: Any) -> None:
+        """Look up the signals' indices in ``master`` (called before the first step)."""
+        want = [f"boom.{n}" for n in _BOOM] + [f"cyl_{a}.{n}" for a in ACTUATORS for n in _CYL]
+        have = set(master.signal_names)
+        self.names = [n for n in want if n in have]
+        self._index = np.array([master.signal_index(n) for n in self.names], dtype=np.intp)
+
+    def record(self, t: float, y: np.ndarray) -> None:
+        """Observer hook of the master: keep this step's values."""
+        self._t.append(t)
+        self._rows.append(y[self._index])
+
+    @property
+    def time(self) -> np.ndarray:
+        """Step times (s)."""
+        return np.asarray(self._t)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        data = np.asarray(self._rows) if self._rows else np.zeros((0, len(self.names)))
+        return data[:, self.names.index(name)]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.names
+
+
+def supply_flow(Q_A: np.ndarray, Q_B: np.ndarray, x_v: np.ndarray) -> np.ndarray:
+    """The flow (m3/s) a valve section draws from its supply port: ``Q_A`` with the spool on
+    the P->A side (``x_v >= 0``), ``-Q_B`` on the P->B side; the load-holding check valve
+    lets none flow back, so it is never negative."""
+    return np.maximum(np.where(x_v >= 0.0, Q_A, -Q_B), 0.0)
+
+
+def _integral(t: np.ndarray, y: np.ndarray) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+
+
+def _phases(events: list[dict[str, Any]], t_end: float) -> dict[str, float]:
+    """``phase<n>_<kind>_s``: each entered phase's duration (its first event to the next
+    phase's, or to the end), phases counted from 1 as in events.json."""
+    starts: dict[int, tuple[str, float]] = {}
+    for e in events:
+        starts.setdefault(int(e["phase"]), (e["kind"], float(e["t"])))
+    order = sorted(starts)
+    out = {}
+    for j, n in enumerate(order):
+        kind, t0 = starts[n]
+        t1 = starts[order[j + 1]][1] if j + 1 < len(order) else t_end
+        out[f"phase{n}_{kind}_s"] = t1 - t0
+    return out
+
+
+def _hydraulics(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, float]:
+    """Energy, supply flow, peak pressures and relief time of the cylinders in ``log``."""
+    t = log.time
+    keep = t <= t_stop + 1e-9
+    t = t[keep]
+    comps = info.get("components", {})
+    out: dict[str, float] = {}
+    P_sup = np.zeros(len(t))
+    Q_sup = np.zeros(len(t))
+    P_cyl = np.zeros(len(t))
+    above = np.zeros(len(t), dtype=bool)
+    for a in ACTUATORS:
+        if f"cyl_{a}.p_A" not in log:
+            continue
+        params = comps.get(f"cyl_{a}", {}).get("parameters", {})
+        p_S = float(params.get("p_S", math.nan))
+        p_relief = float(params.get("p_relief", math.inf))
+        sig = {n: log[f"cyl_{a}.{n}"][keep] for n in _CYL}
+        Q = supply_flow(sig["Q_A"], sig["Q_B"], sig["x_v"])
+        Q_sup += Q
+        P_sup += p_S * Q
+        P_cyl += sig["P_hyd"]
+        p = np.maximum(sig["p_A"], sig["p_B"])
+        above |= p > p_relief
+        out[f"p_max_{a}_Pa"] = float(p.max()) if len(p) else math.nan
+    if not out:
+        return out
+    out["E_supply_J"] = _integral(t, P_sup)
+    out["E_cyl_J"] = _integral(t, P_cyl)
+    out["Q_supply_max_m3s"] = float(Q_sup.max())
+    span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    out["Q_supply_mean_m3s"] = _integral(t, Q_sup) / span if span > 0 else math.nan
+    dt = np.diff(t, prepend=t[0])
+    out["relief_s"] = float(dt[above].sum())
+    return out
+
+
+def _rates(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, float]:
+    """Peak joint rates (rad/s; m/s for q5) over the run and their ratio to the limits."""
+    if "boom.q1" not in log or len(log.time) < 3:
+        return {}
+    from cosim.kinematics import BoomKinematics
+
+    t = log.time
+    keep = t <= t_stop + 1e-9
+    q = np.column_stack([log[f"boom.q{i}"][keep] for i in range(1, 6)])
+    rates = np.abs(np.gradient(q, t[keep], axis=0)).max(axis=0)
+    out = {f"rate_max_q{i + 1}": float(r) for i, r in enumerate(rates)}
+    path = info.get("model_files", {}).get("kinematics", {}).get("path")
+    if path and Path(path).is_file():
+        limits = BoomKinematics.from_toml(path).joint_rate_limits
+        out.update({f"rate_ratio_q{i + 1}": float(r / lim)
+                    for i, (r, lim) in enumerate(zip(rates, limits, strict=True))})
+        out["rate_ratio_max"] = max(out[f"rate_ratio_q{i}"] for i in range(1, 6))
+    if "boom.swing_pin" in log:
+        swing = np.hypot(log["boom.swing_pin"][keep], log["boom.swing_side"][keep])
+        out["swing_max_rad"] = float(swing.max())
+    return out
+
+
+def mission_metrics(folder: str | Path, log: StepLog | None = None) -> dict[str, Any]:
+    """The metrics of the mission run in ``folder`` (its run.json and events.json), with
+    the per-step ones from ``log`` (if given): ``status``, ``violations`` (count) and
+    ``violation`` (the first one's text), ``mission_time_s`` (NaN if the mission did not
+    end), ``t_end_s``, phase durations, per capture the encoder and ground-truth errors
+    (m) and their largest values, the watchdog's trips, energy and flows, peak pressures
+    per cylinder, relief time, peak joint rates against their limits, peak head swing,
+    and the run's ``wall_s`` and ``real_time_factor``."""
+    folder = Path(folder)
+    info = json.loads((folder / "run.json").read_text())
+    events_file = folder / "events.json"
+    events = json.loads(events_file.read_text()) if events_file.is_file() else []
+    mission = info.get("mission", {})
+    violations = info.get("violations", [])
+    t_end = float(info.get("t_end_s") or 0.0)
+    t_complete = mission.get("t_complete_s")
+    out: dict[str, Any] = {"status": info.get("status"), "violations": len(violations),
+                           "violation": violations[0] if violations else "",
+                           "mission_time_s": math.nan if t_complete is None else t_complete,
+                           "t_end_s": t_end}
+    captures = mission.get("captures", [])
+    out["first_capture_s"] = captures[0]["t_s"] if captures else math.nan
+    for k, c in enumerate(captures, 1):
+        out[f"capture{k}_encoder_error_m"] = c["encoder_error_m"]
+        out[f"capture{k}_axis_error_m"] = c["axis_error_m"]
+        out[f"capture{k}_axis_error_hold_max_m"] = c["axis_error_hold_max_m"]
+    out["capture_error_max_m"] = max((c["encoder_error_m"] for c in captures), default=math.nan)
+    out["capture_axis_error_max_m"] = max((c["axis_error_hold_max_m"] for c in captures),
+                                          default=math.nan)
+    out["missed_captures"] = len(mission.get("missed", []))
+    out.update(_phases(events, t_end))
+    out["watchdog_trips"] = len(info.get("watchdog", {}).get("trips", []))
+    bonds = info.get("coupling_energy", [])
+    for b in bonds:
+        out[f"W_{b['bond'].split('.')[-1]}_J"] = b["mechanics_work_J"]
+    if bonds:
+        out["W_cyl_J"] = float(sum(b["mechanics_work_J"] for b in bonds))
+    if log is not None:
+        out.update(_hydraulics(info, log, t_end))
+        out.update(_rates(info, log, t_end))
+    stats = info.get("step_stats", {})
+    out["run_wall_s"] = stats.get("wall_time_s", math.nan)
+    out["real_time_factor"] = stats.get("real_time_factor", math.nan)
+    return out

@@ -1,0 +1,272 @@
+"""A finished study's files: ``results.parquet``, ``sensitivity.csv``, ``study.md`` and plots.
+
+``results.parquet`` holds the rows of ``results.csv`` (parameters, metrics, status, case
+folder) with typed columns. Plots: ``scatter.png`` (each chosen metric against each
+parameter, coloured by status), ``pareto.png`` (two metrics to minimise, the cases that
+no other case beats in both joined), ``sensitivity.png`` (Sobol S1 / ST or Morris mu*
+bars per metric).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import ModelError
+from cosim.status import COMPLETED, STATUSES
+from cosim.studies.plans import Sweep
+from cosim.studies.sensitivity import METHODS, analyze
+
+#: metrics of the summary and the default plots, when the rows have them
+DEFAULT_METRICS = ("mission_time_s", "E_supply_J", "W_cyl_J", "Q_supply_max_m3s",
+                   "capture_axis_error_max_m", "rate_ratio_max", "swing_max_rad", "wall_s")
+_COLOURS = {"completed": "tab:green", "completed-with-violations": "tab:orange",
+            "incomplete": "tab:gray", "unstable": "tab:red", "failed": "black"}
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def pareto_front(rows: list[dict[str, Any]], a: str, b: str) -> list[dict[str, Any]]:
+    """The ``completed`` rows (no violation) with both metrics that no other such row
+    beats in both ``a`` and ``b`` (both minimised), sorted by ``a``."""
+    pts = [r for r in rows if r["status"] == COMPLETED and _finite(r.get(a))
+           and _finite(r.get(b))]
+    front = [r for r in pts if not any(
+        o[a] <= r[a] and o[b] <= r[b] and (o[a] < r[a] or o[b] < r[b]) for o in pts)]
+    return sorted(front, key=lambda r: r[a])
+
+
+def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
+    """``rows`` as a Parquet table (one column per key; numbers as float64, the rest as
+    text)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols = list(dict.fromkeys(k for r in rows for k in r))
+    data = {}
+    for c in cols:
+        vals = [r.get(c) for r in rows]
+        if all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+               for v in vals):
+            data[c] = pa.array([math.nan if v is None else float(v) for v in vals], pa.float64())
+        else:
+            data[c] = pa.array(["" if v is None else str(v) for v in vals], pa.string())
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(pa.table(data), tmp)
+    tmp.replace(path)
+    return path
+
+
+def _metrics(rows: list[dict[str, Any]], chosen: list[str] | None) -> list[str]:
+    have = {k for r in rows for k, v in r.items() if _finite(v)}
+    return [m for m in (chosen or DEFAULT_METRICS) if m in have]
+
+
+def _check_metrics(rows: list[dict[str, Any]], names: list[str], option: str) -> None:
+    have = {k for r in rows for k in r}
+    missing = [m for m in names if m not in have]
+    if missing and rows:
+        metrics = sorted(k for k in have if any(_finite(r.get(k)) for r in rows))
+        raise ModelError(f"[study] {option}: no metric {missing[0]!r} in the results (metrics: "
+                         f"{', '.join(metrics)})")
+
+
+def plot_scatter(sweep: Sweep, rows: list[dict[str, Any]], metrics: list[str],
+                 path: Path) -> Path:
+    """Each metric (rows) against each parameter (columns), points coloured by status."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in sweep.names if any(_finite(r.get(n)) for r in rows)]
+    fig, axes = plt.subplots(len(metrics), len(names), squeeze=False, sharex="col",
+                             figsize=(3.2 * len(names) + 1, 2.4 * len(metrics) + 0.6))
+    for i, m in enumerate(metrics):
+        for j, n in enumerate(names):
+            ax = axes[i][j]
+            for status in STATUSES:
+                pts = [(r[n], r[m]) for r in rows if r["status"] == status
+                       and _finite(r.get(n)) and _finite(r.get(m))]
+                if pts:
+                    x, y = zip(*pts, strict=True)
+                    ax.scatter(x, y, s=14, color=_COLOURS[status], label=status)
+            if i == len(metrics) - 1:
+                ax.set_xlabel(n)
+            if j == 0:
+                ax.set_ylabel(m)
+            ax.grid(alpha=0.3)
+    handles, labels = {}, {}
+    for ax in axes.flat:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles[lab], labels[lab] = h, lab
+    fig.legend(list(handles.values()), list(labels), loc="upper center", ncol=len(handles))
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path) -> Path:
+    """Metric ``b`` against ``a`` for every case, the Pareto front joined and labelled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    for status in STATUSES:
+        pts = [(r[a], r[b]) for r in rows if r["status"] == status
+               and _finite(r.get(a)) and _finite(r.get(b))]
+        if pts:
+            x, y = zip(*pts, strict=True)
+            ax.scatter(x, y, s=18, color=_COLOURS[status], label=status)
+    front = pareto_front(rows, a, b)
+    if front:
+        ax.plot([r[a] for r in front], [r[b] for r in front], "-o", color="tab:blue", mfc="none",
+                ms=9, label=f"Pareto front ({len(front)})")
+        for r in front:
+            ax.annotate(f"case {r['case']}", (r[a], r[b]), textcoords="offset points",
+                        xytext=(4, 4), fontsize=7)
+    ax.set_xlabel(f"{a} (lower is better)")
+    ax.set_ylabel(f"{b} (lower is better)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_sensitivity(records: list[dict[str, Any]], path: Path) -> Path:
+    """Bars per metric: Sobol S1 and ST with their 95 % half-widths, or Morris mu*."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = list(dict.fromkeys(r["metric"] for r in records))
+    fig, axes = plt.subplots(1, len(metrics), squeeze=False,
+                             figsize=(4.2 * len(metrics) + 0.5, 3.6))
+    for ax, m in zip(axes[0], metrics, strict=True):
+        rec = [r for r in records if r["metric"] == m]
+        x = np.arange(len(rec))
+        if rec[0]["method"] == "sobol":
+            ax.bar(x - 0.2, [r["S1"] for r in rec], 0.4, yerr=[r["S1_conf"] for r in rec],
+                   label="first order S1", capsize=3)
+            ax.bar(x + 0.2, [r["ST"] for r in rec], 0.4, yerr=[r["ST_conf"] for r in rec],
+                   label="total order ST", capsize=3)
+            ax.set_ylabel("Sobol index")
+        else:
+            ax.bar(x, [r["mu_star"] for r in rec], 0.6, yerr=[r["mu_star_conf"] for r in rec],
+                   label="Morris mu*", capsize=3)
+            ax.set_ylabel(f"mu* ({m} per unit-cube width)")
+        ax.set_xticks(x, [r["parameter"] for r in rec], rotation=20, fontsize=8)
+        ax.set_title(m, fontsize=9)
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return "nan" if not math.isfinite(v) else f"{v:.4g}"
+    return str(v)
+
+
+def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
+                wall_s: float | None = None, plots: bool = True) -> dict[str, Any]:
+    """Write the study's files into ``out`` from its ``rows`` (see the module): the
+    options of ``[study]`` choose the ``pareto`` pair, the ``sensitivity`` and ``scatter``
+    metrics. Returns what was written and the sensitivity records (``sensitivity``) and
+    the messages of analyses that could not be done (``skipped``)."""
+    out = Path(out)
+    rows = sorted(rows, key=lambda r: r["case"])
+    opts = sweep.options
+    pareto = list(opts.get("pareto", ["mission_time_s", "E_supply_J"]))
+    if len(pareto) != 2:
+        raise ModelError(f"[study] pareto = {pareto!r}: name two metrics to minimise")
+    for option in ("sensitivity", "scatter"):
+        _check_metrics(rows, list(opts.get(option, [])), option)
+    if "pareto" in opts:
+        _check_metrics(rows, pareto, "pareto")
+    files: dict[str, Any] = {"results": write_parquet(rows, out / "results.parquet")}
+    records, skipped = [], []
+    if sweep.mode in METHODS:
+        for m in _metrics(rows, list(opts.get("sensitivity", [])) or None):
+            if m == "wall_s" and "sensitivity" not in opts:
+                continue
+            try:
+                records += analyze(sweep, rows, m)
+            except ModelError as exc:
+                skipped.append(str(exc))
+    if records:
+        path = out / "sensitivity.csv"
+        with path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in records for k in r)))
+            w.writeheader()
+            w.writerows(records)
+        files["sensitivity"] = path
+    if plots and rows:
+        shown = _metrics(rows, list(opts.get("scatter", [])) or None)
+        if shown:
+            files["scatter"] = plot_scatter(sweep, rows, shown, out / "scatter.png")
+        if all(any(_finite(r.get(m)) for r in rows) for m in pareto):
+            files["pareto"] = plot_pareto(rows, *pareto, out / "pareto.png")
+        if records:
+            files["sensitivity_plot"] = plot_sensitivity(records, out / "sensitivity.png")
+    (out / "study.md").write_text(_summary(sweep, rows, pareto, records, skipped, files, wall_s))
+    files["summary"] = out / "study.md"
+    return {"files": files, "sensitivity": records, "skipped": skipped}
+
+
+def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
+             records: list[dict[str, Any]], skipped: list[str], files: dict[str, Any],
+             wall_s: float | None) -> str:
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    lines = [f"# Study: {sweep.where}", "",
+             f"Plan **{sweep.mode}**" + (f", samples {sweep.samples}, seed {sweep.seed}"
+                                         if sweep.mode not in ("grid", "zip") else "")
+             + f": {len(rows)} cases (" + ", ".join(f"{n} {s}" for s, n in counts.items())
+             + ")" + (f"; wall time {wall_s:.1f} s" if wall_s is not None else "") + ".", ""]
+    lines += ["## Parameters", "", "| parameter | values |", "|---|---|"]
+    lines += [f"| {n} | {sweep.parameters[n]} |" for n in sweep.names]
+    if sweep.fixed:
+        lines += ["", "Fixed: " + ", ".join(f"{k} = {v!r}" for k, v in sweep.fixed.items())]
+    shown = _metrics(rows, None)
+    lines += ["", "## Cases", "", "| case | " + " | ".join([*sweep.names, "status", *shown])
+              + " |", "|" + "---|" * (len(sweep.names) + len(shown) + 2)]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r.get(k, "")) for k in
+                                       ["case", *sweep.names, "status", *shown]) + " |")
+    front = pareto_front(rows, *pareto)
+    if front:
+        lines += ["", f"## Pareto front: {pareto[0]} against {pareto[1]} (both minimised)", "",
+                  "cases " + ", ".join(str(r["case"]) for r in front) + "; see pareto.png"]
+    if records:
+        lines += ["", "## Sensitivity (" + records[0]["method"] + ")", ""]
+        keys = [k for k in records[0] if k not in ("metric", "parameter", "method")]
+        lines += ["| metric | parameter | " + " | ".join(keys) + " |",
+                  "|---|---|" + "---|" * len(keys)]
+        lines += [f"| {r['metric']} | {r['parameter']} | " + " | ".join(_fmt(r[k]) for k in keys)
+                  + " |" for r in records]
+    for s in skipped:
+        lines += ["", f"Not analysed: {s}"]
+    bad = [r for r in rows if r.get("error")]
+    if bad:
+        lines += ["", "## Errors", ""] + [f"- case {r['case']} ({r['status']}): {r['error']}"
+                                          for r in bad]
+    lines += ["", "Files: " + ", ".join(Path(p).name for p in files.values()) +
+              ", results.csv, case*/ (each case's run folder)", ""]
+    return "\n".join(lines)
