@@ -295,24 +295,30 @@ def test_kinematic_run_has_its_own_default_folder(tmp_path: Path) -> None:
 
 
 def test_sweep_rows_have_statuses_and_the_worst_is_the_exit_code(tmp_path: Path) -> None:
-    """Two short kinematic cases: one cut by its stop time (incomplete), one asking for a
-    speed out of range (a failed case, its error naming the key and range); the exit code
-    is the worst case's, failed (4); the table keeps both rows; a second sweep into the
-    same folder keeps the first."""
+    """A speed out of range in one case is bad input (2) before any case runs, the message
+    naming the case, the key and its range; two short kinematic cases cut by their stop
+    time are incomplete (exit 5); the same command again resumes the study in its folder
+    (both cases finished before, none run again)."""
     (tmp_path / "s.toml").write_text(
         '[sweep]\nmode = "grid"\n[parameters]\n"control.vel" = [0.6, 3.0]\n'
         '[fixed]\nfidelity = "kinematic"\n"simulation.stop_time" = 0.5\n')
     res = cosim("sweep", "s.toml", "--executor", "serial", "--out", "sw", cwd=tmp_path)
-    assert "Traceback" not in res.stderr
-    assert res.returncode == 4, (res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr and res.returncode == 2, (res.stdout, res.stderr)
+    assert "case 1:" in res.stderr and "0 < control.vel <= 2" in res.stderr
+    assert not (tmp_path / "sw" / "results.csv").exists()
+    (tmp_path / "s.toml").write_text(
+        '[sweep]\nmode = "grid"\n[parameters]\n"control.vel" = [0.6, 0.8]\n'
+        '[fixed]\nfidelity = "kinematic"\n"simulation.stop_time" = 0.5\n')
+    res = cosim("sweep", "s.toml", "--executor", "serial", "--out", "sw", cwd=tmp_path)
+    assert res.returncode == 5, (res.stdout, res.stderr)
     import csv
 
     with (tmp_path / "sw" / "results.csv").open() as f:
         rows = {float(r["control.vel"]): r for r in csv.DictReader(f)}
-    assert rows[0.6]["status"] == "incomplete"
-    assert rows[3.0]["status"] == "failed" and "0 < control.vel <= 2" in rows[3.0]["error"]
+    assert [rows[v]["status"] for v in (0.6, 0.8)] == ["incomplete", "incomplete"]
     res = cosim("sweep", "s.toml", "--executor", "serial", "--out", "sw", cwd=tmp_path)
-    assert res.returncode == 4 and (tmp_path / "sw-2" / "results.csv").is_file()
+    assert res.returncode == 5 and "2 finished before" in res.stdout
+    assert not (tmp_path / "sw-2").exists()
 
 
 def test_simulate_progress_on_a_terminal(tmp_path: Path) -> None:

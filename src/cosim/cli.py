@@ -168,10 +168,14 @@ def _print_findings(violations: list[str], warnings: list[str]) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from cosim.studies.sweep import Sweep, check_dask, run_sweep
+
+    executor = "dask" if args.dask is not None else args.executor
+    if executor == "dask" and args.dask:
+        check_dask(args.dask)  # first: no scheduler, no wait for the mission's imports
     from cosim.mission.run import prepare_out
     from cosim.studies.mission import check_case, mission_case, mission_fingerprint
     from cosim.studies.report import write_study
-    from cosim.studies.sweep import Sweep, check_dask, run_sweep
 
     sweep = Sweep.from_toml(args.sweep)
     cases = sweep.cases()
@@ -180,9 +184,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             check_case(case)
         except CosimError as exc:
             raise CosimError(f"{sweep.where}, case {i}: {_one_line(exc)}") from None
-    executor = "dask" if args.dask is not None else args.executor
-    if executor == "dask" and args.dask:
-        check_dask(args.dask)
     study = Path(args.out)
     resume = not args.overwrite and (study / "results.csv").is_file()
     out = prepare_out(study, "--out") if resume else out_folder(args.out, args.overwrite)
