@@ -82,6 +82,25 @@ FAULTS = (
           (("src/cosim/kinematics/boom.py",
             "factor = 1.0 if ratio <= 1.0 else 1.0 / ratio", "factor = 1.0"),),
           ("tests/test_mission.py", "tests/test_control.py", "tests/test_mutations_mission.py")),
+    Fault("rate-clamp", "controller's valve clamp at the joint-rate limit removed (the PID "
+          "drives a joint past the limit the planner keeps)",
+          (("src/cosim/control/controller.py",
+            "return np.minimum(1.0, dcdq * lim / self._K_v)", "return np.ones(5)"),),
+          ("tests/test_control.py", "tests/test_mutations_mission.py")),
+    Fault("anti-windup", "PID integrates while clamped below full command",
+          (("src/cosim/control/pid.py", "sat = (np.abs(u) >= u_max)", "sat = (np.abs(u) >= 1.0)"),),
+          ("tests/test_control.py", "tests/test_control_planner.py")),
+    Fault("portmap-offset", "FMU adapter: a port map's offset dropped from the outputs",
+          (("src/cosim/fmi/fmu.py",
+            "y = self._np_out * self._f_out + self._o_out if self._scaled",
+            "y = self._np_out * self._f_out if self._scaled"),),
+          ("tests/test_fmu.py", "tests/test_fmu_interface.py", "tests/test_vendor_fmu.py",
+           "tests/test_fmu_check.py", "tests/test_properties_portmaps.py")),
+    Fault("planner-speed", "capture planner ignores its acceleration ramp",
+          (("src/cosim/control/planner.py",
+            "self.speed = min(self.vel, self.speed + self.acc * self.dt,",
+            "self.speed = min(self.vel, self.vel,"),),
+          ("tests/test_control.py", "tests/test_control_planner.py")),
 )
 
 
