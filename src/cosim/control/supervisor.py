@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -65,6 +65,10 @@ class MissionSupervisor:
     on_progress: Callable[[float, str], None] | None = None
     progress_interval: float = 0.25
 
+    #: whether the chassis moves to reach a target (else a target out of reach is an error)
+    relocates = False
+    phase_kinds: ClassVar[tuple[str, ...]] = PHASE_KINDS
+
     def __post_init__(self) -> None:
         c = self.control
         dt = float(c.get("dt", 0.01))
@@ -76,9 +80,10 @@ class MissionSupervisor:
         self.dt = dt
         for i, ph in enumerate(self.phases):
             kind = ph.get("kind")
-            if kind not in PHASE_KINDS:
-                raise ModelError(f"phase #{i + 1}: kind {kind!r} unknown (one of {PHASE_KINDS})")
-            if kind == "capture":
+            if kind not in self.phase_kinds:
+                raise ModelError(f"phase #{i + 1}: kind {kind!r} unknown (one of "
+                                 f"{self.phase_kinds})")
+            if kind == "capture" and not self.relocates:
                 self.check_reach(ph.get("tree", ""), np.zeros((0, 4)))
             if kind in ("fell", "process") and not float(ph.get("duration", -1)) >= 0:
                 raise ModelError(f"phase #{i + 1} ({kind}) needs duration >= 0 s")
@@ -134,7 +139,8 @@ class MissionSupervisor:
 
     def capture_target(self, tree_name: str, trunks: np.ndarray) -> np.ndarray:
         """Tip target (m, {0}) for gripping ``tree_name``: the laser's estimate (rows
-        x, y, z, r of detected trunks) nearest the operator's designation, else the stand."""
+        x, y, z, r of detected trunks, world frame) nearest the operator's designation, else
+        the stand."""
         tree = self.stand.by_name(tree_name)
         c = self.control
         z_grip = tree.ground_z + float(c.get("grip_height", 0.9))
@@ -146,7 +152,12 @@ class MissionSupervisor:
             if d[k] < 1.0:
                 centre = np.array([trunks[k, 0], trunks[k, 1], z_grip])
                 self.laser_fixes += 1
-        return centre + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))])
+        return self.to_base(centre + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))]))
+
+    def to_base(self, p: np.ndarray) -> np.ndarray:
+        """A world point (m; stand and laser) in the chassis frame {0}: the same point for
+        this stationary chassis (:class:`cosim.control.harvest.HarvestSupervisor` moves)."""
+        return p
 
     def check_reach(self, tree_name: str, trunks: np.ndarray) -> np.ndarray:
         """The capture target of ``tree_name``; :class:`LimitError` naming the blocking

@@ -27,6 +27,7 @@ formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one iteration
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import exudyn as exu
@@ -227,6 +228,9 @@ class BoomModel:
         self._jacobian_h = 0.0
         self._jacobian_stale = True
         self._keep_jacobian = False
+        #: called with the end time of every coming solver step (s): prescribed motion,
+        #: e.g. the chassis acceleration (cosim.mechanics.chassis)
+        self.pre_step_hooks: list[Callable[[float], None]] = []
         self.mbs.SetPreStepUserFunction(self._pre_step)
 
     # ------------------------------------------------------------------ building
@@ -815,6 +819,8 @@ class BoomModel:
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
         if self._ramping:
             self._set_forces(t - self._t_macro)
+        for hook in self.pre_step_hooks:
+            hook(t)
         if self._keep_jacobian:
             self._conv.jacobianUpdateRequested = False
             self._keep_jacobian = False

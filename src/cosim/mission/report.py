@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cosim.kinematics.names import JOINT_NAMES
+from cosim.mission.productivity import productivity_lines, productivity_plots
 
 if TYPE_CHECKING:
     from cosim.mission.run import MissionRun
@@ -16,7 +17,7 @@ PAPER_PHASES = [("capture", 0.0, 7.9), ("fell", 7.9, 11.1), ("drag", 11.1, 18.7)
                 ("process", 18.7, 29.2), ("move", 29.2, 42.2), ("capture", 42.2, 49.7),
                 ("fell", 49.7, 55.0)]
 _COLOURS = {"capture": "#cfe8ff", "fell": "#ffe0c2", "drag": "#d8f5d0", "process": "#eee",
-            "move": "#f3d9f7"}
+            "move": "#f3d9f7", "drive": "#fff3b0"}
 
 
 def tip_positions(kin, q: np.ndarray) -> np.ndarray:
@@ -99,6 +100,10 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
         peak, lim = np.abs(qdot[:, i]).max(), kin.joint_rate_limits[i]
         flag = "**above the limit**" if peak > lim else "ok"
         lines.append(f"| {JOINT_NAMES[i]} | {peak:.3f} | {lim:.3f} | {unit} | {flag} |")
+    if "productivity" in info:
+        lines += productivity_lines(info["productivity"])
+        if plots and getattr(run.supervisor, "relocates", False):
+            productivity_plots(run, info["productivity"])
     lines += _watchdog_lines(run.result.watchdog)
     lines += ["", "## Events", ""]
     lines += [f"- {e.t:7.2f} s  [{e.kind}] {e.message}" for e in run.supervisor.events]
@@ -316,7 +321,8 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     ax = axes[0]
     ax.plot(tip[:, 0], tip[:, 1], "k-", lw=1.2, label="tip path")
     _path_marks(ax, tip[:, 0], tip[:, 1])
-    for tree in run.supervisor.stand.trees:
+    moving = getattr(run.supervisor, "relocates", False)  # trees in the world: stand_map
+    for tree in [] if moving else run.supervisor.stand.trees:
         ax.add_patch(plt.Circle((tree.x, tree.y), max(tree.radius, 0.12), color="sienna"))
         ax.annotate(tree.name, (tree.x, tree.y), textcoords="offset points", xytext=(5, 5))
     ax.plot(0, 0, "bs", label="slew axis")

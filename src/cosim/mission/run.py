@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
+from cosim.control.harvest import HarvestSupervisor
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import ModelError
 from cosim.hydraulics.actuators import add_actuators, no_load_speed
@@ -26,11 +27,13 @@ from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
 from cosim.master.watchdog import WatchdogOptions
 from cosim.mission.plant import KinematicBoom
+from cosim.mission.productivity import productivity
 from cosim.mission.scenario import Scenario, load_scenario
+from cosim.mission.world import make_supervisor, mission_stand, on_chassis
 from cosim.paths import file_digest, load_toml
 from cosim.sensing.component import LaserComponent
 from cosim.sensing.laser import LaserScanner
-from cosim.sensing.stand import Tree, load_stand
+from cosim.sensing.stand import Tree, save_stand_csv
 from cosim.status import COMPLETED, INCOMPLETE, VIOLATIONS
 from cosim.system import System
 
@@ -72,10 +75,9 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     machine = {**machine, **{k: str(scenario.model_path(k)) for k in ("kinematics", "stand",
                                                                       "hydraulics")}}
     kin = BoomKinematics.from_toml(machine["kinematics"])
-    stand = load_stand(machine["stand"])
+    stand = mission_stand(scenario, machine["stand"])
     q0 = kin.check_joints(np.asarray(scenario["initial"]["q"], float))
-    sup = MissionSupervisor(kin, stand, scenario["phase"], ctrl_cfg,
-                            held=tuple(machine.get("held_joints", [0])))
+    sup = make_supervisor(scenario, kin, stand, tuple(machine.get("held_joints", [0])))
     step = float(sim["step"])
     dt = sup.dt
     ctrl_rate = round(dt / step)
@@ -100,7 +102,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     if fidelity == "kinematic":
         boom = KinematicBoom("boom", kin, q0, np.array([actuators[a].K_v for a in ACTUATORS]),
                              hang_length=float(ctrl_cfg.get("hang_length", 1.25)))
-        system.add(boom)
+        system.add(on_chassis(boom, sup))
         for a in ACTUATORS:
             system.connect(f"ctrl.u_{a} -> boom.u_{a}")
     else:
@@ -108,7 +110,10 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
     for i in range(1, 6):
         system.connect(f"boom.q{i} -> ctrl.q{i}")
     # the head's rotator keeps the scanner facing along the boom's slew plane
-    for src, dst in (("head_x", "x"), ("head_y", "y"), ("head_z", "z"), ("q2", "yaw")):
+    ports = (("head_x", "x"), ("head_y", "y"), ("head_z", "z"), ("q2", "yaw"))
+    if isinstance(sup, HarvestSupervisor):  # the laser scans the world
+        ports = (("head_wx", "x"), ("head_wy", "y"), ("head_wz", "z"), ("scan_yaw", "yaw"))
+    for src, dst in ports:
         system.connect(f"boom.{src} -> laser.{dst}")
     for k in range(3):
         for c in "xyzr":
@@ -148,7 +153,8 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     FMUs' interface stiffness; chamber pressures start at the holding forces of ``q0``."""
     from cosim.mechanics.component import BoomMechanics
 
-    boom = BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0)
+    boom = on_chassis(BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0),
+                      sup)
     system.add(boom)
     for a in add_actuators(system, boom, hyd, kin.cylinder_limits, ACTUATORS):
         system.connect(f"ctrl.u_{a} -> cyl_{a}.u")
@@ -171,10 +177,12 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
 def _head(rec: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """Recorded time (s) and head position (m, rows x y z: the multibody head's centre of
     mass; the kinematic plant's claws), if the run recorded it."""
-    try:
-        return rec.time, np.column_stack([rec[f"boom.head_{c}"] for c in "xyz"])
-    except (KeyError, ValueError):
-        return None
+    for name in ("boom.head_w", "boom.head_"):  # the world frame where the chassis moves
+        try:
+            return rec.time, np.column_stack([rec[f"{name}{c}"] for c in "xyz"])
+        except (KeyError, ValueError):
+            continue
+    return None
 
 
 def _axis_distance(tree: Tree, p: np.ndarray) -> np.ndarray:
@@ -249,6 +257,13 @@ def ground_truth(run: MissionRun) -> tuple[list[dict[str, Any]], list[str]]:
             violations.append(f"head through the stem of {tree.name} at t = "
                               f"{t[np.argmax(inside)]:.2f} s")
     return captures, violations
+
+
+def _supply_pressure(model_files: dict[str, dict[str, str]]) -> float | None:
+    """The hydraulics file's supply pressure ``[common] p_S`` (Pa), if it gives one."""
+    p_S = load_toml(model_files["hydraulics"]["path"], "hydraulics file")[0].get(
+        "common", {}).get("p_S")
+    return float(p_S) if isinstance(p_S, int | float) else None
 
 
 def prepare_out(out_dir: str | Path, what: str = "run folder") -> Path:
@@ -342,6 +357,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                             algorithm=sim.get("algorithm", "gauss-seidel"),
                             coupling=sim.get("coupling", "consistent"))
     out = prepare_out(out_dir)
+    if "stand" in sc.data:  # generated: the trees as a stand file beside the results
+        save_stand_csv(sup.stand, out / "stand.csv")
     result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
                       interval=float(sim.get("output_interval", 0.02)),
                       config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
@@ -358,6 +375,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         "missed": [{"t_s": t, "tree": n, "encoder_error_m": e,
                     "axis_error_m": _truth_at(run, n, t)} for t, n, e in sup.missed]},
         model_files=model_files)
+    result.info["productivity"] = productivity(run, _supply_pressure(model_files)
+                                               if fid == "cosim" else None)
     write_run_json(out, result.info)
     events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
                "message": e.message} for e in sup.events]  # phases counted from 1

@@ -36,6 +36,10 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "sensing.resolution": (0.0, 1.0, "rad"),
     "sensing.max_range": (0.0, 200.0, "m"),
     "sensing.sigma": (-1e-300, 1.0, "m"),
+    "chassis.speed": (0.0, 5.0, "m/s"),
+    "chassis.acc": (0.0, 5.0, "m/s^2"),
+    "chassis.margin": (-1e-300, 2.0, "m"),
+    "chassis.rescan": (-1e-300, 60.0, "s"),
     "simulation.step": (0.0, 1.0, "s"),
     "simulation.stop_time": (0.0, 1.0e6, "s"),
     "simulation.output_interval": (0.0, 100.0, "s"),
@@ -135,7 +139,8 @@ class Scenario:
         """Each model file of the run (the scenario and what it includes): its resolved
         path and SHA-256, for run.json."""
         files = {"scenario": self.path.resolve()}
-        files.update({k: self.model_path(k) for k, _, _ in INCLUDED})
+        files.update({k: self.model_path(k) for k, _, _ in INCLUDED
+                      if not (k == "stand" and "stand" in self.data)})  # [stand]: generated
         return {k: {"path": str(p), "sha256": file_digest(p)} for k, p in files.items()}
 
 

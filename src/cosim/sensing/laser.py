@@ -81,6 +81,10 @@ class LaserScanner:
         for k, tree in enumerate(stand.trees):
             if tree.name in exclude:
                 continue
+            # no beam reaches a trunk whose nearest point is beyond max_range
+            reach = self.max_range + tree.radius + tree.height * abs(tree.axis[0:2]).sum()
+            if abs(tree.x - o[0]) > reach or abs(tree.y - o[1]) > reach:
+                continue
             t = _ray_cylinder(o, d, tree.base, tree.axis, tree.radius, tree.height)
             closer = t < t_best
             t_best[closer], hit[closer] = t[closer], k

@@ -1,8 +1,12 @@
 """Tree stands: trunks as (possibly leaning) cylinders, loaded from TOML or CSV files.
 
-A stand file lists trees in the chassis frame {0} (m): base point ``x``, ``y`` (ground at
-``z = ground_z``), breast-height diameter ``dbh`` (m), ``height`` (m), optional lean
-(``lean`` rad from vertical, ``lean_azimuth`` rad) and ``species``.
+A stand file lists trees in the world frame (m; it is the chassis frame {0} while the
+chassis stands at its start pose at the origin, as in the paper's mission): base point
+``x``, ``y`` (ground at ``z = ground_z``), breast-height diameter ``dbh`` (m), ``height``
+(m), optional lean (``lean`` rad from vertical, ``lean_azimuth`` rad), ``species`` and
+``marked`` (true / false: to be felled by a harvest; default true). A TOML stand may give
+its strip road, ``[road] start = [x, y], end = [x, y], width`` (m). Generated stands:
+:mod:`cosim.sensing.standgen`.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import numpy as np
 
 from cosim.errors import ModelError
 from cosim.paths import model_file
+from cosim.sensing.volume import stem_volume
 
 
 @dataclass(frozen=True)
@@ -32,6 +37,7 @@ class Tree:
     lean_azimuth: float = 0.0
     species: str = ""
     ground_z: float = 0.0
+    marked: bool = True  # to be felled by a harvest
 
     @property
     def base(self) -> np.ndarray:
@@ -56,20 +62,58 @@ class Tree:
         return self.base + a * (z - self.ground_z) / a[2]
 
     def volume(self) -> float:
-        """Stem volume (m^3) by a form factor 0.45 on the cylinder (a common taper value)."""
-        return 0.45 * math.pi * self.radius**2 * self.height
+        """Stem volume (m^3) from diameter and height, :func:`cosim.sensing.volume.stem_volume`
+        (Laasasenaho 1982 for pine, spruce, birch; a form factor 0.45 otherwise)."""
+        return stem_volume(self.dbh, self.height, self.species)
 
     def mass(self, density: float = 800.0) -> float:
         """Stem mass (kg) at green-wood ``density`` (kg/m^3; 700-900 for birch/pine/aspen)."""
         return density * self.volume()
 
 
+@dataclass(frozen=True)
+class StripRoad:
+    """A straight strip road (m, world frame) from ``start`` to ``end`` (x, y), ``width``
+    wide: the machine drives along its centre line, no stem stands on it."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    width: float = 4.0
+
+    @property
+    def length(self) -> float:
+        """Length of the centre line (m)."""
+        return math.dist(self.start, self.end)
+
+    @property
+    def heading(self) -> float:
+        """Direction start -> end (rad from the world x axis)."""
+        return math.atan2(self.end[1] - self.start[1], self.end[0] - self.start[0])
+
+    def point(self, station: float) -> np.ndarray:
+        """The centre-line point (x, y) at ``station`` (m from the start)."""
+        a = self.heading
+        return np.array(self.start) + station * np.array([math.cos(a), math.sin(a)])
+
+    def station(self, xy: np.ndarray) -> float:
+        """Station (m) of the centre-line point nearest ``xy`` (not clipped to the road)."""
+        a = self.heading
+        return float((np.asarray(xy)[:2] - self.start) @ [math.cos(a), math.sin(a)])
+
+    def offset(self, xy: np.ndarray) -> float:
+        """Signed distance (m) of ``xy`` from the centre line, positive on the left."""
+        a = self.heading
+        return float((np.asarray(xy)[:2] - self.start) @ [-math.sin(a), math.cos(a)])
+
+
 @dataclass
 class Stand:
-    """A tree stand: the trees the harvester works on, in the chassis frame {0}."""
+    """A tree stand: the trees the harvester works on, in the world frame, and the strip
+    road it is opened by (None: the machine stands still)."""
 
     trees: list[Tree] = field(default_factory=list)
     source: str = ""
+    road: StripRoad | None = None
 
     def __len__(self) -> int:
         return len(self.trees)
@@ -77,6 +121,10 @@ class Stand:
     def standing(self, felled: set[str]) -> list[Tree]:
         """Trees not yet felled."""
         return [t for t in self.trees if t.name not in felled]
+
+    def marked(self) -> list[Tree]:
+        """Trees marked for felling."""
+        return [t for t in self.trees if t.marked]
 
     def by_name(self, name: str) -> Tree:
         """The tree called ``name``."""
@@ -109,7 +157,29 @@ def _tree_from_record(rec: dict, index: int, source: str, ground_z: float) -> Tr
         if key in vals and not lo <= vals[key] <= hi:
             raise ModelError(f"{where}: {key}={vals[key]} outside [{lo}, {hi}] (SI units: m, rad)")
     name = str(rec.get("name") or f"tree{index + 1}")
-    return Tree(name=name, species=str(rec.get("species", "")), ground_z=ground_z, **vals)
+    marked = rec.get("marked", True)
+    if isinstance(marked, str):
+        if marked.strip().lower() not in ("", "1", "0", "true", "false", "yes", "no"):
+            raise ModelError(f"{where}: marked={marked!r} must be true or false")
+        marked = marked.strip().lower() in ("", "1", "true", "yes")
+    return Tree(name=name, species=str(rec.get("species", "")), ground_z=ground_z,
+                marked=bool(marked), **vals)
+
+
+def _road(table: dict | None, source: str) -> StripRoad | None:
+    """The ``[road]`` table of a stand file, if any."""
+    if table is None:
+        return None
+    try:
+        start, end = (tuple(float(v) for v in table[k]) for k in ("start", "end"))
+        width = float(table.get("width", 4.0))
+    except (KeyError, TypeError, ValueError):
+        raise ModelError(f"{source}: [road] needs start = [x, y], end = [x, y] (m) and "
+                         "optionally width (m)") from None
+    if len(start) != 2 or len(end) != 2 or math.dist(start, end) <= 0 or width <= 0:
+        raise ModelError(f"{source}: [road] start and end must be distinct points [x, y] "
+                         "(m), width > 0 m")
+    return StripRoad(start, end, width)
 
 
 def load_stand(path: str | Path) -> Stand:
@@ -119,11 +189,12 @@ def load_stand(path: str | Path) -> Stand:
         if p.suffix == ".csv":
             with p.open(newline="") as f:
                 records = list(csv.DictReader(f))
-            ground_z = 0.0
+            ground_z, road = 0.0, None
         else:
             data = tomllib.loads(p.read_text())
             records = data.get("tree", [])
             ground_z = float(data.get("ground_z", 0.0))
+            road = _road(data.get("road"), p.name)
     except (tomllib.TOMLDecodeError, csv.Error, UnicodeDecodeError) as exc:
         raise ModelError(f"stand file {p} is not valid: {exc}") from None
     if not records:
@@ -133,4 +204,17 @@ def load_stand(path: str | Path) -> Stand:
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ModelError(f"stand file {p}: tree names must be unique, repeated: {sorted(dup)}")
-    return Stand(trees=trees, source=str(p))
+    return Stand(trees=trees, source=str(p), road=road)
+
+
+def save_stand_csv(stand: Stand, path: str | Path) -> Path:
+    """Write ``stand``'s trees as a CSV stand file that :func:`load_stand` reads back."""
+    p = Path(path)
+    keys = ("name", "species", "x", "y", "dbh", "height", "lean", "lean_azimuth", "marked")
+    with p.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(keys)
+        for t in stand.trees:
+            w.writerow([t.name, t.species] + [repr(float(getattr(t, k))) for k in keys[2:8]]
+                       + [str(t.marked).lower()])
+    return p

@@ -1,0 +1,289 @@
+"""The supervisor of a moving harvester: work points (paper steps 1 and 8) and whole stands.
+
+:class:`HarvestSupervisor` runs the phases of :class:`MissionSupervisor` with the chassis
+moving between work points. The stand and the laser are in the world frame, the boom's
+kinematics in the chassis frame {0}: every target is taken into {0} with the chassis pose.
+
+- **drive** phase: the boom goes to its transport pose ``q_transport`` (a joint-space move,
+  main boom raised and extension retracted first, every joint at most half its rate
+  limit), the chassis drives to the work point (:class:`cosim.mechanics.chassis.Chassis`)
+  with the boom held, then holds ``rescan`` s while the laser scans from there. A phase
+  ``{kind = "drive", to = [x, y, heading]}`` is the operator's choice; without ``to`` the
+  work point is chosen (:class:`cosim.control.relocation.WorkPointPlanner`).
+- **step 8**: before a capture whose target is outside the reach map (with margin), and
+  when the planner stops a capture at a joint or cylinder limit, a drive to a new work
+  point is put in before the capture (once per tree: a second stop ends the run).
+- **whole stands** (``cycle``): the phases given are one tree's cycle (capture, fell,
+  drag, process, ...), repeated for every marked tree. Order rule: the next tree is the
+  nearest to the slew axis of those still standing within reach (with margin) of the
+  current work point (felling the near ones first clears the boom's way to the far ones);
+  when none is, the one with the smallest station along the strip road, reached by a drive.
+  A drag target ``to`` (m, {0}) is mirrored to the felled tree's side of the road.
+
+Time per work element (s, :attr:`HarvestSupervisor.element_time`): boom-out (capture),
+felling (fell), processing (drag, process), boom-in (move, the stow before a drive),
+driving (the drive and the rescan after it).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from cosim.control.planner import LimitError
+from cosim.control.relocation import WorkPointPlanner
+from cosim.control.supervisor import PHASE_KINDS, MissionSupervisor
+from cosim.errors import ModelError, TerminationRequested
+from cosim.mechanics.chassis import Chassis, Drive, Pose
+
+#: work element of each phase kind (a drive's stow counts as boom-in)
+ELEMENTS = {"capture": "boom-out", "fell": "felling", "drag": "processing",
+            "process": "processing", "move": "boom-in", "drive": "driving"}
+ELEMENT_ORDER = ("boom-out", "felling", "processing", "boom-in", "driving")
+
+
+@dataclass
+class JointMove:
+    """A smooth joint-space move through ``waypoints`` (rows q): each segment
+    ``q = a + (b - a) (1 - cos(pi tau / T)) / 2``, ``T`` so that no joint exceeds
+    ``rate_fraction`` of its rate limit ``rate_limits``."""
+
+    waypoints: np.ndarray
+    rate_limits: np.ndarray
+    dt: float
+    rate_fraction: float = 0.5
+    _k: int = 0
+    _tau: float = 0.0
+
+    def _duration(self, k: int) -> float:
+        dq = np.abs(self.waypoints[k + 1] - self.waypoints[k])
+        return max(0.2, float(np.max(dq * math.pi / (2 * self.rate_fraction
+                                                     * self.rate_limits))))
+
+    def step(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One control period: (q_des, q_dot, finished)."""
+        if self._k >= len(self.waypoints) - 1:
+            return self.waypoints[-1].copy(), np.zeros(5), True
+        self._tau += self.dt
+        a, b, T = self.waypoints[self._k], self.waypoints[self._k + 1], self._duration(self._k)
+        x = min(self._tau / T, 1.0)
+        q = a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * x))
+        qdot = (b - a) * 0.5 * math.pi / T * math.sin(math.pi * x)
+        if x >= 1.0:
+            self._k, self._tau = self._k + 1, 0.0
+        return q, qdot, False
+
+
+@dataclass
+class HarvestSupervisor(MissionSupervisor):
+    """:class:`MissionSupervisor` on a moving chassis; see the module docstring."""
+
+    chassis: Chassis = field(default_factory=Chassis)
+    work_points: WorkPointPlanner | None = None
+    q_transport: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    rescan: float = 0.5
+    #: the phases are one tree's cycle, repeated for every marked tree
+    cycle: bool = False
+    element_time: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
+        ELEMENT_ORDER, 0.0))
+    #: (time s, pose) of every work point the chassis arrived at, the start first
+    visited: list[tuple[float, Pose]] = field(default_factory=list)
+
+    #: the run ends this long (s) after the last phase (TerminationRequested)
+    end_after_complete: float = 1.0
+
+    relocates = True
+    phase_kinds: ClassVar[tuple[str, ...]] = (*PHASE_KINDS, "drive")
+
+    def __post_init__(self) -> None:
+        self._template = copy.deepcopy(self.phases) if self.cycle else []
+        if self.cycle:
+            if not any(p.get("kind") == "capture" for p in self._template):
+                raise ModelError("a harvest cycle needs a capture phase")
+            self.phases = []
+        super().__post_init__()
+        self._pose = self.chassis.pose0
+        self._stage = ""
+        self._move: JointMove | None = None
+        self._drive: Drive | None = None
+        self._t_stage = 0.0
+        self._retried: set[str] = set()
+        self._scheduled: set[str] = set()
+        self.visited.append((0.0, self.chassis.pose0))
+
+    # ------------------------------------------------------------------ frames and reach
+    def to_base(self, p: np.ndarray) -> np.ndarray:
+        """A world point (m) in {0} at the chassis pose now."""
+        return self._pose.to_base(p)
+
+    def _grip_point(self, name: str) -> np.ndarray:
+        """The capture target of tree ``name`` (tip, m, world) from the stand."""
+        tree = self.stand.by_name(name)
+        c = self.control
+        p = tree.point_at_height(tree.ground_z + float(c.get("grip_height", 0.9)))
+        return p + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))])
+
+    def in_reach(self, names: list[str], pose: Pose) -> np.ndarray:
+        """Mask of the trees ``names`` within the reach map (with margin) from ``pose``."""
+        if self.work_points is None or not names:
+            return np.ones(len(names), bool)
+        pts = np.array([self._grip_point(n) for n in names])
+        return self.work_points.reachable_from(pose, pts)
+
+    def remaining(self) -> list[str]:
+        """Marked trees neither felled nor scheduled."""
+        return [t.name for t in self.stand.marked()
+                if t.name not in self.felled and t.name not in self._scheduled]
+
+    def next_tree(self) -> str | None:
+        """The next tree by the order rule (module docstring); None when all are done."""
+        names = self.remaining()
+        if not names:
+            return None
+        near = self.in_reach(names, self._pose)
+        if near.any():
+            cand = [n for n, ok in zip(names, near, strict=True) if ok]
+            return min(cand, key=lambda n: float(np.hypot(*self.to_base(
+                self._grip_point(n))[:2])))
+        road = self.work_points.road if self.work_points else None
+        if road is None:
+            return names[0]
+        return min(names, key=lambda n: (road.station(self._grip_point(n)),
+                                         abs(road.offset(self._grip_point(n)))))
+
+    def _cycle_for(self, name: str) -> list[dict[str, Any]]:
+        """The cycle's phases for tree ``name``."""
+        side = 1.0
+        road = self.work_points.road if self.work_points else None
+        if road is not None and road.offset(self._grip_point(name)) < 0.0:
+            side = -1.0
+        out = copy.deepcopy(self._template)
+        for ph in out:
+            if ph["kind"] == "capture":
+                ph["tree"] = name
+            if ph["kind"] == "drag":
+                ph["to"] = [ph["to"][0], side * abs(ph["to"][1]), ph["to"][2]]
+        return out
+
+    def _choose_work_point(self, name: str) -> Pose:
+        """Paper step 8: the work point for tree ``name``; :class:`LimitError` if none."""
+        if self.work_points is None:
+            raise LimitError(f"tree {name!r} is out of reach and the scenario gives no strip "
+                             "road or work points to move to")
+        others = [n for n in self.remaining() if n != name]
+        pose = self.work_points.choose(self._grip_point(name),
+                                       np.array([self._grip_point(n) for n in others])
+                                       .reshape(-1, 3), self._pose)
+        if pose is None:
+            raise LimitError(f"tree {name!r}: no work point reaches it (margin "
+                             f"{self.work_points.margin:g} m)")
+        return pose
+
+    # ------------------------------------------------------------------ phases
+    def _enter(self, t: float, q: np.ndarray) -> None:
+        nxt = self.index + 1
+        if self.cycle and nxt >= len(self.phases):
+            name = self.next_tree()
+            if name is not None:
+                self._scheduled.add(name)
+                self.phases.extend(self._cycle_for(name))
+        if nxt < len(self.phases) and self.phases[nxt]["kind"] == "capture" and \
+                not self.in_reach([self.phases[nxt]["tree"]], self._pose)[0]:
+            self.phases.insert(nxt, {"kind": "drive", "for": self.phases[nxt]["tree"]})
+        if nxt < len(self.phases) and self.phases[nxt]["kind"] == "drive":
+            self.index = nxt
+            self._t_phase, self._arrived_at, self._tip_prev = t, None, None
+            self._q_hold = self.planner.q_des.copy() if self.index > 0 else q.copy()
+            self._begin_drive(t)
+            return
+        super()._enter(t, q)
+
+    def _begin_drive(self, t: float) -> None:
+        ph = self.phase
+        if "to" in ph:
+            to = [float(v) for v in ph["to"]]
+            ph["pose"] = Pose(to[0], to[1], to[2] if len(to) > 2 else self._pose.heading)
+        else:
+            ph["pose"] = self._choose_work_point(ph["for"])
+        q_to = np.asarray(self.q_transport, float).copy()
+        q_to[list(self.held)] = self._q_hold[list(self.held)]
+        q_mid = self._q_hold.copy()
+        q_mid[2], q_mid[4] = max(q_mid[2], q_to[2]), min(q_mid[4], q_to[4])
+        self._move = JointMove(np.array([self._q_hold, q_mid, q_to]),
+                               self.kin.joint_rate_limits, self.dt)
+        self._stage = "stow"
+        p = ph["pose"]
+        self._log(t, f"drive to ({p.x:.2f}, {p.y:.2f}) m: boom to the transport pose")
+
+    def _drive_update(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One control period of a drive phase: (q_des, q_dot, finished)."""
+        if self._stage == "stow":
+            q_des, qdot, done = self._move.step()
+            if done:
+                self._drive = self.chassis.drive_to(t, self.phase["pose"])
+                self._stage = "drive"
+                self._log(t, f"driving {self._drive.distance:.2f} m "
+                             f"({self._drive.duration:.1f} s)")
+            return q_des, qdot, False
+        q_hold = self._move.waypoints[-1].copy()
+        if self._stage == "drive":
+            if t >= self._drive.t1 - 1e-9:
+                self._stage, self._t_stage = "rescan", t
+                self._pose = self.chassis.pose(t)
+                self.visited.append((t, self._pose))
+                self._log(t, f"arrived at ({self._pose.x:.2f}, {self._pose.y:.2f}) m; rescan")
+            return q_hold, np.zeros(5), False
+        self.planner.q_des = q_hold
+        return q_hold, np.zeros(5), t - self._t_stage >= self.rescan - 1e-9
+
+    def _element(self) -> str | None:
+        if self.finished or self.index < 0 or self.aborted is not None:
+            return None
+        kind = self.phase["kind"]
+        return "boom-in" if kind == "drive" and self._stage == "stow" else ELEMENTS[kind]
+
+    def update(self, t: float, q: np.ndarray, trunks: np.ndarray,
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`MissionSupervisor.update`; the run ends ``end_after_complete`` s after
+        the mission is complete (a whole stand needs no fixed stop time)."""
+        if self.t_complete is not None and t >= self.t_complete + self.end_after_complete:
+            raise TerminationRequested(f"the mission is complete (t = {self.t_complete:.2f} "
+                                       "s)", t)
+        return super().update(t, q, trunks)
+
+    def _update(self, t: float, q: np.ndarray, trunks: np.ndarray,
+                ) -> tuple[np.ndarray, np.ndarray]:
+        self._pose = self.chassis.pose(t)
+        try:
+            out = self._step(t, q, trunks)
+        except LimitError as exc:
+            kind = self.phase["kind"] if 0 <= self.index < len(self.phases) else ""
+            tree = self.phase.get("tree", "") if kind == "capture" else ""
+            if kind != "capture" or tree in self._retried:
+                raise
+            self._retried.add(tree)
+            self._log(t, f"step 8: {exc}; moving the chassis")
+            self.phases.insert(self.index, {"kind": "drive", "for": tree})
+            self.index -= 1
+            self._enter(t, q)
+            out = self._step(t, q, trunks)
+        element = self._element()
+        if element is not None:
+            self.element_time[element] += self.dt
+        return out
+
+    def _step(self, t: float, q: np.ndarray, trunks: np.ndarray,
+              ) -> tuple[np.ndarray, np.ndarray]:
+        if self.index < 0:
+            self._enter(t, q)
+        while (not self.finished and self.aborted is None and self.phase["kind"] == "drive"
+               and not self._check_ground(t, q)):
+            q_des, qdot, done = self._drive_update(t, q)
+            if not done:
+                return q_des, qdot
+            self._enter(t, q)
+        return super()._update(t, q, trunks)
