@@ -13,6 +13,9 @@ runs, per mutant, only the tests that call the mutated function.
     python benchmarks/mutation_run.py kinematics --minutes 5
     python benchmarks/mutation_run.py --tests-rev a1c9337   # the same mutants, older tests
 
+Module fixtures and cached helpers of the tests are made per test in the copy (see
+``prepare``), so each mutant runs every test that reads what its function computed.
+
 Prints one row per group: mutants, killed (failing test or timeout), survived, no test
 calling it, not checked within the cap, and the score killed / (checked); the surviving
 mutants' names go to ``<work>/<group>/survivors.txt`` (``cd <work>/<group> && mutmut show
@@ -41,8 +44,7 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                 "src/cosim/master/ssp.py"),
                ("tests/test_master_algorithms.py", "tests/test_master_oscillator.py",
                 "tests/test_master_ssp.py", "tests/test_system.py", "tests/test_master_fmu.py",
-                "tests/test_mutations_master.py", "tests/test_kinematics_properties.py",
-                "tests/test_properties_portmaps.py")),
+                "tests/test_mutations_master.py", "tests/test_properties_portmaps.py")),
     "fmi": (("src/cosim/fmi/fmu.py", "src/cosim/fmi/portmap.py"),
             ("tests/test_fmu.py", "tests/test_fmu_interface.py", "tests/test_fmi_types.py",
              "tests/test_mutations_fmu.py", "tests/test_extrapolation_fmu.py",
@@ -75,6 +77,12 @@ def prepare(group: str, rev: str, tests_rev: str | None, work: Path) -> Path:
     if tests_rev:
         _run(["git", "checkout", "-q", tests_rev, "--", "tests"], dest)
     present = [t for t in tests if (dest / t).is_file()]
+    for t in present:  # mutmut credits a function to the tests that call it: a module
+        # fixture or a cached helper calls it only in the first test that uses it, and a
+        # mutant would then run that test alone; per test, every test that reads it runs
+        path = dest / t
+        text = re.sub(r'scope="(?:module|session)"(?:,\s*)?', "", path.read_text())
+        path.write_text(re.sub(r"^@(?:functools\.)?cache\n", "", text, flags=re.M))
     files = [s for s in sources if (dest / s).is_file()]
     (dest / "setup.cfg").write_text(
         "[mutmut]\nsource_paths=src/\n"
