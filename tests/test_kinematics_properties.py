@@ -108,3 +108,27 @@ def test_unit_conversions_compose_and_invert(p, q) -> None:
     if UNITS[c][0] == UNITS[a][0]:  # a -> b -> c equals a -> c
         assert f_ab * conversion_factor(b, c, "t") == pytest.approx(
             conversion_factor(a, c, "t"), rel=1e-14)
+
+
+@SETTINGS
+@given(joint_vectors(), st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))
+def test_resolved_rates_realise_the_tip_velocity_with_least_norm(q, v) -> None:
+    """Paper eq. 15 with the pitch held: the pseudo-inverse rates give the tip velocity
+    exactly (to 1e-9 m/s, rounding through the normal equations of a Jacobian whose
+    smallest singular value is kept above 0.05 m) with the least norm (nothing in the null
+    space of the 3x4 Jacobian of the free joints, 1e-9), the held joint at 0; damped least
+    squares (lambda = 0.01 m, the planner's) is never longer and misses v by at most
+    lambda^2 / sigma_min^2 of it."""
+    v = np.array(v)
+    J = KIN.jacobian(q)[:3, 1:]
+    sv = np.linalg.svd(J, compute_uv=False)
+    hypothesis.assume(sv[-1] > 0.05)
+    qd = KIN.rates(q, v, locked=(0,))
+    assert qd[0] == 0.0
+    np.testing.assert_allclose(J @ qd[1:], v, rtol=0, atol=1e-9)
+    null = np.linalg.svd(J)[2][-1]  # the free joints' motion that does not move the tip
+    assert abs(null @ qd[1:]) <= 1e-9 * max(1.0, float(np.linalg.norm(qd)))
+    damped = KIN.rates(q, v, damping=0.01, locked=(0,))
+    assert np.linalg.norm(damped) <= np.linalg.norm(qd) * (1 + 1e-12) + 1e-15
+    miss = np.linalg.norm(J @ damped[1:] - v)
+    assert miss <= (0.01 / sv[-1]) ** 2 * np.linalg.norm(v) * (1 + 1e-9) + 1e-15
