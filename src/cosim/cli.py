@@ -139,9 +139,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(f"phase {phase}, {t / wall if wall > 0 else 0:.1f}x real time",
                                 refresh=False)
 
-        run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
-                          fidelity=args.fidelity, overrides=overrides,
-                          on_unstable=args.on_unstable, progress=progress)
+        live = _live_view(args, sc, out) if args.realtime else None
+        ended = ("failed", "interrupted")
+        try:
+            run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
+                              fidelity=args.fidelity, overrides=overrides,
+                              on_unstable=args.on_unstable, progress=progress,
+                              observe=live.observe if live else None)
+            ended = (run.result.status, run.result.failure)
+        except RunError as exc:
+            ended = (exc.status, str(exc))
+            raise
+        finally:
+            if live is not None:
+                print(f"cosim: {live.finish(*ended)}", file=sys.stderr)
         bar.update(run.result.stats.t_end - bar.n)
     st = run.result.stats
     _print_findings(run.result.info.get("violations", []), run.result.warnings)
@@ -149,6 +160,81 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md and plots "
           f"in {run.folder}")
     return exit_code(run.result.status)
+
+
+def _live_view(args: argparse.Namespace, sc: Any, out: Path) -> Any:
+    """``--realtime``: the live view's server, its address printed (and opened)."""
+    from cosim.viewer.live import live_run
+    from cosim.viewer.page import open_in_browser
+
+    live = live_run(sc, out, args.fidelity, port=args.port)
+    print(f"cosim: live view at {live.url} (pause and resume the run there)", file=sys.stderr,
+          flush=True)
+    if not args.no_open:
+        open_in_browser(live.url)
+    return live
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from cosim.viewer.page import open_in_browser, write_page
+    from cosim.viewer.replay import replay_scene
+    from cosim.viewer.run_folder import load_run
+
+    run = load_run(args.run)
+    for w in run.warnings:
+        print(f"cosim: warning: {w}", file=sys.stderr)
+    data = replay_scene(run, rate=args.rate)
+    frames = len(data["frames"]["t"])
+    if args.video:
+        import tempfile
+
+        from cosim.viewer.video import render_video
+
+        with tempfile.TemporaryDirectory(prefix="cosim_view_") as tmp, \
+                _progress(args.quiet, "{n}/{total}", total=1, unit="frames",
+                          desc="video") as bar:
+            page = write_page(data, Path(tmp) / "view.html")
+
+            def progress(k: int, n: int) -> None:
+                bar.total = n
+                bar.update(k - bar.n)
+
+            v = render_video(page, args.video, run.events, speed=args.speed, fps=args.fps,
+                             size=args.size, progress=progress)
+        print(f"video: {v.path} ({v.frames} frames at {v.fps:g} fps, {v.speed:g}x real time, "
+              f"t = {v.span[0]:g}..{v.span[1]:g} s of {run.status} run {run.path}); stills: "
+              f"{', '.join(p.name for p in v.stills)}")
+        return 0
+    out = Path(args.out) if args.out else run.path / "view.html"
+    write_page(data, out)
+    print(f"view: {out} ({out.stat().st_size / 1e6:.1f} MB, {frames} frames at "
+          f"{args.rate:g} Hz of the {run.status} run, t = 0..{run.time[-1]:g} s)")
+    if not args.no_open:
+        open_in_browser(out.resolve().as_uri())
+    return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    """A ``--size`` value WIDTHxHEIGHT in pixels."""
+    w, x, h = text.lower().partition("x")
+    try:
+        size = (int(w), int(h))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT, e.g. 1280x720") from None
+    if not x or min(size) < 64 or max(size) > 7680:
+        raise argparse.ArgumentTypeError(f"{text} must be WIDTHxHEIGHT, 64..7680 pixels each")
+    return size
+
+
+def _port(text: str) -> int:
+    """A ``--port`` value: 0 (a free port) .. 65535."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number; e.g. 8765") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"{text} must be 0 (a free port) .. 65535")
+    return v
 
 
 def _progress(quiet: bool, count: str = "{n:.1f}/{total:g}", **kwargs: object) -> Any:
@@ -296,6 +382,21 @@ examples:
   cosim run --fidelity kinematic
   cosim run --step 0.002 --set control.vel=0.8 --out runs/fast
   cosim run --scenario my/mission.toml --set simulation.stop_time=20
+  cosim run --fidelity kinematic --realtime     # live 3D view at http://127.0.0.1:8765/
+"""
+
+_VIEW_DESCRIPTION = """\
+Show a run in 3D: the boom bodies from the forward kinematics of the recorded joints, the
+cylinders coloured by cap pressure, the head on its shackle, the trees (felled ones fall
+and leave), the laser's last scan, the planned and the actual tip path, with a timeline
+(play, pause, scrub) and the phase, time, joints and pressures. Writes one self-contained
+HTML page (three.js inlined: it opens offline, no request to any host), or with --video an
+MP4 rendered in headless Chromium (the system's; set COSIM_CHROMIUM to choose one).
+
+examples:
+  cosim view runs/mission
+  cosim view runs/sweep/case0001 --out case1.html
+  cosim view runs/mission --video mission.mp4 --speed 4
 """
 
 _SIMULATE_DESCRIPTION = """\
@@ -356,7 +457,38 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--on-unstable", choices=("stop", "warn"), default=None,
                      help=_ON_UNSTABLE_HELP)
     run.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
+    run.add_argument("--realtime", action="store_true",
+                     help="pace the run to wall-clock time (real-time factor 1; a line when "
+                          "it falls behind) and stream it to a live 3D view on 127.0.0.1, "
+                          "where the run can be paused and resumed")
+    run.add_argument("--port", type=_port, default=8765,
+                     help="port of the live view with --realtime (0: a free one)")
+    run.add_argument("--no-open", action="store_true",
+                     help="do not open the live view in a browser (it opens only where a "
+                          "display is)")
     run.set_defaults(func=_cmd_run)
+
+    view = sub.add_parser("view", help="3D replay page or video of a run folder",
+                          formatter_class=_Formatter, description=_VIEW_DESCRIPTION)
+    view.add_argument("run", help="run folder (cosim run's, a sweep case's, a failed run's)")
+    view.add_argument("--out", default=None,
+                      help="page file (default: view.html in the run folder)")
+    view.add_argument("--rate", type=_positive_float, default=10.0,
+                      help="frames per second of simulated time kept in the page (the page "
+                           "interpolates between them)")
+    view.add_argument("--video", default=None, metavar="OUT.mp4",
+                      help="render the run offscreen (headless Chromium) to an MP4 video and "
+                           "stills (OUT-phase<n>-<kind>.png) instead of writing the page")
+    view.add_argument("--speed", type=_positive_float, default=4.0,
+                      help="video: simulated seconds per second of video")
+    view.add_argument("--fps", type=_positive_float, default=25.0, help="video: frame rate")
+    view.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH",
+                      help="video: frame size in pixels (default: 1280x720)")
+    view.add_argument("--no-open", action="store_true",
+                      help="do not open the page in a browser (it opens only where a display "
+                           "is)")
+    view.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    view.set_defaults(func=_cmd_view)
 
     simu = sub.add_parser("simulate", help="run a system TOML file through the master",
                           formatter_class=_Formatter, description=_SIMULATE_DESCRIPTION,

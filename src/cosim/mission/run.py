@@ -25,7 +25,7 @@ from cosim.kinematics import BoomKinematics
 from cosim.kinematics.names import JOINT_NAMES
 from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
-from cosim.master.watchdog import WatchdogOptions
+from cosim.master.watchdog import Observers, WatchdogOptions
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
 from cosim.mission.scenario import Scenario, load_scenario
@@ -324,12 +324,16 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                 watchdog: WatchdogOptions | dict[str, Any] | bool | None = None,
                 on_unstable: str | None = None,
                 progress: Callable[[float, str], None] | None = None,
-                observer: Any = None) -> MissionRun:
+                observer: Any = None,
+                observe: Callable[[System, MissionSupervisor], Any] | None = None,
+                ) -> MissionRun:
     """Run a mission scenario and write ``signals.csv``, ``run.json``, ``events.json``,
     ``report.md`` and the plots into ``out_dir``. A failure keeps what was computed.
 
     ``progress(t, phase)`` (if given) is called about every 0.25 s of simulated time;
-    ``observer`` (if given) sees every macro step (:func:`~cosim.master.recorder.simulate`).
+    ``observer`` (if given) sees every macro step (:func:`~cosim.master.recorder.simulate`);
+    ``observe(system, supervisor)`` (if given) returns one more observer, made for the built
+    system (e.g. the live view's wall-clock pacing).
     ``watchdog``: options of the run-time checks (default: the scenario's ``[watchdog]``
     table, if any, over the defaults); ``on_unstable`` ("stop", "warn") overrides theirs.
     The status (``run.result.status``, in run.json and report.md) is ``completed``,
@@ -359,6 +363,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     out = prepare_out(out_dir)
     if "stand" in sc.data:  # generated: the trees as a stand file beside the results
         save_stand_csv(sup.stand, out / "stand.csv")
+    if observe is not None:
+        observer = Observers(observer, observe(system, sup))
     result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
                       interval=float(sim.get("output_interval", 0.02)),
                       config={"scenario": str(sc.path), "fidelity": fid, **sc.data},

@@ -1,0 +1,408 @@
+// cosim viewer: a boom run in three.js (replay of a run folder, or a live run's stream),
+// with a timeline (play, pause, scrub, speed) and a panel (time, phase, joints, pressures).
+// Data layout: cosim.viewer.scene (Python). World frame {0}: x forward, y left, z up (m).
+const DATA = JSON.parse(document.getElementById('cosim-data').textContent);
+const THREE = await import(URL.createObjectURL(new Blob(
+  [document.getElementById('three-src').textContent], { type: 'text/javascript' })));
+
+const M = DATA.machine;
+const META = DATA.meta || {};
+const LIVE = DATA.live;
+const F = DATA.frames || { t: [] };
+const SCANS = DATA.scans || { t: [], pts: [] };
+const EVENTS = DATA.events || [];
+const FELL = DATA.fellings || {};
+const FALL_S = 2.0; // s a felled stem takes to tip over in the head
+const $ = (id) => document.getElementById(id);
+
+// ------------------------------------------------------------------ renderer, camera, lights
+const view = $('view');
+const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+renderer.setPixelRatio(window.devicePixelRatio || 1);
+view.appendChild(renderer.domElement);
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0xc4d8e6);
+scene.fog = new THREE.Fog(0xc4d8e6, 35, 90);
+const camera = new THREE.PerspectiveCamera(40, 1, 0.1, 300);
+camera.up.set(0, 0, 1);
+scene.add(new THREE.HemisphereLight(0xf4f7ff, 0x556b2f, 1.7));
+const sun = new THREE.DirectionalLight(0xffffff, 1.9);
+sun.position.set(-10, -14, 22);
+scene.add(sun);
+const orbit = { target: new THREE.Vector3(4.5, 0, 2.2), dist: 19, az: -1.95, el: 0.38 };
+function placeCamera() {
+  const c = Math.cos(orbit.el);
+  camera.position.set(orbit.target.x + orbit.dist * c * Math.cos(orbit.az),
+    orbit.target.y + orbit.dist * c * Math.sin(orbit.az), orbit.target.z + orbit.dist * Math.sin(orbit.el));
+  camera.lookAt(orbit.target);
+}
+function resize() {
+  const w = Math.max(view.clientWidth, 1), h = Math.max(view.clientHeight, 1);
+  renderer.setSize(w, h);
+  camera.aspect = w / h;
+  camera.updateProjectionMatrix();
+  dirty = true;
+}
+
+// ------------------------------------------------------------------ the world
+const mat = (color, extra = {}) => new THREE.MeshStandardMaterial({ color, roughness: 0.65, metalness: 0.15, ...extra });
+const stat = new THREE.Group(); stat.name = 'static'; scene.add(stat);
+const moving = new THREE.Group(); moving.name = 'moving'; scene.add(moving);
+const ground = new THREE.Mesh(new THREE.PlaneGeometry(80, 80), new THREE.MeshLambertMaterial({ color: 0x71844a }));
+ground.name = 'ground'; ground.position.z = M.ground_z; stat.add(ground);
+const grid = new THREE.GridHelper(40, 40, 0x56673a, 0x62743f);
+grid.rotation.x = Math.PI / 2; grid.position.z = M.ground_z + 0.01; stat.add(grid);
+const chassis = new THREE.Group(); chassis.name = 'body:chassis'; stat.add(chassis);
+{ // the carrier's front frame under the crane base: drawn for orientation (not in the machine file)
+  const frame = new THREE.Mesh(new THREE.BoxGeometry(3.4, 2.1, 0.8), mat(0x3b4248));
+  frame.position.set(-1.1, 0, 0.75); chassis.add(frame);
+  for (const [x, y] of [[-0.2, 1.25], [-0.2, -1.25], [-2.0, 1.25], [-2.0, -1.25]]) {
+    const wheel = new THREE.Mesh(new THREE.CylinderGeometry(0.62, 0.62, 0.55, 20), mat(0x202326));
+    wheel.position.set(x, y, 0.62); chassis.add(wheel);
+  }
+}
+
+const bodies = { chassis };
+for (const [name, b] of Object.entries(M.bodies)) {
+  const g = new THREE.Group(); g.name = 'body:' + name;
+  const box = new THREE.Mesh(new THREE.BoxGeometry(...b.size),
+    mat(name.startsWith('link') ? 0x6d7479 : 0xf0b323));
+  box.position.set(...b.centre); g.add(box); moving.add(g); bodies[name] = g;
+}
+const pinMat = mat(0x2b2f33);
+for (const [name, p] of Object.entries(M.pins)) {
+  const s = new THREE.Mesh(new THREE.SphereGeometry(0.07, 12, 8), pinMat);
+  s.name = 'pin:' + name; s.position.set(...p.xyz); bodies[p.body].add(s);
+}
+
+const Y = new THREE.Vector3(0, 1, 0);
+const cylinders = M.cylinders.map((c) => {
+  const barrel = new THREE.Mesh(new THREE.CylinderGeometry(c.r_barrel, c.r_barrel, c.barrel, 18), mat(0x8a8f94));
+  const rod = new THREE.Mesh(new THREE.CylinderGeometry(c.r_rod, c.r_rod, c.rod, 14), mat(0xd8dde2, { metalness: 0.6, roughness: 0.3 }));
+  barrel.name = `cyl:${c.name}:barrel`; rod.name = `cyl:${c.name}:rod`;
+  moving.add(barrel, rod);
+  return { c, barrel, rod };
+});
+
+const head = new THREE.Group(); head.name = 'head'; moving.add(head);
+const H = M.head;
+const shackle = new THREE.Mesh(new THREE.CylinderGeometry(0.05, 0.05, H.shackle, 10), mat(0x2b2f33));
+shackle.rotation.x = Math.PI / 2; shackle.position.z = -H.shackle / 2; shackle.name = 'head:shackle';
+const rotator = new THREE.Mesh(new THREE.CylinderGeometry(0.13, 0.13, H.rotator, 16), mat(0x44494e));
+rotator.rotation.x = Math.PI / 2; rotator.position.z = -H.shackle - H.rotator / 2; rotator.name = 'head:rotator';
+const headBox = new THREE.Mesh(new THREE.BoxGeometry(...H.box), mat(0xd9822b));
+headBox.name = 'head:head';
+head.add(shackle, rotator, headBox);
+
+const trees = {};
+const barkMat = new THREE.MeshLambertMaterial({ color: 0xb7b09c });
+const crownMat = new THREE.MeshLambertMaterial({ color: 0x4d7a35 });
+for (const tr of M.trees) {
+  const axis = new THREE.Vector3(...tr.axis);
+  const up = new THREE.Quaternion().setFromUnitVectors(Y, axis);
+  const stump = new THREE.Mesh(new THREE.CylinderGeometry(tr.radius, tr.radius * 1.08, 1, 16), barkMat);
+  stump.name = 'stump:' + tr.name; stat.add(stump);
+  const pivot = new THREE.Group(); pivot.name = 'tree:' + tr.name; stat.add(pivot);
+  const stem = new THREE.Group(); pivot.add(stem);
+  trees[tr.name] = { tr, axis, up, stump, pivot, stem };
+  shapeTree(tr.name);
+}
+function shapeTree(name) {
+  // stump from the ground to the cut (the head's saw), stem above it on a pivot at the cut
+  const T = trees[name], tr = T.tr, f = FELL[name];
+  const cut = Math.min(Math.max(f ? f.cut_z - tr.base[2] : 0.5, 0.05), tr.height * 0.5);
+  T.cut = cut;
+  T.stump.geometry.dispose();
+  T.stump.geometry = new THREE.CylinderGeometry(tr.radius, tr.radius * 1.08, cut, 16);
+  T.stump.quaternion.copy(T.up);
+  T.stump.position.set(...tr.base).addScaledVector(T.axis, cut / 2 / T.axis.z);
+  T.stem.clear();
+  const L = tr.height - cut;
+  const trunk = new THREE.Mesh(new THREE.CylinderGeometry(tr.radius * 0.25, tr.radius, L, 14), barkMat);
+  trunk.position.y = L / 2; trunk.name = 'stem:' + name;
+  const crown = new THREE.Mesh(new THREE.SphereGeometry(1, 16, 12), crownMat);
+  const cr = Math.max(1.0, 0.07 * tr.height);
+  crown.scale.set(cr, 0.22 * tr.height, cr); crown.position.y = L - 0.2 * tr.height;
+  crown.name = 'crown:' + name;
+  T.stem.add(trunk, crown);
+  T.length = L;
+}
+
+const lineOf = (color, name) => {
+  const l = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color }));
+  l.name = name; l.frustumCulled = false; return l;
+};
+const planned = lineOf(0x1565c0, 'path:planned'); stat.add(planned);
+const actual = lineOf(0xd32f2f, 'path:actual'); moving.add(actual);
+const scanPts = new THREE.Points(new THREE.BufferGeometry(),
+  new THREE.PointsMaterial({ color: 0xff1744, size: 4, sizeAttenuation: false }));
+scanPts.name = 'laser:scan'; scanPts.frustumCulled = false; moving.add(scanPts);
+const rings = [0, 1, 2].map((k) => {
+  const r = new THREE.Mesh(new THREE.TorusGeometry(1, 0.03, 8, 40), mat(0xd500f9));
+  r.name = 'laser:trunk' + k; r.visible = false; moving.add(r); return r;
+});
+function setPath(line, flat) {
+  const n = flat ? Math.floor(flat.length / 3) : 0;
+  const pos = new Float32Array(n * 3);
+  for (let i = 0; i < n * 3; i++) pos[i] = flat[i] ?? NaN;
+  line.geometry.dispose();
+  line.geometry = new THREE.BufferGeometry();
+  line.geometry.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+}
+function rebuildPaths() { setPath(planned, F.tip_des); setPath(actual, F.tip); }
+rebuildPaths();
+
+// ------------------------------------------------------------------ state at a time
+function locate(t) { // frame i and weight a: state = (1 - a) frame i + a frame i + 1
+  const T = F.t, n = T.length;
+  if (n === 0) return null;
+  if (t <= T[0]) return [0, 0];
+  if (t >= T[n - 1]) return [n - 1, 0];
+  let lo = 0, hi = n - 1;
+  while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (T[mid] <= t) lo = mid; else hi = mid; }
+  return [lo, (t - T[lo]) / (T[hi] - T[lo])];
+}
+const lerpAt = (arr, stride, i, a, off = 0) => {
+  const x = arr[i * stride + off];
+  if (a === 0 || (i + 1) * stride + off >= arr.length) return x;
+  const y = arr[(i + 1) * stride + off];
+  return x == null || y == null ? x : x + a * (y - x);
+};
+const v3 = (arr, i, a) => new THREE.Vector3(lerpAt(arr, 3, i, a, 0), lerpAt(arr, 3, i, a, 1), lerpAt(arr, 3, i, a, 2));
+const qa = new THREE.Quaternion(), qb = new THREE.Quaternion();
+function pressureColor(p) {
+  if (p == null || !isFinite(p)) return new THREE.Color(0x8a8f94);
+  const s = Math.min(Math.max(p / M.p_scale_MPa, 0), 1);
+  return new THREE.Color().setHSL(0.64 * (1 - s), 0.85, 0.5);
+}
+const events = () => EVENTS.filter((e) => e.t <= now + 1e-9);
+
+function applyState(t) {
+  const at = locate(t);
+  if (!at) return null;
+  const [i, a] = at;
+  for (const name of Object.keys(M.bodies)) {
+    const P = F.bodies[name], g = bodies[name];
+    g.position.set(lerpAt(P, 7, i, a, 0), lerpAt(P, 7, i, a, 1), lerpAt(P, 7, i, a, 2));
+    qa.fromArray(P, i * 7 + 3);
+    if (a > 0 && (i + 1) * 7 < P.length) { qb.fromArray(P, (i + 1) * 7 + 3); qa.slerp(qb, a); }
+    g.quaternion.copy(qa);
+  }
+  scene.updateMatrixWorld(true);
+  const pin = (n) => bodies[M.pins[n].body].localToWorld(new THREE.Vector3(...M.pins[n].xyz));
+  for (const { c, barrel, rod } of cylinders) {
+    const b = pin(c.base), e = pin(c.eye), d = e.clone().sub(b).normalize();
+    barrel.position.copy(b).addScaledVector(d, c.barrel / 2);
+    rod.position.copy(e).addScaledVector(d, -c.rod / 2);
+    barrel.quaternion.setFromUnitVectors(Y, d); rod.quaternion.copy(barrel.quaternion);
+    const p = F.p && F.p[c.actuator] ? lerpAt(F.p[c.actuator].A, 1, i, a) : null;
+    barrel.material.color.copy(pressureColor(p));
+  }
+  // the head hangs from the tool point towards its recorded centre; the rotator keeps it
+  // facing the slew direction
+  const tip = v3(F.tip, i, a), hc = v3(F.head, i, a);
+  const slew = lerpAt(F.q, 5, i, a, 1);
+  const z = tip.clone().sub(hc); const dist = z.length(); z.normalize();
+  const x = new THREE.Vector3(Math.cos(slew), Math.sin(slew), 0); x.addScaledVector(z, -x.dot(z)).normalize();
+  const y = new THREE.Vector3().crossVectors(z, x);
+  head.position.copy(tip);
+  head.quaternion.setFromRotationMatrix(new THREE.Matrix4().makeBasis(x, y, z));
+  headBox.position.z = -dist;
+  const saw = hc.clone().addScaledVector(z, -H.box[2] / 2);
+  for (const [name, T] of Object.entries(trees)) {
+    const f = FELL[name];
+    if (!f || t < f.t) {
+      T.pivot.visible = true;
+      T.pivot.position.set(...T.tr.base).addScaledVector(T.axis, T.cut / T.axis.z);
+      T.pivot.quaternion.copy(T.up); T.stem.scale.set(1, 1, 1);
+      continue;
+    }
+    // felled: the stem tips over in the head, is fed through it (processing) and leaves
+    const s = Math.min((t - f.t) / FALL_S, 1);
+    const across = new THREE.Vector3(-Math.sin(slew), Math.cos(slew), 0);
+    T.pivot.position.copy(saw);
+    T.pivot.quaternion.copy(T.up).slerp(new THREE.Quaternion().setFromUnitVectors(Y, across), s * s);
+    const proc = EVENTS.find((e) => e.kind === 'process' && e.t >= f.t);
+    const left = proc && f.t_gone != null && t > proc.t ? Math.max(1 - (t - proc.t) / (f.t_gone - proc.t), 0) : 1;
+    T.stem.scale.set(1, Math.max(left, 1e-3), 1);
+    T.pivot.visible = f.t_gone == null || t < f.t_gone;
+  }
+  actual.geometry.setDrawRange(0, i + 1);
+  // the laser's last scan at or before t and its trunk estimates
+  let k = -1;
+  for (let j = 0; j < SCANS.t.length && SCANS.t[j] <= t + 1e-9; j++) k = j;
+  const pts = k >= 0 ? SCANS.pts[k] : [];
+  const pos = new Float32Array(pts.length / 2 * 3);
+  for (let j = 0; j < pts.length / 2; j++) pos.set([pts[2 * j], pts[2 * j + 1], hc.z], 3 * j);
+  scanPts.geometry.dispose(); scanPts.geometry = new THREE.BufferGeometry();
+  scanPts.geometry.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+  rings.forEach((r, m) => {
+    const tk = F.trunks ? F.trunks.slice(12 * i + 4 * m, 12 * i + 4 * m + 4) : [0, 0, 0, 0];
+    r.visible = tk[3] > 0;
+    if (r.visible) { r.position.set(tk[0], tk[1], tk[2]); r.scale.set(tk[3], tk[3], tk[3]); }
+  });
+  return { i, a, slew };
+}
+
+// ------------------------------------------------------------------ panel
+const fmt = (v, d = 2) => (v == null || !isFinite(v) ? '–' : v.toFixed(d));
+const jointCell = (k, v) => (k === 4 ? `${fmt(v, 3)} m` : `${fmt(v * 180 / Math.PI, 1)}°`);
+$('title').textContent = META.folder || 'live run';
+const jb = $('joints').tBodies[0], pb = $('pressures').tBodies[0];
+M.joints.forEach((n) => { jb.insertRow().innerHTML = `<td>${n}</td><td></td><td></td>`; });
+M.actuators.forEach((n) => { pb.insertRow().innerHTML = `<td><span class="sw"></span>${n}</td><td></td><td></td>`; });
+$('legend').innerHTML = [
+  ['#1565c0', 'planned tip path'], ['#d32f2f', 'actual tip path'], ['#ff1744', 'laser: last scan'],
+  ['#d500f9', 'laser: trunks found'],
+  [`hsl(${0.64 * 360},85%,50%)`, `cap pressure 0 MPa`], ['hsl(0,85%,50%)', `cap pressure ${M.p_scale_MPa} MPa`],
+].map(([c, t]) => `<div><span class="sw" style="background:${c}"></span>${t}</div>`).join('');
+function statusLine() {
+  const st = META.status || (LIVE ? 'running' : 'unknown');
+  const el = $('status');
+  el.textContent = `${st}${META.fidelity ? ' · ' + META.fidelity : ''}`;
+  el.className = st === 'completed' ? 'good' : (st === 'running' || st === 'incomplete' ? 'warn' : 'bad');
+  const notes = [];
+  if (META.failure) notes.push(`ended at ${fmt(META.t_end)} s: ${META.failure}`);
+  for (const v of META.violations || []) notes.push(v);
+  if (META.case) notes.push('sweep case: ' + JSON.stringify(META.case.parameters || META.case));
+  for (const w of DATA.warnings || []) notes.push(w);
+  $('notes').textContent = notes.join('\n');
+}
+statusLine();
+function updatePanel(t, st) {
+  const dur = duration();
+  $('clock').textContent = `t = ${fmt(t)} s / ${fmt(dur)} s`;
+  $('tlabel').textContent = `${fmt(t)} s`;
+  if (!st) return;
+  const { i, a } = st;
+  const ph = F.phase ? F.phase[i] : null;
+  const phases = M.phases;
+  $('phase').textContent = ph == null ? '' : (ph < phases.length ? `phase ${ph + 1}/${phases.length}: ${phases[ph]}` : 'mission complete');
+  const ev = events();
+  $('event').textContent = ev.length ? `${fmt(ev[ev.length - 1].t)} s: ${ev[ev.length - 1].message}` : '';
+  M.joints.forEach((_, k) => {
+    const row = jb.rows[k];
+    row.cells[1].textContent = jointCell(k, lerpAt(F.q, 5, i, a, k));
+    row.cells[2].textContent = F.q_des ? jointCell(k, lerpAt(F.q_des, 5, i, a, k)) : '–';
+  });
+  M.actuators.forEach((n, k) => {
+    const row = pb.rows[k], p = F.p && F.p[n];
+    const pA = p ? lerpAt(p.A, 1, i, a) : null, pB = p ? lerpAt(p.B, 1, i, a) : null;
+    row.cells[0].firstChild.style.background = `#${pressureColor(pA).getHexString()}`;
+    row.cells[1].textContent = fmt(pA); row.cells[2].textContent = fmt(pB);
+  });
+  $('load').textContent = F.m_load ? `load in the head: ${fmt(F.m_load[i], 0)} kg` : '';
+}
+
+// ------------------------------------------------------------------ timeline and loop
+let now = 0, playing = false, speed = 1, dirty = true, follow = !!LIVE, lastWall = null;
+const scrub = $('scrub');
+const duration = () => (F.t.length ? F.t[F.t.length - 1] : 0);
+function render() {
+  const st = applyState(now);
+  updatePanel(now, st);
+  scrub.max = String(Math.max(duration(), 0.01));
+  scrub.value = String(now);
+  renderer.render(scene, camera);
+  dirty = false;
+  return st;
+}
+function seek(t) { now = Math.min(Math.max(t, F.t.length ? F.t[0] : 0), duration()); return render(); }
+function setPlaying(on) { playing = on; $('play').textContent = on ? 'pause' : 'play'; lastWall = null; }
+$('play').onclick = () => {
+  if (!playing && now >= duration() - 1e-9 && !LIVE) now = F.t.length ? F.t[0] : 0;
+  setPlaying(!playing);
+};
+scrub.oninput = () => { setPlaying(false); follow = LIVE && Number(scrub.value) >= duration() - 0.05; seek(Number(scrub.value)); };
+$('speed').onchange = () => { speed = Number($('speed').value); };
+window.addEventListener('keydown', (e) => { if (e.code === 'Space') { e.preventDefault(); $('play').click(); } });
+window.addEventListener('resize', resize);
+{ // orbit: drag to turn, wheel to zoom
+  let drag = null;
+  renderer.domElement.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; });
+  window.addEventListener('pointerup', () => { drag = null; });
+  window.addEventListener('pointermove', (e) => {
+    if (!drag) return;
+    orbit.az -= (e.clientX - drag[0]) * 0.006;
+    orbit.el = Math.min(Math.max(orbit.el + (e.clientY - drag[1]) * 0.006, 0.02), 1.5);
+    drag = [e.clientX, e.clientY]; placeCamera(); dirty = true;
+  });
+  renderer.domElement.addEventListener('wheel', (e) => {
+    e.preventDefault(); orbit.dist = Math.min(Math.max(orbit.dist * Math.exp(e.deltaY * 0.001), 3), 80);
+    placeCamera(); dirty = true;
+  }, { passive: false });
+}
+function loop(wall) {
+  if (playing) {
+    if (lastWall != null) now += (wall - lastWall) / 1000 * speed;
+    lastWall = wall;
+    if (now >= duration()) { now = duration(); if (!LIVE) setPlaying(false); }
+    dirty = true;
+  }
+  if (dirty) render();
+  requestAnimationFrame(loop);
+}
+
+// ------------------------------------------------------------------ live stream
+const received = [];
+function appendTo(dst, src) {
+  for (const [k, v] of Object.entries(src)) {
+    if (Array.isArray(v)) { if (!dst[k]) dst[k] = []; for (const x of v) dst[k].push(x); }
+    else if (v && typeof v === 'object') { if (!dst[k]) dst[k] = {}; appendTo(dst[k], v); }
+  }
+}
+if (LIVE) {
+  $('live-box').hidden = false;
+  const es = new EventSource(LIVE.events);
+  let runPaused = false;
+  $('run-pause').onclick = () => fetch(runPaused ? LIVE.resume : LIVE.pause, { method: 'POST' });
+  es.onmessage = (e) => {
+    const msg = JSON.parse(e.data);
+    if (msg.frames) { appendTo(F, msg.frames); rebuildPaths(); }
+    if (msg.scans) appendTo(SCANS, msg.scans);
+    if (msg.events) EVENTS.push(...msg.events);
+    if (msg.fellings) for (const [n, f] of Object.entries(msg.fellings)) { FELL[n] = f; shapeTree(n); }
+    if ('paused' in msg) {
+      runPaused = msg.paused;
+      $('run-pause').textContent = runPaused ? 'resume run' : 'pause run';
+      $('live-state').textContent = runPaused ? 'live · run paused' : 'live';
+    }
+    if (msg.end) {
+      Object.assign(META, msg.end); statusLine();
+      $('live-state').textContent = 'run ended'; $('run-pause').disabled = true; es.close();
+    }
+    if (msg.frames && msg.frames.t.length) received.push([msg.frames.t[msg.frames.t.length - 1], performance.now()]);
+    if (follow) now = duration();
+    dirty = true;
+  };
+}
+
+// ------------------------------------------------------------------ handle for scripts
+function screenBox(group = moving) {
+  // the group's extent on the canvas (CSS pixels): [x0, y0, x1, y1]
+  const box = new THREE.Box3();
+  group.traverse((o) => { if (o.isMesh && o.visible) box.expandByObject(o); });
+  const r = renderer.domElement.getBoundingClientRect(), out = [Infinity, Infinity, -Infinity, -Infinity];
+  for (let m = 0; m < 8; m++) {
+    const p = new THREE.Vector3(m & 1 ? box.max.x : box.min.x, m & 2 ? box.max.y : box.min.y,
+      m & 4 ? box.max.z : box.min.z).project(camera);
+    const x = (p.x + 1) / 2 * r.width, y = (1 - p.y) / 2 * r.height;
+    out[0] = Math.min(out[0], x); out[1] = Math.min(out[1], y); out[2] = Math.max(out[2], x); out[3] = Math.max(out[3], y);
+  }
+  return out;
+}
+window.cosim = {
+  seek: (t) => { seek(t); return now; },
+  play: () => setPlaying(true), pause: () => setPlaying(false),
+  duration, time: () => now, frames: () => F.t.length,
+  objects: () => { const n = []; scene.traverse((o) => { if (o.name) n.push(o.name); }); return n; },
+  visible: (name) => { const o = scene.getObjectByName(name); let v = !!o; for (let p = o; p && v; p = p.parent) v = p.visible; return v; },
+  worldPosition: (name) => scene.getObjectByName(name).getWorldPosition(new THREE.Vector3()).toArray(),
+  screenBox: () => screenBox(moving),
+  received,
+  ready: true,
+};
+placeCamera();
+resize();
+seek(F.t.length ? F.t[0] : 0);
+requestAnimationFrame(loop);

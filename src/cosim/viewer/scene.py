@@ -1,0 +1,251 @@
+"""The 3D scene of a boom run, as plain data for the page.
+
+Static part (:meth:`BoomScene.static`): each boom body as the box of its mass data (the
+solid box with the body's mass, centre of mass and principal inertia from the machine
+file's ``[mechanics]``), the linkage pins, the cylinders (barrel on the base pin, rod on
+the eye pin, sized from their length range and the hydraulics file's bores), the hanging
+head (shackle, rotator, head box), the stand's trees and the ground.
+
+Per frame (:meth:`BoomScene.frames`): the world pose of every body from the forward
+kinematics of the recorded joints ``boom.q1..q5`` (the multibody boom records its joint
+encoders, not body poses), the hanging point (actual tip) and the desired tip from
+``ctrl.q_des1..5``, the recorded head position, joints, chamber pressures, phase, load, and
+the laser's trunk estimates. :meth:`BoomScene.scan` re-casts the laser's scan from the
+recorded head pose (the scan the laser saw, up to its range noise: its points are not
+recorded). The same functions feed the replay page and the live stream.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from cosim.control.controller import ACTUATORS
+from cosim.errors import ModelError
+from cosim.kinematics import CYLINDER_POINTS, BoomKinematics
+from cosim.kinematics.names import JOINT_NAMES
+from cosim.mechanics.data import MOVING_BODIES, MechanicsData
+from cosim.paths import load_toml
+from cosim.sensing.laser import LaserScanner
+from cosim.sensing.stand import Stand, load_stand
+
+#: the actuator whose chambers drive each cylinder force element (slew: a rack, not drawn)
+CYLINDER_ACTUATOR = {"L_AB": "pitch", "L_CM": "main", "L_DE": "jib", "L_HI": "ext"}
+#: share of the shortest pin-to-pin length taken by the barrel
+BARREL_SHARE = 0.9
+
+
+@dataclass(frozen=True)
+class Felling:
+    """A felled tree: felled at ``t`` (s), cut at height ``cut_z`` (m, the head's bottom,
+    where its saw is), gone at ``t_gone`` (s, its logs dropped; None: still in the head)."""
+
+    t: float
+    cut_z: float
+    t_gone: float | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"t": self.t, "cut_z": round(self.cut_z, 3), "t_gone": self.t_gone}
+
+
+def felled_tree(message: str) -> str | None:
+    """The tree an event message says was felled ("felled aspen1: 363 kg in the head")."""
+    return message.split()[1].rstrip(":") if message.startswith("felled ") else None
+
+
+def _box_of_inertia(mass: float, inertia: np.ndarray) -> list[float]:
+    """Edge lengths (m) of the solid box with ``mass`` (kg) and principal ``inertia``
+    (kg m^2): I_xx = m (b^2 + c^2) / 12, ..., so a^2 = 6 (tr I - 2 I_xx) / m."""
+    d = np.diag(np.asarray(inertia, float))
+    return [round(float(math.sqrt(max(6.0 * (d.sum() - 2.0 * i) / mass, 0.0025))), 3)
+            for i in d]
+
+
+def flat(values: Any, decimals: int) -> list[float | None]:
+    """``values`` rounded to ``decimals`` as one flat list, non-finite ones as None (null
+    in the page's JSON: drawn as missing)."""
+    a = np.asarray(values, float)
+    out = np.round(a, decimals).astype(object)
+    out[~np.isfinite(a)] = None
+    return out.ravel().tolist()
+
+
+def _quats(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (N, 4), x y z w as three.js takes them, of rotations (N, 3, 3)."""
+    return Rotation.from_matrix(R).as_quat()
+
+
+class BoomScene:
+    """Geometry of a boom run: kinematics ``kin``, mass data ``mech`` (None: boxes spanning
+    each body's pins), the ``stand`` and the run's configuration ``config`` (run.json's)."""
+
+    def __init__(self, kin: BoomKinematics, mech: MechanicsData | None, stand: Stand,
+                 config: Mapping[str, Any], hydraulics: Mapping[str, Any] | None = None) -> None:
+        self.kin, self.mech, self.stand, self.config = kin, mech, stand, config
+        self.hydraulics = hydraulics or {}
+        self.ground_z = stand.trees[0].ground_z if stand.trees else 0.0
+        self.hang = float(config.get("control", {}).get("hang_length", 1.25))
+        sens = config.get("sensing", {})
+        self.scanner = LaserScanner(fov=float(sens.get("fov", np.pi)),
+                                    resolution=float(sens.get("resolution", np.deg2rad(0.25))),
+                                    max_range=float(sens.get("max_range", 15.0)),
+                                    sigma=float(sens.get("sigma", 0.01)))
+        self.bodies = list(MOVING_BODIES)
+
+    @classmethod
+    def from_files(cls, machine: str | Path, stand: str | Path, config: Mapping[str, Any],
+                   hydraulics: str | Path | None = None) -> BoomScene:
+        """From the machine, stand (and hydraulics) files of a run."""
+        kin = BoomKinematics.from_toml(machine)
+        try:
+            mech: MechanicsData | None = MechanicsData.from_toml(machine)
+        except ModelError:  # a kinematics-only machine file: pin-spanning boxes
+            mech = None
+        hyd = load_toml(hydraulics, "hydraulics file")[0] if hydraulics else None
+        return cls(kin, mech, load_stand(stand), config, hyd)
+
+    def _q_mid(self) -> np.ndarray:
+        return self.kin.joint_limits.mean(axis=1)
+
+    # ------------------------------------------------------------------ static geometry
+    def _body_box(self, name: str) -> dict[str, list[float]]:
+        """Centre (body frame, m) and edge lengths (m) of the box drawn for body ``name``."""
+        if self.mech is not None:
+            b = self.mech.bodies[name]
+            return {"centre": [round(float(v), 3) for v in b.com],
+                    "size": _box_of_inertia(b.mass, b.inertia)}
+        pts = [self.kin.points_local[n] for n, bn in self.kin.point_body.items() if bn == name]
+        pts = np.array([np.zeros(3), *pts])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        return {"centre": [round(float(v), 3) for v in (lo + hi) / 2],
+                "size": [round(float(v), 3) for v in np.maximum(hi - lo, 0.15)]}
+
+    def _cylinders(self) -> list[dict[str, Any]]:
+        """Each cylinder force element: base and eye pins, barrel and rod length and radius."""
+        lo = self.kin.cylinder_lengths_world(self.kin.joint_limits[:, 0])
+        hi = self.kin.cylinder_lengths_world(self.kin.joint_limits[:, 1])
+        act = self.hydraulics.get("actuator", {})
+        out = []
+        for name, (base, eye) in CYLINDER_POINTS.items():
+            a = CYLINDER_ACTUATOR[name]
+            L_min, L_max = sorted((lo[name], hi[name]))
+            barrel = BARREL_SHARE * L_min
+            bore = float(act.get(a, {}).get("D_piston", 0.12))
+            rod = float(act.get(a, {}).get("D_rod", 0.6 * bore))
+            out.append({"name": name, "actuator": a, "base": base, "eye": eye,
+                        "barrel": round(barrel, 3), "rod": round(L_max - barrel, 3),
+                        "r_barrel": round(0.5 * bore + 0.02, 3), "r_rod": round(0.5 * rod, 3)})
+        return out
+
+    def _head(self) -> dict[str, Any]:
+        """The hanging chain under the tool point: lengths (m) and the head's box."""
+        if self.mech is None:
+            return {"shackle": 0.25, "rotator": 0.3, "box": [0.9, 0.8, 1.2]}
+        h = self.mech.head
+        return {"shackle": h["shackle"].length, "rotator": h["rotator"].length,
+                "box": _box_of_inertia(h["head"].body.mass, h["head"].body.inertia)}
+
+    def fellings(self, events: list[dict[str, Any]], time: np.ndarray,
+                 head_z: np.ndarray) -> dict[str, Felling]:
+        """The trees felled in ``events`` (events.json), cut at the head's bottom (its box
+        below the recorded head centre ``head_z``, m, over ``time``, s)."""
+        half = 0.5 * self._head()["box"][2]
+        out: dict[str, Felling] = {}
+        for k, e in enumerate(events):
+            name = felled_tree(e["message"])
+            if name is None:
+                continue
+            t = float(e["t"])
+            z = float(np.interp(t, time, head_z)) - half if len(time) else self.ground_z
+            gone = next((float(f["t"]) for f in events[k + 1:]
+                         if f["message"].startswith("processed")), None)
+            out[name] = Felling(t, max(z, self.ground_z + 0.05), gone)
+        return out
+
+    def static(self) -> dict[str, Any]:
+        """Everything that does not move: bodies, pins, cylinders, head, trees, scales."""
+        kin = self.kin
+        common = self.hydraulics.get("common", {})
+        p_scale = float(common.get("p_relief", common.get("p_S", 26e6)))
+        phases = [p.get("kind", "?") for p in self.config.get("phase", [])]
+        return {
+            "bodies": {b: self._body_box(b) for b in self.bodies},
+            "pins": {n: {"body": b, "xyz": [round(float(v), 4) for v in kin.points_local[n]]}
+                     for n, b in kin.point_body.items()},
+            "tool": [round(float(v), 4) for v in kin.tool[:3, 3]],
+            "cylinders": self._cylinders(),
+            "head": self._head(),
+            "hang_length": self.hang,
+            "ground_z": self.ground_z,
+            "trees": [{"name": t.name, "species": t.species, "base": t.base.tolist(),
+                       "axis": [round(float(v), 5) for v in t.axis], "radius": t.radius,
+                       "height": t.height} for t in self.stand.trees],
+            "joints": list(JOINT_NAMES),
+            "actuators": list(ACTUATORS),
+            "p_scale_MPa": round(p_scale / 1e6, 3),
+            "phases": phases,
+        }
+
+    # ------------------------------------------------------------------ per-frame state
+    def joints(self, sig: Mapping[str, np.ndarray], prefix: str = "boom.q") -> np.ndarray:
+        """Joints (N, 5) of signals ``prefix1..5``, within their limits (a diverging run's
+        last rows are drawn at the end stops) and finite rows only."""
+        q = np.column_stack([sig[f"{prefix}{i}"] for i in range(1, 6)])
+        q = np.where(np.isfinite(q), q, self._q_mid())
+        return np.clip(q, self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1])
+
+    def frames(self, time: np.ndarray, sig: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """Per-frame state at ``time`` (s, N) from signals ``sig`` (name -> N values), as
+        flat rounded lists (stride 7 for a body pose x y z qx qy qz qw, 3 for points)."""
+        q = self.joints(sig)
+        n = len(q)
+        poses = {b: np.empty((n, 4, 4)) for b in self.bodies}
+        tip = np.empty((n, 3))
+        for k in range(n):
+            frames = self.kin.body_frames(q[k])
+            for b in self.bodies:
+                poses[b][k] = frames[b]
+            tip[k] = (frames["extension"] @ self.kin.tool)[:3, 3]
+        out: dict[str, Any] = {"t": flat(time, 4)}
+        out["bodies"] = {b: flat(np.hstack([np.round(P[:, :3, 3], 4),
+                                            np.round(_quats(P[:, :3, :3]), 5)]), 5)
+                         for b, P in poses.items()}
+        out["tip"] = flat(tip, 4)
+        out["q"] = flat(np.column_stack([sig[f"boom.q{i}"] for i in range(1, 6)]), 5)
+        if all(f"ctrl.q_des{i}" in sig for i in range(1, 6)):
+            q_des = self.joints(sig, "ctrl.q_des")
+            out["q_des"] = flat(q_des, 5)
+            out["tip_des"] = flat([self.kin.forward(x)[:3, 3] for x in q_des], 4)
+        if all(f"boom.head_{c}" in sig for c in "xyz"):
+            head = np.column_stack([sig[f"boom.head_{c}"] for c in "xyz"])
+            head = np.where(np.isfinite(head), head, tip - [0.0, 0.0, self.hang])
+        else:
+            head = tip - [0.0, 0.0, self.hang]
+        out["head"] = flat(head, 4)
+        out["p"] = {a: {s: flat(sig[f"cyl_{a}.p_{s}"] / 1e6, 3) for s in "AB"}
+                    for a in ACTUATORS if f"cyl_{a}.p_A" in sig and f"cyl_{a}.p_B" in sig}
+        for key, name in (("phase", "ctrl.phase"), ("m_load", "ctrl.m_load")):
+            if name in sig:
+                out[key] = flat(sig[name], 1)
+        trunks = [f"laser.trunk{k}_{c}" for k in range(3) for c in "xyzr"]
+        if all(n in sig for n in trunks):
+            out["trunks"] = flat(np.column_stack([sig[n] for n in trunks]), 3)
+        return out
+
+    def scan(self, head: np.ndarray, slew: float, felled: set[str]) -> list[float]:
+        """The laser's scan from the head at ``head`` (m) facing the slew angle ``slew``
+        (rad), without the ``felled`` trees: its returns on stems as flat x y (m, at the
+        head's height)."""
+        c, s = math.cos(slew), math.sin(slew)
+        pose = np.eye(4)
+        pose[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+        pose[:3, 3] = head
+        sc = self.scanner.scan(pose, self.stand, self.ground_z, exclude=felled)
+        on_stem = (sc.hit >= 0) & sc.valid
+        return flat(sc.points_world[on_stem, :2], 3)
