@@ -4,6 +4,7 @@ status, ready for :func:`cosim.viewer.page.write_page`."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -39,16 +40,20 @@ def run_meta(run: RunFolder) -> dict[str, Any]:
 
 
 def _case(path: Path) -> dict[str, Any] | None:
-    """A sweep case's parameters (case.json), if the folder is one."""
+    """A sweep case's number and scenario overrides (the dotted keys of its case.json), if
+    the folder is one."""
     import json
 
     f = path / "case.json"
-    if not f.is_file():
-        return None
     try:
-        return json.loads(f.read_text())
+        row = json.loads(f.read_text()) if f.is_file() else None
     except json.JSONDecodeError:
         return None
+    if not isinstance(row, dict):
+        return None
+    overrides = {k: v for k, v in row.items() if "." in k
+                 and not (isinstance(v, float) and not math.isfinite(v))}
+    return {"case": row.get("case"), "overrides": overrides}
 
 
 def replay_scene(folder: str | Path | RunFolder, rate: float = FRAME_RATE,

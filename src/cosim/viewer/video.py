@@ -51,10 +51,8 @@ def find_chromium() -> Path:
 
 
 @contextmanager
-def browser_page(url: str, size: tuple[int, int] = (1280, 720),
-                 timeout: float = 60.0) -> Iterator[Any]:
-    """A headless Chromium page at ``url`` (CSS pixels ``size``), once the viewer is ready;
-    ``page.cosim_errors`` collects console errors and uncaught exceptions."""
+def chromium_browser() -> Iterator[Any]:
+    """The system's Chromium, headless, driven by Playwright."""
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
@@ -65,17 +63,32 @@ def browser_page(url: str, size: tuple[int, int] = (1280, 720),
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=str(exe), args=list(CHROMIUM_ARGS))
         try:
-            page = browser.new_page(viewport={"width": size[0], "height": size[1]})
-            errors: list[str] = []
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.cosim_errors = errors
-            page.goto(url)
-            page.wait_for_function("window.cosim && window.cosim.ready",
-                                   timeout=timeout * 1000)
-            yield page
+            yield browser
         finally:
             browser.close()
+
+
+@contextmanager
+def browser_page(url: str, size: tuple[int, int] = (1280, 720), timeout: float = 60.0,
+                 browser: Any = None) -> Iterator[Any]:
+    """A page at ``url`` (CSS pixels ``size``) once the viewer is ready, in ``browser``
+    (None: a Chromium of its own); ``page.cosim_errors`` collects console errors and
+    uncaught exceptions."""
+    if browser is None:
+        with chromium_browser() as own, browser_page(url, size, timeout, own) as page:
+            yield page
+        return
+    page = browser.new_page(viewport={"width": size[0], "height": size[1]})
+    try:
+        errors: list[str] = []
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.cosim_errors = errors
+        page.goto(url)
+        page.wait_for_function("window.cosim && window.cosim.ready", timeout=timeout * 1000)
+        yield page
+    finally:
+        page.close()
 
 
 @dataclass
@@ -117,12 +130,13 @@ def phase_middles(events: list[dict[str, Any]], t_end: float) -> list[tuple[floa
 
 def render_video(page_file: str | Path, out: str | Path, events: list[dict[str, Any]],
                  speed: float = 4.0, fps: float = 25.0, size: tuple[int, int] = (1280, 720),
-                 stills: bool = True,
-                 progress: Callable[[int, int], None] | None = None) -> Video:
+                 stills: bool = True, progress: Callable[[int, int], None] | None = None,
+                 browser: Any = None) -> Video:
     """Render the replay page ``page_file`` to ``out`` (MP4): ``fps`` frames per second of
     video, each ``speed / fps`` s of simulated time apart, over the whole run; with
     ``stills``, a PNG at the middle of each phase (and the end) as ``<out>-<phase>.png``.
-    ``progress(done, total)`` after each frame."""
+    ``progress(done, total)`` after each frame; ``browser``: a Playwright browser to use
+    (None: a headless Chromium of its own)."""
     try:
         import imageio.v2 as imageio
     except ImportError:
@@ -134,7 +148,7 @@ def render_video(page_file: str | Path, out: str | Path, events: list[dict[str, 
     if out.suffix.lower() != ".mp4":
         raise CosimError(f"--video {out}: give an .mp4 file name")
     out.parent.mkdir(parents=True, exist_ok=True)
-    with browser_page(Path(page_file).resolve().as_uri(), size) as page:
+    with browser_page(Path(page_file).resolve().as_uri(), size, browser=browser) as page:
         t_end = float(page.evaluate("cosim.duration()"))
         t_start = float(page.evaluate("cosim.seek(0)"))
         n = max(int(np.floor((t_end - t_start) * fps / speed)) + 1, 1)

@@ -264,7 +264,10 @@ function statusLine() {
   const notes = [];
   if (META.failure) notes.push(`ended at ${fmt(META.t_end)} s: ${META.failure}`);
   for (const v of META.violations || []) notes.push(v);
-  if (META.case) notes.push('sweep case: ' + JSON.stringify(META.case.parameters || META.case));
+  if (META.case) {
+    const o = Object.entries(META.case.overrides || {}).map(([k, v]) => `${k} = ${v}`).join(', ');
+    notes.push(`sweep case ${META.case.case}: ${o}`);
+  }
   for (const w of DATA.warnings || []) notes.push(w);
   $('notes').textContent = notes.join('\n');
 }
