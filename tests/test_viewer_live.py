@@ -1,0 +1,80 @@
+"""``cosim run --realtime`` (issue 13): a 10 s run paced to wall-clock time, streamed to the
+live page in headless Chromium, paused and resumed from the page."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from viewer_browser import chromium, open_page
+
+STOP = 10.0  # s of simulated time
+PAUSE = 1.0  # s the page holds the run
+
+
+@pytest.fixture(scope="module")
+def browser():
+    yield from chromium()
+
+
+def test_realtime_run_streams_at_wall_clock_speed_and_pauses(browser, tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1] / "src"),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim", "run", "--fidelity", "kinematic", "--realtime",
+         "--port", "0", "--no-open", "-q", "--set", f"simulation.stop_time={STOP}",
+         "--out", str(tmp_path / "run")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        line = proc.stderr.readline()
+        url = re.search(r"live view at (http://127\.0\.0\.1:\d+/)", line)
+        assert url, line
+        page = open_page(browser, url.group(1))
+        assert "live" in page.inner_text("#live-state")
+        page.wait_for_function("cosim.duration() > 3.0", timeout=30000)
+        page.click("#run-pause")
+        page.wait_for_function("document.getElementById('run-pause').textContent "
+                               "=== 'resume run'", timeout=5000)
+        t_paused = page.evaluate("cosim.duration()")
+        time.sleep(PAUSE)
+        t_held = page.evaluate("cosim.duration()")
+        page.click("#run-pause")
+        page.wait_for_function("document.getElementById('live-state').textContent "
+                               "=== 'run ended'", timeout=30000)
+        received = np.array(page.evaluate("cosim.received"))
+        names = page.evaluate("cosim.objects()")
+        assert page.errors == []
+        assert all(u.startswith((url.group(1), "blob:")) for u in page.requests)
+        page.close()
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 5, err  # incomplete: 10 s is not the whole mission
+    assert "body:main" in names and "head" in names
+    # held while paused: the frames stopped where the page paused the run
+    assert t_held - t_paused < 0.2
+    # the page received states throughout: every 0.04 s of simulated time up to the stop
+    t, wall = received[:, 0], received[:, 1] / 1000.0
+    assert t[0] < 0.5 and t[-1] == pytest.approx(STOP, abs=0.05)
+    assert np.diff(t).max() < 0.1
+    # the pacer's own account: 10 s in 10 s of wall (pause excluded) within 5 %
+    m = re.search(r"real time: ([\d.]+) s simulated in ([\d.]+) s wall .* paused ([\d.]+) s",
+                  err)
+    assert m, err
+    sim, w, paused = map(float, m.groups())
+    assert sim == pytest.approx(STOP, abs=0.01) and w == pytest.approx(STOP, rel=0.05)
+    assert paused == pytest.approx(PAUSE, abs=0.5)
+    # ... and the page's: arrival time against simulated time, the pause taken out from
+    # the frame where the page paused the run
+    wall = wall - np.where(t > t_paused + 0.02, paused, 0.0)
+    live = t > 1.0  # after the page had connected (earlier frames came as one backlog)
+    lag = (wall[live] - wall[live][0]) - (t[live] - t[live][0])
+    assert np.abs(lag).max() < 0.05 * STOP
+    span = (wall[-1] - wall[live][0]) / (t[-1] - t[live][0])
+    assert span == pytest.approx(1.0, abs=0.05)
