@@ -15,9 +15,11 @@ from cosim.control.relocation import ReachMap, WorkPointPlanner, check_work_poin
 from cosim.errors import ModelError
 from cosim.kinematics import BoomKinematics
 from cosim.mechanics.chassis import Pose
+from cosim.mission.productivity import metrics_from_folder
 from cosim.paths import models_dir
 from cosim.sensing.stand import Stand, StripRoad, Tree
 from cosim.sensing.standgen import StandSpec, generate_stand
+from cosim.sensing.volume import stem_volume
 
 GRIP, HANG = 0.9, 1.25
 Q0 = np.array([0.0, 0.0, 1.0, -2.4, 0.05])
@@ -108,7 +110,7 @@ def test_tree_beyond_reach_is_captured_after_a_chassis_move(tmp_path: Path) -> N
     sc = _scenario(tmp_path, stand, phases, f"speed = 1.5\nacc = 0.6\nq_transport = "
                    f"{Q0.tolist()}\nmargin = 0.4\nrescan = 0.3\n")
     run = run_mission(sc, out_dir=tmp_path / "run", fidelity="kinematic", plots=False,
-                      overrides={"simulation.stop_time": 60.0})
+                      overrides={"simulation.stop_time": 60.0, "simulation.step": 0.01})
     sup = run.supervisor
     kinds = [e.kind for e in sup.events]
     assert "drive" in kinds and kinds.index("drive") < kinds.index("fell")
@@ -122,6 +124,17 @@ def test_tree_beyond_reach_is_captured_after_a_chassis_move(tmp_path: Path) -> N
     assert len(caps) == 1 and caps[0]["axis_error_m"] < caps[0]["grip_tol_m"]
     assert run.result.status == "completed", run.result.info["violations"]
     assert sup.element_time["driving"] > 0 and sup.element_time["boom-in"] > 0
+    # productivity: the felled stem's volume over the work elements' time, which add up
+    # to the mission's time (within a control period each)
+    p = run.result.info["productivity"]
+    assert p["trees"] == 1 and p["volume_m3"] == stem_volume(0.22, 18.0, "pine")
+    assert p["productive_time_s"] == pytest.approx(sup.t_complete, abs=0.05)
+    assert sum(p["time_share"].values()) == pytest.approx(1.0)
+    assert p["distance_driven_m"] == pytest.approx(pose.x)
+    m = metrics_from_folder(tmp_path / "run")
+    assert m["m3_per_pmh"] == pytest.approx(p["volume_m3"] * 3600 / p["productive_time_s"])
+    assert m["share_driving"] == pytest.approx(sup.element_time["driving"] / sup.t_complete,
+                                               rel=0.01)
 
 
 @pytest.mark.parametrize("case, message", [

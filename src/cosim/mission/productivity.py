@@ -6,24 +6,26 @@
   process), boom-in (move, stowing the boom before a drive), driving (between work points,
   with the rescan after it) (:mod:`cosim.control.harvest`);
 - energy per m^3: the hydraulic energy drawn from the supply, ``p_S`` times the flow the
-  valves take from the pressure line (``Q_A`` while a chamber A fills, ``-Q_B`` while B
-  fills, per actuator), summed over the actuators (full fidelity; None at kinematic
-  fidelity, which has no hydraulics); the chassis' drive energy is not modelled.
+  valves take from the pressure line (:func:`cosim.hydraulics.energy.supply_flow`) summed
+  over the actuators, at the recorder's rows (full fidelity; None at kinematic fidelity,
+  which has no hydraulics); the chassis' drive energy is not modelled.
 
-:func:`productivity` computes them from a run, :func:`metrics_from_folder` from a run
-folder's ``run.json`` (for sweeps), :func:`productivity_lines` is report.md's table and
+:func:`productivity` computes them from a run, :func:`productivity_metrics` from a run's
+``run.json`` (for sweeps), :func:`productivity_lines` is report.md's table and
 :func:`productivity_plots` draws the stand map and the time shares.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cosim.control.harvest import ELEMENT_ORDER, ELEMENTS
+from cosim.hydraulics.energy import supply_flow
 
 if TYPE_CHECKING:
     from cosim.mission.run import MissionRun
@@ -47,13 +49,14 @@ def element_times(run: MissionRun) -> dict[str, float]:
 
 def supply_energy(rec: Any, p_supply: float) -> float | None:
     """Energy (J) drawn from the pressure line at ``p_supply`` (Pa) by every actuator whose
-    valve flows ``<cyl>.Q_A``, ``<cyl>.Q_B`` (m^3/s) were recorded; None if none was."""
-    names = [n[:-4] for n in rec.names if n.endswith(".Q_A") and f"{n[:-4]}.Q_B" in rec.names]
+    ``<cyl>.Q_A``, ``<cyl>.Q_B`` (m^3/s) and spool ``<cyl>.x_v`` were recorded
+    (:func:`cosim.hydraulics.energy.supply_flow`); None if none was."""
+    names = [n[:-4] for n in rec.names if n.endswith(".Q_A")
+             and f"{n[:-4]}.Q_B" in rec.names and f"{n[:-4]}.x_v" in rec.names]
     if not names or len(rec.time) < 2:
         return None
     t = rec.time
-    flow = sum(np.maximum(rec[f"{n}.Q_A"], 0.0) + np.maximum(-rec[f"{n}.Q_B"], 0.0)
-               for n in names)
+    flow = sum(supply_flow(rec[f"{n}.Q_A"], rec[f"{n}.Q_B"], rec[f"{n}.x_v"]) for n in names)
     return float(p_supply * np.sum(0.5 * (flow[1:] + flow[:-1]) * np.diff(t)))
 
 
@@ -86,20 +89,26 @@ def productivity(run: MissionRun, p_supply: float | None) -> dict[str, Any]:
     }
 
 
-def metrics_from_folder(folder: str | Path) -> dict[str, float | None]:
-    """Flat productivity metrics of a run folder (from its ``run.json``), for sweep tables:
-    trees, volume_m3, trees_per_pmh, m3_per_pmh, energy_per_m3_J and share_<element>."""
-    info = json.loads((Path(folder) / "run.json").read_text())
+def productivity_metrics(info: dict[str, Any]) -> dict[str, float]:
+    """Flat productivity metrics of a run's ``run.json`` contents ``info``, for sweep
+    tables (NaN where not available): trees, volume_m3, trees_per_pmh, m3_per_pmh,
+    energy_per_m3_J, distance_driven_m and share_<element> (boom_out, felling, ...)."""
     p = info.get("productivity") or {}
-    out = {k: p.get(k) for k in ("trees", "volume_m3", "trees_per_pmh", "m3_per_pmh",
-                                 "energy_per_m3_J", "distance_driven_m")}
-    for k, v in (p.get("time_share") or {}).items():
-        out[f"share_{k.replace('-', '_')}"] = v
-    return out
+    keys = ["trees", "volume_m3", "trees_per_pmh", "m3_per_pmh", "energy_per_m3_J",
+            "distance_driven_m"]
+    out = {k: p.get(k) for k in keys}
+    shares = p.get("time_share") or {}
+    out.update({f"share_{k.replace('-', '_')}": shares.get(k) for k in ELEMENT_ORDER})
+    return {k: math.nan if v is None else float(v) for k, v in out.items()}
 
 
-def _fmt(v: float | None, spec: str) -> str:
-    return "n/a" if v is None else format(v, spec)
+def metrics_from_folder(folder: str | Path) -> dict[str, float]:
+    """:func:`productivity_metrics` of the run folder ``folder`` (its ``run.json``)."""
+    return productivity_metrics(json.loads((Path(folder) / "run.json").read_text()))
+
+
+def _fmt(v: float | None, spec: str, unit: str = "") -> str:
+    return "n/a" if v is None else format(v, spec) + unit
 
 
 def productivity_lines(p: dict[str, Any]) -> list[str]:
@@ -115,9 +124,9 @@ def productivity_lines(p: dict[str, Any]) -> list[str]:
              f"| trees per PMH | {_fmt(p['trees_per_pmh'], '.1f')} |",
              f"| m^3 per PMH | {_fmt(p['m3_per_pmh'], '.2f')} |",
              f"| hydraulic energy from the supply | "
-             f"{_fmt(None if energy is None else energy / 1e6, '.3f')} MJ |",
-             f"| energy per m^3 | {_fmt(None if per_m3 is None else per_m3 / 1e3, '.1f')} "
-             "kJ/m^3 |",
+             f"{_fmt(None if energy is None else energy / 1e6, '.3f', ' MJ')} |",
+             f"| energy per m^3 | "
+             f"{_fmt(None if per_m3 is None else per_m3 / 1e3, '.1f', ' kJ/m^3')} |",
              f"| work points / distance driven | {len(p['work_points'])} / "
              f"{p['distance_driven_m']:.1f} m |",
              "", "| work element | time (s) | share |", "|---|---|---|"]
@@ -150,7 +159,7 @@ def productivity_plots(run: MissionRun, p: dict[str, Any]) -> None:
         trees = [t for t in stand.trees if pick(t)]
         if trees:
             ax.scatter([t.x for t in trees], [t.y for t in trees],
-                       s=[(200 * t.dbh) ** 2 for t in trees], color=colour, alpha=0.8,
+                       s=[(60 * t.dbh) ** 2 for t in trees], color=colour, alpha=0.8,
                        label=f"{label} ({len(trees)})", edgecolors="k", linewidths=0.3)
     if "boom.chassis_x" in rec.names:
         ax.plot(rec["boom.chassis_x"], rec["boom.chassis_y"], "b-", lw=1, label="chassis path")
@@ -168,7 +177,7 @@ def productivity_plots(run: MissionRun, p: dict[str, Any]) -> None:
     ax.set_ylabel("y (m, world)")
     ax.set_title(f"Stand map: {p['trees']} trees, {p['volume_m3']:.1f} m^3 felled "
                  f"(marker area ~ dbh^2)")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, markerscale=0.7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / "stand_map.png", dpi=110)

@@ -8,6 +8,7 @@ Ranges carry Gaussian noise and random drop-outs, as a real scanner's do.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -82,7 +83,7 @@ class LaserScanner:
             if tree.name in exclude:
                 continue
             # no beam reaches a trunk whose nearest point is beyond max_range
-            reach = self.max_range + tree.radius + tree.height * abs(tree.axis[0:2]).sum()
+            reach = self.max_range + tree.radius + tree.height * math.sin(tree.lean)
             if abs(tree.x - o[0]) > reach or abs(tree.y - o[1]) > reach:
                 continue
             t = _ray_cylinder(o, d, tree.base, tree.axis, tree.radius, tree.height)

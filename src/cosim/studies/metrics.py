@@ -22,6 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from cosim.hydraulics.energy import supply_flow
+from cosim.mission.productivity import productivity_metrics
+
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 _CYL = ("p_A", "p_B", "Q_A", "Q_B", "P_hyd", "x_v")
 _BOOM = [f"q{i}" for i in range(1, 6)] + ["swing_pin", "swing_side"]
@@ -61,13 +64,6 @@ class StepLog:
 
     def __contains__(self, name: str) -> bool:
         return name in self.names
-
-
-def supply_flow(Q_A: np.ndarray, Q_B: np.ndarray, x_v: np.ndarray) -> np.ndarray:
-    """The flow (m3/s) a valve section draws from its supply port: ``Q_A`` with the spool on
-    the P->A side (``x_v >= 0``), ``-Q_B`` on the P->B side; the load-holding check valve
-    lets none flow back, so it is never negative."""
-    return np.maximum(np.where(x_v >= 0.0, Q_A, -Q_B), 0.0)
 
 
 def _integral(t: np.ndarray, y: np.ndarray) -> float:
@@ -180,6 +176,7 @@ def mission_metrics(folder: str | Path, log: StepLog | None = None) -> dict[str,
                                           default=math.nan)
     out["missed_captures"] = len(mission.get("missed", []))
     out.update(_phases(events, t_end))
+    out.update(productivity_metrics(info))  # trees and m^3 per PMH, time shares, energy/m^3
     out["watchdog_trips"] = len(info.get("watchdog", {}).get("trips", []))
     bonds = info.get("coupling_energy", [])
     for b in bonds:
