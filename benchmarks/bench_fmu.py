@@ -4,7 +4,8 @@ through fmpy (FMU2Slave loop with setReal / doStep / getReal per step, as a mast
     python benchmarks/bench_fmu.py [--model HydraulicCylinder] [--seconds 20]
 
 The driver is compiled (once) from the sources inside the built FMU, so both measure the same
-code; C and fmpy runs alternate, after a warm-up, and each figure is a median with min-max.
+code; C and fmpy runs alternate, after a warm-up, and each figure is a median with min-max
+of the process's CPU time (the other load of a shared machine does not count).
 Scenario: valve command 0.8 sin(2 pi 0.5 t), piston velocity 0.05 cos(2 pi 0.5 t) m/s.
 """
 
@@ -55,7 +56,7 @@ int main(int argc, char **argv) {
         s[a] = e.st.v[ACT_VR[a][A_s]];
     }
     struct timespec t0, t1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t0);
     for (int k = 0; k < n; k++) {
         const double t = k * h, w = 2.0 * 3.14159265358979 * 0.5;
         for (int a = 0; a < N_ACT; a++) {
@@ -69,7 +70,7 @@ int main(int argc, char **argv) {
         engine_get(&e, out, N_ACT, F);
         check += F[0];
     }
-    clock_gettime(CLOCK_MONOTONIC, &t1);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t1);
     const double dt = (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec);
     printf("%.6f %.17g\n", dt / n * 1e6, check / n);
     return 0;
@@ -115,7 +116,7 @@ def bench_fmpy(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
     n = round(t_end / h)
     w = 2 * math.pi * 0.5
     check = 0.0
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k in range(n):
         t = k * h
         u, v = 0.8 * math.sin(w * t), 0.05 * math.cos(w * t)
@@ -123,7 +124,7 @@ def bench_fmpy(fmu: Path, h: float, t_end: float) -> tuple[float, float]:
         s = [sa + h * v for sa in s]
         slave.doStep(t, h)
         check += slave.getReal(vout)[0]
-    dt = time.perf_counter() - t0
+    dt = time.process_time() - t0
     slave.terminate()
     slave.freeInstance()
     return dt / n * 1e6, check / n

@@ -7,7 +7,8 @@ directly with fmpy's ctypes functions in a bare loop doing the same exchange.
 Prints the time per macro step of both, the ratio (target < 1.5; the fast path: fixed
 step, zero-order hold) and the master's overhead per step, per component and per
 connection; the general path (input extrapolation) for comparison. The FMUs sit idle, the
-cheapest doStep, so the ratio is the worst case.
+cheapest doStep, so the ratio is the worst case. Times are the process's CPU time (the
+other load of a shared machine does not count).
 
 A last case mirrors the product run (``cosim run``): the N FMUs bonded Gauss-Seidel with
 interface stiffness (k_h) to one mechanics component (N dampers), their valves driven by a
@@ -145,7 +146,7 @@ def bare_loop(n: int, steps: int) -> float:
     for k in range(n):
         np_in[k][:] = [p.start for p in comps[k].inputs]
     y = np.zeros((n, n_out))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for step in range(steps):
         t = step * H
         for k in range(1, n):
@@ -155,10 +156,10 @@ def bare_loop(n: int, steps: int) -> float:
             do_step(handles[k], t, H, 1)
             get_real(handles[k], vr_out[k], n_out, bufs_out[k])
             y[k] = np_out[k]
-    wall = time.perf_counter() - t0
+    cpu = time.process_time() - t0
     for c in comps:
         c.terminate()
-    return wall / steps
+    return cpu / steps
 
 
 def bare_product_loop(n: int, steps: int) -> float:
@@ -176,7 +177,7 @@ def bare_product_loop(n: int, steps: int) -> float:
     y_mech = np.concatenate([np.full(n, S0), np.zeros(n)])
     u = np.zeros(n)
     mech_in = np.zeros(2 * n)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for step in range(steps):
         t = step * H
         if step % RATE == 0:
@@ -195,21 +196,21 @@ def bare_product_loop(n: int, steps: int) -> float:
             do_step(handles[k], t, H, 1)
             get_real(handles[k], vr_out[k], n_out, bufs_out[k])
             y_cyl[k] = np_out[k]
-    wall = time.perf_counter() - t0
+    cpu = time.process_time() - t0
     for c in comps:
         c.terminate()
-    return wall / steps
+    return cpu / steps
 
 
 class _Clock:
-    """Observer noting the wall time of the initial state and of the last step."""
+    """Observer noting the CPU time of the initial state and of the last step."""
 
     def __init__(self) -> None:
         self.first: float | None = None
         self.last = 0.0
 
     def record(self, t: float, y: np.ndarray) -> None:
-        self.last = time.perf_counter()
+        self.last = time.process_time()
         if self.first is None:
             self.first = self.last
 
