@@ -16,8 +16,10 @@ kinematics in the chassis frame {0}: every target is taken into {0} with the cha
 - **whole stands** (``cycle``): the phases given are one tree's cycle (capture, fell,
   drag, process, ...), repeated for every marked tree. Order rule: the next tree is the
   nearest to the slew axis of those still standing within reach (with margin) of the
-  current work point (felling the near ones first clears the boom's way to the far ones);
-  when none is, the one with the smallest station along the strip road, reached by a drive.
+  current work point (felling the near ones first clears the boom's way to the far ones)
+  whose straight approach from the boom tip passes no standing stem closer than
+  :data:`PATH_CLEARANCE` (else the nearest); when none is within reach, the one with the
+  smallest station along the strip road, reached by a drive.
   A drag target ``to`` (m, {0}) is mirrored to the felled tree's side of the road.
 
 Time per work element (s, :attr:`HarvestSupervisor.element_time`): boom-out (capture),
@@ -44,6 +46,8 @@ from cosim.mechanics.chassis import Chassis, Drive, Pose
 ELEMENTS = {"capture": "boom-out", "fell": "felling", "drag": "processing",
             "process": "processing", "move": "boom-in", "drive": "driving"}
 ELEMENT_ORDER = ("boom-out", "felling", "processing", "boom-in", "driving")
+#: room (m) the head needs beside a stem on its way to the next tree
+PATH_CLEARANCE = 0.5
 
 
 @dataclass
@@ -146,14 +150,30 @@ class HarvestSupervisor(MissionSupervisor):
             return None
         near = self.in_reach(names, self._pose)
         if near.any():
-            cand = [n for n, ok in zip(names, near, strict=True) if ok]
-            return min(cand, key=lambda n: float(np.hypot(*self.to_base(
-                self._grip_point(n))[:2])))
+            cand = sorted((n for n, ok in zip(names, near, strict=True) if ok),
+                          key=lambda n: float(np.hypot(*self.to_base(self._grip_point(n))[:2])))
+            tip = self._pose.to_world(self.kin.forward(self.planner.q_des)[:3, 3])
+            return next((n for n in cand if self._path_clear(tip, n)), cand[0])
         road = self.work_points.road if self.work_points else None
         if road is None:
             return names[0]
         return min(names, key=lambda n: (road.station(self._grip_point(n)),
                                          abs(road.offset(self._grip_point(n)))))
+
+    def _path_clear(self, start: np.ndarray, name: str) -> bool:
+        """Whether the straight line from ``start`` (world, m) to tree ``name``'s capture
+        point passes no standing stem closer than its radius + ``PATH_CLEARANCE``."""
+        end = self._grip_point(name)[:2]
+        a, seg = start[:2], end - start[:2]
+        length2 = float(seg @ seg)
+        for tree in self.stand.standing(self.felled):
+            if tree.name == name:
+                continue
+            p = np.array([tree.x, tree.y])
+            u = 0.0 if length2 == 0.0 else min(max(float((p - a) @ seg) / length2, 0.0), 1.0)
+            if np.hypot(*(a + u * seg - p)) < tree.radius + PATH_CLEARANCE:
+                return False
+        return True
 
     def _cycle_for(self, name: str) -> list[dict[str, Any]]:
         """The cycle's phases for tree ``name``."""

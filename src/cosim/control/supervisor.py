@@ -139,8 +139,9 @@ class MissionSupervisor:
 
     def capture_target(self, tree_name: str, trunks: np.ndarray) -> np.ndarray:
         """Tip target (m, {0}) for gripping ``tree_name``: the laser's estimate (rows
-        x, y, z, r of detected trunks, world frame) nearest the operator's designation, else
-        the stand."""
+        x, y, z, r of detected trunks, world frame) nearest the operator's designation if
+        within ``control.laser_match`` (m, default 1.0) of it (and its radius within
+        ``control.laser_radius_tol`` of the stand's, relative), else the stand."""
         tree = self.stand.by_name(tree_name)
         c = self.control
         z_grip = tree.ground_z + float(c.get("grip_height", 0.9))
@@ -149,7 +150,11 @@ class MissionSupervisor:
         if len(trunks):
             d = np.linalg.norm(trunks[:, :2] - guess[:2], axis=1)
             k = int(np.argmin(d))
-            if d[k] < 1.0:
+            # a fit whose radius is off by more than laser_radius_tol (relative; default:
+            # any radius) is another stem or a biased arc, not the designated trunk
+            r_tol = float(c.get("laser_radius_tol", np.inf))
+            if d[k] < float(c.get("laser_match", 1.0)) and \
+                    abs(trunks[k, 3] - tree.radius) <= r_tol * tree.radius:
                 centre = np.array([trunks[k, 0], trunks[k, 1], z_grip])
                 self.laser_fixes += 1
         return self.to_base(centre + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))]))

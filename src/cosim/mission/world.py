@@ -69,9 +69,11 @@ def make_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
     margin = float(table.get("margin", 0.3))
     points = [_pose(p, f"work_points #{i + 1}", where, heading)
               for i, p in enumerate(table.get("work_points", []))]
-    check_work_points([start, *points] if points else points, stand, reach,
-                      float(ctrl.get("grip_height", 0.9)), margin,
-                      float(table.get("clearance", 1.0)), where)
+    driven = [_pose(ph.get("to"), f"phase #{i + 1} (drive) to", where, heading)
+              for i, ph in enumerate(phases) if ph.get("kind") == "drive" and "to" in ph]
+    listed = [start, *points] if points else []
+    check_work_points(listed + driven, stand, reach, float(ctrl.get("grip_height", 0.9)),
+                      margin, float(table.get("clearance", 1.0)), where)
     planner = (WorkPointPlanner(reach, road, points, float(table.get("spacing", 0.25)),
                                 margin) if road is not None or points else None)
     cycle = bool(scenario.get("harvest", {}).get("cycle", False))
