@@ -453,6 +453,7 @@ class FMUComponent(Component):
         self._get = f[f"{p}GetFloat64" if self.fmi3 else "fmi2GetReal"]
         self._step = f[f"{p}DoStep"]
         self._c = self.fmu.component
+        self._eval_args: dict[tuple[tuple[int, ...], tuple[int, ...]], Any] = {}
         real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
         real_out = [q.name for q in self.outputs[:n_all_out]
@@ -534,6 +535,38 @@ class FMUComponent(Component):
                                self._buf_der)  # fmt: skip
         if status > 1:
             self._fail("set input derivatives", status, self._t)
+
+    @property
+    def can_evaluate_outputs(self) -> bool:  # type: ignore[override]
+        """In this process, with Real inputs and outputs only (no typed ports, no measured
+        slope output)."""
+        return (hasattr(self, "_c") and self._slope is None and not self._typed_in
+                and not self._typed_out and len(self._vr_in) == self._n_in)
+
+    def evaluate_outputs(self, inputs: np.ndarray, values: np.ndarray,
+                         outputs: np.ndarray) -> np.ndarray:
+        if not self.can_evaluate_outputs:
+            return super().evaluate_outputs(inputs, values, outputs)
+        key = (tuple(int(i) for i in inputs), tuple(int(i) for i in outputs))
+        args = self._eval_args.get(key)
+        if args is None:  # ctypes arrays made once per set of ports
+            n_i, n_o = len(key[0]), len(key[1])
+            buf_i, buf_o = (ctypes.c_double * n_i)(), (ctypes.c_double * n_o)()
+            tail_i, tail_o = ((n_i,) if self.fmi3 else ()), ((n_o,) if self.fmi3 else ())
+            args = self._eval_args[key] = (
+                (self._c, (ctypes.c_uint32 * n_i)(*(self._vr_in[i] for i in key[0])), n_i,
+                 buf_i, *tail_i),
+                (self._c, (ctypes.c_uint32 * n_o)(*(self._vr_out[i] for i in key[1])), n_o,
+                 buf_o, *tail_o),
+                np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
+                self._f_in[list(key[0])], self._o_in[list(key[0])],
+                self._f_out[list(key[1])], self._o_out[list(key[1])])  # fmt: skip
+        set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args
+        np_i[:] = (values - o_i) / f_i
+        status = max(self._set(*set_args), self._get(*get_args), self._set(*self._set_args))
+        if status > 1:
+            self._fail("evaluate outputs at trial inputs", status, self._t)
+        return np_o * f_o + o_o
 
     def output_rates(self, indices: np.ndarray) -> np.ndarray:
         if not self.can_get_output_rates:

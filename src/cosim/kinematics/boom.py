@@ -486,6 +486,14 @@ class BoomKinematics:
             [self.pitch_law.rate(q[0]), 1.0, self.main_law.rate(q[2]), self.jib_law.rate(q[3]), 1.0]
         )
 
+    def rated_actuator_rates(self, samples: int = 21) -> np.ndarray:
+        """Each actuator's rated speed (5,): its joint's rate limit times the largest
+        |dc_i/dq_i| over the joint range (m/s; rad/s for the slew), the speed the joint-rate
+        limiting lets it reach."""
+        grid = np.linspace(self.joint_limits[:, 0], self.joint_limits[:, 1], samples)
+        ratio = np.max([np.abs(np.diag(self.cylinder_jacobian(q))) for q in grid], axis=0)
+        return self.joint_rate_limits * ratio
+
     # ------------------------------------------------------------------ bodies and points
     def linkage_state(self, q: np.ndarray) -> dict[str, float]:
         """Internal linkage angles (rad) about z3, in the main-boom frame {3}.

@@ -62,6 +62,9 @@ class MasterOptions:
     ``coupling``: the interface model of power bonds with a stiffness (see
     :class:`Master`): "consistent" (default) or "predicted" (the spring centred on the
     position predicted from the step-start velocity, as in coupling-notes.md).
+    ``force_laws``: in the consistent coupling, a mechanics that takes them re-evaluates
+    each bond force's direct feedthrough (the hydraulics' output at trial s, s_dot at its
+    present state: friction, end stops) at every one of its solver steps.
     """
 
     step: float = 1e-3
@@ -77,6 +80,7 @@ class MasterOptions:
     loop_max_iter: int = 50
     fd_velocity: float = 1e-3
     coupling: Coupling = "consistent"
+    force_laws: bool = True
 
     def check(self) -> None:
         """Raise :class:`ModelError` naming the first invalid option."""
@@ -279,6 +283,7 @@ class Master:
         self._y_new = self._w[off:]
         self._d1 = np.zeros(2 * off + 1)  # input derivatives: [live | frozen | 0]
         self._d2 = np.zeros(2 * off + 1)
+        self._law_bonds: list[tuple[Bond, _Unit, float, float, float]] = []
         self._compile_steps()
         self._energy = EnergyBuffer(self.bonds)
         self.t = self._t0 = 0.0
@@ -396,6 +401,7 @@ class Master:
             j = int(np.flatnonzero(u.dst == b.s_in)[0])
             v_scale = float(u.scale[np.flatnonzero(u.dst == b.v_in)[0]])
             rows.append((b.s_in, b.v_in, b.s_out, b.sd_out, u.scale[j], u.offset[j], v_scale))
+            self._law_bonds.append((b, u, float(u.scale[j]), float(u.offset[j]), v_scale))
             if not u.comp.can_interpolate_inputs:
                 mech = self.units[b.mech]
                 pos_f = next(k for k, st in enumerate(mech.stiff) if st[0] == b.f_in)
@@ -406,6 +412,27 @@ class Master:
                                                     for c in cols[:4])  # fmt: skip
             u.bs_scale, u.bs_off, u.bv_scale = (np.array(c) for c in cols[4:])
 
+    def _bind_force_law(self, b: Bond, hyd: _Unit, s_scale: float, s_off: float,
+                        v_scale: float) -> None:
+        """Give the mechanics of bond ``b`` the hydraulics' force law F(s, s_dot) at its
+        present state, where both can (``force_laws``): the mechanics then follows friction
+        and end stops (nonlinear, e.g. Stribeck's drop near rest, that d_h cannot hold)
+        through the step instead of freezing them at the step start."""
+        mech = self.units[b.mech]
+        if not mech.comp.can_take_force_laws:
+            return
+        law = None
+        if (self.options.force_laws and hyd.comp.can_evaluate_outputs and b.d_in is not None
+                and feeds_through(hyd.comp, b.bond.velocity)):
+            f_scale = float(mech.scale[mech.dst == b.f_in][0])
+            comp, ins = hyd.comp, np.array([b.s_in, b.v_in], dtype=np.intp)
+            outs, trial = np.array([b.f_local], dtype=np.intp), np.zeros(2)
+
+            def law(s: float, s_dot: float) -> float:
+                trial[0], trial[1] = s_scale * s + s_off, v_scale * s_dot
+                return f_scale * float(comp.evaluate_outputs(ins, trial, outs)[0])
+        mech.comp.set_force_law(b.bond.actuator, law)
+
     # life cycle -----------------------------------------------------------
     def initialize(self, t0: float) -> None:
         """Set up all components at ``t0`` (s) and propagate the initial outputs."""
@@ -413,6 +440,8 @@ class Master:
         for u in self.units:
             u.comp.setup(t0)
             self.y[u.out] = [p.start for p in u.comp.outputs]
+        for bond in self._law_bonds:  # after setup: an FMU knows then what it can do
+            self._bind_force_law(*bond)
         for unit in self.schedule:
             for _ in range(2 if len(unit) > 1 else 1):
                 for i in unit:

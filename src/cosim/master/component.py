@@ -7,6 +7,7 @@ and :attr:`Component.outputs` (build index arrays once; no dicts inside the step
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -22,6 +23,8 @@ class Port:
     ``unit`` is a UCUM-like string ("m", "m/s", "N", "Pa", "rad", "1").
     ``depends_on`` (outputs only) names the inputs with direct feedthrough to this
     output; ``None`` means unknown (the master then assumes feedthrough on all inputs).
+    ``nominal`` (SI, optional): the signal's magnitude in use (as FMI's ``nominal``), e.g. an
+    actuator's rated speed; the watchdog judges oscillations against it.
     """
 
     name: str
@@ -30,6 +33,7 @@ class Port:
     description: str = ""
     start: float = 0.0
     depends_on: tuple[str, ...] | None = None
+    nominal: float | None = None
 
 
 class Component:
@@ -49,6 +53,10 @@ class Component:
     max_input_derivative_order: int = 1
     can_get_output_rates: bool = False
     can_vary_step: bool = True  # takes macro steps of any size (the adaptive step needs it)
+    #: :meth:`evaluate_outputs` works: outputs for trial inputs at the present state
+    can_evaluate_outputs: bool = False
+    #: :meth:`set_force_law` works: a mechanics that follows a bond's force law in its steps
+    can_take_force_laws: bool = False
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -72,6 +80,22 @@ class Component:
         """d/dt (unit/s) of the outputs at ``indices`` now, at the current state with the
         inputs held (only if :attr:`can_get_output_rates`; FMI output derivatives)."""
         raise NotImplementedError(f"{self.name} cannot give output rates")
+
+    def evaluate_outputs(self, inputs: np.ndarray, values: np.ndarray,
+                         outputs: np.ndarray) -> np.ndarray:
+        """The outputs at indexes ``outputs`` at the present state (time and states as
+        they are) with the inputs at indexes ``inputs`` set to ``values`` (SI), all other
+        inputs as last set; the inputs are then as before (only if
+        :attr:`can_evaluate_outputs`; FMI: set, get, set back, for outputs with direct
+        feedthrough)."""
+        raise NotImplementedError(f"{self.name} cannot evaluate its outputs at trial inputs")
+
+    def set_force_law(self, actuator: str,
+                      law: Callable[[float, float], float] | None) -> None:
+        """Actuator ``actuator``'s force F(s, s_dot) (N or N m; s in m or rad, s_dot in m/s
+        or rad/s) as its hydraulics gives it at its present state, for the coming steps;
+        None: only the linear interface model (only if :attr:`can_take_force_laws`)."""
+        raise NotImplementedError(f"{self.name} cannot take force laws")
 
     def do_step(self, t: float, h: float) -> bool:
         """Advance from ``t`` to ``t + h`` (s). Return False to reject the step (discard);

@@ -207,7 +207,9 @@ class Watchdog:
         osc = [b.force for b in self.bonds] + rates
         self.osc_names = [names[i] for i in osc]
         floors = opt.oscillation_floor
-        self._o_scale = np.array([floors.get(units[i], 0.0) for i in osc]) + 1e-300
+        nominal = [p.nominal or 0.0 for u in master.units for p in u.comp.outputs]
+        self._o_scale = np.array([max(floors.get(units[i], 0.0), nominal[i])
+                                  for i in osc]) + 1e-300  # fmt: skip
         upper = {i: hi for b in self.bonds for i, hi in b.pressures}
         self.p_names = [names[i] for i in press]
         self._p_lo = np.full(len(press), opt.p_min)

@@ -20,6 +20,7 @@ unconnected boom stays where it is, and a run starts without a jerk.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import exudyn as exu
@@ -49,6 +50,7 @@ class BoomMechanics(Component):
 
     can_get_set_state = True
     can_interpolate_inputs = True  # the forces ramp with their first derivatives
+    can_take_force_laws = True  # friction and end stops followed at every solver step
 
     def __init__(self, name: str = "boom", machine: str = "harvester.toml",
                  q0: list[float] | np.ndarray | None = None, max_step: float = 2.5e-3,
@@ -74,8 +76,9 @@ class BoomMechanics(Component):
         self.outputs = [Port(f"s_{x}", "output", _S_UNITS[i], _S_NAMES[i],
                              start=float(self._s[i]), depends_on=())
                         for i, x in enumerate(ACTUATORS)]
+        rated = self.kinematics.rated_actuator_rates()
         self.outputs += [Port(f"s_dot_{x}", "output", f"{_S_UNITS[i]}/s",
-                              f"rate of {_S_NAMES[i]}", depends_on=())
+                              f"rate of {_S_NAMES[i]}", depends_on=(), nominal=float(rated[i]))
                          for i, x in enumerate(ACTUATORS)]
         q = self.model.joints()
         self.outputs += [Port(f"q{i + 1}", "output", _Q_UNITS[i], f"joint encoder {i + 1}",
@@ -126,6 +129,10 @@ class BoomMechanics(Component):
         second derivatives are not used)."""
         if order == 1:
             self._du[:] = values
+
+    def set_force_law(self, actuator: str,
+                      law: Callable[[float, float], float] | None) -> None:
+        self.model.set_force_law(ACTUATORS.index(actuator), law)
 
     def do_step(self, t: float, h: float) -> bool:
         if not np.isfinite(self._u).all():

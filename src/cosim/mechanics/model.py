@@ -223,6 +223,9 @@ class BoomModel:
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
         self._q_last = self.q0.copy()
+        self._laws: dict[int, Callable[[float, float], float]] = {}  # see set_force_law
+        self._law_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._law_base: dict[int, float] | None = None
         self._stiffness = np.zeros(2 * len(ACTUATORS))  # interface stiffness and damping
         self._jacobian_stiffness = self._stiffness.copy()
         self._jacobian_h = 0.0
@@ -628,7 +631,9 @@ class BoomModel:
         push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
         rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, dtype=float)
         self._push, self._push_rate = push.tolist(), rate.tolist()
-        self._ramping = bool(rate.any())
+        self._ramping = bool(rate.any()) or bool(self._laws)
+        self._law_ref = (push, d, np.zeros(n) if s_dot0 is None else np.asarray(s_dot0, float))
+        self._law_base: dict[int, float] | None = None
         self._set_forces(0.0)
         d_slew = d.copy()
         d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
@@ -642,6 +647,31 @@ class BoomModel:
             self._stiffness = np.concatenate((values[:n], d))
             if self._interface_moved():
                 self._jacobian_stale = True
+
+    def set_force_law(self, i: int, law: Callable[[float, float], float] | None) -> None:
+        """Actuator ``i``'s force F(s, s_dot) (N or N m) from its hydraulics at their state
+        of the macro step's start; None: the linear interface model alone. See
+        :meth:`_follow_force_laws`."""
+        if law is None:
+            self._laws.pop(i, None)
+        else:
+            self._laws[i] = law
+
+    def _follow_force_laws(self) -> None:
+        """Before each solver step: the force laws' change since the macro step's start,
+        F(s, s_dot) - F(s0, s_dot0), in place of the linear damper's -d (s_dot - s_dot0)
+        (explicit over one solver step; the damper stays implicit within it). Friction and
+        end stops are then followed at the solver step, not frozen over the macro step: a
+        Stribeck drop frozen for 10 ms turns the extension's 28 Hz stick-slip into
+        chatter that spreads to the other cylinders."""
+        s, v = self.actuators()
+        now = {i: law(float(s[i]), float(v[i])) for i, law in self._laws.items()}
+        if self._law_base is None:
+            self._law_base = now
+            return
+        push, d, v0 = self._law_ref
+        for i, f in now.items():
+            self._push[i] = float(push[i] + f - self._law_base[i] + d[i] * (v[i] - v0[i]))
 
     def _set_forces(self, tau: float) -> None:
         """The actuators' forces at ``tau`` (s) into the macro step (the changed ones)."""
@@ -817,6 +847,8 @@ class BoomModel:
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
         """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
+        if self._laws:
+            self._follow_force_laws()
         if self._ramping:
             self._set_forces(t - self._t_macro)
         for hook in self.pre_step_hooks:
