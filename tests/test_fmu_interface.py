@@ -59,3 +59,36 @@ def test_d_h_includes_the_cushion_only_moving_into_the_end() -> None:
 def test_slew_d_h_in_rotational_units() -> None:
     fd, d_h = force_and_damping("HydraulicSlew", 0.0, 0.1)
     assert d_h > 0.0 and d_h == pytest.approx(fd, rel=1e-4)
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_evaluate_outputs_is_the_force_law_at_the_present_state(fmi_version: str) -> None:
+    """``evaluate_outputs`` gives F at trial (s, s_dot) with the chambers' state as it is:
+    differences in s_dot are the friction law's (hydref, written from the equations), the
+    end stop's spring shows beyond the stroke end, and the inputs are back afterwards (the
+    next outputs are those of the inputs last set)."""
+    from hydref import Cylinder
+
+    c = FMUComponent("a", fmu_path("HydraulicCylinder", fmi_version))
+    c.setup(0.0)
+    try:
+        assert c.can_evaluate_outputs
+        names = [p.name for p in c.inputs]
+        ins = np.array([names.index("s"), names.index("s_dot")])
+        out = np.array([[p.name for p in c.outputs].index("F")])
+        u = np.array([p.start for p in c.inputs])
+        u[ins] = 0.4, 0.01
+        c.set_inputs(u)
+        before = c.get_outputs()
+        ref = Cylinder()
+        for v in (0.0, 2e-3, 5e-3, -0.02, 0.3):
+            dF = (c.evaluate_outputs(ins, np.array([0.4, v]), out)[0]
+                  - c.evaluate_outputs(ins, np.array([0.4, 0.01]), out)[0])
+            assert dF == pytest.approx(-(ref.friction(v) - ref.friction(0.01)), abs=1e-6)
+        s_max = ref.s_max
+        beyond = c.evaluate_outputs(ins, np.array([s_max + 1e-3, 0.0]), out)[0]
+        at_end = c.evaluate_outputs(ins, np.array([s_max, 0.0]), out)[0]
+        assert at_end - beyond == pytest.approx(ref.p["k_stop"] * 1e-3, rel=1e-9)
+        assert np.array_equal(c.get_outputs(), before)
+    finally:
+        c.terminate()

@@ -1,6 +1,6 @@
-"""The full-fidelity mission at the default macro step (5 ms) against a 1 ms run, over the
-first capture and the start of felling (8 s): the coupling and the boom's solver steps are
-converged (issue 8). The whole 60 s mission at 2, 5 and 10 ms is
+"""The full-fidelity mission at the default macro step (5 ms) and at 10 ms against a 1 ms run,
+over the first capture and the start of felling (8 s): the coupling and the boom's solver
+steps are converged (issue 8). The whole 60 s mission at 2, 5 and 10 ms is
 benchmarks/bench_mission_convergence.py.
 
 Achieved (this machine): head 0.045 mm apart, event times identical, net cylinder work
@@ -23,10 +23,12 @@ STOP = 8.0  # s
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     out = {}
-    for h in (1e-3, 5e-3):
-        folder = tmp_path_factory.mktemp(f"h{h:g}")
-        out[h] = run_mission(out_dir=folder, macro_step=h, plots=False,
-                             overrides={"simulation.stop_time": STOP})  # fmt: skip
+    for h, laws in ((1e-3, True), (5e-3, True), (1e-2, True), (1e-2, False)):
+        folder = tmp_path_factory.mktemp(f"h{h:g}{laws}")
+        run = run_mission(out_dir=folder, macro_step=h, plots=False, on_unstable="warn",
+                          overrides={"simulation.stop_time": STOP,
+                                     "simulation.force_laws": laws})  # fmt: skip
+        out[h if laws else (h, "no force laws")] = run
     return out
 
 
@@ -61,3 +63,31 @@ def test_net_work_per_cylinder_converged(runs) -> None:
     for bond, w in fine.items():
         bound = 0.01 * (abs(w) if abs(w) > 0.01 * gross else gross)
         assert abs(coarse[bond] - w) < bound, (bond, coarse[bond], w)
+
+
+def _spread(run, signal: str, after: float = 1.5) -> float:
+    """Standard deviation of ``signal`` on the recorder's 20 ms rows after ``after`` (s): the
+    rows sample the 28 Hz stick-slip at phases spread over its period, so this measures its
+    amplitude at any macro step (the motion's share is the same in every run)."""
+    rec = run.result.recorder
+    return float(np.std(rec[signal][rec.time > after]))
+
+
+def test_10ms_follows_the_extension_stick_slip(runs) -> None:
+    """From 1.5 s the extension creeps in stick-slip at 28 Hz (Stribeck friction; the 1 ms
+    run has it too). At 10 ms the boom follows each cylinder's friction at its 2.5 ms solver
+    steps (force laws): no watchdog trip, the head within 0.5 mm (0.1 mm achieved), the
+    spread of the extension's and the pitch cylinder's rates within 20 % of the 1 ms run's
+    (7 % and 10 % achieved). Friction frozen over each macro step (force laws off), the
+    stick-slip doubles (+94 %) and spreads to the held pitch cylinder (9.7x): the bound of
+    3x catches that."""
+    fine, coarse, frozen = runs[1e-3], runs[1e-2], runs[(1e-2, "no force laws")]
+    assert coarse.result.info["watchdog"]["trips"] == []
+    a, b = fine.result.recorder, coarse.result.recorder
+    n = min(a.time.size, b.time.size)
+    head = np.sqrt(sum((a[f"boom.head_{c}"][:n] - b[f"boom.head_{c}"][:n]) ** 2 for c in "xyz"))
+    assert head.max() < 5e-4, head.max()
+    for signal in ("boom.s_dot_ext", "boom.s_dot_pitch"):
+        ref = _spread(fine, signal)
+        assert _spread(coarse, signal) == pytest.approx(ref, rel=0.2), signal
+    assert _spread(frozen, "boom.s_dot_pitch") > 3.0 * _spread(fine, "boom.s_dot_pitch")

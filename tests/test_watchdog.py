@@ -223,7 +223,7 @@ def _stub(p_relief: float | None = 2.0e7):
     params = {} if p_relief is None else {"p_relief": p_relief}
     return SimpleNamespace(
         signal_names=["hyd.F", "hyd.p_A", "hyd.p_B", "mech.s_x", "mech.s_dot_x"],
-        signal_units=["N", "Pa", "Pa", "m", "m/s"],
+        signal_units=["N", "Pa", "Pa", "m", "m/s"], signal_nominal=[None] * 5,
         bonds=[SimpleNamespace(bond=PowerBond("mech", "x", "hyd"), f_out=0, s_out=3, hyd=0)],
         units=[SimpleNamespace(comp=SimpleNamespace(name="hyd", parameters=params))],
         energy=lambda: [energy], bond_energy=energy)

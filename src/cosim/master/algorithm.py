@@ -237,6 +237,7 @@ class Master:
         self.y = np.zeros(off)
         self.signal_names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
         self.signal_units = [p.unit for c in comps for p in c.outputs]
+        self.signal_nominal = [p.nominal for c in comps for p in c.outputs]
         self._atol = np.array([self.options.atol_units.get(u, self.options.atol)
                                for u in self.signal_units])  # fmt: skip
         self._compile_connections(index)

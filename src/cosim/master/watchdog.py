@@ -20,10 +20,13 @@ mission at 2-5 ms, ``benchmarks/bench_watchdog.py``):
 - **oscillation at the macro-step frequency** in the bond force and the mechanics'
   ``s_dot_<actuator>``: over a window, the mean absolute second difference of the signal
   relative to its scale (the largest magnitude so far, at least ``oscillation_floor`` of
-  its unit) above ``oscillation_limit``, with the roughness ``sum |d2x| / sum |dx|`` above
+  its unit and the signal's ``nominal``, e.g. an actuator's rated speed) above
+  ``oscillation_limit``, with the roughness ``sum |d2x| / sum |dx|`` above
   ``oscillation_roughness`` (``2 sin(pi / P)`` for a sine of period P steps: 2 at the
   Nyquist frequency, 0.8 at 7.8 steps, 0.13 at 50), in ``oscillation_windows``
-  consecutive windows.
+  consecutive windows. A physical mode sampled at a few steps a period looks the same as
+  chatter: the rated speed as the scale keeps the extension's 28 Hz stick-slip (1 cm/s on
+  a 0.45 m/s cylinder) from counting as chatter at 10 ms.
 
 Non-finite values, a diverging Exudyn or FMU and a step the master cannot take raise
 :class:`~cosim.errors.SimulationError` in the master already; :func:`cosim.status.failure_status`
@@ -101,7 +104,7 @@ class WatchdogOptions:
     relief_margin: float = 0.1
     pressure_steps: int = 5
     pressure_window: int = 50
-    oscillation_limit: float = 0.5
+    oscillation_limit: float = 0.4
     oscillation_roughness: float = 0.8
     oscillation_windows: int = 2
     oscillation_floor: dict[str, float] = field(default_factory=_default_floors)
@@ -207,8 +210,8 @@ class Watchdog:
         osc = [b.force for b in self.bonds] + rates
         self.osc_names = [names[i] for i in osc]
         floors = opt.oscillation_floor
-        nominal = [p.nominal or 0.0 for u in master.units for p in u.comp.outputs]
-        self._o_scale = np.array([max(floors.get(units[i], 0.0), nominal[i])
+        nominal = master.signal_nominal
+        self._o_scale = np.array([max(floors.get(units[i], 0.0), nominal[i] or 0.0)
                                   for i in osc]) + 1e-300  # fmt: skip
         upper = {i: hi for b in self.bonds for i, hi in b.pressures}
         self.p_names = [names[i] for i in press]
@@ -385,7 +388,8 @@ class Watchdog:
                        f"mean |second difference| / scale over {d2.shape[0]} macro steps in "
                        f"{self._o_run[j]} consecutive windows; roughness {rough[j]:.2f} "
                        f"(a period of about {period:.1f} macro steps): the coupling "
-                       "chatters; reduce the macro step or couple more strongly")
+                       "chatters or a mode is under-resolved; reduce the macro step or "
+                       "couple more strongly")
 
     def _trip(self, check: str, where: str, t: float, value: float, limit: float, unit: str,
               detail: str) -> None:

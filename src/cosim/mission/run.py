@@ -359,7 +359,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     sim = sc["simulation"]
     options = MasterOptions(step=float(sim["step"]),
                             algorithm=sim.get("algorithm", "gauss-seidel"),
-                            coupling=sim.get("coupling", "consistent"))
+                            coupling=sim.get("coupling", "consistent"),
+                            force_laws=bool(sim.get("force_laws", True)))
     out = prepare_out(out_dir)
     if "stand" in sc.data:  # generated: the trees as a stand file beside the results
         save_stand_csv(sup.stand, out / "stand.csv")
