@@ -245,3 +245,34 @@ def test_view_of_what_is_no_run_is_one_line_exit_2(tmp_path: Path, capsys) -> No
     assert "no boom joints" in capsys.readouterr().err
     assert main(["view", str(tmp_path / "nowhere")]) == 2
     assert "no such folder" in capsys.readouterr().err
+
+
+def test_a_driving_chassis_carries_the_boom() -> None:
+    """Where the harvester drives, the bodies are placed by the recorded chassis pose: the
+    tip is the chassis' transform of the hanging point, the carrier's own pose follows, and
+    the pins keep their distances (the same boom, moved rigidly)."""
+    from cosim.mechanics.chassis import Pose
+    from cosim.viewer.scene import BoomScene
+
+    scene = BoomScene.from_files("harvester.toml", "stand.toml", {})
+    kin = scene.kin
+    q = np.array([[0.0, 0.4, 0.5, -1.2, 0.6], [0.0, -0.3, 0.8, -1.6, 0.2]])
+    pose = [Pose(12.0, -3.0, 0.7), Pose(14.5, -1.0, 1.1)]
+    sig = {f"boom.q{i + 1}": q[:, i] for i in range(5)}
+    sig.update({"boom.chassis_x": np.array([p.x for p in pose]),
+                "boom.chassis_y": np.array([p.y for p in pose]),
+                "boom.chassis_heading": np.array([p.heading for p in pose]),
+                "boom.scan_yaw": np.array([p.heading + qk[1] for p, qk in zip(pose, q)])})
+    fr = scene.frames(np.array([0.0, 1.0]), sig)
+    assert set(fr["bodies"]) == {"chassis", *MOVING_BODIES}
+    for k in range(2):
+        assert fr["tip"][3 * k:3 * k + 3] == pytest.approx(
+            pose[k].to_world(kin.forward(q[k])[:3, 3]), abs=1e-3)
+        assert _pose(fr["bodies"]["chassis"], k) == pytest.approx(pose[k].matrix, abs=1e-4)
+        assert fr["yaw"][k] == pytest.approx(pose[k].heading + q[k, 1])
+        M = _pose(fr["bodies"]["main"], k)[:3, :3] @ kin.points_local["M"] + \
+            _pose(fr["bodies"]["main"], k)[:3, 3]
+        C = _pose(fr["bodies"]["column"], k)[:3, :3] @ kin.points_local["C"] + \
+            _pose(fr["bodies"]["column"], k)[:3, 3]
+        assert np.linalg.norm(M - C) == pytest.approx(
+            kin.cylinder_lengths_world(q[k])["L_CM"], abs=1e-3)

@@ -38,6 +38,7 @@ def test_realtime_run_streams_at_wall_clock_speed_and_pauses(browser, tmp_path: 
         page = open_page(browser, url.group(1))
         assert "live" in page.inner_text("#live-state")
         page.wait_for_function("cosim.duration() > 3.0", timeout=30000)
+        clicked = time.perf_counter()
         page.click("#run-pause")
         page.wait_for_function("document.getElementById('run-pause').textContent "
                                "=== 'resume run'", timeout=5000)
@@ -45,6 +46,7 @@ def test_realtime_run_streams_at_wall_clock_speed_and_pauses(browser, tmp_path: 
         time.sleep(PAUSE)
         t_held = page.evaluate("cosim.duration()")
         page.click("#run-pause")
+        held = time.perf_counter() - clicked  # what the page asked for
         page.wait_for_function("document.getElementById('live-state').textContent "
                                "=== 'run ended'", timeout=30000)
         received = np.array(page.evaluate("cosim.received"))
@@ -69,7 +71,7 @@ def test_realtime_run_streams_at_wall_clock_speed_and_pauses(browser, tmp_path: 
     assert m, err
     sim, w, paused = map(float, m.groups())
     assert sim == pytest.approx(STOP, abs=0.01) and w == pytest.approx(STOP, rel=0.05)
-    assert paused == pytest.approx(PAUSE, abs=0.5)
+    assert paused == pytest.approx(held, abs=0.3) and paused >= PAUSE
     # ... and the page's: arrival time against simulated time, the pause taken out from
     # the frame where the page paused the run
     wall = wall - np.where(t > t_paused + 0.02, paused, 0.0)

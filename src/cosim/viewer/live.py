@@ -210,8 +210,7 @@ class RealtimeObserver:
         if t >= self._next_scan - 1e-9:
             felled = {n for n, f in self._fellings.items() if f["t"] <= t}
             message["scans"] = {"t": [round(t, 4)],
-                                "pts": [self.scene.scan(head, float(sig["boom.q2"][0]),
-                                                        felled)]}
+                                "pts": [self.scene.scan(head, frames["yaw"][0], felled)]}
             self._next_scan = t + self.scan_interval
         self.server.publish(message)
 

@@ -69,12 +69,12 @@ def replay_scene(folder: str | Path | RunFolder, rate: float = FRAME_RATE,
     head = np.asarray(frames["head"]).reshape(-1, 3)
     fellings = scene.fellings(run.events, run.time[rows], head[:, 2])
     scans: dict[str, list[Any]] = {"t": [], "pts": []}
-    q2 = np.asarray(frames["q"]).reshape(-1, 5)[:, 1]
+    yaw = np.asarray(frames["yaw"], float)
     for k in pick_rows(run.time[rows], scan_interval):
         t = float(run.time[rows][k])
         felled = {n for n, f in fellings.items() if f.t <= t}
         scans["t"].append(round(t, 4))
-        scans["pts"].append(scene.scan(head[k], float(q2[k]), felled))
+        scans["pts"].append(scene.scan(head[k], float(yaw[k]), felled))
     return {"meta": run_meta(run), "machine": scene.static(), "frames": frames,
             "scans": scans, "events": run.events,
             "fellings": {n: f.as_dict() for n, f in fellings.items()},

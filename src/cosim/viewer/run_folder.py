@@ -118,7 +118,9 @@ def load_run(folder: str | Path) -> RunFolder:
             raise _not_a_run(path, f"events.json is not valid JSON: {exc}") from None
     warnings: list[str] = []
     machine = _model_path(info, "kinematics", "harvester.toml", warnings)
-    stand = _model_path(info, "stand", "stand.toml", warnings)
+    # a generated stand is written beside the results
+    stand = path / "stand.csv" if (path / "stand.csv").is_file() else \
+        _model_path(info, "stand", "stand.toml", warnings)
     try:  # only the cylinders' sizes and the pressure scale come from it
         hydraulics: Path | None = _model_path(info, "hydraulics", "hydraulics.toml", warnings)
     except ModelError:

@@ -8,7 +8,8 @@ head (shackle, rotator, head box), the stand's trees and the ground.
 
 Per frame (:meth:`BoomScene.frames`): the world pose of every body from the forward
 kinematics of the recorded joints ``boom.q1..q5`` (the multibody boom records its joint
-encoders, not body poses), the hanging point (actual tip) and the desired tip from
+encoders, not body poses; where the harvester drives, placed by the recorded chassis
+pose ``boom.chassis_x/_y/_heading``), the hanging point (actual tip) and the desired tip from
 ``ctrl.q_des1..5``, the recorded head position, joints, chamber pressures, phase, load, and
 the laser's trunk estimates. :meth:`BoomScene.scan` re-casts the laser's scan from the
 recorded head pose (the scan the laser saw, up to its range noise: its points are not
@@ -30,6 +31,7 @@ from cosim.control.controller import ACTUATORS
 from cosim.errors import ModelError
 from cosim.kinematics import CYLINDER_POINTS, BoomKinematics
 from cosim.kinematics.names import JOINT_NAMES
+from cosim.mechanics.chassis import Pose
 from cosim.mechanics.data import MOVING_BODIES, MechanicsData
 from cosim.paths import load_toml
 from cosim.sensing.laser import LaserScanner
@@ -37,6 +39,8 @@ from cosim.sensing.stand import Stand, load_stand
 
 #: the actuator whose chambers drive each cylinder force element (slew: a rack, not drawn)
 CYLINDER_ACTUATOR = {"L_AB": "pitch", "L_CM": "main", "L_DE": "jib", "L_HI": "ext"}
+#: the chassis pose signals of a harvester that drives (m, m, rad)
+CHASSIS = ("boom.chassis_x", "boom.chassis_y", "boom.chassis_heading")
 #: share of the shortest pin-to-pin length taken by the barrel
 BARREL_SHARE = 0.9
 
@@ -190,6 +194,7 @@ class BoomScene:
             "actuators": list(ACTUATORS),
             "p_scale_MPa": round(p_scale / 1e6, 3),
             "phases": phases,
+            "cycle": bool(self.config.get("harvest", {}).get("cycle", False)),
         }
 
     # ------------------------------------------------------------------ per-frame state
@@ -205,28 +210,35 @@ class BoomScene:
         flat rounded lists (stride 7 for a body pose x y z qx qy qz qw, 3 for points)."""
         q = self.joints(sig)
         n = len(q)
-        poses = {b: np.empty((n, 4, 4)) for b in self.bodies}
+        base = self.chassis(sig, n)
+        bodies = (["chassis"] if CHASSIS[0] in sig else []) + self.bodies
+        poses = {b: np.empty((n, 4, 4)) for b in bodies}
         tip = np.empty((n, 3))
         for k in range(n):
             frames = self.kin.body_frames(q[k])
-            for b in self.bodies:
-                poses[b][k] = frames[b]
-            tip[k] = (frames["extension"] @ self.kin.tool)[:3, 3]
+            for b in bodies:
+                poses[b][k] = base[k] @ frames[b]
+            tip[k] = (poses["extension"][k] @ self.kin.tool)[:3, 3]
         out: dict[str, Any] = {"t": flat(time, 4)}
         out["bodies"] = {b: flat(np.hstack([np.round(P[:, :3, 3], 4),
                                             np.round(_quats(P[:, :3, :3]), 5)]), 5)
                          for b, P in poses.items()}
         out["tip"] = flat(tip, 4)
         out["q"] = flat(np.column_stack([sig[f"boom.q{i}"] for i in range(1, 6)]), 5)
+        # the slew plane's azimuth in the world: the head's rotator faces along it
+        yaw = sig["boom.scan_yaw"] if "boom.scan_yaw" in sig else q[:, 1]
+        out["yaw"] = flat(yaw, 5)
         if all(f"ctrl.q_des{i}" in sig for i in range(1, 6)):
             q_des = self.joints(sig, "ctrl.q_des")
             out["q_des"] = flat(q_des, 5)
-            out["tip_des"] = flat([self.kin.forward(x)[:3, 3] for x in q_des], 4)
-        if all(f"boom.head_{c}" in sig for c in "xyz"):
-            head = np.column_stack([sig[f"boom.head_{c}"] for c in "xyz"])
-            head = np.where(np.isfinite(head), head, tip - [0.0, 0.0, self.hang])
-        else:
-            head = tip - [0.0, 0.0, self.hang]
+            out["tip_des"] = flat([(base[k] @ self.kin.forward(x))[:3, 3]
+                                   for k, x in enumerate(q_des)], 4)
+        head = tip - [0.0, 0.0, self.hang]
+        for prefix in ("boom.head_w", "boom.head_"):  # the world's, where the chassis moves
+            if all(f"{prefix}{c}" in sig for c in "xyz"):
+                rec = np.column_stack([sig[f"{prefix}{c}"] for c in "xyz"])
+                head = np.where(np.isfinite(rec), rec, head)
+                break
         out["head"] = flat(head, 4)
         out["p"] = {a: {s: flat(sig[f"cyl_{a}.p_{s}"] / 1e6, 3) for s in "AB"}
                     for a in ACTUATORS if f"cyl_{a}.p_A" in sig and f"cyl_{a}.p_B" in sig}
@@ -238,10 +250,19 @@ class BoomScene:
             out["trunks"] = flat(np.column_stack([sig[n] for n in trunks]), 3)
         return out
 
+    def chassis(self, sig: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+        """World poses (n, 4, 4) of the chassis frame {0}: from ``boom.chassis_x``, ``_y``,
+        ``_heading`` where the harvester drives (:mod:`cosim.mechanics.chassis`), else
+        the identity."""
+        if not all(c in sig for c in CHASSIS):
+            return np.broadcast_to(np.eye(4), (n, 4, 4))
+        xyh = np.nan_to_num(np.column_stack([sig[c] for c in CHASSIS]))
+        return np.array([Pose(*row).matrix for row in xyh])
+
     def scan(self, head: np.ndarray, slew: float, felled: set[str]) -> list[float]:
-        """The laser's scan from the head at ``head`` (m) facing the slew angle ``slew``
-        (rad), without the ``felled`` trees: its returns on stems as flat x y (m, at the
-        head's height)."""
+        """The laser's scan from the head at ``head`` (m, world) facing the slew plane's
+        azimuth ``slew`` (rad, world), without the ``felled`` trees: its returns on stems as
+        flat x y (m, at the head's height)."""
         c, s = math.cos(slew), math.sin(slew)
         pose = np.eye(4)
         pose[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]

@@ -30,6 +30,7 @@ const sun = new THREE.DirectionalLight(0xffffff, 1.9);
 sun.position.set(-10, -14, 22);
 scene.add(sun);
 const orbit = { target: new THREE.Vector3(4.5, 0, 2.2), dist: 19, az: -1.95, el: 0.38 };
+let follow3d = true; // the view follows a driving chassis until the user turns it
 function placeCamera() {
   const c = Math.cos(orbit.el);
   camera.position.set(orbit.target.x + orbit.dist * c * Math.cos(orbit.az),
@@ -138,7 +139,7 @@ const scanPts = new THREE.Points(new THREE.BufferGeometry(),
   new THREE.PointsMaterial({ color: 0xff1744, size: 4, sizeAttenuation: false }));
 scanPts.name = 'laser:scan'; scanPts.frustumCulled = false; moving.add(scanPts);
 const rings = [0, 1, 2].map((k) => {
-  const r = new THREE.Mesh(new THREE.TorusGeometry(1, 0.03, 8, 40), mat(0xd500f9));
+  const r = new THREE.Mesh(new THREE.TorusGeometry(1, 0.1, 8, 40), mat(0xd500f9));
   r.name = 'laser:trunk' + k; r.visible = false; moving.add(r); return r;
 });
 function setPath(line, flat) {
@@ -181,12 +182,16 @@ function applyState(t) {
   const at = locate(t);
   if (!at) return null;
   const [i, a] = at;
-  for (const name of Object.keys(M.bodies)) {
+  for (const name of Object.keys(F.bodies)) { // the chassis too, where it drives
     const P = F.bodies[name], g = bodies[name];
     g.position.set(lerpAt(P, 7, i, a, 0), lerpAt(P, 7, i, a, 1), lerpAt(P, 7, i, a, 2));
     qa.fromArray(P, i * 7 + 3);
     if (a > 0 && (i + 1) * 7 < P.length) { qb.fromArray(P, (i + 1) * 7 + 3); qa.slerp(qb, a); }
     g.quaternion.copy(qa);
+  }
+  if (F.bodies.chassis && follow3d) { // the camera goes along with a driving harvester
+    orbit.target.copy(chassis.position).add(new THREE.Vector3(4.5, 0, 2.2).applyQuaternion(chassis.quaternion));
+    placeCamera();
   }
   scene.updateMatrixWorld(true);
   const pin = (n) => bodies[M.pins[n].body].localToWorld(new THREE.Vector3(...M.pins[n].xyz));
@@ -201,7 +206,7 @@ function applyState(t) {
   // the head hangs from the tool point towards its recorded centre; the rotator keeps it
   // facing the slew direction
   const tip = v3(F.tip, i, a), hc = v3(F.head, i, a);
-  const slew = lerpAt(F.q, 5, i, a, 1);
+  const slew = F.yaw ? lerpAt(F.yaw, 1, i, a) : lerpAt(F.q, 5, i, a, 1);
   const z = tip.clone().sub(hc); const dist = z.length(); z.normalize();
   const x = new THREE.Vector3(Math.cos(slew), Math.sin(slew), 0); x.addScaledVector(z, -x.dot(z)).normalize();
   const y = new THREE.Vector3().crossVectors(z, x);
@@ -239,7 +244,10 @@ function applyState(t) {
   rings.forEach((r, m) => {
     const tk = F.trunks ? F.trunks.slice(12 * i + 4 * m, 12 * i + 4 * m + 4) : [0, 0, 0, 0];
     r.visible = tk[3] > 0;
-    if (r.visible) { r.position.set(tk[0], tk[1], tk[2]); r.scale.set(tk[3], tk[3], tk[3]); }
+    if (r.visible) { // a ring just around the stem the laser fitted
+      const s = tk[3] + 0.08;
+      r.position.set(tk[0], tk[1], tk[2]); r.scale.set(s, s, s);
+    }
   });
   return { i, a, slew };
 }
@@ -272,6 +280,13 @@ function statusLine() {
   $('notes').textContent = notes.join('\n');
 }
 statusLine();
+function phaseLine(n) {
+  // phase n (from 1) by the events' kinds (a harvest cycle repeats the scenario's phases)
+  const ev = EVENTS.find((e) => e.phase === n);
+  const kind = ev ? ev.kind : (M.cycle ? M.phases[(n - 1) % M.phases.length] : M.phases[n - 1]);
+  if (kind === 'end' || (!kind && n > M.phases.length && !M.cycle)) return 'mission complete';
+  return M.cycle ? `phase ${n}: ${kind || ''}` : `phase ${n}/${M.phases.length}: ${kind || ''}`;
+}
 function updatePanel(t, st) {
   const dur = duration();
   $('clock').textContent = `t = ${fmt(t)} s / ${fmt(dur)} s`;
@@ -279,8 +294,7 @@ function updatePanel(t, st) {
   if (!st) return;
   const { i, a } = st;
   const ph = F.phase ? F.phase[i] : null;
-  const phases = M.phases;
-  $('phase').textContent = ph == null ? '' : (ph < phases.length ? `phase ${ph + 1}/${phases.length}: ${phases[ph]}` : 'mission complete');
+  $('phase').textContent = ph == null ? '' : phaseLine(ph + 1);
   const ev = events();
   $('event').textContent = ev.length ? `${fmt(ev[ev.length - 1].t)} s: ${ev[ev.length - 1].message}` : '';
   M.joints.forEach((_, k) => {
@@ -322,7 +336,7 @@ window.addEventListener('keydown', (e) => { if (e.code === 'Space') { e.preventD
 window.addEventListener('resize', resize);
 { // orbit: drag to turn, wheel to zoom
   let drag = null;
-  renderer.domElement.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; });
+  renderer.domElement.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; follow3d = false; });
   window.addEventListener('pointerup', () => { drag = null; });
   window.addEventListener('pointermove', (e) => {
     if (!drag) return;
