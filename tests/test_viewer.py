@@ -262,7 +262,8 @@ def test_a_driving_chassis_carries_the_boom() -> None:
     sig.update({"boom.chassis_x": np.array([p.x for p in pose]),
                 "boom.chassis_y": np.array([p.y for p in pose]),
                 "boom.chassis_heading": np.array([p.heading for p in pose]),
-                "boom.scan_yaw": np.array([p.heading + qk[1] for p, qk in zip(pose, q)])})
+                "boom.scan_yaw": np.array([p.heading + qk[1]
+                                           for p, qk in zip(pose, q, strict=True)])})
     fr = scene.frames(np.array([0.0, 1.0]), sig)
     assert set(fr["bodies"]) == {"chassis", *MOVING_BODIES}
     for k in range(2):

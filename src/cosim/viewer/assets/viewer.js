@@ -361,7 +361,7 @@ function loop(wall) {
 }
 
 // ------------------------------------------------------------------ live stream
-const received = [];
+const received = [], runControl = []; // live: [t, wall ms] per message; [url, wall ms] per click
 function appendTo(dst, src) {
   for (const [k, v] of Object.entries(src)) {
     if (Array.isArray(v)) { if (!dst[k]) dst[k] = []; for (const x of v) dst[k].push(x); }
@@ -372,7 +372,11 @@ if (LIVE) {
   $('live-box').hidden = false;
   const es = new EventSource(LIVE.events);
   let runPaused = false;
-  $('run-pause').onclick = () => fetch(runPaused ? LIVE.resume : LIVE.pause, { method: 'POST' });
+  $('run-pause').onclick = () => {
+    const url = runPaused ? LIVE.resume : LIVE.pause;
+    runControl.push([url, performance.now()]);
+    fetch(url, { method: 'POST' });
+  };
   es.onmessage = (e) => {
     const msg = JSON.parse(e.data);
     if (msg.frames) { appendTo(F, msg.frames); rebuildPaths(); }
@@ -416,7 +420,7 @@ window.cosim = {
   visible: (name) => { const o = scene.getObjectByName(name); let v = !!o; for (let p = o; p && v; p = p.parent) v = p.visible; return v; },
   worldPosition: (name) => scene.getObjectByName(name).getWorldPosition(new THREE.Vector3()).toArray(),
   screenBox: () => screenBox(moving),
-  received,
+  received, runControl,
   ready: true,
 };
 placeCamera();
