@@ -105,15 +105,16 @@ class HarvestSupervisor(MissionSupervisor):
 
     def __post_init__(self) -> None:
         self._template = copy.deepcopy(self.phases) if self.cycle else []
-        if self.cycle:
-            if not any(p.get("kind") == "capture" for p in self._template):
-                raise ModelError("a harvest cycle needs a capture phase")
-            self.phases = []
+        if self.cycle and not any(p.get("kind") == "capture" for p in self._template):
+            raise ModelError("a harvest cycle needs a capture phase")
+        # drives are put in as needed: a list of its own, the scenario's stays as it was
+        self.phases = [] if self.cycle else copy.deepcopy(self.phases)
         super().__post_init__()
         self._pose = self.chassis.pose0
         self._stage = ""
         self._move: JointMove | None = None
         self._drive: Drive | None = None
+        self._drive_to = self.chassis.pose0
         self._t_stage = 0.0
         self._retried: set[str] = set()
         self._scheduled: set[str] = set()
@@ -226,9 +227,9 @@ class HarvestSupervisor(MissionSupervisor):
         ph = self.phase
         if "to" in ph:
             to = [float(v) for v in ph["to"]]
-            ph["pose"] = Pose(to[0], to[1], to[2] if len(to) > 2 else self._pose.heading)
+            self._drive_to = Pose(to[0], to[1], to[2] if len(to) > 2 else self._pose.heading)
         else:
-            ph["pose"] = self._choose_work_point(ph["for"])
+            self._drive_to = self._choose_work_point(ph["for"])
         q_to = np.asarray(self.q_transport, float).copy()
         q_to[list(self.held)] = self._q_hold[list(self.held)]
         q_mid = self._q_hold.copy()
@@ -236,7 +237,7 @@ class HarvestSupervisor(MissionSupervisor):
         self._move = JointMove(np.array([self._q_hold, q_mid, q_to]),
                                self.kin.joint_rate_limits, self.dt)
         self._stage = "stow"
-        p = ph["pose"]
+        p = self._drive_to
         self._log(t, f"drive to ({p.x:.2f}, {p.y:.2f}) m: boom to the transport pose")
 
     def _drive_update(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -244,7 +245,7 @@ class HarvestSupervisor(MissionSupervisor):
         if self._stage == "stow":
             q_des, qdot, done = self._move.step()
             if done:
-                self._drive = self.chassis.drive_to(t, self.phase["pose"])
+                self._drive = self.chassis.drive_to(t, self._drive_to)
                 self._stage = "drive"
                 self._log(t, f"driving {self._drive.distance:.2f} m "
                              f"({self._drive.duration:.1f} s)")
