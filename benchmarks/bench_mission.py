@@ -1,15 +1,20 @@
-"""Mission throughput: simulated seconds per wall second (real-time factor) of the paper's
-first capture (8 s) at full fidelity for macro steps of 2 ms and 5 ms, against the
-kinematic-fidelity plant, plus the time spent inside each component's do_step.
+"""Mission throughput: the real-time factor of the paper's mission at full fidelity for macro
+steps of 2 ms and 5 ms (and the kinematic-fidelity plant), and where the time of a macro
+step goes (issue 11's table: boom solve, read-out, actuator writes, glue; controller
+supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; master).
 
-    python benchmarks/bench_mission.py [--repeats 3]
+    python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only]
 
-The real-time factor comes from uninstrumented runs (the master's own wall clock of the
-stepping, set-up excluded): one warm-up of each configuration, then ``--repeats`` rounds of
-all configurations in turn, median with min-max. The split by component comes from one
-further run with every do_step wrapped in a timer (which costs a few us a call, so it is
-kept out of the real-time factor). The capture error is the head's distance from the true
-trunk axis at the capture (run.json's ``mission.captures``), not from the laser's target.
+CPU time (``time.process_time``), because the machine may be shared: a busy neighbour
+slows the wall clock of a run, much less its CPU time. The real-time factor comes from
+uninstrumented runs, simulated time over the CPU time of the master's loop (set-up and the
+results written afterwards excluded; the whole run's CPU time is the next column): one
+warm-up of each configuration, then ``--repeats`` rounds of all configurations in turn,
+median with min-max, a row's figures from its median run. The split comes from further
+runs (interleaved the same way) with the functions of each part wrapped in an exclusive
+CPU timer (a part's time excludes the other parts it calls; the wrappers cost about 1 us a
+call, which the master's share absorbs), in us per macro step. The capture error is the
+head's distance from the true trunk axis at the capture (run.json's ``mission.captures``).
 """
 
 from __future__ import annotations
@@ -23,102 +28,166 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cosim.master.component import Component
 from cosim.mission import run_mission
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import header, interleaved  # noqa: E402
 
 WARMUP = 1
-
-STOP = 8.0
-
-
-def _timed(totals: dict[str, float]) -> None:
-    """Wrap every component class's do_step (and the step of its zero-copy fast path) to
-    add its wall time to ``totals``."""
-
-    def timed(name: str, step: Callable[..., bool]) -> Callable[..., bool]:
-        def run(*args: float) -> bool:
-            t0 = time.perf_counter()
-            try:
-                return step(*args)
-            finally:
-                totals[name] += time.perf_counter() - t0
-
-        return run
-
-    def patch(cls: type[Component]) -> None:
-        if getattr(cls, "_timed", False):
-            return
-        cls._timed = True  # type: ignore[attr-defined]
-        step = cls.__dict__.get("do_step")
-        if step is not None:
-            cls.do_step = lambda self, t, h, _s=step: timed(self.name, _s)(self, t, h)
-        fast = cls.__dict__.get("fast_step")
-        if fast is not None:  # the master's zero-copy path bypasses do_step
-
-            def fast_step(self: Component, y: Any, off: int, _f=fast) -> Any:
-                res = _f(self, y, off)
-                return None if res is None else (timed(self.name, res[0]), res[1])
-
-            cls.fast_step = fast_step  # type: ignore[method-assign]
-
-    import cosim.control.controller
-    import cosim.fmi.fmu
-    import cosim.mechanics.component
-    import cosim.mission.plant
-    import cosim.sensing.component
-
-    for mod in (cosim.control.controller, cosim.fmi.fmu, cosim.mechanics.component,
-                cosim.mission.plant, cosim.sensing.component):
-        for obj in vars(mod).values():
-            if isinstance(obj, type) and issubclass(obj, Component) and obj is not Component:
-                patch(obj)
-
-
 CONFIGS = (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.005))
 
+#: part -> (module, class or None, function names); a name missing in the code is skipped
+PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
+    "boom: Exudyn solve": ("cosim.mechanics.model", "BoomModel", ("step",)),
+    "boom: readout": ("cosim.mechanics.model", "BoomModel", ("readout",)),
+    "boom: set_actuators": ("cosim.mechanics.model", "BoomModel",
+                            ("set_actuators", "_set_forces")),
+    "boom: other glue": ("cosim.mechanics.component", "BoomMechanics",
+                         ("do_step", "set_inputs", "get_outputs", "set_input_derivatives")),
+    "controller: supervisor": ("cosim.control.supervisor", "MissionSupervisor", ("update",)),
+    "controller: kinematics": ("cosim.kinematics.boom", "BoomKinematics",
+                               ("to_cylinders", "cylinder_jacobian", "frames", "forward",
+                                "jacobian", "rates", "limit_rates", "check_cylinders")),
+    "controller: PID": ("cosim.control.pid", "DiscretePID", ("step",)),
+    "controller: glue": ("cosim.control.controller", "BoomController",
+                         ("do_step", "set_inputs", "get_outputs")),
+    "FMUs (C and wrapper)": ("cosim.fmi.fmu", "FMUComponent",
+                             ("set_inputs", "set_input_derivatives", "output_rates",
+                              "do_step", "get_outputs")),
+    "laser: ray casting": ("cosim.sensing.laser", "LaserScanner", ("scan",)),
+    "laser: trunk extraction": ("cosim.sensing.component", None, ("extract_trunks",)),
+    "laser: glue": ("cosim.sensing.component", "LaserComponent", ("do_step", "set_inputs")),
+}
+LOOP = ("cosim.master.algorithm", "Master", "run")
 
-def run_once(fidelity: str, step: float) -> tuple[float, float, Any]:
-    """(real-time factor, wall time with set-up (s), the run) of one mission run."""
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        run = run_mission(out_dir=tmp, fidelity=fidelity, plots=False,
-                          overrides={"simulation.stop_time": STOP, "simulation.step": step})
-        wall = time.perf_counter() - t0
-    return STOP / run.result.stats.wall_time, wall, run
+
+class PartTimer:
+    """Exclusive CPU time per part: each wrapped call adds its time less that of the
+    wrapped calls inside it."""
+
+    def __init__(self) -> None:
+        self.total: dict[str, float] = defaultdict(float)
+        self._stack: list[float] = []
+        self._undo: list[tuple[Any, str, Any]] = []
+
+    def wrap(self, owner: Any, name: str, part: str) -> None:
+        fn = owner.__dict__.get(name) if isinstance(owner, type) else getattr(owner, name, None)
+        if fn is None:
+            return
+        clock, stack, total = time.process_time, self._stack, self.total
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = clock()
+            stack.append(0.0)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent = clock() - t0
+                total[part] += spent - stack.pop()
+                if stack:
+                    stack[-1] += spent
+
+        self._undo.append((owner, name, fn))
+        setattr(owner, name, timed)
+
+    def install(self) -> None:
+        import importlib
+
+        for part, (module, cls, names) in PARTS.items():
+            mod = importlib.import_module(module)
+            owner = getattr(mod, cls) if cls else mod
+            for n in names:
+                self.wrap(owner, n, part)
+        module, cls, name = LOOP
+        self.wrap(getattr(importlib.import_module(module), cls), name, "master bookkeeping")
+
+    def remove(self) -> None:
+        for owner, name, fn in reversed(self._undo):
+            setattr(owner, name, fn)
+        self._undo.clear()
+
+
+def _loop_clock() -> tuple[dict[str, float], Callable[[], None]]:
+    """CPU time of the master's loop (one wrapper around Master.run: no per-step cost)."""
+    import cosim.master.algorithm as alg
+
+    spent = {"loop": 0.0}
+    run = alg.Master.run
+
+    def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.process_time()
+        try:
+            return run(self, *args, **kwargs)
+        finally:
+            spent["loop"] += time.process_time() - t0
+
+    alg.Master.run = timed  # type: ignore[method-assign]
+
+    def undo() -> None:
+        alg.Master.run = run  # type: ignore[method-assign]
+
+    return spent, undo
+
+
+def run_once(fidelity: str, step: float, stop: float,
+             timer: PartTimer | None = None) -> dict[str, Any]:
+    """One mission run: real-time factor (loop CPU time), CPU time of the whole run, steps,
+    the run and (with ``timer``) its parts."""
+    spent, undo = _loop_clock()
+    if timer is not None:
+        timer.total.clear()
+        timer.install()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.process_time()
+            run = run_mission(out_dir=tmp, fidelity=fidelity, plots=False,
+                              overrides={"simulation.stop_time": stop, "simulation.step": step})
+            whole = time.process_time() - t0
+    finally:
+        if timer is not None:
+            timer.remove()
+        undo()
+    parts = dict(timer.total) if timer is not None else {}
+    return {"rtf": stop / spent["loop"], "cpu": whole, "loop": spent["loop"],
+            "steps": run.result.stats.steps, "run": run, "parts": parts}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stop", type=float, default=8.0, help="simulated time (s), default 8")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--parts-only", action="store_true", help="only the split (cosim runs)")
     args = ap.parse_args()
-    runs = interleaved({c: (lambda c=c: run_once(*c)) for c in CONFIGS}, args.repeats, WARMUP,
-                       key=lambda r: r[0])  # fmt: skip
-    totals: dict[str, float] = defaultdict(float)
-    _timed(totals)  # from here on every do_step is timed
-    split = {}
-    for c in CONFIGS:
-        totals.clear()
-        _, _, run = run_once(*c)
-        split[c] = (dict(totals), run.result.stats.wall_time - sum(totals.values()))
-    print(f"first {STOP:g} s of the mission; real-time factor: " + header(args.repeats, WARMUP))
-    for c in CONFIGS:
-        fidelity, step = c
-        r = runs[c]
-        _, wall, run = r.median_run
-        caps = run.result.info.get("mission", {}).get("captures", [])
-        axis = ", ".join(f"{k['tree']} {k['axis_error_m']:.3f} m" for k in caps) or "none"
-        print(f"{fidelity:9s} H = {step * 1e3:.0f} ms: real-time factor {r.fmt(digits=2)}, "
-              f"run {wall:6.2f} s wall (with set-up); capture error to the trunk axis: {axis}")
-        per, master = split[c]
-        share = ", ".join(f"{k} {v:.2f} s" for k, v in sorted(per.items(), key=lambda x: -x[1]))
-        print(f"          in do_step (timed run): {share}; outside do_step (master, "
-              f"input/output exchange, recorder) {master:.2f} s")
-    base = runs[CONFIGS[1]].median
-    print(f"speed-up of 5 ms over 2 ms macro steps: {runs[CONFIGS[2]].median / base:.2f}x; "
-          f"kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x (medians)")
+    stop = args.stop
+    print(f"first {stop:g} s of the mission; CPU time; " + header(args.repeats, WARMUP))
+    if not args.parts_only:
+        runs = interleaved({c: (lambda c=c: run_once(*c, stop)) for c in CONFIGS},
+                           args.repeats, WARMUP, key=lambda r: r["rtf"])
+        for c in CONFIGS:
+            r = runs[c]
+            m = r.median_run
+            caps = m["run"].result.info.get("mission", {}).get("captures", [])
+            axis = ", ".join(f"{k['tree']} {k['axis_error_m']:.3f} m" for k in caps) or "none"
+            print(f"{c[0]:9s} H = {c[1] * 1e3:.0f} ms: real-time factor {r.fmt(digits=2)} "
+                  f"(loop {m['loop']:.2f} s CPU, whole run {m['cpu']:.2f} s CPU, set-up and "
+                  f"results {m['cpu'] - m['loop']:.2f} s); capture error to the trunk axis: "
+                  f"{axis}")
+        base = runs[CONFIGS[1]].median
+        print(f"speed-up of 5 ms over 2 ms macro steps: {runs[CONFIGS[2]].median / base:.2f}x;"
+              f" kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x (medians)")
+    timer = PartTimer()
+    cosim = [c for c in CONFIGS if c[0] == "cosim"]
+    split = interleaved({c: (lambda c=c: run_once(*c, stop, timer)) for c in cosim},
+                        args.repeats, 0, key=lambda r: r["loop"])
+    print("\nus per macro step by part (exclusive CPU time, timed runs; median run of "
+          f"{args.repeats}):")
+    print(f"{'part':28s}" + "".join(f"{f'H = {c[1] * 1e3:.0f} ms':>12s}" for c in cosim))
+    rows = {c: split[c].median_run for c in cosim}
+    for part in [*PARTS, "master bookkeeping"]:
+        us = [rows[c]["parts"].get(part, 0.0) / rows[c]["steps"] * 1e6 for c in cosim]
+        print(f"{part:28s}" + "".join(f"{x:12.1f}" for x in us))
+    us = [rows[c]["loop"] / rows[c]["steps"] * 1e6 for c in cosim]
+    print(f"{'total (timed)':28s}" + "".join(f"{x:12.1f}" for x in us))
 
 
 if __name__ == "__main__":

@@ -85,3 +85,26 @@ def test_too_slow_sampling_is_refused() -> None:
         tune_pid(K_V, OMEGA_H, ZETA_H, dt=0.1, crossover_ratio=0.5)
     with pytest.raises(ModelError, match="K_v"):
         tune_pid(-1.0, OMEGA_H, ZETA_H, 0.01)
+
+
+def test_tuned_gains_come_back_from_the_cache(tmp_path, monkeypatch):
+    """Gains are tuned once per set of inputs and read back from the user cache; other
+    inputs tune anew, and an unreadable cache entry is tuned again and rewritten."""
+    from cosim.control import pid as pid_module
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    first = tune_pid(K_V, OMEGA_H, ZETA_H, 0.01)
+    files = list((tmp_path / "cosim" / "pid").glob("*.json"))
+    assert len(files) == 1
+    calls = []
+
+    def tune() -> pid_module.PIDGains:
+        calls.append(1)
+        return pid_module._tune(K_V, OMEGA_H, ZETA_H, 0.01, 0.15, 45.0, 2.0)
+
+    inputs = [K_V, OMEGA_H, ZETA_H, 0.01, 0.15, 45.0, 2.0]
+    assert pid_module.cached_gains(inputs, tune) == first and not calls
+    assert tune_pid(K_V, OMEGA_H, ZETA_H, 0.005) != first  # another period: tuned anew
+    files[0].write_text("{not json")
+    assert pid_module.cached_gains(inputs, tune) == first and calls == [1]
+    assert pid_module.cached_gains(inputs, tune) == first and calls == [1]

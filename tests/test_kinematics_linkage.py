@@ -196,3 +196,21 @@ def test_model_errors_name_the_problem(data):
         BoomKinematics(bad).to_joints(c)
     with pytest.raises(ModelError, match="not found"):
         BoomKinematics.from_toml("no-such-machine.toml")
+
+
+def test_single_pose_closed_form_equals_batched_laws(boom):
+    """One pose goes through scalar closed forms (and a cache): the same values as the
+    batched array laws, and what a caller does to a returned array does not reach the
+    next call on the same pose."""
+    q = grid(boom, 40)
+    batched = boom.to_cylinders(q)
+    rates = np.stack([boom.pitch_law.rate(q[:, 0]), np.ones(len(q)), boom.main_law.rate(q[:, 2]),
+                      boom.jib_law.rate(q[:, 3]), np.ones(len(q))], axis=1)
+    for k, qk in enumerate(q):
+        assert np.allclose(boom.to_cylinders(qk), batched[k], rtol=0, atol=1e-13)
+        assert np.allclose(np.diag(boom.cylinder_jacobian(qk)), rates[k], rtol=0, atol=1e-12)
+    qk = q[7]
+    c, pose, frames = boom.to_cylinders(qk), boom.forward(qk), boom.frames(qk)
+    c[:], pose[:], frames[:] = 0.0, 0.0, 0.0
+    assert np.array_equal(boom.to_cylinders(qk), batched[7])
+    assert np.array_equal(boom.forward(qk), boom.frames(qk)[6]) and boom.forward(qk)[3, 3] == 1

@@ -8,6 +8,12 @@ from pathlib import Path
 _PKG = Path(__file__).resolve().parent
 
 
+def cache_dir() -> Path:
+    """The user cache of cosim (``$XDG_CACHE_HOME/cosim``, default ``~/.cache/cosim``):
+    FMUs built for an installed package, tuned PID gains."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cosim"
+
+
 def repo_root() -> Path | None:
     """The checkout's root folder (holding ``pyproject.toml`` and ``models/``), if any."""
     root = _PKG.parent.parent

@@ -4,18 +4,32 @@ The plant seen by one valve is, to first order, an integrator with a hydraulic r
 ``G(s) = K_v / (s (s^2/omega_h^2 + 2 zeta_h s/omega_h + 1))`` from valve command u (1) to
 cylinder stroke (m), where ``K_v`` (m/s) is the no-load piston speed at full command and
 ``omega_h`` (rad/s) the hydraulic natural frequency. :func:`tune_pid` places the crossover
-well below ``omega_h`` and checks the margins of the sampled loop.
+well below ``omega_h`` and checks the margins of the sampled loop. Tuned gains are kept
+in the user cache (:func:`cosim.paths.cache_dir`), keyed by the tuning's inputs, so a run
+imports python-control (about 1 s with scipy.signal) only when the actuator data change.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
+import os
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from cosim.errors import ModelError
+from cosim.paths import cache_dir
+
+if TYPE_CHECKING:
+    import control
+
+#: changes whenever the tuning rule does, so gains cached by an older rule are not reused
+_TUNING_RULE = 1
 
 
 @dataclass(frozen=True)
@@ -34,6 +48,8 @@ class PIDGains:
 
 def plant(K_v: float, omega_h: float, zeta_h: float) -> control.TransferFunction:
     """Valve command -> stroke transfer function (m per unit command)."""
+    import control
+
     return control.tf([K_v], [1.0 / omega_h**2, 2.0 * zeta_h / omega_h, 1.0, 0.0])
 
 
@@ -44,11 +60,44 @@ def tune_pid(K_v: float, omega_h: float, zeta_h: float, dt: float,
     step by step until the ZOH-sampled loop at period ``dt`` (s) has the requested margins;
     integral corner a decade below the crossover.
 
-    Raises :class:`ModelError` when no crossover meets the margins.
+    Raises :class:`ModelError` when no crossover meets the margins. The gains come from the
+    user cache when these inputs were tuned before (:func:`cached_gains`).
     """
     for name, v in (("K_v", K_v), ("omega_h", omega_h), ("zeta_h", zeta_h), ("dt", dt)):
         if not (np.isfinite(v) and v > 0):
             raise ModelError(f"PID tuning: {name}={v} must be positive and finite")
+    inputs = [K_v, omega_h, zeta_h, dt, crossover_ratio, min_phase_margin_deg, min_gain_margin]
+    return cached_gains([float(x) for x in inputs], lambda: _tune(*inputs))
+
+
+def cached_gains(inputs: list[float], tune: Callable[[], PIDGains]) -> PIDGains:
+    """The gains ``tune()`` gives for ``inputs``, from the user cache (``pid/<sha256 of the
+    inputs>.json``) if they were tuned before, else tuned and stored there; a cache that
+    cannot be read or written is skipped (the gains are then tuned every run)."""
+    key = hashlib.sha256(json.dumps([_TUNING_RULE, *inputs]).encode()).hexdigest()
+    path = cache_dir() / "pid" / f"{key}.json"
+    try:
+        stored = json.loads(path.read_text())
+        if stored.get("inputs") == inputs:
+            return PIDGains(**stored["gains"])
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        pass
+    gains = tune()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"inputs": inputs, "gains": dataclasses.asdict(gains)}))
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return gains
+
+
+def _tune(K_v: float, omega_h: float, zeta_h: float, dt: float, crossover_ratio: float,
+          min_phase_margin_deg: float, min_gain_margin: float) -> PIDGains:
+    """:func:`tune_pid` without the cache."""
+    import control
+
     G = plant(K_v, omega_h, zeta_h)
     ratio = crossover_ratio
     for _ in range(12):  # lower the crossover until the sampled loop has its margins

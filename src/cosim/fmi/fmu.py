@@ -483,8 +483,10 @@ class FMUComponent(Component):
         if self.can_get_output_rates:
             self._get_der = f[f"{p}GetOutputDerivatives" if self.fmi3
                               else "fmi2GetRealOutputDerivatives"]  # fmt: skip
-            self._zero_der = np.zeros(n_in)
-            self._der_args: dict[tuple[int, ...], Any] = {}
+            self._der_args: dict[bytes, Any] = {}
+            if self.can_interpolate_inputs:
+                self._zero_der_args = (self._c, self._vr_in, n_in, self._orders[0],
+                                       (ctypes.c_double * n_in)())  # fmt: skip
         extra = (n_in,) if self.fmi3 else ()
         self._set_args = (self._c, self._vr_in, len(vr_in), self._buf_in, *extra)
         self._get_args = (self._c, self._vr_out, len(vr_out), self._buf_out,
@@ -572,16 +574,19 @@ class FMUComponent(Component):
         if not self.can_get_output_rates:
             return super().output_rates(indices)
         if self.can_interpolate_inputs:  # the inputs held: no input derivatives
-            self.set_input_derivatives(self._zero_der)
-        key = tuple(int(i) for i in indices)
+            status = self._set_der(*self._zero_der_args)
+            if status > 1:
+                self._fail("set input derivatives", status, self._t)
+        key = np.asarray(indices).tobytes()
         args = self._der_args.get(key)
         if args is None:  # ctypes arrays made once per set of outputs
-            n = len(key)
+            key_ints = [int(i) for i in indices]
+            n = len(key_ints)
             out = (ctypes.c_double * n)()
             args = self._der_args[key] = (
-                (self._c, (ctypes.c_uint * n)(*(self._vr_out[i] for i in key)), n,
+                (self._c, (ctypes.c_uint * n)(*(self._vr_out[i] for i in key_ints)), n,
                  (ctypes.c_int * n)(*([1] * n)), out, *((n,) if self.fmi3 else ())),
-                np.ctypeslib.as_array(out), self._f_out[list(key)])  # fmt: skip
+                np.ctypeslib.as_array(out), self._f_out[key_ints])  # fmt: skip
         status = self._get_der(*args[0])
         if status > 1:
             self._fail("get output derivatives", status, self._t)

@@ -32,7 +32,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from cosim.errors import CosimError, ModelError
-from cosim.paths import repo_root
+from cosim.paths import cache_dir, repo_root
 
 FMI_VERSIONS = ("2.0", "3.0")
 _PKG_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
@@ -117,8 +117,7 @@ def output_dir() -> Path:
     root = repo_root()
     if root and (root / "fmus").is_dir() and os.access(root / "fmus", os.W_OK):
         return root / "fmus"
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return cache / "cosim" / "fmus"
+    return cache_dir() / "fmus"
 
 
 def models() -> list[str]:

@@ -56,6 +56,15 @@ _DH_FRAME = {"pitch": 1, "column": 2, "main": 3, "jib": 4, "extension": 5}
 _PIN_AXIS_FRAME = {"O1": 0, "O2": 1, "O3": 2, "O4": 3, "G": 3, "J": 3, "K": 3}
 _CHECK_SAMPLES = 801
 _MIN_TRANSMISSION_SINE = np.sin(np.radians(10.0))
+#: poses kept by the single-pose caches (the controller's measured and desired joints)
+_CACHE_SIZE = 4
+
+
+def _remember(cache: dict, key: bytes, value: object) -> None:
+    """Keep ``value`` under ``key``, dropping the oldest entry beyond :data:`_CACHE_SIZE`."""
+    if len(cache) >= _CACHE_SIZE:
+        del cache[next(iter(cache))]
+    cache[key] = value
 
 
 class BoomKinematics:
@@ -123,6 +132,8 @@ class BoomKinematics:
         self._fixed = np.array([fixed_part(*row[1:]) for row in self.dh])
         self._is_revolute = np.array([t == "R" for t in self.joint_types])
         self._revolute = self._is_revolute.astype(float)
+        self._frame_cache: dict[bytes, np.ndarray] = {}
+        self._cylinder_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self._load_linkage(data.get("linkage"), f"{source} [linkage]")
         self._check_consistency()
         self._set_branches()
@@ -297,9 +308,18 @@ class BoomKinematics:
     # ------------------------------------------------------------------ forward kinematics
     def frames(self, q: np.ndarray) -> np.ndarray:
         """World poses (7, 4, 4) of D-H frames 0..5 and of the tool (hanging point), in {0}."""
+        return self._frames(q).copy()
+
+    def _frames(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`frames`, cached for the last few poses (the controller asks for the same
+        pose several times a period); the caller must not modify the result."""
         q = self.check_joints(q)
         if q.ndim != 1:
             raise ValueError(f"frames(q) takes one joint vector of shape (5,), got {q.shape}")
+        key = q.tobytes()
+        out = self._frame_cache.get(key)
+        if out is not None:
+            return out
         theta = self.dh[:, 0] + q * self._revolute
         c, s = np.cos(theta), np.sin(theta)
         Rz = np.zeros((5, 4, 4))
@@ -314,11 +334,12 @@ class BoomKinematics:
         for i in range(5):
             out[i + 1] = out[i] @ T[i]
         out[6] = out[5] @ self.tool
+        _remember(self._frame_cache, key, out)
         return out
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """Pose (4, 4) of the hanging point in {0}: base T1 T2 T3 T4 T5 tool (paper eq. 13)."""
-        return self.frames(q)[6]
+        return self._frames(q)[6].copy()
 
     # ------------------------------------------------------------------ differential kinematics
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -326,7 +347,7 @@ class BoomKinematics:
 
         Units: m/rad or 1 (linear), 1/rad or 0 (angular), for q in (rad, rad, rad, rad, m).
         """
-        F = self.frames(q)
+        F = self._frames(q)
         z = F[:5, :3, 2].T  # joint axes z_0 .. z_4 as columns
         r = F[6, :3, 3, None] - F[:5, :3, 3].T  # joint origin -> hanging point
         J = np.empty((6, 5))
@@ -451,7 +472,23 @@ class BoomKinematics:
     def to_cylinders(self, q: np.ndarray) -> np.ndarray:
         """Cylinder variables (L_AB, theta2, L_CM, L_DE, d5) in (m, rad, m, m, m) for joints q."""
         q = self.check_joints(q)
+        if q.ndim == 1:
+            return self._cylinders_one(q)[0].copy()
         return np.stack([self._cylinder(i, q[..., i]) for i in range(5)], axis=-1)
+
+    def _cylinders_one(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cylinder variables and the diagonal of dc/dq at one checked joint vector, in
+        scalar closed form and cached for the last few poses; not to be modified."""
+        key = q.tobytes()
+        out = self._cylinder_cache.get(key)
+        if out is None:
+            theta1, theta2, theta3, theta4, d5 = q.tolist()
+            c0, r0 = self.pitch_law.length_rate(theta1)
+            c2, r2 = self.main_law.length_rate(theta3)
+            c3, r3 = self.jib_law.length_rate(theta4)
+            out = np.array([c0, theta2, c2, c3, d5]), np.array([r0, 1.0, r2, r3, 1.0])
+            _remember(self._cylinder_cache, key, out)
+        return out
 
     def to_joints(self, c: np.ndarray) -> np.ndarray:
         """Joint vector q (rad, rad, rad, rad, m) for cylinder variables c; exact inverse."""
@@ -482,9 +519,7 @@ class BoomKinematics:
         q = self.check_joints(q)
         if q.ndim != 1:
             raise ValueError("cylinder_jacobian(q) takes one joint vector of shape (5,)")
-        return np.diag(
-            [self.pitch_law.rate(q[0]), 1.0, self.main_law.rate(q[2]), self.jib_law.rate(q[3]), 1.0]
-        )
+        return np.diag(self._cylinders_one(q)[1])
 
     def rated_actuator_rates(self, samples: int = 21) -> np.ndarray:
         """Each actuator's rated speed (5,): its joint's rate limit times the largest
@@ -548,7 +583,7 @@ class BoomKinematics:
         The positive sense is the one of the D-H joint that the pin belongs to (z_{i-1});
         key "extension" is the sliding direction of the extension (z4).
         """
-        F = self.frames(q)
+        F = self._frames(q)
         axes = {pin: F[f][:3, 2].copy() for pin, f in _PIN_AXIS_FRAME.items()}
         axes["extension"] = F[4][:3, 2].copy()
         return axes

@@ -19,6 +19,8 @@ the main-boom frame {3} for the jib linkage), angles in rad, lengths in m.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -82,6 +84,14 @@ class CosineLaw:
     def rate(self, theta: np.ndarray) -> np.ndarray:
         """dL/dtheta (m/rad)."""
         return self.r_F * self.r_P * np.sin(self.phi(theta)) / self.length(theta)
+
+    def length_rate(self, theta: float) -> tuple[float, float]:
+        """L (m) and dL/dtheta (m/rad) at one joint angle ``theta`` (rad), in scalar math
+        (a single pose: ~20x faster than the array path of :meth:`length` and :meth:`rate`)."""
+        phi = theta + self.shift
+        rr = self.r_F * self.r_P
+        length = math.sqrt(self._rr - 2.0 * rr * math.cos(phi))
+        return length, rr * math.sin(phi) / length
 
     def cos_phi(self, length: np.ndarray) -> np.ndarray:
         """cos(phi) for cylinder length ``length`` (m); outside [-1, 1] if L cannot be built."""
@@ -157,6 +167,29 @@ class JibLinkage:
         psi_dot = _dot2(J - K, K_dot) / _dot2(J - K, _perp(J - self.G))
         E_dot = psi_dot[..., None] * _perp(E - self.G)
         return _dot2(E - self.D, E_dot) / s["L_DE"]
+
+    def length_rate(self, theta4: float) -> tuple[float, float]:
+        """L_DE (m) and dL_DE/dtheta4 (m/rad) at one jib angle ``theta4`` (rad): :meth:`state`
+        and :meth:`rate` in scalar math for a single pose; NaN where the four-bar cannot be
+        assembled."""
+        a = theta4 + self.k_shift
+        kx, ky = self.r_K * math.cos(a), self.r_K * math.sin(a)
+        (gx, gy), (dx, dy) = self.G, self.D
+        gkx, gky = kx - gx, ky - gy
+        d_gk = math.hypot(gkx, gky)
+        cos_g = (self.l_GJ**2 + d_gk**2 - self.l_JK**2) / (2.0 * self.l_GJ * d_gk)
+        if not abs(cos_g) <= 1.0 + 1e-12:
+            return math.nan, math.nan
+        psi = math.atan2(gky, gkx) + self.branch * math.acos(min(1.0, max(-1.0, cos_g)))
+        jx, jy = gx + self.l_GJ * math.cos(psi), gy + self.l_GJ * math.sin(psi)
+        egx = self.r_E * math.cos(psi + self.beta_E)
+        egy = self.r_E * math.sin(psi + self.beta_E)
+        edx, edy = gx + egx - dx, gy + egy - dy
+        length = math.hypot(edx, edy)
+        jkx, jky = jx - kx, jy - ky
+        # K turns about O4 at unit rate; the rocker's rate from the coupler's rigidity
+        psi_dot = (jkx * -ky + jky * kx) / (jkx * -(jy - gy) + jky * (jx - gx))
+        return length, psi_dot * (edx * -egy + edy * egx) / length
 
     def angle(self, length: np.ndarray, psi_centre: float, centre: float) -> np.ndarray:
         """Jib angle theta4 (rad) for L_DE = ``length`` (m), on the assembled branches.

@@ -383,21 +383,24 @@ class BoomModel:
             visualization=eii.VObjectJointGeneric(show=False)))
         for i in range(len(ACTUATORS)):
             mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
-        # set_actuators: (item, parameter) of the stiffness, s0 and damping of each, and of
-        # the force, which _pre_step ramps over a macro step
-        names = {i: ("stiffness", "referenceLength", "damping", "force")
-                 for i in LINEAR_CYLINDERS}  # fmt: skip
-        names[1] = ("stiffness", "offset", "damping", "torque")
+        # set_actuators: (item, parameter) of the stiffness and damping of each, and of the
+        # force, which _pre_step ramps over a macro step; the springs keep their built
+        # reference (length, angle 0) and the force carries the shift to s0
+        names = {i: ("stiffness", "damping", "force") for i in LINEAR_CYLINDERS}
+        names[1] = ("stiffness", "damping", "torque")
         n = len(ACTUATORS)
-        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(3)
+        self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(2)
                                      for i in range(n)]  # fmt: skip
-        self._force_parameters = [(self.springs[i], names[i][3]) for i in range(n)]
+        self._force_parameters = [(self.springs[i], names[i][2]) for i in range(n)]
         self._actuator_values = np.full(len(self._actuator_parameters), np.nan)
         self._force_values = [math.nan] * n  # as set (N, N m; Exudyn's sign)
         self._push, self._push_rate = [0.0] * n, [0.0] * n  # lists: 5 floats are faster
         self._ramping = False
         self._t_macro = 0.0
-        self._s0_offset = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset])
+        spring_ref = np.array([0.0 if i == 1 else self.mbs.GetObjectParameter(
+            self.springs[i], "referenceLength") for i in range(n)])
+        #: s0 + this: the spring's s0 from its built reference (m, rad)
+        self._s0_shift = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset]) - spring_ref
 
     def _build_friction(self) -> None:
         """Viscous joint friction as rotary / linear dampers (only where non-zero)."""
@@ -627,24 +630,29 @@ class BoomModel:
         so it does not jump between macro steps (a jump would reach the first solver step a
         step late through the carried accelerations: first order in the solver step)."""
         n = len(ACTUATORS)
+        k = np.asarray(stiffness, dtype=float)
         d = np.zeros(n) if damping is None else np.asarray(damping, dtype=float)
-        push = np.asarray(force, dtype=float) + (0.0 if s_dot0 is None else d * s_dot0)
+        # k (s - s0) = k (s - s_ref) - k (s0 - s_ref): the spring stays at its reference
+        push = np.asarray(force, dtype=float) + k * (s0 + self._s0_shift)
+        if s_dot0 is not None:
+            push += d * s_dot0
         rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, dtype=float)
         self._push, self._push_rate = push.tolist(), rate.tolist()
         self._ramping = bool(rate.any()) or bool(self._laws)
         self._law_ref = (push, d, np.zeros(n) if s_dot0 is None else np.asarray(s_dot0, float))
         self._law_base: dict[int, float] | None = None
-        self._set_forces(0.0)
+        if not self._ramping or self._solver is None:  # else _pre_step sets them at each step
+            self._set_forces(0.0)
         d_slew = d.copy()
         d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
-        values = np.concatenate((stiffness, s0 + self._s0_offset, d_slew))
+        values = np.concatenate((k, d_slew))
         changed = np.flatnonzero(values != self._actuator_values).tolist()
         set_par = self.mbs.SetObjectParameter
         for j in changed:
             set_par(*self._actuator_parameters[j], float(values[j]))
         self._actuator_values = values
-        if changed and (changed[0] < n or changed[-1] >= 2 * n):  # stiffness or damping
-            self._stiffness = np.concatenate((values[:n], d))
+        if changed:
+            self._stiffness = np.concatenate((k, d))
             if self._interface_moved():
                 self._jacobian_stale = True
 

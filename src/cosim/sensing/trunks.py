@@ -41,17 +41,22 @@ def fit_circle(xy: np.ndarray, iterations: int = 10) -> tuple[np.ndarray, float,
     sol, *_ = np.linalg.lstsq(A, x * x + y * y, rcond=None)
     c = 0.5 * sol[:2]
     r = float(np.sqrt(max(sol[2] + c @ c, 0.0)))
-    for _ in range(iterations):
+    J = np.empty((len(xy), 3))
+    J[:, 2] = -1.0
+    for _ in range(iterations):  # Gauss-Newton on the normal equations (3 x 3)
         dv = xy - c
-        dist = np.linalg.norm(dv, axis=1)
+        dist = np.sqrt(np.einsum("ij,ij->i", dv, dv))
         dist[dist == 0] = 1e-12
-        res = dist - r
-        J = np.column_stack([-dv / dist[:, None], -np.ones(len(xy))])
-        step, *_ = np.linalg.lstsq(J, -res, rcond=None)
-        c, r = c + step[:2], r + step[2]
-        if np.linalg.norm(step) < 1e-10:
+        J[:, :2] = dv / -dist[:, None]
+        try:
+            step = np.linalg.solve(J.T @ J, J.T @ (r - dist))
+        except np.linalg.LinAlgError:  # all points on one spot: keep the algebraic fit
             break
-    rms = float(np.sqrt(np.mean((np.linalg.norm(xy - c, axis=1) - r) ** 2)))
+        c, r = c + step[:2], r + step[2]
+        if step @ step < 1e-20:
+            break
+    dv = xy - c
+    rms = float(np.sqrt(np.mean((np.sqrt(np.einsum("ij,ij->i", dv, dv)) - r) ** 2)))
     return c, float(r), rms
 
 
