@@ -145,7 +145,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
                               fidelity=args.fidelity, overrides=overrides,
                               on_unstable=args.on_unstable, progress=progress,
-                              observe=live.observe if live else None)
+                              observe=live.observe if live else None,
+                              plots=not args.no_plots)
             ended = (run.result.status, run.result.failure)
         except RunError as exc:
             ended = (exc.status, str(exc))
@@ -157,8 +158,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     st = run.result.stats
     _print_findings(run.result.info.get("violations", []), run.result.warnings)
     print(f"mission {run.result.status}: {len(run.supervisor.events)} events, "
-          f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md and plots "
-          f"in {run.folder}")
+          f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md"
+          f"{'' if args.no_plots else ' and plots'} in {run.folder}")
     return exit_code(run.result.status)
 
 
@@ -466,6 +467,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-open", action="store_true",
                      help="do not open the live view in a browser (it opens only where a "
                           "display is)")
+    run.add_argument("--no-plots", action="store_true",
+                     help="skip the PNG figures (about 1 s); the CSV, JSON and report.md are "
+                          "written as always")
     run.set_defaults(func=_cmd_run)
 
     view = sub.add_parser("view", help="3D replay page or video of a run folder",

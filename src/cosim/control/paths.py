@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class Path:
         """Unit tangent at arc length ``l``."""
         raise NotImplementedError
 
-    @property
+    @cached_property
     def duration(self) -> float:
         """Traversal time (s) of the trapezoidal speed profile."""
         L, v, a = self.length, self.vel, self.acc
@@ -71,7 +72,7 @@ class StraightPath(Path):
     vel: float = 0.5
     acc: float = 0.5
 
-    @property
+    @cached_property
     def length(self) -> float:
         return float(np.linalg.norm(self.end - self.start))
 
@@ -97,12 +98,12 @@ class ArcPath(Path):
     vel: float = 0.5
     acc: float = 0.5
 
-    @property
+    @cached_property
     def radius(self) -> float:
         """Horizontal radius (m)."""
         return float(np.linalg.norm((self.start - self.centre)[:2]))
 
-    @property
+    @cached_property
     def length(self) -> float:
         return math.hypot(self.radius * self.angle, self.dz)
 

@@ -20,6 +20,7 @@ unconnected boom stays where it is, and a run starts without a jerk.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -135,14 +136,15 @@ class BoomMechanics(Component):
         self.model.set_force_law(ACTUATORS.index(actuator), law)
 
     def do_step(self, t: float, h: float) -> bool:
-        if not np.isfinite(self._u).all():
-            raise SimulationError(f"{self.name}: non-finite input at t = {t} s: {self._u}")
         u = self._u
+        if not math.isfinite(u.dot(u)) and not np.isfinite(u).all():  # (a dot: fast)
+            raise SimulationError(f"{self.name}: non-finite input at t = {t} s: {self._u}")
         self.model.set_actuators(u[:5], u[5:10], self._s, u[10:], self._y[5:10], self._du[:5])
         self.model.step(t, h)
         self._t = t + h
         self._update_outputs()
-        if not np.isfinite(self._y).all():
+        y = self._y
+        if not math.isfinite(y.dot(y)) and not np.isfinite(y).all():
             raise SimulationError(f"{self.name}: the boom model diverged at t = {t + h} s")
         return True
 

@@ -227,8 +227,9 @@ class BoomModel:
         self._law_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._law_base: dict[int, float] | None = None
         self._stiffness = np.zeros(2 * len(ACTUATORS))  # interface stiffness and damping
-        self._jacobian_stiffness = self._stiffness.copy()
         self._jacobian_h = 0.0
+        #: k + 2 d / h of the interface when the Newton matrix was made, and 5 % of it
+        self._jacobian_iteration = self._jacobian_tolerance = np.zeros(len(ACTUATORS))
         self._jacobian_stale = True
         self._keep_jacobian = False
         #: called with the end time of every coming solver step (s): prescribed motion,
@@ -647,9 +648,9 @@ class BoomModel:
         d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
         values = np.concatenate((k, d_slew))
         changed = np.flatnonzero(values != self._actuator_values).tolist()
-        set_par = self.mbs.SetObjectParameter
+        set_par, floats = self.mbs.SetObjectParameter, values.tolist()
         for j in changed:
-            set_par(*self._actuator_parameters[j], float(values[j]))
+            set_par(*self._actuator_parameters[j], floats[j])
         self._actuator_values = values
         if changed:
             self._stiffness = np.concatenate((k, d))
@@ -694,10 +695,13 @@ class BoomModel:
     def _interface_moved(self) -> bool:
         """Whether the interface stiffness or damping in the iteration matrix, k + 2 d / h,
         moved by more than 5 % since the Newton matrix was made."""
-        n, h = len(ACTUATORS), max(self._jacobian_h, 1e-12)
-        now = self._stiffness[:n] + 2.0 * self._stiffness[n:] / h
-        then = self._jacobian_stiffness[:n] + 2.0 * self._jacobian_stiffness[n:] / h
-        return bool(np.any(np.abs(now - then) > _JACOBIAN_STIFFNESS_CHANGE * np.abs(then)))
+        now = self._iteration_stiffness()
+        return bool((np.abs(now - self._jacobian_iteration) > self._jacobian_tolerance).any())
+
+    def _iteration_stiffness(self) -> np.ndarray:
+        """k + 2 d / h of the interface (h: the solver step of the Newton matrix)."""
+        n = len(ACTUATORS)
+        return self._stiffness[:n] + 2.0 * self._stiffness[n:] / max(self._jacobian_h, 1e-12)
 
     def lock(self, c: np.ndarray) -> None:
         """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints."""
@@ -841,7 +845,8 @@ class BoomModel:
         self._keep_jacobian = False
         if it.newtonJacobiCount != jacobians:
             self._jacobian_h, self._jacobian_stale = h_step, False
-            self._jacobian_stiffness = self._stiffness.copy()
+            self._jacobian_iteration = self._iteration_stiffness()
+            self._jacobian_tolerance = _JACOBIAN_STIFFNESS_CHANGE * np.abs(self._jacobian_iteration)
         if not ok:
             raise SimulationError(f"Exudyn step at t = {t:.9g} s, h = {h:g} s failed: "
                                   f"{self._failure or self._solver.GetErrorString()}")

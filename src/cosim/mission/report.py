@@ -72,8 +72,6 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
     c = np.column_stack([rec[f"boom.s_{a}"] for a in ("pitch", "slew", "main", "jib", "ext")])
     tip = tip_positions(kin, q)
     spans = phase_spans(run, float(t[-1]))
-    if plots:
-        _plots(run, t, q, q_des, qdot, c, tip, spans)
     info = run.result.info
     status = info.get("status", run.result.status)
     lines = ["# Mission report", "",
@@ -117,6 +115,8 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
         lines += [f"| {k} | {v['path']} | {v['sha256'][:12]} |" for k, v in files.items()]
     lines.append("")
     (out / "report.md").write_text("\n".join(lines))
+    if plots:  # last: the results are on disk before matplotlib is imported
+        _plots(run, t, q, q_des, qdot, c, tip, spans)
 
 
 def _check_lines(run: MissionRun, peak_rates: np.ndarray) -> list[str]:
