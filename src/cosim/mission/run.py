@@ -21,6 +21,7 @@ from cosim.control.harvest import HarvestSupervisor
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import ModelError
 from cosim.hydraulics.actuators import add_actuators, no_load_speed
+from cosim.hydraulics.supply import inlet_view
 from cosim.kinematics import BoomKinematics
 from cosim.kinematics.names import JOINT_NAMES
 from cosim.master.algorithm import MasterOptions
@@ -85,7 +86,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
         raise ModelError(f"control period {dt} s must be a whole multiple of the macro step "
                          f"{step} s")
     hyd = _resolve_fmus(*load_toml(machine["hydraulics"], "hydraulics file"))
-    actuators = _actuator_models(scenario, hyd)
+    actuators = _actuator_models(scenario, inlet_view(hyd))
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
                           tau_hp=float(ctrl_cfg.get("tau_hp", 0.5)))
@@ -149,18 +150,27 @@ def fmu_files(hyd_path: Path) -> dict[str, dict[str, str]]:
 
 def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, Any],
                         kin: BoomKinematics, q0: np.ndarray, sup: MissionSupervisor) -> None:
-    """The Exudyn boom and one hydraulic FMU per actuator, bonded Gauss-Seidel with the
-    FMUs' interface stiffness; chamber pressures start at the holding forces of ``q0``."""
+    """The Exudyn boom and one hydraulic FMU per actuator (or, with ``[supply] kind =
+    "ls_pump"``, the crane FMU of all five on one pump: :mod:`cosim.hydraulics.supply`),
+    bonded Gauss-Seidel with the FMUs' interface stiffness; chamber pressures start at the
+    holding forces of ``q0``."""
+    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics, supply_kind
     from cosim.mechanics.component import BoomMechanics
 
     boom = on_chassis(BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0),
                       sup)
     system.add(boom)
-    for a in add_actuators(system, boom, hyd, kin.cylinder_limits, ACTUATORS):
-        system.connect(f"ctrl.u_{a} -> cyl_{a}.u")
-        system.connect(f"cyl_{a}.F -> ctrl.F_{a}")
-        if any(p.name == "k_h" for p in system.component(f"cyl_{a}").outputs):
-            system.connect(f"cyl_{a}.k_h -> ctrl.k_{a}")  # else: no force feedback
+    if supply_kind(hyd) == "ls_pump":
+        add_crane_hydraulics(system, boom, hyd, kin.cylinder_limits, ACTUATORS)
+        ports = {a: (COMPONENT, f"{a}.") for a in ACTUATORS}
+    else:
+        ports = {a: (f"cyl_{a}", "") for a in add_actuators(system, boom, hyd,
+                                                              kin.cylinder_limits, ACTUATORS)}
+    for a, (comp, pre) in ports.items():
+        system.connect(f"ctrl.u_{a} -> {comp}.{pre}u")
+        system.connect(f"{comp}.{pre}F -> ctrl.F_{a}")
+        if any(p.name == f"{pre}k_h" for p in system.component(comp).outputs):
+            system.connect(f"{comp}.{pre}k_h -> ctrl.k_{a}")  # else: no force feedback
 
     def on_load(mass: float, tree: Tree | None) -> None:
         if tree is None:

@@ -7,10 +7,12 @@ swing) from a :class:`StepLog` that saw the run. Units: SI, in each name's suffi
 
 Energy (J): ``E_supply_J`` = integral of ``sum_k p_S,k Q_S,k`` (gauge supply pressure times
 the flow each valve section draws from its supply port: ``Q_A`` while the spool is on the
-P->A side, ``-Q_B`` on the P->B side); ``E_cyl_J`` = integral of ``sum_k P_hyd,k`` (the
-hydraulic power into the actuator ports, ``p_A Q_A - p_B Q_B``); ``W_cyl_J`` = the net
-mechanical work of the cylinders on the boom (run.json ``coupling_energy``, the mechanics'
-side), per cylinder ``W_<a>_J``. The trapezoid rule over the macro steps.
+P->A side, ``-Q_B`` on the P->B side; on the LS pump, its pressure times its flow,
+``p_P Q_P``, with ``Q_pump_max_m3s`` its flow limit and ``p_pump_max_Pa``); ``E_cyl_J`` =
+integral of ``sum_k P_hyd,k`` (the hydraulic power into the actuator ports, ``p_A Q_A -
+p_B Q_B``); ``W_cyl_J`` = the net mechanical work of the cylinders on the boom (run.json
+``coupling_energy``, the mechanics' side), per cylinder ``W_<a>_J``. The trapezoid rule
+over the macro steps.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from cosim.hydraulics.energy import supply_flow
 from cosim.mission.productivity import productivity_metrics
 
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
+CRANE = "hyd"  # the crane FMU's component (cosim.hydraulics.supply.COMPONENT)
 _CYL = ("p_A", "p_B", "Q_A", "Q_B", "P_hyd", "x_v")
 _BOOM = [f"q{i}" for i in range(1, 6)] + ["swing_pin", "swing_side"]
 
@@ -42,11 +45,18 @@ class StepLog:
         self._rows: list[np.ndarray] = []
 
     def bind(self, master: Any) -> None:
-        """Look up the signals' indices in ``master`` (called before the first step)."""
-        want = [f"boom.{n}" for n in _BOOM] + [f"cyl_{a}.{n}" for a in ACTUATORS for n in _CYL]
-        have = set(master.signal_names)
-        self.names = [n for n in want if n in have]
-        self._index = np.array([master.signal_index(n) for n in self.names], dtype=np.intp)
+        """Look up the signals' indices in ``master`` (called before the first step). The
+        sections of the crane FMU (``hyd.main.p_A``, on the LS pump) are kept under the
+        names of the single FMUs (``cyl_main.p_A``), its pump as ``pump.p_P``, ``pump.Q_P``."""
+        want = {f"boom.{n}": f"boom.{n}" for n in _BOOM}
+        for a in ACTUATORS:
+            for n in _CYL:
+                want[f"cyl_{a}.{n}"] = f"cyl_{a}.{n}"
+                want[f"{CRANE}.{a}.{n}"] = f"cyl_{a}.{n}"
+        want.update({f"{CRANE}.{n}": f"pump.{n}" for n in ("p_P", "Q_P")})
+        have = [n for n in want if n in set(master.signal_names)]
+        self.names = [want[n] for n in have]
+        self._index = np.array([master.signal_index(n) for n in have], dtype=np.intp)
 
     def record(self, t: float, y: np.ndarray) -> None:
         """Observer hook of the master: keep this step's values."""
@@ -96,12 +106,13 @@ def _hydraulics(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, 
     Q_sup = np.zeros(len(t))
     P_cyl = np.zeros(len(t))
     above = np.zeros(len(t), dtype=bool)
+    crane = comps.get(CRANE, {}).get("parameters", {})
     for a in ACTUATORS:
         if f"cyl_{a}.p_A" not in log:
             continue
         params = comps.get(f"cyl_{a}", {}).get("parameters", {})
         p_S = float(params.get("p_S", math.nan))
-        p_relief = float(params.get("p_relief", math.inf))
+        p_relief = float(params.get("p_relief", crane.get(f"{a}.p_relief", math.inf)))
         sig = {n: log[f"cyl_{a}.{n}"][keep] for n in _CYL}
         Q = supply_flow(sig["Q_A"], sig["Q_B"], sig["x_v"])
         Q_sup += Q
@@ -112,6 +123,11 @@ def _hydraulics(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, 
         out[f"p_max_{a}_Pa"] = float(p.max()) if len(p) else math.nan
     if not out:
         return out
+    if "pump.p_P" in log:  # the LS pump: its delivered hydraulic power p_P Q_P
+        out["Q_pump_max_m3s"] = float(crane.get("Q_pump", math.nan))
+        Q_sup = log["pump.Q_P"][keep]
+        P_sup = log["pump.p_P"][keep] * Q_sup
+        out["p_pump_max_Pa"] = float(log["pump.p_P"][keep].max())
     out["E_supply_J"] = _integral(t, P_sup)
     out["E_cyl_J"] = _integral(t, P_cyl)
     out["Q_supply_max_m3s"] = float(Q_sup.max())
