@@ -1,6 +1,6 @@
 """A study killed mid-way and rerun loses and repeats no case; a case whose process dies is
-retried once, then recorded failed; a hung case is stopped; the mission metrics hold their
-physical relations."""
+retried once, then recorded failed (and run again on resume); a hung case is stopped; the
+mission metrics hold their physical relations."""
 
 from __future__ import annotations
 
@@ -90,6 +90,10 @@ def test_dead_worker_is_retried_once_then_failed_and_a_hung_case_is_stopped(
     assert rows[-1.0]["error"] == "worker process died (SIGKILL, SIGKILL), 2 attempts"
     starts = log.read_text().split()
     assert starts.count("-1.0") == 2 and starts.count("1.0") == 1 and starts.count("3.0") == 1
+    again = run_sweep(crashing, Sweep({"x": [1.0, -1.0, 3.0]}), tmp_path / "s", workers=2)
+    assert again.resumed == 2 and again.rows[1]["status"] == "failed"
+    starts = log.read_text().split()  # the failed case runs again (twice), no other
+    assert starts.count("-1.0") == 4 and starts.count("1.0") == 1 and starts.count("3.0") == 1
     t0 = time.perf_counter()
     hung = run_sweep(lambda c, _: time.sleep(c["t"]) or {"t": c["t"]}, Sweep({"t": [0.0, 30.0]}),
                      tmp_path / "h", workers=2, case_timeout=1.0)

@@ -77,6 +77,16 @@ def _check_metrics(rows: list[dict[str, Any]], names: list[str], option: str) ->
                          f"{', '.join(metrics)})")
 
 
+def _by_status(ax: Any, rows: list[dict[str, Any]], x: str, y: str, size: float) -> None:
+    """``y`` against ``x`` of the rows that have both, one colour per status."""
+    for status in STATUSES:
+        pts = [(r[x], r[y]) for r in rows if r["status"] == status
+               and _finite(r.get(x)) and _finite(r.get(y))]
+        if pts:
+            xs, ys = zip(*pts, strict=True)
+            ax.scatter(xs, ys, s=size, color=_COLOURS[status], label=status)
+
+
 def plot_scatter(sweep: Sweep, rows: list[dict[str, Any]], metrics: list[str],
                  path: Path) -> Path:
     """Each metric (rows) against each parameter (columns), points coloured by status."""
@@ -91,12 +101,7 @@ def plot_scatter(sweep: Sweep, rows: list[dict[str, Any]], metrics: list[str],
     for i, m in enumerate(metrics):
         for j, n in enumerate(names):
             ax = axes[i][j]
-            for status in STATUSES:
-                pts = [(r[n], r[m]) for r in rows if r["status"] == status
-                       and _finite(r.get(n)) and _finite(r.get(m))]
-                if pts:
-                    x, y = zip(*pts, strict=True)
-                    ax.scatter(x, y, s=14, color=_COLOURS[status], label=status)
+            _by_status(ax, rows, n, m, 14)
             if i == len(metrics) - 1:
                 ax.set_xlabel(n)
             if j == 0:
@@ -121,12 +126,7 @@ def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    for status in STATUSES:
-        pts = [(r[a], r[b]) for r in rows if r["status"] == status
-               and _finite(r.get(a)) and _finite(r.get(b))]
-        if pts:
-            x, y = zip(*pts, strict=True)
-            ax.scatter(x, y, s=18, color=_COLOURS[status], label=status)
+    _by_status(ax, rows, a, b, 18)
     front = pareto_front(rows, a, b)
     if front:
         ax.plot([r[a] for r in front], [r[b] for r in front], "-o", color="tab:blue", mfc="none",

@@ -6,9 +6,9 @@ folder ``case<i>/``. Each finished case writes its row to ``case<i>/case.json`` 
 (atomically: a temporary file renamed), so a study killed mid-way loses only the cases
 that were running. A row carries the case's ``key``: the SHA-256 of its values and of the
 model files it reads (``fingerprint``); rerunning the study skips every case whose folder
-holds a row with the same key. ``results.csv`` is rewritten (atomically) at most every
-second while cases finish, and at the end, so many quick cases do not spend their time
-rewriting the table.
+holds a row with the same key and a result (a ``failed`` case runs again). ``results.csv``
+is rewritten (atomically) at most every second while cases finish, and at the end, so many
+quick cases do not spend their time rewriting the table.
 
 On the ``process`` executor each case runs in a process of its own (forked): a case whose
 process dies (a segfault, the OOM killer) is retried once, then recorded ``failed`` with
@@ -183,7 +183,8 @@ def _run_isolated(run_case: RunCase, index: int, case: dict[str, Any], out: str,
 
 def finished_rows(out: Path, keys: list[str]) -> dict[int, dict[str, Any]]:
     """Rows of the cases already finished in ``out``: ``case<i>/case.json`` holding the
-    same key as case ``i`` of this run."""
+    same key as case ``i`` of this run and a result (any status but ``failed``: a failed
+    case, e.g. a crash or a broken installation, runs again)."""
     done = {}
     for i, key in enumerate(keys):
         path = _case_dir(out, i) / "case.json"
@@ -191,7 +192,8 @@ def finished_rows(out: Path, keys: list[str]) -> dict[int, dict[str, Any]]:
             row = json.loads(path.read_text())
         except (OSError, ValueError):
             continue
-        if row.get("key") == key and row.get("status") in STATUSES:
+        if row.get("key") == key and row.get("status") in STATUSES and \
+                row["status"] != FAILED:
             done[i] = row
     return done
 
