@@ -74,7 +74,8 @@ def prepare(group: str, rev: str, tests_rev: str | None, work: Path) -> Path:
     if p.returncode:
         raise SystemExit(f"git clone failed: {p.stderr}")
     _run(["git", "checkout", "-q", rev], dest)
-    if tests_rev:
+    if tests_rev:  # that revision's tests/ only (none of the later files)
+        shutil.rmtree(dest / "tests")
         _run(["git", "checkout", "-q", tests_rev, "--", "tests"], dest)
     present = [t for t in tests if (dest / t).is_file()]
     for t in present:  # mutmut credits a function to the tests that call it: a module
@@ -83,6 +84,13 @@ def prepare(group: str, rev: str, tests_rev: str | None, work: Path) -> Path:
         path = dest / t
         text = re.sub(r'scope="(?:module|session)"(?:,\s*)?', "", path.read_text())
         path.write_text(re.sub(r"^@(?:functools\.)?cache\n", "", text, flags=re.M))
+    # a property test reading a fixture, now per test: the fixture is the same for every
+    # example (what hypothesis' health check warns of), which is what the test means
+    (dest / "tests" / "conftest.py").write_text(
+        "from hypothesis import HealthCheck, settings\n\n"
+        'settings.register_profile("mutmut", suppress_health_check=[\n'
+        "    HealthCheck.function_scoped_fixture])\n"
+        'settings.load_profile("mutmut")\n')  # fmt: skip
     files = [s for s in sources if (dest / s).is_file()]
     (dest / "setup.cfg").write_text(
         "[mutmut]\nsource_paths=src/\n"
