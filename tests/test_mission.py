@@ -40,8 +40,9 @@ def test_captures_end_at_the_trunks(mission) -> None:
     (target rebuilt here from the stand file and the scenario, not from the supervisor):
     1.6 cm (aspen1) and 1.9 cm (aspen2, leaning) achieved; bounded by the planner's
     arrival tolerance ``tol`` (3 cm, 1.6x the worst): the planner stops its tip within tol
-    of the laser's target, whose own error is millimetres (tests/test_mutations_mission.py),
-    so a target biased by centimetres shows here."""
+    of the laser's target, whose own error is millimetres (tests/test_mutations_mission.py,
+    which also catches a biased target: along the approach a bias is partly absorbed by
+    the arrival within tol, so it need not show here)."""
     sc = load_scenario("mission.toml")
     stand = load_stand(sc["machine"]["stand"])
     c = sc["control"]
