@@ -51,7 +51,9 @@ class KinematicBoom(Component):
 
     def get_outputs(self) -> np.ndarray:
         q = self.kin.to_joints(self.c)
-        head = self.kin.forward(q)[:3, 3] - np.array([0.0, 0.0, self.hang])
+        # at an end stop a joint may pass its range by the stroke's spare (a few mrad)
+        q_in = np.clip(q, self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1])
+        head = self.kin.forward(q_in)[:3, 3] - np.array([0.0, 0.0, self.hang])
         return np.concatenate([q, self.c, head])
 
     def get_state(self) -> tuple[np.ndarray, np.ndarray]:
