@@ -136,6 +136,10 @@ def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path) -> Path:
                         xytext=(4, 4), fontsize=7)
     ax.set_xlabel(f"{a} (lower is better)")
     ax.set_ylabel(f"{b} (lower is better)")
+    missing = sum(1 for r in rows if not (_finite(r.get(a)) and _finite(r.get(b))))
+    if missing:
+        ax.set_title(f"{missing} of {len(rows)} cases lack {a} or {b} (see study.md)",
+                     fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
