@@ -234,10 +234,8 @@ class RealtimeObserver:
     def summary(self) -> dict[str, float]:
         """Simulated and wall time (s, the wall clock without pauses) from the first step,
         their ratio, the time paused and the largest lag behind real time (s)."""
-        if self.t0 is None:
-            return {"simulated_s": 0.0, "wall_s": 0.0, "rtf": 0.0, "paused_s": 0.0,
-                    "max_lag_s": 0.0}
-        sim = self.t_last - self.t0
+        t0 = self.t_last if self.t0 is None else self.t0
+        sim = self.t_last - t0
         wall = self.wall_last - self.wall0 - self.paused_s
         return {"simulated_s": sim, "wall_s": wall, "rtf": sim / wall if wall > 0 else 0.0,
                 "paused_s": self.paused_s, "max_lag_s": self.max_lag}
@@ -272,7 +270,9 @@ class LiveRun:
         self.server.publish({"end": {"status": status, "failure": failure}})
         time.sleep(linger)
         self.server.close()
-        s = (self.observer or RealtimeObserver(self.server, self.scene, [])).summary()
+        if self.observer is None:
+            return "real time: the run ended before its first step"
+        s = self.observer.summary()
         return (f"real time: {s['simulated_s']:.2f} s simulated in {s['wall_s']:.2f} s wall "
                 f"(real-time factor {s['rtf']:.3f}, paused {s['paused_s']:.1f} s, at most "
                 f"{s['max_lag_s']:.3f} s behind)")
