@@ -56,15 +56,15 @@ def test_capture_approach_is_straight_at_the_set_speed_and_ends_within_tol(offse
     vector): off the line by 0.18-0.34 mm achieved over 1.2-2.4 m, asserted below 1 mm
     (the joints follow the Jacobian to first order per period; each period re-aims at the
     target). Its speed stays at or under vel (the first-order step overshoots by 1e-4
-    relative at most: 1e-3 allowed) and ramps at acc (within 2 %: the last period's stop
-    within dist/dt); it ends within tol; the held pitch joint does not move."""
+    relative at most: 1e-3 allowed) and ramps from rest at acc (within 2 %: the first-order
+    step; 1.7 % achieved); it ends within tol; the held pitch joint does not move."""
     target = P0 + np.array(offset)
     qs, tips = _approach(KIN, target)
     line = (target - P0) / np.linalg.norm(target - P0)
     assert np.linalg.norm(np.cross(tips - P0, line), axis=1).max() < 1e-3
     speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / DT
     assert speed.max() <= VEL * (1 + 1e-3) and speed.max() > 0.99 * VEL
-    assert np.abs(np.diff(speed)).max() / DT <= ACC * 1.02
+    assert np.abs(np.diff(speed, prepend=0.0)).max() / DT <= ACC * 1.02  # from rest
     assert np.linalg.norm(tips[-1] - target) < TOL
     np.testing.assert_array_equal(qs[:, 0], Q0[0])
     rates = np.abs(np.diff(qs, axis=0)) / DT
