@@ -39,22 +39,23 @@ CONFIGS = (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.005))
 #: part -> (module, class or None, function names); a name missing in the code is skipped
 PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "boom: Exudyn solve": ("cosim.mechanics.model", "BoomModel", ("step",)),
-    "boom: readout": ("cosim.mechanics.model", "BoomModel", ("readout",)),
-    "boom: set_actuators": ("cosim.mechanics.model", "BoomModel",
-                            ("set_actuators", "_set_forces")),
+    "boom: readout": ("cosim.mechanics.model", "BoomModel", ("readout", "actuators")),
+    "boom: set_actuators, force laws": ("cosim.mechanics.model", "BoomModel",
+                                        ("set_actuators", "_set_forces", "_follow_force_laws")),
     "boom: other glue": ("cosim.mechanics.component", "BoomMechanics",
                          ("do_step", "set_inputs", "get_outputs", "set_input_derivatives")),
     "controller: supervisor": ("cosim.control.supervisor", "MissionSupervisor", ("update",)),
     "controller: kinematics": ("cosim.kinematics.boom", "BoomKinematics",
-                               ("to_cylinders", "cylinder_jacobian", "frames", "forward",
-                                "jacobian", "rates", "limit_rates", "check_cylinders")),
+                               ("to_cylinders", "cylinder_jacobian", "cylinder_rates", "frames",
+                                "forward", "jacobian", "rates", "limit_rates",
+                                "check_cylinders")),
     "controller: PID": ("cosim.control.pid", "DiscretePID", ("step",)),
     "controller: glue": ("cosim.control.controller", "BoomController",
                          ("do_step", "set_inputs", "get_outputs")),
     "FMUs: doStep (C)": ("cosim.fmi.fmu", "FMUComponent", ("_do_step",)),
     "FMUs: wrapper and ctypes": ("cosim.fmi.fmu", "FMUComponent",
                                  ("set_inputs", "set_input_derivatives", "output_rates",
-                                  "do_step", "get_outputs")),
+                                  "evaluate_outputs", "do_step", "get_outputs")),
     "laser: ray casting": ("cosim.sensing.laser", "LaserScanner", ("scan",)),
     "laser: trunk extraction": ("cosim.sensing.component", None, ("extract_trunks",)),
     "laser: glue": ("cosim.sensing.component", "LaserComponent", ("do_step", "set_inputs")),
@@ -182,13 +183,13 @@ def main() -> None:
                         args.repeats, 0, key=lambda r: r["loop"])
     print("\nus per macro step by part (exclusive CPU time, timed runs; median run of "
           f"{args.repeats}):")
-    print(f"{'part':28s}" + "".join(f"{f'H = {c[1] * 1e3:.0f} ms':>12s}" for c in cosim))
+    print(f"{'part':32s}" + "".join(f"{f'H = {c[1] * 1e3:.0f} ms':>12s}" for c in cosim))
     rows = {c: split[c].median_run for c in cosim}
     for part in [*PARTS, "master bookkeeping"]:
         us = [rows[c]["parts"].get(part, 0.0) / rows[c]["steps"] * 1e6 for c in cosim]
-        print(f"{part:28s}" + "".join(f"{x:12.1f}" for x in us))
+        print(f"{part:32s}" + "".join(f"{x:12.1f}" for x in us))
     us = [rows[c]["loop"] / rows[c]["steps"] * 1e6 for c in cosim]
-    print(f"{'total (timed)':28s}" + "".join(f"{x:12.1f}" for x in us))
+    print(f"{'total (timed)':32s}" + "".join(f"{x:12.1f}" for x in us))
 
 
 if __name__ == "__main__":

@@ -227,3 +227,18 @@ def test_linkage_that_cannot_close_names_the_pin() -> None:
     kin.link_lengths["l_JK"] += 0.05  # coupler no longer reaches K on the jib
     with pytest.raises(ModelError, match="cannot close at pin K"):
         BoomModel(kin, MECH, POSES[0])
+
+
+def test_actuator_readout_equals_the_full_readout_while_moving() -> None:
+    """The actuators' own read-out (the force laws' s, s_dot at every solver step) gives
+    what the full read-out gives, on a boom swinging through its range."""
+    model = BoomModel(KIN, MECH, POSES[2])
+    force = model.hold() + np.array([3e3, 4e3, 9e3, -6e3, 2e3])
+    model.set_actuators(force, np.zeros(5), model.actuators()[0])
+    for i in range(60):
+        model.step(i * 5e-3, 5e-3)
+        full = model.readout()
+        s, s_dot = model.actuators()
+        np.testing.assert_allclose(s, full[:5], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(s_dot, full[5:10], rtol=0, atol=1e-12)
+    assert abs(full[6]) > 0.05  # the slew turns (rad/s)

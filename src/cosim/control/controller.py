@@ -100,7 +100,8 @@ class BoomController(Component):
         self._in[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        q = np.clip(self._in[:5], self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1])
+        lim = self.kin.joint_limits  # (np.clip costs 3x more on 5 values)
+        q = np.minimum(np.maximum(self._in[:5], lim[:, 0]), lim[:, 1])
         n_tr = 5 + 4 * N_TRUNKS
         tr = self._in[5:n_tr].reshape(N_TRUNKS, 4)
         trunks = tr[tr[:, 3] > 0.0]
@@ -121,7 +122,7 @@ class BoomController(Component):
                 self._F_lp = F.copy()
             self._F_lp += (F - self._F_lp) * h / (self.tau_hp + h)
             gain = np.where(k > 0, self._omega_h / (self._K_v * np.maximum(k, 1e-9)), 0.0)
-            u = np.clip(u - gain * (F - self._F_lp), -u_max, u_max)
+            u = np.minimum(np.maximum(u - gain * (F - self._F_lp), -u_max), u_max)
         self._out[:5] = u
         self._out[5:10] = q_des
         self._out[10] = sup.index
@@ -138,8 +139,8 @@ class BoomController(Component):
         lim = self.kin.joint_rate_limits
         reach = lim * (h + self._lag)
         lo, hi = self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1]
-        dcdq = np.min([np.abs(np.diag(self.kin.cylinder_jacobian(np.clip(q + k * reach, lo, hi))))
-                       for k in (-1.0, 0.0, 1.0)], axis=0)  # fmt: skip
+        dcdq = np.abs([self.kin.cylinder_rates(np.minimum(np.maximum(q + k * reach, lo), hi))
+                       for k in (-1.0, 0.0, 1.0)]).min(axis=0)  # fmt: skip
         return np.minimum(1.0, dcdq * lim / self._K_v)
 
     def get_outputs(self) -> np.ndarray:

@@ -152,4 +152,4 @@ class DiscretePID:
         # integrate only where the output is not saturated in the error's direction
         sat = (np.abs(u) >= u_max) & (np.sign(u) == np.sign(error))
         self.integral = np.where(sat, self.integral, self.integral + error * dt)
-        return np.clip(u, -u_max, u_max)
+        return np.minimum(np.maximum(u, -u_max), u_max)  # np.clip, 3x faster on 5 values

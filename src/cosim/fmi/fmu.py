@@ -453,7 +453,7 @@ class FMUComponent(Component):
         self._get = f[f"{p}GetFloat64" if self.fmi3 else "fmi2GetReal"]
         self._step = f[f"{p}DoStep"]
         self._c = self.fmu.component
-        self._eval_args: dict[tuple[tuple[int, ...], tuple[int, ...]], Any] = {}
+        self._eval_args: dict[tuple[bytes, bytes], Any] = {}
         real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
         real_out = [q.name for q in self.outputs[:n_all_out]
@@ -549,26 +549,27 @@ class FMUComponent(Component):
                          outputs: np.ndarray) -> np.ndarray:
         if not self.can_evaluate_outputs:
             return super().evaluate_outputs(inputs, values, outputs)
-        key = (tuple(int(i) for i in inputs), tuple(int(i) for i in outputs))
-        args = self._eval_args.get(key)
+        inputs, outputs = np.asarray(inputs), np.asarray(outputs)
+        args = self._eval_args.get((inputs.tobytes(), outputs.tobytes()))
         if args is None:  # ctypes arrays made once per set of ports
+            key = ([int(i) for i in inputs], [int(i) for i in outputs])
             n_i, n_o = len(key[0]), len(key[1])
             buf_i, buf_o = (ctypes.c_double * n_i)(), (ctypes.c_double * n_o)()
             tail_i, tail_o = ((n_i,) if self.fmi3 else ()), ((n_o,) if self.fmi3 else ())
-            args = self._eval_args[key] = (
+            args = self._eval_args[inputs.tobytes(), outputs.tobytes()] = (
                 (self._c, (ctypes.c_uint32 * n_i)(*(self._vr_in[i] for i in key[0])), n_i,
                  buf_i, *tail_i),
                 (self._c, (ctypes.c_uint32 * n_o)(*(self._vr_out[i] for i in key[1])), n_o,
                  buf_o, *tail_o),
                 np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
-                self._f_in[list(key[0])], self._o_in[list(key[0])],
-                self._f_out[list(key[1])], self._o_out[list(key[1])])  # fmt: skip
+                self._f_in[key[0]], self._o_in[key[0]],
+                self._f_out[key[1]], self._o_out[key[1]])  # fmt: skip
         set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args
-        np_i[:] = (values - o_i) / f_i
+        np_i[:] = (values - o_i) / f_i if self._scaled else values
         status = max(self._set(*set_args), self._get(*get_args), self._set(*self._set_args))
         if status > 1:
             self._fail("evaluate outputs at trial inputs", status, self._t)
-        return np_o * f_o + o_o
+        return np_o * f_o + o_o if self._scaled else np_o.copy()
 
     def output_rates(self, indices: np.ndarray) -> np.ndarray:
         if not self.can_get_output_rates:

@@ -56,8 +56,9 @@ _DH_FRAME = {"pitch": 1, "column": 2, "main": 3, "jib": 4, "extension": 5}
 _PIN_AXIS_FRAME = {"O1": 0, "O2": 1, "O3": 2, "O4": 3, "G": 3, "J": 3, "K": 3}
 _CHECK_SAMPLES = 801
 _MIN_TRANSMISSION_SINE = np.sin(np.radians(10.0))
-#: poses kept by the single-pose caches (the controller's measured and desired joints)
-_CACHE_SIZE = 4
+#: poses kept by the single-pose caches (the controller's measured and desired joints and
+#: the poses of its rate limit)
+_CACHE_SIZE = 8
 
 
 def _remember(cache: dict, key: bytes, value: object) -> None:
@@ -129,6 +130,10 @@ class BoomKinematics:
             self.cylinder_limits[:, 0] - tol[:, 0],
             self.cylinder_limits[:, 1] + tol[:, 1],
         )
+        #: the bounds as (lo, hi) floats per joint / cylinder: one vector checked in Python
+        self._joint_pairs = list(zip(*(b.tolist() for b in self._joint_bounds), strict=True))
+        self._cylinder_pairs = list(zip(*(b.tolist() for b in self._cylinder_bounds),
+                                        strict=True))  # fmt: skip
         self._fixed = np.array([fixed_part(*row[1:]) for row in self.dh])
         self._is_revolute = np.array([t == "R" for t in self.joint_types])
         self._revolute = self._is_revolute.astype(float)
@@ -264,7 +269,8 @@ class BoomKinematics:
     def check_joints(self, q: np.ndarray) -> np.ndarray:
         """Validate a joint vector (5,) or batch (N, 5): finite and within joint_limits."""
         return self._check(
-            q, self.joint_limits, self._joint_bounds, JOINT_SYMBOLS, JOINT_UNITS, "joint"
+            q, self.joint_limits, self._joint_bounds, JOINT_SYMBOLS, JOINT_UNITS, "joint",
+            self._joint_pairs,
         )
 
     def check_cylinders(self, c: np.ndarray) -> np.ndarray:
@@ -276,6 +282,7 @@ class BoomKinematics:
             CYLINDER_NAMES,
             CYLINDER_UNITS,
             "cylinder",
+            self._cylinder_pairs,
         )
 
     @staticmethod
@@ -286,8 +293,12 @@ class BoomKinematics:
         names: tuple[str, ...],
         units: tuple[str, ...],
         kind: str,
+        pairs: list[tuple[float, float]],
     ) -> np.ndarray:
         arr = np.asarray(x, dtype=float)
+        if arr.shape == (5,) and all(lo <= v <= hi for v, (lo, hi) in  # one vector: plain
+                                     zip(arr.tolist(), pairs, strict=True)):  # floats, fast
+            return arr
         if arr.shape[-1:] != (5,) or arr.ndim > 2:
             raise ValueError(
                 f"{kind} vector must have shape (5,) or (N, 5) in the order "
@@ -516,10 +527,14 @@ class BoomKinematics:
 
     def cylinder_jacobian(self, q: np.ndarray) -> np.ndarray:
         """dc/dq (5, 5), diagonal: each cylinder moves one joint; units m/rad or 1."""
+        return np.diag(self.cylinder_rates(q))
+
+    def cylinder_rates(self, q: np.ndarray) -> np.ndarray:
+        """The diagonal (5,) of :meth:`cylinder_jacobian`: dc_i/dq_i (m/rad or 1)."""
         q = self.check_joints(q)
         if q.ndim != 1:
             raise ValueError("cylinder_jacobian(q) takes one joint vector of shape (5,)")
-        return np.diag(self._cylinders_one(q)[1])
+        return self._cylinders_one(q)[1].copy()
 
     def rated_actuator_rates(self, samples: int = 21) -> np.ndarray:
         """Each actuator's rated speed (5,): its joint's rate limit times the largest

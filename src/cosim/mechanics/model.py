@@ -547,6 +547,28 @@ class BoomModel:
         self._dot_a, self._dot_b = np.array(dots).T
         self._cyl_slot = np.array(sorted(self.cyl_ends))
         self._cyl_rate_slot = 5 + self._cyl_slot
+        # the actuators alone (the force laws' s, s_dot at every solver step): cylinder
+        # spans and rates, the slew angle from the column's x axis, the slew rate
+        act = [first["cyl"] + j for j in range(4)] + [
+            first["x_child"] + 1, first["x_parent"] + 1, first["y_parent"] + 1,
+            first["z_pitch"], first["w_slew"]]
+        self._map_act = self._map[:, [3 * v + c for v in act for c in range(3)]]
+        n_act = len(act)
+        self._dot_act_a, self._dot_act_b = np.array(
+            [(j, j) for j in range(4)] + [(j, n_act + j) for j in range(4)]
+            + [(5, 4), (6, 4), (7, n_act + 8)]).T
+
+    def _quadratic_coordinates(self) -> np.ndarray:
+        """z (2, 19 bodies + 1) of :meth:`_prepare_readout` at the current state."""
+        sd = self.mbs.systemData
+        xv = np.concatenate((sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)))
+        e = xv[self._gather_e] + self._ref_e  # (e, e'), (2, bodies, 4)
+        e[1] -= e[0] * np.einsum("ij,ij->i", e[0], e[1])[:, None]  # tangent part, as in omega
+        e[1] *= 2.0
+        z, nq = self._z, self._nquad
+        z[:, :nq] = (e[..., None] * e[0][:, None, :]).reshape(2, nq)
+        z[:, nq:-1] = xv[self._gather_p]
+        return z
 
     def readout(self) -> np.ndarray:
         """All measurements at once (23,): actuator values s (L_AB, theta2, L_CM, L_DE, d5;
@@ -556,15 +578,7 @@ class BoomModel:
         Joint angles from R_prev^T R_i = Rz(theta_i + offset) Rx(alpha_i), whose first column
         is R_prev^T (x axis of body i); the slew rate is the relative angular velocity about
         the slew axis; swing angles of the head's rotator axis u against the vertical."""
-        sd = self.mbs.systemData
-        xv = np.concatenate((sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)))
-        e = xv[self._gather_e] + self._ref_e  # (e, e'), (2, bodies, 4)
-        e[1] -= e[0] * np.einsum("ij,ij->i", e[0], e[1])[:, None]  # tangent part, as in omega
-        e[1] *= 2.0
-        z, nq = self._z, self._nquad
-        z[:, :nq] = (e[..., None] * e[0][:, None, :]).reshape(2, nq)
-        z[:, nq:-1] = xv[self._gather_p]
-        y = (z @ self._map).reshape(-1, 3)
+        y = (self._quadratic_coordinates() @ self._map).reshape(-1, 3)
         d = np.einsum("ij,ij->i", y[self._dot_a], y[self._dot_b])
         out = np.empty(23)
         length = np.sqrt(d[:4])
@@ -586,9 +600,17 @@ class BoomModel:
         return self.readout()[10:15]
 
     def actuators(self) -> tuple[np.ndarray, np.ndarray]:
-        """Actuator values s (m, rad) and rates s_dot (m/s, rad/s); see :meth:`readout`."""
-        r = self.readout()
-        return r[:5], r[5:10]
+        """Actuator values s (m, rad) and rates s_dot (m/s, rad/s) as in :meth:`readout`,
+        computing only these (a third of its cost)."""
+        y = (self._quadratic_coordinates() @ self._map_act).reshape(-1, 3)
+        d = np.einsum("ij,ij->i", y[self._dot_act_a], y[self._dot_act_b])
+        s, s_dot = np.empty(5), np.empty(5)
+        length = np.sqrt(d[:4])
+        s[self._cyl_slot], s_dot[self._cyl_slot] = length, d[4:8] / length
+        s[4] -= self.hi_offset
+        s[1] = wrap_near(math.atan2(d[9], d[8]) - self.kin.dh[1, 0], self._q_last[1])
+        s_dot[1] = d[10]
+        return s, s_dot
 
     def head(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.
