@@ -12,7 +12,10 @@ p_A (%). Schemes:
 - ``gs``: Gauss-Seidel, mechanics first, no interface stiffness (bond mode none)
 - ``gs-k_h``: Gauss-Seidel with the FMU's k_h as on the landed main
   (``MasterOptions.coupling = "predicted"`` where that option exists)
-- ``consistent``: the new default (``coupling = "consistent"``), where it exists
+- ``consistent``: the new default (``coupling = "consistent"``), where it exists; the
+  mechanics follows the FMU's force law (friction, end stops) at each of its steps
+- ``consistent-linear``: the same with ``force_laws = False`` (friction frozen over the
+  macro step but for the implicit d_h)
 
 Per run: the errors, the bond's coupling energy (``RunResult.energy[0]``: signed residual
 created by the coupling, its sum of magnitudes per step, the hydraulic work), the run's
@@ -22,7 +25,7 @@ position error between a step and the one before. ``--no-watchdog`` runs every c
 end (where the watchdog exists).
 
     python benchmarks/bench_coupling.py [--steps 1,2,5,10,20] [--models lift_boom.toml,...]
-                                        [--no-watchdog]
+                                        [--schemes consistent,...] [--no-watchdog]
 """
 
 from __future__ import annotations
@@ -50,31 +53,36 @@ GRID = 1e-4  # s, reference grid
 HAS_COUPLING = "coupling" in {f.name for f in dataclasses.fields(MasterOptions)}
 HAS_WATCHDOG = "watchdog" in inspect.signature(simulate).parameters
 
-# name: (algorithm, bond mode, MasterOptions.coupling or None for the options' default)
+# name: (algorithm, bond mode, MasterOptions.coupling or None for the options' default,
+# MasterOptions.force_laws or None for the default)
 SCHEMES = {
-    "jacobi": ("jacobi", "none", None),
-    "gs": ("gauss-seidel", "none", None),
-    "gs-k_h": ("gauss-seidel", "auto", "predicted" if HAS_COUPLING else None),
-    "consistent": ("gauss-seidel", "auto", "consistent"),
+    "jacobi": ("jacobi", "none", None, None),
+    "gs": ("gauss-seidel", "none", None, None),
+    "gs-k_h": ("gauss-seidel", "auto", "predicted" if HAS_COUPLING else None, None),
+    "consistent": ("gauss-seidel", "auto", "consistent", None),
+    "consistent-linear": ("gauss-seidel", "auto", "consistent", False),
 }
 
 
-def options(h: float, algorithm: str, coupling: str | None) -> MasterOptions | None:
-    """The run's options; None if the scheme needs a coupling option this master lacks."""
+def options(h: float, algorithm: str, coupling: str | None,
+            force_laws: bool | None) -> MasterOptions | None:  # fmt: skip
+    """The run's options; None if the scheme needs an option this master lacks."""
     if coupling is None:
         return MasterOptions(step=h, algorithm=algorithm)
     if not HAS_COUPLING:
         return None
+    extra = {} if force_laws is None else {"force_laws": force_laws}
     try:
-        return MasterOptions(step=h, algorithm=algorithm, coupling=coupling)  # type: ignore
+        return MasterOptions(step=h, algorithm=algorithm, coupling=coupling,  # type: ignore
+                             **extra)
     except TypeError:
         return None
 
 
 def run(model: str, ref: dict[str, np.ndarray], h: float, scheme: str,
         watchdog: bool = True) -> dict | None:  # fmt: skip
-    algorithm, mode, coupling = SCHEMES[scheme]
-    opts = options(h, algorithm, coupling)
+    algorithm, mode, coupling, force_laws = SCHEMES[scheme]
+    opts = options(h, algorithm, coupling, force_laws)
     if opts is None:
         return None
     _, data = load_system(model)
@@ -113,6 +121,7 @@ def main() -> None:
     ap.add_argument("--steps", default=",".join(f"{s:g}" for s in STEPS_MS),
                     help="macro steps in ms, comma-separated")  # fmt: skip
     ap.add_argument("--models", default=",".join(MODELS), help="system files, comma-separated")
+    ap.add_argument("--schemes", default=",".join(SCHEMES), help="schemes, comma-separated")
     ap.add_argument("--no-watchdog", action="store_true",
                     help="run every case to the end (errors over the whole run)")  # fmt: skip
     args = ap.parse_args()
@@ -128,23 +137,23 @@ def main() -> None:
         print(f"\n{model}: reference Radau rtol 1e-10 in {time.perf_counter() - t0:.1f} s; "
               f"peak p_A {np.max(ref['p_A']) / 1e6:.2f} MPa, s {ref['s'].min():.3f}.."
               f"{ref['s'].max():.3f} m")
-        head = (f"{'scheme':<11}{'H ms':>6}{'s mm':>10}{'p_A %':>9}{'resid J':>11}"
+        head = (f"{'scheme':<18}{'H ms':>6}{'s mm':>10}{'p_A %':>9}{'resid J':>11}"
                 f"{'|resid| J':>11}{'W_hyd J':>11}  {'status':<17}{'wall s':>7}{'order s':>9}")
         print(head)
         print("-" * len(head))
-        for scheme in SCHEMES:
+        for scheme in args.schemes.split(","):
             prev: tuple[float, float] | None = None
             for h in steps:
                 r = run(model, ref, h, scheme, watchdog=not args.no_watchdog)
                 if r is None:
-                    print(f"{scheme:<11}{h * 1e3:>6g}  n/a: MasterOptions has no coupling field")
+                    print(f"{scheme:<18}{h * 1e3:>6g}  n/a: MasterOptions has no coupling field")
                     continue
                 en = r["energy"]
                 order = ""  # between this step and the previous, both runs complete
                 if prev is not None and r["ok"] and r["s_mm"] > 0:
                     order = f"{np.log(r['s_mm'] / prev[1]) / np.log(h / prev[0]):>9.2f}"
                 prev = (h, r["s_mm"]) if r["ok"] else None
-                print(f"{scheme:<11}{h * 1e3:>6g}{fmt(r['s_mm'], 10, 3)}{fmt(r['p_pct'], 9, 2)}"
+                print(f"{scheme:<18}{h * 1e3:>6g}{fmt(r['s_mm'], 10, 3)}{fmt(r['p_pct'], 9, 2)}"
                       f"{fmt(en['residual_J'], 11, 2)}{fmt(en['residual_abs_J'], 11, 2)}"
                       f"{fmt(en['hydraulics_work_J'], 11, 1)}  {r['status']:<17}"
                       f"{r['wall']:>7.2f}{order}")  # fmt: skip

@@ -15,6 +15,7 @@ implicit in its solver (interface model of the bond, cosim.master.algorithm).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -130,6 +131,7 @@ class ExudynLiftBoom(Component):
     """
 
     can_get_set_state = True
+    can_take_force_laws = True  # friction and end stops followed at every Exudyn step
 
     def __init__(self, name: str, max_substep: float = 5e-4, **params: float) -> None:
         super().__init__(name)
@@ -154,6 +156,15 @@ class ExudynLiftBoom(Component):
         self._u = np.array([p.start for p in self.inputs])
         self._y = np.array([p.start for p in self.outputs])  # fmt: skip
         self._sc: Any = None
+        self._law: Callable[[float, float], float] | None = None
+        self._law_ref = (0.0, 0.0, 0.0)  # push (N), damping (N s/m), s_dot (m/s) at the start
+        self._law_base: float | None = None
+
+    def set_force_law(self, actuator: str,
+                      law: Callable[[float, float], float] | None) -> None:
+        if actuator != "lift":
+            raise ModelError(f"{self.name}: has one actuator, 'lift', not {actuator!r}")
+        self._law = law
 
     def setup(self, t0: float) -> None:
         import exudyn as exu
@@ -167,6 +178,7 @@ class ExudynLiftBoom(Component):
         self._spring = mbs.AddObject(ObjectConnectorSpringDamper(
             markerNumbers=[m_a, m_b], stiffness=0.0, referenceLength=1.0, force=0.0))
         mbs.Assemble()
+        mbs.SetPreStepUserFunction(self._pre_step)
         self._mbs = mbs
         self._ss = _settings(t0 + 1.0, 1)
         self._solver = exu.MainSolverImplicitSecondOrder()
@@ -174,14 +186,35 @@ class ExudynLiftBoom(Component):
         self._t = t0
         self._update_outputs()
 
-    def _update_outputs(self) -> None:
+    def _piston(self) -> tuple[float, float]:
+        """Piston position (m) and velocity (m/s) now."""
         import exudyn as exu
 
         d = np.asarray(self._mbs.GetObjectOutput(self._spring, exu.OutputVariableType.Displacement))
         v = np.asarray(self._mbs.GetObjectOutput(self._spring, exu.OutputVariableType.Velocity))
         length = float(np.linalg.norm(d))
+        return length - self.geometry.offset, float(d @ v) / length
+
+    def _update_outputs(self) -> None:
+        import exudyn as exu
+
         q = self._mbs.GetNodeOutput(self._node, exu.OutputVariableType.Rotation)
-        self._y[:] = (length - self.geometry.offset, float(d @ v) / length, q[2])
+        self._y[:] = (*self._piston(), q[2])
+
+    def _pre_step(self, mbs: Any, t: float) -> bool:
+        """Before each Exudyn step: the force law's change since the macro step's start in
+        place of the linear damper's (as in :class:`cosim.mechanics.model.BoomModel`)."""
+        if self._law is None:
+            return True
+        s, v = self._piston()
+        now = self._law(s, v)
+        if self._law_base is None:
+            self._law_base = now
+            return True
+        push, d, v0 = self._law_ref
+        mbs.SetObjectParameter(self._spring, "force",
+                               -(push + now - self._law_base + d * (v - v0)))
+        return True
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._u[:] = values
@@ -196,6 +229,7 @@ class ExudynLiftBoom(Component):
         mbs.SetObjectParameter(self._spring, "damping", d)
         mbs.SetObjectParameter(self._spring, "referenceLength", self._y[0] + self.geometry.offset)
         mbs.SetObjectParameter(self._spring, "force", -(force + d * self._y[1]))
+        self._law_ref, self._law_base = (force + d * self._y[1], d, float(self._y[1])), None
         self._consistent_start(t)
         n = max(1, int(np.ceil(h / self.max_substep - 1e-9)))
         it = self._solver.it
