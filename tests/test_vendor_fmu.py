@@ -54,6 +54,8 @@ def test_vendor_conventions_map_to_ours(vendor: Path) -> None:
     assert c.parameters["p_S"] == pytest.approx(200e5)  # its name, its unit (bar)
     c.parameters["p_S"] = 24e6  # ours, SI: 240 bar
     assert [p.unit for p in c.inputs] == ["1", "m", "m/s"]
+    nominal = {p.name: p.nominal for p in c.outputs}  # its 150 kN pulling: 1.5e5 N, ours
+    assert nominal["F"] == pytest.approx(1.5e5) and nominal["p_A"] is None
     assert c.changed_parameters()["boreDiameter"] == pytest.approx(140.0)  # mm
     c.setup(0.0)
     try:

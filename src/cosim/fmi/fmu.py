@@ -226,8 +226,11 @@ class FMUComponent(Component):
             dep = None if d is None else tuple(
                 self._ours.get(x.name, x.name) for x in d
                 if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
+            nominal = getattr(v, "nominal", None)  # FMI's scaling magnitude, in SI
             self.outputs.append(Port(ours, "output", _si_unit(unit) if _kind(v.type) != "bool"
-                                     else "1", v.description or "", 0.0, dep))  # fmt: skip
+                                     else "1", v.description or "", 0.0, dep,
+                                     None if nominal is None or _kind(v.type) != "real"
+                                     else abs(float(nominal) * self._factor[ours])))
         for key, value in input_start.items():  # start values of inputs (SI)
             i = next((j for j, p in enumerate(ins) if p.name == key), None)
             if i is None:

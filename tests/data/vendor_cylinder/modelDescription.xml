@@ -12,7 +12,7 @@
     <ScalarVariable name="valveCommand" valueReference="1" causality="input" variability="continuous" description="valve command, positive extends"><Real unit="%" start="0"/></ScalarVariable>
     <ScalarVariable name="rodPosition" valueReference="2" causality="input" variability="continuous" description="retraction from full extension"><Real unit="mm" start="400"/></ScalarVariable>
     <ScalarVariable name="rodVelocity" valueReference="3" causality="input" variability="continuous" description="d rodPosition / dt"><Real unit="mm/s" start="0"/></ScalarVariable>
-    <ScalarVariable name="rodForce" valueReference="10" causality="output" variability="continuous" initial="calculated" description="rod force, positive pulling"><Real unit="kN"/></ScalarVariable>
+    <ScalarVariable name="rodForce" valueReference="10" causality="output" variability="continuous" initial="calculated" description="rod force, positive pulling"><Real unit="kN" nominal="150"/></ScalarVariable>
     <ScalarVariable name="pressureCap" valueReference="11" causality="output" variability="continuous" initial="calculated"><Real unit="bar"/></ScalarVariable>
     <ScalarVariable name="pressureRod" valueReference="12" causality="output" variability="continuous" initial="calculated"><Real unit="bar"/></ScalarVariable>
     <ScalarVariable name="spoolPosition" valueReference="13" causality="output" variability="continuous" initial="calculated"><Real unit="%"/></ScalarVariable>
