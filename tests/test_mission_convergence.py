@@ -79,8 +79,9 @@ def test_10ms_follows_the_extension_stick_slip(runs) -> None:
     steps (force laws): no watchdog trip, the head within 0.5 mm (0.1 mm achieved), the
     spread of the extension's and the pitch cylinder's rates within 20 % of the 1 ms run's
     (7 % and 10 % achieved). Friction frozen over each macro step (force laws off), the
-    stick-slip doubles (+94 %) and spreads to the held pitch cylinder (9.7x): the bound of
-    3x catches that."""
+    stick-slip turns into chatter that spreads to the held pitch cylinder (its spread 2.5x
+    the 1 ms run's by 8 s, 4.2x over the 60 s mission; the onset moves with small changes
+    of the run): the bound of 1.5x catches that."""
     fine, coarse, frozen = runs[1e-3], runs[1e-2], runs[(1e-2, "no force laws")]
     assert coarse.result.info["watchdog"]["trips"] == []
     a, b = fine.result.recorder, coarse.result.recorder
@@ -90,4 +91,4 @@ def test_10ms_follows_the_extension_stick_slip(runs) -> None:
     for signal in ("boom.s_dot_ext", "boom.s_dot_pitch"):
         ref = _spread(fine, signal)
         assert _spread(coarse, signal) == pytest.approx(ref, rel=0.2), signal
-    assert _spread(frozen, "boom.s_dot_pitch") > 3.0 * _spread(fine, "boom.s_dot_pitch")
+    assert _spread(frozen, "boom.s_dot_pitch") > 1.5 * _spread(fine, "boom.s_dot_pitch")
