@@ -125,8 +125,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set)
     sc = load_scenario(args.scenario)  # bad keys and values end here, before any run
     sc = sc.with_overrides(overrides) if overrides else sc
-    if args.step is not None:
-        sc.with_overrides({"simulation.step": args.step})
+    if args.step is not None:  # checked here too: a bad --step ends before any run
+        sc = sc.with_overrides({"simulation.step": args.step})
     default = "runs/mission-kinematic" if args.fidelity == "kinematic" else "runs/mission"
     out = out_folder(args.out or default, args.overwrite)
     stop = float(sc["simulation"].get("stop_time", 60.0))
