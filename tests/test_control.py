@@ -12,6 +12,13 @@ from cosim.errors import ModelError
 K_V, OMEGA_H, ZETA_H = 0.25, 2 * np.pi * 6.0, 0.2  # m/s at full command, rad/s, 1
 
 
+@pytest.fixture(autouse=True)
+def _tune_afresh(tmp_path, monkeypatch) -> None:
+    """Every test here tunes: a user cache would hand back gains that an earlier version of
+    the tuner stored (the cache key is the inputs, not the code)."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+
+
 def _sampled_plant(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """State space of K_v / (s (s^2/w^2 + 2 z s/w + 1)), ZOH-sampled (scipy, independent)."""
     w, z = OMEGA_H, ZETA_H
@@ -22,13 +29,17 @@ def _sampled_plant(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return Ad, Bd, Cd
 
 
-def _simulate(pid: DiscretePID, dt: float, ref: np.ndarray, u_max: float = 1.0) -> np.ndarray:
+def _simulate(pid: DiscretePID, dt: float, ref: np.ndarray, u_max: float = 1.0,
+              rate: float | None = None) -> np.ndarray:  # fmt: skip
+    """The plant's stroke (m) per period under ``pid`` tracking ``ref`` (m); ``rate``
+    (m/s): the reference's rate given to the feedforward."""
     Ad, Bd, Cd = _sampled_plant(dt)
     x = np.zeros((3, 1))
     y = np.zeros(len(ref))
+    rate_ref = None if rate is None else np.array([rate])
     for k, r in enumerate(ref):
         y[k] = (Cd @ x).item()
-        u = pid.step(np.array([r - y[k]]), dt, u_max=u_max)
+        u = pid.step(np.array([r - y[k]]), dt, rate_ref=rate_ref, u_max=u_max)
         x = Ad @ x + Bd * u[0]
     return y
 
@@ -78,6 +89,37 @@ def test_command_clamp_below_full_opening_holds_its_speed_without_windup() -> No
     y = _simulate(pid, dt, np.full(1500, 0.5), u_max=0.2)
     assert (y[500] - y[200]) / (300 * dt) == pytest.approx(0.2 * K_V, rel=0.02)
     assert y.max() < 0.5 * 1.005 and abs(y[-1] - 0.5) < 1e-3
+
+
+def test_rate_feedforward_removes_the_ramp_lag() -> None:
+    """A 5 cm/s ramp: the PI alone lags it by 7.4 mm (the integral catches up slowly);
+    with the velocity feedforward 1/K_v (the plant's no-load speed per command) the lag
+    after 0.5 s is what the lightly damped hydraulic mode leaves, 0.15 mm achieved:
+    asserted below 0.5 mm and below a tenth of the PI-only lag."""
+    dt = 0.01
+    gains = [tune_pid(K_V, OMEGA_H, ZETA_H, dt)]
+    ramp = 0.05 * np.arange(0, 3, dt)
+    lag_pi = np.abs(ramp - _simulate(DiscretePID(gains), dt, ramp))[50:].max()
+    ff = DiscretePID(gains, feedforward=np.array([1.0 / K_V]))
+    lag_ff = np.abs(ramp - _simulate(ff, dt, ramp, rate=0.05))[50:].max()
+    assert lag_pi > 5e-3
+    assert lag_ff < 5e-4 and lag_ff < 0.1 * lag_pi, (lag_ff, lag_pi)
+
+
+def test_tuning_lowers_the_crossover_until_the_margins_hold() -> None:
+    """Asked for a crossover at 0.5 omega_h (too high for 45 deg and a gain margin of 2 at
+    10 ms), the tuner steps it down by 0.8 and returns the first that meets both: a
+    crossover of 0.5 x 0.8^k omega_h (k >= 1), with the margins; a sampled closed loop of
+    those gains built independently (scipy) is stable."""
+    dt = 0.01
+    g = tune_pid(K_V, OMEGA_H, ZETA_H, dt, crossover_ratio=0.5)
+    k = np.log(g.Kp * K_V / OMEGA_H / 0.5) / np.log(0.8)
+    assert k == pytest.approx(round(k), abs=1e-9) and round(k) >= 1
+    assert g.phase_margin_deg >= 45 and g.gain_margin >= 2
+    Ad, Bd, Cd = _sampled_plant(dt)
+    Acl = np.block([[Ad - Bd @ Cd * (g.Kp + g.Ki * dt), Bd * g.Ki],
+                    [-Cd * dt, np.ones((1, 1))]])  # fmt: skip
+    assert np.max(np.abs(np.linalg.eigvals(Acl))) < 1.0
 
 
 def test_too_slow_sampling_is_refused() -> None:

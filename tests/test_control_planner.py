@@ -115,6 +115,25 @@ def test_path_follower_stays_on_the_path(path) -> None:
     assert np.linalg.norm(KIN.forward(q)[:3, 3] - path.point(path.length)) < TOL
 
 
+def test_paths_end_where_geometry_says_and_a_point_path_stays_put() -> None:
+    """A short arc (0.3 m: radius 0.5 m through 0.6 rad) and a long one end at the start
+    turned by the angle about the vertical axis, raised by dz; a line of zero length is a
+    point: there at every time, at rest, without a direction."""
+    for radius, angle, dz in ((0.5, 0.6, 0.1), (4.0, -1.2, -0.5)):
+        centre, start = np.array([1.0, -2.0, 0.0]), np.array([1.0 + radius, -2.0, 3.0])
+        arc = ArcPath(centre, start, angle, dz=dz)
+        end = centre + [radius * np.cos(angle), radius * np.sin(angle), 3.0 + dz]
+        np.testing.assert_allclose(arc.point(arc.length), end, atol=1e-12)
+        np.testing.assert_allclose(arc.sample(arc.duration)[0], end, atol=1e-12)
+    point = StraightPath(P0, P0.copy())
+    assert point.length == 0.0 and point.duration == 0.0
+    for t in (0.0, 0.5, 3.0):
+        p, v = point.sample(t)
+        np.testing.assert_array_equal(p, P0)
+        np.testing.assert_array_equal(v, np.zeros(3))
+    np.testing.assert_array_equal(point.tangent(0.0), np.zeros(3))
+
+
 PATH_SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None)
 
 
