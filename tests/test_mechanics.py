@@ -236,9 +236,12 @@ def test_actuator_readout_equals_the_full_readout_while_moving() -> None:
     force = model.hold() + np.array([3e3, 4e3, 9e3, -6e3, 2e3])
     model.set_actuators(force, np.zeros(5), model.actuators()[0])
     for i in range(60):
+        s_before = model.actuators()[0]
         model.step(i * 5e-3, 5e-3)
+        s, s_dot = model.actuators()  # the state moved: read anew, not the last read-out
         full = model.readout()
-        s, s_dot = model.actuators()
         np.testing.assert_allclose(s, full[:5], rtol=0, atol=1e-13)
         np.testing.assert_allclose(s_dot, full[5:10], rtol=0, atol=1e-12)
+        assert not np.array_equal(s, s_before)
+        assert np.array_equal(model.actuators()[0], full[:5])  # reused while it stands
     assert abs(full[6]) > 0.05  # the slew turns (rad/s)

@@ -223,6 +223,11 @@ class BoomModel:
         self.settings = self._make_settings()
         self._solver: exu.MainSolverImplicitSecondOrder | None = None
         self._q_last = self.q0.copy()
+        #: counts the changes of the state (solver steps, restored states, statics): the
+        #: actuators' read-out is reused while it stands (the force laws' first call in a
+        #: macro step reads the state the component's read-out has just read)
+        self._moves = 0
+        self._act_read: tuple[int, np.ndarray] = (-1, np.zeros(10))
         self._laws: dict[int, Callable[[float, float], float]] = {}  # see set_force_law
         self._law_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._law_base: dict[int, float] | None = None
@@ -593,6 +598,7 @@ class BoomModel:
         out[19] = math.atan2(d[19] / n_ex, d[21])
         out[15:18], out[20:23] = y[self._head_row], y[self._head_rate_row]
         self._q_last = out[10:15].copy()
+        self._act_read = (self._moves, out[:10].copy())
         return out
 
     def joints(self) -> np.ndarray:
@@ -601,7 +607,11 @@ class BoomModel:
 
     def actuators(self) -> tuple[np.ndarray, np.ndarray]:
         """Actuator values s (m, rad) and rates s_dot (m/s, rad/s) as in :meth:`readout`,
-        computing only these (a third of its cost)."""
+        computing only these (a third of its cost), or the last read-out's while the state
+        has not moved since."""
+        moves, read = self._act_read
+        if moves == self._moves:
+            return read[:5].copy(), read[5:].copy()
         y = (self._quadratic_coordinates() @ self._map_act).reshape(-1, 3)
         d = np.einsum("ij,ij->i", y[self._dot_act_a], y[self._dot_act_b])
         s, s_dot = np.empty(5), np.empty(5)
@@ -782,6 +792,7 @@ class BoomModel:
                                   "linkage's range, or unbalanced actuators)")
         n = self.mbs.systemData.ODE2Size()
         self.mbs.systemData.SetODE2Coordinates_t(np.zeros(n), exu.ConfigurationType.Initial)
+        self._moves += 1
 
     def hold(self) -> np.ndarray:
         """Static initialisation at the build pose, the head hanging at rest: returns the
@@ -825,6 +836,7 @@ class BoomModel:
         ss = self.settings.timeIntegration
         ss.startTime, ss.endTime, ss.numberOfSteps = t0, t0 + h, 1
         self._solver = exu.MainSolverImplicitSecondOrder()
+        self._moves += 1  # the solver starts from the initial state
         if not self._solver.InitializeSolver(self.mbs, self.settings):
             raise SimulationError(f"Exudyn solver initialisation failed: "
                                   f"{self._solver.GetErrorString()}")
@@ -886,6 +898,7 @@ class BoomModel:
             self._follow_force_laws()
         if self._ramping:
             self._set_forces(t - self._t_macro)
+        self._moves += 1  # the coming solver step moves the state
         for hook in self.pre_step_hooks:
             hook(t)
         if self._keep_jacobian:
@@ -905,6 +918,7 @@ class BoomModel:
         sd = self.mbs.systemData
         sd.SetSystemState(system, exu.ConfigurationType.Initial)
         sd.SetSystemState(system, _CURRENT)
+        self._moves += 1
         self._q_last = q_last.copy()
         if head is not self.data["head"]:
             self._set_head_inertia(head)
