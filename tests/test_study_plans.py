@@ -139,6 +139,8 @@ def test_pareto_front_is_the_set_no_case_beats(tmp_path: Path) -> None:
 
     table = pq.read_table(tmp_path / "results.parquet")
     assert table.column("e").to_pylist() == [r["e"] for r in rows]
+    assert table.column("case").to_pylist() == list(range(7))  # int64
+    assert table.column("status").to_pylist()[4] == "failed"
     assert (tmp_path / "pareto.png").is_file()
     with pytest.raises(ModelError, match="no metric 'energy'"):
         write_study(Sweep({"t": [1.0]}, options={"pareto": ["t", "energy"]}), rows, tmp_path)

@@ -43,8 +43,8 @@ def pareto_front(rows: list[dict[str, Any]], a: str, b: str) -> list[dict[str, A
 
 
 def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
-    """``rows`` as a Parquet table (one column per key; numbers as float64, the rest as
-    text)."""
+    """``rows`` as a Parquet table (one column per key: whole numbers as int64, other
+    numbers as float64 with NaN where a row has none, the rest as text)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -52,8 +52,10 @@ def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
     data = {}
     for c in cols:
         vals = [r.get(c) for r in rows]
-        if all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
-               for v in vals):
+        if all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+            data[c] = pa.array(vals, pa.int64())
+        elif all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+                 for v in vals):
             data[c] = pa.array([math.nan if v is None else float(v) for v in vals], pa.float64())
         else:
             data[c] = pa.array(["" if v is None else str(v) for v in vals], pa.string())
