@@ -172,7 +172,7 @@ def plot_sensitivity(records: list[dict[str, Any]], path: Path) -> Path:
         else:
             ax.bar(x, [r["mu_star"] for r in rec], 0.6, yerr=[r["mu_star_conf"] for r in rec],
                    label="Morris mu*", capsize=3)
-            ax.set_ylabel(f"mu* ({m} per unit-cube width)")
+            ax.set_ylabel("mu* (per unit-cube width)")
         ax.set_xticks(x, [r["parameter"] for r in rec], rotation=20, fontsize=8)
         ax.set_title(m, fontsize=9)
         ax.grid(alpha=0.3, axis="y")
