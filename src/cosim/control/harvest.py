@@ -20,7 +20,9 @@ kinematics in the chassis frame {0}: every target is taken into {0} with the cha
   whose straight approach from the boom tip passes no standing stem closer than
   :data:`PATH_CLEARANCE` (else the nearest); when none is within reach, the one with the
   smallest station along the strip road, reached by a drive.
-  A drag target ``to`` (m, {0}) is mirrored to the felled tree's side of the road.
+  After a drive the rule is applied again from the new work point. A drag target ``to``
+  (m, {0}) is mirrored to the felled tree's side of the road and moved along it by up to
+  3 m where that clears the drag's straight path of standing stems.
 
 Time per work element (s, :attr:`HarvestSupervisor.element_time`): boom-out (capture),
 felling (fell), processing (drag, process), boom-in (move, the stow before a drive),
@@ -154,18 +156,18 @@ class HarvestSupervisor(MissionSupervisor):
             cand = sorted((n for n, ok in zip(names, near, strict=True) if ok),
                           key=lambda n: float(np.hypot(*self.to_base(self._grip_point(n))[:2])))
             tip = self._pose.to_world(self.kin.forward(self.planner.q_des)[:3, 3])
-            return next((n for n in cand if self._path_clear(tip, n)), cand[0])
+            return next((n for n in cand if self._path_clear(tip, self._grip_point(n), n)),
+                        cand[0])
         road = self.work_points.road if self.work_points else None
         if road is None:
             return names[0]
         return min(names, key=lambda n: (road.station(self._grip_point(n)),
                                          abs(road.offset(self._grip_point(n)))))
 
-    def _path_clear(self, start: np.ndarray, name: str) -> bool:
-        """Whether the straight line from ``start`` (world, m) to tree ``name``'s capture
-        point passes no standing stem closer than its radius + ``PATH_CLEARANCE``."""
-        end = self._grip_point(name)[:2]
-        a, seg = start[:2], end - start[:2]
+    def _path_clear(self, start: np.ndarray, end: np.ndarray, name: str) -> bool:
+        """Whether the straight line from ``start`` to ``end`` (world, m; horizontal) passes
+        no standing stem but ``name``'s closer than its radius + :data:`PATH_CLEARANCE`."""
+        a, seg = start[:2], end[:2] - start[:2]
         length2 = float(seg @ seg)
         for tree in self.stand.standing(self.felled):
             if tree.name == name:
@@ -177,18 +179,39 @@ class HarvestSupervisor(MissionSupervisor):
         return True
 
     def _cycle_for(self, name: str) -> list[dict[str, Any]]:
-        """The cycle's phases for tree ``name``."""
+        """The cycle's phases for tree ``name``; a drag goes to the felled tree's side of
+        the road, ``to`` moved along the road by up to 3 m where that clears its path."""
         side = 1.0
         road = self.work_points.road if self.work_points else None
-        if road is not None and road.offset(self._grip_point(name)) < 0.0:
+        grip = self._grip_point(name)
+        if road is not None and road.offset(grip) < 0.0:
             side = -1.0
         out = copy.deepcopy(self._template)
         for ph in out:
             if ph["kind"] == "capture":
                 ph["tree"] = name
             if ph["kind"] == "drag":
-                ph["to"] = [ph["to"][0], side * abs(ph["to"][1]), ph["to"][2]]
+                x, y, z = ph["to"][0], side * abs(ph["to"][1]), ph["to"][2]
+                piles = [[x + dx, y, z] for dx in (0.0, 1.0, -1.0, 2.0, 3.0)]
+                ph["to"] = next((p for p in piles if self._path_clear(
+                    grip, self._pose.to_world(np.array(p)), name)), piles[0])
         return out
+
+    def _reorder_after_drive(self, nxt: int) -> None:
+        """At a new work point, the next capture's tree again by the order rule (the tree
+        it drove for may now have a blocked approach while another in reach has not)."""
+        name = self.phases[nxt]["tree"]
+        n = len(self._template)
+        if not (self.cycle and self.phases[nxt - 1]["kind"] == "drive"
+                and len(self.phases) == nxt + n):
+            return
+        self._scheduled.discard(name)
+        choice = self.next_tree()
+        if choice is not None and choice != name and self.in_reach([choice], self._pose)[0]:
+            del self.phases[nxt:]
+            self.phases.extend(self._cycle_for(choice))
+            name = choice
+        self._scheduled.add(name)
 
     def _choose_work_point(self, name: str) -> Pose:
         """Paper step 8: the work point for tree ``name``; :class:`LimitError` if none."""
@@ -212,6 +235,8 @@ class HarvestSupervisor(MissionSupervisor):
             if name is not None:
                 self._scheduled.add(name)
                 self.phases.extend(self._cycle_for(name))
+        if nxt < len(self.phases) and self.phases[nxt]["kind"] == "capture" and nxt > 0:
+            self._reorder_after_drive(nxt)
         if nxt < len(self.phases) and self.phases[nxt]["kind"] == "capture" and \
                 not self.in_reach([self.phases[nxt]["tree"]], self._pose)[0]:
             self.phases.insert(nxt, {"kind": "drive", "for": self.phases[nxt]["tree"]})

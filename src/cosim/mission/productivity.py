@@ -169,9 +169,12 @@ def productivity_plots(run: MissionRun, p: dict[str, Any]) -> None:
     if wp:
         ax.plot([w["x_m"] for w in wp], [w["y_m"] for w in wp], "b^", ms=9,
                 label=f"work points ({len(wp)})")
+        labels: dict[tuple[float, float], list[str]] = {}  # visits of the same point
         for k, w in enumerate(wp):
-            ax.annotate(str(k + 1), (w["x_m"], w["y_m"]), textcoords="offset points",
-                        xytext=(0, -14), ha="center", color="b")
+            labels.setdefault((round(w["x_m"], 1), round(w["y_m"], 1)), []).append(str(k + 1))
+        for (x, y), names in labels.items():
+            ax.annotate(",".join(names), (x, y), textcoords="offset points", xytext=(0, -14),
+                        ha="center", color="b", fontsize=8)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m, world)")
     ax.set_ylabel("y (m, world)")
