@@ -8,7 +8,9 @@ swing) from a :class:`StepLog` that saw the run. Units: SI, in each name's suffi
 Energy (J): ``E_supply_J`` = integral of ``sum_k p_S,k Q_S,k`` (gauge supply pressure times
 the flow each valve section draws from its supply port: ``Q_A`` while the spool is on the
 P->A side, ``-Q_B`` on the P->B side; on the LS pump, its pressure times its flow,
-``p_P Q_P``, with ``Q_pump_max_m3s`` its flow limit and ``p_pump_max_Pa``); ``E_cyl_J`` =
+``p_P Q_P``, with ``Q_pump_max_m3s`` its flow limit, ``p_pump_max_Pa``, ``E_sections_J``
+the part the sections take, ``p_P sum_k Q_S,k``, and ``E_line_J`` the change of the energy
+stored in the pump line, ``V_pump / (2 beta_pump) (p_P^2(end) - p_P^2(0))``); ``E_cyl_J`` =
 integral of ``sum_k P_hyd,k`` (the hydraulic power into the actuator ports, ``p_A Q_A -
 p_B Q_B``); ``W_cyl_J`` = the net mechanical work of the cylinders on the boom (run.json
 ``coupling_energy``, the mechanics' side), per cylinder ``W_<a>_J``. The trapezoid rule
@@ -124,10 +126,14 @@ def _hydraulics(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, 
     if not out:
         return out
     if "pump.p_P" in log:  # the LS pump: its delivered hydraulic power p_P Q_P
+        p_P = log["pump.p_P"][keep]
         out["Q_pump_max_m3s"] = float(crane.get("Q_pump", math.nan))
+        out["p_pump_max_Pa"] = float(p_P.max())
+        out["E_sections_J"] = _integral(t, p_P * Q_sup)  # into the valve sections' P ports
+        C = float(crane.get("V_pump", math.nan)) / float(crane.get("beta_pump", math.nan))
+        out["E_line_J"] = 0.5 * C * float(p_P[-1] ** 2 - p_P[0] ** 2)  # stored in the line
         Q_sup = log["pump.Q_P"][keep]
-        P_sup = log["pump.p_P"][keep] * Q_sup
-        out["p_pump_max_Pa"] = float(log["pump.p_P"][keep].max())
+        P_sup = p_P * Q_sup
     out["E_supply_J"] = _integral(t, P_sup)
     out["E_cyl_J"] = _integral(t, P_cyl)
     out["Q_supply_max_m3s"] = float(Q_sup.max())
