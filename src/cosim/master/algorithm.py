@@ -423,7 +423,11 @@ class Master:
         if not mech.comp.can_take_force_laws:
             return
         law = None
+        # only where the hydraulics take the boom's motion as a ramp: an FMU holding s_dot at
+        # the step's mean (FMI 3) has its force moved along d_h instead (lift boom with losses
+        # at 10 ms, FMI 3: 2.0 mm / 30 % with the law, 0.47 mm / 6.5 % without)
         if (self.options.force_laws and hyd.comp.can_evaluate_outputs and b.d_in is not None
+                and hyd.comp.can_interpolate_inputs
                 and feeds_through(hyd.comp, b.bond.velocity)):
             f_scale = float(mech.scale[mech.dst == b.f_in][0])
             comp, ins = hyd.comp, np.array([b.s_in, b.v_in], dtype=np.intp)
