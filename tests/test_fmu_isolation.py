@@ -125,9 +125,13 @@ def test_interrupt_while_waiting_ends_the_worker(vendor: Path) -> None:
     import signal
     import threading
 
-    def ctrl_c() -> None:  # to the process, received by the main thread (as a terminal's)
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        os.kill(os.getpid(), signal.SIGINT)
+    main = threading.main_thread().ident
+    assert main is not None
+
+    def ctrl_c() -> None:  # to the main thread, as a terminal's Ctrl-C reaches it: sent to
+        # the process, any thread left by earlier tests (Dask, progress bars) may take it
+        # and the main thread's wait is not interrupted
+        signal.pthread_kill(main, signal.SIGINT)
 
     c = make_fmu("cyl", vendor, {"faultMode": 2, "faultTime": 0.0}, isolate=True, timeout=10.0)
     c.setup(0.0)
