@@ -6,6 +6,7 @@ there, and the real-time factor.
 
     python benchmarks/bench_hold.py
     python benchmarks/bench_hold.py --stop 600 --step 0.002
+    python benchmarks/bench_hold.py --step 0.01 --solver-step 0.005
 """
 
 from __future__ import annotations
@@ -25,11 +26,16 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=180.0, help="stop time (s)")
     ap.add_argument("--step", type=float, default=None,
                     help="macro step (s); default: the scenario's")
+    ap.add_argument("--solver-step", type=float, default=None,
+                    help="the boom's solver step at most (s); default: the scenario's")
     ap.add_argument("--tail", type=float, default=60.0, help="judged over the last ... s")
     args = ap.parse_args()
+    overrides = {"simulation.stop_time": args.stop}
+    if args.solver_step is not None:
+        overrides["simulation.solver_step"] = args.solver_step
     with tempfile.TemporaryDirectory() as tmp:
         run = run_mission(out_dir=tmp, macro_step=args.step, plots=False, on_unstable="warn",
-                          overrides={"simulation.stop_time": args.stop})  # fmt: skip
+                          overrides=overrides)
     res = run.result
     rec = res.recorder
     tail = rec.time >= rec.time[-1] - args.tail

@@ -30,18 +30,21 @@ import numpy as np
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 
 
-def run(step: float, coupling: str, stop: float, folder: str,
-        force_laws: bool = True) -> dict[str, Any]:
+def run(step: float, coupling: str, stop: float, folder: str, force_laws: bool = True,
+        solver_step: float | None = None) -> dict[str, Any]:
     """One mission; what the comparison needs (picklable)."""
     from cosim.mission import run_mission
 
-    out = Path(folder) / f"{coupling}_{force_laws}_{step:g}"
+    out = Path(folder) / f"{coupling}_{force_laws}_{step:g}_{solver_step}"
     label = coupling if force_laws else f"{coupling}, no force laws"
+    overrides = {"simulation.stop_time": stop, "simulation.coupling": coupling,
+                 "simulation.force_laws": force_laws}
+    if solver_step is not None:
+        label += f", solver step {solver_step * 1e3:g} ms"
+        overrides["simulation.solver_step"] = solver_step
     try:
         mission = run_mission(out_dir=out, macro_step=step, plots=False, on_unstable="warn",
-                              overrides={"simulation.stop_time": stop,
-                                         "simulation.coupling": coupling,
-                                         "simulation.force_laws": force_laws})  # fmt: skip
+                              overrides=overrides)
         result, failure = mission.result, None
         events = [(e.t, e.message.split(":")[0]) for e in mission.supervisor.events]
     except Exception as exc:  # noqa: BLE001 - a failed case is a row of the table
@@ -88,13 +91,16 @@ def main() -> None:
     ap.add_argument("--coupling", nargs="+", default=["consistent"])
     ap.add_argument("--force-laws", nargs="+", choices=["on", "off"], default=["on"],
                     help="the mechanics follows friction and end stops at its solver steps")
+    ap.add_argument("--solver-step", type=float, default=None,
+                    help="the boom's solver step at most (s) of the compared runs")
     ap.add_argument("--stop", type=float, default=60.0, help="stop time (s)")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.workers) as pool:
         jobs = [(args.ref, "consistent", True)] + [
             (h, c, f == "on") for c in args.coupling for f in args.force_laws for h in args.steps]
-        futures = [pool.submit(run, h, c, args.stop, tmp, f) for h, c, f in jobs]
+        futures = [pool.submit(run, h, c, args.stop, tmp, f, None if k == 0 else args.solver_step)
+                   for k, (h, c, f) in enumerate(jobs)]
         results = [f.result() for f in futures]
     ref, cases = results[0], results[1:]
     if ref.get("failure"):

@@ -43,6 +43,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "chassis.margin": (-1e-300, 2.0, "m"),
     "chassis.rescan": (-1e-300, 60.0, "s"),
     "simulation.step": (0.0, 1.0, "s"),
+    "simulation.solver_step": (0.0, 1.0, "s"),
     "simulation.stop_time": (0.0, 1.0e6, "s"),
     "simulation.output_interval": (0.0, 100.0, "s"),
 }
