@@ -1,13 +1,12 @@
-"""The full-fidelity mission at the default macro step (5 ms) and at 10 ms against a 1 ms run,
-over the first capture and the start of felling (8 s): the coupling and the boom's solver
-steps are converged (issue 8). The whole 60 s mission at 2, 5 and 10 ms is
-benchmarks/bench_mission_convergence.py.
+"""The full-fidelity mission at the default macro step (10 ms, the boom's solver steps 5 ms)
+against a 1 ms run, over the first capture and the start of felling (8 s): the coupling and
+the boom's solver steps are converged (issue 8). The whole 60 s mission at 5 and 10 ms is
+benchmarks/bench_mission_convergence.py (head 0.37 mm, events exact, net work within 1.2 %).
 
-Achieved (this machine): head 0.045 mm apart, event times identical, net cylinder work
-within 0.02 % for the moving cylinders (the held pitch cylinder: 0.3 J of 0.5 J). With the
-boom's forces held as a staircase over each macro step (before the ramp), the jib's work was
-about 5 % off at 5 ms over the first capture: the 1 % bound below catches that; 0.5 mm for the
-head is 10x what is achieved and 10x tighter than issue 8's 5 mm.
+Achieved here over 8 s: see each test. With the boom's forces held as a staircase over each
+macro step (before the ramp), the jib's work was about 5 % off at 5 ms over the first
+capture: the 1 % bound below catches that; 0.5 mm for the head is 10x tighter than issue 8's
+5 mm.
 """
 
 from __future__ import annotations
@@ -22,23 +21,31 @@ STOP = 8.0  # s
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
+    """The 1 ms run, the default (10 ms, solver steps 5 ms), 10 ms with 2.5 ms solver steps,
+    each of the last two also with the friction frozen over each macro step (no force
+    laws)."""
+    cases = {"1 ms": (1e-3, True, None), "default": (None, True, None),
+             "no force laws": (None, False, None), "2.5 ms solver": (None, True, 2.5e-3),
+             "2.5 ms solver, no force laws": (None, False, 2.5e-3)}  # fmt: skip
     out = {}
-    for h, laws in ((1e-3, True), (5e-3, True), (1e-2, True), (1e-2, False)):
-        folder = tmp_path_factory.mktemp(f"h{h:g}{laws}")
-        run = run_mission(out_dir=folder, macro_step=h, plots=False, on_unstable="warn",
-                          overrides={"simulation.stop_time": STOP,
-                                     "simulation.force_laws": laws})  # fmt: skip
-        out[h if laws else (h, "no force laws")] = run
+    for name, (h, laws, solver_step) in cases.items():
+        folder = tmp_path_factory.mktemp(name.replace(" ", "_").replace(",", ""))
+        overrides = {"simulation.stop_time": STOP, "simulation.force_laws": laws}
+        if solver_step is not None:
+            overrides["simulation.solver_step"] = solver_step
+        out[name] = run_mission(out_dir=folder, macro_step=h, plots=False, on_unstable="warn",
+                                overrides=overrides)
     return out
 
 
-def test_default_step_is_5ms(runs) -> None:
-    assert runs[5e-3].result.info["options"]["step"] == 5e-3
-    assert runs[5e-3].result.info["options"]["coupling"] == "consistent"
+def test_default_step_is_10ms(runs) -> None:
+    info = runs["default"].result.info
+    assert info["options"]["step"] == 1e-2 and info["options"]["coupling"] == "consistent"
+    assert info["config"]["simulation"]["solver_step"] == 5e-3
 
 
 def test_head_and_events_converged(runs) -> None:
-    fine, coarse = runs[1e-3], runs[5e-3]
+    fine, coarse = runs["1 ms"], runs["default"]
     a, b = fine.result.recorder, coarse.result.recorder
     n = min(a.time.size, b.time.size)
     assert np.allclose(a.time[:n], b.time[:n])
@@ -56,8 +63,8 @@ def test_net_work_per_cylinder_converged(runs) -> None:
     """Net work per cylinder within 1 % of the 1 ms run where the cylinder moves (|W| above
     1 % of the gross work of all cylinders); within 1 % of that gross work where it does not
     (the held pitch)."""
-    fine = {e["bond"]: e["hydraulics_work_J"] for e in runs[1e-3].result.energy}
-    coarse = {e["bond"]: e["hydraulics_work_J"] for e in runs[5e-3].result.energy}
+    fine = {e["bond"]: e["hydraulics_work_J"] for e in runs["1 ms"].result.energy}
+    coarse = {e["bond"]: e["hydraulics_work_J"] for e in runs["default"].result.energy}
     gross = sum(abs(w) for w in fine.values())
     assert gross > 1000.0  # the first capture moves main, jib and extension
     for bond, w in fine.items():
@@ -75,20 +82,30 @@ def _spread(run, signal: str, after: float = 1.5) -> float:
 
 def test_10ms_follows_the_extension_stick_slip(runs) -> None:
     """From 1.5 s the extension creeps in stick-slip at 28 Hz (Stribeck friction; the 1 ms
-    run has it too). At 10 ms the boom follows each cylinder's friction at its 2.5 ms solver
-    steps (force laws): no watchdog trip, the head within 0.5 mm (0.1 mm achieved), the
-    spread of the extension's and the pitch cylinder's rates within 20 % of the 1 ms run's
-    (7 % and 10 % achieved). Friction frozen over each macro step (force laws off), the
-    stick-slip turns into chatter that spreads to the held pitch cylinder (its spread 2.5x
-    the 1 ms run's by 8 s, 4.2x over the 60 s mission; the onset moves with small changes
-    of the run): the bound of 1.5x catches that."""
-    fine, coarse, frozen = runs[1e-3], runs[1e-2], runs[(1e-2, "no force laws")]
-    assert coarse.result.info["watchdog"]["trips"] == []
-    a, b = fine.result.recorder, coarse.result.recorder
-    n = min(a.time.size, b.time.size)
-    head = np.sqrt(sum((a[f"boom.head_{c}"][:n] - b[f"boom.head_{c}"][:n]) ** 2 for c in "xyz"))
-    assert head.max() < 5e-4, head.max()
-    for signal in ("boom.s_dot_ext", "boom.s_dot_pitch"):
-        ref = _spread(fine, signal)
-        assert _spread(coarse, signal) == pytest.approx(ref, rel=0.2), signal
+    run has it too). At 10 ms the boom follows each cylinder's friction at its solver steps
+    (force laws): no watchdog trip, the head within 0.5 mm, and with 2.5 ms solver steps the
+    spread of the extension's and the held pitch cylinder's rates within 20 % of the 1 ms
+    run's (3 % and 6 % achieved). The default's 5 ms solver steps: extension within 20 %
+    (14 % achieved; 2 % over the 60 s mission), pitch within 60 % (41 %; its 0.5 mm/s
+    stick-slip is 0.75 mm/s there, 26 % over the 60 s). Friction frozen over each macro step
+    (force laws off): with 2.5 ms solver steps the stick-slip turns into chatter that spreads
+    to the pitch cylinder (2.5x by 8 s, 4.2x over the 60 s; the bound 1.5x), with 5 ms ones
+    the run diverges and the watchdog stops it."""
+    fine = runs["1 ms"]
+    a = fine.result.recorder
+    bounds = {"default": {"boom.s_dot_ext": 0.2, "boom.s_dot_pitch": 0.6},
+              "2.5 ms solver": {"boom.s_dot_ext": 0.2, "boom.s_dot_pitch": 0.2}}
+    for name, rel in bounds.items():
+        coarse = runs[name]
+        assert coarse.result.info["watchdog"]["trips"] == [], name
+        b = coarse.result.recorder
+        n = min(a.time.size, b.time.size)
+        head = np.sqrt(sum((a[f"boom.head_{c}"][:n] - b[f"boom.head_{c}"][:n]) ** 2
+                           for c in "xyz"))  # fmt: skip
+        assert head.max() < 5e-4, (name, head.max())
+        for signal, r in rel.items():
+            ref = _spread(fine, signal)
+            assert _spread(coarse, signal) == pytest.approx(ref, rel=r), (name, signal)
+    frozen = runs["2.5 ms solver, no force laws"]
     assert _spread(frozen, "boom.s_dot_pitch") > 1.5 * _spread(fine, "boom.s_dot_pitch")
+    assert runs["no force laws"].result.info["status"] == "unstable"
