@@ -121,7 +121,9 @@ def test_folders_of_killed_runs_removed(vendor: Path) -> None:
 
 def test_interrupt_while_waiting_ends_the_worker(vendor: Path) -> None:
     """Ctrl-C (KeyboardInterrupt) in a call that hangs: the worker is killed, its folder
-    removed, and the component can be set up again."""
+    removed, and the component can be set up again. Python's own Ctrl-C handler is set for
+    the test: a process started in the background by a non-interactive shell (a CI job)
+    inherits SIGINT ignored, and Python then leaves it so."""
     import signal
     import threading
 
@@ -135,10 +137,15 @@ def test_interrupt_while_waiting_ends_the_worker(vendor: Path) -> None:
 
     c = make_fmu("cyl", vendor, {"faultMode": 2, "faultTime": 0.0}, isolate=True, timeout=10.0)
     c.setup(0.0)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, ctrl_c)
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        c.do_step(0.0, 0.01)
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            c.do_step(0.0, 0.01)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, before)
     assert c._proc is None and not _leftovers()
     c.parameters["faultMode"] = 0
     c.setup(0.0)
