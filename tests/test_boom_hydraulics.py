@@ -1,4 +1,4 @@
-"""The whole boom on its five hydraulic FMUs through the master (cosim.mechanics.crane_demo):
+"""The whole boom on its five hydraulic FMUs through the master (cosim.mission.crane_demo):
 stable at 2 ms and 5 ms macro steps, joints tracking smooth setpoints with a simple PI per
 actuator while the head swings freely, and little energy created by the coupling."""
 
@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.mechanics import crane_demo
+from cosim.mission import crane_demo
 
 
 @pytest.mark.parametrize("step", [2e-3, 5e-3])

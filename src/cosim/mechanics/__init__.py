@@ -4,8 +4,8 @@
 - :class:`BoomModel` builds the Exudyn system (bodies, pins, the jib four-bar closed by a
   constraint, cylinder force elements, hanging head) and steps it;
 - :class:`BoomMechanics` is the component the co-simulation master drives;
-- :mod:`cosim.mechanics.crane_demo` runs the whole boom on its five hydraulic FMUs
-  (``python -m cosim.mechanics.crane_demo``).
+- the whole boom on its five hydraulic FMUs is :mod:`cosim.mission.crane_demo` (a layer
+  up: it uses the controller's PID).
 """
 
 from cosim.mechanics.component import BoomMechanics

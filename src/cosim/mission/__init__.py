@@ -1,4 +1,6 @@
-"""Missions: the paper's capture / fell / drag / process / move sequence as a scripted run."""
+"""Missions: the paper's capture / fell / drag / process / move sequence as a scripted run
+(:mod:`cosim.mission.run`), and :mod:`cosim.mission.crane_demo`, the whole boom on its five
+hydraulic FMUs following joint set-points with the controller's PIDs."""
 
 from cosim.mission.run import MissionRun, build_mission_system, run_mission
 from cosim.mission.scenario import Scenario, load_scenario

@@ -7,7 +7,7 @@ A discrete PI with velocity feedforward per actuator (:class:`CylinderPI`) makes
 follow smooth setpoints: slew, main, jib and extension move out and back with 1 - cos
 profiles while the pitch is held, as in the paper's experiment.
 
-Run: ``python -m cosim.mechanics.crane_demo [--step 0.005]``; prints the tracking errors in
+Run: ``python -m cosim.mission.crane_demo [--step 0.005]``; prints the tracking errors in
 steady motion and the coupling energy residual of each power bond.
 """
 
