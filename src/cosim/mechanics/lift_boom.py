@@ -23,6 +23,7 @@ import numpy as np
 
 from cosim.errors import ModelError, SimulationError
 from cosim.master.component import Component, Port
+from cosim.mechanics.force_laws import ForceLaws
 
 
 @dataclass(frozen=True)
@@ -156,15 +157,13 @@ class ExudynLiftBoom(Component):
         self._u = np.array([p.start for p in self.inputs])
         self._y = np.array([p.start for p in self.outputs])  # fmt: skip
         self._sc: Any = None
-        self._law: Callable[[float, float], float] | None = None
-        self._law_ref = (0.0, 0.0, 0.0)  # push (N), damping (N s/m), s_dot (m/s) at the start
-        self._law_base: float | None = None
+        self._laws = ForceLaws()  # of actuator 0, the cylinder
 
     def set_force_law(self, actuator: str,
                       law: Callable[[float, float], float] | None) -> None:
         if actuator != "lift":
             raise ModelError(f"{self.name}: has one actuator, 'lift', not {actuator!r}")
-        self._law = law
+        self._laws.set(0, law)
 
     def setup(self, t0: float) -> None:
         import exudyn as exu
@@ -202,18 +201,12 @@ class ExudynLiftBoom(Component):
         self._y[:] = (*self._piston(), q[2])
 
     def _pre_step(self, mbs: Any, t: float) -> bool:
-        """Before each Exudyn step: the force law's change since the macro step's start in
-        place of the linear damper's (as in :class:`cosim.mechanics.model.BoomModel`)."""
-        if self._law is None:
-            return True
-        s, v = self._piston()
-        now = self._law(s, v)
-        if self._law_base is None:
-            self._law_base = now
-            return True
-        push, d, v0 = self._law_ref
-        mbs.SetObjectParameter(self._spring, "force",
-                               -(push + now - self._law_base + d * (v - v0)))
+        """Before each Exudyn step: the push with the force law's change since the macro
+        step's start (:mod:`cosim.mechanics.force_laws`)."""
+        if self._laws:
+            s, v = self._piston()
+            for push in self._laws.pushes((s,), (v,)).values():
+                mbs.SetObjectParameter(self._spring, "force", -push)
         return True
 
     def set_inputs(self, values: np.ndarray) -> None:
@@ -228,8 +221,9 @@ class ExudynLiftBoom(Component):
         mbs.SetObjectParameter(self._spring, "stiffness", k)
         mbs.SetObjectParameter(self._spring, "damping", d)
         mbs.SetObjectParameter(self._spring, "referenceLength", self._y[0] + self.geometry.offset)
-        mbs.SetObjectParameter(self._spring, "force", -(force + d * self._y[1]))
-        self._law_ref, self._law_base = (force + d * self._y[1], d, float(self._y[1])), None
+        push = force + d * self._y[1]
+        mbs.SetObjectParameter(self._spring, "force", -push)
+        self._laws.start(np.array([push]), np.array([d]), self._y[1:2].copy())
         self._consistent_start(t)
         n = max(1, int(np.ceil(h / self.max_substep - 1e-9)))
         it = self._solver.it

@@ -40,6 +40,7 @@ from cosim.errors import ModelError, SimulationError
 from cosim.kinematics.boom import CYLINDER_POINTS, PINS, BoomKinematics
 from cosim.kinematics.linkage import wrap_near
 from cosim.mechanics.data import HEAD_BODIES, MOVING_BODIES, BodyData, MechanicsData
+from cosim.mechanics.force_laws import ForceLaws
 
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 #: cylinder force element of each linear actuator, by actuator index
@@ -228,9 +229,7 @@ class BoomModel:
         #: macro step reads the state the component's read-out has just read)
         self._moves = 0
         self._act_read: tuple[int, np.ndarray] = (-1, np.zeros(10))
-        self._laws: dict[int, Callable[[float, float], float]] = {}  # see set_force_law
-        self._law_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._law_base: dict[int, float] | None = None
+        self._laws = ForceLaws()  # see set_force_law
         self._stiffness = np.zeros(2 * len(ACTUATORS))  # interface stiffness and damping
         self._jacobian_h = 0.0
         #: k + 2 d / h of the interface when the Newton matrix was made, and 5 % of it
@@ -672,8 +671,7 @@ class BoomModel:
         rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, dtype=float)
         self._push, self._push_rate = push.tolist(), rate.tolist()
         self._ramping = bool(rate.any()) or bool(self._laws)
-        self._law_ref = (push, d, np.zeros(n) if s_dot0 is None else np.asarray(s_dot0, float))
-        self._law_base: dict[int, float] | None = None
+        self._laws.start(push, d, np.zeros(n) if s_dot0 is None else np.asarray(s_dot0, float))
         if not self._ramping or self._solver is None:  # else _pre_step sets them at each step
             self._set_forces(0.0)
         d_slew = d.copy()
@@ -691,28 +689,9 @@ class BoomModel:
 
     def set_force_law(self, i: int, law: Callable[[float, float], float] | None) -> None:
         """Actuator ``i``'s force F(s, s_dot) (N or N m) from its hydraulics at their state
-        of the macro step's start; None: the linear interface model alone. See
-        :meth:`_follow_force_laws`."""
-        if law is None:
-            self._laws.pop(i, None)
-        else:
-            self._laws[i] = law
-
-    def _follow_force_laws(self) -> None:
-        """Before each solver step: the force laws' change since the macro step's start,
-        F(s, s_dot) - F(s0, s_dot0), in place of the linear damper's -d (s_dot - s_dot0)
-        (explicit over one solver step; the damper stays implicit within it). Friction and
-        end stops are then followed at the solver step, not frozen over the macro step: a
-        Stribeck drop frozen for 10 ms turns the extension's 28 Hz stick-slip into
-        chatter that spreads to the other cylinders."""
-        s, v = self.actuators()
-        now = {i: law(float(s[i]), float(v[i])) for i, law in self._laws.items()}
-        if self._law_base is None:
-            self._law_base = now
-            return
-        push, d, v0 = self._law_ref
-        for i, f in now.items():
-            self._push[i] = float(push[i] + f - self._law_base[i] + d[i] * (v[i] - v0[i]))
+        of the macro step's start, followed before every solver step
+        (:mod:`cosim.mechanics.force_laws`); None: the linear interface model alone."""
+        self._laws.set(i, law)
 
     def _set_forces(self, tau: float) -> None:
         """The actuators' forces at ``tau`` (s) into the macro step (the changed ones)."""
@@ -895,7 +874,8 @@ class BoomModel:
         """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
         if self._laws:
-            self._follow_force_laws()
+            for i, push in self._laws.pushes(*self.actuators()).items():
+                self._push[i] = push
         if self._ramping:
             self._set_forces(t - self._t_macro)
         self._moves += 1  # the coming solver step moves the state
