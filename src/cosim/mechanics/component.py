@@ -54,8 +54,9 @@ class BoomMechanics(Component):
     can_take_force_laws = True  # friction and end stops followed at every solver step
 
     def __init__(self, name: str = "boom", machine: str = "harvester.toml",
-                 q0: list[float] | np.ndarray | None = None, max_step: float = 2.5e-3,
-                 spectral_radius: float = 0.9, relative_tolerance: float = 1e-8) -> None:
+                 q0: list[float] | np.ndarray | None = None,
+                 max_step: float = SolverOptions.max_step, spectral_radius: float = 0.9,
+                 relative_tolerance: float = 1e-8) -> None:
         super().__init__(name)
         if max_step <= 0.0 or not 0.0 <= spectral_radius <= 1.0:
             raise ModelError(f"{name}: need max_step > 0 s and 0 <= spectral_radius <= 1, got "

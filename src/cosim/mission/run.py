@@ -108,7 +108,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
             system.connect(f"ctrl.u_{a} -> boom.u_{a}")
     else:
         _add_hydraulic_boom(system, machine, hyd, kin, q0, sup,
-                            float(scenario["simulation"].get("solver_step", 2.5e-3)))
+                            scenario["simulation"].get("solver_step"))
     for i in range(1, 6):
         system.connect(f"boom.q{i} -> ctrl.q{i}")
     # the head's rotator keeps the scanner facing along the boom's slew plane
@@ -151,16 +151,19 @@ def fmu_files(hyd_path: Path) -> dict[str, dict[str, str]]:
 
 def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, Any],
                         kin: BoomKinematics, q0: np.ndarray, sup: MissionSupervisor,
-                        solver_step: float) -> None:
-    """The Exudyn boom (its solver steps at most ``solver_step``, s) and one hydraulic FMU
-    per actuator (or, with ``[supply] kind = "ls_pump"``, the crane FMU of all five on one
-    pump: :mod:`cosim.hydraulics.supply`), bonded Gauss-Seidel with the FMUs' interface
-    stiffness; chamber pressures start at the holding forces of ``q0``."""
+                        solver_step: float | None) -> None:
+    """The Exudyn boom (its solver steps at most ``solver_step``, s; None: the boom's
+    default) and one hydraulic FMU per actuator (or, with ``[supply] kind = "ls_pump"``, the
+    crane FMU of all five on one pump: :mod:`cosim.hydraulics.supply`), bonded Gauss-Seidel
+    with the FMUs' interface stiffness; chamber pressures start at the holding forces of
+    ``q0``."""
     from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics, supply_kind
     from cosim.mechanics.component import BoomMechanics
+    from cosim.mechanics.model import SolverOptions
 
     boom = on_chassis(BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0,
-                                    max_step=solver_step), sup)
+                                    max_step=SolverOptions.max_step if solver_step is None
+                                    else float(solver_step)), sup)
     system.add(boom)
     if supply_kind(hyd) == "ls_pump":
         add_crane_hydraulics(system, boom, hyd, kin.cylinder_limits, ACTUATORS)
