@@ -330,7 +330,7 @@ class Master:
             energy=BondEnergy(b.name),
         )  # fmt: skip
         if k_in is not None:
-            f_scale = float(mech.scale[mech.dst == cb.f_in][0])
+            cb.f_scale = f_scale = float(mech.scale[mech.dst == cb.f_in][0])
             if hyd.comp.can_get_output_rates and self.options.coupling == "consistent":
                 mech.rate_srcs.append((len(mech.stiff), hyd.comp,
                                        np.array([f_local], dtype=np.intp)))  # fmt: skip
@@ -429,7 +429,7 @@ class Master:
         if (self.options.force_laws and hyd.comp.can_evaluate_outputs and b.d_in is not None
                 and hyd.comp.can_interpolate_inputs
                 and feeds_through(hyd.comp, b.bond.velocity)):
-            f_scale = float(mech.scale[mech.dst == b.f_in][0])
+            f_scale = b.f_scale
             comp, ins = hyd.comp, np.array([b.s_in, b.v_in], dtype=np.intp)
             outs, trial = np.array([b.f_local], dtype=np.intp), np.zeros(2)
 

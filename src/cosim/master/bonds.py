@@ -58,6 +58,7 @@ class Bond:
     f_local: int  # hydraulic force in the hydraulics' outputs
     d_in: int | None  # mechanics input d_x
     sd_out: int  # global y index of s_dot_x
+    f_scale: float = 1.0  # the connection's factor from the hydraulic force to F_x
     k: float = 0.0
     energy: BondEnergy = field(default_factory=lambda: BondEnergy(""))
 
