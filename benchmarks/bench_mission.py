@@ -1,9 +1,10 @@
 """Mission throughput: the real-time factor of the paper's mission at full fidelity for macro
-steps of 2 ms and 5 ms (and the kinematic-fidelity plant), and where the time of a macro
+steps of 2 ms and at the default 10 ms (5 ms solver steps; and the kinematic-fidelity plant at
+2 ms), and where the time of a macro
 step goes (issue 11's table: boom solve, read-out, actuator writes, glue; controller
 supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; master).
 
-    python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only]
+    python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only] [--step 0.01]
 
 CPU time (``time.process_time``), because the machine may be shared: a busy neighbour
 slows the wall clock of a run, much less its CPU time. The real-time factor comes from
@@ -34,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import header, interleaved  # noqa: E402
 
 WARMUP = 1
-CONFIGS = (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.005))
+CONFIGS = (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.010))
 
 #: part -> (module, class or None, function names); a name missing in the code is skipped
 PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
@@ -159,13 +160,16 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=8.0, help="simulated time (s), default 8")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parts-only", action="store_true", help="only the split (cosim runs)")
+    ap.add_argument("--step", type=float, action="append",
+                    help="only the full-fidelity runs at this macro step (s); repeatable")
     args = ap.parse_args()
     stop = args.stop
+    configs = CONFIGS if not args.step else tuple(("cosim", h) for h in args.step)
     print(f"first {stop:g} s of the mission; CPU time; " + header(args.repeats, WARMUP))
     if not args.parts_only:
-        runs = interleaved({c: (lambda c=c: run_once(*c, stop)) for c in CONFIGS},
+        runs = interleaved({c: (lambda c=c: run_once(*c, stop)) for c in configs},
                            args.repeats, WARMUP, key=lambda r: r["rtf"])
-        for c in CONFIGS:
+        for c in configs:
             r = runs[c]
             m = r.median_run
             caps = m["run"].result.info.get("mission", {}).get("captures", [])
@@ -174,11 +178,13 @@ def main() -> None:
                   f"(loop {m['loop']:.2f} s CPU, whole run {m['cpu']:.2f} s CPU, set-up and "
                   f"results {m['cpu'] - m['loop']:.2f} s); capture error to the trunk axis: "
                   f"{axis}")
-        base = runs[CONFIGS[1]].median
-        print(f"speed-up of 5 ms over 2 ms macro steps: {runs[CONFIGS[2]].median / base:.2f}x;"
-              f" kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x (medians)")
+        if configs is CONFIGS:
+            base = runs[CONFIGS[1]].median
+            print(f"speed-up of 10 ms over 2 ms macro steps: {runs[CONFIGS[2]].median / base:.2f}"
+                  f"x; kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x "
+                  "(medians)")
     timer = PartTimer()
-    cosim = [c for c in CONFIGS if c[0] == "cosim"]
+    cosim = [c for c in configs if c[0] == "cosim"]
     split = interleaved({c: (lambda c=c: run_once(*c, stop, timer)) for c in cosim},
                         args.repeats, 0, key=lambda r: r["loop"])
     print("\nus per macro step by part (exclusive CPU time, timed runs; median run of "
