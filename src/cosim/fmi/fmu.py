@@ -262,6 +262,7 @@ class FMUComponent(Component):
         self._tmp: Path | None = None
         self._states: list[Any] = []
         self._t = 0.0
+        self._eval_ok = False  # evaluate_outputs: set in _compile (an FMU in this process)
 
     def _setup_slope(self, slope: dict[str, Any]) -> None:
         where = f"{self.name}: slope {slope}"
@@ -449,13 +450,16 @@ class FMUComponent(Component):
                     self.fmu.setString([v.valueReference], [text])
 
     def _compile(self) -> None:
-        """Preallocated ctypes arrays and the raw ctypes functions for the step loop."""
-        f = self.fmu._functions
-        p = "fmi3" if self.fmi3 else "fmi2"
-        self._set = f[f"{p}SetFloat64" if self.fmi3 else "fmi2SetReal"]
-        self._get = f[f"{p}GetFloat64" if self.fmi3 else "fmi2GetReal"]
-        self._step = f[f"{p}DoStep"]
-        self._c = self.fmu.component
+        """Preallocated ctypes arrays and the C functions for the step loop: Set/GetReal
+        (Float64) and the derivative functions as fresh function objects of the FMU's
+        library without ``argtypes``, called with ready ctypes objects only (no argument
+        conversion per call); doStep as fmpy's, which converts the times."""
+        dll, fmi3 = self.fmu.dll, self.fmi3
+        p = "fmi3" if fmi3 else "fmi2"
+        self._set = dll[f"{p}SetFloat64" if fmi3 else "fmi2SetReal"]
+        self._get = dll[f"{p}GetFloat64" if fmi3 else "fmi2GetReal"]
+        self._step = self.fmu._functions[f"{p}DoStep"]
+        c = self._c = ctypes.c_void_p(self.fmu.component)
         self._eval_args: dict[tuple[bytes, bytes], Any] = {}
         real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
@@ -477,28 +481,39 @@ class FMUComponent(Component):
         self._o_out = np.array([self._offset[q] for q in real_out])
         self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0)
                             or np.any(self._o_in != 0.0) or np.any(self._o_out != 0.0))
+        # derivatives take the factors only (x / 1.0 is x: skipped when all are 1)
+        self._der_scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0))
         self._n_in, self._n_out = n_in, n_out
+        self._eval_ok = (self._slope is None and not self._typed_in and not self._typed_out
+                         and len(vr_in) == n_in)  # fmt: skip
         if self.can_interpolate_inputs:
-            self._set_der = f["fmi2SetRealInputDerivatives"]
-            self._orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
+            set_der = dll["fmi2SetRealInputDerivatives"]
+            orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
             self._buf_der = (ctypes.c_double * n_in)()
             self._np_der = np.ctypeslib.as_array(self._buf_der)
+            self._set_der = set_der
+            self._der_in_args = [(c, self._vr_in, ctypes.c_size_t(n_in), o, self._buf_der)
+                                 for o in orders]  # fmt: skip
         if self.can_get_output_rates:
-            self._get_der = f[f"{p}GetOutputDerivatives" if self.fmi3
-                              else "fmi2GetRealOutputDerivatives"]  # fmt: skip
+            self._get_der = dll[f"{p}GetOutputDerivatives" if fmi3
+                                else "fmi2GetRealOutputDerivatives"]  # fmt: skip
             self._der_args: dict[bytes, Any] = {}
             if self.can_interpolate_inputs:
-                self._zero_der_args = (self._c, self._vr_in, n_in, self._orders[0],
+                self._zero_der_args = (c, self._vr_in, ctypes.c_size_t(n_in), orders[0],
                                        (ctypes.c_double * n_in)())  # fmt: skip
-        extra = (n_in,) if self.fmi3 else ()
-        self._set_args = (self._c, self._vr_in, len(vr_in), self._buf_in, *extra)
-        self._get_args = (self._c, self._vr_out, len(vr_out), self._buf_out,
-                          *((n_out,) if self.fmi3 else ()))  # fmt: skip
+        self._set_args = self._value_args(self._vr_in, self._buf_in)
+        self._get_args = self._value_args(self._vr_out, self._buf_out)
         self._u_typed = [q.start for q in self.inputs[n_in:]]
-        if self.fmi3:
+        if fmi3:
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
             self._step_args = (*[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))
+
+    def _value_args(self, vr: Any, buf: Any) -> tuple[Any, ...]:
+        """The arguments of fmi2Set/GetReal (c, vr, nvr, values) or fmi3Set/GetFloat64
+        (instance, vr, nvr, values, nValues) for the ctypes arrays ``vr`` and ``buf``."""
+        tail = (ctypes.c_size_t(len(buf)),) if self.fmi3 else ()
+        return (self._c, vr, ctypes.c_size_t(len(vr)), buf, *tail)
 
     def _unique_vrs(self, names: list[str]) -> list[int]:
         """Value references of ``names``, one per variable (FMI 3 arrays: all elements)."""
@@ -535,9 +550,10 @@ class FMUComponent(Component):
             super().set_input_derivatives(values, order)
         if order not in (1, 2):
             raise ModelError(f"{self.name}: input derivative order {order} not supported")
-        self._np_der[:] = values[:self._n_in] / self._f_in
-        status = self._set_der(self._c, self._vr_in, self._n_in, self._orders[order - 1],
-                               self._buf_der)  # fmt: skip
+        if self._typed_in:
+            values = values[:self._n_in]
+        self._np_der[:] = values / self._f_in if self._der_scaled else values
+        status = self._set_der(*self._der_in_args[order - 1])
         if status > 1:
             self._fail("set input derivatives", status, self._t)
 
@@ -545,31 +561,29 @@ class FMUComponent(Component):
     def can_evaluate_outputs(self) -> bool:  # type: ignore[override]
         """In this process, with Real inputs and outputs only (no typed ports, no measured
         slope output)."""
-        return (hasattr(self, "_c") and self._slope is None and not self._typed_in
-                and not self._typed_out and len(self._vr_in) == self._n_in)
+        return self._eval_ok
 
     def evaluate_outputs(self, inputs: np.ndarray, values: np.ndarray,
                          outputs: np.ndarray) -> np.ndarray:
-        if not self.can_evaluate_outputs:
+        if not self._eval_ok:
             return super().evaluate_outputs(inputs, values, outputs)
         inputs, outputs = np.asarray(inputs), np.asarray(outputs)
         args = self._eval_args.get((inputs.tobytes(), outputs.tobytes()))
         if args is None:  # ctypes arrays made once per set of ports
             key = ([int(i) for i in inputs], [int(i) for i in outputs])
-            n_i, n_o = len(key[0]), len(key[1])
-            buf_i, buf_o = (ctypes.c_double * n_i)(), (ctypes.c_double * n_o)()
-            tail_i, tail_o = ((n_i,) if self.fmi3 else ()), ((n_o,) if self.fmi3 else ())
+            buf_i, buf_o = (ctypes.c_double * len(key[0]))(), (ctypes.c_double * len(key[1]))()
             args = self._eval_args[inputs.tobytes(), outputs.tobytes()] = (
-                (self._c, (ctypes.c_uint32 * n_i)(*(self._vr_in[i] for i in key[0])), n_i,
-                 buf_i, *tail_i),
-                (self._c, (ctypes.c_uint32 * n_o)(*(self._vr_out[i] for i in key[1])), n_o,
-                 buf_o, *tail_o),
+                self._value_args((ctypes.c_uint32 * len(key[0]))(
+                    *(self._vr_in[i] for i in key[0])), buf_i),
+                self._value_args((ctypes.c_uint32 * len(key[1]))(
+                    *(self._vr_out[i] for i in key[1])), buf_o),
                 np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
                 self._f_in[key[0]], self._o_in[key[0]],
                 self._f_out[key[1]], self._o_out[key[1]])  # fmt: skip
         set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args
         np_i[:] = (values - o_i) / f_i if self._scaled else values
-        status = max(self._set(*set_args), self._get(*get_args), self._set(*self._set_args))
+        set_real = self._set
+        status = max(set_real(*set_args), self._get(*get_args), set_real(*self._set_args))
         if status > 1:
             self._fail("evaluate outputs at trial inputs", status, self._t)
         return np_o * f_o + o_o if self._scaled else np_o.copy()
@@ -587,14 +601,15 @@ class FMUComponent(Component):
             key_ints = [int(i) for i in indices]
             n = len(key_ints)
             out = (ctypes.c_double * n)()
+            tail = (ctypes.c_size_t(n),) if self.fmi3 else ()
             args = self._der_args[key] = (
-                (self._c, (ctypes.c_uint * n)(*(self._vr_out[i] for i in key_ints)), n,
-                 (ctypes.c_int * n)(*([1] * n)), out, *((n,) if self.fmi3 else ())),
+                (self._c, (ctypes.c_uint32 * n)(*(self._vr_out[i] for i in key_ints)),
+                 ctypes.c_size_t(n), (ctypes.c_int * n)(*([1] * n)), out, *tail),
                 np.ctypeslib.as_array(out), self._f_out[key_ints])  # fmt: skip
         status = self._get_der(*args[0])
         if status > 1:
             self._fail("get output derivatives", status, self._t)
-        return args[1] * args[2]
+        return args[1] * args[2] if self._der_scaled else args[1].copy()
 
     def do_step(self, t: float, h: float) -> bool:
         if self._slope is not None:
