@@ -160,8 +160,10 @@ def _chain_tree(mbs: exu.MainSystem) -> None:
             referenceLength=np.linalg.norm(np.subtract(pb, pa)), stiffness=1e8, damping=1e5))
 
 
-def bench_chain(build: object, h: float = 1e-3) -> float:
-    """us per 1 ms step of the 10-link chain, stepped one SolveSteps call per step."""
+def bench_chain(build: object, h: float = 1e-3, keep_matrix: bool = False) -> float:
+    """us per 1 ms step of the 10-link chain, stepped one SolveSteps call per step;
+    ``keep_matrix``: keep the Newton matrix across calls (modified Newton, as
+    cosim.mechanics does) instead of a new one at each call."""
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     build(mbs)
@@ -171,8 +173,20 @@ def bench_chain(build: object, h: float = 1e-3) -> float:
     ss.timeIntegration.numberOfSteps, ss.timeIntegration.endTime = 1, h
     ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     ss.linearSolver.reuseAnalyzedPattern = True
+    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.newton.useModifiedNewton = True
     solver = exu.MainSolverImplicitSecondOrder()
     solver.InitializeSolver(mbs, ss)
+    made = [False]
+
+    def keep(mbs: exu.MainSystem, t: float) -> bool:
+        if made[0]:
+            solver.conv.jacobianUpdateRequested = False
+        made[0] = True
+        return True
+
+    if keep_matrix:
+        mbs.SetPreStepUserFunction(keep)
     t0 = time.perf_counter()
     for i in range(N_STEPS):
         solver.it.endTime = (i + 1) * h
@@ -194,13 +208,17 @@ def main() -> None:
         print(f"{h * 1e3:7.1f} {r.fmt():>22} {solver:8.1f} {readout:9.1f} "
               f"{h * 1e6 / total:12.2f} {iterations:11.2f} {jacobians:9.3f}")
     print("target: < 40 us per 1 ms step")
-    chain = interleaved({"red": lambda: bench_chain(_chain_redundant),
-                         "tree": lambda: bench_chain(_chain_tree)}, REPEATS, WARMUP)
-    red, tree = chain["red"], chain["tree"]
+    chain = interleaved({(b, k): (lambda b=b, k=k: bench_chain(b, keep_matrix=k))
+                         for b in (_chain_redundant, _chain_tree) for k in (False, True)},
+                        REPEATS, WARMUP)
     print("\n10-link chain (same topology), one SolveSteps call per 1 ms step, us/step:")
-    print(f"  redundant rigid bodies:          {red.fmt()}")
-    print(f"  ObjectKinematicTree + markers:   {tree.fmt()}  (ratio of medians "
-          f"{tree.median / red.median:.2f})")
+    for keep, what in ((False, "a new Newton matrix each call"),
+                       (True, "the Newton matrix kept across calls")):
+        red, tree = chain[_chain_redundant, keep], chain[_chain_tree, keep]
+        print(f"  {what}:")
+        print(f"    redundant rigid bodies:          {red.fmt()}")
+        print(f"    ObjectKinematicTree + markers:   {tree.fmt()}  (ratio of medians "
+              f"{tree.median / red.median:.2f})")
 
 
 if __name__ == "__main__":
