@@ -51,9 +51,9 @@ def _positive_float(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number; give seconds, e.g. "
-                                         "0.005") from None
+                                         "0.01") from None
     if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text} must be a number of seconds > 0, e.g. 0.005")
+        raise argparse.ArgumentTypeError(f"{text} must be a number of seconds > 0, e.g. 0.01")
     return v
 
 
@@ -448,7 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help=_OVERWRITE_HELP)
     run.add_argument("--step", type=_positive_float, default=None,
                      help="macro step in s, dividing control.dt (default: the scenario's "
-                          "simulation.step, 0.005)")
+                          "simulation.step, 0.01)")
     run.add_argument("--fidelity", choices=("cosim", "kinematic"), default=None,
                      help="cosim: Exudyn boom + hydraulic FMUs; kinematic: ideal actuators "
                           "(default: the scenario's)")
