@@ -48,6 +48,14 @@ def _shade(ax, spans: list[tuple[str, float, float]]) -> None:
         ax.axvspan(t0, t1, color=_COLOURS.get(kind, "#fff"), lw=0, zorder=0)
 
 
+def _layout(fig, legend_row: bool = True, top: float = 0.55) -> None:
+    """Fixed margins (in) instead of tight_layout (55 ms a figure, a quarter of its cost):
+    ``top`` above the axes for the titles, ``legend_row``: room below for the phase legend."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.85 / w, right=1.0 - 0.15 / w, top=1.0 - top / h,
+                        bottom=(1.0 if legend_row else 0.6) / h, hspace=0.12, wspace=0.22)
+
+
 def _phase_legend(fig, spans: list[tuple[str, float, float]]) -> None:
     """A figure legend of the phase colours (the kinds that occur, in mission order)."""
     from matplotlib.patches import Patch
@@ -278,7 +286,7 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     fig.suptitle("Joint displacements (paper Figs. 9-12)")
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _layout(fig)
     _phase_legend(fig, spans)
     fig.savefig(out / "joints.png", dpi=110)
     plt.close(fig)
@@ -312,7 +320,7 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends"
                  + ("; chamber pressures, shaded: min-max over the macro steps" if pressures
                     else ""))  # fmt: skip
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _layout(fig)
     _phase_legend(fig, spans)
     fig.savefig(out / "cylinders.png", dpi=110)
     plt.close(fig)
@@ -339,7 +347,7 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     ax.set_ylabel("tip height (m)")
     ax.set_title("Side view")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    _layout(fig, legend_row=False, top=0.4)
     fig.savefig(out / "path.png", dpi=110)
     plt.close(fig)
 
@@ -357,7 +365,7 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     fig.suptitle("Joint velocities and their limits (paper Table 4)")
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _layout(fig)
     _phase_legend(fig, spans)
     fig.savefig(out / "joint_rates.png", dpi=110)
     plt.close(fig)
@@ -372,6 +380,6 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
         ax.set_title("The freely hanging head's swing")
         ax.legend()
         ax.grid(alpha=0.3)
-        fig.tight_layout()
+        _layout(fig, legend_row=False, top=0.4)
         fig.savefig(out / "head_swing.png", dpi=110)
         plt.close(fig)
