@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cosim.kinematics.names import JOINT_NAMES
+from cosim.mission.drawing import draw
 from cosim.mission.productivity import productivity_lines, productivity_plots
 
 if TYPE_CHECKING:
@@ -108,8 +110,6 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
         lines.append(f"| {JOINT_NAMES[i]} | {peak:.3f} | {lim:.3f} | {unit} | {flag} |")
     if "productivity" in info:
         lines += productivity_lines(info["productivity"])
-        if plots and getattr(run.supervisor, "relocates", False):
-            productivity_plots(run, info["productivity"])
     lines += _watchdog_lines(run.result.watchdog)
     lines += ["", "## Events", ""]
     lines += [f"- {e.t:7.2f} s  [{e.kind}] {e.message}" for e in run.supervisor.events]
@@ -124,7 +124,10 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
     lines.append("")
     (out / "report.md").write_text("\n".join(lines))
     if plots:  # last: the results are on disk before matplotlib is imported
-        _plots(run, t, q, q_des, qdot, c, tip, spans)
+        tasks = _plots(run, t, q, q_des, qdot, c, tip, spans)
+        if "productivity" in info and getattr(run.supervisor, "relocates", False):
+            tasks.append(lambda: productivity_plots(run, info["productivity"]))
+        draw(tasks)
 
 
 def _check_lines(run: MissionRun, peak_rates: np.ndarray) -> list[str]:
@@ -267,110 +270,119 @@ def _path_marks(ax, x: np.ndarray, y: np.ndarray, legend: bool = True) -> None:
 
 def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
            qdot: np.ndarray, c: np.ndarray, tip: np.ndarray,
-           spans: list[tuple[str, float, float]]) -> None:
+           spans: list[tuple[str, float, float]]) -> list[Callable[[], None]]:
+    """The figure tasks of the mission (each draws and saves one PNG into the run folder),
+    heaviest first (:func:`cosim.mission.drawing.draw` deals them out in turn)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out, kin = run.folder, run.kin
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    labels = ["theta2 slew (rad)", "theta3 main (rad)", "theta4 jib (rad)", "d5 extension (m)"]
-    for ax, i, lab in zip(axes.flat, range(1, 5), labels, strict=True):
-        _shade(ax, spans)
-        ax.plot(t, q[:, i], label="measured")
-        ax.plot(t, q_des[:, i], "--", label="desired")
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend()
-    for ax in axes[1]:
-        ax.set_xlabel("t (s)")
-    fig.suptitle("Joint displacements (paper Figs. 9-12)")
-    _layout(fig)
-    _phase_legend(fig, spans)
-    fig.savefig(out / "joints.png", dpi=110)
-    plt.close(fig)
-
     rec = run.result.recorder
-    pressures = all(f"cyl_{a}.p_A" in rec.names for a in ("main", "jib"))
-    fig, axes = plt.subplots(2 if pressures else 1, 2, figsize=(11, 7 if pressures else 3.8),
-                             sharex=True, squeeze=False)  # fmt: skip
-    for ax, i, lab in zip(axes[0], (2, 3), ("L_CM main cylinder (m)", "L_DE jib cylinder (m)"),
-                          strict=True):
-        _shade(ax, spans)
-        ax.plot(t, c[:, i])
-        ax.axhline(kin.cylinder_limits[i, 0], color="k", lw=0.6, ls=":")
-        ax.axhline(kin.cylinder_limits[i, 1], color="k", lw=0.6, ls=":")
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-    if pressures:  # chamber pressures, shaded: min .. max over the macro steps of each row
-        for ax, a in zip(axes[1], ("main", "jib"), strict=True):
+
+    def joints() -> None:
+        fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+        labels = ["theta2 slew (rad)", "theta3 main (rad)", "theta4 jib (rad)",
+                  "d5 extension (m)"]
+        for ax, i, lab in zip(axes.flat, range(1, 5), labels, strict=True):
             _shade(ax, spans)
-            for port, colour in (("p_A", "C0"), ("p_B", "C3")):
-                name = f"cyl_{a}.{port}"
-                if name in rec.envelope_names:
-                    lo, hi = rec.envelope(name)
-                    ax.fill_between(t, lo / 1e6, hi / 1e6, color=colour, alpha=0.3, lw=0)
-                ax.plot(t, rec[name] / 1e6, color=colour, lw=0.8, label=port)
-            ax.set_ylabel(f"{a} cylinder pressure (MPa)")
-            ax.legend(loc="upper right")
+            ax.plot(t, q[:, i], label="measured")
+            ax.plot(t, q_des[:, i], "--", label="desired")
+            ax.set_ylabel(lab)
             ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
-    fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends"
-                 + ("; chamber pressures, shaded: min-max over the macro steps" if pressures
-                    else ""))  # fmt: skip
-    _layout(fig)
-    _phase_legend(fig, spans)
-    fig.savefig(out / "cylinders.png", dpi=110)
-    plt.close(fig)
+        axes[0, 0].legend()
+        for ax in axes[1]:
+            ax.set_xlabel("t (s)")
+        fig.suptitle("Joint displacements (paper Figs. 9-12)")
+        _layout(fig)
+        _phase_legend(fig, spans)
+        fig.savefig(out / "joints.png", dpi=110)
+        plt.close(fig)
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-    ax = axes[0]
-    ax.plot(tip[:, 0], tip[:, 1], "k-", lw=1.2, label="tip path")
-    _path_marks(ax, tip[:, 0], tip[:, 1])
-    moving = getattr(run.supervisor, "relocates", False)  # trees in the world: stand_map
-    for tree in [] if moving else run.supervisor.stand.trees:
-        ax.add_patch(plt.Circle((tree.x, tree.y), max(tree.radius, 0.12), color="sienna"))
-        ax.annotate(tree.name, (tree.x, tree.y), textcoords="offset points", xytext=(5, 5))
-    ax.plot(0, 0, "bs", label="slew axis")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title("Top view (paper Fig. 8)")
-    ax.legend(loc="lower left")
-    ax.grid(alpha=0.3)
-    ax = axes[1]
-    ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], "k-")
-    _path_marks(ax, np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], legend=False)
-    ax.set_xlabel("radius from slew axis (m)")
-    ax.set_ylabel("tip height (m)")
-    ax.set_title("Side view")
-    ax.grid(alpha=0.3)
-    _layout(fig, legend_row=False, top=0.4)
-    fig.savefig(out / "path.png", dpi=110)
-    plt.close(fig)
+    def cylinders() -> None:
+        pressures = all(f"cyl_{a}.p_A" in rec.names for a in ("main", "jib"))
+        fig, axes = plt.subplots(2 if pressures else 1, 2,
+                                 figsize=(11, 7 if pressures else 3.8), sharex=True,
+                                 squeeze=False)  # fmt: skip
+        for ax, i, lab in zip(axes[0], (2, 3),
+                              ("L_CM main cylinder (m)", "L_DE jib cylinder (m)"), strict=True):
+            _shade(ax, spans)
+            ax.plot(t, c[:, i])
+            ax.axhline(kin.cylinder_limits[i, 0], color="k", lw=0.6, ls=":")
+            ax.axhline(kin.cylinder_limits[i, 1], color="k", lw=0.6, ls=":")
+            ax.set_ylabel(lab)
+            ax.grid(alpha=0.3)
+        if pressures:  # chamber pressures, shaded: min .. max over the macro steps of each row
+            for ax, a in zip(axes[1], ("main", "jib"), strict=True):
+                _shade(ax, spans)
+                for port, colour in (("p_A", "C0"), ("p_B", "C3")):
+                    name = f"cyl_{a}.{port}"
+                    if name in rec.envelope_names:
+                        lo, hi = rec.envelope(name)
+                        ax.fill_between(t, lo / 1e6, hi / 1e6, color=colour, alpha=0.3, lw=0)
+                    ax.plot(t, rec[name] / 1e6, color=colour, lw=0.8, label=port)
+                ax.set_ylabel(f"{a} cylinder pressure (MPa)")
+                ax.legend(loc="upper right")
+                ax.grid(alpha=0.3)
+        for ax in axes[-1]:
+            ax.set_xlabel("t (s)")
+        fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends"
+                     + ("; chamber pressures, shaded: min-max over the macro steps"
+                        if pressures else ""))  # fmt: skip
+        _layout(fig)
+        _phase_legend(fig, spans)
+        fig.savefig(out / "cylinders.png", dpi=110)
+        plt.close(fig)
 
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
-    for ax, i in zip(axes.flat, range(1, 5), strict=True):
-        _shade(ax, spans)
-        ax.plot(t, qdot[:, i])
-        lim = kin.joint_rate_limits[i]
-        ax.axhline(lim, color="r", lw=0.7, ls="--")
-        ax.axhline(-lim, color="r", lw=0.7, ls="--")
-        ax.set_ylabel(f"{JOINT_NAMES[i]} rate ({'m/s' if i == 4 else 'rad/s'})")
+    def path() -> None:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+        ax = axes[0]
+        ax.plot(tip[:, 0], tip[:, 1], "k-", lw=1.2, label="tip path")
+        _path_marks(ax, tip[:, 0], tip[:, 1])
+        moving = getattr(run.supervisor, "relocates", False)  # trees in the world: stand_map
+        for tree in [] if moving else run.supervisor.stand.trees:
+            ax.add_patch(plt.Circle((tree.x, tree.y), max(tree.radius, 0.12), color="sienna"))
+            ax.annotate(tree.name, (tree.x, tree.y), textcoords="offset points", xytext=(5, 5))
+        ax.plot(0, 0, "bs", label="slew axis")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title("Top view (paper Fig. 8)")
+        ax.legend(loc="lower left")
         ax.grid(alpha=0.3)
-    axes[0, 0].plot([], [], "r--", lw=0.7, label="limit")
-    axes[0, 0].legend(loc="upper right")
-    for ax in axes[1]:
-        ax.set_xlabel("t (s)")
-    fig.suptitle("Joint velocities and their limits (paper Table 4)")
-    _layout(fig)
-    _phase_legend(fig, spans)
-    fig.savefig(out / "joint_rates.png", dpi=110)
-    plt.close(fig)
+        ax = axes[1]
+        ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], "k-")
+        _path_marks(ax, np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], legend=False)
+        ax.set_xlabel("radius from slew axis (m)")
+        ax.set_ylabel("tip height (m)")
+        ax.set_title("Side view")
+        ax.grid(alpha=0.3)
+        _layout(fig, legend_row=False, top=0.4)
+        fig.savefig(out / "path.png", dpi=110)
+        plt.close(fig)
 
-    if "boom.swing_pin" in rec.names:
+    def joint_rates() -> None:
+        fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+        for ax, i in zip(axes.flat, range(1, 5), strict=True):
+            _shade(ax, spans)
+            ax.plot(t, qdot[:, i])
+            lim = kin.joint_rate_limits[i]
+            ax.axhline(lim, color="r", lw=0.7, ls="--")
+            ax.axhline(-lim, color="r", lw=0.7, ls="--")
+            ax.set_ylabel(f"{JOINT_NAMES[i]} rate ({'m/s' if i == 4 else 'rad/s'})")
+            ax.grid(alpha=0.3)
+        axes[0, 0].plot([], [], "r--", lw=0.7, label="limit")
+        axes[0, 0].legend(loc="upper right")
+        for ax in axes[1]:
+            ax.set_xlabel("t (s)")
+        fig.suptitle("Joint velocities and their limits (paper Table 4)")
+        _layout(fig)
+        _phase_legend(fig, spans)
+        fig.savefig(out / "joint_rates.png", dpi=110)
+        plt.close(fig)
+
+    def head_swing() -> None:
         fig, ax = plt.subplots(figsize=(11, 3.5))
         _shade(ax, spans)
         ax.plot(t, np.degrees(rec["boom.swing_pin"]), label="about the tip pin")
@@ -383,3 +395,8 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
         _layout(fig, legend_row=False, top=0.4)
         fig.savefig(out / "head_swing.png", dpi=110)
         plt.close(fig)
+
+    tasks = [cylinders, joints, joint_rates, path]
+    if "boom.swing_pin" in rec.names:
+        tasks.append(head_swing)
+    return tasks
