@@ -230,6 +230,9 @@ class BoomModel:
         self._moves = 0
         self._act_read: tuple[int, np.ndarray] = (-1, np.zeros(10))
         self._laws = ForceLaws()  # see set_force_law
+        #: whether the coming macro step follows the force laws: only with more than one
+        #: solver step (its first takes the laws' values at the step's start as they are)
+        self._follow_laws = False
         self._stiffness = np.zeros(2 * len(ACTUATORS))  # interface stiffness and damping
         self._jacobian_h = 0.0
         #: k + 2 d / h of the interface when the Newton matrix was made, and 5 % of it
@@ -839,6 +842,7 @@ class BoomModel:
         if self._solver is None:
             self.start(t, min(h, self.options.max_step))
         n = max(1, int(np.ceil(h / self.options.max_step - 1e-9)))
+        self._follow_laws = n > 1 and bool(self._laws)
         it, h_step = self._it, h / n
         self._keep_jacobian = (not self._jacobian_stale and h_step == self._jacobian_h
                                and it.newtonSteps <= _JACOBIAN_MAX_ITERATIONS)
@@ -873,7 +877,7 @@ class BoomModel:
     def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
         """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
-        if self._laws:
+        if self._follow_laws:
             for i, push in self._laws.pushes(*self.actuators()).items():
                 self._push[i] = push
         if self._ramping:
