@@ -166,6 +166,7 @@ class _Unit:
         # compiled by Master._compile_steps
         self.scaled = False  # a connection has a scale other than 1
         self.shifted = False  # a connection has an offset
+        self.full = False  # every input connected (dst is 0, 1, ...: gathered in place)
         self.idle = True  # no connected inputs, no interface stiffness
         self.vidx = np.zeros(0, dtype=np.intp)  # input values in [y_old | y_new]
         self.didx = np.zeros(0, dtype=np.intp)  # input derivatives in [live | frozen | 0]
@@ -180,21 +181,18 @@ class _Unit:
         self.f_srcs = np.zeros(0, dtype=np.intp)
         self.f_scale = np.zeros(0)
         self.phi = np.zeros(0)  # the force rates of the step being taken (N/s)
-        # bonds whose hydraulics gives output rates: (position in stiff, component, index)
-        self.rate_srcs: list[tuple[int, Component, np.ndarray]] = []
+        # bonds whose hydraulics gives output rates: (position in stiff, component, its
+        # output index array, scale of the force, k_x input, s_dot_x in y)
+        self.rate_srcs: list[tuple[int, Component, np.ndarray, float, int, int]] = []
         self.p_stiff = np.zeros(0, dtype=np.intp)  # bond forces among the pending sources
         self.t_start = self.t_prev = math.nan  # consistent coupling: this and the last step
         self.y_start: np.ndarray | None = None  # start, and ``y`` there
         self.y_prev: np.ndarray | None = None
-        # consistent coupling, as the hydraulics of bonds: s and s_dot inputs, the y indexes
-        # of s_x and s_dot_x and the scales and offset of their connections
-        self.bs_in = np.zeros(0, dtype=np.intp)
-        self.bv_in = np.zeros(0, dtype=np.intp)
-        self.bs_src = np.zeros(0, dtype=np.intp)
-        self.bv_src = np.zeros(0, dtype=np.intp)
-        self.bs_scale = np.zeros(0)
-        self.bs_off = np.zeros(0)
-        self.bv_scale = np.zeros(0)
+        # consistent coupling, as the hydraulics of bonds, per bond: s and s_dot inputs, the
+        # y indexes of s_x and s_dot_x, the scale and offset of the s connection and the
+        # scale of the s_dot one (plain numbers: a bond is a few scalar operations a step)
+        self.bond_in: list[tuple[int, int, int, int, float, float, float]] = []
+        self.takes_du = False  # gets input derivatives (interpolates, and has some)
         # as the mechanics of such bonds whose hydraulics holds s_dot at its mean over the
         # step (no input derivatives): (position in stiff, hydraulics, its s_dot input, scale)
         self.mean_v: list[tuple[int, _Unit, int, float]] = []
@@ -301,7 +299,7 @@ class Master:
         for i, rows in per.items():
             u = self.units[i]
             if rows:
-                dst, src, sunit, scale, offset = zip(*rows, strict=True)
+                dst, src, sunit, scale, offset = zip(*sorted(rows), strict=True)
                 u.dst = np.array(dst, dtype=np.intp)
                 u.src = np.array(src, dtype=np.intp)
                 u.src_unit = np.array(sunit, dtype=np.intp)
@@ -333,7 +331,8 @@ class Master:
             cb.f_scale = f_scale = float(mech.scale[mech.dst == cb.f_in][0])
             if hyd.comp.can_get_output_rates and self.options.coupling == "consistent":
                 mech.rate_srcs.append((len(mech.stiff), hyd.comp,
-                                       np.array([f_local], dtype=np.intp)))  # fmt: skip
+                                       np.array([f_local], dtype=np.intp), f_scale, k_in,
+                                       cb.sd_out))  # fmt: skip
             mech.stiff.append((cb.f_in, k_in, -1 if d_in is None else d_in, cb.sd_out,
                                cb.s_out, cb.f_out, f_scale))  # fmt: skip
             if mech.dst.size:  # force, stiffness and damping are held, never extrapolated:
@@ -360,11 +359,13 @@ class Master:
                 newest[i] = self.options.algorithm == "gauss-seidel" or len(unit) > 1
         for i, u in enumerate(self.units):
             u.scaled, u.shifted = bool(np.any(u.scale != 1.0)), bool(np.any(u.offset != 0.0))
+            u.full = u.dst.size == u.u.size  # (sorted, each input connected once)
             u.fd_bonds = [b for b in self.bonds
                           if b.hyd == i and b.bond.mode == "finite-difference"]  # fmt: skip
             self._compile_bond_inputs(u, i, pos)
-            if order == 0 and not u.stiff and not u.bs_in.size:  # inputs = their mean
+            if order == 0 and not u.stiff and not u.bond_in:  # inputs = their mean
                 u.u_mean = u.u
+            u.takes_du = u.comp.can_interpolate_inputs and bool(order or u.stiff or u.bond_in)
             u.idle = u.src.size == 0 and not u.fd_k and not u.stiff
             cols = list(zip(*u.stiff, strict=True)) or [()] * 7
             u.f_ins, u.k_ins, u.d_ins, u.v_outs, u.s_outs, u.f_srcs = (
@@ -394,24 +395,19 @@ class Master:
         rate (Gauss-Seidel), so that the hydraulics sees the mechanics' new displacement."""
         if self.options.coupling != "consistent" or self.options.algorithm != "gauss-seidel":
             return
-        rows = []
         for b in self.bonds:
             if (b.hyd != i or b.k_in is None or pos[b.mech] >= pos[i]
                     or self.units[b.mech].rate != u.rate):  # fmt: skip
                 continue
             j = int(np.flatnonzero(u.dst == b.s_in)[0])
+            s_scale, s_off = float(u.scale[j]), float(u.offset[j])
             v_scale = float(u.scale[np.flatnonzero(u.dst == b.v_in)[0]])
-            rows.append((b.s_in, b.v_in, b.s_out, b.sd_out, u.scale[j], u.offset[j], v_scale))
-            self._law_bonds.append((b, u, float(u.scale[j]), float(u.offset[j]), v_scale))
+            u.bond_in.append((b.s_in, b.v_in, b.s_out, b.sd_out, s_scale, s_off, v_scale))
+            self._law_bonds.append((b, u, s_scale, s_off, v_scale))
             if not u.comp.can_interpolate_inputs:
                 mech = self.units[b.mech]
                 pos_f = next(k for k, st in enumerate(mech.stiff) if st[0] == b.f_in)
                 mech.mean_v.append((pos_f, u, b.v_in, v_scale))
-        if rows:
-            cols = list(zip(*rows, strict=True))
-            u.bs_in, u.bv_in, u.bs_src, u.bv_src = (np.array(c, dtype=np.intp)
-                                                    for c in cols[:4])  # fmt: skip
-            u.bs_scale, u.bs_off, u.bv_scale = (np.array(c) for c in cols[4:])
 
     def _bind_force_law(self, b: Bond, hyd: _Unit, s_scale: float, s_off: float,
                         v_scale: float) -> None:
@@ -505,14 +501,19 @@ class Master:
         if u.idle:
             u.du = None
             return u.u
-        vals = self._w[u.vidx]
-        u.u[u.dst] = u.convert(vals)
+        if u.full:  # scale * values + offset, in place
+            self._w.take(u.vidx, out=u.u)
+            if u.scaled:
+                u.u *= u.scale
+            if u.shifted:
+                u.u += u.offset
+        else:
+            u.u[u.dst] = u.convert(self._w[u.vidx])
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
         if u.u_mean is not u.u:
             u.u_mean[:] = u.u
-        interp = u.comp.can_interpolate_inputs
-        u.du = u.du_buf if interp and (self._order or u.stiff or u.bs_in.size) else None
+        u.du = u.du_buf if u.takes_du else None
         if self._order:
             u.coefficients(big_h)
             d1 = self._d1[u.didx]
@@ -526,7 +527,7 @@ class Master:
                 u.du[u.dst] = u.scale * d1 if u.scaled else d1
                 if self._order == 2:
                     u.ddu[u.dst] = u.scale * d2 if u.scaled else d2
-        elif u.du is not None:
+        elif u.du is not None and u.stiff:  # (bond motion sets its entries anew)
             u.du[:] = 0.0
         if u.stiff:
             for j, hyd, v_in, v_scale in u.mean_v:  # the force at s_dot(t), not at the mean
@@ -538,7 +539,7 @@ class Master:
             u.u_mean[u.f_ins] += rates * big_h / 2
             if u.du is not None:
                 u.du[u.f_ins] += rates
-        if u.bs_in.size:
+        if u.bond_in:
             self._bond_motion(u, big_h)
         return u.u if u.du is not None else u.u_mean
 
@@ -567,9 +568,8 @@ class Master:
             df += u.u[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
             df += u.damped * u.u[u.d_ins] * (y1[u.v_outs] - y0[u.v_outs])
             rates = df / (self.t - u.t_prev)
-        for j, comp, idx in u.rate_srcs:
-            rates[j] = (u.f_scale[j] * comp.output_rates(idx)[0]
-                        + u.u[u.k_ins[j]] * y1[u.v_outs[j]])  # fmt: skip
+        for j, comp, idx, f_scale, k_in, v_out in u.rate_srcs:
+            rates[j] = f_scale * comp.output_rates(idx).item(0) + u.u.item(k_in) * y1.item(v_out)
         return rates
 
     def _interface_force(self, u: _Unit, big_h: float) -> np.ndarray:
@@ -588,17 +588,19 @@ class Master:
         a line ending at s_dot(t + H) where the component interpolates inputs, else held (its
         force then belongs to that mean velocity: the mechanics moves it to its own s_dot(t)
         along d_h)."""
-        s0 = u.bs_scale * self.y[u.bs_src] + u.bs_off
-        s1 = u.bs_scale * self._y_new[u.bs_src] + u.bs_off
-        sd1 = u.bv_scale * self._y_new[u.bv_src]
-        v_mean = (s1 - s0) / big_h
-        if u.du is not None:
-            u.u[u.bs_in], u.u[u.bv_in] = s0, 2.0 * v_mean - sd1
-            u.du[u.bs_in], u.du[u.bv_in] = v_mean, 2.0 * (sd1 - v_mean) / big_h
-        else:
-            u.u[u.bs_in], u.u[u.bv_in] = s1, v_mean
-            u.u_mean[u.bs_in] = s1
-        u.u_mean[u.bv_in] = v_mean
+        y0, y1, uu, um, du = self.y, self._y_new, u.u, u.u_mean, u.du
+        for s_in, v_in, s_src, v_src, s_scale, s_off, v_scale in u.bond_in:
+            s0 = s_scale * y0.item(s_src) + s_off
+            s1 = s_scale * y1.item(s_src) + s_off
+            sd1 = v_scale * y1.item(v_src)
+            v_mean = (s1 - s0) / big_h
+            if du is not None:
+                uu[s_in], uu[v_in] = s0, 2.0 * v_mean - sd1
+                du[s_in], du[v_in] = v_mean, 2.0 * (sd1 - v_mean) / big_h
+            else:
+                uu[s_in], uu[v_in] = s1, v_mean
+                um[s_in] = s1
+            um[v_in] = v_mean
 
     def _push(self, u: _Unit, values: np.ndarray) -> None:
         """Hand input values (and the unit's derivatives, if any) to the component."""
@@ -818,7 +820,7 @@ class Master:
             return
         for unit in self.schedule:
             u = self.units[unit[0]]
-            if len(unit) > 1 or u.stiff or u.fd_bonds or u.bs_in.size:
+            if len(unit) > 1 or u.stiff or u.fd_bonds or u.bond_in:
                 continue
             bound = u.comp.fast_step(self._w, self.y.size + u.off)
             if bound is not None:
