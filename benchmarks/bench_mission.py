@@ -5,6 +5,7 @@ step goes (issue 11's table: boom solve, read-out, actuator writes, glue; contro
 supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; master).
 
     python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only] [--step 0.01]
+    python benchmarks/bench_mission.py --whole [--repeats 3]
 
 CPU time (``time.process_time``), because the machine may be shared: a busy neighbour
 slows the wall clock of a run, much less its CPU time. The real-time factor comes from
@@ -16,11 +17,17 @@ runs (interleaved the same way) with the functions of each part wrapped in an ex
 CPU timer (a part's time excludes the other parts it calls; the wrappers cost about 1 us a
 call, which the master's share absorbs), in us per macro step. The capture error is the
 head's distance from the true trunk axis at the capture (run.json's ``mission.captures``).
+
+``--whole``: the whole 60 s mission as a user runs it (``cosim run``, a new process, plots
+included), its wall time against the wall time of the master's loop in it (run.json's
+``step_stats.wall_time_s``): the start-up and tail outside the loop (issue 11: within 1.5 s).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -155,6 +162,17 @@ def run_once(fidelity: str, step: float, stop: float,
             "steps": run.result.stats.steps, "run": run, "parts": parts}
 
 
+def whole_run(out: str) -> tuple[float, float]:
+    """Wall time (s) of ``cosim run`` (the 60 s mission with plots, a new process) and of
+    the master's loop inside it."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "cosim", "run", "--out", out, "--overwrite",
+                    "--quiet"], check=True)
+    whole = time.perf_counter() - t0
+    loop = json.loads((Path(out) / "run.json").read_text())["step_stats"]["wall_time_s"]
+    return whole, loop
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=8.0, help="simulated time (s), default 8")
@@ -162,7 +180,17 @@ def main() -> None:
     ap.add_argument("--parts-only", action="store_true", help="only the split (cosim runs)")
     ap.add_argument("--step", type=float, action="append",
                     help="only the full-fidelity runs at this macro step (s); repeatable")
+    ap.add_argument("--whole", action="store_true",
+                    help="only the whole 60 s mission as `cosim run`: wall time outside the loop")
     args = ap.parse_args()
+    if args.whole:
+        with tempfile.TemporaryDirectory() as tmp:
+            runs = [whole_run(tmp) for _ in range(args.repeats)]
+        for whole, loop in runs:
+            print(f"cosim run (60 s mission, plots): {whole:.2f} s wall, the loop {loop:.2f} s: "
+                  f"{whole - loop:.2f} s outside the loop")
+        print(f"median outside the loop: {sorted(w - lo for w, lo in runs)[len(runs) // 2]:.2f} s")
+        return
     stop = args.stop
     configs = CONFIGS if not args.step else tuple(("cosim", h) for h in args.step)
     print(f"first {stop:g} s of the mission; CPU time; " + header(args.repeats, WARMUP))
