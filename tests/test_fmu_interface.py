@@ -92,3 +92,43 @@ def test_evaluate_outputs_is_the_force_law_at_the_present_state(fmi_version: str
         assert np.array_equal(c.get_outputs(), before)
     finally:
         c.terminate()
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_trial_inputs_never_reach_a_step_rates_or_a_state(fmi_version: str) -> None:
+    """After trials of ``evaluate_outputs`` (on one port set, then on another) the FMU steps,
+    gives output rates and saves its state with the inputs last set: bit for bit what a twin
+    without the trials gives (the set-back is deferred, never skipped)."""
+    path = fmu_path("HydraulicCylinder", fmi_version)
+    a, b = FMUComponent("a", path), FMUComponent("b", path)
+    for c in (a, b):
+        c.setup(0.0)
+    try:
+        names = [p.name for p in a.inputs]
+        both = np.array([names.index("s"), names.index("s_dot")])
+        valve = np.array([names.index("u")])
+        out = np.array([[p.name for p in a.outputs].index("F")])
+        u = np.array([p.start for p in a.inputs])
+        u[both] = 0.4, 0.01
+        u[valve] = 0.3
+        for c in (a, b):
+            c.set_inputs(u)
+        f_0 = a.evaluate_outputs(both, np.array([0.45, -0.2]), out)[0]
+        f_1 = a.evaluate_outputs(valve, np.array([-0.9]), out)[0]
+        assert f_0 != f_1  # the trials were seen by the FMU
+        if a.can_get_output_rates:
+            assert np.array_equal(a.output_rates(out), b.output_rates(out))
+            a.evaluate_outputs(both, np.array([0.45, -0.2]), out)
+        assert a.do_step(0.0, 1e-3) and b.do_step(0.0, 1e-3)
+        assert np.array_equal(a.get_outputs(), b.get_outputs())
+        a.evaluate_outputs(both, np.array([0.45, -0.2]), out)
+        state_a, state_b = a.get_state(), b.get_state()
+        assert a.do_step(1e-3, 1e-3) and b.do_step(1e-3, 1e-3)
+        a.evaluate_outputs(valve, np.array([-0.9]), out)
+        a.set_state(state_a)
+        b.set_state(state_b)
+        assert a.do_step(1e-3, 1e-3) and b.do_step(1e-3, 1e-3)
+        assert np.array_equal(a.get_outputs(), b.get_outputs())
+    finally:
+        a.terminate()
+        b.terminate()

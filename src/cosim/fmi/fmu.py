@@ -263,6 +263,7 @@ class FMUComponent(Component):
         self._states: list[Any] = []
         self._t = 0.0
         self._eval_ok = False  # evaluate_outputs: set in _compile (an FMU in this process)
+        self._trial: Any = None  # the evaluate_outputs arguments whose trial inputs are set
 
     def _setup_slope(self, slope: dict[str, Any]) -> None:
         where = f"{self.name}: slope {slope}"
@@ -453,14 +454,18 @@ class FMUComponent(Component):
         """Preallocated ctypes arrays and the C functions for the step loop: Set/GetReal
         (Float64) and the derivative functions as fresh function objects of the FMU's
         library without ``argtypes``, called with ready ctypes objects only (no argument
-        conversion per call); doStep as fmpy's, which converts the times."""
-        dll, fmi3 = self.fmu.dll, self.fmi3
+        conversion per call) and holding the GIL (:class:`ctypes.PyDLL`: these calls are
+        short; the GIL's release and return would cost more); doStep likewise, on the times
+        written into its ``c_double`` arguments, but releasing the GIL (the FMU's solver)."""
+        fmi3 = self.fmi3
+        dll = ctypes.PyDLL(self.fmu.dll._name, handle=self.fmu.dll._handle)
         p = "fmi3" if fmi3 else "fmi2"
         self._set = dll[f"{p}SetFloat64" if fmi3 else "fmi2SetReal"]
         self._get = dll[f"{p}GetFloat64" if fmi3 else "fmi2GetReal"]
-        self._step = self.fmu._functions[f"{p}DoStep"]
+        self._step = self.fmu.dll[f"{p}DoStep"]
         c = self._c = ctypes.c_void_p(self.fmu.component)
         self._eval_args: dict[tuple[bytes, bytes], Any] = {}
+        self._trial = None
         real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
         real_out = [q.name for q in self.outputs[:n_all_out]
@@ -504,10 +509,15 @@ class FMUComponent(Component):
         self._set_args = self._value_args(self._vr_in, self._buf_in)
         self._get_args = self._value_args(self._vr_out, self._buf_out)
         self._u_typed = [q.start for q in self.inputs[n_in:]]
-        if fmi3:
+        self._t_c, self._h_c = ctypes.c_double(), ctypes.c_double()  # doStep's t and h
+        if fmi3:  # noSetFMUStatePriorToCurrentPoint, then the flags and lastSuccessfulTime
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
-            self._step_args = (*[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))
+            self._step_args: tuple[Any, ...] = (
+                c, self._t_c, self._h_c, ctypes.c_bool(True),
+                *[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))  # fmt: skip
+        else:  # fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint)
+            self._step_args = (c, self._t_c, self._h_c, ctypes.c_int(1))
 
     def _value_args(self, vr: Any, buf: Any) -> tuple[Any, ...]:
         """The arguments of fmi2Set/GetReal (c, vr, nvr, values) or fmi3Set/GetFloat64
@@ -541,6 +551,7 @@ class FMUComponent(Component):
             values = values[:self._n_in]
         if self._n_in:
             self._np_in[:] = (values - self._o_in) / self._f_in if self._scaled else values
+            self._trial = None
             status = self._set(*self._set_args)
             if status > 1:
                 self._fail("set inputs" + self._signals(self.inputs, values), status, self._t)
@@ -550,6 +561,8 @@ class FMUComponent(Component):
             super().set_input_derivatives(values, order)
         if order not in (1, 2):
             raise ModelError(f"{self.name}: input derivative order {order} not supported")
+        if self._trial is not None:
+            self._restore()
         if self._typed_in:
             values = values[:self._n_in]
         self._np_der[:] = values / self._f_in if self._der_scaled else values
@@ -580,17 +593,31 @@ class FMUComponent(Component):
                 np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
                 self._f_in[key[0]], self._o_in[key[0]],
                 self._f_out[key[1]], self._o_out[key[1]])  # fmt: skip
+        if self._trial is not None and self._trial is not args:
+            self._restore()  # other inputs tried before: back to those last set first
         set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args
         np_i[:] = (values - o_i) / f_i if self._scaled else values
-        set_real = self._set
-        status = max(set_real(*set_args), self._get(*get_args), set_real(*self._set_args))
+        self._trial = args
+        status = max(self._set(*set_args), self._get(*get_args))
         if status > 1:
             self._fail("evaluate outputs at trial inputs", status, self._t)
         return np_o * f_o + o_o if self._scaled else np_o.copy()
 
+    def _restore(self) -> None:
+        """The inputs last set back in the FMU after :meth:`evaluate_outputs` (deferred to
+        the next call that needs them, so that the trials of a solver step and the next
+        :meth:`set_inputs` cost no set-back each)."""
+        self._trial = None
+        status = self._set(*self._set_args)
+        if status > 1:
+            self._fail("evaluate outputs at trial inputs (setting the inputs back)", status,
+                       self._t)  # fmt: skip
+
     def output_rates(self, indices: np.ndarray) -> np.ndarray:
         if not self.can_get_output_rates:
             return super().output_rates(indices)
+        if self._trial is not None:
+            self._restore()
         if self.can_interpolate_inputs:  # the inputs held: no input derivatives
             status = self._set_der(*self._zero_der_args)
             if status > 1:
@@ -627,7 +654,7 @@ class FMUComponent(Component):
             self.set_inputs(u_pert)
             if not self._do_step(t, h):
                 return False
-            f_pert = float(self._fmu_outputs()[i_of])
+            f_pert = float(self.get_outputs()[i_of])
             self.fmu.setFMUState(state)
             self._t = t
             self.set_inputs(u)
@@ -635,7 +662,7 @@ class FMUComponent(Component):
             self.fmu.freeFMUState(state)
         if not self._do_step(t, h):
             return False
-        k = -(f_pert - float(self._fmu_outputs()[i_of])) / (dv * h)
+        k = -(f_pert - float(self.get_outputs()[i_of])) / (dv * h)
         if not k >= 0.0:
             r = self.slope_report
             if r["negative"] == 0:
@@ -651,10 +678,10 @@ class FMUComponent(Component):
         return True
 
     def _do_step(self, t: float, h: float) -> bool:
-        if self.fmi3:
-            status = self._step(self._c, t, h, True, *self._step_args)
-        else:
-            status = self._step(self._c, t, h, 1)
+        if self._trial is not None:
+            self._restore()
+        self._t_c.value, self._h_c.value = t, h
+        status = self._step(*self._step_args)
         if status == _DISCARD:
             self._check_terminated(t)
             return False
@@ -681,7 +708,9 @@ class FMUComponent(Component):
         raise TerminationRequested(f"{self.name}: FMU {self.path.name} requested to end the "
                                    f"simulation at t = {t:.9g} s", t)
 
-    def _fmu_outputs(self) -> np.ndarray:
+    def get_outputs(self) -> np.ndarray:
+        if self._trial is not None:
+            self._restore()
         status = self._get(*self._get_args)
         if status > 1:
             self._fail("get outputs", status, self._t)
@@ -693,10 +722,6 @@ class FMUComponent(Component):
                 raise SimulationError(f"{self.name}: FMU {self.path.name}: get outputs "
                                       f"{', '.join(self._typed_out)} failed at t = "
                                       f"{self._t:.9g} s ({exc})") from None  # fmt: skip
-        return y
-
-    def get_outputs(self) -> np.ndarray:
-        y = self._fmu_outputs()
         return y if self._slope is None else np.append(y, self._k)
 
     def fast_step(self, y: np.ndarray, off: int) -> tuple[Any, np.ndarray] | None:
@@ -712,16 +737,16 @@ class FMUComponent(Component):
         self._np_out = y[off : off + self._n_out]
         self._get_args = (*self._get_args[:3], buf_out, *self._get_args[4:])
         set_real, do_step, get_real = self._set, self._step, self._get
-        set_args, get_args, c = self._set_args, self._get_args, self._c
-        step_args = self._step_args if self.fmi3 else (1,)
+        set_args, get_args, step_args = self._set_args, self._get_args, self._step_args
+        t_c, h_c = self._t_c, self._h_c
         has_inputs = self._n_in > 0
         fmi3, flags = self.fmi3, getattr(self, "_flags", None)
 
         def step(t: float, h: float) -> bool:
             if has_inputs and set_real(*set_args) > 1:
                 self._fail("set inputs" + self._signals(self.inputs, self._np_in), 3, t)
-            status = do_step(c, t, h, *step_args) if not self.fmi3 else do_step(
-                c, t, h, True, *step_args)  # fmt: skip
+            t_c.value, h_c.value = t, h
+            status = do_step(*step_args)
             if status:
                 if status == _DISCARD:
                     self._check_terminated(t)
@@ -741,6 +766,8 @@ class FMUComponent(Component):
     def get_state(self) -> Any:
         if not self.can_get_set_state:
             return super().get_state()
+        if self._trial is not None:
+            self._restore()
         state = self.fmu.getFMUState()
         self._states.append(state)
         return state, self._t
@@ -748,6 +775,8 @@ class FMUComponent(Component):
     def set_state(self, state: Any) -> None:
         if not self.can_get_set_state:
             super().set_state(state)
+        if self._trial is not None:
+            self._restore()
         self.fmu.setFMUState(state[0])
         self._t = state[1]
 
