@@ -550,7 +550,7 @@ class FMUComponent(Component):
                                       f"{self._t:.9g} s ({exc})") from None  # fmt: skip
             values = values[:self._n_in]
         if self._n_in:
-            self._np_in[:] = (values - self._o_in) / self._f_in if self._scaled else values
+            self._np_in[...] = (values - self._o_in) / self._f_in if self._scaled else values
             self._trial = None
             status = self._set(*self._set_args)
             if status > 1:
@@ -565,7 +565,7 @@ class FMUComponent(Component):
             self._restore()
         if self._typed_in:
             values = values[:self._n_in]
-        self._np_der[:] = values / self._f_in if self._der_scaled else values
+        self._np_der[...] = values / self._f_in if self._der_scaled else values
         status = self._set_der(*self._der_in_args[order - 1])
         if status > 1:
             self._fail("set input derivatives", status, self._t)
@@ -596,11 +596,11 @@ class FMUComponent(Component):
         if self._trial is not None and self._trial is not args:
             self._restore()  # other inputs tried before: back to those last set first
         set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args
-        np_i[:] = (values - o_i) / f_i if self._scaled else values
+        np_i[...] = (values - o_i) / f_i if self._scaled else values
         self._trial = args
-        status = max(self._set(*set_args), self._get(*get_args))
-        if status > 1:
-            self._fail("evaluate outputs at trial inputs", status, self._t)
+        s_set, s_get = self._set(*set_args), self._get(*get_args)
+        if s_set > 1 or s_get > 1:
+            self._fail("evaluate outputs at trial inputs", max(s_set, s_get), self._t)
         return np_o * f_o + o_o if self._scaled else np_o.copy()
 
     def _restore(self) -> None:
