@@ -613,8 +613,8 @@ class Master:
     @staticmethod
     def _check(u: _Unit, out: np.ndarray, t: float) -> np.ndarray:
         """``out`` if finite, else :class:`_Reject` naming the first bad output."""
-        # one dot product: non-finite (or huge) values make it non-finite
-        if not math.isfinite(out.dot(out)) and not np.isfinite(out).all():
+        # one sum of plain floats: non-finite (or huge) values make it non-finite
+        if not math.isfinite(sum(out.tolist())) and not np.isfinite(out).all():
             bad = u.comp.outputs[int(np.flatnonzero(~np.isfinite(out))[0])].name
             raise _Reject(f"{u.comp.name}.{bad} is not finite at t = {t:.9g} s")
         return out
@@ -630,7 +630,7 @@ class Master:
 
     def _do_step(self, u: _Unit, t: float, big_h: float) -> np.ndarray:
         self._done(u, u.comp.do_step(t, big_h), t, big_h)
-        return self._outputs(u, t + big_h)
+        return self._check(u, u.comp.get_outputs(), t + big_h)
 
     # stepping -------------------------------------------------------------
     def _fd_stiffness(self, b: Bond, u: _Unit, t: float, big_h: float, f_nom: float,
