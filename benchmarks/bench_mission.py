@@ -49,7 +49,7 @@ PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "boom: Exudyn solve": ("cosim.mechanics.model", "BoomModel", ("step",)),
     "boom: readout": ("cosim.mechanics.model", "BoomModel", ("readout", "actuators")),
     "boom: set_actuators, force laws": ("cosim.mechanics.model", "BoomModel",
-                                        ("set_actuators", "_set_forces", "_follow_force_laws")),
+                                        ("set_actuators", "_set_forces", "_pre_step")),
     "boom: other glue": ("cosim.mechanics.component", "BoomMechanics",
                          ("do_step", "set_inputs", "get_outputs", "set_input_derivatives")),
     "controller: supervisor": ("cosim.control.supervisor", "MissionSupervisor", ("update",)),
