@@ -1,7 +1,9 @@
 """FMU adapter: an FMI 2.0 or 3.0 co-simulation FMU as a cosim component, through fmpy.
 
-- Value references are resolved once; the step loop calls fmpy's ctypes functions
-  (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) on preallocated arrays.
+- Value references are resolved once; the step loop calls the FMU's C functions
+  (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) directly through ctypes on
+  preallocated arguments (:meth:`FMUComponent._compile`), not through fmpy's wrappers; the
+  set-back after :meth:`FMUComponent.evaluate_outputs` waits for the next call that needs it.
 - ``port_map`` maps our port and parameter names to a vendor FMU's variables
   (``{ours: theirs}``), each entry a name or a table ``{name, unit, scale, offset}``:
   ``ours = scale * SI(theirs) + offset`` (``offset`` in our SI unit), so
@@ -492,11 +494,10 @@ class FMUComponent(Component):
         self._eval_ok = (self._slope is None and not self._typed_in and not self._typed_out
                          and len(vr_in) == n_in)  # fmt: skip
         if self.can_interpolate_inputs:
-            set_der = dll["fmi2SetRealInputDerivatives"]
+            self._set_der = dll["fmi2SetRealInputDerivatives"]
             orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
             self._buf_der = (ctypes.c_double * n_in)()
             self._np_der = np.ctypeslib.as_array(self._buf_der)
-            self._set_der = set_der
             self._der_in_args = [(c, self._vr_in, ctypes.c_size_t(n_in), o, self._buf_der)
                                  for o in orders]  # fmt: skip
         if self.can_get_output_rates:
