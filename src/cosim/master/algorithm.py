@@ -166,7 +166,6 @@ class _Unit:
         # compiled by Master._compile_steps
         self.scaled = False  # a connection has a scale other than 1
         self.shifted = False  # a connection has an offset
-        self.full = False  # every input connected (dst is 0, 1, ...: gathered in place)
         self.idle = True  # no connected inputs, no interface stiffness
         self.vidx = np.zeros(0, dtype=np.intp)  # input values in [y_old | y_new]
         self.didx = np.zeros(0, dtype=np.intp)  # input derivatives in [live | frozen | 0]
@@ -299,7 +298,7 @@ class Master:
         for i, rows in per.items():
             u = self.units[i]
             if rows:
-                dst, src, sunit, scale, offset = zip(*sorted(rows), strict=True)
+                dst, src, sunit, scale, offset = zip(*rows, strict=True)
                 u.dst = np.array(dst, dtype=np.intp)
                 u.src = np.array(src, dtype=np.intp)
                 u.src_unit = np.array(sunit, dtype=np.intp)
@@ -359,7 +358,6 @@ class Master:
                 newest[i] = self.options.algorithm == "gauss-seidel" or len(unit) > 1
         for i, u in enumerate(self.units):
             u.scaled, u.shifted = bool(np.any(u.scale != 1.0)), bool(np.any(u.offset != 0.0))
-            u.full = u.dst.size == u.u.size  # (sorted, each input connected once)
             u.fd_bonds = [b for b in self.bonds
                           if b.hyd == i and b.bond.mode == "finite-difference"]  # fmt: skip
             self._compile_bond_inputs(u, i, pos)
@@ -501,14 +499,7 @@ class Master:
         if u.idle:
             u.du = None
             return u.u
-        if u.full:  # scale * values + offset, in place
-            self._w.take(u.vidx, out=u.u)
-            if u.scaled:
-                u.u *= u.scale
-            if u.shifted:
-                u.u += u.offset
-        else:
-            u.u[u.dst] = u.convert(self._w[u.vidx])
+        u.u[u.dst] = u.convert(self._w[u.vidx])
         for k_in, b in u.fd_k:
             u.u[k_in] = b.k
         if u.u_mean is not u.u:
@@ -536,7 +527,7 @@ class Master:
                 u.u[u.f_ins[j]] -= corr
                 u.u_mean[u.f_ins[j]] -= corr
             u.phi = rates = self._force_rates(u)
-            u.u_mean[u.f_ins] += rates * big_h / 2
+            u.u_mean[u.f_ins] += rates * (0.5 * big_h)  # (= rates * big_h / 2 exactly)
             if u.du is not None:
                 u.du[u.f_ins] += rates
         if u.bond_in:
@@ -560,16 +551,21 @@ class Master:
         if self.t != u.t_start:  # a new step (not a retry after a rollback)
             u.t_prev, u.y_prev = u.t_start, u.y_start
             u.t_start, u.y_start = self.t, y1
+        uu = u.u
+        from_hyd = [f_scale * comp.output_rates(idx).item(0) + uu.item(k_in) * y1.item(v_out)
+                    for _, comp, idx, f_scale, k_in, v_out in u.rate_srcs]  # fmt: skip
+        if len(from_hyd) == u.f_ins.size:  # (rate_srcs in the order of the bonds)
+            return np.array(from_hyd)
         y0 = u.y_prev
-        if y0 is None or not self.t > u.t_prev or len(u.rate_srcs) == u.f_ins.size:
-            rates = np.zeros(u.f_ins.size)  # (every rate from the hydraulics, below)
+        if y0 is None or not self.t > u.t_prev:
+            rates = np.zeros(u.f_ins.size)
         else:
             df = u.f_scale * (y1[u.f_srcs] - y0[u.f_srcs])
-            df += u.u[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
-            df += u.damped * u.u[u.d_ins] * (y1[u.v_outs] - y0[u.v_outs])
+            df += uu[u.k_ins] * (y1[u.s_outs] - y0[u.s_outs])
+            df += u.damped * uu[u.d_ins] * (y1[u.v_outs] - y0[u.v_outs])
             rates = df / (self.t - u.t_prev)
-        for j, comp, idx, f_scale, k_in, v_out in u.rate_srcs:
-            rates[j] = f_scale * comp.output_rates(idx).item(0) + u.u.item(k_in) * y1.item(v_out)
+        for (j, *_), rate in zip(u.rate_srcs, from_hyd, strict=True):
+            rates[j] = rate
         return rates
 
     def _interface_force(self, u: _Unit, big_h: float) -> np.ndarray:
