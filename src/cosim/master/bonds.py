@@ -105,7 +105,8 @@ class EnergyBuffer:
     def record(self, y_new: np.ndarray, h: float) -> None:
         """Buffer the accepted step ending in ``y_new``."""
         row = self.rows[self.n]
-        np.concatenate([*self.arrays, y_new]).take(self.idx, out=row[:-1])
+        # (mode "clip": the indexes are valid; numpy then takes straight into ``out``)
+        np.concatenate([*self.arrays, y_new]).take(self.idx, out=row[:-1], mode="clip")
         row[-1] = h
         self.n += 1
         if self.n == self.BLOCK:

@@ -95,20 +95,20 @@ class Recorder:
             self._t.append(t)
             self._rows.append(y[self._bidx])
             return
-        k = self._k
-        y.take(self._bidx, out=self._brows[k])
+        k = self._k  # (take mode "clip": the indexes are valid, straight into the row)
+        y.take(self._bidx, out=self._brows[k], mode="clip")
         self._k = k + 1
         self._t_last = t
         if t >= self._next - 1e-9 * self.interval:
             self._row(t)
-            self._next = (np.floor(t / self.interval + 1e-9) + 1.0) * self.interval
+            self._next = (math.floor(t / self.interval + 1e-9) + 1.0) * self.interval
         elif k + 1 == self.BLOCK:
             self._fold()
 
     def _fold(self) -> None:
         """Fold the block's envelope (all but its last step, kept for :meth:`close`)."""
         part = self._block[: self._k - 1, : self._ne]
-        lo, hi = part.min(axis=0), part.max(axis=0)
+        lo, hi = np.minimum.reduce(part), np.maximum.reduce(part)
         if self._folded is not None:
             lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
         self._folded = (lo, hi)
@@ -122,7 +122,7 @@ class Recorder:
         self._rows.append(self._block[k - 1].copy())
         if self._ne:
             part = self._block[:k, : self._ne]
-            lo, hi = part.min(axis=0), part.max(axis=0)
+            lo, hi = np.minimum.reduce(part), np.maximum.reduce(part)
             if self._folded is not None:
                 lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
                 self._folded = None

@@ -253,8 +253,8 @@ class Watchdog:
         """Observer hook: buffer the bonded signals of the step; check every window."""
         if not self.active:
             return
-        k = self._k
-        y.take(self._idx, out=self._rows[k])
+        k = self._k  # (take mode "clip": the indexes are valid, straight into the row)
+        y.take(self._idx, out=self._rows[k], mode="clip")
         self._times[self._keep + k] = t
         self._k = k + 1
         if k + 1 == self.window:
