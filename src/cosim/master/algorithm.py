@@ -22,8 +22,11 @@ s(t) + s_dot(t) tau with phi = k s_dot(t) (coupling-notes.md).
 Each step is numpy gathers on index arrays compiled before the run: a unit's input values
 come from ``[y(t) | y(t + h)]`` in one gather (held inputs and zero-order hold read the
 newest values), their derivatives from ``[live | extrapolated | 0]``, where the live entries
-of a source become its interpolation slope once it has stepped. Bond energies are buffered
-per step and summed in blocks, sequentially, as step-by-step sums would be.
+of a source become its interpolation slope once it has stepped. What a bond adds (the
+hydraulics' s and s_dot, the force rates) is a few operations on plain numbers per bond,
+compiled with it: numpy's cost per call exceeds the arithmetic of one-element arrays. Bond
+energies are buffered per step and summed in blocks, sequentially, as step-by-step sums
+would be.
 """
 
 from __future__ import annotations
