@@ -165,13 +165,16 @@ def test_watchdog_only_watches(tmp_path: Path) -> None:
 # ---------------------------------------------------------------- envelopes
 
 
-def test_envelopes_hold_the_per_step_extremes(tmp_path: Path) -> None:
-    """Rows every 10 ms (5 macro steps) carry the min and max of the bonded hydraulic
-    signals over their steps: the same as a run recorded at every step."""
+@pytest.mark.parametrize("interval", [0.01, 0.3])
+def test_envelopes_hold_the_per_step_extremes(tmp_path: Path, interval: float) -> None:
+    """Rows every 10 ms (5 macro steps) or 0.3 s (150 steps, more than the recorder's block)
+    carry the min and max of the bonded hydraulic signals over their steps: the same as a
+    run recorded at every step."""
     system, data = load_system(LIFT)
     opts = MasterOptions(step=2e-3)
     stop = 3.003  # not a multiple of the interval: the last step gets a row of its own
-    coarse = simulate(system, opts, stop, interval=0.01, out_dir=tmp_path / "coarse").recorder
+    coarse = simulate(system, opts, stop, interval=interval,
+                      out_dir=tmp_path / "coarse").recorder  # fmt: skip
     system, _ = load_system(LIFT)
     fine = simulate(system, opts, stop, interval=None).recorder
     assert coarse.envelope_names == ["cyl.F", "cyl.p_A", "cyl.p_B"]

@@ -46,11 +46,11 @@ class Recorder:
     (called by :func:`simulate`) adds the last step as a row if it was not recorded, so a
     run that ends between rows (or fails) keeps its last state.
 
-    Per macro step the cost is one numpy ``take`` into a block buffer; rows and envelopes
-    are made at the recorded steps.
+    Per macro step the cost is one numpy ``take`` into a block buffer; the rows and their
+    envelopes are made per block (one reduction for all its rows) and when read.
     """
 
-    BLOCK = 64  # steps buffered between rows before their envelope is folded
+    BLOCK = 64  # steps buffered before their rows are made (without one, folded)
 
     def __init__(self, master: Master, signals: list[str] | None = None,
                  interval: float | None = None,
@@ -85,8 +85,10 @@ class Recorder:
         self._hi: list[np.ndarray] = []
         self._block = np.zeros((self.BLOCK, len(self.names)))
         self._brows = list(self._block)  # row views: y.take(..., out=row)
-        self._k = 0  # steps in the block since the last row
+        self._k = 0  # steps in the block
+        self._ends: list[int] = []  # block positions of the steps of rows not yet made
         self._t_last = -np.inf
+        # envelope of the steps since the last row that were before the block
         self._folded: tuple[np.ndarray, np.ndarray] | None = None
 
     def record(self, t: float, y: np.ndarray) -> None:
@@ -100,40 +102,50 @@ class Recorder:
         self._k = k + 1
         self._t_last = t
         if t >= self._next - 1e-9 * self.interval:
-            self._row(t)
+            self._t.append(t)
+            self._ends.append(k)
             self._next = (math.floor(t / self.interval + 1e-9) + 1.0) * self.interval
-        elif k + 1 == self.BLOCK:
-            self._fold()
+        if k + 1 == self.BLOCK:
+            self._make_rows()
 
-    def _fold(self) -> None:
-        """Fold the block's envelope (all but its last step, kept for :meth:`close`)."""
-        part = self._block[: self._k - 1, : self._ne]
-        lo, hi = np.minimum.reduce(part), np.maximum.reduce(part)
-        if self._folded is not None:
-            lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
-        self._folded = (lo, hi)
-        self._block[0] = self._block[self._k - 1]
-        self._k = 1
-
-    def _row(self, t: float) -> None:
-        """A row at ``t`` from the block's last step, its envelope over the block."""
-        k = self._k
-        self._t.append(t)
-        self._rows.append(self._block[k - 1].copy())
-        if self._ne:
-            part = self._block[:k, : self._ne]
+    def _make_rows(self) -> None:
+        """The pending rows, each from its step with its envelope over the steps since the
+        row before; the steps after the last row move to the block's start or, filling it,
+        are folded into one envelope (all but the last step, kept for :meth:`close`)."""
+        k, ends, block = self._k, self._ends, self._block
+        first = ends[-1] + 1 if ends else 0  # the steps after the last row
+        if ends:
+            self._rows.extend(block[ends])
+            if self._ne:
+                part, starts = block[:first, : self._ne], [0, *(e + 1 for e in ends[:-1])]
+                lo, hi = np.minimum.reduceat(part, starts), np.maximum.reduceat(part, starts)
+                if self._folded is not None:
+                    lo[0], hi[0] = (np.minimum(lo[0], self._folded[0]),
+                                    np.maximum(hi[0], self._folded[1]))  # fmt: skip
+                    self._folded = None
+                self._lo.extend(lo)
+                self._hi.extend(hi)
+            self._ends = []
+        if k - first == self.BLOCK:  # a block without a row
+            part = block[: k - 1, : self._ne]
             lo, hi = np.minimum.reduce(part), np.maximum.reduce(part)
             if self._folded is not None:
                 lo, hi = np.minimum(lo, self._folded[0]), np.maximum(hi, self._folded[1])
-                self._folded = None
-            self._lo.append(lo)
-            self._hi.append(hi)
-        self._k = 0
+            self._folded = (lo, hi)
+            block[0] = block[k - 1]
+            self._k = 1
+        elif first:
+            block[: k - first] = block[first:k]
+            self._k = k - first
 
     def close(self) -> None:
         """Record the last step as a row if it was not (the run ended between rows)."""
-        if self.interval is not None and self._k:
-            self._row(self._t_last)
+        if self.interval is None:
+            return
+        if self._k > (self._ends[-1] + 1 if self._ends else 0):
+            self._t.append(self._t_last)
+            self._ends.append(self._k - 1)
+        self._make_rows()
 
     @property
     def time(self) -> np.ndarray:
@@ -149,6 +161,7 @@ class Recorder:
             return lo if which == "min" else hi
         if name not in self.names:
             raise KeyError(f"signal {name!r} was not recorded; recorded: {', '.join(self.names)}")
+        self._make_rows()
         j = self._col[self.names.index(name)]
         return np.array([r[j] for r in self._rows])
 
@@ -157,6 +170,7 @@ class Recorder:
         if name not in self.envelope_names:
             raise KeyError(f"signal {name!r} has no envelope; enveloped: "
                            f"{', '.join(self.envelope_names) or 'none'}")
+        self._make_rows()
         j = self.envelope_names.index(name)
         return np.array([r[j] for r in self._lo]), np.array([r[j] for r in self._hi])
 
@@ -167,6 +181,7 @@ class Recorder:
         for n, u in zip(self.envelope_names, eunits, strict=True):
             cols += [f"{n}:min [{u}]", f"{n}:max [{u}]"]
         header = ",".join(["time [s]", *cols])
+        self._make_rows()
         n = len(self._t)
         rows = np.array(self._rows).reshape(n, len(self.names))[:, self._col]
         data = [self.time[:, None], rows]
