@@ -191,10 +191,14 @@ class _Unit:
         self.y_start: np.ndarray | None = None  # start, and ``y`` there
         self.y_prev: np.ndarray | None = None
         # consistent coupling, as the hydraulics of bonds, per bond: s and s_dot inputs, the
-        # y indexes of s_x and s_dot_x, the scale and offset of the s connection and the
-        # scale of the s_dot one (plain numbers: a bond is a few scalar operations a step)
-        self.bond_in: list[tuple[int, int, int, int, float, float, float]] = []
+        # indexes in [y(t) | y(t + h)] of s_x(t), s_x(t + h) and s_dot_x(t + h), the scale
+        # and offset of the s connection and the scale of the s_dot one (plain numbers: a
+        # bond is a few scalar operations a step)
+        self.bond_in: list[tuple[int, int, int, int, int, float, float, float]] = []
         self.takes_du = False  # gets input derivatives (interpolates, and has some)
+        # u, u_mean and du_buf as plain numbers, for the bond work (these arrays are the
+        # unit's own for the run: a bonded unit has no zero-copy step)
+        self.views: tuple[memoryview, memoryview, memoryview] | None = None
         # as the mechanics of such bonds whose hydraulics holds s_dot at its mean over the
         # step (no input derivatives): (position in stiff, hydraulics, its s_dot input, scale)
         self.mean_v: list[tuple[int, _Unit, int, float]] = []
@@ -282,6 +286,7 @@ class Master:
         self._order = opt.extrapolation
         self._w = np.zeros(2 * off)  # [y(t) | y(t + h)] of the macro step being taken
         self._y_new = self._w[off:]
+        self._wv = memoryview(self._w)  # its plain numbers
         self._d1 = np.zeros(2 * off + 1)  # input derivatives: [live | frozen | 0]
         self._d2 = np.zeros(2 * off + 1)
         self._law_bonds: list[tuple[Bond, _Unit, float, float, float]] = []
@@ -367,6 +372,8 @@ class Master:
             if order == 0 and not u.stiff and not u.bond_in:  # inputs = their mean
                 u.u_mean = u.u
             u.takes_du = u.comp.can_interpolate_inputs and bool(order or u.stiff or u.bond_in)
+            if u.bond_in or u.stiff:
+                u.views = (memoryview(u.u), memoryview(u.u_mean), memoryview(u.du_buf))
             u.idle = u.src.size == 0 and not u.fd_k and not u.stiff
             cols = list(zip(*u.stiff, strict=True)) or [()] * 7
             u.f_ins, u.k_ins, u.d_ins, u.v_outs, u.s_outs, u.f_srcs = (
@@ -403,7 +410,9 @@ class Master:
             j = int(np.flatnonzero(u.dst == b.s_in)[0])
             s_scale, s_off = float(u.scale[j]), float(u.offset[j])
             v_scale = float(u.scale[np.flatnonzero(u.dst == b.v_in)[0]])
-            u.bond_in.append((b.s_in, b.v_in, b.s_out, b.sd_out, s_scale, s_off, v_scale))
+            n = self.y.size
+            u.bond_in.append((b.s_in, b.v_in, b.s_out, n + b.s_out, n + b.sd_out, s_scale,
+                              s_off, v_scale))  # fmt: skip
             self._law_bonds.append((b, u, s_scale, s_off, v_scale))
             if not u.comp.can_interpolate_inputs:
                 mech = self.units[b.mech]
@@ -554,8 +563,9 @@ class Master:
         if self.t != u.t_start:  # a new step (not a retry after a rollback)
             u.t_prev, u.y_prev = u.t_start, u.y_start
             u.t_start, u.y_start = self.t, y1
-        uu = u.u
-        from_hyd = [f_scale * comp.output_rates(idx).item(0) + uu.item(k_in) * y1.item(v_out)
+        assert u.views is not None  # (a unit with interface stiffness)
+        uu, uv, yv = u.u, u.views[0], self._wv  # (y1 is the first half of yv)
+        from_hyd = [f_scale * comp.output_rates(idx).item(0) + uv[k_in] * yv[v_out]
                     for _, comp, idx, f_scale, k_in, v_out in u.rate_srcs]  # fmt: skip
         if len(from_hyd) == u.f_ins.size:  # (rate_srcs in the order of the bonds)
             return np.array(from_hyd)
@@ -587,11 +597,13 @@ class Master:
         a line ending at s_dot(t + H) where the component interpolates inputs, else held (its
         force then belongs to that mean velocity: the mechanics moves it to its own s_dot(t)
         along d_h)."""
-        y0, y1, uu, um, du = self.y, self._y_new, u.u, u.u_mean, u.du
-        for s_in, v_in, s_src, v_src, s_scale, s_off, v_scale in u.bond_in:
-            s0 = s_scale * y0.item(s_src) + s_off
-            s1 = s_scale * y1.item(s_src) + s_off
-            sd1 = v_scale * y1.item(v_src)
+        assert u.views is not None
+        w, (uu, um, dv) = self._wv, u.views
+        du = dv if u.du is not None else None
+        for s_in, v_in, s_t, s_th, v_th, s_scale, s_off, v_scale in u.bond_in:
+            s0 = s_scale * w[s_t] + s_off
+            s1 = s_scale * w[s_th] + s_off
+            sd1 = v_scale * w[v_th]
             v_mean = (s1 - s0) / big_h
             if du is not None:
                 uu[s_in], uu[v_in] = s0, 2.0 * v_mean - sd1
