@@ -613,14 +613,6 @@ class Master:
                 um[s_in] = s1
             um[v_in] = v_mean
 
-    def _push(self, u: _Unit, values: np.ndarray) -> None:
-        """Hand input values (and the unit's derivatives, if any) to the component."""
-        u.comp.set_inputs(values)
-        if u.du is not None:
-            u.comp.set_input_derivatives(u.du, 1)
-            if self._order == 2 and u.comp.max_input_derivative_order >= 2 and u.ddu.any():
-                u.comp.set_input_derivatives(u.ddu, 2)
-
     @staticmethod
     def _check(u: _Unit, out: np.ndarray, t: float) -> np.ndarray:
         """``out`` if finite, else :class:`_Reject` naming the first bad output."""
@@ -639,9 +631,17 @@ class Master:
         if not ok:
             raise _Reject(f"{u.comp.name} discarded the step from t = {t:.9g} s (h = {big_h:g} s)")
 
-    def _do_step(self, u: _Unit, t: float, big_h: float) -> np.ndarray:
-        self._done(u, u.comp.do_step(t, big_h), t, big_h)
-        return self._check(u, u.comp.get_outputs(), t + big_h)
+    def _do_step(self, u: _Unit, t: float, big_h: float, values: np.ndarray) -> np.ndarray:
+        """Hand ``values`` (and the unit's derivatives, if any) to the component, step it
+        and return its outputs, checked."""
+        comp = u.comp
+        comp.set_inputs(values)
+        if u.du is not None:
+            comp.set_input_derivatives(u.du, 1)
+            if self._order == 2 and comp.max_input_derivative_order >= 2 and u.ddu.any():
+                comp.set_input_derivatives(u.ddu, 2)
+        self._done(u, comp.do_step(t, big_h), t, big_h)
+        return self._check(u, comp.get_outputs(), t + big_h)
 
     # stepping -------------------------------------------------------------
     def _fd_stiffness(self, b: Bond, u: _Unit, t: float, big_h: float, f_nom: float,
@@ -654,8 +654,7 @@ class Master:
         dv = self.options.fd_velocity
         pert = (u.u if u.du is not None else u.u_mean).copy()
         pert[b.v_in] += dv
-        self._push(u, pert)
-        f_pert = self._do_step(u, t, big_h)[b.f_local]
+        f_pert = self._do_step(u, t, big_h, pert)[b.f_local]
         comp.set_state(after)
         comp.free_state(after)
         k = -(f_pert - f_nom) / (dv * big_h)
@@ -680,9 +679,8 @@ class Master:
             self._done(u, u.step(t, big_h), t, big_h)
             out = self._check(u, self._y_new[u.out], t + big_h)
         else:
-            self._push(u, values)
             before = u.comp.get_state() if u.fd_bonds else None
-            out = self._do_step(u, t, big_h)
+            out = self._do_step(u, t, big_h, values)
             for b in u.fd_bonds:
                 self._fd_stiffness(b, u, t, big_h, float(out[b.f_local]), before)
             if u.fd_bonds:
