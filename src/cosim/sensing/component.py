@@ -38,19 +38,19 @@ class LaserComponent(Component):
         self._out = np.zeros(len(self.outputs))
 
     def set_inputs(self, values: np.ndarray) -> None:
-        x, y, z, yaw = values
+        x, y, z, yaw = map(float, values)
         c, s = math.cos(yaw), math.sin(yaw)
-        self._pose[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-        self._pose[:3, 3] = [x, y, z]
+        self._pose = np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, z],
+                               [0.0, 0.0, 0.0, 1.0]])
 
     def do_step(self, t: float, h: float) -> bool:
         ground = self.stand.trees[0].ground_z if self.stand.trees else 0.0
         scan = self.scanner.scan(self._pose, self.stand, ground, exclude=self.felled)
-        found = extract_trunks(scan, ground_z=ground)[:N_TRUNKS]
-        self._out[:] = 0.0
-        for k, tr in enumerate(found):
-            self._out[4 * k:4 * k + 4] = [*tr.centre, tr.radius]
-        self._out[-1] = float(scan.valid.sum())
+        out = [0.0] * len(self.outputs)
+        for k, tr in enumerate(extract_trunks(scan, ground_z=ground)[:N_TRUNKS]):
+            out[4 * k:4 * k + 4] = [*tr.centre.tolist(), tr.radius]
+        out[-1] = float(np.count_nonzero(scan.valid))
+        self._out = np.array(out)
         return True
 
     def get_outputs(self) -> np.ndarray:
