@@ -43,6 +43,25 @@ def test_noise_free_ranges_equal_geometry() -> None:
     assert on.sum() > 3 and np.allclose(d, 0.2, atol=1e-9)
 
 
+def test_nearer_trunk_occludes_the_farther_one() -> None:
+    """A beam through two trunks in line returns the nearer one (listed second in the
+    stand), beams past its edge the farther one, and beams heading down the ground."""
+    stand = Stand([Tree("far", x=6.0, y=0.0, dbh=0.6, height=20.0),
+                   Tree("near", x=3.0, y=0.0, dbh=0.2, height=20.0)])
+    scanner = LaserScanner(sigma=0.0, dropout=0.0, fov=np.deg2rad(20),
+                           resolution=np.deg2rad(0.5), elevations=(0.0, np.deg2rad(-30)))
+    scan = scanner.scan(_pose(0.0, 0.0, 1.5), stand)
+    flat = scan.elevation == 0.0
+    mid = np.flatnonzero(flat)[np.argmin(np.abs(scan.azimuth[flat]))]
+    assert scan.hit[mid] == 1 and scan.range[mid] == pytest.approx(3.0 - 0.1, abs=1e-12)
+    edge = flat & (np.abs(scan.azimuth) > math.asin(0.1 / 3.0) + 1e-3) \
+        & (np.abs(scan.azimuth) < math.asin(0.3 / 6.0) - 1e-3)
+    assert edge.sum() >= 2 and np.all(scan.hit[edge] == 0)
+    down = ~flat
+    assert np.all(scan.hit[down] == -1)
+    assert np.allclose(scan.points_world[down, 2], 0.0, atol=1e-12)
+
+
 def test_extraction_finds_stand_trunks_within_tolerance() -> None:
     """The stand seen from (3, 0, 1.3) m over 270 deg, 20 noise seeds (range noise 5 mm,
     2 % dropouts): every trunk hit by 10 or more beams is found, once. Achieved over the 60
