@@ -44,6 +44,8 @@ from _timing import header, interleaved  # noqa: E402
 WARMUP = 1
 CONFIGS = (("kinematic", 0.002), ("cosim", 0.002), ("cosim", 0.010))
 
+#: the components' set-up and termination inside Master.run: not in the loop's time
+SETUP = "set-up and terminate (not in the loop)"
 #: part -> (module, class or None, function names); a name missing in the code is skipped
 PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "boom: Exudyn solve": ("cosim.mechanics.model", "BoomModel", ("step",)),
@@ -67,6 +69,7 @@ PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "laser: ray casting": ("cosim.sensing.laser", "LaserScanner", ("scan",)),
     "laser: trunk extraction": ("cosim.sensing.component", None, ("extract_trunks",)),
     "laser: glue": ("cosim.sensing.component", "LaserComponent", ("do_step", "set_inputs")),
+    SETUP: ("cosim.master.algorithm", "Master", ("initialize", "terminate")),
 }
 LOOP = ("cosim.master.algorithm", "Master", "run")
 
@@ -77,6 +80,7 @@ class PartTimer:
 
     def __init__(self) -> None:
         self.total: dict[str, float] = defaultdict(float)
+        self.calls = 0  # wrapped calls (each costs the caller about overhead() s)
         self._stack: list[float] = []
         self._undo: list[tuple[Any, str, Any]] = []
 
@@ -87,6 +91,7 @@ class PartTimer:
         clock, stack, total = time.process_time, self._stack, self.total
 
         def timed(*args: Any, **kwargs: Any) -> Any:
+            self.calls += 1
             t0 = clock()
             stack.append(0.0)
             try:
@@ -116,25 +121,62 @@ class PartTimer:
             setattr(owner, name, fn)
         self._undo.clear()
 
+    @staticmethod
+    def overhead(n: int = 100_000) -> float:
+        """CPU time (s) a wrapped call costs beyond the call itself (median of 5)."""
+
+        class Probe:
+            def f(self) -> None:
+                pass
+
+        probe, timer = Probe(), PartTimer()
+        bare = []
+        for _ in range(5):
+            t0 = time.process_time()
+            for _ in range(n):
+                probe.f()
+            bare.append(time.process_time() - t0)
+        timer.wrap(Probe, "f", "probe")
+        wrapped = []
+        for _ in range(5):
+            t0 = time.process_time()
+            for _ in range(n):
+                probe.f()
+            wrapped.append(time.process_time() - t0)
+        timer.remove()
+        return max(0.0, (sorted(wrapped)[2] - sorted(bare)[2]) / n)
+
 
 def _loop_clock() -> tuple[dict[str, float], Callable[[], None]]:
-    """CPU time of the master's loop (one wrapper around Master.run: no per-step cost)."""
+    """CPU time of the master's loop: Master.run less Master.initialize (the components'
+    set-up: FMU unzip, library loading, the boom's statics) and less terminate (one wrapper
+    around each: no per-step cost)."""
     import cosim.master.algorithm as alg
 
-    spent = {"loop": 0.0}
-    run = alg.Master.run
+    spent = {"loop": 0.0, "setup": 0.0}
+    saved = {name: getattr(alg.Master, name) for name in ("run", "initialize", "terminate")}
 
-    def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
-        t0 = time.process_time()
-        try:
-            return run(self, *args, **kwargs)
-        finally:
-            spent["loop"] += time.process_time() - t0
+    def clocked(name: str, sign: float) -> Callable[..., Any]:
+        fn = saved[name]
 
-    alg.Master.run = timed  # type: ignore[method-assign]
+        def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
+            t0 = time.process_time()
+            try:
+                return fn(self, *args, **kwargs)
+            finally:
+                dt = time.process_time() - t0
+                spent["loop"] += sign * dt
+                if sign < 0:
+                    spent["setup"] += dt
+        return timed
+
+    alg.Master.run = clocked("run", 1.0)  # type: ignore[method-assign]
+    alg.Master.initialize = clocked("initialize", -1.0)  # type: ignore[method-assign]
+    alg.Master.terminate = clocked("terminate", -1.0)  # type: ignore[method-assign]
 
     def undo() -> None:
-        alg.Master.run = run  # type: ignore[method-assign]
+        for name, fn in saved.items():
+            setattr(alg.Master, name, fn)
 
     return spent, undo
 
@@ -146,6 +188,7 @@ def run_once(fidelity: str, step: float, stop: float,
     spent, undo = _loop_clock()
     if timer is not None:
         timer.total.clear()
+        timer.calls = 0
         timer.install()
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -159,7 +202,8 @@ def run_once(fidelity: str, step: float, stop: float,
         undo()
     parts = dict(timer.total) if timer is not None else {}
     return {"rtf": stop / spent["loop"], "cpu": whole, "loop": spent["loop"],
-            "steps": run.result.stats.steps, "run": run, "parts": parts}
+            "steps": run.result.stats.steps, "run": run, "parts": parts,
+            "calls": timer.calls if timer is not None else 0}
 
 
 def whole_run(out: str) -> tuple[float, float]:
@@ -220,10 +264,20 @@ def main() -> None:
     print(f"{'part':32s}" + "".join(f"{f'H = {c[1] * 1e3:.0f} ms':>12s}" for c in cosim))
     rows = {c: split[c].median_run for c in cosim}
     for part in [*PARTS, "master bookkeeping"]:
+        if part == SETUP:
+            continue
         us = [rows[c]["parts"].get(part, 0.0) / rows[c]["steps"] * 1e6 for c in cosim]
         print(f"{part:32s}" + "".join(f"{x:12.1f}" for x in us))
+    cost = PartTimer.overhead()
+    us = [rows[c]["calls"] * cost / rows[c]["steps"] * 1e6 for c in cosim]
+    print(f"{'timers themselves (estimate)':32s}" + "".join(f"{x:12.1f}" for x in us))
     us = [rows[c]["loop"] / rows[c]["steps"] * 1e6 for c in cosim]
     print(f"{'total (timed)':32s}" + "".join(f"{x:12.1f}" for x in us))
+    print(f"each timed call costs about {cost * 1e6:.2f} us, inside the parts above (mostly in "
+          "the caller's, often the master's); the components' set-up and terminate inside "
+          "Master.run, "
+          + ", ".join(f"{rows[c]['parts'].get(SETUP, 0.0):.2f} s" for c in cosim)
+          + ", are not in the loop's time")
 
 
 if __name__ == "__main__":
