@@ -72,6 +72,8 @@ PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     SETUP: ("cosim.master.algorithm", "Master", ("initialize", "terminate")),
 }
 LOOP = ("cosim.master.algorithm", "Master", "run")
+#: the parts that are compiled code: Exudyn's solver steps and the FMUs' own integration
+FLOOR = ("boom: Exudyn solve", "FMUs: doStep (C)")
 
 
 class PartTimer:
@@ -273,6 +275,13 @@ def main() -> None:
     print(f"{'timers themselves (estimate)':32s}" + "".join(f"{x:12.1f}" for x in us))
     us = [rows[c]["loop"] / rows[c]["steps"] * 1e6 for c in cosim]
     print(f"{'total (timed)':32s}" + "".join(f"{x:12.1f}" for x in us))
+    floor = [sum(rows[c]["parts"].get(p, 0.0) for p in FLOOR) / rows[c]["steps"] * 1e6
+             for c in cosim]  # fmt: skip
+    print(f"{'compiled floor (' + ' + '.join(p.split(': ')[1] for p in FLOOR) + ')':32s}"
+          + "".join(f"{x:12.1f}" for x in floor))
+    print("real-time factor with no Python at all (the floor alone): "
+          + ", ".join(f"{c[1] / (x * 1e-6):.1f} at {c[1] * 1e3:.0f} ms"
+                      for c, x in zip(cosim, floor, strict=True)))
     print(f"each timed call costs about {cost * 1e6:.2f} us, inside the parts above (mostly in "
           "the caller's, often the master's); the components' set-up and terminate inside "
           "Master.run, "
