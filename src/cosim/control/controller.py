@@ -111,11 +111,10 @@ class BoomController(Component):
                                        f"{sup.t_aborted:.2f} s ({sup.aborted}); the run ends "
                                        f"{self.end_after_stop:g} s later", t)  # fmt: skip
         q_des, qdot = sup.update(t, q, trunks)
-        c_des = self.kin.to_cylinders(q_des)
-        c_meas = self.kin.to_cylinders(q)
-        c_rate = self.kin.cylinder_jacobian(q_des) @ qdot
+        c_des, dcdq_des = self.kin.cylinder_state(q_des)
+        c_meas = self.kin.cylinder_state(q)[0]
         u_max = self._rate_limited_u(q, h)
-        u = self.pid.step(c_des - c_meas, h, rate_ref=c_rate, u_max=u_max)
+        u = self.pid.step(c_des - c_meas, h, rate_ref=dcdq_des * qdot, u_max=u_max)
         if self.force_feedback:
             F, k = self._in[n_tr:n_tr + 5], self._in[n_tr + 5:n_tr + 10]
             if self._F_lp is None:
@@ -137,10 +136,7 @@ class BoomController(Component):
         PID's correction, whose integral keeps the lag it learnt while the planner
         accelerated, then cannot drive a joint past the limit the planner's rates keep."""
         lim = self.kin.joint_rate_limits
-        reach = lim * (h + self._lag)
-        lo, hi = self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1]
-        dcdq = np.abs([self.kin.cylinder_rates(np.minimum(np.maximum(q + k * reach, lo), hi))
-                       for k in (-1.0, 0.0, 1.0)]).min(axis=0)  # fmt: skip
+        dcdq = self.kin.min_cylinder_rates(q, lim * (h + self._lag))
         return np.minimum(1.0, dcdq * lim / self._K_v)
 
     def get_outputs(self) -> np.ndarray:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
+from operator import truediv
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +62,15 @@ _MIN_TRANSMISSION_SINE = np.sin(np.radians(10.0))
 #: poses kept by the single-pose caches (the controller's measured and desired joints and
 #: the poses of its rate limit)
 _CACHE_SIZE = 8
+_FLOAT = np.dtype(float)
+
+
+def _pose_key(q: object) -> bytes | None:
+    """The cache key of a joint vector that may be in a single-pose cache: its bytes if it is
+    a float64 array of shape (5,) (a pose in a cache was checked when it entered), else None."""
+    if type(q) is np.ndarray and q.dtype is _FLOAT and q.shape == (5,):
+        return q.tobytes()
+    return None
 
 
 def _remember(cache: dict, key: bytes, value: object) -> None:
@@ -130,16 +142,30 @@ class BoomKinematics:
             self.cylinder_limits[:, 0] - tol[:, 0],
             self.cylinder_limits[:, 1] + tol[:, 1],
         )
-        #: the bounds as (lo, hi) floats per joint / cylinder: one vector checked in Python
-        self._joint_pairs = list(zip(*(b.tolist() for b in self._joint_bounds), strict=True))
-        self._cylinder_pairs = list(zip(*(b.tolist() for b in self._cylinder_bounds),
-                                        strict=True))  # fmt: skip
+        #: the bounds as floats (5 lower, 5 upper): one vector is checked in Python
+        self._joint_floats = (*self._joint_bounds[0].tolist(), *self._joint_bounds[1].tolist())
+        self._cylinder_floats = (*self._cylinder_bounds[0].tolist(),
+                                 *self._cylinder_bounds[1].tolist())  # fmt: skip
+        self._limit_lists = (self.joint_limits[:, 0].tolist(), self.joint_limits[:, 1].tolist())
+        self._rate_limit_list = self.joint_rate_limits.tolist()
         self._fixed = np.array([fixed_part(*row[1:]) for row in self.dh])
         self._is_revolute = np.array([t == "R" for t in self.joint_types])
         self._revolute = self._is_revolute.astype(float)
+        self._prismatic = 1.0 - self._revolute
+        #: Rz(theta) Tz(d) flattened, without theta and d: cos theta goes at 0 and 5, sin
+        #: theta at 4, -sin theta at 1, d at 11
+        self._rz = np.zeros((5, 16))
+        self._rz[:, [10, 15]] = 1.0
+        #: locked joints -> the mask of the free ones, and their indices
+        self._free: dict[tuple[int, ...], np.ndarray] = {}
+        self._free_list: dict[tuple[int, ...], list[int]] = {}
+        self._revolute_list = self._is_revolute.tolist()
         self._frame_cache: dict[bytes, np.ndarray] = {}
         self._cylinder_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self._load_linkage(data.get("linkage"), f"{source} [linkage]")
+        #: joint index -> the linkage that turns its cylinder into the joint's motion
+        self._laws: dict[int, CosineLaw | JibLinkage] = {
+            0: self.pitch_law, 2: self.main_law, 3: self.jib_law}
         self._check_consistency()
         self._set_branches()
 
@@ -270,7 +296,7 @@ class BoomKinematics:
         """Validate a joint vector (5,) or batch (N, 5): finite and within joint_limits."""
         return self._check(
             q, self.joint_limits, self._joint_bounds, JOINT_SYMBOLS, JOINT_UNITS, "joint",
-            self._joint_pairs,
+            self._joint_floats,
         )
 
     def check_cylinders(self, c: np.ndarray) -> np.ndarray:
@@ -282,7 +308,7 @@ class BoomKinematics:
             CYLINDER_NAMES,
             CYLINDER_UNITS,
             "cylinder",
-            self._cylinder_pairs,
+            self._cylinder_floats,
         )
 
     @staticmethod
@@ -293,12 +319,15 @@ class BoomKinematics:
         names: tuple[str, ...],
         units: tuple[str, ...],
         kind: str,
-        pairs: list[tuple[float, float]],
+        floats: tuple[float, ...],
     ) -> np.ndarray:
         arr = np.asarray(x, dtype=float)
-        if arr.shape == (5,) and all(lo <= v <= hi for v, (lo, hi) in  # one vector: plain
-                                     zip(arr.tolist(), pairs, strict=True)):  # floats, fast
-            return arr
+        if arr.shape == (5,):  # one vector: plain float comparisons (False for NaN)
+            a, b, c, d, e = arr.tolist()
+            la, lb, lc, ld, le, ha, hb, hc, hd, he = floats
+            if la <= a <= ha and lb <= b <= hb and lc <= c <= hc and ld <= d <= hd and \
+                    le <= e <= he:
+                return arr
         if arr.shape[-1:] != (5,) or arr.ndim > 2:
             raise ValueError(
                 f"{kind} vector must have shape (5,) or (N, 5) in the order "
@@ -324,27 +353,27 @@ class BoomKinematics:
     def _frames(self, q: np.ndarray) -> np.ndarray:
         """:meth:`frames`, cached for the last few poses (the controller asks for the same
         pose several times a period); the caller must not modify the result."""
+        key = _pose_key(q)
+        out = self._frame_cache.get(key)
+        if out is not None:
+            return out
         q = self.check_joints(q)
         if q.ndim != 1:
             raise ValueError(f"frames(q) takes one joint vector of shape (5,), got {q.shape}")
         key = q.tobytes()
-        out = self._frame_cache.get(key)
-        if out is not None:
-            return out
         theta = self.dh[:, 0] + q * self._revolute
-        c, s = np.cos(theta), np.sin(theta)
-        Rz = np.zeros((5, 4, 4))
-        Rz[:, 0, 0] = Rz[:, 1, 1] = c
-        Rz[:, 1, 0] = s
-        Rz[:, 0, 1] = -s
-        Rz[:, 2, 2] = Rz[:, 3, 3] = 1.0
-        Rz[:, 2, 3] = q * (1.0 - self._revolute)  # Tz(q) commutes with Rz: slide along z_(i-1)
-        T = Rz @ self._fixed  # T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)
-        out = np.empty((7, 4, 4))
-        out[0] = self.base
-        for i in range(5):
-            out[i + 1] = out[i] @ T[i]
-        out[6] = out[5] @ self.tool
+        Rz = self._rz.copy()
+        Rz[:, 0] = Rz[:, 5] = np.cos(theta)
+        s = np.sin(theta)
+        Rz[:, 4] = s
+        Rz[:, 1] = -s
+        Rz[:, 11] = q * self._prismatic  # Tz(q) commutes with Rz: slide along z_(i-1)
+        T = Rz.reshape(5, 4, 4) @ self._fixed  # T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)
+        chain = [self.base]  # np.dot: the same BLAS product as @, less overhead on a 4x4
+        for T_i in T:
+            chain.append(np.dot(chain[-1], T_i))
+        chain.append(np.dot(chain[-1], self.tool))
+        out = np.array(chain)
         _remember(self._frame_cache, key, out)
         return out
 
@@ -359,15 +388,26 @@ class BoomKinematics:
         Units: m/rad or 1 (linear), 1/rad or 0 (angular), for q in (rad, rad, rad, rad, m).
         """
         F = self._frames(q)
-        z = F[:5, :3, 2].T  # joint axes z_0 .. z_4 as columns
-        r = F[6, :3, 3, None] - F[:5, :3, 3].T  # joint origin -> hanging point
         J = np.empty((6, 5))
-        J[0] = z[1] * r[2] - z[2] * r[1]  # z x r, written out (np.cross is slow on 3-vectors)
-        J[1] = z[2] * r[0] - z[0] * r[2]
-        J[2] = z[0] * r[1] - z[1] * r[0]
-        J[:3, ~self._is_revolute] = z[:, ~self._is_revolute]
-        J[3:] = z * self._revolute
+        J[:3] = np.array(self._linear_columns(F, range(5))).T
+        J[3:] = F[:5, :3, 2].T * self._revolute  # joint axes z_0 .. z_4 as columns
         return J
+
+    def _linear_columns(self, F: np.ndarray, joints: Iterable[int]) -> list[list[float]]:
+        """The linear part (3,) of the Jacobian column of each of ``joints``, from the frames
+        ``F`` of :meth:`_frames`: z_i x (hanging point - origin_i) for a revolute joint, z_i
+        for a prismatic one (m/rad or 1)."""
+        axes_origins = F[:, :3, 2:].tolist()  # per frame, rows x, y, z of (axis z, origin)
+        (_, tx), (_, ty), (_, tz) = axes_origins[6]
+        out = []
+        for i in joints:
+            (zx, px), (zy, py), (zz, pz) = axes_origins[i]
+            if self._revolute_list[i]:
+                rx, ry, rz = tx - px, ty - py, tz - pz
+                out.append([zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx])
+            else:
+                out.append([zx, zy, zz])
+        return out
 
     def rates(
         self,
@@ -386,15 +426,21 @@ class BoomKinematics:
         held still (rate 0), e.g. (0,) for the pitch as in the paper's experiment.
         """
         v = np.asarray(v, dtype=float)
-        if v.shape not in ((6,), (3,)) or not np.all(np.isfinite(v)):
+        if v.shape not in ((6,), (3,)) or not all(map(math.isfinite, v.tolist())):
             raise ValueError(
                 f"v must be a finite (6,) twist (m/s; rad/s) or (3,) linear "
                 f"velocity (m/s), got shape {v.shape}"
             )
-        if not (np.isfinite(damping) and damping >= 0.0):
+        if not (math.isfinite(damping) and damping >= 0.0):
             raise ValueError(f"damping = {damping!r} must be >= 0 (m); 0 = pseudo-inverse")
-        free = free_joints(locked)
-        J = self.jacobian(q)[: v.size, free]
+        free = self._free.get(key := tuple(locked))
+        if free is None:
+            free = self._free[key] = free_joints(locked)
+            self._free_list[key] = np.flatnonzero(free).tolist()
+        if v.size == 3:  # the linear rows only, laid out (Fortran order) as J[:3, free]
+            J = np.array(self._linear_columns(self._frames(q), self._free_list[key])).T
+        else:
+            J = self.jacobian(q)[:, free]
         q_dot = np.zeros(5)
         if damping > 0.0:
             q_dot[free] = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(v.size), v)
@@ -414,9 +460,9 @@ class BoomKinematics:
         Returns (scaled rates, factor <= 1); the direction of ``q_dot`` is kept.
         """
         q_dot = np.asarray(q_dot, dtype=float)
-        if q_dot.shape != (5,) or not np.all(np.isfinite(q_dot)):
+        if q_dot.shape != (5,) or not all(map(math.isfinite, rates := q_dot.tolist())):
             raise ValueError(f"q_dot must be finite with shape (5,), got {q_dot!r}")
-        ratio = float(np.max(np.abs(q_dot) / self.joint_rate_limits))
+        ratio = max(map(truediv, map(abs, rates), self._rate_limit_list))
         factor = 1.0 if ratio <= 1.0 else 1.0 / ratio
         return q_dot * factor, factor
 
@@ -477,28 +523,30 @@ class BoomKinematics:
 
     # ------------------------------------------------------------------ cylinders
     def _cylinder(self, i: int, q_i: np.ndarray) -> np.ndarray:
-        law = {0: self.pitch_law, 2: self.main_law, 3: self.jib_law}.get(i)
+        law = self._laws.get(i)
         return np.asarray(q_i, dtype=float) if law is None else law.length(q_i)
 
     def to_cylinders(self, q: np.ndarray) -> np.ndarray:
         """Cylinder variables (L_AB, theta2, L_CM, L_DE, d5) in (m, rad, m, m, m) for joints q."""
-        q = self.check_joints(q)
-        if q.ndim == 1:
+        if np.ndim(q) == 1:
             return self._cylinders_one(q)[0].copy()
+        q = self.check_joints(q)
         return np.stack([self._cylinder(i, q[..., i]) for i in range(5)], axis=-1)
 
     def _cylinders_one(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cylinder variables and the diagonal of dc/dq at one checked joint vector, in
+        """Cylinder variables and the diagonal of dc/dq at one joint vector (checked here), in
         scalar closed form and cached for the last few poses; not to be modified."""
-        key = q.tobytes()
-        out = self._cylinder_cache.get(key)
+        out = self._cylinder_cache.get(_pose_key(q))
         if out is None:
+            q = self.check_joints(q)
+            if q.ndim != 1:
+                raise ValueError(f"the cylinders take one joint vector of shape (5,), got {q.shape}")
             theta1, theta2, theta3, theta4, d5 = q.tolist()
             c0, r0 = self.pitch_law.length_rate(theta1)
             c2, r2 = self.main_law.length_rate(theta3)
             c3, r3 = self.jib_law.length_rate(theta4)
             out = np.array([c0, theta2, c2, c3, d5]), np.array([r0, 1.0, r2, r3, 1.0])
-            _remember(self._cylinder_cache, key, out)
+            _remember(self._cylinder_cache, q.tobytes(), out)
         return out
 
     def to_joints(self, c: np.ndarray) -> np.ndarray:
@@ -531,10 +579,33 @@ class BoomKinematics:
 
     def cylinder_rates(self, q: np.ndarray) -> np.ndarray:
         """The diagonal (5,) of :meth:`cylinder_jacobian`: dc_i/dq_i (m/rad or 1)."""
+        return self.cylinder_state(q)[1]
+
+    def cylinder_state(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cylinder variables (5,) of :meth:`to_cylinders` and their rates dc_i/dq_i (5,) of
+        :meth:`cylinder_rates` at one joint vector ``q``, from one evaluation of the linkage."""
+        c, rates = self._cylinders_one(q)
+        return c.copy(), rates.copy()
+
+    def min_cylinder_rates(self, q: np.ndarray, reach: np.ndarray) -> np.ndarray:
+        """The smallest |dc_i/dq_i| (5,) (m/rad or 1) at the joint values q_i - reach_i, q_i
+        and q_i + reach_i, each clipped to the joint range: the slowest transmission within
+        ``reach`` (5,) (rad, m; >= 0) of the joints ``q``. Each cylinder moves one joint, so
+        the joints are taken one by one."""
         q = self.check_joints(q)
-        if q.ndim != 1:
-            raise ValueError("cylinder_jacobian(q) takes one joint vector of shape (5,)")
-        return self._cylinders_one(q)[1].copy()
+        reach = np.asarray(reach, dtype=float)
+        if q.ndim != 1 or reach.shape != (5,) or not all(map((0.0).__le__, reach.tolist())):
+            raise ValueError(f"min_cylinder_rates takes joints (5,) and a reach (5,) >= 0, got "
+                             f"{q.shape} and {reach!r}")
+        values, reach_list = q.tolist(), reach.tolist()
+        lo, hi = self._limit_lists
+        out = [1.0] * 5  # slew and extension: the joint is the actuator
+        for i, law in self._laws.items():
+            x, r, a, b = values[i], reach_list[i], lo[i], hi[i]
+            rate = law.length_rate
+            out[i] = min(abs(rate(min(max(x - r, a), b))[1]), abs(rate(min(max(x, a), b))[1]),
+                         abs(rate(min(max(x + r, a), b))[1]))
+        return np.array(out)
 
     def rated_actuator_rates(self, samples: int = 21) -> np.ndarray:
         """Each actuator's rated speed (5,): its joint's rate limit times the largest

@@ -128,6 +128,7 @@ class JibLinkage:
         branch: int,
     ) -> None:
         self.D, self.G, self.E = (np.asarray(v[:2], dtype=float) for v in (D, G, E))
+        self._gd = (*self.G.tolist(), *self.D.tolist())  # for the scalar path: gx, gy, dx, dy
         self.l_GJ, self.l_JK = float(l_GJ), float(l_JK)
         self.r_K, beta_K = _polar(K)
         self.k_shift = theta_offset + beta_K
@@ -174,7 +175,7 @@ class JibLinkage:
         assembled."""
         a = theta4 + self.k_shift
         kx, ky = self.r_K * math.cos(a), self.r_K * math.sin(a)
-        (gx, gy), (dx, dy) = self.G, self.D
+        gx, gy, dx, dy = self._gd
         gkx, gky = kx - gx, ky - gy
         d_gk = math.hypot(gkx, gky)
         cos_g = (self.l_GJ**2 + d_gk**2 - self.l_JK**2) / (2.0 * self.l_GJ * d_gk)
