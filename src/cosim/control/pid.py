@@ -120,7 +120,10 @@ def _tune(K_v: float, omega_h: float, zeta_h: float, dt: float, crossover_ratio:
 
 class DiscretePID:
     """Vector of discrete PIDs (one per actuator) with output clamping to [-1, 1],
-    conditional-integration anti-windup and a first-order filtered derivative."""
+    conditional-integration anti-windup and a first-order filtered derivative.
+
+    The few actuators are stepped in plain float arithmetic, element by element (the same
+    IEEE operations as numpy's, without its per-call overhead on 5-vectors)."""
 
     def __init__(self, gains: list[PIDGains], feedforward: np.ndarray | None = None) -> None:
         self.Kp = np.array([g.Kp for g in gains])
@@ -128,28 +131,52 @@ class DiscretePID:
         self.Kd = np.array([g.Kd for g in gains])
         self.Tf = np.array([g.Tf for g in gains])
         self.feedforward = np.zeros(len(gains)) if feedforward is None else feedforward
+        #: per actuator: Kp, Ki, Kd, Tf, feedforward gain
+        self._gains = list(zip(self.Kp.tolist(), self.Ki.tolist(), self.Kd.tolist(),
+                               self.Tf.tolist(), _floats(self.feedforward, len(gains)),
+                               strict=True))  # fmt: skip
         self.reset()
 
     def reset(self) -> None:
         """Clear integrator and derivative memory."""
         n = len(self.Kp)
-        self.integral = np.zeros(n)
-        self._e_prev: np.ndarray | None = None
-        self._d = np.zeros(n)
+        self._integral = [0.0] * n
+        self._e_prev: list[float] | None = None
+        self._d = [0.0] * n
+
+    @property
+    def integral(self) -> np.ndarray:
+        """The integrated error (m s or rad s) per actuator."""
+        return np.array(self._integral)
 
     def step(self, error: np.ndarray, dt: float, rate_ref: np.ndarray | None = None,
              u_max: np.ndarray | float = 1.0) -> np.ndarray:
         """Valve commands (1, in [-u_max, u_max], u_max <= 1) for ``error`` = reference -
         measurement (m or rad) over one period ``dt`` (s); ``rate_ref`` (m/s) adds velocity
         feedforward. The integrator holds where the command is clamped (anti-windup)."""
+        e = np.asarray(error, dtype=float).tolist()
+        n = len(e)
         if self._e_prev is not None:
-            raw = (error - self._e_prev) / dt
-            a = dt / (self.Tf + dt)
-            self._d = self._d + a * (raw - self._d)
-        self._e_prev = error.copy()
-        ff = 0.0 if rate_ref is None else self.feedforward * rate_ref
-        u = self.Kp * error + self.Ki * (self.integral + error * dt) + self.Kd * self._d + ff
-        # integrate only where the output is not saturated in the error's direction
-        sat = (np.abs(u) >= u_max) & (np.sign(u) == np.sign(error))
-        self.integral = np.where(sat, self.integral, self.integral + error * dt)
-        return np.minimum(np.maximum(u, -u_max), u_max)  # np.clip, 3x faster on 5 values
+            self._d = [d + dt / (g[3] + dt) * ((x - p) / dt - d)
+                       for d, g, x, p in zip(self._d, self._gains, e, self._e_prev, strict=True)]
+        self._e_prev = e
+        ff = [0.0] * n if rate_ref is None else [
+            g[4] * r for g, r in zip(self._gains, _floats(rate_ref, n), strict=True)]
+        u_out, integral = [], []
+        for x, i, (kp, ki, kd, _, _), d, f, m in zip(e, self._integral, self._gains, self._d,
+                                                     ff, _floats(u_max, n), strict=True):
+            i_new = i + x * dt
+            u = kp * x + ki * i_new + kd * d + f
+            # integrate only where the output is not saturated in the error's direction
+            sat = abs(u) >= m and (u > 0.0) - (u < 0.0) == (x > 0.0) - (x < 0.0)
+            integral.append(i if sat else i_new)
+            u_out.append(min(max(u, -m), m))
+        self._integral = integral
+        return np.array(u_out)
+
+
+def _floats(x: np.ndarray | float, n: int) -> list[float]:
+    """``x`` (a scalar or an array that broadcasts to (n,)) as n floats."""
+    if isinstance(x, np.ndarray) and x.shape == (n,):
+        return x.tolist()
+    return np.broadcast_to(np.asarray(x, dtype=float), (n,)).tolist()
