@@ -84,7 +84,11 @@ class BoomController(Component):
         self._K_v = np.array([actuators[a].K_v for a in ACTUATORS])
         self._omega_h = np.array([actuators[a].omega_h for a in ACTUATORS])
         self._lag = np.array([2 * actuators[a].zeta_h / actuators[a].omega_h for a in ACTUATORS])
-        self._F_lp: np.ndarray | None = None
+        self._omega_h_list, self._K_v_list = self._omega_h.tolist(), self._K_v.tolist()
+        self._q_lo, self._q_hi = self.kin.joint_limits.T.copy()
+        self._F_lp: list[float] | None = None  # low-passed actuator forces (N; N m)
+        self._trunk_key: bytes | None = None
+        self._trunk_rows = np.zeros((0, 4))
         ff = 1.0 / self._K_v
         self.pid = DiscretePID(self.gains, feedforward=ff)
         self._in = np.array([p.start for p in self.inputs])
@@ -100,11 +104,9 @@ class BoomController(Component):
         self._in[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        lim = self.kin.joint_limits  # (np.clip costs 3x more on 5 values)
-        q = np.minimum(np.maximum(self._in[:5], lim[:, 0]), lim[:, 1])
+        q = np.minimum(np.maximum(self._in[:5], self._q_lo), self._q_hi)  # (np.clip: 3x more)
         n_tr = 5 + 4 * N_TRUNKS
-        tr = self._in[5:n_tr].reshape(N_TRUNKS, 4)
-        trunks = tr[tr[:, 3] > 0.0]
+        trunks = self._trunks(self._in[5:n_tr])
         sup = self.supervisor
         if sup.t_aborted is not None and t >= sup.t_aborted + self.end_after_stop:
             raise TerminationRequested(f"{self.name}: the mission stopped at t = "
@@ -114,19 +116,32 @@ class BoomController(Component):
         c_des, dcdq_des = self.kin.cylinder_state(q_des)
         c_meas = self.kin.cylinder_state(q)[0]
         u_max = self._rate_limited_u(q, h)
-        u = self.pid.step(c_des - c_meas, h, rate_ref=dcdq_des * qdot, u_max=u_max)
-        if self.force_feedback:
-            F, k = self._in[n_tr:n_tr + 5], self._in[n_tr + 5:n_tr + 10]
-            if self._F_lp is None:
-                self._F_lp = F.copy()
-            self._F_lp += (F - self._F_lp) * h / (self.tau_hp + h)
-            gain = np.where(k > 0, self._omega_h / (self._K_v * np.maximum(k, 1e-9)), 0.0)
-            u = np.minimum(np.maximum(u - gain * (F - self._F_lp), -u_max), u_max)
-        self._out[:5] = u
-        self._out[5:10] = q_des
-        self._out[10] = sup.index
-        self._out[11] = sup.load_mass
+        u = self.pid.step(c_des - c_meas, h, rate_ref=dcdq_des * qdot, u_max=u_max).tolist()
+        if self.force_feedback:  # in plain floats: 5 values
+            F = self._in[n_tr:n_tr + 5].tolist()
+            k = self._in[n_tr + 5:n_tr + 10].tolist()
+            F_lp = F if self._F_lp is None else self._F_lp
+            self._F_lp = F_lp = [lp + (f - lp) * h / (self.tau_hp + h)
+                                 for lp, f in zip(F_lp, F, strict=True)]
+            limited = []
+            for x, w, kv, k_i, f, lp, m in zip(u, self._omega_h_list, self._K_v_list, k, F,
+                                               F_lp, u_max.tolist(), strict=True):
+                gain = w / (kv * max(k_i, 1e-9)) if k_i > 0 else 0.0
+                limited.append(min(max(x - gain * (f - lp), -m), m))
+            u = limited
+        self._out[:] = [*u, *q_des.tolist(), sup.index, sup.load_mass]
         return True
+
+    def _trunks(self, values: np.ndarray) -> np.ndarray:
+        """The detected trunks (rows x, y, z, r; m) among the laser's slots ``values``: the
+        same (read-only) array while the laser holds its output."""
+        key = values.tobytes()
+        if key != self._trunk_key:
+            slots = values.reshape(N_TRUNKS, 4)
+            self._trunk_rows = slots[slots[:, 3] > 0.0]
+            self._trunk_rows.flags.writeable = False
+            self._trunk_key = key
+        return self._trunk_rows
 
     def _rate_limited_u(self, q: np.ndarray, h: float) -> np.ndarray:
         """The valve commands (1, <= 1) whose no-load speed K_v u is each joint's rate limit

@@ -69,7 +69,7 @@ class CapturePlanner:
         """One control period towards ``target`` (m, {0}): (q_des, q_dot, arrived)."""
         kin = self.resolver.kin
         e = target - kin.forward(self.q_des)[:3, 3]
-        dist = float(np.linalg.norm(e))
+        dist = math.sqrt(e.dot(e))  # np.linalg.norm(e), without its overhead
         if dist < self.tol:
             self.speed = 0.0
             return self.q_des.copy(), np.zeros(5), True
@@ -83,14 +83,13 @@ class CapturePlanner:
     def _advance(self, qdot: np.ndarray) -> None:
         q_new = self.q_des + qdot * self.dt
         kin = self.resolver.kin
-        lo, hi = kin.joint_limits[:, 0], kin.joint_limits[:, 1]
-        bad = np.nonzero((q_new < lo) | (q_new > hi))[0]
-        if bad.size:
-            i = int(bad[0])
-            raise LimitError(
-                f"joint {JOINT_NAMES[i]} would leave its range [{lo[i]:.3f}, {hi[i]:.3f}] "
-                f"(desired {q_new[i]:.3f}): the target is out of reach from here; move the "
-                f"chassis closer (paper step 8)")
+        for i, (x, (lo, hi)) in enumerate(zip(q_new.tolist(), kin.joint_limits.tolist(),
+                                              strict=True)):  # fmt: skip
+            if x < lo or x > hi:
+                raise LimitError(
+                    f"joint {JOINT_NAMES[i]} would leave its range [{lo:.3f}, {hi:.3f}] "
+                    f"(desired {x:.3f}): the target is out of reach from here; move the "
+                    f"chassis closer (paper step 8)")
         kin.check_cylinders(kin.to_cylinders(q_new))
         self.q_des = q_new
 

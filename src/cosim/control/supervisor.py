@@ -78,6 +78,8 @@ class MissionSupervisor:
         self.planner = CapturePlanner(resolver, **common)
         self.follower = PathFollower(resolver, **common)
         self.dt = dt
+        #: (tree, grip height in m) -> the stand's trunk axis point there (m, world)
+        self._grip_points: dict[tuple[str, float], np.ndarray] = {}
         for i, ph in enumerate(self.phases):
             kind = ph.get("kind")
             if kind not in self.phase_kinds:
@@ -145,16 +147,20 @@ class MissionSupervisor:
         tree = self.stand.by_name(tree_name)
         c = self.control
         z_grip = tree.ground_z + float(c.get("grip_height", 0.9))
-        guess = tree.point_at_height(z_grip)
+        guess = self._grip_points.get((tree_name, z_grip))
+        if guess is None:  # the stand does not change during a run
+            guess = self._grip_points[tree_name, z_grip] = tree.point_at_height(z_grip)
         centre = guess
         if len(trunks):
-            d = np.linalg.norm(trunks[:, :2] - guess[:2], axis=1)
-            k = int(np.argmin(d))
+            gx, gy = guess[:2].tolist()
+            rows = trunks.tolist()
+            d = [math.sqrt((x - gx) * (x - gx) + (y - gy) * (y - gy)) for x, y, _, _ in rows]
+            k = d.index(min(d))  # the nearest; with a NaN distance (np.argmin's pick) none
             # a fit whose radius is off by more than laser_radius_tol (relative; default:
             # any radius) is another stem or a biased arc, not the designated trunk
             r_tol = float(c.get("laser_radius_tol", np.inf))
-            if d[k] < float(c.get("laser_match", 1.0)) and \
-                    abs(trunks[k, 3] - tree.radius) <= r_tol * tree.radius:
+            if d[k] < float(c.get("laser_match", 1.0)) and not math.isnan(sum(d)) and \
+                    abs(rows[k][3] - tree.radius) <= r_tol * tree.radius:
                 centre = np.array([trunks[k, 0], trunks[k, 1], z_grip])
                 self.laser_fixes += 1
         return self.to_base(centre + np.array([0.0, 0.0, float(c.get("hang_length", 1.2))]))

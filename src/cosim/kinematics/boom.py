@@ -540,7 +540,8 @@ class BoomKinematics:
         if out is None:
             q = self.check_joints(q)
             if q.ndim != 1:
-                raise ValueError(f"the cylinders take one joint vector of shape (5,), got {q.shape}")
+                raise ValueError(f"the cylinder transform takes one joint vector of shape (5,), "
+                                 f"got {q.shape}")
             theta1, theta2, theta3, theta4, d5 = q.tolist()
             c0, r0 = self.pitch_law.length_rate(theta1)
             c2, r2 = self.main_law.length_rate(theta3)
