@@ -146,8 +146,6 @@ class BoomKinematics:
         self._joint_floats = (*self._joint_bounds[0].tolist(), *self._joint_bounds[1].tolist())
         self._cylinder_floats = (*self._cylinder_bounds[0].tolist(),
                                  *self._cylinder_bounds[1].tolist())  # fmt: skip
-        self._limit_lists = (self.joint_limits[:, 0].tolist(), self.joint_limits[:, 1].tolist())
-        self._rate_limit_list = self.joint_rate_limits.tolist()
         self._fixed = np.array([fixed_part(*row[1:]) for row in self.dh])
         self._is_revolute = np.array([t == "R" for t in self.joint_types])
         self._revolute = self._is_revolute.astype(float)
@@ -462,7 +460,7 @@ class BoomKinematics:
         q_dot = np.asarray(q_dot, dtype=float)
         if q_dot.shape != (5,) or not all(map(math.isfinite, rates := q_dot.tolist())):
             raise ValueError(f"q_dot must be finite with shape (5,), got {q_dot!r}")
-        ratio = max(map(truediv, map(abs, rates), self._rate_limit_list))
+        ratio = max(map(truediv, map(abs, rates), self.joint_rate_limits.tolist()))
         factor = 1.0 if ratio <= 1.0 else 1.0 / ratio
         return q_dot * factor, factor
 
@@ -598,11 +596,10 @@ class BoomKinematics:
         if q.ndim != 1 or reach.shape != (5,) or not all(map((0.0).__le__, reach.tolist())):
             raise ValueError(f"min_cylinder_rates takes joints (5,) and a reach (5,) >= 0, got "
                              f"{q.shape} and {reach!r}")
-        values, reach_list = q.tolist(), reach.tolist()
-        lo, hi = self._limit_lists
+        values, reach_list, limits = q.tolist(), reach.tolist(), self.joint_limits.tolist()
         out = [1.0] * 5  # slew and extension: the joint is the actuator
         for i, law in self._laws.items():
-            x, r, a, b = values[i], reach_list[i], lo[i], hi[i]
+            x, r, (a, b) = values[i], reach_list[i], limits[i]
             rate = law.length_rate
             out[i] = min(abs(rate(min(max(x - r, a), b))[1]), abs(rate(min(max(x, a), b))[1]),
                          abs(rate(min(max(x + r, a), b))[1]))
