@@ -367,10 +367,12 @@ class BoomKinematics:
         Rz[:, 1] = -s
         Rz[:, 11] = q * self._prismatic  # Tz(q) commutes with Rz: slide along z_(i-1)
         T = Rz.reshape(5, 4, 4) @ self._fixed  # T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)
-        chain = [self.base]  # np.dot: the same BLAS product as @, less overhead on a 4x4
-        for T_i in T:
-            chain.append(np.dot(chain[-1], T_i))
-        chain.append(np.dot(chain[-1], self.tool))
+        frame = self.base
+        chain = [frame]
+        for i in range(5):
+            frame = np.dot(frame, T[i])  # np.dot: the same BLAS product as @, less overhead
+            chain.append(frame)
+        chain.append(np.dot(frame, self.tool))
         out = np.array(chain)
         _remember(self._frame_cache, key, out)
         return out
