@@ -90,7 +90,9 @@ def test_10ms_follows_the_extension_stick_slip(runs) -> None:
     stick-slip is 0.75 mm/s there, 26 % over the 60 s). Friction frozen over each macro step
     (force laws off): with 2.5 ms solver steps the stick-slip turns into chatter that spreads
     to the pitch cylinder (2.5x by 8 s, 4.2x over the 60 s; the bound 1.5x), with 5 ms ones
-    the run diverges and the watchdog stops it."""
+    it chatters more (the pitch 2.9x by 8 s; the bound 2x, the default's 1.4x) or diverges
+    and the watchdog stops it: which of the two depends on round-off (a 1e-13 m change of
+    one laser output turns one into the other), so the test asks only the spread."""
     fine = runs["1 ms"]
     a = fine.result.recorder
     bounds = {"default": {"boom.s_dot_ext": 0.2, "boom.s_dot_pitch": 0.6},
@@ -108,4 +110,5 @@ def test_10ms_follows_the_extension_stick_slip(runs) -> None:
             assert _spread(coarse, signal) == pytest.approx(ref, rel=r), (name, signal)
     frozen = runs["2.5 ms solver, no force laws"]
     assert _spread(frozen, "boom.s_dot_pitch") > 1.5 * _spread(fine, "boom.s_dot_pitch")
-    assert runs["no force laws"].result.info["status"] == "unstable"
+    assert _spread(runs["no force laws"], "boom.s_dot_pitch") > 2.0 * _spread(
+        fine, "boom.s_dot_pitch")
