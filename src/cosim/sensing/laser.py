@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim.sensing.stand import Stand
+from cosim.sensing.stand import Stand, Tree
 
 
 @dataclass
@@ -72,50 +72,54 @@ class LaserScanner:
         ``exclude`` are skipped, e.g. felled ones)."""
         R, o = sensor_pose[:3, :3], sensor_pose[:3, 3]
         d = self._dirs_sensor @ R.T
-        t_best = np.full(len(d), np.inf)
+        rng = np.full(len(d), np.inf)  # distance to the first hit (m)
         hit = np.full(len(d), -2, dtype=int)
-        # ground plane
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tg = (ground_z - o[2]) / d[:, 2]
-        ok = (tg > 0) & np.isfinite(tg)
-        t_best[ok], hit[ok] = tg[ok], -1
-        for k, tree in enumerate(stand.trees):
-            if tree.name in exclude:
-                continue
-            # no beam reaches a trunk whose nearest point is beyond max_range
-            reach = self.max_range + tree.radius + tree.height * math.sin(tree.lean)
-            if abs(tree.x - o[0]) > reach or abs(tree.y - o[1]) > reach:
-                continue
-            t = _ray_cylinder(o, d, tree.base, tree.axis, tree.radius, tree.height)
-            closer = t < t_best
-            t_best[closer], hit[closer] = t[closer], k
-        rng = t_best.copy()
-        rng[rng > self.max_range] = np.nan
-        hit[~np.isfinite(rng)] = -2
+        # ground plane: the beams heading towards it
+        down = np.flatnonzero(d[:, 2] * (ground_z - o[2]) > 0)
+        rng[down], hit[down] = (ground_z - o[2]) / d[down, 2], -1
+        # no beam reaches a trunk whose nearest point is beyond max_range
+        near = [k for k, tree in enumerate(stand.trees) if tree.name not in exclude
+                and max(abs(tree.x - o[0]), abs(tree.y - o[1]))
+                <= self.max_range + tree.radius + tree.height * math.sin(tree.lean)]
+        if near:
+            beam, k, t = _ray_cylinders(o, d, [stand.trees[k] for k in near])
+            closer = t < rng[beam]
+            rng[beam[closer]], hit[beam[closer]] = t[closer], np.array(near)[k[closer]]
+        far = rng > self.max_range
+        rng[far], hit[far] = np.nan, -2
         if self.sigma > 0:
-            rng = rng + self._rng.normal(0.0, self.sigma, len(rng))
+            rng += self._rng.normal(0.0, self.sigma, len(rng))
         if self.dropout > 0:
             rng[self._rng.random(len(rng)) < self.dropout] = np.nan
         pts = o + d * rng[:, None]
         return Scan(self._el, self._az, rng, hit, pts, sensor_pose.copy())
 
 
-def _ray_cylinder(o: np.ndarray, d: np.ndarray, base: np.ndarray, axis: np.ndarray,
-                  radius: float, height: float) -> np.ndarray:
-    """Distance along unit rays ``o + t d`` to the first hit of a finite cylinder (inf if none)."""
-    w = o - base
-    dp = d - np.outer(d @ axis, axis)
-    wp = w - (w @ axis) * axis
-    A = np.einsum("ij,ij->i", dp, dp)
-    B = 2.0 * dp @ wp
-    C = wp @ wp - radius**2
-    disc = B * B - 4 * A * C
-    t = np.full(len(d), np.inf)
-    ok = (disc >= 0) & (A > 1e-12)
-    sq = np.sqrt(np.where(ok, disc, 0.0))
+def _ray_cylinders(o: np.ndarray, d: np.ndarray, trees: list[Tree],
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first hits of unit rays ``o + t d`` on the finite cylinders ``trees``: for each
+    ray that hits, the ray's index, the cylinder's (into ``trees``; the first of equally
+    near ones) and the distance ``t`` (m)."""
+    g = np.array([(t.x, t.y, t.ground_z, t.radius, t.height, *t.axis) for t in trees])
+    axis, w = g[:, 5:], o - g[:, :3]  # w: base to ray origin
+    wa = np.einsum("ij,ij->i", w, axis)
+    wp = w - wa[:, None] * axis  # normal to the axis
+    # |d_p|^2 t^2 + 2 (d_p . w_p) t + |w_p|^2 - r^2 = 0 with d_p = d - (d . a) a, where
+    # |d_p|^2 = 1 - (d . a)^2 and d_p . w_p = d . w_p (a . w_p = 0); (k, n): a row a trunk
+    k = len(trees)
+    proj = np.vstack([axis, wp]) @ d.T
+    da, dw = proj[:k], proj[k:]
+    A = 1.0 - da * da
+    q = dw * dw - A * (np.einsum("ij,ij->i", wp, wp) - g[:, 3] ** 2)[:, None]  # discriminant/4
+    j, i = np.nonzero(q >= 0)
+    A, da, dw = A[j, i], da[j, i], dw[j, i]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t0 = (-B - sq) / (2 * A)
-    h = w @ axis + t0 * (d @ axis)
-    good = ok & (t0 > 0) & (h >= 0) & (h <= height)
-    t[good] = t0[good]
-    return t
+        t = (-dw - np.sqrt(q[j, i])) / A
+    h = wa[j] + t * da  # hit height along the axis
+    good = np.flatnonzero((A > 1e-12) & (t > 0) & (h >= 0) & (h <= g[j, 4]))
+    # by ray, then distance, then trunk: each ray's first entry is its hit
+    order = good[np.lexsort((j[good], t[good], i[good]))]
+    i, j, t = i[order], j[order], t[order]
+    first = np.ones(len(i), dtype=bool)
+    first[1:] = i[1:] != i[:-1]
+    return i[first], j[first], t[first]

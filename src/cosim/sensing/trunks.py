@@ -8,6 +8,7 @@ layers that belong to one trunk are joined and a line fit gives the trunk axis.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,39 +34,63 @@ class TrunkEstimate:
 
 
 def fit_circle(xy: np.ndarray, iterations: int = 10) -> tuple[np.ndarray, float, float]:
-    """Least-squares circle through points ``xy`` (n, 2): centre (m), radius (m), rms (m)."""
-    if len(xy) < 3:
-        raise ValueError(f"a circle fit needs at least 3 points, got {len(xy)}")
-    x, y = xy[:, 0], xy[:, 1]
-    A = np.column_stack([x, y, np.ones_like(x)])
-    sol, *_ = np.linalg.lstsq(A, x * x + y * y, rcond=None)
-    c = 0.5 * sol[:2]
-    r = float(np.sqrt(max(sol[2] + c @ c, 0.0)))
-    J = np.empty((len(xy), 3))
-    J[:, 2] = -1.0
-    for _ in range(iterations):  # Gauss-Newton on the normal equations (3 x 3)
-        dv = xy - c
-        dist = np.sqrt(np.einsum("ij,ij->i", dv, dv))
-        dist[dist == 0] = 1e-12
-        J[:, :2] = dv / -dist[:, None]
-        try:
-            step = np.linalg.solve(J.T @ J, J.T @ (r - dist))
-        except np.linalg.LinAlgError:  # all points on one spot: keep the algebraic fit
+    """Least-squares circle through points ``xy`` (n, 2): centre (m), radius (m), rms (m).
+
+    The algebraic (Kasa) fit starts ``iterations`` Gauss-Newton steps on the geometric
+    distance, which stop once a step is below 1e-10 (m). Both work about the points' mean,
+    each solving its normal equations from the 4 x 4 Gram matrix of one (n, 4) array.
+    Collinear points give an infinite radius."""
+    n = len(xy)
+    if n < 3:
+        raise ValueError(f"a circle fit needs at least 3 points, got {n}")
+    mean = xy.sum(axis=0) / n
+    # columns x, y, 1, x^2 + y^2 for the Kasa fit, then u_x, u_y, 1, |p - c| for the
+    # Gauss-Newton steps (u: unit vector from the centre c to the point p; the Jacobian of
+    # the distances |p - c| - r is minus the first three columns)
+    m = np.empty((n, 4))
+    np.subtract(xy, mean, out=m[:, :2])
+    m[:, 2] = 1.0
+    np.einsum("ij,ij->i", m[:, :2], m[:, :2], out=m[:, 3])
+    p = m[:, :2].copy().view(np.complex128)[:, 0]  # the points as x + i y (m)
+    sol = _solve_normal(m.T.dot(m).tolist(), 0.0)
+    if sol is None:
+        return mean, math.inf, math.inf
+    cx, cy = 0.5 * sol[0], 0.5 * sol[1]
+    r = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
+    u, dist = m.view(np.complex128)[:, 0], m[:, 3]
+    d = np.empty(n, dtype=np.complex128)
+    for _ in range(iterations):
+        np.subtract(p, complex(cx, cy), out=d)
+        np.abs(d, out=dist)
+        np.maximum(dist, 1e-12, out=dist)  # a point on the centre has no direction
+        np.divide(d, dist, out=u)
+        step = _solve_normal(m.T.dot(m).tolist(), r)
+        if step is None:  # all points on one spot: keep the fit so far
             break
-        c, r = c + step[:2], r + step[2]
-        if step @ step < 1e-20:
+        cx, cy, r = cx + step[0], cy + step[1], r + step[2]
+        if step[0] * step[0] + step[1] * step[1] + step[2] * step[2] < 1e-20:
             break
-    dv = xy - c
-    rms = float(np.sqrt(np.mean((np.sqrt(np.einsum("ij,ij->i", dv, dv)) - r) ** 2)))
-    return c, float(r), rms
+    res = np.abs(p - complex(cx, cy)) - r
+    return mean + [cx, cy], r, math.sqrt(res.dot(res) / n)
 
 
-def _clusters(points: np.ndarray, gap: float) -> list[np.ndarray]:
-    """Split an ordered sequence of points into runs whose neighbours are closer than gap."""
-    if len(points) == 0:
-        return []
-    jumps = np.linalg.norm(np.diff(points, axis=0), axis=1) > gap
-    return np.split(points, np.nonzero(jumps)[0] + 1)
+def _solve_normal(g: list[list[float]], r: float) -> tuple[float, float, float] | None:
+    """Solution s of ``G s = b - r a`` (Cramer's rule), where ``G``, ``a`` and ``b`` are the
+    upper-left 3 x 3 block, the third and the fourth column of the symmetric Gram matrix
+    ``g`` (4 x 4); None if ``G`` is singular."""
+    (a, b, c, u), (_, e, f, v), (_, _, i, w) = g[0], g[1], g[2]
+    u, v, w = u - r * c, v - r * f, w - r * i
+    k1, k2, k3 = e * i - f * f, c * f - b * i, b * f - c * e
+    det = a * k1 + b * k2 + c * k3
+    if det == 0.0 or not math.isfinite(det):
+        return None
+    k5, k6, k9 = a * i - c * c, b * c - a * f, a * e - b * b
+    return ((k1 * u + k2 * v + k3 * w) / det, (k2 * u + k5 * v + k6 * w) / det,
+            (k3 * u + k6 * v + k9 * w) / det)
+
+
+#: a circle fitted in one scan layer: centre x, y, z (m), radius (m), rms (m), points
+_Circle = tuple[float, float, float, float, float, int]
 
 
 def extract_trunks(scan: Scan, gap: float = 0.08, min_points: int = 6,
@@ -74,40 +99,45 @@ def extract_trunks(scan: Scan, gap: float = 0.08, min_points: int = 6,
                    join_distance: float = 0.3) -> list[TrunkEstimate]:
     """Trunks seen in ``scan``, nearest first. Returns less than ``ground_clearance`` (m)
     above the ground plane ``z = ground_z`` count as ground and are dropped."""
-    circles: list[tuple[np.ndarray, float, float, int]] = []  # (centre xyz, r, rms, n)
-    valid = scan.valid
-    for el in np.unique(scan.elevation):
-        m = valid & (scan.elevation == el)
-        pts = scan.points_world[m]
-        pts = pts[pts[:, 2] > ground_z + ground_clearance]
-        for cl in _clusters(pts, gap):
-            if len(cl) < min_points:
+    keep = scan.valid & (scan.points_world[:, 2] > ground_z + ground_clearance)
+    points, elevation = scan.points_world[keep], scan.elevation[keep]
+    layers = np.unique(elevation)
+    circles: list[_Circle] = []
+    for el in layers:
+        pts = points if len(layers) == 1 else points[elevation == el]
+        # clusters: runs of consecutive returns (in beam order) closer than gap
+        step = pts[1:] - pts[:-1]
+        cuts = (np.flatnonzero(np.einsum("ij,ij->i", step, step) > gap * gap) + 1).tolist()
+        for a, b in zip([0, *cuts], [*cuts, len(pts)], strict=True):
+            if b - a < min_points:
                 continue
+            cl = pts[a:b]
             c, r, rms = fit_circle(cl[:, :2])
             if radius_range[0] <= r <= radius_range[1] and rms <= max_rms:
-                circles.append((np.array([c[0], c[1], cl[:, 2].mean()]), r, rms, len(cl)))
-    trunks: list[list[tuple[np.ndarray, float, float, int]]] = []
+                circles.append((float(c[0]), float(c[1]), float(cl[:, 2].sum()) / (b - a), r,
+                                rms, b - a))
+    groups: list[list[_Circle]] = []  # circles of one trunk: near the first one's centre
     for circ in circles:
-        for group in trunks:
-            if np.linalg.norm(group[0][0][:2] - circ[0][:2]) < join_distance:
+        for group in groups:
+            if math.hypot(group[0][0] - circ[0], group[0][1] - circ[1]) < join_distance:
                 group.append(circ)
                 break
         else:
-            trunks.append([circ])
-    out = [_combine(g) for g in trunks]
-    origin = scan.sensor_pose[:3, 3]
-    out.sort(key=lambda t: float(np.linalg.norm(t.centre[:2] - origin[:2])))
+            groups.append([circ])
+    out = [_combine(g) for g in groups]
+    ox, oy = scan.sensor_pose[0, 3], scan.sensor_pose[1, 3]
+    out.sort(key=lambda t: math.hypot(t.centre[0] - ox, t.centre[1] - oy))
     return out
 
 
-def _combine(group: list[tuple[np.ndarray, float, float, int]]) -> TrunkEstimate:
-    centres = np.array([g[0] for g in group])
-    n = np.array([g[3] for g in group], dtype=float)
-    centre = (centres * n[:, None]).sum(axis=0) / n.sum()
+def _combine(group: list[_Circle]) -> TrunkEstimate:
+    """One trunk from its layers' circles, each weighted by its number of points."""
+    n = sum(g[5] for g in group)
+    centre = np.array([sum(g[k] * g[5] for g in group) / n for k in range(3)])
     axis = np.array([0.0, 0.0, 1.0])
-    if len(group) >= 2 and np.ptp(centres[:, 2]) > 0.05:
-        _, _, vt = np.linalg.svd(centres - centre)
+    if len(group) >= 2 and max(g[2] for g in group) - min(g[2] for g in group) > 0.05:
+        _, _, vt = np.linalg.svd(np.array([g[:3] for g in group]) - centre)
         axis = vt[0] if vt[0][2] > 0 else -vt[0]
-    radius = float((np.array([g[1] for g in group]) * n).sum() / n.sum())
-    rms = float(np.sqrt((np.array([g[2] for g in group]) ** 2 * n).sum() / n.sum()))
-    return TrunkEstimate(centre, axis, radius, rms, int(n.sum()))
+    radius = sum(g[3] * g[5] for g in group) / n
+    rms = math.sqrt(sum(g[4] ** 2 * g[5] for g in group) / n)
+    return TrunkEstimate(centre, axis, radius, rms, n)
