@@ -61,65 +61,66 @@ class LaserScanner:
         az = np.linspace(-self.fov / 2, self.fov / 2, n)
         el = np.asarray(self.elevations, dtype=float)
         self._el, self._az = (a.ravel() for a in np.meshgrid(el, az, indexing="ij"))
-        # beam directions in the sensor frame
+        # beam directions in the sensor frame, (3, n)
         self._dirs_sensor = np.stack(
             [np.cos(self._el) * np.cos(self._az), np.cos(self._el) * np.sin(self._az),
-             np.sin(self._el)], axis=1)
+             np.sin(self._el)])
+        self._no_return = np.full(len(self._el), np.inf), np.full(len(self._el), -2)
 
     def scan(self, sensor_pose: np.ndarray, stand: Stand, ground_z: float = 0.0,
              exclude: set[str] | frozenset[str] = frozenset()) -> Scan:
         """Cast all beams from ``sensor_pose`` (4x4 in {0}) against ``stand`` (trees named in
         ``exclude`` are skipped, e.g. felled ones)."""
         R, o = sensor_pose[:3, :3], sensor_pose[:3, 3]
-        d = self._dirs_sensor @ R.T
-        rng = np.full(len(d), np.inf)  # distance to the first hit (m)
-        hit = np.full(len(d), -2, dtype=int)
+        d = R @ self._dirs_sensor  # (3, n) in {0}
+        n = d.shape[1]
+        rng, hit = (a.copy() for a in self._no_return)  # distance to the first hit (m)
         # ground plane: the beams heading towards it
-        down = np.flatnonzero(d[:, 2] * (ground_z - o[2]) > 0)
-        rng[down], hit[down] = (ground_z - o[2]) / d[down, 2], -1
+        down = np.flatnonzero(d[2] * (ground_z - o[2]) > 0)
+        rng[down], hit[down] = (ground_z - o[2]) / d[2, down], -1
         # no beam reaches a trunk whose nearest point is beyond max_range
+        ox, oy = float(o[0]), float(o[1])
         near = [k for k, tree in enumerate(stand.trees) if tree.name not in exclude
-                and max(abs(tree.x - o[0]), abs(tree.y - o[1]))
+                and max(abs(tree.x - ox), abs(tree.y - oy))
                 <= self.max_range + tree.radius + tree.height * math.sin(tree.lean)]
         if near:
             beam, k, t = _ray_cylinders(o, d, [stand.trees[k] for k in near])
-            closer = t < rng[beam]
-            rng[beam[closer]], hit[beam[closer]] = t[closer], np.array(near)[k[closer]]
-        far = rng > self.max_range
+            # each beam's nearest hit, where nearer than the ground (the last of equally
+            # near trunks)
+            np.minimum.at(rng, beam, t)
+            won = t == rng[beam]
+            hit[beam[won]] = np.array(near)[k[won]]
+        far = np.flatnonzero(rng > self.max_range)
         rng[far], hit[far] = np.nan, -2
         if self.sigma > 0:
-            rng += self._rng.normal(0.0, self.sigma, len(rng))
+            rng += self._rng.normal(0.0, self.sigma, n)
         if self.dropout > 0:
-            rng[self._rng.random(len(rng)) < self.dropout] = np.nan
-        pts = o + d * rng[:, None]
-        return Scan(self._el, self._az, rng, hit, pts, sensor_pose.copy())
+            rng[self._rng.random(n) < self.dropout] = np.nan
+        d *= rng
+        d += o[:, None]
+        return Scan(self._el, self._az, rng, hit, d.T, sensor_pose.copy())
 
 
 def _ray_cylinders(o: np.ndarray, d: np.ndarray, trees: list[Tree],
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The first hits of unit rays ``o + t d`` on the finite cylinders ``trees``: for each
-    ray that hits, the ray's index, the cylinder's (into ``trees``; the first of equally
-    near ones) and the distance ``t`` (m)."""
-    g = np.array([(t.x, t.y, t.ground_z, t.radius, t.height, *t.axis) for t in trees])
+    """Where unit rays ``o + t d`` (``d`` (3, n)) enter the finite cylinders ``trees``:
+    ray index, cylinder index (into ``trees``) and distance ``t`` (m) of each entry."""
+    g = np.array([tree.cylinder for tree in trees])
     axis, w = g[:, 5:], o - g[:, :3]  # w: base to ray origin
     wa = np.einsum("ij,ij->i", w, axis)
     wp = w - wa[:, None] * axis  # normal to the axis
     # |d_p|^2 t^2 + 2 (d_p . w_p) t + |w_p|^2 - r^2 = 0 with d_p = d - (d . a) a, where
     # |d_p|^2 = 1 - (d . a)^2 and d_p . w_p = d . w_p (a . w_p = 0); (k, n): a row a trunk
-    k = len(trees)
-    proj = np.vstack([axis, wp]) @ d.T
+    k, n = len(trees), d.shape[1]
+    proj = np.vstack([axis, wp]) @ d
     da, dw = proj[:k], proj[k:]
     A = 1.0 - da * da
     q = dw * dw - A * (np.einsum("ij,ij->i", wp, wp) - g[:, 3] ** 2)[:, None]  # discriminant/4
-    j, i = np.nonzero(q >= 0)
-    A, da, dw = A[j, i], da[j, i], dw[j, i]
+    pair = np.flatnonzero(q >= 0)  # the rays through the infinite cylinders
+    A, da, dw, q = A.take(pair), da.take(pair), dw.take(pair), q.take(pair)
+    j, i = np.divmod(pair, n)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (-dw - np.sqrt(q[j, i])) / A
-    h = wa[j] + t * da  # hit height along the axis
+        t = (-dw - np.sqrt(q)) / A
+    h = wa[j] + t * da  # entry height along the axis
     good = np.flatnonzero((A > 1e-12) & (t > 0) & (h >= 0) & (h <= g[j, 4]))
-    # by ray, then distance, then trunk: each ray's first entry is its hit
-    order = good[np.lexsort((j[good], t[good], i[good]))]
-    i, j, t = i[order], j[order], t[order]
-    first = np.ones(len(i), dtype=bool)
-    first[1:] = i[1:] != i[:-1]
-    return i[first], j[first], t[first]
+    return i[good], j[good], t[good]

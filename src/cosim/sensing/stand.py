@@ -15,6 +15,7 @@ import csv
 import math
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,13 @@ class Tree:
     def radius(self) -> float:
         """Trunk radius (m)."""
         return 0.5 * self.dbh
+
+    @cached_property
+    def cylinder(self) -> tuple[float, ...]:
+        """The trunk's cylinder as floats, computed once: base point x, y, z (m), radius
+        (m), height (m) and the unit :attr:`axis` x, y, z (for the laser's ray casting)."""
+        return (self.x, self.y, self.ground_z, self.radius, self.height,
+                *(float(v) for v in self.axis))
 
     def point_at_height(self, z: float) -> np.ndarray:
         """The trunk's axis point at height ``z`` (m) in {0}."""

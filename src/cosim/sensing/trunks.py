@@ -43,41 +43,45 @@ def fit_circle(xy: np.ndarray, iterations: int = 10) -> tuple[np.ndarray, float,
     n = len(xy)
     if n < 3:
         raise ValueError(f"a circle fit needs at least 3 points, got {n}")
-    mean = xy.sum(axis=0) / n
+    z = np.ascontiguousarray(xy, dtype=float).view(np.complex128)[:, 0]  # x + i y (m)
+    mean = complex(z.sum()) / n
+    p = z - mean  # about the mean
     # columns x, y, 1, x^2 + y^2 for the Kasa fit, then u_x, u_y, 1, |p - c| for the
     # Gauss-Newton steps (u: unit vector from the centre c to the point p; the Jacobian of
     # the distances |p - c| - r is minus the first three columns)
     m = np.empty((n, 4))
-    np.subtract(xy, mean, out=m[:, :2])
+    xy_c, dist = m.view(np.complex128)[:, 0], m[:, 3]  # columns 0 and 1 as x + i y
+    xy_c[:] = p
     m[:, 2] = 1.0
-    np.einsum("ij,ij->i", m[:, :2], m[:, :2], out=m[:, 3])
-    p = m[:, :2].copy().view(np.complex128)[:, 0]  # the points as x + i y (m)
+    np.abs(p, out=dist)
+    np.square(dist, out=dist)
     sol = _solve_normal(m.T.dot(m).tolist(), 0.0)
     if sol is None:
-        return mean, math.inf, math.inf
+        return np.array([mean.real, mean.imag]), math.inf, math.inf
     cx, cy = 0.5 * sol[0], 0.5 * sol[1]
     r = math.sqrt(max(sol[2] + cx * cx + cy * cy, 0.0))
-    u, dist = m.view(np.complex128)[:, 0], m[:, 3]
     d = np.empty(n, dtype=np.complex128)
-    for _ in range(iterations):
-        np.subtract(p, complex(cx, cy), out=d)
-        np.abs(d, out=dist)
-        np.maximum(dist, 1e-12, out=dist)  # a point on the centre has no direction
-        np.divide(d, dist, out=u)
-        step = _solve_normal(m.T.dot(m).tolist(), r)
-        if step is None:  # all points on one spot: keep the fit so far
-            break
-        cx, cy, r = cx + step[0], cy + step[1], r + step[2]
-        if step[0] * step[0] + step[1] * step[1] + step[2] * step[2] < 1e-20:
-            break
-    res = np.abs(p - complex(cx, cy)) - r
-    return mean + [cx, cy], r, math.sqrt(res.dot(res) / n)
+    with np.errstate(invalid="ignore"):
+        for _ in range(iterations):
+            np.subtract(p, complex(cx, cy), out=d)
+            np.abs(d, out=dist)
+            np.divide(d, dist, out=xy_c)
+            step = _solve_normal(m.T.dot(m).tolist(), r)
+            if step is None:  # a point on the centre (no direction) or all on one spot
+                break  # keep the fit so far
+            cx, cy, r = cx + step[0], cy + step[1], r + step[2]
+            if step[0] * step[0] + step[1] * step[1] + step[2] * step[2] < 1e-20:
+                break
+    np.subtract(p, complex(cx, cy), out=d)
+    np.abs(d, out=dist)
+    dist -= r
+    return np.array([mean.real + cx, mean.imag + cy]), r, math.sqrt(dist.dot(dist) / n)
 
 
 def _solve_normal(g: list[list[float]], r: float) -> tuple[float, float, float] | None:
     """Solution s of ``G s = b - r a`` (Cramer's rule), where ``G``, ``a`` and ``b`` are the
     upper-left 3 x 3 block, the third and the fourth column of the symmetric Gram matrix
-    ``g`` (4 x 4); None if ``G`` is singular."""
+    ``g`` (4 x 4); None if ``G`` is singular or not finite."""
     (a, b, c, u), (_, e, f, v), (_, _, i, w) = g[0], g[1], g[2]
     u, v, w = u - r * c, v - r * f, w - r * i
     k1, k2, k3 = e * i - f * f, c * f - b * i, b * f - c * e
@@ -99,23 +103,27 @@ def extract_trunks(scan: Scan, gap: float = 0.08, min_points: int = 6,
                    join_distance: float = 0.3) -> list[TrunkEstimate]:
     """Trunks seen in ``scan``, nearest first. Returns less than ``ground_clearance`` (m)
     above the ground plane ``z = ground_z`` count as ground and are dropped."""
-    keep = scan.valid & (scan.points_world[:, 2] > ground_z + ground_clearance)
-    points, elevation = scan.points_world[keep], scan.elevation[keep]
-    layers = np.unique(elevation)
+    pts_all = scan.points_world.T  # (3, n)
+    keep = np.flatnonzero(scan.valid & (pts_all[2] > ground_z + ground_clearance))
+    points, elevation = pts_all.take(keep, axis=1), scan.elevation.take(keep)
+    if len(keep) == 0:
+        return []
+    single = elevation.min() == elevation.max()
     circles: list[_Circle] = []
-    for el in layers:
-        pts = points if len(layers) == 1 else points[elevation == el]
+    for el in elevation[:1] if single else np.unique(elevation):
+        pts = points if single else points[:, elevation == el]
         # clusters: runs of consecutive returns (in beam order) closer than gap
-        step = pts[1:] - pts[:-1]
-        cuts = (np.flatnonzero(np.einsum("ij,ij->i", step, step) > gap * gap) + 1).tolist()
-        for a, b in zip([0, *cuts], [*cuts, len(pts)], strict=True):
+        step = pts[:, 1:] - pts[:, :-1]
+        step *= step
+        cuts = (np.flatnonzero(step.sum(axis=0) > gap * gap) + 1).tolist()
+        for a, b in zip([0, *cuts], [*cuts, pts.shape[1]], strict=True):
             if b - a < min_points:
                 continue
-            cl = pts[a:b]
-            c, r, rms = fit_circle(cl[:, :2])
+            cl = pts[:, a:b]
+            c, r, rms = fit_circle(cl[:2].T)
             if radius_range[0] <= r <= radius_range[1] and rms <= max_rms:
-                circles.append((float(c[0]), float(c[1]), float(cl[:, 2].sum()) / (b - a), r,
-                                rms, b - a))
+                circles.append((float(c[0]), float(c[1]), float(cl[2].sum()) / (b - a), r, rms,
+                                b - a))
     groups: list[list[_Circle]] = []  # circles of one trunk: near the first one's centre
     for circ in circles:
         for group in groups:
@@ -125,17 +133,20 @@ def extract_trunks(scan: Scan, gap: float = 0.08, min_points: int = 6,
         else:
             groups.append([circ])
     out = [_combine(g) for g in groups]
-    ox, oy = scan.sensor_pose[0, 3], scan.sensor_pose[1, 3]
+    ox, oy = scan.sensor_pose[:2, 3].tolist()
     out.sort(key=lambda t: math.hypot(t.centre[0] - ox, t.centre[1] - oy))
     return out
 
 
 def _combine(group: list[_Circle]) -> TrunkEstimate:
     """One trunk from its layers' circles, each weighted by its number of points."""
+    if len(group) == 1:
+        x, y, z, radius, rms, n = group[0]
+        return TrunkEstimate(np.array([x, y, z]), np.array([0.0, 0.0, 1.0]), radius, rms, n)
     n = sum(g[5] for g in group)
     centre = np.array([sum(g[k] * g[5] for g in group) / n for k in range(3)])
     axis = np.array([0.0, 0.0, 1.0])
-    if len(group) >= 2 and max(g[2] for g in group) - min(g[2] for g in group) > 0.05:
+    if max(g[2] for g in group) - min(g[2] for g in group) > 0.05:
         _, _, vt = np.linalg.svd(np.array([g[:3] for g in group]) - centre)
         axis = vt[0] if vt[0][2] > 0 else -vt[0]
     radius = sum(g[3] * g[5] for g in group) / n
