@@ -77,7 +77,8 @@ class LaserScanner:
         rng, hit = (a.copy() for a in self._no_return)  # distance to the first hit (m)
         # ground plane: the beams heading towards it
         down = np.flatnonzero(d[2] * (ground_z - o[2]) > 0)
-        rng[down], hit[down] = (ground_z - o[2]) / d[2, down], -1
+        if len(down):
+            rng[down], hit[down] = (ground_z - o[2]) / d[2, down], -1
         # no beam reaches a trunk whose nearest point is beyond max_range
         ox, oy = float(o[0]), float(o[1])
         near = [k for k, tree in enumerate(stand.trees) if tree.name not in exclude
@@ -107,15 +108,15 @@ def _ray_cylinders(o: np.ndarray, d: np.ndarray, trees: list[Tree],
     ray index, cylinder index (into ``trees``) and distance ``t`` (m) of each entry."""
     g = np.array([tree.cylinder for tree in trees])
     axis, w = g[:, 5:], o - g[:, :3]  # w: base to ray origin
-    wa = np.einsum("ij,ij->i", w, axis)
+    wa = (w * axis).sum(axis=1)
     wp = w - wa[:, None] * axis  # normal to the axis
     # |d_p|^2 t^2 + 2 (d_p . w_p) t + |w_p|^2 - r^2 = 0 with d_p = d - (d . a) a, where
     # |d_p|^2 = 1 - (d . a)^2 and d_p . w_p = d . w_p (a . w_p = 0); (k, n): a row a trunk
     k, n = len(trees), d.shape[1]
-    proj = np.vstack([axis, wp]) @ d
+    proj = np.concatenate([axis, wp]) @ d
     da, dw = proj[:k], proj[k:]
     A = 1.0 - da * da
-    q = dw * dw - A * (np.einsum("ij,ij->i", wp, wp) - g[:, 3] ** 2)[:, None]  # discriminant/4
+    q = dw * dw - A * ((wp * wp).sum(axis=1) - g[:, 3] ** 2)[:, None]  # discriminant / 4
     pair = np.flatnonzero(q >= 0)  # the rays through the infinite cylinders
     A, da, dw, q = A.take(pair), da.take(pair), dw.take(pair), q.take(pair)
     j, i = np.divmod(pair, n)
