@@ -39,7 +39,7 @@ def fit_circle(xy: np.ndarray, iterations: int = 10) -> tuple[np.ndarray, float,
     The algebraic (Kasa) fit starts ``iterations`` Gauss-Newton steps on the geometric
     distance, which stop once a step is below 1e-10 (m). Both work about the points' mean,
     each solving its normal equations from the 4 x 4 Gram matrix of one (n, 4) array.
-    Collinear points give an infinite radius."""
+    Points for which the Kasa fit is singular (all on one spot) give an infinite radius."""
     n = len(xy)
     if n < 3:
         raise ValueError(f"a circle fit needs at least 3 points, got {n}")
