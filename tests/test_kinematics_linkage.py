@@ -78,6 +78,26 @@ def test_cylinder_jacobian_equals_finite_differences(boom):
             assert np.allclose(D[:, i], fd, atol=1e-7)
 
 
+def test_cylinder_state_and_slowest_transmission_near_a_pose(boom):
+    """cylinder_state gives to_cylinders and cylinder_rates of one pose at once;
+    min_cylinder_rates is the smallest |dc_i/dq_i| over q - reach, q, q + reach clipped to
+    the joint range (near and at the limits), per joint."""
+    lo, hi = boom.joint_limits.T
+    reach = np.array([0.05, 0.3, 0.2, 0.25, 0.1])
+    for q in [*grid(boom, 40), lo, hi, lo + 0.5 * reach]:
+        c, rates = boom.cylinder_state(q)
+        assert np.array_equal(c, boom.to_cylinders(q))
+        assert np.array_equal(rates, boom.cylinder_rates(q))
+        near = [np.abs(boom.cylinder_rates(np.clip(q + k * reach, lo, hi))) for k in (-1, 0, 1)]
+        assert np.array_equal(boom.min_cylinder_rates(q, reach), np.min(near, axis=0))
+    assert np.array_equal(boom.min_cylinder_rates(lo, np.zeros(5)),
+                          np.abs(boom.cylinder_rates(lo)))
+    with pytest.raises(ValueError, match="reach"):
+        boom.min_cylinder_rates(lo, -reach)
+    with pytest.raises(ValueError, match="outside its range"):
+        boom.min_cylinder_rates(hi + 1.0, reach)
+
+
 def test_no_dead_point_over_joint_range(boom):
     """Cylinder rate never vanishes and transmission angles (from the placed points) keep
     their sense with a margin of 10 deg, over the full range of every joint."""

@@ -157,6 +157,8 @@ class BoomKinematics:
         #: locked joints -> the mask of the free ones, and their indices
         self._free: dict[tuple[int, ...], np.ndarray] = {}
         self._free_list: dict[tuple[int, ...], list[int]] = {}
+        #: (damping lambda in m, rows) -> lambda^2 I of the damped least squares
+        self._damped: dict[tuple[float, int], np.ndarray] = {}
         self._revolute_list = self._is_revolute.tolist()
         self._frame_cache: dict[bytes, np.ndarray] = {}
         self._cylinder_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
@@ -443,7 +445,10 @@ class BoomKinematics:
             J = self.jacobian(q)[:, free]
         q_dot = np.zeros(5)
         if damping > 0.0:
-            q_dot[free] = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(v.size), v)
+            damped = self._damped.get((damping, v.size))
+            if damped is None:
+                damped = self._damped[damping, v.size] = damping**2 * np.eye(v.size)
+            q_dot[free] = J.T @ np.linalg.solve(J @ J.T + damped, v)
             return q_dot
         try:  # pseudo-inverse of a full-rank J by its normal equations (5x faster than SVD)
             if J.shape[0] <= J.shape[1]:
@@ -593,17 +598,18 @@ class BoomKinematics:
         and q_i + reach_i, each clipped to the joint range: the slowest transmission within
         ``reach`` (5,) (rad, m; >= 0) of the joints ``q``. Each cylinder moves one joint, so
         the joints are taken one by one."""
-        q = self.check_joints(q)
+        at_q = self._cylinders_one(q)[1].tolist()  # checks q (a cached pose was checked)
         reach = np.asarray(reach, dtype=float)
-        if q.ndim != 1 or reach.shape != (5,) or not all(map((0.0).__le__, reach.tolist())):
-            raise ValueError(f"min_cylinder_rates takes joints (5,) and a reach (5,) >= 0, got "
-                             f"{q.shape} and {reach!r}")
-        values, reach_list, limits = q.tolist(), reach.tolist(), self.joint_limits.tolist()
+        if reach.shape != (5,) or not all(map((0.0).__le__, reach.tolist())):
+            raise ValueError(f"min_cylinder_rates takes a reach (5,) >= 0, got {reach!r}")
+        values, reach_list, limits = np.asarray(q).tolist(), reach.tolist(), \
+            self.joint_limits.tolist()
         out = [1.0] * 5  # slew and extension: the joint is the actuator
         for i, law in self._laws.items():
             x, r, (a, b) = values[i], reach_list[i], limits[i]
             rate = law.length_rate
-            out[i] = min(abs(rate(min(max(x - r, a), b))[1]), abs(rate(min(max(x, a), b))[1]),
+            mid = at_q[i] if a <= x <= b else rate(min(max(x, a), b))[1]
+            out[i] = min(abs(rate(min(max(x - r, a), b))[1]), abs(mid),
                          abs(rate(min(max(x + r, a), b))[1]))
         return np.array(out)
 
