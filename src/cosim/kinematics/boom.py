@@ -372,9 +372,9 @@ class BoomKinematics:
         frame = self.base
         chain = [frame]
         for i in range(5):
-            frame = np.dot(frame, T[i])  # np.dot: the same BLAS product as @, less overhead
+            frame = frame.dot(T[i])  # ndarray.dot: the same BLAS product as @, less overhead
             chain.append(frame)
-        chain.append(np.dot(frame, self.tool))
+        chain.append(frame.dot(self.tool))
         out = np.array(chain)
         _remember(self._frame_cache, key, out)
         return out
