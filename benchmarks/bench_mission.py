@@ -58,7 +58,7 @@ PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "controller: kinematics": ("cosim.kinematics.boom", "BoomKinematics",
                                ("to_cylinders", "cylinder_jacobian", "cylinder_rates", "frames",
                                 "forward", "jacobian", "rates", "limit_rates",
-                                "check_cylinders")),
+                                "check_cylinders", "cylinder_state", "min_cylinder_rates")),
     "controller: PID": ("cosim.control.pid", "DiscretePID", ("step",)),
     "controller: glue": ("cosim.control.controller", "BoomController",
                          ("do_step", "set_inputs", "get_outputs")),

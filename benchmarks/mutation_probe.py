@@ -88,7 +88,7 @@ FAULTS = (
             "return np.minimum(1.0, dcdq * lim / self._K_v)", "return np.ones(5)"),),
           ("tests/test_control.py", "tests/test_mutations_mission.py")),
     Fault("anti-windup", "PID integrates while clamped below full command",
-          (("src/cosim/control/pid.py", "sat = (np.abs(u) >= u_max)", "sat = (np.abs(u) >= 1.0)"),),
+          (("src/cosim/control/pid.py", "sat = abs(u) >= m and", "sat = abs(u) >= 1.0 and"),),
           ("tests/test_control.py", "tests/test_control_planner.py")),
     Fault("portmap-offset", "FMU adapter: a port map's offset dropped from the outputs",
           (("src/cosim/fmi/fmu.py",
