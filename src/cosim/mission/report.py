@@ -271,8 +271,8 @@ def _path_marks(ax, x: np.ndarray, y: np.ndarray, legend: bool = True) -> None:
 def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
            qdot: np.ndarray, c: np.ndarray, tip: np.ndarray,
            spans: list[tuple[str, float, float]]) -> list[Callable[[], None]]:
-    """The figure tasks of the mission (each draws and saves one PNG into the run folder),
-    heaviest first (:func:`cosim.mission.drawing.draw` deals them out in turn)."""
+    """The figure tasks of the mission (each draws and saves one PNG into the run folder), in
+    the order :func:`cosim.mission.drawing.draw` deals them out to its processes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -396,7 +396,9 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
         fig.savefig(out / "head_swing.png", dpi=110)
         plt.close(fig)
 
-    tasks = [cylinders, joints, joint_rates, path]
+    # dealt out in turn: on two processes cylinders, path, head swing (0.22 + 0.12 + 0.07 s)
+    # against joints, joint rates (0.19 + 0.16 s)
+    tasks = [cylinders, joints, path, joint_rates]
     if "boom.swing_pin" in rec.names:
         tasks.append(head_swing)
     return tasks
