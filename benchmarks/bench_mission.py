@@ -132,21 +132,21 @@ class PartTimer:
                 pass
 
         probe, timer = Probe(), PartTimer()
-        bare = []
-        for _ in range(5):
-            t0 = time.process_time()
-            for _ in range(n):
-                probe.f()
-            bare.append(time.process_time() - t0)
+
+        def median_time() -> float:
+            runs = []
+            for _ in range(5):
+                t0 = time.process_time()
+                for _ in range(n):
+                    probe.f()
+                runs.append(time.process_time() - t0)
+            return sorted(runs)[2]
+
+        bare = median_time()
         timer.wrap(Probe, "f", "probe")
-        wrapped = []
-        for _ in range(5):
-            t0 = time.process_time()
-            for _ in range(n):
-                probe.f()
-            wrapped.append(time.process_time() - t0)
+        wrapped = median_time()
         timer.remove()
-        return max(0.0, (sorted(wrapped)[2] - sorted(bare)[2]) / n)
+        return max(0.0, (wrapped - bare) / n)
 
 
 def _loop_clock() -> tuple[dict[str, float], Callable[[], None]]:

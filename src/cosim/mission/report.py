@@ -58,6 +58,21 @@ def _layout(fig, legend_row: bool = True, top: float = 0.55) -> None:
                         bottom=(1.0 if legend_row else 0.6) / h, hspace=0.12, wspace=0.22)
 
 
+def _save_time_figure(fig, bottom_row, title: str, spans: list[tuple[str, float, float]],
+                      path) -> None:
+    """A figure of signals over time: ``t (s)`` under ``bottom_row``'s axes, ``title``, the
+    phase legend below; saved to ``path`` (PNG) and closed."""
+    import matplotlib.pyplot as plt
+
+    for ax in bottom_row:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title)
+    _layout(fig)
+    _phase_legend(fig, spans)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _phase_legend(fig, spans: list[tuple[str, float, float]]) -> None:
     """A figure legend of the phase colours (the kinds that occur, in mission order)."""
     from matplotlib.patches import Patch
@@ -292,13 +307,8 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
             ax.set_ylabel(lab)
             ax.grid(alpha=0.3)
         axes[0, 0].legend()
-        for ax in axes[1]:
-            ax.set_xlabel("t (s)")
-        fig.suptitle("Joint displacements (paper Figs. 9-12)")
-        _layout(fig)
-        _phase_legend(fig, spans)
-        fig.savefig(out / "joints.png", dpi=110)
-        plt.close(fig)
+        _save_time_figure(fig, axes[1], "Joint displacements (paper Figs. 9-12)", spans,
+                          out / "joints.png")
 
     def cylinders() -> None:
         pressures = all(f"cyl_{a}.p_A" in rec.names for a in ("main", "jib"))
@@ -325,15 +335,10 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
                 ax.set_ylabel(f"{a} cylinder pressure (MPa)")
                 ax.legend(loc="upper right")
                 ax.grid(alpha=0.3)
-        for ax in axes[-1]:
-            ax.set_xlabel("t (s)")
-        fig.suptitle("Cylinder displacements (paper Figs. 13-14), dotted: stroke ends"
-                     + ("; chamber pressures, shaded: min-max over the macro steps"
-                        if pressures else ""))  # fmt: skip
-        _layout(fig)
-        _phase_legend(fig, spans)
-        fig.savefig(out / "cylinders.png", dpi=110)
-        plt.close(fig)
+        _save_time_figure(fig, axes[-1], "Cylinder displacements (paper Figs. 13-14), dotted: "
+                          "stroke ends" + ("; chamber pressures, shaded: min-max over the "
+                                           "macro steps" if pressures else ""),
+                          spans, out / "cylinders.png")  # fmt: skip
 
     def path() -> None:
         fig, axes = plt.subplots(1, 2, figsize=(11, 5))
@@ -374,13 +379,8 @@ def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
             ax.grid(alpha=0.3)
         axes[0, 0].plot([], [], "r--", lw=0.7, label="limit")
         axes[0, 0].legend(loc="upper right")
-        for ax in axes[1]:
-            ax.set_xlabel("t (s)")
-        fig.suptitle("Joint velocities and their limits (paper Table 4)")
-        _layout(fig)
-        _phase_legend(fig, spans)
-        fig.savefig(out / "joint_rates.png", dpi=110)
-        plt.close(fig)
+        _save_time_figure(fig, axes[1], "Joint velocities and their limits (paper Table 4)",
+                          spans, out / "joint_rates.png")
 
     def head_swing() -> None:
         fig, ax = plt.subplots(figsize=(11, 3.5))
