@@ -6,9 +6,9 @@ head (shackle, rotator, head). Pins are revolute joints, the extension a prismat
 the four-bar G-J-K-O4 is closed at its last pin by a planar pin constraint (the two in-plane
 translations; the out-of-plane directions are already fixed by the other pins, so a full
 revolute joint there would be redundant). The cylinders are force elements between their
-attachment points, the slew drive a torque about the slew pin; every actuator also has a
-lock constraint (off by default) holding it at a given value, used for statics and for a
-rigid, locked boom.
+attachment points, the slew drive a torque about the slew pin; :meth:`BoomModel.lock` adds
+a lock constraint per actuator holding it at a given value (for statics and for a rigid,
+locked boom), :meth:`BoomModel.unlock` takes them out of the system again.
 
 Actuator order (arrays): pitch (L_AB), slew (theta2), main (L_CM), jib (L_DE), extension
 (d5; its force acts along the extension cylinder H-I, which is parallel to the slide).
@@ -16,7 +16,7 @@ Actuator sign: a positive force pushes the cylinder ends apart (positive torque 
 slew in +theta2).
 
 Cost (benchmarks/bench_boom.py): about 0.1 ms per solver step on one core, about 3 Newton
-iterations of ~25 us each (residual, constraint reactions, sparse solve; 146 unknowns). A new
+iterations of ~25 us each (residual, constraint reactions, sparse solve; 136 unknowns). A new
 Newton matrix (Jacobian and sparse LU, ~0.15 ms) is made only when needed, see :meth:`step`;
 Exudyn's SolveSteps alone would make one at every call. The read-out of all outputs is one
 matrix product (~35 us). The minimal-coordinate ObjectKinematicTree with markers for the
@@ -370,27 +370,16 @@ class BoomModel:
             self.springs[i] = mbs.CreateSpringDamper(
                 name=f"cyl_{cyl}", itemNumbers=items, localPosition0=la, localPosition1=lb,
                 referenceLength=length, stiffness=0.0, damping=0.0, force=0.0)
-            self.locks[i] = mbs.CreateDistanceConstraint(
-                name=f"lock_{cyl}", itemNumbers=items, localPosition0=la, localPosition1=lb,
-                distance=length, show=False)
         items = [self.body["pitch"], self.body["column"]]
         self.springs[1] = mbs.CreateTorsionalSpringDamper(
             name="slew_drive", itemNumbers=items, position=p["O2"], axis=self._axes0["O2"],
             stiffness=0.0, damping=0.0, show=False)
-        # slew lock: a joint constraining only the rotation about the slew axis; its frame
-        # on the column is turned by -(theta2 - theta2_build) to lock at another angle
+        # the slew lock's frames (see _add_locks); on the column it is turned by -(theta2 -
+        # theta2_build) to lock at another angle
         axes = _axes_frame(self._axes0["O2"])
-        frames = [(b, self.rot0[b].T @ axes, self.local(b, p["O2"])) for b in ("pitch", "column")]
-        markers = [mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.body[b],
-                                                     localHT=exu.HT(rotation=R, translation=t)))
-                   for b, R, t in frames]
-        self._slew_lock_frame = frames[1][1:]
-        self._slew_lock_marker = markers[1]
-        self.locks[1] = mbs.AddObject(eii.ObjectJointGeneric(
-            name="lock_slew", markerNumbers=markers, constrainedAxes=[0, 0, 0, 0, 0, 1],
-            visualization=eii.VObjectJointGeneric(show=False)))
-        for i in range(len(ACTUATORS)):
-            mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
+        self._slew_lock_frames = [(b, self.rot0[b].T @ axes, self.local(b, p["O2"]))
+                                  for b in ("pitch", "column")]  # fmt: skip
+        self._slew_lock_frame = self._slew_lock_frames[1][1:]
         # set_actuators: (item, parameter) of the stiffness and damping of each, and of the
         # force, which _pre_step ramps over a macro step; the springs keep their built
         # reference (length, angle 0) and the force carries the shift to s0
@@ -717,24 +706,64 @@ class BoomModel:
         n = len(ACTUATORS)
         return self._stiffness[:n] + 2.0 * self._stiffness[n:] / max(self._jacobian_h, 1e-12)
 
+    def _add_locks(self) -> None:
+        """The lock constraints, the last objects of the system (so that deleting them
+        renumbers nothing else): a distance constraint per cylinder and, for the slew, a
+        joint constraining only the rotation about the slew axis. They exist only while
+        locked: switched off they would still be 10 of the 146 unknowns of every Newton
+        step (5 % of the mission's instructions at 10 ms)."""
+        mbs = self.mbs
+        for i, (ba, la, bb, lb) in self.cyl_ends.items():
+            items = [self.body[ba], self.body[bb]]
+            self.locks[i] = mbs.CreateDistanceConstraint(
+                name=f"lock_{LINEAR_CYLINDERS[i]}", itemNumbers=items, localPosition0=la,
+                localPosition1=lb, distance=1.0, show=False)  # (lock sets the distance)
+        markers = [mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.body[b],
+                                                     localHT=exu.HT(rotation=R, translation=t)))
+                   for b, R, t in self._slew_lock_frames]
+        self._slew_lock_marker = markers[1]
+        self.locks[1] = mbs.AddObject(eii.ObjectJointGeneric(
+            name="lock_slew", markerNumbers=markers, constrainedAxes=[0, 0, 0, 0, 0, 1],
+            visualization=eii.VObjectJointGeneric(show=False)))
+
+    def _reassemble(self) -> None:
+        """Assemble the changed system, keeping the bodies' state (coordinates, velocities,
+        time); the solver starts anew at the next step."""
+        sd, cur, ini = self.mbs.systemData, _CURRENT, exu.ConfigurationType.Initial
+        x, v, t = sd.GetODE2Coordinates(cur), sd.GetODE2Coordinates_t(cur), sd.GetTime(cur)
+        self.finish()
+        self.mbs.Assemble()
+        for config in (ini, cur):
+            sd.SetODE2Coordinates(x, config)
+            sd.SetODE2Coordinates_t(v, config)
+        sd.SetTime(t, cur)
+        self._moves += 1
+        self._jacobian_stale = True
+
     def lock(self, c: np.ndarray) -> None:
-        """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints."""
+        """Hold every actuator at ``c`` (L_AB, theta2, L_CM, L_DE, d5) by constraints (added
+        to the system at the first call)."""
         c = np.asarray(c, dtype=float)
+        if not self.locks:
+            self._add_locks()
+            self._reassemble()
         set_par = self.mbs.SetObjectParameter
         for i in LINEAR_CYLINDERS:
             set_par(self.locks[i], "distance", float(c[i] + (self.hi_offset if i == 4 else 0.0)))
         R, t = self._slew_lock_frame
         self.mbs.SetMarkerParameter(self._slew_lock_marker, "localHT", exu.HT(
             rotation=R @ _rot_z(-(c[1] - self.q0[1])), translation=t))
-        for i in self.locks:
-            set_par(self.locks[i], "activeConnector", True)
         self._jacobian_stale = True
 
     def unlock(self) -> None:
-        """Release the actuator locks (the actuators are then force elements only)."""
-        for i in self.locks:
-            self.mbs.SetObjectParameter(self.locks[i], "activeConnector", False)
-        self._jacobian_stale = True
+        """Release the actuator locks (the actuators are then force elements only): the
+        lock constraints leave the system."""
+        if not self.locks:
+            return
+        for obj in sorted(self.locks.values(), key=int, reverse=True):
+            self.mbs.DeleteObject(obj, deleteDependentItems=True, suppressWarnings=True)
+        self.locks = {}
+        self._reassemble()
 
     def _static_lock_forces(self) -> np.ndarray:
         """Actuator forces / torque (N, N m; pushing positive) that the locks exert after a
