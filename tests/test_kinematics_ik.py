@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cosim.kinematics import BoomKinematics
+from cosim.kinematics.ik import bounded_least_squares
 
 
 @pytest.fixture(scope="module")
@@ -71,3 +72,32 @@ def test_full_reach_matches_geometry(boom):
 def test_bad_target(boom, target):
     with pytest.raises(ValueError, match="target"):
         boom.reachability(np.array(target))
+
+
+def test_bounded_least_squares_against_closed_forms():
+    """A linear problem's box-constrained minimum is known in closed form; Rosenbrock's
+    valley with its minimum cut off by a bound ends on the bound at the valley's foot."""
+    rng = np.random.default_rng(5)
+    c = rng.normal(size=4) * 3.0
+    lo, hi = -np.ones(4), np.ones(4)
+    x, r = bounded_least_squares(lambda x: 2.0 * (x - c), lambda x: 2.0 * np.eye(4),
+                                 np.zeros(4), lo, hi)
+    assert np.allclose(x, np.clip(c, lo, hi), atol=1e-12)
+    assert np.linalg.norm(r) == pytest.approx(2.0 * np.linalg.norm(np.clip(c, lo, hi) - c))
+
+    def rosen(x):
+        return np.array([10.0 * (x[1] - x[0] ** 2), 1.0 - x[0]])
+
+    def rosen_jac(x):
+        return np.array([[-20.0 * x[0], 10.0], [-1.0, 0.0]])
+
+    # unbounded minimum (1, 1); with x1 <= 0.25 it lies on the bound, where the cost
+    # 100 (0.25 - x0^2)^2 + (1 - x0)^2 is stationary: 400 x0^3 - 98 x0 - 2 = 0
+    x0_bound = max(z.real for z in np.roots([400.0, 0.0, -98.0, -2.0]) if abs(z.imag) < 1e-12)
+    x, _ = bounded_least_squares(rosen, rosen_jac, np.array([-1.2, 0.0]),
+                                 np.array([-2.0, -2.0]), np.array([2.0, 0.25]))
+    assert x[1] == 0.25 and x[0] == pytest.approx(x0_bound, abs=1e-8)
+    assert (rosen_jac(x).T @ rosen(x))[1] < 0.0  # the bound holds x1 against a falling cost
+    x, r = bounded_least_squares(rosen, rosen_jac, np.array([-1.2, 1.0]),
+                                 np.array([-2.0, -2.0]), np.array([2.0, 2.0]))
+    assert np.allclose(x, [1.0, 1.0], atol=1e-10) and np.linalg.norm(r) < 1e-12

@@ -1,8 +1,8 @@
 """Inverse position kinematics of the boom and the reachability test.
 
 The hanging point's position (3 equations) is solved for the free joints (5 unknowns,
-redundant) by bounded nonlinear least squares (scipy's trust-region reflective method,
-exact position Jacobian), from a few seeds. Bounds are the joint limits; the model check at
+redundant) by bounded nonlinear least squares (Levenberg-Marquardt on the joints not held
+at a limit, steps projected on the joint box, exact position Jacobian), from a few seeds. Bounds are the joint limits; the model check at
 load guarantees that every cylinder stays within its stroke inside them, so a blocking joint
 limit is also where the cylinder's usable stroke ends. An unreachable target is reported
 with the limits in the way, never silently clipped.
@@ -11,10 +11,10 @@ with the limits in the way, never silently clipped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from cosim.kinematics.names import (
     CYLINDER_NAMES,
@@ -117,24 +117,62 @@ def solve_position(
     best = None
     for seed in _seeds(boom, target, q0, free):
         x0 = np.clip(seed[free], lo + 1e-9 * span, hi - 1e-9 * span)
-        sol = least_squares(
-            residual,
-            x0,
-            jac=jac,
-            bounds=(lo, hi),
-            method="trf",
-            xtol=1e-14,
-            ftol=1e-14,
-            gtol=1e-14,
-            max_nfev=200,
-        )
-        err = float(np.linalg.norm(sol.fun))
+        x, r = bounded_least_squares(residual, jac, x0, lo, hi)
+        err = float(np.linalg.norm(r))
         if best is None or err < best[1]:
-            best = (full(sol.x), err)
+            best = (full(x), err)
         if err <= tol:
             return Reach(True, best[0], err, ())
     q, err = best
     return Reach(False, q, err, _blocking(boom, q, target, free))
+
+
+def bounded_least_squares(
+    residual: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    max_iter: int = 200,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Minimise ``|residual(x)|^2`` over ``lo <= x <= hi``; returns ``x`` and its residual.
+
+    Levenberg-Marquardt (damping scaled by the normal matrix's diagonal, so joints in rad and
+    m mix) on the variables not held at a bound by the gradient, each step projected on the
+    box; stops when the cost no longer falls (relative 1e-15) or the projected gradient
+    vanishes. A few variables and residuals: a dense solve per trial.
+    """
+    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    r = residual(x)
+    cost = float(r @ r)
+    damping = 1e-3
+    for _ in range(max_iter):
+        J = jac(x)
+        g = J.T @ r
+        held = ((x <= lo) & (g > 0.0)) | ((x >= hi) & (g < 0.0))
+        free = ~held
+        if cost == 0.0 or not free.any() or np.max(np.abs(g[free])) <= 1e-15 * (1.0 + cost):
+            break
+        Jf = J[:, free]
+        A = Jf.T @ Jf
+        scale = np.diag(A) + 1e-9 * float(np.max(np.diag(A))) + 1e-300
+        while True:
+            dx = -np.linalg.solve(A + damping * np.diag(scale), g[free])
+            x_new = x.copy()
+            x_new[free] = np.clip(x[free] + dx, lo[free], hi[free])
+            r_new = residual(x_new)
+            cost_new = float(r_new @ r_new)
+            if cost_new < cost:
+                break
+            damping *= 4.0
+            if damping > 1e12:
+                return x, r
+        converged = cost - cost_new <= 1e-15 * cost
+        x, r, cost = x_new, r_new, cost_new
+        damping = max(damping / 3.0, 1e-12)
+        if converged:
+            break
+    return x, r
 
 
 def _blocking(boom: BoomKinematics, q: np.ndarray, target: np.ndarray, free: np.ndarray):
