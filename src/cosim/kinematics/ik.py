@@ -2,16 +2,17 @@
 
 The hanging point's position (3 equations) is solved for the free joints (5 unknowns,
 redundant) by bounded nonlinear least squares (Levenberg-Marquardt on the joints not held
-at a limit, steps projected on the joint box, exact position Jacobian), from a few seeds. Bounds are the joint limits; the model check at
-load guarantees that every cylinder stays within its stroke inside them, so a blocking joint
-limit is also where the cylinder's usable stroke ends. An unreachable target is reported
-with the limits in the way, never silently clipped.
+at a limit, steps projected on the joint box, exact position Jacobian), from a few seeds.
+Bounds are the joint limits; the model check at load guarantees that every cylinder stays
+within its stroke inside them, so a blocking joint limit is also where the cylinder's
+usable stroke ends. An unreachable target is reported with the limits in the way, never
+silently clipped.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np

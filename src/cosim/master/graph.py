@@ -14,10 +14,6 @@ from __future__ import annotations
 import heapq
 from typing import TYPE_CHECKING
 
-import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-
 from cosim.master.component import Component
 
 if TYPE_CHECKING:
@@ -46,19 +42,56 @@ def algebraic_loops(system: System) -> list[list[str]]:
             for d in deps:
                 if (name, "i", d) in nodes:
                     edges.append((nodes[(name, "i", d)], nodes[(name, "o", out.name)]))
-    n = len(nodes)
-    if not edges:
-        return []
-    rows, cols = zip(*edges, strict=True)
-    graph = coo_matrix((np.ones(len(edges)), (rows, cols)), shape=(n, n))
-    _, labels = connected_components(graph, directed=True, connection="strong")
     names = list(nodes)
-    loops = []
-    for lab in np.unique(labels):
-        members = np.flatnonzero(labels == lab)
-        if members.size > 1:
-            loops.append([f"{names[i][0]}.{names[i][2]}" for i in members])
-    return loops
+    return [[f"{names[i][0]}.{names[i][2]}" for i in members]
+            for members in strong_components(len(nodes), edges) if len(members) > 1]
+
+
+def strong_components(n: int, edges: list[tuple[int, int]]) -> list[list[int]]:
+    """The strongly connected components of the directed graph on nodes ``0..n-1`` (Tarjan's
+    algorithm, iterative), each as its sorted nodes, ordered by their smallest node."""
+    succ: list[list[int]] = [[] for _ in range(n)]
+    for a, b in edges:
+        succ[a].append(b)
+    index = [-1] * n  # discovery order of each node
+    low = [0] * n  # smallest discovery order reachable through the DFS subtree
+    on_stack = [False] * n
+    stack: list[int] = []
+    found: list[list[int]] = []
+    counter = 0
+    for root in range(n):
+        if index[root] >= 0:
+            continue
+        work = [(root, 0)]  # (node, next successor to visit)
+        while work:
+            v, k = work[-1]
+            if k == 0:
+                index[v] = low[v] = counter
+                counter += 1
+                stack.append(v)
+                on_stack[v] = True
+            if k < len(succ[v]):
+                work[-1] = (v, k + 1)
+                w = succ[v][k]
+                if index[w] < 0:
+                    work.append((w, 0))
+                elif on_stack[w]:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                u = work[-1][0]
+                low[u] = min(low[u], low[v])
+            if low[v] == index[v]:
+                members = []
+                while True:
+                    w = stack.pop()
+                    on_stack[w] = False
+                    members.append(w)
+                    if w == v:
+                        break
+                found.append(sorted(members))
+    return sorted(found)
 
 
 def loop_groups(system: System, loops: list[list[str]]) -> list[list[str]]:
