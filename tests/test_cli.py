@@ -332,3 +332,15 @@ def test_simulate_progress_on_a_terminal(tmp_path: Path) -> None:
     code, text = _on_terminal(["simulate", "lift_boom.toml", "--stop", "2", "--out", "b",
                                "--quiet"], tmp_path)
     assert code == 0 and "%|" not in text, text
+
+
+def test_progress_bar_leaves_the_process_single_threaded() -> None:
+    """A thread (tqdm's monitor) would keep the run's figures from forked drawing."""
+    code = ("import threading; from cosim.cli import _progress; "
+            "bar = _progress(False, total=1.0, desc='t', unit='s'); bar.update(0.5); "
+            "from cosim.mission import drawing; "
+            "print(threading.active_count(), drawing.workers(2)); bar.close()")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[0] == "1"
+    assert int(out[1]) == min(2, len(os.sched_getaffinity(0)))

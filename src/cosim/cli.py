@@ -239,9 +239,13 @@ def _port(text: str) -> int:
 
 
 def _progress(quiet: bool, count: str = "{n:.1f}/{total:g}", **kwargs: object) -> Any:
-    """A tqdm progress bar on stderr; silent with ``--quiet`` or when stderr is no terminal."""
+    """A tqdm progress bar on stderr; silent with ``--quiet`` or when stderr is no terminal.
+
+    Without tqdm's monitor thread (it only corrects a bar's refresh rate): a thread in the
+    process keeps the figures from being drawn in forked processes (cosim.mission.drawing)."""
     from tqdm import tqdm
 
+    tqdm.monitor_interval = 0
     return tqdm(disable=quiet or not sys.stderr.isatty(), leave=False, dynamic_ncols=True,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| " + count + " {unit} "
                            "[{elapsed}<{remaining}{postfix}]", **kwargs)
