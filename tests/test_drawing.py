@@ -55,3 +55,55 @@ def test_no_fork_while_other_threads_run() -> None:
     finally:
         stop.set()
         thread.join()
+
+
+def _writers(folder: Path, names: tuple[str, ...], fail_outside: int = 0,
+             fail: bool = False) -> list[drawing.Task]:
+    """Module-level task maker (the drawer imports it by name): one writer per name;
+    ``fail_outside``: fail in every process but this one."""
+    return [_writer(folder / n, fail_in_child=bool(fail_outside), fail=fail,
+                    parent=fail_outside) for n in names]
+
+
+def _no_drawer_left() -> bool:
+    import multiprocessing
+
+    return not [p for p in multiprocessing.active_children() if p.name == "cosim-drawer"]
+
+
+def test_drawer_forked_before_draws_in_other_processes(tmp_path: Path) -> None:
+    names = ("a.txt", "b.txt", "c.txt")
+    with drawing.Drawer() as drawer:
+        assert drawer.forked == (drawing.workers(2) > 1)
+        drawer.draw(_writers, tmp_path, names)
+    pids = {int((tmp_path / n).read_text()) for n in names}
+    if drawing.workers(2) > 1:
+        assert os.getpid() not in pids and len(pids) == 2  # the drawer and its own child
+    else:
+        assert pids == {os.getpid()}
+    assert _no_drawer_left()
+
+
+def test_what_the_drawer_fails_to_draw_the_caller_draws(tmp_path: Path) -> None:
+    if drawing.workers(2) < 2:
+        pytest.skip("one core or no fork: no drawer process")
+    with drawing.Drawer() as drawer:
+        drawer.draw(_writers, tmp_path, ("a.txt", "b.txt"), os.getpid())
+    assert [int((tmp_path / n).read_text()) for n in ("a.txt", "b.txt")] == [os.getpid()] * 2
+    with drawing.Drawer() as drawer, pytest.raises(RuntimeError, match="cannot draw x.txt"):
+        drawer.draw(_writers, tmp_path, ("x.txt",), 0, True)
+    with drawing.Drawer() as drawer:  # a closure does not pickle: drawn here
+        drawer.draw(lambda: _writers(tmp_path, ("l.txt",)))
+    assert int((tmp_path / "l.txt").read_text()) == os.getpid()
+    assert _no_drawer_left()
+
+
+def test_a_drawer_given_nothing_ends_with_its_context(tmp_path: Path) -> None:
+    with drawing.Drawer() as drawer:
+        process = drawer._process
+    assert not drawer.forked and (process is None or not process.is_alive())
+    assert _no_drawer_left()
+    with drawing.Drawer(enabled=False) as drawer:
+        assert not drawer.forked
+        drawer.draw(_writers, tmp_path, ("here.txt",))
+    assert int((tmp_path / "here.txt").read_text()) == os.getpid()

@@ -11,8 +11,8 @@
   which has no hydraulics); the chassis' drive energy is not modelled.
 
 :func:`productivity` computes them from a run, :func:`productivity_metrics` from a run's
-``run.json`` (for sweeps), :func:`productivity_lines` is report.md's table and
-:func:`productivity_plots` draws the stand map and the time shares.
+``run.json`` (for sweeps), :func:`productivity_lines` is report.md's table
+(:mod:`cosim.mission.figures` draws the stand map and the time shares).
 """
 
 from __future__ import annotations
@@ -107,7 +107,8 @@ def metrics_from_folder(folder: str | Path) -> dict[str, float]:
     return productivity_metrics(json.loads((Path(folder) / "run.json").read_text()))
 
 
-def _fmt(v: float | None, spec: str, unit: str = "") -> str:
+def fmt_or_na(v: float | None, spec: str, unit: str = "") -> str:
+    """``v`` formatted by ``spec`` with ``unit``, or "n/a" when there is no value."""
     return "n/a" if v is None else format(v, spec) + unit
 
 
@@ -119,89 +120,18 @@ def productivity_lines(p: dict[str, Any]) -> list[str]:
              "| figure | value |", "|---|---|",
              f"| trees felled (of marked) | {p['trees']} ({p['marked']}) |",
              f"| stem volume over bark | {p['volume_m3']:.2f} m^3 (mean stem "
-             f"{_fmt(p['mean_stem_m3'], '.3f')} m^3) |",
+             f"{fmt_or_na(p['mean_stem_m3'], '.3f')} m^3) |",
              f"| productive time | {p['productive_time_s']:.1f} s |",
-             f"| trees per PMH | {_fmt(p['trees_per_pmh'], '.1f')} |",
-             f"| m^3 per PMH | {_fmt(p['m3_per_pmh'], '.2f')} |",
+             f"| trees per PMH | {fmt_or_na(p['trees_per_pmh'], '.1f')} |",
+             f"| m^3 per PMH | {fmt_or_na(p['m3_per_pmh'], '.2f')} |",
              f"| hydraulic energy from the supply | "
-             f"{_fmt(None if energy is None else energy / 1e6, '.3f', ' MJ')} |",
+             f"{fmt_or_na(None if energy is None else energy / 1e6, '.3f', ' MJ')} |",
              f"| energy per m^3 | "
-             f"{_fmt(None if per_m3 is None else per_m3 / 1e3, '.1f', ' kJ/m^3')} |",
+             f"{fmt_or_na(None if per_m3 is None else per_m3 / 1e3, '.1f', ' kJ/m^3')} |",
              f"| work points / distance driven | {len(p['work_points'])} / "
              f"{p['distance_driven_m']:.1f} m |",
              "", "| work element | time (s) | share |", "|---|---|---|"]
     for k in ELEMENT_ORDER:
         lines.append(f"| {k} | {p['element_time_s'][k]:.1f} | "
-                     f"{_fmt(p['time_share'][k], '.1%')} |")
+                     f"{fmt_or_na(p['time_share'][k], '.1%')} |")
     return lines
-
-
-def productivity_plots(run: MissionRun, p: dict[str, Any]) -> None:
-    """``stand_map.png`` (trees felled / left, the strip road, work points, the chassis'
-    path) and ``time_shares.png`` into the run folder."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out, stand, rec = run.folder, run.supervisor.stand, run.result.recorder
-    fig, ax = plt.subplots(figsize=(12, 5.5))
-    road = stand.road
-    if road is not None:
-        a, b = np.array(road.start), np.array(road.end)
-        n = np.array([-np.sin(road.heading), np.cos(road.heading)]) * road.width / 2
-        ax.fill(*np.array([a + n, b + n, b - n, a - n]).T, color="#e8dcc0", label="strip road")
-    felled = run.supervisor.felled
-    groups = (("felled", lambda t: t.name in felled, "tab:green"),
-              ("marked, standing", lambda t: t.marked and t.name not in felled, "tab:red"),
-              ("not marked", lambda t: not t.marked, "grey"))
-    for label, pick, colour in groups:
-        trees = [t for t in stand.trees if pick(t)]
-        if trees:
-            ax.scatter([t.x for t in trees], [t.y for t in trees],
-                       s=[(60 * t.dbh) ** 2 for t in trees], color=colour, alpha=0.8,
-                       label=f"{label} ({len(trees)})", edgecolors="k", linewidths=0.3)
-    if "boom.chassis_x" in rec.names:
-        ax.plot(rec["boom.chassis_x"], rec["boom.chassis_y"], "b-", lw=1, label="chassis path")
-        ax.plot(rec["boom.head_wx"], rec["boom.head_wy"], "k-", lw=0.4, alpha=0.5,
-                label="head path")
-    wp = p["work_points"]
-    if wp:
-        ax.plot([w["x_m"] for w in wp], [w["y_m"] for w in wp], "b^", ms=9,
-                label=f"work points ({len(wp)})")
-        labels: dict[tuple[float, float], list[str]] = {}  # visits of the same point
-        for k, w in enumerate(wp):
-            labels.setdefault((round(w["x_m"], 1), round(w["y_m"], 1)), []).append(str(k + 1))
-        for (x, y), names in labels.items():
-            ax.annotate(",".join(names), (x, y), textcoords="offset points", xytext=(0, -14),
-                        ha="center", color="b", fontsize=8)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m, world)")
-    ax.set_ylabel("y (m, world)")
-    ax.set_title(f"Stand map: {p['trees']} trees, {p['volume_m3']:.1f} m^3 felled "
-                 f"(marker area ~ dbh^2)")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, markerscale=0.7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "stand_map.png", dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    times = p["element_time_s"]
-    total = sum(times.values()) or 1.0
-    left = 0.0
-    colours = ("#cfe8ff", "#ffe0c2", "#d8f5d0", "#f3d9f7", "#fff3b0")
-    for k, c in zip(ELEMENT_ORDER, colours, strict=True):
-        ax.barh([0], [times[k]], left=left, color=c, edgecolor="k", label=k)
-        if times[k] / total > 0.04:
-            ax.text(left + times[k] / 2, 0, f"{k}\n{times[k] / total:.0%}", ha="center",
-                    va="center", fontsize=8)
-        left += times[k]
-    ax.set_yticks([])
-    ax.set_xlabel("productive time (s)")
-    ax.set_title(f"Time shares per work element: {_fmt(p['trees_per_pmh'], '.0f')} trees/PMH,"
-                 f" {_fmt(p['m3_per_pmh'], '.1f')} m^3/PMH")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=5, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "time_shares.png", dpi=110)
-    plt.close(fig)

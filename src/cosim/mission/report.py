@@ -1,15 +1,15 @@
-"""The mission's plots (the paper's Figures 8-14) and its report (``report.md``)."""
+"""The mission's report (``report.md``); its figures are :mod:`cosim.mission.figures`."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cosim.kinematics.names import JOINT_NAMES
-from cosim.mission.drawing import draw
-from cosim.mission.productivity import productivity_lines, productivity_plots
+from cosim.mission.drawing import Drawer
+from cosim.mission.figures import MissionFigures, figure_tasks
+from cosim.mission.productivity import productivity_lines
 
 if TYPE_CHECKING:
     from cosim.mission.run import MissionRun
@@ -18,8 +18,6 @@ if TYPE_CHECKING:
 PAPER_PHASES = [("capture", 0.0, 7.9), ("fell", 7.9, 11.1), ("drag", 11.1, 18.7),
                 ("process", 18.7, 29.2), ("move", 29.2, 42.2), ("capture", 42.2, 49.7),
                 ("fell", 49.7, 55.0)]
-_COLOURS = {"capture": "#cfe8ff", "fell": "#ffe0c2", "drag": "#d8f5d0", "process": "#eee",
-            "move": "#f3d9f7", "drive": "#fff3b0"}
 
 
 def tip_positions(kin, q: np.ndarray) -> np.ndarray:
@@ -45,47 +43,9 @@ def phase_spans(run: MissionRun, t_end: float) -> list[tuple[str, float, float]]
     return spans
 
 
-def _shade(ax, spans: list[tuple[str, float, float]]) -> None:
-    for kind, t0, t1 in spans:
-        ax.axvspan(t0, t1, color=_COLOURS.get(kind, "#fff"), lw=0, zorder=0)
-
-
-def _layout(fig, legend_row: bool = True, top: float = 0.55) -> None:
-    """Fixed margins (in) instead of tight_layout (55 ms a figure, a quarter of its cost):
-    ``top`` above the axes for the titles, ``legend_row``: room below for the phase legend."""
-    w, h = fig.get_size_inches()
-    fig.subplots_adjust(left=0.85 / w, right=1.0 - 0.15 / w, top=1.0 - top / h,
-                        bottom=(1.0 if legend_row else 0.6) / h, hspace=0.12, wspace=0.22)
-
-
-def _save_time_figure(fig, bottom_row, title: str, spans: list[tuple[str, float, float]],
-                      path) -> None:
-    """A figure of signals over time: ``t (s)`` under ``bottom_row``'s axes, ``title``, the
-    phase legend below; saved to ``path`` (PNG) and closed."""
-    import matplotlib.pyplot as plt
-
-    for ax in bottom_row:
-        ax.set_xlabel("t (s)")
-    fig.suptitle(title)
-    _layout(fig)
-    _phase_legend(fig, spans)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _phase_legend(fig, spans: list[tuple[str, float, float]]) -> None:
-    """A figure legend of the phase colours (the kinds that occur, in mission order)."""
-    from matplotlib.patches import Patch
-
-    kinds = list(dict.fromkeys(k for k, _, _ in spans))
-    if kinds:
-        fig.legend([Patch(color=_COLOURS.get(k, "#fff")) for k in kinds],
-                   [f"{k} phase" for k in kinds], loc="lower center", ncol=len(kinds),
-                   frameon=False)
-
-
-def write_report(run: MissionRun, plots: bool = True) -> None:
-    """Write ``report.md`` and (if ``plots``) the PNG figures into the run folder."""
+def write_report(run: MissionRun, plots: bool = True, drawer: Drawer | None = None) -> None:
+    """Write ``report.md`` and (if ``plots``) the PNG figures into the run folder, by
+    ``drawer`` if given (e.g. one forked before the run), else in this process."""
     rec, out, kin = run.result.recorder, run.folder, run.kin
     t = rec.time
     if len(t) < 2:
@@ -138,11 +98,9 @@ def write_report(run: MissionRun, plots: bool = True) -> None:
         lines += [f"| {k} | {v['path']} | {v['sha256'][:12]} |" for k, v in files.items()]
     lines.append("")
     (out / "report.md").write_text("\n".join(lines))
-    if plots:  # last: the results are on disk before matplotlib is imported
-        tasks = _plots(run, t, q, q_des, qdot, c, tip, spans)
-        if "productivity" in info and getattr(run.supervisor, "relocates", False):
-            tasks.append(lambda: productivity_plots(run, info["productivity"]))
-        draw(tasks)
+    if plots:  # last: the results are on disk before the figures
+        (drawer or Drawer(enabled=False)).draw(
+            figure_tasks, MissionFigures.of(run, q, q_des, qdot, c, tip, spans))
 
 
 def _check_lines(run: MissionRun, peak_rates: np.ndarray) -> list[str]:
@@ -268,137 +226,3 @@ def _watchdog_lines(summary: dict) -> list[str]:
                          f"{v['lower_Pa'] / 1e6:.2f} .. {v['upper_Pa'] / 1e6:.2f} | "
                          f"{v['steps_out']} | {flag} |")
     return lines
-
-
-def _path_marks(ax, x: np.ndarray, y: np.ndarray, legend: bool = True) -> None:
-    """Start (green circle), end (red square) and arrows along a path, every 1/8 of it."""
-    ax.plot(x[0], y[0], "o", color="green", ms=8, label="start" if legend else None, zorder=5)
-    ax.plot(x[-1], y[-1], "s", color="red", ms=8, label="end" if legend else None, zorder=5)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-    if s[-1] <= 0:
-        return
-    for f in np.arange(1, 8) / 8:
-        k = min(int(np.searchsorted(s, f * s[-1])), len(x) - 2)
-        ax.annotate("", xy=(x[k + 1], y[k + 1]), xytext=(x[k], y[k]),
-                    arrowprops=dict(arrowstyle="-|>", color="k", lw=1.0, mutation_scale=14))
-
-
-def _plots(run: MissionRun, t: np.ndarray, q: np.ndarray, q_des: np.ndarray,
-           qdot: np.ndarray, c: np.ndarray, tip: np.ndarray,
-           spans: list[tuple[str, float, float]]) -> list[Callable[[], None]]:
-    """The figure tasks of the mission (each draws and saves one PNG into the run folder), in
-    the order :func:`cosim.mission.drawing.draw` deals them out to its processes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out, kin = run.folder, run.kin
-    rec = run.result.recorder
-
-    def joints() -> None:
-        fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-        labels = ["theta2 slew (rad)", "theta3 main (rad)", "theta4 jib (rad)",
-                  "d5 extension (m)"]
-        for ax, i, lab in zip(axes.flat, range(1, 5), labels, strict=True):
-            _shade(ax, spans)
-            ax.plot(t, q[:, i], label="measured")
-            ax.plot(t, q_des[:, i], "--", label="desired")
-            ax.set_ylabel(lab)
-            ax.grid(alpha=0.3)
-        axes[0, 0].legend()
-        _save_time_figure(fig, axes[1], "Joint displacements (paper Figs. 9-12)", spans,
-                          out / "joints.png")
-
-    def cylinders() -> None:
-        pressures = all(f"cyl_{a}.p_A" in rec.names for a in ("main", "jib"))
-        fig, axes = plt.subplots(2 if pressures else 1, 2,
-                                 figsize=(11, 7 if pressures else 3.8), sharex=True,
-                                 squeeze=False)  # fmt: skip
-        for ax, i, lab in zip(axes[0], (2, 3),
-                              ("L_CM main cylinder (m)", "L_DE jib cylinder (m)"), strict=True):
-            _shade(ax, spans)
-            ax.plot(t, c[:, i])
-            ax.axhline(kin.cylinder_limits[i, 0], color="k", lw=0.6, ls=":")
-            ax.axhline(kin.cylinder_limits[i, 1], color="k", lw=0.6, ls=":")
-            ax.set_ylabel(lab)
-            ax.grid(alpha=0.3)
-        if pressures:  # chamber pressures, shaded: min .. max over the macro steps of each row
-            for ax, a in zip(axes[1], ("main", "jib"), strict=True):
-                _shade(ax, spans)
-                for port, colour in (("p_A", "C0"), ("p_B", "C3")):
-                    name = f"cyl_{a}.{port}"
-                    if name in rec.envelope_names:
-                        lo, hi = rec.envelope(name)
-                        ax.fill_between(t, lo / 1e6, hi / 1e6, color=colour, alpha=0.3, lw=0)
-                    ax.plot(t, rec[name] / 1e6, color=colour, lw=0.8, label=port)
-                ax.set_ylabel(f"{a} cylinder pressure (MPa)")
-                ax.legend(loc="upper right")
-                ax.grid(alpha=0.3)
-        _save_time_figure(fig, axes[-1], "Cylinder displacements (paper Figs. 13-14), dotted: "
-                          "stroke ends" + ("; chamber pressures, shaded: min-max over the "
-                                           "macro steps" if pressures else ""),
-                          spans, out / "cylinders.png")  # fmt: skip
-
-    def path() -> None:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-        ax = axes[0]
-        ax.plot(tip[:, 0], tip[:, 1], "k-", lw=1.2, label="tip path")
-        _path_marks(ax, tip[:, 0], tip[:, 1])
-        moving = getattr(run.supervisor, "relocates", False)  # trees in the world: stand_map
-        for tree in [] if moving else run.supervisor.stand.trees:
-            ax.add_patch(plt.Circle((tree.x, tree.y), max(tree.radius, 0.12), color="sienna"))
-            ax.annotate(tree.name, (tree.x, tree.y), textcoords="offset points", xytext=(5, 5))
-        ax.plot(0, 0, "bs", label="slew axis")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title("Top view (paper Fig. 8)")
-        ax.legend(loc="lower left")
-        ax.grid(alpha=0.3)
-        ax = axes[1]
-        ax.plot(np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], "k-")
-        _path_marks(ax, np.hypot(tip[:, 0], tip[:, 1]), tip[:, 2], legend=False)
-        ax.set_xlabel("radius from slew axis (m)")
-        ax.set_ylabel("tip height (m)")
-        ax.set_title("Side view")
-        ax.grid(alpha=0.3)
-        _layout(fig, legend_row=False, top=0.4)
-        fig.savefig(out / "path.png", dpi=110)
-        plt.close(fig)
-
-    def joint_rates() -> None:
-        fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
-        for ax, i in zip(axes.flat, range(1, 5), strict=True):
-            _shade(ax, spans)
-            ax.plot(t, qdot[:, i])
-            lim = kin.joint_rate_limits[i]
-            ax.axhline(lim, color="r", lw=0.7, ls="--")
-            ax.axhline(-lim, color="r", lw=0.7, ls="--")
-            ax.set_ylabel(f"{JOINT_NAMES[i]} rate ({'m/s' if i == 4 else 'rad/s'})")
-            ax.grid(alpha=0.3)
-        axes[0, 0].plot([], [], "r--", lw=0.7, label="limit")
-        axes[0, 0].legend(loc="upper right")
-        _save_time_figure(fig, axes[1], "Joint velocities and their limits (paper Table 4)",
-                          spans, out / "joint_rates.png")
-
-    def head_swing() -> None:
-        fig, ax = plt.subplots(figsize=(11, 3.5))
-        _shade(ax, spans)
-        ax.plot(t, np.degrees(rec["boom.swing_pin"]), label="about the tip pin")
-        ax.plot(t, np.degrees(rec["boom.swing_side"]), label="sideways")
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("head swing (deg)")
-        ax.set_title("The freely hanging head's swing")
-        ax.legend()
-        ax.grid(alpha=0.3)
-        _layout(fig, legend_row=False, top=0.4)
-        fig.savefig(out / "head_swing.png", dpi=110)
-        plt.close(fig)
-
-    # dealt out in turn: on two processes cylinders, path, head swing (0.22 + 0.12 + 0.07 s)
-    # against joints, joint rates (0.19 + 0.16 s)
-    tasks = [cylinders, joints, path, joint_rates]
-    if "boom.swing_pin" in rec.names:
-        tasks.append(head_swing)
-    return tasks

@@ -27,6 +27,7 @@ from cosim.kinematics.names import JOINT_NAMES
 from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
 from cosim.master.watchdog import Observers, WatchdogOptions
+from cosim.mission.drawing import Drawer
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
 from cosim.mission.scenario import Scenario, load_scenario
@@ -369,46 +370,48 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     fid = fidelity or sc["simulation"].get("fidelity", "cosim")
     model_files = sc.model_files()
     model_files.update(fmu_files(Path(model_files["hydraulics"]["path"])))
-    system, sup, kin = build_mission_system(sc, fid)
-    sup.on_progress = progress
-    sim = sc["simulation"]
-    options = MasterOptions(step=float(sim["step"]),
-                            algorithm=sim.get("algorithm", "gauss-seidel"),
-                            coupling=sim.get("coupling", "consistent"),
-                            force_laws=bool(sim.get("force_laws", True)))
-    out = prepare_out(out_dir)
-    if "stand" in sc.data:  # generated: the trees as a stand file beside the results
-        save_stand_csv(sup.stand, out / "stand.csv")
-    if observe is not None:
-        observer = Observers(observer, observe(system, sup))
-    result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
-                      interval=float(sim.get("output_interval", 0.02)),
-                      config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
-                      raise_on_failure=False, watchdog=dog, observer=observer)
-    run = MissionRun(result, sup, out, kin)
-    status, violations = mission_checks(run)
-    result.status = status
-    captures = ground_truth(run)[0]
-    result.info.update(status=status, violations=violations, mission={
-        "complete": sup.t_complete is not None,
-        "t_complete_s": None if sup.t_complete is None else round(sup.t_complete, 6),
-        "stopped": sup.aborted, "capture_errors_m": list(sup.capture_errors),
-        "captures": captures,
-        "missed": [{"t_s": t, "tree": n, "encoder_error_m": e,
-                    "axis_error_m": _truth_at(run, n, t)} for t, n, e in sup.missed]},
-        model_files=model_files)
-    result.info["productivity"] = productivity(run, _supply_pressure(model_files)
-                                               if fid == "cosim" else None)
-    write_run_json(out, result.info)
-    events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
-               "message": e.message} for e in sup.events]  # phases counted from 1
-    (out / "events.json").write_text(json.dumps(events, indent=1, default=float) + "\n")
-    from cosim.mission.report import write_report
+    # forked first (one process, matplotlib imported on another core while the run goes on)
+    with Drawer(enabled=plots) as drawer:
+        system, sup, kin = build_mission_system(sc, fid)
+        sup.on_progress = progress
+        sim = sc["simulation"]
+        options = MasterOptions(step=float(sim["step"]),
+                                algorithm=sim.get("algorithm", "gauss-seidel"),
+                                coupling=sim.get("coupling", "consistent"),
+                                force_laws=bool(sim.get("force_laws", True)))
+        out = prepare_out(out_dir)
+        if "stand" in sc.data:  # generated: the trees as a stand file beside the results
+            save_stand_csv(sup.stand, out / "stand.csv")
+        if observe is not None:
+            observer = Observers(observer, observe(system, sup))
+        result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
+                          interval=float(sim.get("output_interval", 0.02)),
+                          config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
+                          raise_on_failure=False, watchdog=dog, observer=observer)
+        run = MissionRun(result, sup, out, kin)
+        status, violations = mission_checks(run)
+        result.status = status
+        captures = ground_truth(run)[0]
+        result.info.update(status=status, violations=violations, mission={
+            "complete": sup.t_complete is not None,
+            "t_complete_s": None if sup.t_complete is None else round(sup.t_complete, 6),
+            "stopped": sup.aborted, "capture_errors_m": list(sup.capture_errors),
+            "captures": captures,
+            "missed": [{"t_s": t, "tree": n, "encoder_error_m": e,
+                        "axis_error_m": _truth_at(run, n, t)} for t, n, e in sup.missed]},
+            model_files=model_files)
+        result.info["productivity"] = productivity(run, _supply_pressure(model_files)
+                                                   if fid == "cosim" else None)
+        write_run_json(out, result.info)
+        events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
+                   "message": e.message} for e in sup.events]  # phases counted from 1
+        (out / "events.json").write_text(json.dumps(events, indent=1, default=float) + "\n")
+        from cosim.mission.report import write_report
 
-    write_report(run, plots=plots)
-    if result.failure:
-        trip = next((t for t in result.watchdog.get("trips", []) if t["action"] == "stop"),
-                    None)  # fmt: skip
-        raise run_error(f"mission {status}: {result.failure} (partial results in {out})",
-                        status, result.stats.steps > 0, trip)
-    return run
+        write_report(run, plots=plots, drawer=drawer)
+        if result.failure:
+            trip = next((t for t in result.watchdog.get("trips", []) if t["action"] == "stop"),
+                        None)  # fmt: skip
+            raise run_error(f"mission {status}: {result.failure} (partial results in {out})",
+                            status, result.stats.steps > 0, trip)
+        return run
