@@ -344,3 +344,28 @@ def test_progress_bar_leaves_the_process_single_threaded() -> None:
                          check=True).stdout.split()
     assert out[0] == "1"
     assert int(out[1]) == min(2, len(os.sched_getaffinity(0)))
+
+
+def test_ctrl_c_keeps_what_the_run_computed(user: Path) -> None:
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) mid-run: exit 130, one
+    line, signals.csv, run.json (status interrupted) and events.json kept, no process left."""
+    import signal
+
+    out = user / "run"
+    proc = subprocess.Popen([*COSIM, "run", "--out", str(out), "-q",
+                             "--set", "simulation.stop_time=600"], cwd=user,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not out.is_dir() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)  # the run folder appears just before the master's loop starts
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["cosim: interrupted (results so far are in the run "
+                                        "folder)"]
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted" and 0.0 < info["t_end_s"] < 600.0
+    assert len((out / "signals.csv").read_text().splitlines()) > 2
+    assert json.loads((out / "events.json").read_text())[0]["kind"] == "capture"

@@ -205,3 +205,29 @@ def test_step_order_follows_feedthrough_and_power_bonds() -> None:
     b.bond("mass", "x", "cyl")
     master = Master(b)
     assert [master.units[u[0]].comp.name for u in master.schedule] == ["mass", "cyl"]
+
+
+def test_an_interrupted_run_writes_what_it_computed_then_raises(tmp_path) -> None:
+    """Ctrl-C (KeyboardInterrupt, here raised by an observer at t = 0.3 s) keeps the
+    results: signals.csv up to then and run.json with the status ``interrupted``."""
+    import json
+
+    class CtrlC:
+        def record(self, t: float, y: np.ndarray) -> None:
+            if t >= 0.3 - 1e-9:
+                raise KeyboardInterrupt
+
+    s = System("drop")
+    s.add(FallingMass("mass", x0=2.0))
+    s.add(PiecewiseConstant("push", [0.0], [0.0], port="y", unit="N"))
+    s.connect("push.y -> mass.F")
+    with pytest.raises(KeyboardInterrupt):
+        simulate(s, MasterOptions(step=0.01), 1.0, out_dir=tmp_path, observer=CtrlC())
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "interrupted" and "interrupted (Ctrl-C) at t = 0.3 s" in info[
+        "failure"]
+    rows = (tmp_path / "signals.csv").read_text().strip().splitlines()
+    t = np.array([float(r.split(",")[0]) for r in rows[1:]])
+    assert t[-1] == pytest.approx(0.3) and len(t) == 31
+    x = np.array([float(r.split(",")[1]) for r in rows[1:]])
+    assert x[-1] == pytest.approx(2.0 - G * 0.3**2 / 2, abs=1e-6)  # free fall until then

@@ -15,6 +15,9 @@ unstable                    3    a watchdog check tripped (coupling energy, pres
                                  still not to be trusted
 failed                      4    a component failed (an FMU error, a discarded step)
 incomplete                  5    the stop time came before the mission ended
+interrupted                 130  stopped by the user (Ctrl-C); what it computed is written
+                                 (run.json, signals.csv); never a sweep case's status (an
+                                 interrupted sweep resumes its unfinished cases)
 =========================== ==== =============================================================
 
 A sweep exits with the code of its worst case (failed > unstable > incomplete >
@@ -30,6 +33,7 @@ VIOLATIONS = "completed-with-violations"
 INCOMPLETE = "incomplete"
 UNSTABLE = "unstable"
 FAILED = "failed"
+INTERRUPTED = "interrupted"
 
 STATUSES = (COMPLETED, VIOLATIONS, INCOMPLETE, UNSTABLE, FAILED)  # worst last
 EXIT_CODES = {COMPLETED: 0, VIOLATIONS: 1, UNSTABLE: 3, FAILED: 4, INCOMPLETE: 5}

@@ -27,7 +27,7 @@ from cosim.master.watchdog import (
     WatchdogOptions,
     bond_signals,
 )
-from cosim.status import COMPLETED, UNSTABLE, failure_status
+from cosim.status import COMPLETED, INTERRUPTED, UNSTABLE, failure_status
 
 if TYPE_CHECKING:
     from cosim.system import System
@@ -269,14 +269,15 @@ def simulate(
     or the run diverged) or ``failed``. A run that stops early still writes what it
     computed, with the failure and the watchdog's findings in ``run.json``; then
     :class:`~cosim.errors.UnstableRun` or :class:`SimulationError` is raised (unless
-    ``raise_on_failure`` is False).
+    ``raise_on_failure`` is False). Interrupted (KeyboardInterrupt, Ctrl-C), it writes its
+    results with the status ``interrupted`` and raises the KeyboardInterrupt again.
     """
     master = Master(system, options)
     rec = Recorder(master, signals, interval)
     dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
     if hasattr(observer, "bind"):
         observer.bind(master)
-    failure = trip = terminated = None
+    failure = trip = terminated = interrupted = None
     status = COMPLETED
     try:
         master.run(t0, stop, Observers(rec, dog, observer))
@@ -286,6 +287,9 @@ def simulate(
         dog.finish()
     except UnstableRun as exc:
         failure, status, trip = str(exc), UNSTABLE, exc.trip
+    except KeyboardInterrupt as exc:  # Ctrl-C: what was computed is written, then re-raised
+        failure, status, interrupted = (f"interrupted (Ctrl-C) at t = {master.stats.t_end:g} s",
+                                        INTERRUPTED, exc)
     except SimulationError as exc:
         failure = str(exc)
         coupled = sorted({n for b in system.bonds for n in (b.mechanics, b.hydraulics)})
@@ -334,6 +338,8 @@ def simulate(
         rec.write_csv(folder / "signals.csv")
         write_run_json(folder, result.info)
         result.folder = folder
+    if interrupted is not None:
+        raise interrupted
     if failure and raise_on_failure:
         raise run_error(failure, status, master.stats.steps > 0, trip)
     return result

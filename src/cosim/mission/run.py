@@ -334,6 +334,13 @@ def mission_checks(run: MissionRun) -> tuple[str, list[str]]:
     return (VIOLATIONS if violations else COMPLETED), violations
 
 
+def write_events(out: Path, sup: MissionSupervisor) -> None:
+    """The supervisor's events into ``out/events.json`` (time s, phase counted from 1)."""
+    events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
+               "message": e.message} for e in sup.events]
+    (out / "events.json").write_text(json.dumps(events, indent=1, default=float) + "\n")
+
+
 def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "runs/mission",
                 macro_step: float | None = None, fidelity: str | None = None,
                 overrides: dict[str, Any] | None = None, plots: bool = True,
@@ -384,10 +391,14 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
             save_stand_csv(sup.stand, out / "stand.csv")
         if observe is not None:
             observer = Observers(observer, observe(system, sup))
-        result = simulate(system, options, float(sim.get("stop_time", 60.0)), out_dir=out,
-                          interval=float(sim.get("output_interval", 0.02)),
-                          config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
-                          raise_on_failure=False, watchdog=dog, observer=observer)
+        try:
+            result = simulate(system, options, float(sim.get("stop_time", 60.0)),
+                              out_dir=out, interval=float(sim.get("output_interval", 0.02)),
+                              config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
+                              raise_on_failure=False, watchdog=dog, observer=observer)
+        except KeyboardInterrupt:  # signals.csv and run.json are written: the events too
+            write_events(out, sup)
+            raise
         run = MissionRun(result, sup, out, kin)
         status, violations = mission_checks(run)
         result.status = status
@@ -403,9 +414,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         result.info["productivity"] = productivity(run, _supply_pressure(model_files)
                                                    if fid == "cosim" else None)
         write_run_json(out, result.info)
-        events = [{"t": round(e.t, 4), "phase": e.phase + 1, "kind": e.kind,
-                   "message": e.message} for e in sup.events]  # phases counted from 1
-        (out / "events.json").write_text(json.dumps(events, indent=1, default=float) + "\n")
+        write_events(out, sup)
         from cosim.mission.report import write_report
 
         write_report(run, plots=plots, drawer=drawer)
