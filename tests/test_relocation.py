@@ -109,11 +109,14 @@ def test_tree_beyond_reach_is_captured_after_a_chassis_move(tmp_path: Path) -> N
              'duration = 1.0\n\n'
     sc = _scenario(tmp_path, stand, phases, f"speed = 1.5\nacc = 0.6\nq_transport = "
                    f"{Q0.tolist()}\nmargin = 0.4\nrescan = 0.3\n")
-    run = run_mission(sc, out_dir=tmp_path / "run", fidelity="kinematic", plots=False,
+    run = run_mission(sc, out_dir=tmp_path / "run", fidelity="kinematic",
                       overrides={"simulation.stop_time": 60.0, "simulation.step": 0.01})
     sup = run.supervisor
     kinds = [e.kind for e in sup.events]
     assert "drive" in kinds and kinds.index("drive") < kinds.index("fell")
+    # a moving harvester's figures: the stand map and time shares instead of trees on path
+    for png in ("stand_map", "time_shares", "path", "joints", "cylinders", "joint_rates"):
+        assert (tmp_path / "run" / f"{png}.png").stat().st_size > 10_000, png
     arrived = next(e for e in sup.events if e.message.startswith("arrived"))
     captured = next(e for e in sup.events if e.message.startswith("captured far"))
     assert arrived.t < captured.t
