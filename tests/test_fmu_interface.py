@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cosim.errors import ModelError
 from cosim.fmi.fmu import FMUComponent
 from cosim.hydraulics.build import fmu_path
 
@@ -132,3 +133,32 @@ def test_trial_inputs_never_reach_a_step_rates_or_a_state(fmi_version: str) -> N
     finally:
         a.terminate()
         b.terminate()
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_tolerance_reaches_the_fmus_own_integrator(fmi_version: str) -> None:
+    """``tolerance`` is the experiment tolerance of the FMU's adaptive Rosenbrock: opening
+    the valve for 50 ms in one step, the chamber pressures approach a 1e-10 solution as the
+    tolerance tightens (1e-3, 1e-8), and run.json's metadata names it."""
+
+    def pressures(tol: float | None) -> np.ndarray:
+        c = FMUComponent("a", fmu_path("HydraulicCylinder", fmi_version), tolerance=tol)
+        c.setup(0.0)
+        try:
+            names = [p.name for p in c.inputs]
+            u = np.array([p.start for p in c.inputs])
+            u[[names.index("u"), names.index("s"), names.index("s_dot")]] = 0.8, 0.4, 0.05
+            c.set_inputs(u)
+            assert c.do_step(0.0, 0.05)
+            outs = [p.name for p in c.outputs]
+            assert c.metadata().get("tolerance") == tol
+            return c.get_outputs()[[outs.index("p_A"), outs.index("p_B")]]
+        finally:
+            c.terminate()
+
+    ref = pressures(1e-10)
+    err_loose, err_tight = (np.abs(pressures(tol) - ref).max() / np.abs(ref).max()
+                            for tol in (1e-3, 1e-8))
+    assert err_tight < 1e-6 < err_loose < 1e-2  # measured 6e-8 and 1.2e-4
+    with pytest.raises(ModelError, match="tolerance = -1.0 must be a relative tolerance"):
+        FMUComponent("a", fmu_path("HydraulicCylinder", fmi_version), tolerance=-1.0)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import math
 import os
 import shutil
 import sys
@@ -111,6 +112,20 @@ def _starts(v: Any, n: int) -> list[float]:
     return vals
 
 
+def _relative_tolerance(name: str, value: Any) -> float | None:
+    """``value`` as an FMU's relative integration tolerance (0 < value < 1), or None."""
+    if value is None:
+        return None
+    try:
+        tol = float(value)
+    except (TypeError, ValueError):
+        tol = math.nan
+    if not 0.0 < tol < 1.0:
+        raise ModelError(f"{name}: tolerance = {value!r} must be a relative tolerance between 0 "
+                         "and 1 (e.g. 1e-4), or left out for the FMU's default")
+    return tol
+
+
 class FMUComponent(Component):
     """A co-simulation FMU (FMI 2.0 or 3.0) as a component. See the module docstring."""
 
@@ -124,6 +139,7 @@ class FMUComponent(Component):
         start: dict[str, float] | None = None,
         slope: dict[str, Any] | None = None,
         settle: dict[str, Any] | None = None,
+        tolerance: float | None = None,
     ) -> None:
         """``slope = {output = "k_h", of = "F", by = "s_dot", dv = 1e-3}`` adds an output
         ``k_h = -d(F)/d(x)`` (the locked stiffness of a cylinder without one) measured at every
@@ -132,8 +148,11 @@ class FMUComponent(Component):
         are passed on as 0 and reported (:meth:`metadata`, ``slope_negative``).
         ``settle = {input, output, target, scale, gain, time, hold}``: a hold phase of
         ``time`` s before the start that drives an output to a target (see :meth:`_settle`),
-        for an FMU that cannot take a consistent initial state as parameters."""
+        for an FMU that cannot take a consistent initial state as parameters.
+        ``tolerance``: the relative tolerance the FMU's own integrator is asked for
+        (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default)."""
         super().__init__(name)
+        self.tolerance = _relative_tolerance(name, tolerance)
         self.settle = dict(settle or {})
         self.settle_report: dict[str, Any] = {}
         input_start = dict(start or {})
@@ -344,10 +363,10 @@ class FMUComponent(Component):
             else:
                 self.fmu = FMU2Slave(guid=md.guid, **common)
                 self.fmu.instantiate()
-                self.fmu.setupExperiment(startTime=t0)
+                self.fmu.setupExperiment(tolerance=self.tolerance, startTime=t0)
             self._write_parameters()
             if self.fmi3:
-                self.fmu.enterInitializationMode(startTime=t0)
+                self.fmu.enterInitializationMode(tolerance=self.tolerance, startTime=t0)
             else:
                 self.fmu.enterInitializationMode()
             self._set_values([p.name for p in self.inputs], [p.start for p in self.inputs])
@@ -811,6 +830,7 @@ class FMUComponent(Component):
             "fmi_version": md.fmiVersion,
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
+            **({"tolerance": self.tolerance} if self.tolerance is not None else {}),
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
             **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
             **({"settle": dict(self.settle_report)} if self.settle_report else {}),

@@ -21,6 +21,8 @@ through its valve: no jerk at the start), no relief setting. An FMU given as a f
 a worker process (:mod:`cosim.fmi.worker`; ``isolate = false`` to keep it in this one,
 ``timeout`` in s): a crash or a hang fails the run with a message. Ours (by model name) run
 in this process unless ``isolate = true`` or ``COSIM_ISOLATE_FMUS`` says otherwise.
+``tolerance`` (e.g. in ``[common]``) is the relative tolerance asked of the FMU's own
+integrator (FMI's experiment tolerance; left out: the FMU's default).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from cosim.errors import ModelError
 
 ADAPTER_KEYS = ("port_map", "units", "fmu_parameters")
 WORKER_KEYS = ("isolate", "timeout")
+FMU_KEYS = ("tolerance",)  # the FMU's own integration: its relative tolerance
 STIFFNESS = ("finite-difference", "none")
 
 
@@ -86,7 +89,7 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     spec = _table(hyd, actuator)
     fmu = str(spec.pop("fmu", "HydraulicCylinder"))
     adapter: dict[str, Any] = {k: dict(spec.pop(k)) for k in ADAPTER_KEYS if k in spec}
-    adapter.update({k: spec.pop(k) for k in WORKER_KEYS if k in spec})
+    adapter.update({k: spec.pop(k) for k in WORKER_KEYS + FMU_KEYS if k in spec})
     stiffness = str(spec.pop("stiffness", "finite-difference"))
     if stiffness not in STIFFNESS:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] stiffness = {stiffness!r}; "
