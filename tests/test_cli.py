@@ -369,3 +369,20 @@ def test_ctrl_c_keeps_what_the_run_computed(user: Path) -> None:
     assert info["status"] == "interrupted" and 0.0 < info["t_end_s"] < 600.0
     assert len((out / "signals.csv").read_text().splitlines()) > 2
     assert json.loads((out / "events.json").read_text())[0]["kind"] == "capture"
+
+
+def test_an_fmu_refusing_its_parameters_is_one_line_naming_them(user: Path) -> None:
+    """A hydraulics file with a value the FMU refuses at initialisation: exit 2 (nothing
+    ran), one line quoting the FMU's own message, run.json and an empty signals.csv kept."""
+    far = _copy_models(user / "site")
+    hyd = (far / "hydraulics.toml").read_text()
+    (far / "hydraulics.toml").write_text(
+        hyd.replace("[actuator.main]\n", "[actuator.main]\nbeta_hose = -5.0\n", 1))
+    r = cosim("run", "--scenario", str(far / "mission.toml"), "--out", "run", cwd=user)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cyl_main" in lines[0], r.stderr
+    assert "beta_hose = -5 Pa is outside its valid range [1e+06, 1e+14] Pa" in lines[0]
+    assert "[ERROR]" not in r.stdout  # the FMU's log is in the message, not printed apart
+    assert json.loads((user / "run" / "run.json").read_text())["status"] == "failed"
+    assert (user / "run" / "signals.csv").read_text().startswith("time [s],")

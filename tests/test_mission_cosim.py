@@ -112,3 +112,24 @@ def test_capture_judged_on_the_real_head(capture) -> None:
     # the head is above the ground all along
     assert head[:, 2].min() > tree.ground_z
     assert info["status"] in ("incomplete", "completed")
+
+
+def test_ctrl_c_inside_the_boom_solver_ends_interrupted(tmp_path: Path) -> None:
+    """A KeyboardInterrupt raised inside Exudyn's pre-step hook (where Ctrl-C lands in much
+    of a run) is not a failed step: the run ends ``interrupted`` with its results written,
+    not ``unstable``."""
+    import json
+
+    def ctrl_c_at(system, sup):
+        def hook(t: float) -> None:
+            if t > 0.3:
+                raise KeyboardInterrupt
+        system.components["boom"].model.pre_step_hooks.append(hook)
+
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run_mission(out_dir=out, overrides={"simulation.stop_time": 2.0}, observe=ctrl_c_at)
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted", info["failure"]
+    assert 0.25 <= info["t_end_s"] <= 0.31
+    assert (out / "events.json").is_file()

@@ -24,6 +24,7 @@
 
 from __future__ import annotations
 
+import collections
 import ctypes
 import dataclasses
 import math
@@ -124,6 +125,10 @@ def _relative_tolerance(name: str, value: Any) -> float | None:
         raise ModelError(f"{name}: tolerance = {value!r} must be a relative tolerance between 0 "
                          "and 1 (e.g. 1e-4), or left out for the FMU's default")
     return tol
+
+
+#: how many of an FMU's last warnings and errors a failure message quotes
+_MESSAGES_KEPT = 3
 
 
 class FMUComponent(Component):
@@ -342,10 +347,38 @@ class FMUComponent(Component):
                 for k, v in self.parameters.items() if v != self._param0.get(k)}  # fmt: skip
 
     # set-up -------------------------------------------------------------
-    def setup(self, t0: float) -> None:
-        from fmpy.fmi2 import FMU2Slave
+    def _instantiate(self, common: dict[str, str]) -> None:
+        """Load and instantiate the FMU with a logger that keeps its last warnings and errors
+        for the failure messages (:meth:`_said`) and run.json (``messages``) instead of
+        printing them."""
+        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE as Logger2
         from fmpy.fmi3 import FMU3Slave
 
+        said = self._messages = collections.deque(maxlen=_MESSAGES_KEPT)
+
+        def keep(status: int, message: bytes | None, percent: bool) -> None:
+            if status >= 1 and message:  # warning and worse
+                text = message.decode("utf-8", "replace").strip()
+                said.append(text.replace("%%", "%") if percent else text)
+
+        if self.fmi3:
+            self.fmu = FMU3Slave(guid=self.md.instantiationToken, **common)
+            self.fmu.instantiate(logMessage=lambda env, status, cat, msg: keep(status, msg, False))
+        else:
+            callbacks = fmi2CallbackFunctions()  # FMI 2 messages are printf formats
+            callbacks.logger = Logger2(lambda env, name, status, cat, msg: keep(status, msg, True))
+            callbacks.allocateMemory = defaultCallbacks.allocateMemory
+            callbacks.freeMemory = defaultCallbacks.freeMemory
+            self.fmu = FMU2Slave(guid=self.md.guid, **common)
+            self.fmu.instantiate(callbacks=callbacks)
+
+    def _said(self) -> str:
+        """What the FMU logged (warnings, errors) since set-up, as a message suffix."""
+        said = getattr(self, "_messages", None)
+        return f"; the FMU said: {' / '.join(said)}" if said else ""
+
+    def setup(self, t0: float) -> None:
         t_user = t0
         if self.settle:
             t0 = t0 - float(self.settle.get("time", 1.0))  # the hold phase runs before t0
@@ -353,16 +386,11 @@ class FMUComponent(Component):
         remove_stale_folders()
         self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{os.getpid()}_{self.name}_"))
         safe_extract(self.path, self._tmp)
-        md = self.md
         common = {"unzipDirectory": str(self._tmp), "instanceName": self.name,
-                  "modelIdentifier": md.coSimulation.modelIdentifier}  # fmt: skip
+                  "modelIdentifier": self.md.coSimulation.modelIdentifier}  # fmt: skip
         try:
-            if self.fmi3:
-                self.fmu = FMU3Slave(guid=md.instantiationToken, **common)
-                self.fmu.instantiate()
-            else:
-                self.fmu = FMU2Slave(guid=md.guid, **common)
-                self.fmu.instantiate()
+            self._instantiate(common)
+            if not self.fmi3:
                 self.fmu.setupExperiment(tolerance=self.tolerance, startTime=t0)
             self._write_parameters()
             if self.fmi3:
@@ -373,7 +401,7 @@ class FMUComponent(Component):
             self.fmu.exitInitializationMode()
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions here
             raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
-                                  f"t = {t0:g} s ({exc})") from None
+                                  f"t = {t0:g} s ({exc}){self._said()}") from None
         self._compile()
         if self._n_in:  # the start values, as set_inputs would have left them
             x0 = np.array([q.start for q in self.inputs[:self._n_in]])
@@ -552,7 +580,7 @@ class FMUComponent(Component):
     def _fail(self, what: str, status: int, t: float) -> None:
         label = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}.get(status, str(status))
         raise SimulationError(f"{self.name}: FMU {self.path.name} returned {label} from "
-                              f"{what} at t = {t:.9g} s")  # fmt: skip
+                              f"{what} at t = {t:.9g} s{self._said()}")  # fmt: skip
 
     def _signals(self, ports: list[Port], values: np.ndarray) -> str:
         bad = [p.name for p, v in zip(ports, values, strict=True) if not np.isfinite(v)]
@@ -831,6 +859,7 @@ class FMUComponent(Component):
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
             **({"tolerance": self.tolerance} if self.tolerance is not None else {}),
+            **({"messages": list(self._messages)} if getattr(self, "_messages", None) else {}),
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
             **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
             **({"settle": dict(self.settle_report)} if self.settle_report else {}),

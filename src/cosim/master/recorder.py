@@ -185,10 +185,10 @@ class Recorder:
         n = len(self._t)
         rows = np.array(self._rows).reshape(n, len(self.names))[:, self._col]
         data = [self.time[:, None], rows]
-        if self.envelope_names:
-            lo = np.array(self._lo).reshape(n, -1)
-            hi = np.array(self._hi).reshape(n, -1)
-            data.append(np.stack([lo, hi], axis=2).reshape(n, -1))
+        if self.envelope_names:  # (no rows: a run that failed before its first step)
+            lo = np.array(self._lo).reshape(n, len(self.envelope_names))
+            hi = np.array(self._hi).reshape(n, len(self.envelope_names))
+            data.append(np.stack([lo, hi], axis=2).reshape(n, 2 * len(self.envelope_names)))
         np.savetxt(path, np.hstack(data), delimiter=",", header=header, comments="",
                    fmt="%.12g")
 

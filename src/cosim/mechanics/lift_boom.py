@@ -24,6 +24,7 @@ import numpy as np
 from cosim.errors import ModelError, SimulationError
 from cosim.master.component import Component, Port
 from cosim.mechanics.force_laws import ForceLaws
+from cosim.mechanics.interrupt import PreStepGuard
 
 
 @dataclass(frozen=True)
@@ -177,7 +178,8 @@ class ExudynLiftBoom(Component):
         self._spring = mbs.AddObject(ObjectConnectorSpringDamper(
             markerNumbers=[m_a, m_b], stiffness=0.0, referenceLength=1.0, force=0.0))
         mbs.Assemble()
-        mbs.SetPreStepUserFunction(self._pre_step)
+        self._hook = PreStepGuard(self._pre_step)
+        mbs.SetPreStepUserFunction(self._hook)
         self._mbs = mbs
         self._ss = _settings(t0 + 1.0, 1)
         self._solver = exu.MainSolverImplicitSecondOrder()
@@ -234,7 +236,9 @@ class ExudynLiftBoom(Component):
         try:
             ok = self._solver.SolveSteps(mbs, self._ss)
         except RuntimeError as exc:
+            self._hook.reraise()  # Ctrl-C in the pre-step hook: not a failed step
             raise SimulationError(f"{self.name}: Exudyn failed at t = {t:.9g} s ({exc})") from None
+        self._hook.reraise()
         if ok is False:
             return False
         self._t = t + h

@@ -41,6 +41,7 @@ from cosim.kinematics.boom import CYLINDER_POINTS, PINS, BoomKinematics
 from cosim.kinematics.linkage import wrap_near
 from cosim.mechanics.data import HEAD_BODIES, MOVING_BODIES, BodyData, MechanicsData
 from cosim.mechanics.force_laws import ForceLaws
+from cosim.mechanics.interrupt import PreStepGuard
 
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 #: cylinder force element of each linear actuator, by actuator index
@@ -242,7 +243,8 @@ class BoomModel:
         #: called with the end time of every coming solver step (s): prescribed motion,
         #: e.g. the chassis acceleration (cosim.mechanics.chassis)
         self.pre_step_hooks: list[Callable[[float], None]] = []
-        self.mbs.SetPreStepUserFunction(self._pre_step)
+        self._hook = PreStepGuard(self._pre_step)
+        self.mbs.SetPreStepUserFunction(self._hook)
 
     # ------------------------------------------------------------------ building
     def _check_closure(self) -> None:
@@ -888,6 +890,7 @@ class BoomModel:
             ok, self._failure = False, str(exc)
         else:
             self._failure = ""
+        self._hook.reraise()  # Ctrl-C in the pre-step hook: not a failed step
         self._keep_jacobian = False
         if it.newtonJacobiCount != jacobians:
             self._jacobian_h, self._jacobian_stale = h_step, False
