@@ -68,3 +68,17 @@ def test_saturated_pump_slows_the_boom_and_never_passes_its_flow_limit(tmp_path:
         if name == "pump":
             assert data[:, col["hyd.Q_P"]].max() <= Q_max * (1 + 1e-12)
     assert travel["pump"] < 0.9 * travel["ideal"], travel  # measured: 0.030 m against 0.038 m
+
+
+@pytest.mark.parametrize("value", ["tight", 0.0, 1.5])
+def test_a_bad_fmu_tolerance_names_the_hydraulics_table(value) -> None:
+    """``tolerance`` is checked where the hydraulics file is read (an actuator table over
+    ``[common]``), for the single FMUs and the load-sensing crane FMU alike."""
+    from cosim.hydraulics.actuators import actuator_spec
+
+    hyd, _ = load_toml("hydraulics.toml")
+    assert actuator_spec(hyd, "main", np.array([1.3, 2.2]), 1e5).adapter["tolerance"] == 1e-4
+    bad = {**hyd, "common": {**hyd["common"], "tolerance": value}}
+    with pytest.raises(ModelError, match=r"hydraulics file: \[actuator.main\]: tolerance = .* "
+                                         r"must be a relative tolerance between 0 and 1"):
+        actuator_spec(bad, "main", np.array([1.3, 2.2]), 1e5)

@@ -19,7 +19,7 @@ from typing import Any, NoReturn
 
 from cosim import __version__
 from cosim.errors import CosimError, RunError
-from cosim.status import BAD_INPUT_EXIT, exit_code
+from cosim.status import BAD_INPUT_EXIT, INTERRUPTED, exit_code
 
 _EPILOG_STATUS = ("exit codes: 0 completed, 1 completed-with-violations, 2 bad input, "
                   "3 unstable, 4 failed, 5 incomplete")
@@ -581,7 +581,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return BAD_INPUT_EXIT
     except KeyboardInterrupt:
         print("cosim: interrupted (results so far are in the run folder)", file=sys.stderr)
-        return 130
+        return exit_code(INTERRUPTED)
 
 
 def _one_line(exc: BaseException) -> str:

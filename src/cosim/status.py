@@ -36,7 +36,8 @@ FAILED = "failed"
 INTERRUPTED = "interrupted"
 
 STATUSES = (COMPLETED, VIOLATIONS, INCOMPLETE, UNSTABLE, FAILED)  # worst last
-EXIT_CODES = {COMPLETED: 0, VIOLATIONS: 1, UNSTABLE: 3, FAILED: 4, INCOMPLETE: 5}
+EXIT_CODES = {COMPLETED: 0, VIOLATIONS: 1, UNSTABLE: 3, FAILED: 4, INCOMPLETE: 5,
+              INTERRUPTED: 130}
 BAD_INPUT_EXIT = 2
 
 #: failure messages that show divergence rather than a broken component

@@ -27,7 +27,6 @@ from __future__ import annotations
 import collections
 import ctypes
 import dataclasses
-import math
 import os
 import shutil
 import sys
@@ -40,6 +39,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError, TerminationRequested
+from cosim.fmi import relative_tolerance
 from cosim.fmi.files import (
     check_fmu_zip,
     file_sha256,
@@ -113,20 +113,6 @@ def _starts(v: Any, n: int) -> list[float]:
     return vals
 
 
-def _relative_tolerance(name: str, value: Any) -> float | None:
-    """``value`` as an FMU's relative integration tolerance (0 < value < 1), or None."""
-    if value is None:
-        return None
-    try:
-        tol = float(value)
-    except (TypeError, ValueError):
-        tol = math.nan
-    if not 0.0 < tol < 1.0:
-        raise ModelError(f"{name}: tolerance = {value!r} must be a relative tolerance between 0 "
-                         "and 1 (e.g. 1e-4), or left out for the FMU's default")
-    return tol
-
-
 #: how many of an FMU's last warnings and errors a failure message quotes
 _MESSAGES_KEPT = 3
 
@@ -157,7 +143,8 @@ class FMUComponent(Component):
         ``tolerance``: the relative tolerance the FMU's own integrator is asked for
         (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default)."""
         super().__init__(name)
-        self.tolerance = _relative_tolerance(name, tolerance)
+        self.tolerance = relative_tolerance(name, tolerance)
+        self._messages: collections.deque[str] = collections.deque(maxlen=_MESSAGES_KEPT)
         self.settle = dict(settle or {})
         self.settle_report: dict[str, Any] = {}
         input_start = dict(start or {})
@@ -355,7 +342,8 @@ class FMUComponent(Component):
         from fmpy.fmi2 import fmi2CallbackLoggerTYPE as Logger2
         from fmpy.fmi3 import FMU3Slave
 
-        said = self._messages = collections.deque(maxlen=_MESSAGES_KEPT)
+        said = self._messages
+        said.clear()
 
         def keep(status: int, message: bytes | None, percent: bool) -> None:
             if status >= 1 and message:  # warning and worse
@@ -375,8 +363,7 @@ class FMUComponent(Component):
 
     def _said(self) -> str:
         """What the FMU logged (warnings, errors) since set-up, as a message suffix."""
-        said = getattr(self, "_messages", None)
-        return f"; the FMU said: {' / '.join(said)}" if said else ""
+        return f"; the FMU said: {' / '.join(self._messages)}" if self._messages else ""
 
     def setup(self, t0: float) -> None:
         t_user = t0
@@ -859,7 +846,7 @@ class FMUComponent(Component):
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
             **({"tolerance": self.tolerance} if self.tolerance is not None else {}),
-            **({"messages": list(self._messages)} if getattr(self, "_messages", None) else {}),
+            **({"messages": list(self._messages)} if self._messages else {}),
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
             **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
             **({"settle": dict(self.settle_report)} if self.settle_report else {}),

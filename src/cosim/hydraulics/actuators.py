@@ -90,6 +90,11 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     fmu = str(spec.pop("fmu", "HydraulicCylinder"))
     adapter: dict[str, Any] = {k: dict(spec.pop(k)) for k in ADAPTER_KEYS if k in spec}
     adapter.update({k: spec.pop(k) for k in WORKER_KEYS + FMU_KEYS if k in spec})
+    if "tolerance" in adapter:
+        from cosim.fmi import relative_tolerance
+
+        adapter["tolerance"] = relative_tolerance(f"hydraulics file: [actuator.{actuator}]",
+                                                  adapter["tolerance"])
     stiffness = str(spec.pop("stiffness", "finite-difference"))
     if stiffness not in STIFFNESS:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] stiffness = {stiffness!r}; "

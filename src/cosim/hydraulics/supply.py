@@ -101,7 +101,7 @@ def add_crane_hydraulics(system: Any, boom: Any, hyd: dict[str, Any], limits: np
         specs[a] = spec
     tolerances = [s.adapter["tolerance"] for s in specs.values() if "tolerance" in s.adapter]
     comp = make_fmu(COMPONENT, CRANE_FMU,  # one integrator: the tightest tolerance asked
-                    tolerance=min(map(float, tolerances)) if tolerances else None)
+                    tolerance=min(tolerances) if tolerances else None)
     unknown = sorted(k for k in params if k not in comp.parameters)
     if unknown:
         raise ModelError(f"hydraulics file: {CRANE_FMU} has no parameters {unknown}")

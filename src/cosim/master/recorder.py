@@ -186,9 +186,9 @@ class Recorder:
         rows = np.array(self._rows).reshape(n, len(self.names))[:, self._col]
         data = [self.time[:, None], rows]
         if self.envelope_names:  # (no rows: a run that failed before its first step)
-            lo = np.array(self._lo).reshape(n, len(self.envelope_names))
-            hi = np.array(self._hi).reshape(n, len(self.envelope_names))
-            data.append(np.stack([lo, hi], axis=2).reshape(n, 2 * len(self.envelope_names)))
+            lo = np.array(self._lo).reshape(n, self._ne)
+            hi = np.array(self._hi).reshape(n, self._ne)
+            data.append(np.stack([lo, hi], axis=2).reshape(n, 2 * self._ne))
         np.savetxt(path, np.hstack(data), delimiter=",", header=header, comments="",
                    fmt="%.12g")
 
