@@ -19,10 +19,11 @@ from typing import Any, NoReturn
 
 from cosim import __version__
 from cosim.errors import CosimError, RunError
-from cosim.status import BAD_INPUT_EXIT, INTERRUPTED, exit_code
+from cosim.status import BAD_INPUT_EXIT, FAILED, exit_code
 
 _EPILOG_STATUS = ("exit codes: 0 completed, 1 completed-with-violations, 2 bad input, "
-                  "3 unstable, 4 failed, 5 incomplete")
+                  "3 unstable, 4 failed (also a full disk), 5 incomplete, 130 / 143 / 129 "
+                  "interrupted by Ctrl-C / SIGTERM / SIGHUP (the results so far are written)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -92,26 +93,35 @@ def _overrides(items: list[str]) -> dict[str, object]:
 
 def out_folder(arg: str, overwrite: bool) -> Path:
     """The run folder for ``--out arg``: ``arg`` itself if new, empty, or ``overwrite``;
-    else (it holds an earlier run) the first free ``arg-2``, ``arg-3`` ...; created and
-    checked to be writable before anything runs."""
+    else (it holds an earlier run, or one going on) the first free ``arg-2``, ``arg-3``
+    ...; created, checked to be writable and locked (:mod:`cosim.folder_lock`) before
+    anything runs. With ``overwrite``, a folder another run is writing into is refused."""
+    from cosim.folder_lock import FolderBusy, hold
     from cosim.mission.run import prepare_out
 
     out = Path(arg)
     if out.exists() and not out.is_dir():
         raise CosimError(f"--out {arg}: is a file, not a folder; name a new folder, e.g. "
                          f"--out {arg}-run")
-    if not overwrite and _holds_run(out):
-        k = 2
-        while _holds_run(out.with_name(f"{out.name}-{k}")) or \
-                out.with_name(f"{out.name}-{k}").is_file():
-            k += 1
-        out = out.with_name(f"{out.name}-{k}")
-        print(f"cosim: {arg} holds an earlier run; writing to {out} (--overwrite to reuse "
-              f"{arg})", file=sys.stderr)
-    try:
-        return prepare_out(out)
-    except CosimError as exc:
-        raise CosimError(f"--out {arg}: {exc}".replace(" (--out)", "")) from None
+    k, folder = 1, out
+    while True:
+        if overwrite or not (_holds_run(folder) or folder.is_file()):
+            try:
+                prepare_out(folder)
+            except CosimError as exc:
+                raise CosimError(f"--out {arg}: {exc}".replace(" (--out)", "")) from None
+            try:
+                hold(folder)
+                break
+            except FolderBusy:
+                if overwrite:
+                    raise
+        k += 1
+        folder = out.with_name(f"{out.name}-{k}")
+    if k > 1:
+        print(f"cosim: {arg} holds an earlier run or one going on; writing to {folder} "
+              f"(--overwrite to reuse {arg})", file=sys.stderr)
+    return folder
 
 
 def _holds_run(p: Path) -> bool:
@@ -281,13 +291,21 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise CosimError(f"{sweep.where}, case {i}: {_one_line(exc)}") from None
     study = Path(args.out)
     resume = not args.overwrite and (study / "results.csv").is_file()
-    out = prepare_out(study, "--out") if resume else out_folder(args.out, args.overwrite)
+    if resume:
+        from cosim.folder_lock import hold
+
+        out = prepare_out(study, "--out")
+        hold(out)
+    else:
+        out = out_folder(args.out, args.overwrite)
     counts: dict[str, int] = {}
+    finished: list[dict] = []
     t0 = time.perf_counter()
     with _progress(args.quiet, "{n}/{total}", total=len(cases), unit="cases",
                    desc="sweep") as bar:
 
         def on_row(row: dict, n: int) -> None:
+            finished.append(row)
             counts[row["status"]] = counts.get(row["status"], 0) + 1
             bar.update(1)
             bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in counts.items()), refresh=False)
@@ -295,10 +313,21 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 print(f"case {row['case']} {row['status']} ({row.get('wall_s', 0.0):.1f} s); "
                       f"{sum(counts.values())}/{n} done", file=sys.stderr, flush=True)
 
-        res = run_sweep(mission_case, sweep, out, workers=args.workers, executor=executor,
-                        dask_address=args.dask or None, on_row=on_row,
-                        fingerprint=mission_fingerprint, resume=not args.overwrite,
-                        case_timeout=sweep.options.get("case_timeout"))
+        try:
+            res = run_sweep(mission_case, sweep, out, workers=args.workers, executor=executor,
+                            dask_address=args.dask or None, on_row=on_row,
+                            fingerprint=mission_fingerprint, resume=not args.overwrite,
+                            case_timeout=sweep.options.get("case_timeout"))
+        except KeyboardInterrupt:  # the finished cases' summary; the rest runs on a rerun
+            if finished:
+                write_study(sweep, finished, out, wall_s=time.perf_counter() - t0)
+                with (out / "study.md").open("a") as f:
+                    f.write(f"\n**Interrupted** after {len(finished)} of {len(cases)} cases: "
+                            "run the study again to finish it.\n")
+            print(f"cosim: sweep stopped after {len(finished)} of {len(cases)} cases; "
+                  f"results.csv and study.md hold them; run it again to finish",
+                  file=sys.stderr)
+            raise
     wall = time.perf_counter() - t0
     written = write_study(sweep, res.rows, out, wall_s=wall)
     for s in written["skipped"]:
@@ -362,7 +391,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
         res = run_file(args.system, out_dir=out, stop=args.stop, step=args.step,
                        on_unstable=args.on_unstable, raise_on_failure=False, progress=progress,
-                       error_bar=args.error_bar)
+                       error_bar=args.error_bar,
+                       notify=lambda m: bar.write(f"cosim: {m}", file=sys.stderr))
     _print_findings([], res.warnings)
     if res.failure:
         print(f"cosim: {res.status}: {res.failure}", file=sys.stderr)
@@ -584,8 +614,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, a bad option
         return int(exc.code or 0)
     func: Callable[[argparse.Namespace], int] = args.func
+    from cosim import termination
+    from cosim.folder_lock import release_all
+    from cosim.master.rows import NO_ROOM
+
     try:
-        return func(args)
+        with termination.handled():
+            return func(args)
     except RunError as exc:  # the run started: its results are written
         print(f"cosim: {exc.status}: {_one_line(exc)}", file=sys.stderr)
         return exit_code(exc.status) if exc.started else BAD_INPUT_EXIT
@@ -593,9 +628,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             NotADirectoryError, PermissionError) as exc:
         print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
         return BAD_INPUT_EXIT
-    except KeyboardInterrupt:
-        print("cosim: interrupted (results so far are in the run folder)", file=sys.stderr)
-        return exit_code(INTERRUPTED)
+    except OSError as exc:
+        if exc.errno not in NO_ROOM:
+            raise
+        print(f"cosim: failed: cannot write {exc.filename or 'the results'} ({exc.strerror}); "
+              "free some space there or give --out on another disk", file=sys.stderr)
+        return exit_code(FAILED)
+    except KeyboardInterrupt as exc:
+        print(f"cosim: interrupted ({termination.describe(exc)}); the results so far are in "
+              "the run folder", file=sys.stderr)
+        return termination.exit_code(exc)
+    finally:
+        release_all()
 
 
 def _one_line(exc: BaseException) -> str:

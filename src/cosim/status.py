@@ -17,9 +17,12 @@ unstable                    3    a watchdog check tripped (coupling energy, pres
                                  (:mod:`cosim.master.refinement`)
 failed                      4    a component failed (an FMU error, a discarded step)
 incomplete                  5    the stop time came before the mission ended
-interrupted                 130  stopped by the user (Ctrl-C); what it computed is written
+interrupted                 130  stopped by Ctrl-C (130), SIGTERM (143) or SIGHUP (129): the
+                                 exit code is 128 + the signal; what it computed is written
                                  (run.json, signals.csv); never a sweep case's status (an
                                  interrupted sweep resumes its unfinished cases)
+running                     -    run.json of a run going on, or of one whose process died
+                                 (a crash, SIGKILL): signals.csv holds its rows up to then
 =========================== ==== =============================================================
 
 A sweep exits with the code of its worst case (failed > unstable > incomplete >
@@ -36,6 +39,7 @@ INCOMPLETE = "incomplete"
 UNSTABLE = "unstable"
 FAILED = "failed"
 INTERRUPTED = "interrupted"
+RUNNING = "running"
 
 STATUSES = (COMPLETED, VIOLATIONS, INCOMPLETE, UNSTABLE, FAILED)  # worst last
 EXIT_CODES = {COMPLETED: 0, VIOLATIONS: 1, UNSTABLE: 3, FAILED: 4, INCOMPLETE: 5,

@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import platform
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -21,13 +23,16 @@ import numpy as np
 
 from cosim.errors import ModelError, RunError, SimulationError, TerminationRequested, UnstableRun
 from cosim.master.algorithm import Master, MasterOptions, RunStats
+from cosim.master.preflight import preflight
+from cosim.master.rows import MemoryRows, StreamedRows, WriteFailed
 from cosim.master.watchdog import (
     Observers,
     Watchdog,
     WatchdogOptions,
     bond_signals,
 )
-from cosim.status import COMPLETED, INTERRUPTED, UNSTABLE, failure_status
+from cosim.status import COMPLETED, FAILED, INTERRUPTED, RUNNING, UNSTABLE, failure_status
+from cosim.termination import describe
 
 if TYPE_CHECKING:
     from cosim.system import System
@@ -46,15 +51,20 @@ class Recorder:
     (called by :func:`simulate`) adds the last step as a row if it was not recorded, so a
     run that ends between rows (or fails) keeps its last state.
 
+    With a ``folder``, the rows go to its ``signals.csv`` block by block while the run goes
+    on, and to ``signals.parquet`` (:class:`~cosim.master.rows.StreamedRows`): memory stays
+    flat however long the run; without one they are kept in memory.
+
     Per macro step the cost is one numpy ``take`` into a block buffer; the rows and their
-    envelopes are made per block (one reduction for all its rows) and when read.
+    envelopes are made per block (one reduction for all its rows).
     """
 
     BLOCK = 64  # steps buffered before their rows are made (without one, folded)
 
     def __init__(self, master: Master, signals: list[str] | None = None,
                  interval: float | None = None,
-                 envelope: list[str] | None = None) -> None:  # fmt: skip
+                 envelope: list[str] | None = None,
+                 folder: Path | None = None) -> None:  # fmt: skip
         self.names = list(signals) if signals else list(master.signal_names)
         self.index = np.array([master.signal_index(n) for n in self.names], dtype=np.intp)
         self.units = [master.signal_units[i] for i in self.index]
@@ -62,8 +72,7 @@ class Recorder:
             raise ModelError(f"recorder interval must be > 0 s, got {interval}")
         self.interval = interval
         self._next = -np.inf
-        self._t: list[float] = []
-        self._rows: list[np.ndarray] = []
+        self._t: list[float] = []  # times of the rows not yet made
         if envelope is None:
             bonded = [master.signal_names[i] for b in bond_signals(master)
                       for i in (b.force, *(j for j, _ in b.pressures))]  # fmt: skip
@@ -81,8 +90,6 @@ class Recorder:
         self._bidx = self.index[order]
         self._col = np.empty(len(order), dtype=np.intp)  # block column of each signal
         self._col[order] = np.arange(len(order))
-        self._lo: list[np.ndarray] = []
-        self._hi: list[np.ndarray] = []
         self._block = np.zeros((self.BLOCK, len(self.names)))
         self._brows = list(self._block)  # row views: y.take(..., out=row)
         self._k = 0  # steps in the block
@@ -90,18 +97,29 @@ class Recorder:
         self._t_last = -np.inf
         # envelope of the steps since the last row that were before the block
         self._folded: tuple[np.ndarray, np.ndarray] | None = None
+        self.rows: MemoryRows | StreamedRows = (
+            MemoryRows(self.columns()) if folder is None
+            else StreamedRows(Path(folder), self.columns()))
+
+    def columns(self) -> list[str]:
+        """``time [s], comp.port [unit], ..., comp.port:min [unit], comp.port:max [unit]``:
+        the columns of signals.csv and signals.parquet."""
+        cols = [f"{n} [{u}]" for n, u in zip(self.names, self.units, strict=True)]
+        for n in self.envelope_names:
+            u = self.units[self.names.index(n)]
+            cols += [f"{n}:min [{u}]", f"{n}:max [{u}]"]
+        return ["time [s]", *cols]
 
     def record(self, t: float, y: np.ndarray) -> None:
         """Observer hook of :meth:`Master.run`."""
-        if self.interval is None:
-            self._t.append(t)
-            self._rows.append(y[self._bidx])
-            return
         k = self._k  # (take mode "clip": the indexes are valid, straight into the row)
         y.take(self._bidx, out=self._brows[k], mode="clip")
         self._k = k + 1
         self._t_last = t
-        if t >= self._next - 1e-9 * self.interval:
+        if self.interval is None:
+            self._t.append(t)
+            self._ends.append(k)
+        elif t >= self._next - 1e-9 * self.interval:
             self._t.append(t)
             self._ends.append(k)
             self._next = (math.floor(t / self.interval + 1e-9) + 1.0) * self.interval
@@ -110,12 +128,13 @@ class Recorder:
 
     def _make_rows(self) -> None:
         """The pending rows, each from its step with its envelope over the steps since the
-        row before; the steps after the last row move to the block's start or, filling it,
-        are folded into one envelope (all but the last step, kept for :meth:`close`)."""
+        row before, handed to :attr:`rows`; the steps after the last row move to the
+        block's start or, filling it, are folded into one envelope (all but the last step,
+        kept for :meth:`close`)."""
         k, ends, block = self._k, self._ends, self._block
         first = ends[-1] + 1 if ends else 0  # the steps after the last row
         if ends:
-            self._rows.extend(block[ends])
+            data = [np.asarray(self._t)[:, None], block[ends][:, self._col]]
             if self._ne:
                 part, starts = block[:first, : self._ne], [0, *(e + 1 for e in ends[:-1])]
                 lo, hi = np.minimum.reduceat(part, starts), np.maximum.reduceat(part, starts)
@@ -123,9 +142,9 @@ class Recorder:
                     lo[0], hi[0] = (np.minimum(lo[0], self._folded[0]),
                                     np.maximum(hi[0], self._folded[1]))  # fmt: skip
                     self._folded = None
-                self._lo.extend(lo)
-                self._hi.extend(hi)
-            self._ends = []
+                data.append(np.stack([lo, hi], axis=2).reshape(len(ends), 2 * self._ne))
+            self._ends, self._t = [], []
+            self.rows.append(np.hstack(data))
         if k - first == self.BLOCK:  # a block without a row
             part = block[: k - 1, : self._ne]
             lo, hi = np.minimum.reduce(part), np.maximum.reduce(part)
@@ -139,18 +158,24 @@ class Recorder:
             self._k = k - first
 
     def close(self) -> None:
-        """Record the last step as a row if it was not (the run ended between rows)."""
-        if self.interval is None:
-            return
-        if self._k > (self._ends[-1] + 1 if self._ends else 0):
+        """Record the last step as a row if it was not (the run ended between rows), and
+        end the files."""
+        if self.interval is not None and self._k > (self._ends[-1] + 1 if self._ends else 0):
             self._t.append(self._t_last)
             self._ends.append(self._k - 1)
+        try:
+            self._make_rows()
+        finally:
+            self.rows.close()
+
+    def _column(self, j: int) -> np.ndarray:
         self._make_rows()
+        return self.rows.column(j)
 
     @property
     def time(self) -> np.ndarray:
         """Recorded times (s)."""
-        return np.asarray(self._t)
+        return self._column(0)
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Recorded values of signal ``comp.port``; ``comp.port:min`` / ``comp.port:max``:
@@ -161,36 +186,15 @@ class Recorder:
             return lo if which == "min" else hi
         if name not in self.names:
             raise KeyError(f"signal {name!r} was not recorded; recorded: {', '.join(self.names)}")
-        self._make_rows()
-        j = self._col[self.names.index(name)]
-        return np.array([r[j] for r in self._rows])
+        return self._column(1 + self.names.index(name))
 
     def envelope(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Smallest and largest value of ``name`` over the macro steps of each row."""
         if name not in self.envelope_names:
             raise KeyError(f"signal {name!r} has no envelope; enveloped: "
                            f"{', '.join(self.envelope_names) or 'none'}")
-        self._make_rows()
-        j = self.envelope_names.index(name)
-        return np.array([r[j] for r in self._lo]), np.array([r[j] for r in self._hi])
-
-    def write_csv(self, path: Path) -> None:
-        """``time [s], comp.port [unit], ..., comp.port:min [unit], comp.port:max [unit]``"""
-        cols = [f"{n} [{u}]" for n, u in zip(self.names, self.units, strict=True)]
-        eunits = [self.units[self.names.index(n)] for n in self.envelope_names]
-        for n, u in zip(self.envelope_names, eunits, strict=True):
-            cols += [f"{n}:min [{u}]", f"{n}:max [{u}]"]
-        header = ",".join(["time [s]", *cols])
-        self._make_rows()
-        n = len(self._t)
-        rows = np.array(self._rows).reshape(n, len(self.names))[:, self._col]
-        data = [self.time[:, None], rows]
-        if self.envelope_names:  # (no rows: a run that failed before its first step)
-            lo = np.array(self._lo).reshape(n, self._ne)
-            hi = np.array(self._hi).reshape(n, self._ne)
-            data.append(np.stack([lo, hi], axis=2).reshape(n, 2 * self._ne))
-        np.savetxt(path, np.hstack(data), delimiter=",", header=header, comments="",
-                   fmt="%.12g")
+        j = 1 + len(self.names) + 2 * self.envelope_names.index(name)
+        return self._column(j), self._column(j + 1)
 
 
 def _json_safe(obj: Any) -> Any:
@@ -258,10 +262,18 @@ def simulate(
     raise_on_failure: bool = True,
     watchdog: WatchdogOptions | dict[str, Any] | bool | None = True,
     observer: Any = None,
+    notify: Callable[[str], None] | None = None,
 ) -> RunResult:
     """Run ``system`` from ``t0`` to ``stop`` (s); write the run folder if ``out_dir``.
     ``observer.record(t, y)`` (if given) also sees every accepted step, e.g. a progress bar;
     its ``bind(master)``, if it has one, is called first (to look up signal indices).
+    ``notify(message)`` (if given) hears the preflight's warnings
+    (:mod:`cosim.master.preflight`: steps, disk and memory past their thresholds).
+
+    With ``out_dir``, ``run.json`` is written when the run starts (status ``running``; a
+    run whose process dies keeps it) and again at its end, each time atomically, and
+    the rows stream to ``signals.csv`` and ``signals.parquet`` as the run goes
+    (:class:`~cosim.master.rows.StreamedRows`); a full disk ends the run ``failed``.
 
     The :class:`~cosim.master.watchdog.Watchdog` checks the run (``watchdog``: options, a
     ``[watchdog]`` table, True for the defaults, False for none). The result's ``status``
@@ -270,16 +282,31 @@ def simulate(
     computed, with the failure and the watchdog's findings in ``run.json``; then
     :class:`~cosim.errors.UnstableRun` or :class:`SimulationError` is raised (unless
     ``raise_on_failure`` is False). Interrupted (KeyboardInterrupt, Ctrl-C), it writes its
-    results with the status ``interrupted`` and raises the KeyboardInterrupt again.
+    results with the status ``interrupted`` and raises the KeyboardInterrupt again (SIGTERM
+    and SIGHUP too, under :func:`cosim.termination.handled`).
     """
     master = Master(system, options)
-    rec = Recorder(master, signals, interval)
+    folder = None if out_dir is None else Path(out_dir)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+    rec = Recorder(master, signals, interval, folder=folder)
+    need = preflight(t0, stop, options.step, len(rec.columns()), interval, folder,
+                     rec.BLOCK + getattr(rec.rows, "group_rows", 0))
+    if notify is not None:
+        for w in need.warnings():
+            notify(f"warning: {w}")
+    info: dict[str, Any] = {"system": system.name, "status": RUNNING, "failure": None,
+                            "t0_s": t0, "stop_s": stop, "pid": os.getpid(),
+                            "options": dataclasses.asdict(options), "config": config or {},
+                            "versions": _versions(), "preflight": need.as_dict()}
     dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
     if hasattr(observer, "bind"):
         observer.bind(master)
     failure = trip = terminated = interrupted = None
     status = COMPLETED
     try:
+        if folder is not None:  # a run that dies leaves "running" (and its rows so far)
+            write_run_json(folder, info)
         master.run(t0, stop, Observers(rec, dog, observer))
         dog.finish()
     except TerminationRequested as exc:  # a component ended the run: completed there
@@ -287,9 +314,9 @@ def simulate(
         dog.finish()
     except UnstableRun as exc:
         failure, status, trip = str(exc), UNSTABLE, exc.trip
-    except KeyboardInterrupt as exc:  # Ctrl-C: what was computed is written, then re-raised
-        failure, status, interrupted = (f"interrupted (Ctrl-C) at t = {master.stats.t_end:g} s",
-                                        INTERRUPTED, exc)
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: the results, then re-raised
+        failure, status, interrupted = (f"interrupted ({describe(exc)}) at t = "
+                                        f"{master.stats.t_end:g} s", INTERRUPTED, exc)
     except SimulationError as exc:
         failure = str(exc)
         coupled = sorted({n for b in system.bonds for n in (b.mechanics, b.hydraulics)})
@@ -298,23 +325,22 @@ def simulate(
             dog.finish()
         except UnstableRun:
             pass
-    rec.close()
+    try:
+        rec.close()
+    except WriteFailed as exc:  # the last rows did not fit: the run failed there
+        if failure is None:
+            failure, status = str(exc), FAILED
     if dog.tripped and status == COMPLETED:
         status = UNSTABLE  # on_unstable = "warn": the run went on, it is still unstable
     result = RunResult(rec, master.stats, [e.as_dict() for e in master.energy()], failure,
                        status=status, watchdog=dog.summary(),
                        warnings=[t["message"] for t in dog.trips if t["action"] == "warn"])
-    result.info = {
-        "system": system.name,
+    info.update({
         "status": status,
         "failure": failure,
         "warnings": result.warnings,
-        "t0_s": t0,
-        "stop_s": stop,
         "t_end_s": master.stats.t_end,
         "terminated": terminated,
-        "options": dataclasses.asdict(options),
-        "config": config or {},
         "components": {
             name: {"class": f"{type(c).__module__}:{type(c).__name__}",
                    "source": system.sources.get(name), "rate": system.rates[name],
@@ -326,16 +352,15 @@ def simulate(
         "schedule": [[master.units[i].comp.name for i in u] for u in master.schedule],
         "algebraic_loops": master.loops,
         "unconnected_inputs": system.unconnected_inputs(),
-        "versions": _versions(),
         "step_stats": master.stats.as_dict(t0),
         "coupling_energy": result.energy,
         "watchdog": result.watchdog,
-        "recorder": {"interval_s": interval, "envelope": rec.envelope_names},
-    }
-    if out_dir is not None:
-        folder = Path(out_dir)
-        folder.mkdir(parents=True, exist_ok=True)
-        rec.write_csv(folder / "signals.csv")
+        "recorder": {"interval_s": interval, "envelope": rec.envelope_names,
+                     "rows": rec.rows.n},
+    })
+    info.pop("pid")
+    result.info = info
+    if folder is not None:
         write_run_json(folder, result.info)
         result.folder = folder
     if interrupted is not None:
@@ -355,9 +380,18 @@ def run_error(message: str, status: str, started: bool = True,
 
 
 def write_run_json(folder: Path, info: dict[str, Any]) -> None:
-    """``run.json`` of ``info`` (non-finite numbers as null)."""
-    text = json.dumps(_json_safe(info), indent=2, default=str)
-    (folder / "run.json").write_text(text + "\n")
+    """``run.json`` of ``info`` (non-finite numbers as null), atomically: a temporary file
+    renamed over it, so a reader (or a crash) sees the old file or the new one, whole;
+    :class:`~cosim.master.rows.WriteFailed` if the folder refuses it (the old one stays)."""
+    text = json.dumps(_json_safe(info), indent=2, default=str) + "\n"
+    path = folder / "run.json"
+    tmp = folder / f".run.json.{os.getpid()}.tmp"
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteFailed(path, exc) from None
 
 
 def options_from_table(table: dict[str, Any]) -> MasterOptions:
@@ -391,21 +425,24 @@ def run_file(
     raise_on_failure: bool = True,
     progress: Any = None,
     error_bar: bool = False,
+    notify: Callable[[str], None] | None = None,
 ) -> RunResult:
     """Build the system of a TOML file (or an SSP ``.ssp``/``.ssd``) and run it as its
     ``[simulation]``, ``[recorder]`` and ``[watchdog]`` tables say; ``stop``/``step`` (s)
     and ``on_unstable`` ("stop", "warn") override them. ``progress(t, stop)`` (if given) is
-    called about every 1 % of the run's simulated time. ``error_bar``: run the file again
+    called about every 1 % of the run's simulated time; ``notify(message)`` hears the
+    preflight's warnings. ``error_bar``: run the file again
     at half the macro step (into ``out_dir/error_bar``) and put each recorded signal's
     estimated error into ``info["error_estimate"]`` (and run.json;
     :func:`cosim.master.refinement.signal_errors`), unless the run failed or went unstable."""
-    result = _run_file(path, out_dir, stop, step, on_unstable, raise_on_failure, progress)
+    result = _run_file(path, out_dir, stop, step, on_unstable, raise_on_failure, progress,
+                       notify)
     if error_bar and result.status == COMPLETED:
         from cosim.master.refinement import signal_errors
 
         h = float(result.info["options"]["step"])
         fine = _run_file(path, None if out_dir is None else Path(out_dir) / "error_bar", stop,
-                         h / 2.0, on_unstable, False, None)
+                         h / 2.0, on_unstable, False, None, None)
         result.info["error_estimate"] = {**signal_errors(result, fine, 2.0),
                                          "companion": {"step_s": h / 2.0,
                                                        "status": fine.status}}
@@ -416,7 +453,7 @@ def run_file(
 
 def _run_file(path: str | Path, out_dir: str | Path | None, stop: float | None,
               step: float | None, on_unstable: str | None, raise_on_failure: bool,
-              progress: Any) -> RunResult:
+              progress: Any, notify: Callable[[str], None] | None) -> RunResult:
     """:func:`run_file` without the error bar."""
     from cosim.system import load_system
 
@@ -441,5 +478,6 @@ def _run_file(path: str | Path, out_dir: str | Path | None, stop: float | None,
     return simulate(system, options, float(stop_time), float(sim.get("start_time", 0.0)),
                     out_dir=out_dir, signals=rec.get("signals"), interval=rec.get("interval"),
                     config=data, raise_on_failure=raise_on_failure, watchdog=dog,
-                    observer=None if progress is None else _Progress(progress, float(stop_time)))
+                    observer=None if progress is None else _Progress(progress, float(stop_time)),
+                    notify=notify)
 

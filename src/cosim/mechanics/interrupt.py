@@ -18,17 +18,17 @@ class PreStepGuard:
 
     def __init__(self, hook: Callable[[Any, float], bool]) -> None:
         self.hook = hook
-        self.interrupted = False
+        self.interrupted: KeyboardInterrupt | None = None
 
     def __call__(self, mbs: Any, t: float) -> bool:
         try:
             return self.hook(mbs, t)
-        except KeyboardInterrupt:
-            self.interrupted = True
+        except KeyboardInterrupt as exc:  # (SIGTERM, SIGHUP too: cosim.termination)
+            self.interrupted = exc
             return False
 
     def reraise(self) -> None:
         """Raise the KeyboardInterrupt the hook held, if any (call after SolveSteps)."""
-        if self.interrupted:
-            self.interrupted = False
-            raise KeyboardInterrupt
+        held, self.interrupted = self.interrupted, None
+        if held is not None:
+            raise held

@@ -250,7 +250,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     A run that ends ``unstable`` is run again on the scenario's step ladder
     (``simulation.refine``, :mod:`cosim.master.refinement`) unless ``refine`` is False;
     each abandoned rung's results stay in ``out_dir/rungs/``, ``notify(message)`` (if
-    given) hears of each new rung, and run.json's ``refinement`` lists them all.
+    given) hears of each new rung and the preflight's warnings, and run.json's
+    ``refinement`` lists them all.
     ``error_bar`` (default: the scenario's ``simulation.error_bar``): run the mission once
     more at the next finer rung (in ``out_dir/error_bar/``) and write the run's estimated
     errors into run.json's ``error_estimate`` (:mod:`cosim.mission.error_bar`); not for a
@@ -285,7 +286,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         tried: list[tuple[Rung, dict[str, Any]]] = []
         for n, rung in enumerate(rungs):
             run = _run_rung(sc.with_overrides(_rung_keys(sc, rung)), fid, out, dog, progress,
-                            observer, observe, model_files)
+                            observer, observe, model_files, notify)
             result = run.result
             tried.append((rung, {"status": result.status, "t_end_s": result.stats.t_end,
                                  "failure": result.failure,
@@ -329,7 +330,7 @@ def _error_bar(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
     fine_rung = companion(rungs, final)
     folder = prepare_out(out / "error_bar", "error-bar run folder")
     fine = _run_rung(sc.with_overrides(_rung_keys(sc, fine_rung)), fid, folder, dog, None,
-                     None, None, model_files)
+                     None, None, model_files, None)
     return estimate_errors(run, fine, final, fine_rung)
 
 
@@ -352,11 +353,12 @@ def _rung_keys(sc: Scenario, rung: Rung) -> dict[str, Any]:
 
 
 def _set_aside(out: Path, rung: Rung) -> None:
-    """Move a rung's results (run.json, signals.csv, events.json, and its error-bar run)
-    into ``out/rungs/step-<ms>ms/``: kept, and out of the way of the next rung's."""
+    """Move a rung's results (run.json, signals.csv, signals.parquet, events.json, and its
+    error-bar run) into ``out/rungs/step-<ms>ms/``: kept, and out of the way of the next
+    rung's."""
     keep = out / "rungs" / f"step-{rung.step * 1e3:g}ms"
     keep.mkdir(parents=True, exist_ok=True)
-    for name in ("run.json", "signals.csv", "events.json", "error_bar"):
+    for name in ("run.json", "signals.csv", "signals.parquet", "events.json", "error_bar"):
         if (out / name).exists():
             (out / name).replace(keep / name)
 
@@ -364,9 +366,10 @@ def _set_aside(out: Path, rung: Rung) -> None:
 def _run_rung(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
               progress: Callable[[float, str], None] | None, observer: Any,
               observe: Callable[[System, MissionSupervisor], Any] | None,
-              model_files: dict[str, Any]) -> MissionRun:
+              model_files: dict[str, Any],
+              notify: Callable[[str], None] | None) -> MissionRun:
     """One run of the mission at the steps of ``sc``: simulate, judge, write run.json and
-    events.json (the caller writes the report)."""
+    events.json (the caller writes the report); ``notify`` hears the preflight's warnings."""
     system, sup, kin = build_mission_system(sc, fid)
     sup.on_progress = progress
     sim = sc["simulation"]
@@ -382,7 +385,8 @@ def _run_rung(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
         result = simulate(system, options, float(sim.get("stop_time", 60.0)),
                           out_dir=out, interval=float(sim.get("output_interval", 0.02)),
                           config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
-                          raise_on_failure=False, watchdog=dog, observer=observer)
+                          raise_on_failure=False, watchdog=dog, observer=observer,
+                          notify=notify)
     except KeyboardInterrupt:  # signals.csv and run.json are written: the events too
         write_events(out, sup)
         raise

@@ -14,10 +14,16 @@ On the ``process`` executor each case runs in a process of its own (forked): a c
 process dies (a segfault, the OOM killer) is retried once, then recorded ``failed`` with
 the signal; a case past ``case_timeout`` is killed and recorded ``failed``. A case that
 raises is recorded with its error. No case stops the others.
+
+Interrupted (Ctrl-C, SIGTERM, SIGHUP: :mod:`cosim.termination`), a study stops at once: the
+cases not started are dropped, the running case processes get SIGTERM (each writes what it
+computed into its folder; SIGKILL after a few seconds), ``results.csv`` is written for the
+finished cases and the interruption is raised again; a rerun runs the rest.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
@@ -25,6 +31,7 @@ import math
 import multiprocessing as mp
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -137,8 +144,50 @@ def _child(conn: Any, run_case: RunCase, index: int, case: dict[str, Any], out: 
     _die_with_parent()
     try:
         conn.send(_run_one(run_case, index, case, out, key))
+    except KeyboardInterrupt:  # the study is stopping: the case's partial results are
+        pass  # written, it has no row (it runs again on a rerun)
     finally:
         conn.close()
+
+
+class _Cases:
+    """The case processes running now, so that a stopping study ends them all at once."""
+
+    GRACE = 5.0  # s a case has to write its partial results after SIGTERM
+
+    def __init__(self) -> None:
+        self.procs: set[Any] = set()
+        self.lock = threading.Lock()
+        self.stopping = threading.Event()
+
+    def start(self, proc: Any) -> bool:
+        """Start ``proc`` unless the study is stopping."""
+        with self.lock:
+            if self.stopping.is_set():
+                return False
+            proc.start()
+            self.procs.add(proc)
+            return True
+
+    def done(self, proc: Any) -> None:
+        with self.lock:
+            self.procs.discard(proc)
+
+    def stop(self) -> None:
+        """SIGTERM to every running case (each writes what it computed), SIGKILL to those
+        still running :attr:`GRACE` s later."""
+        with self.lock:
+            self.stopping.set()
+            procs = list(self.procs)
+        for p in procs:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p.pid, signal.SIGTERM)
+        end = time.monotonic() + self.GRACE
+        for p in procs:
+            p.join(max(0.0, end - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join()
 
 
 def _death(code: int | None) -> str:
@@ -151,8 +200,10 @@ def _death(code: int | None) -> str:
 
 
 def _run_isolated(run_case: RunCase, index: int, case: dict[str, Any], out: str, key: str,
-                  timeout: float | None, retries: int = 1) -> dict[str, Any]:
-    """One case in a forked process of its own; retried once if that process dies."""
+                  timeout: float | None, cases: _Cases, retries: int = 1,
+                  ) -> dict[str, Any] | None:
+    """One case in a forked process of its own; retried once if that process dies. None if
+    the study stopped (``cases.stopping``) before the case finished."""
     ctx = mp.get_context("fork")
     t0 = time.perf_counter()
     deaths = []
@@ -160,22 +211,30 @@ def _run_isolated(run_case: RunCase, index: int, case: dict[str, Any], out: str,
         recv, send = ctx.Pipe(duplex=False)
         proc = ctx.Process(target=_child, args=(send, run_case, index, case, out, key),
                            name=f"cosim-case{index}")
-        proc.start()
-        send.close()
-        if not recv.poll(timeout):
-            proc.kill()
-            proc.join()
+        if not cases.start(proc):
+            send.close()
             recv.close()
-            return _failed_row(index, case, out, key, f"case_timeout: the case ran longer "
-                               f"than {timeout:g} s and was stopped", time.perf_counter() - t0)
+            return None
+        send.close()
         try:
-            row = recv.recv()
-        except EOFError:
-            row = None
-        recv.close()
-        proc.join()
+            if not recv.poll(timeout):
+                proc.kill()
+                proc.join()
+                return _failed_row(index, case, out, key, f"case_timeout: the case ran "
+                                   f"longer than {timeout:g} s and was stopped",
+                                   time.perf_counter() - t0)
+            try:
+                row = recv.recv()
+            except EOFError:
+                row = None
+            proc.join()
+        finally:
+            recv.close()
+            cases.done(proc)
         if row is not None:
             return row
+        if cases.stopping.is_set():
+            return None
         deaths.append(_death(proc.exitcode))
     return _failed_row(index, case, out, key, f"worker process died ({', '.join(deaths)}), "
                        f"{len(deaths)} attempts", time.perf_counter() - t0)
@@ -239,24 +298,50 @@ def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int
     for i in sorted(done):
         record(done[i])
     todo = [(i, cases[i], keys[i]) for i in range(len(cases)) if i not in done]
-    if executor == "serial":
-        for i, c, k in todo:
-            record(_run_one(run_case, i, c, str(out), k))
-    elif executor in ("process", "thread"):
-        with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-            if executor == "process":
-                futs = [pool.submit(_run_isolated, run_case, i, c, str(out), k, case_timeout)
-                        for i, c, k in todo]
-            else:
-                futs = [pool.submit(_run_one, run_case, i, c, str(out), k) for i, c, k in todo]
-            for f in as_completed(futs):
-                record(f.result())
-    else:
-        for row in _run_dask(run_case, todo, str(out), workers, dask_address):
-            record(row)
-    rows.sort(key=lambda r: r["case"])
-    _write_table(table, rows, columns)
+    try:
+        if executor == "serial":
+            for i, c, k in todo:
+                record(_run_one(run_case, i, c, str(out), k))
+        elif executor in ("process", "thread"):
+            _run_pool(run_case, todo, str(out), workers, executor, case_timeout, record)
+        else:
+            for row in _run_dask(run_case, todo, str(out), workers, dask_address):
+                record(row)
+    finally:  # also when stopped (Ctrl-C, SIGTERM): the finished cases' table
+        rows.sort(key=lambda r: r["case"])
+        _write_table(table, rows, columns)
     return SweepResult(rows, table, resumed=len(done))
+
+
+def _run_pool(run_case: RunCase, todo: list[tuple[int, dict[str, Any], str]], out: str,
+              workers: int | None, executor: str, case_timeout: float | None,
+              record: Callable[[dict[str, Any]], None]) -> None:
+    """The cases ``todo`` on a pool of threads, each running one case in a process of its
+    own ("process") or in the thread ("thread"). Interrupted (Ctrl-C, SIGTERM), the cases
+    not started are dropped and the running processes stopped at once (the running
+    threads of "thread" finish their cases), then the interruption is raised again."""
+    cases = _Cases()
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    if executor == "process":
+        futs = [pool.submit(_run_isolated, run_case, i, c, out, k, case_timeout, cases)
+                for i, c, k in todo]
+    else:
+        futs = [pool.submit(_run_one, run_case, i, c, out, k) for i, c, k in todo]
+    seen = set()
+    try:
+        for f in as_completed(futs):
+            seen.add(f)
+            if f.result() is not None:
+                record(f.result())
+    except KeyboardInterrupt:
+        cases.stop()
+        pool.shutdown(wait=True, cancel_futures=True)
+        for f in futs:  # cases that finished while the study stopped
+            if f not in seen and not f.cancelled() and f.exception() is None and f.result():
+                record(f.result())
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def check_dask(address: str, timeout: float = 5.0) -> None:
