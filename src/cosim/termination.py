@@ -48,7 +48,8 @@ def exit_code(exc: BaseException) -> int:
 def handled() -> Iterator[None]:
     """Within the block, the first SIGINT, SIGTERM or SIGHUP raises :class:`Interrupted` in
     the main thread and later ones are ignored; the previous handlers come back after it.
-    Outside the main thread (where no handler can be set) it does nothing."""
+    A signal the process was started ignoring (``nohup``'s SIGHUP, SIGINT of a background
+    job) stays ignored. Outside the main thread (where no handler can be set) it does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -59,7 +60,8 @@ def handled() -> Iterator[None]:
             received.append(signum)
             raise Interrupted(signum)
 
-    before = {s: signal.signal(s, on_signal) for s in SIGNALS}
+    before = {s: signal.signal(s, on_signal) for s in SIGNALS
+              if signal.getsignal(s) is not signal.SIG_IGN}  # (nohup's SIGHUP stays ignored)
     try:
         yield
     finally:

@@ -26,7 +26,7 @@ import numpy as np
 from cosim.errors import RunError
 
 NO_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})  # a full disk, quota, size limit
-RESERVE = 1 << 20  # bytes kept free for run.json by a placeholder file
+RESERVE = 1 << 18  # bytes kept free for run.json by a placeholder file
 FORMAT = "%.12g"  # signals.csv's number format
 
 

@@ -26,6 +26,8 @@ from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
 from typing import Any
 
+from cosim.termination import SIGNALS
+
 Task = Callable[[], None]
 
 
@@ -83,7 +85,8 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
     """The drawer process: import matplotlib, wait for ``(make_tasks, args)`` (None or a
     closed pipe: nothing to draw), draw ``make_tasks(*args)``, answer whether all went."""
     parent_end.close()  # inherited: only the parent's copy may hold the pipe open
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's; it closes the pipe
+    for s in SIGNALS:  # Ctrl-C, SIGTERM, SIGHUP are the parent's; it closes the pipe
+        signal.signal(s, signal.SIG_IGN)
     _import_pyplot()
     try:
         job = conn.recv()
