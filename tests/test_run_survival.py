@@ -140,12 +140,13 @@ def test_sigterm_during_cosim_run(tmp_path: Path) -> None:
 
 
 def test_sigterm_stops_a_sweep_at_once_and_it_resumes(tmp_path: Path) -> None:
-    """Six kinematic missions on two workers; SIGTERM once one has finished: the study
+    """Six kinematic missions (8 s) on two workers; SIGTERM once one has finished: the study
     ends within seconds with the finished cases in results.csv and study.md, no case
     process left; the rerun runs only the others."""
     study, out, tmp = tmp_path / "study.toml", tmp_path / "study", tmp_path / "tmp"
     study.write_text('[sweep]\nmode = "grid"\n[parameters]\n"control.vel" = [0.4, 0.5, 0.6, '
-                     '0.7, 0.8, 0.9]\n[fixed]\nfidelity = "kinematic"\n')
+                     '0.7, 0.8, 0.9]\n[fixed]\nfidelity = "kinematic"\n'
+                     '"simulation.stop_time" = 8.0\n')
     proc = _start(["sweep", str(study), "--out", str(out), "--workers", "2", "-q"], tmp)
     _wait_for(lambda: any(out.glob("case*/case.json")), proc, "a finished case")
     t0 = time.monotonic()
@@ -163,7 +164,7 @@ def test_sigterm_stops_a_sweep_at_once_and_it_resumes(tmp_path: Path) -> None:
     assert not _processes(tmp) and not list(tmp.iterdir())
     again = _start(["sweep", str(study), "--out", str(out), "--workers", "2", "-q"], tmp)
     res, err = again.communicate(timeout=600)
-    assert again.returncode == 0, err
+    assert again.returncode == 5, err  # incomplete: the missions end at 8 s
     assert f"{len(finished)} finished before" in res
     assert len((out / "results.csv").read_text().splitlines()) == 7
 
