@@ -357,14 +357,15 @@ def test_ctrl_c_keeps_what_the_run_computed(user: Path) -> None:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 120
-    while not out.is_dir() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.05)  # the run folder appears just before the master's loop starts
+    while not (out / "run.json").is_file() and time.monotonic() < deadline and \
+            proc.poll() is None:
+        time.sleep(0.05)  # run.json ("running") is written as the master's loop starts
     time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert err.strip().splitlines() == ["cosim: interrupted (results so far are in the run "
-                                        "folder)"]
+    assert err.strip().splitlines() == ["cosim: interrupted (Ctrl-C); the results so far are "
+                                        "in the run folder"]
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted" and 0.0 < info["t_end_s"] < 600.0
     assert len((out / "signals.csv").read_text().splitlines()) > 2
