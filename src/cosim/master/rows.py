@@ -70,7 +70,7 @@ class StreamedRows:
         self._part = folder / "signals.parquet.part"
         self._reserve = folder / ".cosim-reserve"
         self._line = ",".join([FORMAT] * len(columns)) + "\n"
-        self.group_rows = int(np.clip(2**19 // max(1, len(columns)), 256, 65536))
+        self.group_rows = int(np.clip(2**18 // max(1, len(columns)), 256, 65536))  # 2 MB
         self._group: list[np.ndarray] = []
         self._grouped = 0
         self._writer: Any = None
@@ -131,7 +131,7 @@ class StreamedRows:
         data = np.concatenate(self._group) if self._group else np.empty((0, len(self.columns)))
         table = pa.table({c: data[:, j] for j, c in enumerate(self.columns)})
         if self._writer is None:
-            self._writer = pq.ParquetWriter(self._part, table.schema)
+            self._writer = pq.ParquetWriter(self._part, table.schema, use_dictionary=False)
         self._writer.write_table(table)
         self._group, self._grouped = [], 0
 
