@@ -222,11 +222,11 @@ def _check_full_disk(r: subprocess.CompletedProcess, out: Path, reason: str) -> 
 
 
 def test_full_disk_one_line_exit_4(vendor: Path, tmp_path: Path) -> None:
-    """A 2 MB tmpfs fills up (ENOSPC): one line, exit 4, signals.csv up to its last whole
+    """A 1 MB tmpfs fills up (ENOSPC): one line, exit 4, signals.csv up to its last whole
     row, run.json ``failed`` naming it (written into the reserve the run kept)."""
     disk = tmp_path / "disk"
     disk.mkdir()
-    prefix = _mount_tmpfs(disk, "2m")
+    prefix = _mount_tmpfs(disk, "1m")
     system = _system_file(tmp_path, vendor, False, stop=10000.0)
     r = subprocess.run([*prefix, sys.executable, "-m", "cosim", "simulate", str(system),
                         "--out", str(disk / "run"), "-q"], env=_env(tmp_path / "tmp"),
@@ -241,7 +241,7 @@ def test_file_size_limit_one_line_exit_4(vendor: Path, tmp_path: Path) -> None:
     system, out = _system_file(tmp_path, vendor, False, stop=10000.0), tmp_path / "run"
 
     def limit() -> None:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, resource.RLIM_INFINITY))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 19, resource.RLIM_INFINITY))
 
     r = subprocess.run([sys.executable, "-m", "cosim", "simulate", str(system), "--out",
                         str(out), "-q"], env=_env(tmp_path / "tmp"), capture_output=True,

@@ -7,6 +7,7 @@ failure if any).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -289,6 +290,9 @@ def simulate(
     folder = None if out_dir is None else Path(out_dir)
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
+    dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
+    if hasattr(observer, "bind"):
+        observer.bind(master)
     rec = Recorder(master, signals, interval, folder=folder)
     need = preflight(t0, stop, options.step, len(rec.columns()), interval, folder,
                      rec.BLOCK + getattr(rec.rows, "group_rows", 0))
@@ -299,9 +303,6 @@ def simulate(
                             "t0_s": t0, "stop_s": stop, "pid": os.getpid(),
                             "options": dataclasses.asdict(options), "config": config or {},
                             "versions": _versions(), "preflight": need.as_dict()}
-    dog = Watchdog(master, watchdog_options(watchdog), emit_warnings=False)
-    if hasattr(observer, "bind"):
-        observer.bind(master)
     failure = trip = terminated = interrupted = None
     status = COMPLETED
     try:
@@ -325,6 +326,12 @@ def simulate(
             dog.finish()
         except UnstableRun:
             pass
+    except BaseException as exc:  # e.g. a bad option: the files ended, run.json says so
+        with contextlib.suppress(WriteFailed):
+            rec.close()
+            if folder is not None:
+                write_run_json(folder, {**info, "status": FAILED, "failure": str(exc)})
+        raise
     try:
         rec.close()
     except WriteFailed as exc:  # the last rows did not fit: the run failed there
