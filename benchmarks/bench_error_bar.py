@@ -11,12 +11,17 @@ wall time of both runs. The companion steps are the mission's ladder (2 -> 1, 5 
 
     python benchmarks/bench_error_bar.py [--models lift_boom.toml,lift_boom_losses.toml]
                                          [--coupling predicted] [--force-laws off]
-                                         [--stepped-valve]
+                                         [--stepped-valve] [--max-substep 1e-4]
+
+``--max-substep`` sets the boom's Exudyn sub-step (s; the files' 0.5 ms): the error bar
+halves the macro step only, so the boom's own integration error at its sub-step is a floor
+it does not see (the 2 ms row's true error is mostly that floor at 0.5 ms).
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 import time
@@ -60,7 +65,21 @@ def _stepped(model: str, folder: Path) -> str:
     line = next(x for x in text.splitlines() if x.startswith("parameters = { times"))
     text = text.replace("PiecewiseLinear", "PiecewiseConstant").replace(
         line, f"parameters = {{ times = {t_new}, values = {v_new} }}")
-    path = folder / f"stepped_{Path(model).name}"
+    return _write(folder, f"stepped_{Path(model).name}", text)
+
+
+def _substep(model: str, folder: Path, max_substep: float) -> str:
+    """A copy of ``model`` (in ``folder``) whose boom takes Exudyn steps of at most
+    ``max_substep`` (s)."""
+    from cosim.paths import model_file
+
+    text = re.sub(r"max_substep = [0-9.eE+-]+", f"max_substep = {max_substep!r}",
+                  model_file(model).read_text())
+    return _write(folder, f"substep_{Path(model).name}", text)
+
+
+def _write(folder: Path, name: str, text: str) -> str:
+    path = folder / name
     path.write_text(text)
     return str(path)
 
@@ -72,11 +91,15 @@ def main() -> None:
     ap.add_argument("--force-laws", default="on", choices=("on", "off"))
     ap.add_argument("--stepped-valve", action="store_true",
                     help="the models' ramped valve commands as steps at the ramps' starts")
+    ap.add_argument("--max-substep", type=float, default=None,
+                    help="the boom's Exudyn sub-step (s), e.g. 1e-4")
     args = ap.parse_args()
     laws = args.force_laws == "on"
     models = args.models.split(",")
     if args.stepped_valve:
         models = [_stepped(m, Path(tempfile.mkdtemp())) for m in models]
+    if args.max_substep is not None:
+        models = [_substep(m, Path(tempfile.mkdtemp()), args.max_substep) for m in models]
     print("| model | H / companion (ms) | true s (mm) | estimate (mm) | ratio | true p_A (MPa) "
           "| estimate (MPa) | ratio | wall (s) |")
     print("|---|---|---|---|---|---|---|---|---|")

@@ -196,14 +196,15 @@ def test_piecewise_linear_holds_the_mean_over_each_step() -> None:
     assert src.value(0.6) == pytest.approx(0.2) and math.isclose(src.integral(0.5), 0.0)
 
 
-@pytest.mark.parametrize("h, max_s, max_p", [(5e-3, 4e-5, 0.005), (1e-2, 1.3e-4, 0.012)])
-def test_force_rate_with_the_new_valve_command(lossless, h: float, max_s: float,
-                                               max_p: float) -> None:
-    """The force rate phi of the interface model is taken at the valve command the FMU will
-    step with: without it (the command of the previous step) lift_boom.toml was 0.090 mm /
-    1.12 % at 5 ms and 0.375 mm / 4.2 % at 10 ms; with it 0.024 mm / 0.24 % and
-    0.122 mm / 0.92 % (the consistent-interface probe of coupling-notes.md: 0.029 / 0.34 and
-    0.083 / 1.0)."""
+@pytest.mark.parametrize("h, max_s, max_p", [(5e-3, 4e-5, 0.005), (1e-2, 1e-4, 0.012)])
+def test_interface_model_meets_the_lossless_targets(lossless, h: float, max_s: float,
+                                                    max_p: float) -> None:
+    """The interface model on lift_boom.toml against the monolithic reference: the force
+    rate phi taken at the valve command the FMU will step with, and the mechanics ramping
+    the bond force F(t) + phi tau through its solver steps (not holding the step's mean):
+    0.021 mm / 0.19 % at 5 ms, 0.076 mm / 0.74 % at 10 ms. Holding the mean gave 0.122 mm
+    at 10 ms; phi at the previous step's command 0.375 mm / 4.2 % (the consistent-interface
+    probe of coupling-notes.md: 0.029 / 0.34 and 0.083 / 1.0)."""
     e = errors(lossless[1], h, "lift_boom.toml")
     assert not e["failed"], e["failed"]
     assert e["s"] <= max_s and e["p_A"] <= max_p, e

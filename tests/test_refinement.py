@@ -18,6 +18,7 @@ import pytest
 
 from cosim.errors import ModelError
 from cosim.master.refinement import DEFAULT_LADDER, Rung, ladder, needs_finer
+from cosim.mission.error_bar import CLIMBED_TOLERANCE
 from cosim.studies.metrics import refinement_metrics
 from cosim.studies.report import _rung_outcome
 
@@ -80,8 +81,9 @@ def refined(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
 
 def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
     """10 / 5 ms trips the watchdog on the pitch cylinder before 8 s; the case goes on at
-    5 / 2.5 ms, which runs the 8 s clean (``incomplete``: the stop time came first). The
-    coarse rung's results are kept beside it, the final ones are the fine rung's own."""
+    5 / 2.5 ms, which runs the 8 s clean (``incomplete``: the stop time came first) and,
+    having climbed, gets its error bar from 2 / 1 ms. The coarse rung's results are kept
+    beside it, the final ones are the fine rung's own."""
     out, row = refined
     info = json.loads((out / "run.json").read_text())
     ref = info["refinement"]
@@ -94,6 +96,11 @@ def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
     assert ref["refined"] and not ref["finest_unstable"]
     assert info["status"] == "incomplete" and info["options"]["step"] == 0.005
     assert info["watchdog"]["trips"] == []
+    # a run that climbed is checked against the next rung though no error bar was asked for
+    est = info["error_estimate"]
+    assert est["companion"]["step_s"] == 0.002 and est["same_events"]
+    assert 0.0 < est["quantities"]["head_m"]["estimate"] < CLIMBED_TOLERANCE["head_m"]
+    assert est["missed"] == [] and last["tolerance_missed"] == []
     coarse = json.loads((out / "rungs" / "step-10ms" / "run.json").read_text())
     assert coarse["status"] == "unstable" and coarse["t_end_s"] == first["t_end_s"]
     t = np.loadtxt(out / "signals.csv", delimiter=",", skiprows=1, usecols=0)

@@ -133,6 +133,7 @@ class ExudynLiftBoom(Component):
     """
 
     can_get_set_state = True
+    can_interpolate_inputs = True
     can_take_force_laws = True  # friction and end stops followed at every Exudyn step
 
     def __init__(self, name: str, max_substep: float = 5e-4, **params: float) -> None:
@@ -156,6 +157,8 @@ class ExudynLiftBoom(Component):
                         Port("s_dot_lift", "output", "m/s", "piston velocity", 0.0, ()),
                         Port("theta", "output", "rad", "boom angle", self.geometry.theta0, ())]
         self._u = np.array([p.start for p in self.inputs])
+        self._du = np.zeros(3)  # input rates over the macro step (N/s, ...)
+        self._push = self._t0 = 0.0  # the macro step's push (N) and start (s)
         self._y = np.array([p.start for p in self.outputs])  # fmt: skip
         self._sc: Any = None
         self._laws = ForceLaws()  # of actuator 0, the cylinder
@@ -203,16 +206,24 @@ class ExudynLiftBoom(Component):
         self._y[:] = (*self._piston(), q[2])
 
     def _pre_step(self, mbs: Any, t: float) -> bool:
-        """Before each Exudyn step: the push with the force law's change since the macro
-        step's start (:mod:`cosim.mechanics.force_laws`)."""
+        """Before each Exudyn step to ``t`` (s): the push ramped with the bond force's rate
+        to ``t`` (the trapezoidal rule's force at the step's end), with the force law's
+        change since the macro step's start (:mod:`cosim.mechanics.force_laws`)."""
+        push = self._push
         if self._laws:
             s, v = self._piston()
-            for push in self._laws.pushes((s,), (v,)).values():
-                mbs.SetObjectParameter(self._spring, "force", -push)
+            push = self._laws.pushes((s,), (v,)).get(0, push)
+        mbs.SetObjectParameter(self._spring, "force",
+                               -(push + self._du[0] * (t - self._t0)))
         return True
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._u[:] = values
+        self._du[:] = 0.0
+
+    def set_input_derivatives(self, values: np.ndarray, order: int = 1) -> None:
+        if order == 1:
+            self._du[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
         force, k, d = (float(x) for x in self._u)
@@ -224,7 +235,8 @@ class ExudynLiftBoom(Component):
         mbs.SetObjectParameter(self._spring, "damping", d)
         mbs.SetObjectParameter(self._spring, "referenceLength", self._y[0] + self.geometry.offset)
         push = force + d * self._y[1]
-        mbs.SetObjectParameter(self._spring, "force", -push)
+        self._push, self._t0 = push, t
+        mbs.SetObjectParameter(self._spring, "force", -push)  # at t: consistent accelerations
         self._laws.start(np.array([push]), np.array([d]), self._y[1:2].copy())
         self._consistent_start(t)
         n = max(1, int(np.ceil(h / self.max_substep - 1e-9)))

@@ -29,7 +29,12 @@ from cosim.master.refinement import DEFAULT_LADDER, Rung, companion, ladder, nee
 from cosim.master.watchdog import Observers, WatchdogOptions
 from cosim.mission.checks import ground_truth, mission_checks, truth_at
 from cosim.mission.drawing import Drawer
-from cosim.mission.error_bar import estimate_errors, missed_tolerances, tolerances
+from cosim.mission.error_bar import (
+    CLIMBED_TOLERANCE,
+    estimate_errors,
+    missed_tolerances,
+    tolerances,
+)
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
 from cosim.mission.scenario import Scenario, load_scenario
@@ -254,7 +259,9 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     ``error_bar`` (default: the scenario's ``simulation.error_bar``): run the mission once
     more at the next finer rung (in ``out_dir/error_bar/``) and write the run's estimated
     errors into run.json's ``error_estimate`` (:mod:`cosim.mission.error_bar`); not for a
-    run that ended unstable or failed."""
+    run that ended unstable or failed. A run that climbed the ladder gets its error bar
+    whatever ``error_bar`` says, held to the scenario's tolerance or, if it sets none, to
+    :data:`~cosim.mission.error_bar.CLIMBED_TOLERANCE`."""
     sc = load_scenario(scenario)
     if overrides:
         sc = sc.with_overrides(overrides)
@@ -291,10 +298,13 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                                  "failure": result.failure,
                                  "wall_time_s": result.stats.wall_time}))
             missed: list[str] = []
-            if error_bar and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
+            # a run that climbed is checked too: its first step was not enough for it
+            checked = error_bar or n > 0
+            if checked and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
                 est = _error_bar(sc, fid, out, dog, model_files, run, steps, rung)  # failure)
                 result.info["error_estimate"] = est
-                missed = est["missed"] = missed_tolerances(est, tolerance)
+                limit = tolerance or (CLIMBED_TOLERANCE if n > 0 else {})
+                missed = est["missed"] = missed_tolerances(est, limit)
                 tried[-1][1]["tolerance_missed"] = missed
             last = n == len(rungs) - 1
             if last or not (needs_finer(result.status) or missed):
