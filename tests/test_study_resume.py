@@ -4,8 +4,10 @@ mission metrics hold their physical relations."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -15,8 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.paths import model_file
+from cosim.studies.mission import mission_case, mission_fingerprint
 from cosim.studies.plans import Sweep
-from cosim.studies.sweep import run_sweep
+from cosim.studies.sweep import case_key, run_sweep
 
 HERE = Path(__file__).parent
 STUDY = Sweep({"control.vel": {"min": 0.4, "max": 0.9}, "control.acc": {"min": 0.2, "max": 0.4}},
@@ -27,8 +31,10 @@ import sys
 sys.path.insert(0, {here!r})
 from study_cases import logged_mission
 from cosim.studies.mission import mission_fingerprint
+from cosim.paths import model_file
+from cosim.studies.mission import mission_case, mission_fingerprint
 from cosim.studies.plans import Sweep
-from cosim.studies.sweep import run_sweep
+from cosim.studies.sweep import case_key, run_sweep
 sweep = Sweep({params!r}, mode="lhs", samples=12, seed=7, fixed={fixed!r})
 res = run_sweep(logged_mission, sweep, {out!r}, workers=2, fingerprint=mission_fingerprint)
 print(res.resumed, len(res.rows))
@@ -74,6 +80,49 @@ def test_killed_latin_hypercube_study_resumes_without_losing_or_repeating(tmp_pa
     assert all(r["status"] == "incomplete" and r["first_capture_s"] != r["first_capture_s"]
                for r in rows)  # 1 s: before the first capture (nan)
     assert len({r["key"] for r in rows}) == 12
+
+
+def test_a_model_file_edit_reruns_every_case_and_no_edit_reruns_none(tmp_path) -> None:
+    """A copy of the mission's four model files; 2 kinematic cases of 0.2 s. The case key
+    is the SHA-256 of the case and of each file's bytes (digests computed here with
+    hashlib); a rerun with no file changed resumes both cases, and after an edit of any one
+    file (a comment line: new bytes) it resumes none and runs both again, with new keys."""
+    models = tmp_path / "models"
+    models.mkdir()
+    names = {"scenario": "mission.toml", "kinematics": "harvester.toml",
+             "stand": "stand.toml", "hydraulics": "hydraulics.toml"}
+    for name in names.values():
+        shutil.copy(model_file(name), models / name)
+    sweep = Sweep({"control.vel": [0.5, 0.8]}, fixed={
+        "scenario": str(models / "mission.toml"), "fidelity": "kinematic",
+        "simulation.stop_time": 0.2})
+    ran: list[float] = []
+
+    def case(c: dict, out_dir: Path) -> dict:
+        ran.append(c["control.vel"])
+        return mission_case(c, out_dir)
+
+    def study() -> tuple[int, list[str]]:
+        ran.clear()
+        res = run_sweep(case, sweep, tmp_path / "study", executor="serial",
+                        fingerprint=mission_fingerprint)
+        return res.resumed, [r["key"] for r in res.rows]
+
+    def expected_keys() -> list[str]:
+        digests = {k: hashlib.sha256((models / n).read_bytes()).hexdigest()
+                   for k, n in names.items()}
+        return [case_key(c, digests) for c in sweep.cases()]
+
+    assert study() == (0, expected_keys()) and ran == [0.5, 0.8]
+    assert study() == (2, expected_keys()) and ran == []
+    keys = {tuple(expected_keys())}
+    for name in names.values():
+        with (models / name).open("a") as f:
+            f.write("# edited\n")
+        assert study() == (0, expected_keys()), name
+        assert ran == [0.5, 0.8], name
+        keys.add(tuple(expected_keys()))
+    assert len(keys) == 1 + len(names)  # each file's content is part of the key
 
 
 def test_dead_worker_is_retried_once_then_failed_and_a_hung_case_is_stopped(
