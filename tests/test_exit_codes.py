@@ -1,7 +1,7 @@
 """Exit codes of ``python -m cosim`` (a real interpreter, as a user or CI calls it) and of
 ``cosim fmus build`` (issue 15: untested). README: 0 completed, 1 completed-with-violations,
 2 bad input (one line on stderr naming the input and the fix, never a traceback),
-3 unstable, 4 failed, 5 incomplete.
+3 unstable, 4 failed, 5 incomplete, 130 interrupted; each status is produced by a real run.
 """
 
 from __future__ import annotations
@@ -9,14 +9,20 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
 
 from cosim.hydraulics.build import models
+from cosim.paths import model_file
+
+README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 def cosim(*args: str, env: dict[str, str] | None = None, cwd: Path | None = None,
@@ -46,16 +52,9 @@ def test_python_m_cosim_bad_input_is_exit_2_with_one_line(args, names, tmp_path)
     assert names in _one_line_error(p)
 
 
-def test_python_m_cosim_help_and_an_incomplete_mission(tmp_path) -> None:
-    """--help exits 0; a kinematic mission stopped at 8 s (its first capture ends at about
-    6 s, the mission at 51 s) is ``incomplete``: exit 5, the status in run.json."""
+def test_python_m_cosim_help_exits_0_and_names_the_exit_codes() -> None:
     p = cosim("--help")
     assert p.returncode == 0 and "exit codes" in p.stdout
-    out = tmp_path / "short"
-    p = cosim("run", "--fidelity", "kinematic", "--set", "simulation.stop_time=8",
-              "--out", str(out))  # fmt: skip
-    assert p.returncode == 5, (p.returncode, p.stderr)
-    assert json.loads((out / "run.json").read_text())["status"] == "incomplete"
 
 
 def _digests(folder: Path) -> dict[str, str]:
@@ -89,3 +88,82 @@ def test_fmus_build_builds_then_is_up_to_date_and_a_failed_build_keeps_the_fmus(
     assert _digests(tmp_path) == first
     p = cosim("fmus", "build", "--force", env={**env, "CC": str(tmp_path / "no-such-cc")})
     assert p.returncode == 2 and "no-such-cc" in _one_line_error(p)
+
+
+def _system_file(tmp_path: Path, model: str, edits: dict[str, str], extra: str = "") -> Path:
+    """A copy of ``models/<model>`` with each text of ``edits`` replaced (each must occur)
+    and ``extra`` TOML appended."""
+    text = model_file(model).read_text()
+    for old, new in edits.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / model
+    path.write_text(text + extra)
+    return path
+
+
+_NAN_SOURCE = """
+[components.src]
+type = "cosim.master.python_components:PiecewiseConstant"
+parameters = { times = [0.0, 0.05], values = [0.0, nan] }
+"""
+_JACOBI = {'hydraulics = "cyl" }]': 'hydraulics = "cyl", mode = "none" }]',
+           'algorithm = "gauss-seidel"': 'algorithm = "jacobi"', "step = 2e-3 ": "step = 1e-2 ",
+           "stop_time = 10.0": "stop_time = 1.5"}
+
+
+def _readme_exit_codes() -> dict[str, int]:
+    """status -> exit code, from the README's table (the users' word, not cosim.status)."""
+    rows = re.findall(r"^\| `([a-z-]+)` \| (\d+) \|", README.read_text(), re.M)
+    return {status: int(code) for status, code in rows}
+
+
+# status -> (a run that ends so: simulate a system file, or run the kinematic mission)
+RUNS = {
+    "completed": ("oscillator.toml", {"stop_time = 5.0": "stop_time = 0.2"}, ""),
+    "failed": ("oscillator.toml", {"stop_time = 5.0": "stop_time = 0.2"}, _NAN_SOURCE),
+    "unstable": ("lift_boom.toml", _JACOBI, ""),
+    "completed-with-violations": ("--set", "control.settle_tol=0.001", "--set",
+                                  "control.settle_timeout=1.0", "--set",
+                                  "simulation.stop_time=7.5"),
+    # stopped at 8 s: after the first capture (about 6 s), the mission ends at 51 s
+    "incomplete": ("--set", "simulation.stop_time=8"),
+}
+
+
+def test_the_readme_lists_every_status_this_file_checks() -> None:
+    assert set(_readme_exit_codes()) == {*RUNS, "interrupted"}
+
+
+@pytest.mark.parametrize("status", list(RUNS))
+def test_each_status_exits_with_its_readme_code(status: str, tmp_path: Path) -> None:
+    """A real run per status, through ``python -m cosim``: the exit code is the README's,
+    run.json has the status, and stderr has no traceback."""
+    out = tmp_path / "out"
+    spec = RUNS[status]
+    if spec[0].endswith(".toml"):
+        p = cosim("simulate", str(_system_file(tmp_path, *spec)), "--out", str(out))
+    else:
+        p = cosim("run", "--fidelity", "kinematic", "-q", *spec, "--out", str(out))
+    assert p.returncode == _readme_exit_codes()[status], (p.returncode, p.stderr)
+    assert json.loads((out / "run.json").read_text())["status"] == status
+    assert "Traceback" not in p.stderr
+
+
+def test_ctrl_c_exits_130_interrupted(tmp_path: Path) -> None:
+    """SIGINT to a long run (the oscillator for 1e5 s) once it is stepping: the README's
+    code for ``interrupted``, run.json says so and holds the time reached."""
+    path = _system_file(tmp_path, "oscillator.toml", {"stop_time = 5.0": "stop_time = 1e5"})
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "simulate", str(path), "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while not out.is_dir() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == _readme_exit_codes()["interrupted"] == 130, err
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted" and 0.0 < info["t_end_s"] < 1e5

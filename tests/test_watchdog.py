@@ -96,6 +96,25 @@ def test_good_run_completes_with_exit_0_and_every_check_below_its_limit(tmp_path
         assert checks["oscillation"][name]["worst"] < checks["oscillation"][name]["limit"]
 
 
+def test_a_chamber_pressure_out_of_its_range_trips_the_pressure_check(tmp_path: Path) -> None:
+    """The lift boom holding still (its B chamber at p_B0 = 2 MPa, A at 5 MPa) with the
+    watchdog's lower bound p_min raised to 3 MPa: p_B is below it at every step, so the
+    pressure check (and no other) trips on cyl.p_B at its 6th time out (pressure_steps = 5
+    of the last 50 allowed): t = 0.01 s, the start counted; with the value and the bound;
+    the run is unstable, exit 3."""
+    path = lift_variant(tmp_path, stop=1.0, extra="\n[watchdog]\np_min = 3e6\n")
+    text = path.read_text()
+    path.write_text(text.replace("values = [0.0, 0.3,", "values = [0.0, 0.0,"))
+    out = tmp_path / "p"
+    code = main(["simulate", str(path), "--out", str(out)])
+    info = run_json(out)
+    trips = info["watchdog"]["trips"]
+    assert [(t["check"], t["where"]) for t in trips] == [("pressure", "cyl.p_B")], trips
+    assert trips[0]["t_s"] == pytest.approx(5 * 2e-3)
+    assert trips[0]["limit"] == 3e6 and trips[0]["value"] == pytest.approx(2e6, rel=1e-3)
+    assert info["status"] == "unstable" and code == 3
+
+
 def test_warn_goes_on_but_the_run_is_still_unstable(tmp_path: Path, capsys) -> None:
     path = lift_variant(tmp_path, "jacobi", "none", 1e-2, stop=1.5)
     out = tmp_path / "warn"
