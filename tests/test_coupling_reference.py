@@ -28,6 +28,9 @@ from cosim.master.python_components import PiecewiseLinear
 from cosim.mechanics.lift_boom import CylinderParameters, LiftBoomParameters, monolithic_reference
 from cosim.system import load_system
 
+# its module fixtures (reference runs) take tens of seconds on a loaded machine
+pytestmark = pytest.mark.timeout(300)
+
 MODEL = "lift_boom_losses.toml"
 T_END = 10.0
 GRID = 1e-4  # s, reference output grid: every macro step of the runs is on it

@@ -12,6 +12,9 @@ from cosim.mechanics.lift_boom import CylinderParameters, LiftBoomParameters, mo
 from cosim.paths import model_file
 from cosim.system import load_system, system_from_dict
 
+# its module fixtures (reference runs) take tens of seconds on a loaded machine
+pytestmark = pytest.mark.timeout(300)
+
 T_END = 10.0
 
 

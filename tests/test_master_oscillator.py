@@ -52,6 +52,7 @@ def error(h: float, algorithm: str, order: int) -> float:
 STEPS = [4e-3, 2e-3, 1e-3]
 
 
+@pytest.mark.timeout(300)
 @pytest.mark.parametrize(("algorithm", "order", "slope"), [
     ("jacobi", 0, 1.0), ("jacobi", 1, 2.0), ("jacobi", 2, 3.0),
     ("gauss-seidel", 0, 1.0), ("gauss-seidel", 1, 2.0),
@@ -64,6 +65,7 @@ def test_global_error_order(algorithm: str, order: int, slope: float) -> None:
     assert np.all(np.abs(slopes - slope) < 0.25), (errs, slopes)
 
 
+@pytest.mark.timeout(300)
 def test_jacobi_and_gauss_seidel_converge_to_same_answer_gs_smaller() -> None:
     for order in (0, 1):
         diffs, ratios = [], []

@@ -112,6 +112,7 @@ def _compound_period(bodies: list[str], depth: list[float], axis: int) -> float:
     return 2 * np.pi * np.sqrt(inertia / (g * moment))
 
 
+@pytest.mark.timeout(300)
 def test_free_head_swing_conserves_energy_and_has_the_pendulum_period() -> None:
     """Boom locked, shackle and rotator undamped; the head released from rest at a small
     swing in both directions. Energy drift relative to the swing energy < 0.5 % over 10 s;

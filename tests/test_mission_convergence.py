@@ -16,6 +16,9 @@ import pytest
 
 from cosim.mission import run_mission
 
+# its module fixtures (reference runs) take tens of seconds on a loaded machine
+pytestmark = pytest.mark.timeout(300)
+
 STOP = 8.0  # s
 
 

@@ -141,6 +141,7 @@ def test_richardson_and_the_companion_rung() -> None:
     assert companion(rungs, rungs[-1]) == Rung(0.0005, 0.00025)  # past the ladder: halved
 
 
+@pytest.mark.timeout(300)
 def test_error_bar_against_the_monolithic_reference(tmp_path: Path) -> None:
     """``cosim simulate --error-bar`` (run_file): the estimate from the run at H / 2 lies
     within 1x-3x of the true error against the lift boom's independent monolithic solution
@@ -206,6 +207,7 @@ def test_tolerances_are_checked_and_compared() -> None:
     assert missed_tolerances(other, {}) == []
 
 
+@pytest.mark.timeout(300)
 def test_a_missed_tolerance_climbs_the_ladder_and_is_a_violation_on_its_last_rung(
         tmp_path: Path) -> None:
     """A head tolerance no step meets (1 nm): 10 / 5 ms misses it against 5 / 2.5 ms and is

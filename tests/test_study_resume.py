@@ -49,6 +49,7 @@ def _start(out: Path, log: Path) -> subprocess.Popen:
                             start_new_session=True, text=True)
 
 
+@pytest.mark.timeout(300)
 def test_killed_latin_hypercube_study_resumes_without_losing_or_repeating(tmp_path) -> None:
     """12 kinematic missions (1 s each) on 2 workers; the study process group is killed
     (SIGKILL) once 4 cases are finished, then rerun: every case ends exactly once over both

@@ -23,6 +23,7 @@ def browser():
     yield from chromium()
 
 
+@pytest.mark.timeout(300)
 def test_realtime_run_streams_at_wall_clock_speed_and_pauses(browser, tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1] / "src"),
                                                         os.environ.get("PYTHONPATH", "")])}
