@@ -101,6 +101,28 @@ FAULTS = (
             "self.speed = min(self.vel, self.speed + self.acc * self.dt,",
             "self.speed = min(self.vel, self.vel,"),),
           ("tests/test_control.py", "tests/test_control_planner.py")),
+    Fault("case-key-files", "study case key without the model files' digests (a resume "
+          "after a model-file edit returns the old file's results)",
+          (("src/cosim/studies/sweep.py", '{"case": case, "files": files or {}}',
+            '{"case": case}'),),
+          ("tests/test_study_resume.py",)),
+    Fault("boom-clock", "Exudyn's time not reset to the master's at each macro step",
+          (("src/cosim/mechanics/model.py",
+            "it.currentTime = it.startTime = self._t_macro = t\n"
+            "        self.mbs.systemData.SetTime(t, _CURRENT)\n",
+            "self._t_macro = t\n"),),
+          ("tests/test_boom_clock.py", "tests/test_mechanics.py")),
+    Fault("worker-timeout", "isolated FMU worker's per-call timeout ignored (waits 5000 s)",
+          (("src/cosim/fmi/worker.py", "self._conn.poll(self.timeout + extra)",
+            "self._conn.poll(5000.0)"),),
+          ("tests/test_fmu_isolation.py",)),
+    Fault("unstable-exit", "status unstable exits 0",
+          (("src/cosim/status.py", "UNSTABLE: 3,", "UNSTABLE: 0,"),),
+          ("tests/test_exit_codes.py",)),
+    Fault("pressure-check", "watchdog's pressure check removed",
+          (("src/cosim/master/watchdog.py", "            self._check_pressures(data, times, h)\n",
+            ""),),
+          ("tests/test_watchdog.py",)),
 )
 
 
