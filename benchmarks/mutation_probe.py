@@ -156,8 +156,9 @@ def probe(fault: Fault, rev: str, work: Path, overlay: bool, tests: list[str] | 
     env.pop("COSIM_MODELS_DIR", None)
     code, out = _run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rfE",
                       *files], dest, env)  # fmt: skip
-    failed = sorted(set(re.findall(r"^FAILED (\S+)", out, re.M)))
-    errors = sorted(set(re.findall(r"^ERROR (\S+)", out, re.M)))
+    # a test id, parameters with spaces included, up to pytest's " - message"
+    failed = sorted(set(re.findall(r"^FAILED (.+?)(?: - .*)?$", out, re.M)))
+    errors = sorted(set(re.findall(r"^ERROR (.+?)(?: - .*)?$", out, re.M)))
     if not keep:
         shutil.rmtree(dest, ignore_errors=True)
     tail = out.strip().splitlines()[-1] if out.strip() else ""
