@@ -83,7 +83,7 @@ def test_unreachable_tree_is_reported_before_running(tmp_path: Path) -> None:
 
 
 def test_bad_scenario_inputs(tmp_path: Path) -> None:
-    with pytest.raises(ModelError, match="no key 'nope'"):
+    with pytest.raises(ModelError, match="unknown key 'nope'"):
         run_mission(out_dir=tmp_path, overrides={"control.nope": 1})
     bad = tmp_path / "bad.toml"
     bad.write_text("[machine]\n")

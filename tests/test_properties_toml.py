@@ -1,6 +1,6 @@
 """Property-based TOML round trips of the model files (issue 15), hypothesis:
 
-- every ranged scenario value (``cosim.mission.scenario.RANGES``): ``--set key=value`` as
+- every ranged scenario value (``cosim.schema.scenario.RANGES``): ``--set key=value`` as
   the command line parses it gives the same scenario as the file written with that value
   (tomli-w, a second TOML implementation), and a value out of its range is refused the
   same way on both paths, naming the key;
@@ -28,7 +28,8 @@ from hypothesis import strategies as st  # noqa: E402
 
 from cosim.cli import _overrides  # noqa: E402
 from cosim.errors import ModelError  # noqa: E402
-from cosim.mission.scenario import RANGES, load_scenario  # noqa: E402
+from cosim.mission.scenario import load_scenario  # noqa: E402
+from cosim.schema.scenario import RANGES  # noqa: E402
 from cosim.sensing.stand import load_stand  # noqa: E402
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None)

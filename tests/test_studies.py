@@ -86,4 +86,4 @@ def test_mission_sweep_faster_tip_captures_sooner(tmp_path: Path) -> None:
     assert fast["capture_error_max_m"] < 0.08
     bad = run_sweep(mission_case, Sweep({"control.nope": [1]}), tmp_path / "bad",
                     executor="serial")
-    assert "no key 'nope'" in bad.failed[0]["error"]
+    assert "unknown key 'nope'" in bad.failed[0]["error"]

@@ -348,7 +348,9 @@ def _cmd_fmus_check(args: argparse.Namespace) -> int:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from cosim.master.recorder import run_file
+    from cosim.schema.check import check_system_run
 
+    check_system_run(args.system, args.stop, args.step)  # before the run folder is made
     out = out_folder(args.out, args.overwrite)
     name = Path(args.system).stem
     with _progress(args.quiet, total=args.stop or 1.0, unit="s", desc=name) as bar:
@@ -371,6 +373,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"{res.status}: results written to {res.folder} ({res.stats.steps} macro steps, "
           f"t = {res.stats.t_end:g} s)")
     return exit_code(res.status)
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from cosim.schema.check import report
+
+    return report(args.file, args.kind)
 
 
 _ON_UNSTABLE_HELP = ("when a watchdog check trips: stop the run or warn and go on; the "
@@ -545,6 +553,19 @@ def build_parser() -> argparse.ArgumentParser:
                          "local cluster")
     sw.add_argument("--quiet", "-q", action="store_true", help=_QUIET_HELP)
     sw.set_defaults(func=_cmd_sweep)
+
+    chk = sub.add_parser("check", help="check an input file without running it",
+                         formatter_class=_Formatter,
+                         description="Check a scenario, machine, stand, hydraulics, system "
+                                     "or study file against its schema (docs/schema-*.md) "
+                                     "and for physical sense, without running anything: "
+                                     "prints OK (exit 0) or each error on a line (exit 2).")
+    chk.add_argument("file", help="the TOML (or stand CSV) file: a path, or a name in the "
+                                  "package's models")
+    chk.add_argument("--kind", choices=("scenario", "machine", "stand", "hydraulics",
+                                        "system", "study"), default=None,
+                     help="the file's kind (default: told from its tables)")
+    chk.set_defaults(func=_cmd_check)
 
     fmus = sub.add_parser("fmus", aliases=["fmu"], formatter_class=_Formatter,
                           help="build our FMUs; describe and check any FMU",

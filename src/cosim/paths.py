@@ -29,17 +29,29 @@ def models_dir() -> Path:
     return root / "models" if root else _PKG / "data" / "models"
 
 
-def load_toml(name: str | Path, what: str = "model file") -> tuple[dict, Path]:
-    """Read a TOML ``what`` (a path, or a name in :func:`models_dir`): its tables and path."""
+def load_toml(name: str | Path, what: str = "model file", check: bool = True,
+              ) -> tuple[dict, Path]:
+    """Read a TOML ``what`` (a path, or a name in :func:`models_dir`): its tables and path.
+    Where ``what`` names a file kind of :mod:`cosim.schema` ("scenario", "machine file",
+    "hydraulics file", "system file", "sweep file"), the tables are checked against its
+    schema (unless ``check`` is false): :class:`~cosim.errors.ModelError` with the first
+    error."""
     import tomllib
+
+    from cosim.errors import ModelError
 
     p = model_file(str(name))
     try:
-        return tomllib.loads(p.read_text()), p
+        data = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        from cosim.errors import ModelError
-
         raise ModelError(f"{what} {p} is not valid TOML: {exc}") from None
+    if check:
+        from cosim.schema.check import kind_of_what
+
+        kind = kind_of_what(what)
+        if kind is not None:
+            kind.validate(data, str(p))
+    return data, p
 
 
 def resolve_included(name: str | Path, base: Path | None, what: str = "model file") -> Path:
@@ -71,14 +83,20 @@ def file_digest(path: str | Path) -> str:
 
 def model_file(name: str) -> Path:
     """Resolve a model file: an existing path, or a name inside :func:`models_dir`."""
+    from cosim.errors import ModelError
+
     p = Path(name)
     if p.is_file():
         return p
-    q = models_dir() / name
-    if q.is_file():
-        return q
-    if not q.suffix and q.with_suffix(".toml").is_file():
-        return q.with_suffix(".toml")
-    from cosim.errors import ModelError
-
+    if p.is_dir():
+        files = sorted(f.name for f in p.glob("*.toml"))[:3]
+        raise ModelError(f"{name!r} is a folder; name a file in it"
+                         + (f", e.g. {p / files[0]}" if files else ""))
+    # "models/x.toml" as in a checkout's README lines: the package's x.toml elsewhere
+    names = [name, p.name] if p.parent.name == "models" else [name]
+    for q in (models_dir() / n for n in names):
+        if q.is_file():
+            return q
+        if not q.suffix and q.with_suffix(".toml").is_file():
+            return q.with_suffix(".toml")
     raise ModelError(f"model file {name!r} not found (looked in . and {models_dir()})")

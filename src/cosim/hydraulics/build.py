@@ -185,6 +185,12 @@ def _load_model(name: str) -> Model:
                  tuple(sources), tuple(tables))
 
 
+def parameters(name: str) -> dict[str, Variable]:
+    """The parameters of model ``name`` (e.g. "HydraulicCylinder") by their name within an
+    actuator (system parameters by their own), from its variable tables."""
+    return {v.base or v.name: v for v in _load_model(name).variables if v.kind == "parameter"}
+
+
 def _inputs_hash(model: Model, fmi_version: str) -> str:
     """Hash of everything an FMU is made from: sources, tables, this generator, FMI version."""
     h = hashlib.sha256(fmi_version.encode())

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import math
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -21,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import ModelError
-from cosim.paths import model_file
+from cosim.paths import load_toml, model_file
+from cosim.schema.stand import trees_apart
 from cosim.sensing.volume import stem_volume
 
 
@@ -191,20 +191,21 @@ def _road(table: dict | None, source: str) -> StripRoad | None:
 
 
 def load_stand(path: str | Path) -> Stand:
-    """Load a stand from a ``.toml`` (``[[tree]]`` tables) or ``.csv`` (header row) file."""
+    """Load a stand from a ``.toml`` (``[[tree]]`` tables, checked against
+    :mod:`cosim.schema.stand`) or ``.csv`` (header row) file; trees must not overlap."""
     p = model_file(str(path))
-    try:
-        if p.suffix == ".csv":
+    if p.suffix == ".csv":
+        try:
             with p.open(newline="") as f:
                 records = list(csv.DictReader(f))
-            ground_z, road = 0.0, None
-        else:
-            data = tomllib.loads(p.read_text())
-            records = data.get("tree", [])
-            ground_z = float(data.get("ground_z", 0.0))
-            road = _road(data.get("road"), p.name)
-    except (tomllib.TOMLDecodeError, csv.Error, UnicodeDecodeError) as exc:
-        raise ModelError(f"stand file {p} is not valid: {exc}") from None
+        except (csv.Error, UnicodeDecodeError) as exc:
+            raise ModelError(f"stand file {p} is not valid: {exc}") from None
+        ground_z, road = 0.0, None
+    else:
+        data = load_toml(p, "stand file")[0]
+        records = data["tree"]
+        ground_z = float(data.get("ground_z", 0.0))
+        road = _road(data.get("road"), p.name)
     if not records:
         raise ModelError(f"stand file {p} holds no trees (add [[tree]] tables or CSV rows)")
     trees = [_tree_from_record(r, i, p.name, ground_z) for i, r in enumerate(records)]
@@ -212,6 +213,9 @@ def load_stand(path: str | Path) -> Stand:
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ModelError(f"stand file {p}: tree names must be unique, repeated: {sorted(dup)}")
+    apart = trees_apart({"tree": [vars(t) for t in trees]}, lambda _key: str(p))
+    if apart:
+        raise ModelError(apart[0])
     return Stand(trees=trees, source=str(p), road=road)
 
 

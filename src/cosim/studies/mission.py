@@ -16,6 +16,7 @@ from cosim.errors import ModelError, RunError
 from cosim.mission.run import _resolve_fmus, fmu_files, run_mission
 from cosim.mission.scenario import Scenario, load_scenario
 from cosim.paths import load_toml
+from cosim.schema.hydraulics import KIND as HYDRAULICS_FILE
 from cosim.studies.metrics import StepLog, mission_metrics
 
 HYDRAULICS = "hydraulics."
@@ -55,6 +56,8 @@ def _hydraulics_data(sc: Scenario, hyd: dict[str, Any]) -> tuple[dict[str, Any],
                              f"{name!r} in [{'.'.join(parts[:-1])}] (keys: "
                              f"{', '.join(sorted(node))})")
         node[name] = value
+    HYDRAULICS_FILE.validate(  # a word for a number, a value out of range
+        data, path.name, {k: f"study parameter hydraulics.{k}=" for k in hyd})
     return data, path
 
 

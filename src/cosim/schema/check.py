@@ -1,0 +1,148 @@
+"""Check an input file without running it (``cosim check FILE``): find its kind from its
+content (or ``--kind``), check it against the kind's schema and physical sense, and for a
+scenario also the files it names and whether its drag and move targets are within reach."""
+
+from __future__ import annotations
+
+import importlib
+import math
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import ModelError
+from cosim.schema.core import Kind
+
+#: file kinds -> their module in cosim.schema
+MODULES = {"scenario": "scenario", "machine": "machine", "stand": "stand",
+           "hydraulics": "hydraulics", "system": "system", "study": "study"}
+#: the ``what`` of :func:`cosim.paths.load_toml` -> the kind it names
+_WHAT = {"scenario": "scenario", "machine file": "machine", "stand file": "stand",
+         "hydraulics file": "hydraulics", "system file": "system", "sweep file": "study"}
+#: top-level tables that tell a file's kind, in order of precedence
+_MARKS = (("phase", "scenario"), ("components", "system"), ("kinematics", "machine"),
+          ("mechanics", "machine"), ("actuator", "hydraulics"), ("tree", "stand"),
+          ("parameters", "study"), ("study", "study"), ("sweep", "study"),
+          ("common", "hydraulics"), ("initial", "scenario"), ("control", "scenario"))
+
+
+def kind(name: str) -> Kind:
+    """The :class:`Kind` called ``name`` (a key of :data:`MODULES`)."""
+    return importlib.import_module(f"cosim.schema.{MODULES[name]}").KIND
+
+
+def kind_of_what(what: str) -> Kind | None:
+    """The kind a loader's ``what`` ("machine file", ...) names, if any."""
+    name = _WHAT.get(what)
+    return kind(name) if name else None
+
+
+def detect(data: dict[str, Any], where: str) -> str:
+    """The kind of a parsed file, from its top-level tables."""
+    for mark, name in _MARKS:
+        if mark in data:
+            return name
+    raise ModelError(f"{where}: cannot tell what kind of file this is (no [[phase]], "
+                     "[components], [kinematics], [actuator.*], [[tree]] or [parameters]); "
+                     f"give --kind ({', '.join(MODULES)})")
+
+
+def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, list[str]]:
+    """The kind of the file ``path`` and its errors (one line each; none: valid)."""
+    from cosim.paths import load_toml, model_file
+
+    p = model_file(str(path))
+    if p.suffix == ".csv":
+        return "stand", _csv_stand(p)
+    data, p = load_toml(p, "input file", check=False)
+    name = kind_name or detect(data, str(p))
+    errors = kind(name).errors(data, str(p))
+    if name == "scenario" and not errors:
+        errors = scenario_errors(data, p)
+    return name, errors
+
+
+def _csv_stand(p: Path) -> list[str]:
+    from cosim.sensing.stand import load_stand
+
+    try:
+        load_stand(p)
+    except ModelError as exc:
+        return [str(exc)]
+    return []
+
+
+def scenario_errors(data: dict[str, Any], p: Path) -> list[str]:
+    """Errors of the files a valid scenario names, then targets out of the boom's reach."""
+    from cosim.mission.scenario import INCLUDED, Scenario
+
+    sc = Scenario(data, p.resolve())
+    errors: list[str] = []
+    for key, _, _ in INCLUDED:
+        if key == "stand" and "stand" in data:
+            continue
+        try:
+            errors += check_file(sc.model_path(key), key if key != "kinematics" else
+                                 "machine")[1]
+        except ModelError as exc:
+            errors.append(str(exc))
+    return errors or reach_errors(data, sc.model_path("kinematics"), str(p))
+
+
+def reach_errors(data: dict[str, Any], machine: Path, where: str) -> list[str]:
+    """Drag and move targets of a stationary mission beyond the boom's longest reach: the
+    sum of its link lengths and the full extension (m) from the slew axis."""
+    if "chassis" in data:
+        return []  # a moving harvester drives to its targets
+    from cosim.paths import load_toml
+
+    kin = load_toml(machine, "machine file")[0]["kinematics"]
+    dh, tool = kin["dh"], kin["tool"]
+    reach = (sum(abs(r[2]) for r in dh[1:]) + sum(abs(r[1]) for r in dh[3:])
+             + kin["joint_limits"][4][1] + math.hypot(tool[0][3], tool[2][3]))
+    out = []
+    for i, ph in enumerate(data["phase"]):
+        target = ph.get("to") if ph["kind"] == "drag" else ph.get("via") \
+            if ph["kind"] == "move" else None
+        if target is None:
+            continue
+        r = math.hypot(target[0], target[1])
+        if r > reach:
+            key = "to" if ph["kind"] == "drag" else "via"
+            out.append(f"{where}: phase #{i + 1} ({ph['kind']}) {key} = {list(target)} is "
+                       f"{r:.1f} m from the slew axis, beyond the boom's reach of at most "
+                       f"{reach:.1f} m ({machine.name}); bring the target closer")
+    return out
+
+
+def check_system_run(path: str | Path, stop: float | None, step: float | None) -> None:
+    """:class:`ModelError` if the system file ``path`` (TOML) with ``--stop``/``--step``
+    is not valid or leaves no macro step to run, before anything is written."""
+    from cosim.paths import load_toml
+
+    if str(path).lower().endswith((".ssp", ".ssd")):
+        return
+    data, p = load_toml(path, "system file", check=False)
+    sim = data.setdefault("simulation", {}) if isinstance(data.get("simulation"), dict) \
+        else data.get("simulation", {})
+    given = {"simulation.stop_time": ("--stop", stop), "simulation.step": ("--step", step)}
+    for key, (_, value) in given.items():
+        if value is not None and isinstance(sim, dict):
+            sim[key.partition(".")[2]] = value
+    kind("system").validate(data, str(p), {k: o for k, (o, v) in given.items()
+                                           if v is not None})
+
+
+def report(path: str, kind_name: str | None) -> int:
+    """``cosim check``: print ``OK`` and the file's kind, or its errors one a line on
+    stderr; the exit code (0 valid, 2 not)."""
+    import sys
+
+    from cosim.status import BAD_INPUT_EXIT
+
+    name, errors = check_file(path, kind_name)
+    for line in errors:
+        print(f"cosim: error: {line}", file=sys.stderr)
+    if errors:
+        return BAD_INPUT_EXIT
+    print(f"OK: {path} is a valid {kind(name).what}")
+    return 0

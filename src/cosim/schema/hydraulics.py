@@ -1,0 +1,128 @@
+"""The hydraulics file (``models/hydraulics.toml``): ``[common]`` values, the ``[supply]``
+and one ``[actuator.<name>]`` table per boom actuator. Their parameters are those of our
+FMUs (HydraulicCylinder, HydraulicSlew), with the units and ranges of the FMUs' variable
+tables (``fmus/*/model.toml``, ``fmus/common/variables.toml``), so a name the FMUs do not
+know is refused and a value outside the range the FMU checks at its start is found before
+the run."""
+
+from __future__ import annotations
+
+from functools import cache
+from typing import Any
+
+from cosim.schema.core import Kind, Schema, Where, boolean, number, string, table
+
+ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
+#: FMU models whose parameters an actuator table may set
+MODELS = ("HydraulicCylinder", "HydraulicSlew")
+#: computed from the machine file for every actuator (a value here is replaced)
+DERIVED = ("stroke", "theta_range", "p_A0", "p_B0")
+
+
+@cache
+def fmu_parameters() -> dict[str, Schema]:
+    """Our FMUs' parameters as numbers with their unit and range (units joined where the
+    cylinder and the slew differ: N / N.m)."""
+    from cosim.hydraulics.build import parameters
+
+    out: dict[str, Schema] = {}
+    for model in MODELS:
+        for name, v in parameters(model).items():
+            unit = v.unit or "1"
+            if name in out:
+                if unit not in out[name]["unit"].split(" / "):
+                    out[name]["unit"] += f" / {unit}"
+                continue
+            out[name] = number(unit, v.description + (" (computed from the machine file)"
+                                                      if name in DERIVED else ""),
+                               ge=v.min, le=v.max, default=v.start)
+    return out
+
+
+def _actuator_keys() -> dict[str, Schema]:
+    """Keys of ``[common]`` and ``[actuator.<name>]``: FMU parameters and adapter options."""
+    return {
+        "fmu": string("our model name (HydraulicCylinder, HydraulicSlew) or a vendor .fmu "
+                      "path", default="HydraulicCylinder"),
+        "port_map": table({}, "our port or parameter -> the vendor FMU's name, or { name, "
+                          "unit, scale, offset }", values={}),
+        "units": table({}, "the vendor FMU's unit per port, e.g. { p_A = \"bar\" }",
+                       values={"type": "string"}),
+        "fmu_parameters": table({}, "the vendor FMU's own parameters (its names and units, "
+                                "or \"210 bar\")", values={}),
+        "isolate": boolean("run the FMU in a worker process (default: a vendor file yes, "
+                           "ours no)"),
+        "timeout": number("s", "longest wait for one FMU call (worker process)", gt=0.0),
+        "tolerance": number("1", "relative tolerance asked of the FMU's integrator", gt=0.0,
+                            lt=1.0),
+        "stiffness": string("interface stiffness for an FMU without k_h",
+                            enum=("finite-difference", "none"), default="finite-difference"),
+        "p_low": number("Pa", "initial pressure of the low-pressure side", ge=0.0, le=1e8,
+                        default=2.0e6),
+        **fmu_parameters(),
+    }
+
+
+SUPPLY = table({
+    "kind": string("constant: ideal source at p_S per valve; ls_pump: one load-sensing pump",
+                   enum=("constant", "ls_pump"), default="constant"),
+    "displacement": number("m^3/rev", "pump displacement", gt=0.0, le=1e-2),
+    "speed": number("rev/s", "pump shaft speed", gt=0.0, le=500.0),
+    "dp_margin": number("Pa", "load-sensing margin", gt=0.0, le=1e7),
+    "p_cutoff": number("Pa", "pressure cut-off", gt=0.0, le=1e8),
+    "V_pump": number("m^3", "pump line volume", gt=0.0, le=1.0),
+    "beta_pump": number("Pa", "bulk modulus of the pump line", gt=0.0, le=1e11),
+    "dp_reg": number("Pa", "proportional band of the flow regulator", gt=0.0, le=1e7),
+}, "the hydraulic supply (cosim.hydraulics.supply)")
+
+
+@cache
+def schema() -> Schema:
+    """The hydraulics file's schema (built from the FMUs' variable tables)."""
+    keys = _actuator_keys()
+    return table({
+        "common": table(keys, "values for every actuator (an actuator's table overrides)"),
+        "supply": SUPPLY,
+        "actuator": table({a: table(keys, f"the {a} actuator") for a in ACTUATORS},
+                          "one table per boom actuator", required=ACTUATORS),
+    }, "a hydraulics file", required=["actuator"])
+
+
+def _merged(data: dict[str, Any], name: str) -> dict[str, Any]:
+    return {**data.get("common", {}), **data["actuator"][name]}
+
+
+def _sizes(data: dict[str, Any], where: Where) -> list[str]:
+    """Each actuator sized: bore, rod (below the bore), pinion, valve and supply given."""
+    out = []
+    for a in ACTUATORS:
+        spec = _merged(data, a)
+        need = ["D_piston", "Q_nom", "dp_nom", "p_S"] + (["r_pinion"] if a == "slew" else
+                                                         ["D_rod"])
+        missing = [k for k in need if k not in spec]
+        if missing:
+            units = ", ".join(f"{k} ({fmu_parameters()[k]['unit']})" for k in missing)
+            out.append(f"{where('')}: [actuator.{a}] lacks {units}; add it there or in "
+                       "[common]")
+            continue
+        if a != "slew" and not spec["D_rod"] < spec["D_piston"]:
+            out.append(f"{where('actuator.' + a + '.D_rod')} m is not smaller than the bore "
+                       f"D_piston = {spec['D_piston']:g} m; make the rod thinner or the bore "
+                       "larger")
+        if "p_T" in spec and not spec["p_T"] < spec["p_S"]:
+            out.append(f"{where('')}: [actuator.{a}] tank pressure p_T = {spec['p_T']:g} Pa is "
+                       f"not below the supply p_S = {spec['p_S']:g} Pa; lower p_T or raise p_S")
+    return out
+
+
+def _pump(data: dict[str, Any], where: Where) -> list[str]:
+    sup = data.get("supply", {})
+    if sup.get("kind") != "ls_pump":
+        return []
+    missing = [k for k in ("displacement", "speed", "dp_margin", "p_cutoff") if k not in sup]
+    return [f"{where('')}: [supply] kind = \"ls_pump\" lacks {', '.join(missing)}; add them"
+            ] if missing else []
+
+
+KIND = Kind("hydraulics", "hydraulics file", schema(), (_sizes, _pump),
+            example="models/hydraulics.toml")
