@@ -4,8 +4,8 @@
   the command line parses it gives the same scenario as the file written with that value
   (tomli-w, a second TOML implementation), and a value out of its range is refused the
   same way on both paths, naming the key;
-- a tree stand written as TOML and as CSV loads to the same trees, and each tree's axis
-  passes through its base and leans by its lean.
+- a tree stand (stems apart) written as TOML and as CSV loads to the same trees, and
+  each tree's axis passes through its base and leans by its lean.
 
 Floats are written by ``repr`` (CSV) and tomli-w (TOML): both round-trip exactly, so the
 comparisons are exact.
@@ -30,6 +30,7 @@ from cosim.cli import _overrides  # noqa: E402
 from cosim.errors import ModelError  # noqa: E402
 from cosim.mission.scenario import load_scenario  # noqa: E402
 from cosim.schema.scenario import RANGES  # noqa: E402
+from cosim.schema.stand import overlaps  # noqa: E402
 from cosim.sensing.stand import load_stand  # noqa: E402
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None)
@@ -100,7 +101,7 @@ names = st.text("abcdefghijklmnopqrstuvwxyz0123456789_", min_size=1, max_size=8)
 
 
 @st.composite
-def stands(draw) -> list[dict]:
+def _any_stands(draw) -> list[dict]:
     n = draw(st.integers(1, 6))
     tree_names = draw(st.lists(names, min_size=n, max_size=n, unique=True))
     return [{"name": nm, "species": draw(st.sampled_from(["aspen", "birch", "pine"])),
@@ -108,6 +109,10 @@ def stands(draw) -> list[dict]:
              "dbh": draw(st.floats(0.03, 1.5)), "height": draw(st.floats(1.0, 50.0)),
              "lean": draw(st.floats(0.0, 0.5)), "lean_azimuth": draw(st.floats(-math.pi, math.pi))}
             for nm in tree_names]  # fmt: skip
+
+
+#: trees whose stems do not overlap (an overlapping stand is bad input)
+stands = lambda: _any_stands().filter(lambda trees: not overlaps(trees))  # noqa: E731
 
 
 @SETTINGS

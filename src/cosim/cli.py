@@ -121,12 +121,15 @@ def _holds_run(p: Path) -> bool:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from cosim.mission import load_scenario, run_mission
+    from cosim.schema.check import scenario_errors
 
     overrides = _overrides(args.set)
     sc = load_scenario(args.scenario)  # bad keys and values end here, before any run
     sc = sc.with_overrides(overrides) if overrides else sc
     if args.step is not None:  # checked here too: a bad --step ends before any run
         sc = sc.with_overrides({"simulation.step": args.step})
+    for error in scenario_errors(sc)[:1]:  # its machine, stand and hydraulics files
+        raise CosimError(error)
     default = "runs/mission-kinematic" if args.fidelity == "kinematic" else "runs/mission"
     out = out_folder(args.out or default, args.overwrite)
     stop = float(sc["simulation"].get("stop_time", 60.0))
@@ -185,6 +188,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from cosim.viewer.replay import replay_scene
     from cosim.viewer.run_folder import load_run
 
+    if args.out and Path(args.out).is_dir():
+        raise CosimError(f"--out {args.out} is a folder; name the page file, e.g. --out "
+                         f"{Path(args.out) / 'view.html'}")
     run = load_run(args.run)
     for w in run.warnings:
         print(f"cosim: warning: {w}", file=sys.stderr)

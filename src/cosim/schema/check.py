@@ -57,7 +57,9 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
     name = kind_name or detect(data, str(p))
     errors = kind(name).errors(data, str(p))
     if name == "scenario" and not errors:
-        errors = scenario_errors(data, p)
+        from cosim.mission.scenario import Scenario
+
+        errors = scenario_errors(Scenario(data, p.resolve()))
     return name, errors
 
 
@@ -71,21 +73,21 @@ def _csv_stand(p: Path) -> list[str]:
     return []
 
 
-def scenario_errors(data: dict[str, Any], p: Path) -> list[str]:
-    """Errors of the files a valid scenario names, then targets out of the boom's reach."""
-    from cosim.mission.scenario import INCLUDED, Scenario
+def scenario_errors(sc: Any) -> list[str]:
+    """Errors of the files a valid :class:`~cosim.mission.scenario.Scenario` names, then
+    its targets out of the boom's reach."""
+    from cosim.mission.scenario import INCLUDED
 
-    sc = Scenario(data, p.resolve())
     errors: list[str] = []
     for key, _, _ in INCLUDED:
-        if key == "stand" and "stand" in data:
+        if key == "stand" and "stand" in sc.data:
             continue
         try:
             errors += check_file(sc.model_path(key), key if key != "kinematics" else
                                  "machine")[1]
         except ModelError as exc:
             errors.append(str(exc))
-    return errors or reach_errors(data, sc.model_path("kinematics"), str(p))
+    return errors or reach_errors(sc.data, sc.model_path("kinematics"), sc.path.name)
 
 
 def reach_errors(data: dict[str, Any], machine: Path, where: str) -> list[str]:

@@ -81,10 +81,12 @@ def schema() -> Schema:
     """The hydraulics file's schema (built from the FMUs' variable tables)."""
     keys = _actuator_keys()
     return table({
-        "common": table(keys, "values for every actuator (an actuator's table overrides)"),
+        "common": table(keys, "values for every actuator (an actuator's table overrides "
+                        "them)"),
         "supply": SUPPLY,
-        "actuator": table({a: table(keys, f"the {a} actuator") for a in ACTUATORS},
-                          "one table per boom actuator", required=ACTUATORS),
+        "actuator": table({}, "one table per boom actuator (pitch, slew, main, jib, ext)",
+                          names=ACTUATORS, values=table(keys, "an actuator's FMU and sizes"),
+                          required=ACTUATORS),
     }, "a hydraulics file", required=["actuator"])
 
 
@@ -93,7 +95,8 @@ def _merged(data: dict[str, Any], name: str) -> dict[str, Any]:
 
 
 def _sizes(data: dict[str, Any], where: Where) -> list[str]:
-    """Each actuator sized: bore, rod (below the bore), pinion, valve and supply given."""
+    """Each actuator sized: bore, rod (thinner than the bore), pinion, valve and supply
+    given; the tank pressure below the supply."""
     out = []
     for a in ACTUATORS:
         spec = _merged(data, a)
@@ -116,6 +119,7 @@ def _sizes(data: dict[str, Any], where: Where) -> list[str]:
 
 
 def _pump(data: dict[str, Any], where: Where) -> list[str]:
+    """A load-sensing pump has its displacement, speed, margin and cut-off."""
     sup = data.get("supply", {})
     if sup.get("kind") != "ls_pump":
         return []

@@ -232,6 +232,7 @@ def _steps_fit(data: dict[str, Any], where: Where) -> list[str]:
 
 
 def _generated_stand(data: dict[str, Any], where: Where) -> list[str]:
+    """A generated stand's smallest stem below its mean, its road within the strip."""
     st = data.get("stand")
     if not st:
         return []

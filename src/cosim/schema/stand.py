@@ -49,7 +49,7 @@ def overlaps(trees: list[dict[str, Any]]) -> list[tuple[int, int]]:
 
 
 def trees_apart(data: dict[str, Any], where: Where) -> list[str]:
-    """One line per pair of overlapping trees of ``data["tree"]``."""
+    """Trees stand apart: no two stems (discs of their dbh at the base points) overlap."""
     trees = data["tree"]
     out = []
     for i, j in overlaps(trees):
@@ -62,12 +62,14 @@ def trees_apart(data: dict[str, Any], where: Where) -> list[str]:
 
 
 def _names_unique(data: dict[str, Any], where: Where) -> list[str]:
+    """Tree names are unique."""
     names = [t.get("name", f"tree{k + 1}") for k, t in enumerate(data["tree"])]
     dup = sorted({n for n in names if names.count(n) > 1})
     return [f"{where('')}: tree names must be unique; repeated: {', '.join(dup)}"] if dup else []
 
 
 def _road(data: dict[str, Any], where: Where) -> list[str]:
+    """The road's start and end differ."""
     road = data.get("road")
     if road and math.dist(road["start"], road["end"]) <= 0:
         return [f"{where('road.end')}: the road's end equals its start; give two distinct "

@@ -6,8 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from cosim.schema.core import (Kind, Schema, Where, boolean, number, string, suggest, table,
-                               vector)
+from cosim.schema.core import Kind, Schema, Where, boolean, number, string, suggest, table, vector
 from cosim.schema.hydraulics import MODELS, fmu_parameters
 from cosim.schema.run import WATCHDOG
 
@@ -175,6 +174,7 @@ def _times(data: dict[str, Any], where: Where) -> list[str]:
 
 
 def _schedules(data: dict[str, Any], where: Where) -> list[str]:
+    """A schedule's times increase strictly and match its values."""
     out = []
     for name, comp in data["components"].items():
         par = comp.get("parameters", {})
