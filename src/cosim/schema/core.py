@@ -177,7 +177,8 @@ def dotted(path: Iterable[Any]) -> str:
 def suggest(word: str, known: Iterable[str]) -> str:
     """``; did you mean 'x'?`` for the closest known words, or the known words."""
     known = sorted(known)
-    close = difflib.get_close_matches(word, known, n=2, cutoff=0.6)
+    close = difflib.get_close_matches(word, known, n=2, cutoff=0.6) or [
+        k for k in known if len(k) > 1 and (word.startswith(k) or k.startswith(word))][:2]
     if close:
         return "; did you mean " + " or ".join(repr(c) for c in close) + "?"
     return f"; known: {', '.join(known)}" if known else ""

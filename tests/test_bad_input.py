@@ -1,0 +1,260 @@
+"""Bad input through the command line: one line on stderr naming the input and the fix,
+exit 2, no traceback, nothing written (the schemas of cosim.schema, ``cosim check``).
+
+The corpus of careless and hostile inputs that used to run, be ignored or end in a
+traceback runs the real interpreter (``python -m cosim``); the mutations of every shipped
+model file go through :func:`cosim.cli.main` in this process (the same parser and error
+handling, without an interpreter start per case) and never run a simulation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main
+from cosim.paths import model_file
+
+
+def cosim(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [src, *filter(None, [os.environ.get("PYTHONPATH")])])}
+    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True,
+                          text=True, cwd=cwd, env=env, timeout=120)
+
+
+def listing(folder: Path) -> set[Path]:
+    return {p.relative_to(folder) for p in folder.rglob("*")}
+
+
+def one_line(returncode: int, stderr: str, needle: str) -> str:
+    err = stderr.strip()
+    assert returncode == 2, (returncode, err)
+    assert "Traceback" not in err, err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("cosim: error: ") and needle in err, err
+    return err
+
+
+def mutated(folder: Path, name: str, old: str, new: str) -> Path:
+    """A copy of model file ``name`` in ``folder`` with ``old`` replaced by ``new``."""
+    text = model_file(name).read_text()
+    assert old in text, (name, old)
+    path = folder / name
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+# -- the issue's corpus, through the real interpreter -------------------------------------
+# (file, old, new): a scenario-side edit run by `cosim run --scenario` (or the file the
+# scenario names), what the line must name
+RUN_CORPUS = [
+    ("mission.toml", "vel = 0.6 ", "vell = 0.6 ", "did you mean 'vel'"),
+    ("mission.toml", "stop_time = 60.0 ", "stop_tme = 5 ", "did you mean 'stop_time'"),
+    ("mission.toml", "[sensing]", "[watchdgo]\n[sensing]", "did you mean 'watchdog'"),
+    ("mission.toml", "stop_time = 60.0 ", "stop_time = 0.001 ", "one macro step"),
+    ("mission.toml", "to = [4.0, 5.0, 2.6]", "to = [40.0, 5.0, 2.6]", "beyond the boom's reach"),
+    ("stand.toml", "height = 19.0", "heigth = 19.0", "did you mean 'height'"),
+    ("stand.toml", "x = 5.6\ny = -3.6", "x = 6.2\ny = 2.4", "overlap"),
+    ("hydraulics.toml", "Q_nom = 2.0e-3", "Q_nmo = 2.0e-3", "did you mean 'Q_nom'"),
+    ("hydraulics.toml", "p_S = 24.0e6", "p_S = -24.0e6", "common.p_S"),
+    ("hydraulics.toml", "D_rod = 0.09", "D_rod = 0.2", "D_piston"),
+    ("harvester.toml", "mass = 560.0", "mass = 1e308", "mechanics.bodies.main.mass"),
+]
+INCLUDE_KEY = {"stand.toml": "stand", "hydraulics.toml": "hydraulics",
+               "harvester.toml": "kinematics"}
+
+
+@pytest.mark.parametrize(("name", "old", "new", "needle"), RUN_CORPUS,
+                         ids=[f"{n}:{new.split()[0]}" for n, _, new, _ in RUN_CORPUS])
+def test_a_bad_file_ends_cosim_run_before_the_run_folder(tmp_path, name, old, new,
+                                                         needle) -> None:
+    path = mutated(tmp_path, name, old, new)
+    if name == "mission.toml":
+        args = ["run", "--scenario", str(path)]
+    else:
+        args = ["run", "--set", f'machine.{INCLUDE_KEY[name]}="{path}"']
+    before = listing(tmp_path)
+    res = cosim(*args, "--out", str(tmp_path / "out"), cwd=tmp_path)
+    one_line(res.returncode, res.stderr, needle)
+    assert listing(tmp_path) == before  # nothing written
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["run", "--set", "simulation.force_laws=no"], "--set simulation.force_laws=no"),
+    (["run", "--set", "control=1"], "control is a table"),
+    (["run", "--set", "control.actuators.main=3"], "control.actuators.main is a table"),
+    (["run", "--set", "simulation.stop_time=0.001"], "one macro step"),
+    (["run", "--scenario", "."], "is a folder"),
+    (["simulate", "oscillator.toml", "--step", "0.5", "--stop", "0.01"], "--stop 0.01"),
+    (["check", "."], "is a folder"),
+])
+def test_bad_options_are_one_line_before_anything_runs(tmp_path, args, needle) -> None:
+    res = cosim(*args, *(["--out", str(tmp_path / "out")] if args[0] != "check" else []),
+                cwd=tmp_path)
+    one_line(res.returncode, res.stderr, needle)
+    assert listing(tmp_path) == set()
+
+
+def test_negative_mass_in_simulate_and_view_into_a_folder(tmp_path) -> None:
+    osc = mutated(tmp_path, "oscillator.toml", "m1 = 1.0", "m1 = -1.0")
+    res = cosim("simulate", str(osc), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    one_line(res.returncode, res.stderr, "components.m1.parameters.m1")
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "page").mkdir()
+    res = cosim("view", str(tmp_path), "--out", str(tmp_path / "page"), "--no-open",
+                cwd=tmp_path)
+    one_line(res.returncode, res.stderr, "--out")
+    assert listing(tmp_path) == {Path("oscillator.toml"), Path("page")}
+
+
+def test_the_readme_scenario_path_works_outside_the_checkout(tmp_path) -> None:
+    res = cosim("check", "models/harvest_stand.toml", cwd=tmp_path)
+    assert res.returncode == 0 and res.stdout.startswith("OK"), res.stderr
+
+
+# -- every shipped model file is valid; mutations of each are one line --------------------
+SHIPPED = ["mission.toml", "harvest_stand.toml", "harvester.toml", "hydraulics.toml",
+           "stand.toml", "lift_boom.toml", "lift_boom_losses.toml", "oscillator.toml",
+           "study_supply.toml", "sweep_vel.toml"]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_model_file_checks_ok(name, capsys) -> None:
+    assert main(["check", name]) == 0
+    out = capsys.readouterr()
+    assert out.out.startswith(f"OK: {name} is a valid ") and out.err == ""
+
+
+MUTATIONS = [
+    # scenario
+    ("mission.toml", "vel = 0.6 ", 'vel = "fast" ', "control.vel"),
+    ("mission.toml", "dt = 0.01 ", "dt = 0.0 ", "control.dt"),
+    ("mission.toml", 'fidelity = "cosim"', 'fidelity = "cosmi"', "did you mean 'cosim'"),
+    ("mission.toml", 'algorithm = "gauss-seidel"', 'algorithm = "gauss"',
+     "simulation.algorithm"),
+    ("mission.toml", 'coupling = "consistent"', "coupling = 1", "simulation.coupling"),
+    ("mission.toml", "error_bar = false", 'error_bar = "no"', "true or false"),
+    ("mission.toml", "force_laws = true", "force_laws = 1", "true or false"),
+    ("mission.toml", "tolerance = {}", "tolerance = { head = 0.005 }",
+     "did you mean 'head_m'"),
+    ("mission.toml", "tolerance = {}", "tolerance = { head_m = -1 }", "head_m"),
+    ("mission.toml", "refine = [0.005, 0.002, 0.001]", 'refine = [0.005, "x"]',
+     "simulation.refine"),
+    ("mission.toml", "q = [0.0, 0.0, 0.55, -1.55, 0.1]", "q = [0.0, 0.55]", "initial.q"),
+    ("mission.toml", "held_joints = [0]", "held_joints = [7]", "held_joints"),
+    ("mission.toml", 'kind = "fell"\nduration = 3.2', 'kind = "fell"', "lacks duration"),
+    ("mission.toml", 'kind = "capture"', 'kind = "captur"', "did you mean 'capture'"),
+    ("mission.toml", 'tree = "aspen1"', 'tree = "aspen1"\nspeed = 3', "unknown key 'speed'"),
+    ("mission.toml", "rate = 10 ", "rate = -10 ", "sensing.rate"),
+    ("mission.toml", "max_range = 15.0", "max_range = nan", "finite number"),
+    ("mission.toml", "[control.actuators.ext]", "[control.actuators.extension]",
+     "did you mean 'ext'"),
+    ("mission.toml", "omega_h = 20.0", "omega_h = 0", "omega_h"),
+    ("mission.toml", "step = 0.01 ", "step = 0.003 ", "control.dt"),
+    ("mission.toml", "[sensing]", "[sensnig]", "did you mean 'sensing'"),
+    ("mission.toml", 'kinematics = "harvester.toml"', 'kinematics = "nothere.toml"',
+     "nothere.toml"),
+    ("mission.toml", "via = [4.5, 3.0, 3.0]", "via = [14.5, 3.0, 3.0]", "reach"),
+    ("harvest_stand.toml", "dbh_min = 0.07 ", "dbh_min = 0.5 ", "dbh_mean"),
+    ("harvest_stand.toml", 'species = "pine"', 'species = "oak"', "stand.species"),
+    ("harvest_stand.toml", "speed = 1.0 ", "sped = 1.0 ", "did you mean 'speed'"),
+    # machine
+    ("harvester.toml", "mass = 560.0", "mass = -560.0", "mechanics.bodies.main.mass"),
+    ("harvester.toml", "[-0.35, 1.22]", "[1.22, -0.35]", "reversed"),
+    ("harvester.toml", "inertia = [11.7, 991.7, 995.0]", "inertia = [11.7, 991.7, 2995.0]",
+     "rigid body"),
+    ("harvester.toml", "rocker_branch = 1 ", "rocker_branch = 2 ", "rocker_branch"),
+    ("harvester.toml", "l_GJ = 0.70", "l_GJ = -0.70", "linkage.l_GJ"),
+    ("harvester.toml", 'joint_types = "RRRRP"', 'joint_types = "RRRRR"', "joint_types"),
+    ("harvester.toml", "[mechanics.bodies.jib]", "[mechanics.bodies.jibb]",
+     "did you mean 'jib'"),
+    ("harvester.toml", "com_below = 0.60", "com_belw = 0.60", "did you mean 'com_below'"),
+    # hydraulics
+    ("hydraulics.toml", 'kind = "constant"\ndisp', 'kind = "pump"\ndisp', "supply.kind"),
+    ("hydraulics.toml", "[actuator.ext]", "[actuator.extension]", "did you mean 'ext'"),
+    ("hydraulics.toml", "p_T = 0.3e6", "p_T = 30e6", "common.p_T"),
+    ("hydraulics.toml", 'fmu = "HydraulicSlew"', "fmu = 3", "actuator.slew.fmu"),
+    ("hydraulics.toml", "r_pinion = 0.14", "r_pinon = 0.14", "did you mean 'r_pinion'"),
+    # stand
+    ("stand.toml", "dbh = 0.26", "dbh = 3.0", "tree #1.dbh"),
+    ("stand.toml", 'name = "aspen2"', 'name = "aspen1"', "unique"),
+    ("stand.toml", "ground_z = 0.0", 'ground_z = "flat"', "ground_z"),
+    ("stand.toml", "lean = 0.04", "lean = 2.0", "tree #2.lean"),
+    # system
+    ("oscillator.toml", "kc = 100.0", "kcc = 100.0", "did you mean 'kc'"),
+    ("oscillator.toml", '"m2.F -> m1.F"', '"m3.F -> m1.F"', "no component 'm3'"),
+    ("oscillator.toml", "extrapolation = 1", "extrapolation = 3", "simulation.extrapolation"),
+    ("oscillator.toml", "[recorder]", "[recordr]", "did you mean 'recorder'"),
+    ("oscillator.toml", "stop_time = 5.0", "stop_time = 1e-4", "one macro step"),
+    ("lift_boom.toml", "D_rod = 0.063", "D_rd = 0.063", "did you mean 'D_rod'"),
+    ("lift_boom.toml", "beta = 1.2e9", "beta = 0", "components.cyl.parameters.beta"),
+    ("lift_boom.toml", "max_substep = 5e-4", "max_substep = 0", "max_substep"),
+    ("lift_boom.toml", "max_substep = 5e-4", "max_substep = 5e-4, com = 9.0", "length"),
+    # study
+    ("study_supply.toml", 'plan = "lhs"', 'plan = "lsh"', "did you mean 'lhs'"),
+    ("study_supply.toml", "samples = 12", "samples = 0", "study.samples"),
+    ("study_supply.toml", "[fixed]", "[fixd]", "did you mean 'fixed'"),
+    ("study_supply.toml", "case_timeout = 1800.0", "case_timout = 1800.0",
+     "did you mean 'case_timeout'"),
+]
+
+
+@pytest.mark.parametrize(("name", "old", "new", "needle"), MUTATIONS,
+                         ids=[f"{n}:{new.split()[0][:20]}" for n, _, new, _ in MUTATIONS])
+def test_cosim_check_finds_each_mutation_in_one_line(tmp_path, capsys, name, old, new,
+                                                     needle) -> None:
+    path = mutated(tmp_path, name, old, new)
+    code = main(["check", str(path)])
+    out = capsys.readouterr()
+    assert out.out == ""
+    err = out.err.strip().splitlines()[0] if out.err.strip() else ""
+    one_line(code, err, needle)
+    assert listing(tmp_path) == {Path(name)}
+
+
+def test_set_parses_booleans_as_booleans(capsys) -> None:
+    from cosim.cli import _overrides
+    from cosim.mission import load_scenario
+
+    sc = load_scenario("mission.toml")
+    assert sc.with_overrides(_overrides(["simulation.force_laws=false"])).data[
+        "simulation"]["force_laws"] is False
+    for word in ("no", "off", "0", '"false"'):
+        with pytest.raises(Exception, match="true or false|needs true"):
+            sc.with_overrides(_overrides([f"simulation.force_laws={word}"]))
+
+
+def test_the_schemas_know_the_keys_the_code_reads() -> None:
+    """The system file's [simulation] and every [watchdog] list the options' fields, the
+    scenario's tolerance keys those of the error bar, [stand] those of StandSpec."""
+    from cosim.master.algorithm import MasterOptions
+    from cosim.master.watchdog import WatchdogOptions
+    from cosim.mission.error_bar import TOLERANCES
+    from cosim.schema import run, scenario, system
+    from cosim.sensing.standgen import StandSpec
+
+    def fields(cls: type) -> set[str]:
+        return {f.name for f in dataclasses.fields(cls)}
+
+    assert set(system.SIMULATION["properties"]) == fields(MasterOptions) | {"start_time",
+                                                                           "stop_time"}
+    assert set(run.WATCHDOG["properties"]) == fields(WatchdogOptions)
+    assert set(scenario.TOLERANCES) == set(TOLERANCES)
+    assert set(scenario.STAND["properties"]) == fields(StandSpec)
+
+
+def test_the_reference_pages_in_docs_match_the_schemas() -> None:
+    from cosim.schema.check import MODULES
+    from cosim.schema.docs import page
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    for name in MODULES:
+        assert (docs / f"schema-{name}.md").read_text() == page(name), (
+            f"docs/schema-{name}.md is stale: python -m cosim.schema.docs docs")
