@@ -21,6 +21,9 @@ def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:
     for c in candidates:
         if c.is_file():
             return c.resolve()
+        if c.is_dir():  # an unpacked FMU, or a folder of FMUs
+            raise ModelError(f"FMU {str(spec)!r} is a folder; name the .fmu file (zip "
+                             "it first if it is an unpacked FMU)")
     if p.suffix != ".fmu" and p.name == str(spec):
         try:
             from cosim.hydraulics.build import fmu_path

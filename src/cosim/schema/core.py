@@ -13,7 +13,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import jsonschema
@@ -96,11 +96,6 @@ def table(properties: dict[str, Schema], description: str = "", *,
     return {**s, "required": req} if req else s
 
 
-def one_of_types(description: str, *choices: Schema) -> Schema:
-    """A value of one of several shapes (e.g. a number or a list)."""
-    return {"anyOf": list(choices), "description": description}
-
-
 # -- a file kind -----------------------------------------------------------------------------
 #: a physical-sense check: (the parsed file, where) -> error lines; ``where(key)`` names
 #: the value of a dotted ``key`` as the user gave it (the file, or ``--set key=value``),
@@ -113,14 +108,13 @@ Check = Callable[[dict[str, Any], Where], list[str]]
 class Kind:
     """A kind of input file: its ``schema`` and the physical-sense ``checks`` run once the
     schema holds (each returns its error lines); ``what`` names the file in messages,
-    ``page`` its reference page in docs/."""
+    ``example`` the shipped files of the kind."""
 
     name: str
     what: str
     schema: Schema
     checks: tuple[Check, ...] = ()
     example: str = ""
-    page: str = field(default="")
 
     def errors(self, data: Any, where: str, overridden: Overridden = ()) -> list[str]:
         """Every error of ``data`` (the parsed file) as one line each; none: valid.
@@ -130,7 +124,7 @@ class Kind:
         over = options(overridden)
         found = sorted(_Validator(self.schema).iter_errors(data),
                        key=lambda e: [str(p) for p in e.absolute_path])
-        lines = list(dict.fromkeys(_message(e, data, where, over) for e in _leaves(found)))
+        lines = list(dict.fromkeys(_message(e, where, over) for e in found))
         if lines:
             return lines
 
@@ -144,18 +138,6 @@ class Kind:
         errors = self.errors(data, where, overridden)
         if errors:
             raise ModelError(errors[0])
-
-
-def _leaves(errors: list[jsonschema.ValidationError]) -> list[jsonschema.ValidationError]:
-    """The errors to report: of an ``anyOf``, the one of the choice of the right type."""
-    out = []
-    for e in errors:
-        if e.validator == "anyOf" and e.context:
-            typed = [c for c in e.context if c.validator != "type"]
-            out.append(typed[0] if typed and len(e.context) > 1 else e)
-        else:
-            out.append(e)
-    return out
 
 
 def lookup(data: Any, key: str) -> Any:
@@ -229,8 +211,8 @@ def _example(s: Schema) -> str:
     return f"{lo + (hi - lo) / 4:.2g}"
 
 
-def _message(e: jsonschema.ValidationError, data: Any, where: str,
-             overridden: dict[str, str]) -> str:
+def _message(e: jsonschema.ValidationError, where: str, overridden: dict[str, str]) -> str:
+    """One line for a schema error: where the value came from, what is wrong, the fix."""
     path = dotted(e.absolute_path)
     s, v = e.schema if isinstance(e.schema, dict) else {}, e.instance
     src = _source(path, v, where, overridden)
@@ -244,6 +226,9 @@ def _message(e: jsonschema.ValidationError, data: Any, where: str,
             full == k for k in overridden) else f"{where}: {full}"
         table = f"[{path}]" if path else "the top level"
         return f"{head}: unknown key {bad!r} in {table}{suggest(bad, props)}"
+    if e.validator == "oneOf":  # exactly one of some keys
+        keys = [c["required"][0] for c in e.validator_value if "required" in c]
+        return f"{where}: [{path}] needs exactly one of {', '.join(keys)}"
     if e.validator == "required":
         missing = e.validator_value if isinstance(e.validator_value, list) else []
         need = [m for m in missing if m not in v] or missing

@@ -17,8 +17,6 @@ TITLES = {"scenario": "Scenario file", "machine": "Machine file", "stand": "Stan
 
 
 def _type(s: Schema) -> str:
-    if "anyOf" in s:
-        return " or ".join(_type(c) for c in s["anyOf"])
     t = s.get("type", "any")
     if t == "array":
         n = s.get("minItems")

@@ -35,16 +35,11 @@ import numpy as np
 
 from cosim.errors import ModelError
 from cosim.paths import load_toml
+from cosim.schema.study import PLANS
 
-PLANS = ("grid", "zip", "lhs", "sobol", "saltelli", "morris")
 SAMPLED = ("lhs", "sobol", "saltelli", "morris")
 DISTRIBUTIONS = {"uniform": ("min", "max"), "normal": ("mean", "sd"),
                  "lognormal": ("median", "sigma"), "discrete": ("values",)}
-#: output options of [study]: what each names (see cosim.studies.report)
-OPTIONS = {"pareto": "two metrics to minimise, e.g. [\"mission_time_s\", \"E_supply_J\"]",
-           "sensitivity": "metrics to analyse (saltelli: Sobol indices, morris: mu*, sigma)",
-           "scatter": "metrics to plot against every parameter",
-           "case_timeout": "wall-clock limit of one case (s); a case past it is failed"}
 _EPS = 1e-12  # unit-cube coordinates are kept inside (eps, 1 - eps) for the unbounded laws
 
 
@@ -208,17 +203,9 @@ class Sweep:
     def from_toml(cls, path: str | Path) -> Sweep:
         """Read ``[study]`` (or ``[sweep]``: ``plan`` or ``mode``, ``samples``, ``seed``,
         ``levels`` and output options), ``[parameters]`` and ``[fixed]`` from a TOML file."""
-        data, p = load_toml(path, "sweep file")
-        unknown = set(data) - {"study", "sweep", "parameters", "fixed"}
-        if unknown:
-            raise ModelError(f"sweep file {p}: unknown tables {sorted(unknown)}; use [study], "
-                             "[parameters], [fixed]")
+        data, p = load_toml(path, "sweep file")  # its keys checked by cosim.schema.study
         head = dict(data.get("study", data.get("sweep", {})))
         mode = head.pop("plan", head.pop("mode", "grid"))
         kw = {k: head.pop(k) for k in ("samples", "seed", "levels") if k in head}
-        bad = set(head) - set(OPTIONS)
-        if bad:
-            raise ModelError(f"sweep file {p}: [study] has unknown keys {sorted(bad)}; known: "
-                             f"plan, samples, seed, levels, {', '.join(OPTIONS)}")
         return cls(parameters=data.get("parameters", {}), mode=mode,
                    fixed=data.get("fixed", {}), where=f"sweep file {p.name}", options=head, **kw)

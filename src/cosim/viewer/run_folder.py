@@ -63,7 +63,12 @@ def read_signals(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict[st
         units[name] = unit.rstrip("]")
     if names[:1] != ["time"]:
         raise _not_a_run(path.parent, f"{path.name} does not start with a time column")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        reason = str(exc).split("\n")[0].split(" ... ")[0]
+        raise NotARunError(f"{path} is corrupt ({reason.rstrip('.')}); run it again or "
+                           "restore the file") from None
     if data.shape[0] == 0:
         raise _not_a_run(path.parent, f"{path.name} holds no row: the run failed before "
                                       "its first step")
