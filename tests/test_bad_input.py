@@ -2,9 +2,10 @@
 exit 2, no traceback, nothing written (the schemas of cosim.schema, ``cosim check``).
 
 The corpus of careless and hostile inputs that used to run, be ignored or end in a
-traceback runs the real interpreter (``python -m cosim``); the mutations of every shipped
-model file go through :func:`cosim.cli.main` in this process (the same parser and error
-handling, without an interpreter start per case) and never run a simulation.
+traceback: the options through the real interpreter (``python -m cosim``), the bad files
+and the mutations of every shipped model file through :func:`cosim.cli.main` in this
+process (the same parser and error handling, without an interpreter start per case).
+None of them runs a simulation.
 """
 
 from __future__ import annotations
@@ -73,17 +74,19 @@ INCLUDE_KEY = {"stand.toml": "stand", "hydraulics.toml": "hydraulics",
 
 @pytest.mark.parametrize(("name", "old", "new", "needle"), RUN_CORPUS,
                          ids=[f"{n}:{new.split()[0]}" for n, _, new, _ in RUN_CORPUS])
-def test_a_bad_file_ends_cosim_run_before_the_run_folder(tmp_path, name, old, new,
-                                                         needle) -> None:
+def test_a_bad_file_ends_cosim_run_before_the_run_folder(tmp_path, capsys, monkeypatch,
+                                                         name, old, new, needle) -> None:
     path = mutated(tmp_path, name, old, new)
     if name == "mission.toml":
         args = ["run", "--scenario", str(path)]
     else:
         args = ["run", "--set", f'machine.{INCLUDE_KEY[name]}="{path}"']
     before = listing(tmp_path)
-    res = cosim(*args, "--out", str(tmp_path / "out"), cwd=tmp_path)
-    one_line(res.returncode, res.stderr, needle)
-    assert listing(tmp_path) == before  # nothing written
+    monkeypatch.chdir(tmp_path)
+    code = main([*args, "--out", str(tmp_path / "out")])
+    out = capsys.readouterr()
+    one_line(code, out.err, needle)
+    assert out.out == "" and listing(tmp_path) == before  # nothing written
 
 
 @pytest.mark.parametrize(("args", "needle"), [

@@ -372,12 +372,13 @@ def test_ctrl_c_keeps_what_the_run_computed(user: Path) -> None:
 
 
 def test_an_fmu_refusing_its_parameters_is_one_line_naming_them(user: Path) -> None:
-    """A hydraulics file with a value the FMU refuses at initialisation: exit 2 (nothing
-    ran), one line quoting the FMU's own message, run.json and an empty signals.csv kept."""
+    """A hydraulics file with a value the FMU refuses at initialisation (given as the FMU's
+    own parameter, past the hydraulics schema): exit 2 (nothing ran), one line quoting the
+    FMU's own message, run.json and an empty signals.csv kept."""
     far = _copy_models(user / "site")
     hyd = (far / "hydraulics.toml").read_text()
-    (far / "hydraulics.toml").write_text(
-        hyd.replace("[actuator.main]\n", "[actuator.main]\nbeta_hose = -5.0\n", 1))
+    (far / "hydraulics.toml").write_text(hyd.replace(
+        "[actuator.main]\n", "[actuator.main]\nfmu_parameters = { beta_hose = -5.0 }\n", 1))
     r = cosim("run", "--scenario", str(far / "mission.toml"), "--out", "run", cwd=user)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()

@@ -111,7 +111,7 @@ def test_ground_only_scan_finds_no_trunk() -> None:
 def test_stand_file_errors_name_the_input(tmp_path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("[[tree]]\nx = 1.0\ny = 2.0\nheight = 10.0\n")
-    with pytest.raises(ModelError, match="tree #1 lacks dbh"):
+    with pytest.raises(ModelError, match=r"\[tree #1\] lacks dbh \(m\)"):
         load_stand(bad)
     neg = tmp_path / "neg.csv"
     neg.write_text("name,x,y,dbh,height\na,1,2,-0.2,10\n")

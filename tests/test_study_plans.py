@@ -88,7 +88,8 @@ def test_study_file_unknown_option_is_named(tmp_path: Path) -> None:
     f = tmp_path / "s.toml"
     f.write_text('[study]\nplan = "lhs"\nsamples = 4\nparetto = ["a", "b"]\n'
                  '[parameters]\nx = { min = 0, max = 1 }\n')
-    with pytest.raises(ModelError, match=r"unknown keys \['paretto'\]"):
+    with pytest.raises(ModelError, match=r"unknown key 'paretto' in \[study\]; did you "
+                                         "mean 'pareto'"):
         Sweep.from_toml(f)
 
 

@@ -112,8 +112,8 @@ def _write_variant(tmp_path, old: str, new: str):
         ('"m2.F -> m1.F"', '"m2.x2 -> m1.F"', "unit mismatch"),
         ('type = "cosim.master.python_components:OscillatorMass1"', 'fmu = "missing.fmu"',
          "missing.fmu"),
-        ("kc = 100.0", "kc = 100.0, spring = 3", "bad parameters"),
-        ("extrapolation = 1", "extrapolation = 3", "extrapolation order"),
+        ("kc = 100.0", "kc = 100.0, spring = 3", "unknown key 'spring'"),
+        ("extrapolation = 1", "extrapolation = 3", "simulation.extrapolation = 3: use one of"),
     ],
 )
 def test_cli_bad_system_file_exits_2_with_one_line(tmp_path, capsys, old, new, needle) -> None:
