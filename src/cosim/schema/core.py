@@ -261,7 +261,9 @@ def _wrong_type(want: str, s: Schema, key: str) -> str:
     unit = f" in {s['unit']}" if s.get("unit") not in (None, "1") else ""
     if want == "object":
         keys = sorted(s.get("properties", {}))
-        hint = f"; set one of its keys, e.g. --set {key}.{keys[0]}=..." if keys else ""
+        more = ", ..." if len(keys) > 4 else ""
+        hint = f"; set one of its keys ({', '.join(keys[:4])}{more}), e.g. {key}.{keys[0]}" \
+            if keys else ""
         return f"{key} is a table, not a value{hint}"
     if want == "boolean":
         return "needs true or false (a TOML boolean, no quotes)"
