@@ -261,3 +261,32 @@ def test_the_reference_pages_in_docs_match_the_schemas() -> None:
     for name in MODULES:
         assert (docs / f"schema-{name}.md").read_text() == page(name), (
             f"docs/schema-{name}.md is stale: python -m cosim.schema.docs docs")
+
+
+@pytest.mark.parametrize(("study", "needle"), [
+    ('[sweep]\nmode = "grid"\n[parameters]\n"control.vell" = [0.4]\n',
+     "case 0: study value control.vell=0.4: unknown key 'vell' in [control]; did you mean"),
+    ('[study]\nplan = "grid"\n[parameters]\n"hydraulics.supply.displacement" = [-1.0]\n',
+     "study parameter hydraulics.supply.displacement=-1: out of range"),
+    ('[study]\nplan = "grid"\n[parameters]\n"simulation.force_laws" = ["no"]\n',
+     "simulation.force_laws=no: needs true or false"),
+])
+def test_a_bad_study_case_ends_the_sweep_before_its_folder(tmp_path, capsys, study,
+                                                           needle) -> None:
+    (tmp_path / "s.toml").write_text(study)
+    code = main(["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out"), "-q"])
+    one_line(code, capsys.readouterr().err, needle)
+    assert listing(tmp_path) == {Path("s.toml")}
+
+
+def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.json").write_text('{"status": "completed"}')
+    (run / "signals.csv").write_text("time [s],boom.q1 [rad]\n0,1\n0.1,zz\n")
+    before = listing(tmp_path)
+    one_line(main(["view", str(run), "--no-open"]), capsys.readouterr().err,
+             "signals.csv is corrupt (could not convert string 'zz'")
+    one_line(main(["fmus", "info", str(run)]), capsys.readouterr().err,
+             "is a folder; name the .fmu file")
+    assert listing(tmp_path) == before

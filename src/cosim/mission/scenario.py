@@ -33,24 +33,26 @@ class Scenario:
         """Table ``key`` or ``default``."""
         return self.data.get(key, default)
 
-    def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
+    def with_overrides(self, overrides: dict[str, Any], option: str = "--set") -> Scenario:
         """A copy with dotted keys replaced, e.g. ``{"control.vel": 0.8}``, checked by the
-        scenario's schema (:mod:`cosim.schema.scenario`; errors name ``--set key=value``)."""
+        scenario's schema (:mod:`cosim.schema.scenario`; errors name ``--set key=value``, or
+        ``option key=value``)."""
         data = copy.deepcopy(self.data)
         for key, value in overrides.items():
             table, _, name = key.rpartition(".")
             node = data
             for part in table.split(".") if table else []:
                 if part not in node:  # a table the file lacks changes the mission: not here
-                    raise ModelError(f"--set {key}={value}: {self.path.name} has no table "
+                    raise ModelError(f"{option} {key}={value}: {self.path.name} has no table "
                                      f"{part!r}{suggest(part, node)} (add it to the file)")
                 if not isinstance(node[part], dict):
-                    raise ModelError(f"--set {key}={value}: {part} is a value in "
+                    raise ModelError(f"{option} {key}={value}: {part} is a value in "
                                      f"{self.path.name}, not a table; set {part} itself")
                 node = node[part]
             node[name] = value
         keys = self.overridden | frozenset(overrides)
-        KIND.validate(data, self.path.name, keys)
+        KIND.validate(data, self.path.name, keys if option == "--set" else
+                      {k: f"{option} {k}=" for k in keys})
         return Scenario(data, self.path, keys)
 
     def model_path(self, key: str) -> Path:

@@ -90,7 +90,7 @@ def check_case(case: dict[str, Any]) -> None:
     hydraulics file (an unknown key, a word for a number, a value out of range), before
     anything runs."""
     scenario, fidelity, overrides, hyd = _split(case)
-    sc = _scenario(scenario).with_overrides(overrides)
+    sc = _scenario(scenario).with_overrides(overrides, "study value")
     if fidelity not in (None, "cosim", "kinematic"):
         raise ModelError(f"study: fidelity = {fidelity!r}; use 'cosim' or 'kinematic'")
     if hyd:
