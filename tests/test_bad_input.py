@@ -290,3 +290,9 @@ def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> Non
     one_line(main(["fmus", "info", str(run)]), capsys.readouterr().err,
              "is a folder; name the .fmu file")
     assert listing(tmp_path) == before
+
+
+def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> None:
+    (tmp_path / "s.csv").write_text("name,x,y,dbh,height\na,5.0,1.0,0.3,18\nb,5.1,1.0,0.3,18\n")
+    one_line(main(["check", str(tmp_path / "s.csv")]), capsys.readouterr().err,
+             "trees 'a' (#1) and 'b' (#2) overlap")

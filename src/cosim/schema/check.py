@@ -91,10 +91,9 @@ def scenario_errors(sc: Any) -> list[str]:
 
 
 def reach_errors(data: dict[str, Any], machine: Path, where: str) -> list[str]:
-    """Drag and move targets of a stationary mission beyond the boom's longest reach: the
-    sum of its link lengths and the full extension (m) from the slew axis."""
-    if "chassis" in data:
-        return []  # a moving harvester drives to its targets
+    """Drag and move targets (in the chassis frame {0}, also on a moving harvester) lie
+    within the boom's longest reach from the slew axis, the sum of its link lengths and
+    the full extension (m); one line per target beyond it."""
     from cosim.paths import load_toml
 
     kin = load_toml(machine, "machine file")[0]["kinematics"]

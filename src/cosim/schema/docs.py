@@ -9,11 +9,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cosim.schema.check import MODULES, kind
+from cosim.schema.check import MODULES, kind, reach_errors
 from cosim.schema.core import Schema
 
 TITLES = {"scenario": "Scenario file", "machine": "Machine file", "stand": "Stand file",
           "hydraulics": "Hydraulics file", "system": "System file", "study": "Study file"}
+
+
+#: checks beyond the schema that ``cosim check`` and ``cosim run`` make on a kind
+NOTES = {"scenario": ["The machine, stand and hydraulics files that [machine] names are "
+                      "valid (`cosim check`, `cosim run`).",
+                      " ".join((reach_errors.__doc__ or "").split())]}
 
 
 def _type(s: Schema) -> str:
@@ -102,6 +108,7 @@ def page(name: str) -> str:
     rows: list[str] = []
     _rows(k.schema, "", rows, set(k.schema.get("required", [])), {})
     checks = [" ".join((c.__doc__ or "").split()) for c in k.checks if c.__doc__]
+    checks += NOTES.get(name, [])
     tail = ["", "Checked beyond the single values:", *(f"- {c}" for c in checks)] \
         if checks else []
     return "\n".join(lines + rows + tail) + "\n"
