@@ -111,7 +111,8 @@ class BoomScene:
             mech: MechanicsData | None = MechanicsData.from_toml(machine)
         except ModelError:  # a kinematics-only machine file: pin-spanning boxes
             mech = None
-        hyd = load_toml(hydraulics, "hydraulics file")[0] if hydraulics else None
+        hyd = (load_toml(hydraulics, "hydraulics file", check=False)[0]  # only its sizes
+               if hydraulics else None)
         return cls(kin, mech, load_stand(stand), config, hyd)
 
     def _q_mid(self) -> np.ndarray:
