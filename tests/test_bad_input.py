@@ -254,8 +254,8 @@ def test_the_schemas_know_the_keys_the_code_reads() -> None:
 
 
 def test_the_reference_pages_in_docs_match_the_schemas() -> None:
-    from cosim.schema.check import MODULES
     from cosim.schema.docs import page
+    from cosim.schema.kinds import MODULES
 
     docs = Path(__file__).resolve().parents[1] / "docs"
     for name in MODULES:

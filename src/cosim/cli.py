@@ -120,8 +120,8 @@ def _holds_run(p: Path) -> bool:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.check import scenario_errors
     from cosim.mission import load_scenario, run_mission
-    from cosim.schema.check import scenario_errors
 
     overrides = _overrides(args.set)
     sc = load_scenario(args.scenario)  # bad keys and values end here, before any run
@@ -353,8 +353,8 @@ def _cmd_fmus_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from cosim.check import check_system_run
     from cosim.master.recorder import run_file
-    from cosim.schema.check import check_system_run
 
     check_system_run(args.system, args.stop, args.step)  # before the run folder is made
     out = out_folder(args.out, args.overwrite)
@@ -382,7 +382,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from cosim.schema.check import report
+    from cosim.check import report
 
     return report(args.file, args.kind)
 

@@ -46,7 +46,7 @@ def load_toml(name: str | Path, what: str = "model file", check: bool = True,
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"{what} {p} is not valid TOML: {exc}") from None
     if check:
-        from cosim.schema.check import kind_of_what
+        from cosim.schema.kinds import kind_of_what
 
         kind = kind_of_what(what)
         if kind is not None:

@@ -9,8 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cosim.schema.check import MODULES, kind, reach_errors
 from cosim.schema.core import Schema
+from cosim.schema.kinds import MODULES, kind
 
 TITLES = {"scenario": "Scenario file", "machine": "Machine file", "stand": "Stand file",
           "hydraulics": "Hydraulics file", "system": "System file", "study": "Study file"}
@@ -19,7 +19,10 @@ TITLES = {"scenario": "Scenario file", "machine": "Machine file", "stand": "Stan
 #: checks beyond the schema that ``cosim check`` and ``cosim run`` make on a kind
 NOTES = {"scenario": ["The machine, stand and hydraulics files that [machine] names are "
                       "valid (`cosim check`, `cosim run`).",
-                      " ".join((reach_errors.__doc__ or "").split())]}
+                      "Drag and move targets (in the chassis frame {0}, also on a moving "
+                      "harvester) lie within the boom's longest reach from the slew axis, the "
+                      "sum of its link lengths and the full extension (`cosim check`, `cosim "
+                      "run`)."]}
 
 
 def _type(s: Schema) -> str:

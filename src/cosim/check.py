@@ -1,49 +1,17 @@
-"""Check an input file without running it (``cosim check FILE``): find its kind from its
-content (or ``--kind``), check it against the kind's schema and physical sense, and for a
-scenario also the files it names and whether its drag and move targets are within reach."""
+"""``cosim check FILE``: an input file checked without running it. Its kind is told from
+its content (or ``--kind``), it is checked against the kind's schema and physical sense
+(:mod:`cosim.schema`), and a scenario also for the files it names and whether its drag and
+move targets are within the boom's reach. ``cosim run`` and ``cosim simulate`` make the
+same checks before their run folder is made."""
 
 from __future__ import annotations
 
-import importlib
 import math
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import ModelError
-from cosim.schema.core import Kind
-
-#: file kinds -> their module in cosim.schema
-MODULES = {"scenario": "scenario", "machine": "machine", "stand": "stand",
-           "hydraulics": "hydraulics", "system": "system", "study": "study"}
-#: the ``what`` of :func:`cosim.paths.load_toml` -> the kind it names
-_WHAT = {"scenario": "scenario", "machine file": "machine", "stand file": "stand",
-         "hydraulics file": "hydraulics", "system file": "system", "sweep file": "study"}
-#: top-level tables that tell a file's kind, in order of precedence
-_MARKS = (("phase", "scenario"), ("components", "system"), ("kinematics", "machine"),
-          ("mechanics", "machine"), ("actuator", "hydraulics"), ("tree", "stand"),
-          ("parameters", "study"), ("study", "study"), ("sweep", "study"),
-          ("common", "hydraulics"), ("initial", "scenario"), ("control", "scenario"))
-
-
-def kind(name: str) -> Kind:
-    """The :class:`Kind` called ``name`` (a key of :data:`MODULES`)."""
-    return importlib.import_module(f"cosim.schema.{MODULES[name]}").KIND
-
-
-def kind_of_what(what: str) -> Kind | None:
-    """The kind a loader's ``what`` ("machine file", ...) names, if any."""
-    name = _WHAT.get(what)
-    return kind(name) if name else None
-
-
-def detect(data: dict[str, Any], where: str) -> str:
-    """The kind of a parsed file, from its top-level tables."""
-    for mark, name in _MARKS:
-        if mark in data:
-            return name
-    raise ModelError(f"{where}: cannot tell what kind of file this is (no [[phase]], "
-                     "[components], [kinematics], [actuator.*], [[tree]] or [parameters]); "
-                     f"give --kind ({', '.join(MODULES)})")
+from cosim.schema.kinds import detect, kind
 
 
 def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, list[str]]:
