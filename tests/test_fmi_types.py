@@ -57,15 +57,18 @@ def test_fmi3_types_arrays_resources_through_the_master(fmus: dict[str, Path]) -
 
 
 def test_termination_requested(fmus: dict[str, Path]) -> None:
+    """The step that ends where the FMU asks to stop stands (its outputs are recorded);
+    the run ends at the next step, at that time."""
     for isolate in (False, True):
         c = make_fmu("t", fmus["typed"], {"stop_after": 0.3}, isolate=isolate)
         c.setup(0.0)
         try:
-            c.do_step(0.0, 0.1)
-            c.do_step(0.1, 0.1)
+            for k in range(3):
+                assert c.do_step(0.1 * k, 0.1)
+            assert c.get_outputs()[c.output_index("counter")] == 3
             with pytest.raises(TerminationRequested, match="requested to end the simulation "
                                                            r"at t = 0\.3 s") as exc:
-                c.do_step(0.2, 0.1)
+                c.do_step(0.3, 0.1)
             assert exc.value.t == pytest.approx(0.3)
         finally:
             c.terminate()
@@ -97,14 +100,16 @@ def test_bad_typed_parameters(fmus: dict[str, Path]) -> None:
 
 def test_termination_request_ends_the_run_completed(fmus: dict[str, Path]) -> None:
     """Through the master: the run ends at the request, ``completed``, with what the FMU
-    said in run.json; the rows up to the last accepted step are kept."""
+    said in run.json; the rows up to the last accepted step are kept, the step that ended at
+    the request among them (its outputs, computed by the FMU, are not dropped)."""
     s = System("stop")
     s.add(FMUComponent("t", fmus["typed"], {"stop_after": 0.3}))
     res = simulate(s, MasterOptions(step=0.1), 1.0)
     assert res.status == "completed" and res.failure is None
     assert res.info["terminated"]["t_s"] == pytest.approx(0.3)
     assert "requested to end the simulation" in res.info["terminated"]["reason"]
-    assert res.recorder.time[-1] == pytest.approx(0.2)
+    assert res.recorder.time[-1] == pytest.approx(0.3)
+    assert res.recorder["t.counter"][-1] == 3
 
 
 def test_adaptive_step_refuses_an_fmu_with_a_fixed_step(fmus: dict[str, Path]) -> None:

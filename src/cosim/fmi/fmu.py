@@ -1,4 +1,6 @@
-"""FMU adapter: an FMI 2.0 or 3.0 co-simulation FMU as a cosim component, through fmpy.
+"""FMU adapter: an FMI 1.0, 2.0 or 3.0 FMU as a cosim component, through fmpy: its
+co-simulation interface, or its Model Exchange one integrated over each macro step
+(:mod:`cosim.fmi.model_exchange`; ``interface`` chooses where an FMU has both).
 
 - Value references are resolved once; the step loop calls the FMU's C functions
   (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) directly through ctypes on
@@ -39,7 +41,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError, TerminationRequested
-from cosim.fmi import relative_tolerance
+from cosim.fmi import instances, relative_tolerance
 from cosim.fmi.files import (
     check_fmu_zip,
     file_sha256,
@@ -118,7 +120,8 @@ _MESSAGES_KEPT = 3
 
 
 class FMUComponent(Component):
-    """A co-simulation FMU (FMI 2.0 or 3.0) as a component. See the module docstring."""
+    """An FMU (FMI 1.0, 2.0, 3.0; co-simulation or Model Exchange) as a component. See the
+    module docstring."""
 
     def __init__(
         self,
@@ -131,6 +134,7 @@ class FMUComponent(Component):
         slope: dict[str, Any] | None = None,
         settle: dict[str, Any] | None = None,
         tolerance: float | None = None,
+        interface: str | None = None,
     ) -> None:
         """``slope = {output = "k_h", of = "F", by = "s_dot", dv = 1e-3}`` adds an output
         ``k_h = -d(F)/d(x)`` (the locked stiffness of a cylinder without one) measured at every
@@ -141,12 +145,15 @@ class FMUComponent(Component):
         ``time`` s before the start that drives an output to a target (see :meth:`_settle`),
         for an FMU that cannot take a consistent initial state as parameters.
         ``tolerance``: the relative tolerance the FMU's own integrator is asked for
-        (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default)."""
+        (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default), or
+        of the integrator of a Model Exchange FMU. ``interface``: "co-simulation" or
+        "model-exchange" (None: co-simulation where the FMU has it)."""
         super().__init__(name)
         self.tolerance = relative_tolerance(name, tolerance)
         self._messages: collections.deque[str] = collections.deque(maxlen=_MESSAGES_KEPT)
         self.settle = dict(settle or {})
         self.settle_report: dict[str, Any] = {}
+        self._me: Any = None  # a Model Exchange FMU's integrator
         input_start = dict(start or {})
         self.path = resolve_fmu(path)
         check_fmu_zip(self.path)
@@ -154,18 +161,18 @@ class FMUComponent(Component):
             md = read_model_description(str(self.path), validate=False)
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions on bad XML
             raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc})") from None
-        if md.coSimulation is None:
-            raise ModelError(f"FMU {self.path} has no co-simulation interface; export it for "
-                             "co-simulation (FMI 2.0 or 3.0)")  # fmt: skip
         self.md = md
-        self.fmi3 = md.fmiVersion.startswith("3")
-        if not (self.fmi3 or md.fmiVersion.startswith("2")):
-            raise ModelError(f"FMU {self.path}: FMI {md.fmiVersion} not supported (2.0, 3.0)")
-        self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
-        self.can_interpolate_inputs = (not self.fmi3) and bool(
-            md.coSimulation.canInterpolateInputs)
-        self.can_get_output_rates = int(md.coSimulation.maxOutputDerivativeOrder or 0) >= 1
-        self.can_vary_step = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
+        self.major = instances.fmi_major(md, self.path)
+        self.fmi3 = self.major == 3
+        self.interface = instances.choose_interface(md, self.path, interface)
+        self.model_exchange = self.interface == instances.MODEL_EXCHANGE
+        caps = instances.interface_of(md, self.interface)
+        self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
+        cs = None if self.model_exchange else caps
+        self.can_interpolate_inputs = self.major == 2 and bool(cs and cs.canInterpolateInputs)
+        self.can_get_output_rates = int(getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1
+        self.can_vary_step = self.model_exchange or bool(
+            getattr(cs, "canHandleVariableCommunicationStepSize", False))
         theirs = {v.name: v for v in md.modelVariables}
         maps = parse_port_map(name, dict(port_map or {}))
         for ours, m in maps.items():
@@ -277,6 +284,7 @@ class FMUComponent(Component):
         self._t = 0.0
         self._eval_ok = False  # evaluate_outputs: set in _compile (an FMU in this process)
         self._trial: Any = None  # the evaluate_outputs arguments whose trial inputs are set
+        self._end_at: float | None = None  # an FMU asked to end at the end of its last step
 
     def _setup_slope(self, slope: dict[str, Any]) -> None:
         where = f"{self.name}: slope {slope}"
@@ -334,33 +342,6 @@ class FMUComponent(Component):
                 for k, v in self.parameters.items() if v != self._param0.get(k)}  # fmt: skip
 
     # set-up -------------------------------------------------------------
-    def _instantiate(self, common: dict[str, str]) -> None:
-        """Load and instantiate the FMU with a logger that keeps its last warnings and errors
-        for the failure messages (:meth:`_said`) and run.json (``messages``) instead of
-        printing them."""
-        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions
-        from fmpy.fmi2 import fmi2CallbackLoggerTYPE as Logger2
-        from fmpy.fmi3 import FMU3Slave
-
-        said = self._messages
-        said.clear()
-
-        def keep(status: int, message: bytes | None, percent: bool) -> None:
-            if status >= 1 and message:  # warning and worse
-                text = message.decode("utf-8", "replace").strip()
-                said.append(text.replace("%%", "%") if percent else text)
-
-        if self.fmi3:
-            self.fmu = FMU3Slave(guid=self.md.instantiationToken, **common)
-            self.fmu.instantiate(logMessage=lambda env, status, cat, msg: keep(status, msg, False))
-        else:
-            callbacks = fmi2CallbackFunctions()  # FMI 2 messages are printf formats
-            callbacks.logger = Logger2(lambda env, name, status, cat, msg: keep(status, msg, True))
-            callbacks.allocateMemory = defaultCallbacks.allocateMemory
-            callbacks.freeMemory = defaultCallbacks.freeMemory
-            self.fmu = FMU2Slave(guid=self.md.guid, **common)
-            self.fmu.instantiate(callbacks=callbacks)
-
     def _said(self) -> str:
         """What the FMU logged (warnings, errors) since set-up, as a message suffix."""
         return f"; the FMU said: {' / '.join(self._messages)}" if self._messages else ""
@@ -374,18 +355,25 @@ class FMUComponent(Component):
         self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{os.getpid()}_{self.name}_"))
         safe_extract(self.path, self._tmp)
         common = {"unzipDirectory": str(self._tmp), "instanceName": self.name,
-                  "modelIdentifier": self.md.coSimulation.modelIdentifier}  # fmt: skip
+                  "modelIdentifier": instances.interface_of(self.md, self.interface)
+                  .modelIdentifier}  # fmt: skip
+        self._messages.clear()
         try:
-            self._instantiate(common)
-            if not self.fmi3:
-                self.fmu.setupExperiment(tolerance=self.tolerance, startTime=t0)
-            self._write_parameters()
-            if self.fmi3:
-                self.fmu.enterInitializationMode(tolerance=self.tolerance, startTime=t0)
-            else:
-                self.fmu.enterInitializationMode()
-            self._set_values([p.name for p in self.inputs], [p.start for p in self.inputs])
-            self.fmu.exitInitializationMode()
+            self.fmu = instances.instantiate(self.md, self.major, self.interface, common,
+                                             self._messages)  # fmt: skip
+            info = instances.initialize(
+                self.fmu, self.major, self.interface, self.tolerance, t0,
+                self._write_parameters,
+                lambda: self._set_values([p.name for p in self.inputs],
+                                         [p.start for p in self.inputs]))  # fmt: skip
+            if self.model_exchange:
+                from cosim.fmi.model_exchange import ModelExchangeStepper
+
+                self._me = ModelExchangeStepper(self.fmu, self.md, self.major, self.tolerance,
+                                                t0, f"{self.name}: FMU {self.path.name}", info,
+                                                self._messages)  # fmt: skip
+        except TerminationRequested:
+            raise
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions here
             raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
                                   f"t = {t0:g} s ({exc}){self._said()}") from None
@@ -393,7 +381,7 @@ class FMUComponent(Component):
         if self._n_in:  # the start values, as set_inputs would have left them
             x0 = np.array([q.start for q in self.inputs[:self._n_in]])
             self._np_in[:] = (x0 - self._o_in) / self._f_in
-        self._t = t0
+        self._t, self._end_at = t0, None
         if self.settle:
             self._settle(t0, t_user)
 
@@ -495,10 +483,12 @@ class FMUComponent(Component):
         written into its ``c_double`` arguments, but releasing the GIL (the FMU's solver)."""
         fmi3 = self.fmi3
         dll = ctypes.PyDLL(self.fmu.dll._name, handle=self.fmu.dll._handle)
-        p = "fmi3" if fmi3 else "fmi2"
-        self._set = dll[f"{p}SetFloat64" if fmi3 else "fmi2SetReal"]
-        self._get = dll[f"{p}GetFloat64" if fmi3 else "fmi2GetReal"]
-        self._step = self.fmu.dll[f"{p}DoStep"]
+
+        def fn(name: str) -> str:
+            return instances.c_function(self.fmu, self.major, name)
+
+        self._set, self._get = dll[fn("SetReal")], dll[fn("GetReal")]
+        self._step = self._me.c_step if self.model_exchange else self.fmu.dll[fn("DoStep")]
         c = self._c = ctypes.c_void_p(self.fmu.component)
         self._eval_args: dict[tuple[bytes, bytes], Any] = {}
         self._trial = None
@@ -528,15 +518,14 @@ class FMUComponent(Component):
         self._eval_ok = (self._slope is None and not self._typed_in and not self._typed_out
                          and len(vr_in) == n_in)  # fmt: skip
         if self.can_interpolate_inputs:
-            self._set_der = dll["fmi2SetRealInputDerivatives"]
+            self._set_der = dll[fn("SetRealInputDerivatives")]
             orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
             self._buf_der = (ctypes.c_double * n_in)()
             self._np_der = np.ctypeslib.as_array(self._buf_der)
             self._der_in_args = [(c, self._vr_in, ctypes.c_size_t(n_in), o, self._buf_der)
                                  for o in orders]  # fmt: skip
         if self.can_get_output_rates:
-            self._get_der = dll[f"{p}GetOutputDerivatives" if fmi3
-                                else "fmi2GetRealOutputDerivatives"]  # fmt: skip
+            self._get_der = dll[fn("GetRealOutputDerivatives")]
             self._der_args: dict[bytes, Any] = {}
             if self.can_interpolate_inputs:
                 self._zero_der_args = (c, self._vr_in, ctypes.c_size_t(n_in), orders[0],
@@ -545,14 +534,17 @@ class FMUComponent(Component):
         self._get_args = self._value_args(self._vr_out, self._buf_out)
         self._u_typed = [q.start for q in self.inputs[n_in:]]
         self._t_c, self._h_c = ctypes.c_double(), ctypes.c_double()  # doStep's t and h
-        if fmi3:  # noSetFMUStatePriorToCurrentPoint, then the flags and lastSuccessfulTime
+        if self.model_exchange:  # ModelExchangeStepper.c_step(c, t, h)
+            self._step_args: tuple[Any, ...] = (c, self._t_c, self._h_c)
+        elif fmi3:  # noSetFMUStatePriorToCurrentPoint, then the flags and lastSuccessfulTime
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
-            self._step_args: tuple[Any, ...] = (
+            self._step_args = (
                 c, self._t_c, self._h_c, ctypes.c_bool(True),
                 *[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))  # fmt: skip
-        else:  # fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint)
-            self._step_args = (c, self._t_c, self._h_c, ctypes.c_int(1))
+        else:  # fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint), fmiDoStep's newStep
+            self._step_args = (c, self._t_c, self._h_c,
+                               ctypes.c_int(1) if self.major == 2 else ctypes.c_ubyte(1))
 
     def _value_args(self, vr: Any, buf: Any) -> tuple[Any, ...]:
         """The arguments of fmi2Set/GetReal (c, vr, nvr, values) or fmi3Set/GetFloat64
@@ -713,6 +705,8 @@ class FMUComponent(Component):
         return True
 
     def _do_step(self, t: float, h: float) -> bool:
+        if self._end_at is not None:
+            self._terminated(self._end_at)
         if self._trial is not None:
             self._restore()
         self._t_c.value, self._h_c.value = t, h
@@ -722,8 +716,8 @@ class FMUComponent(Component):
             return False
         if status > 1:
             self._fail("doStep", status, t)
-        if self.fmi3 and self._flags[1].value:
-            self._terminated(t + h)
+        if self.fmi3 and not self.model_exchange and self._flags[1].value:
+            self._end_at = t + h  # this step's outputs stand: the run ends at the next step
         self._t = t + h
         return True
 
@@ -775,9 +769,11 @@ class FMUComponent(Component):
         set_args, get_args, step_args = self._set_args, self._get_args, self._step_args
         t_c, h_c = self._t_c, self._h_c
         has_inputs = self._n_in > 0
-        fmi3, flags = self.fmi3, getattr(self, "_flags", None)
+        fmi3, flags = self.fmi3 and not self.model_exchange, getattr(self, "_flags", None)
 
         def step(t: float, h: float) -> bool:
+            if self._end_at is not None:
+                self._terminated(self._end_at)
             if has_inputs and set_real(*set_args) > 1:
                 self._fail("set inputs" + self._signals(self.inputs, self._np_in), 3, t)
             t_c.value, h_c.value = t, h
@@ -789,7 +785,7 @@ class FMUComponent(Component):
                 if status > 1:
                     self._fail("doStep", status, t)
             elif fmi3 and flags[1].value:
-                self._terminated(t + h)
+                self._end_at = t + h
             if get_real(*get_args) > 1:
                 self._fail("get outputs", 3, t + h)
             self._t = t + h
@@ -831,6 +827,9 @@ class FMUComponent(Component):
                 pass
             finally:
                 self._states = []
+                if self._me is not None:
+                    self._me.free()
+                    self._me = None
                 fmu.freeInstance()
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
@@ -843,6 +842,8 @@ class FMUComponent(Component):
             "sha256": file_sha256(self.path),
             "guid": md.instantiationToken if self.fmi3 else md.guid,
             "fmi_version": md.fmiVersion,
+            "interface": self.interface,
+            **({"integrator": self._me.report()} if self._me is not None else {}),
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
             **({"tolerance": self.tolerance} if self.tolerance is not None else {}),

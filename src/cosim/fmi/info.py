@@ -6,19 +6,23 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.fmi.fmu import FMUComponent
+from cosim.fmi.instances import interface_of
 
 
 def describe(path: str | Path) -> str:
     """A text table of the FMU at ``path`` as the adapter sees it (units: the FMU's own)."""
     c = FMUComponent("fmu", path)
-    md, cs = c.md, c.md.coSimulation
+    md = c.md
     caps = {
         "canGetAndSetFMUstate": c.can_get_set_state,
         "canInterpolateInputs": c.can_interpolate_inputs,
-        "maxOutputDerivativeOrder": int(cs.maxOutputDerivativeOrder or 0),
+        "maxOutputDerivativeOrder": int(getattr(interface_of(md, c.interface),
+                                                "maxOutputDerivativeOrder", 0) or 0),
         "canHandleVariableCommunicationStepSize": c.can_vary_step,
     }
-    lines = [f"{c.path.name}: {md.modelName}, FMI {md.fmiVersion} co-simulation "
+    both = md.coSimulation is not None and md.modelExchange is not None
+    also = ' (also model-exchange: interface = "model-exchange")' if both else ""
+    lines = [f"{c.path.name}: {md.modelName}, FMI {md.fmiVersion} {c.interface}{also} "
              f"({md.generationTool or 'unknown tool'})",
              "capabilities: " + ", ".join(f"{k} {v}" for k, v in caps.items())]  # fmt: skip
     for title, ports in (("inputs", c.inputs), ("outputs", c.outputs)):

@@ -1,0 +1,286 @@
+"""A Model Exchange FMU (FMI 1.0, 2.0, 3.0) stepped like a co-simulation FMU: its
+continuous states integrated over each macro step by CVODE (SUNDIALS, as shipped with fmpy:
+BDF, dense Newton), with state events (zero crossings of its event indicators, located by
+CVODE's root finding), time events (its next event time, a stop time of the integration) and
+step events (``completedIntegratorStep`` after every internal step) handled by an event
+iteration, and its inputs held over the step.
+
+Between macro steps the FMU rests in event mode (FMI 2 and 3): inputs of any variability may
+be set there, and the next step begins with an event iteration that takes them in, so a
+discontinuous input is an input event. The integrator restarts at every macro step from the
+FMU's states (a rollback of the FMU's state needs nothing more). The relative tolerance is
+the component's ``tolerance`` (default 1e-6); absolute tolerances are that times each
+state's nominal value. An FMU that asks to terminate at the end of a step keeps that step
+(its outputs are recorded); the run ends at the next step (:class:`TerminationRequested`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import SimulationError, TerminationRequested
+from cosim.fmi.instances import c_function
+
+DEFAULT_RTOL = 1e-6
+_MAX_STEPS = 200_000  # internal steps per macro step before the step is refused
+_OK, _ERROR = 0, 3
+
+
+def _cvode() -> Any:
+    """fmpy's SUNDIALS bindings, with the functions it does not bind."""
+    from fmpy import sundials as sd
+    from fmpy.sundials import libraries as libs
+
+    for lib, name, args in ((libs.sundials_cvode, "CVodeSetStopTime", [ctypes.c_void_p,
+                                                                        ctypes.c_double]),
+                            (libs.sundials_nvecserial, "N_VDestroy_Serial", [sd.N_Vector]),
+                            (libs.sundials_sunmatrixdense, "SUNMatDestroy_Dense",
+                             [ctypes.c_void_p]),
+                            (libs.sundials_sunlinsoldense, "SUNLinSolFree_Dense",
+                             [ctypes.c_void_p]),
+                            (libs.sundials_core, "SUNContext_Free",
+                             [ctypes.POINTER(ctypes.c_void_p)])):  # fmt: skip
+        if not hasattr(sd, name):
+            f = getattr(lib, name)
+            f.argtypes, f.restype = args, (None if name.startswith("N_V") else ctypes.c_int)
+            setattr(sd, name, f)
+    return sd
+
+
+class ModelExchangeStepper:
+    """Steps the instantiated and initialised fmpy Model Exchange FMU ``fmu`` (FMI
+    ``major``) from macro step to macro step. ``label`` heads messages (component and
+    FMU file); ``init_event``: FMI 1's event info returned by its initialisation."""
+
+    def __init__(self, fmu: Any, md: Any, major: int, tolerance: float | None, t0: float,
+                 label: str, init_event: Any = None, said: Any = None) -> None:
+        self.fmu, self.major, self.label = fmu, major, label
+        self.said = said if said is not None else []
+        self.rtol = DEFAULT_RTOL if tolerance is None else tolerance
+        self.nx = int(md.numberOfContinuousStates)
+        self.nz = int(md.numberOfEventIndicators)
+        me = md.modelExchange
+        self.needs_completed = major == 1 or bool(getattr(me, "needsCompletedIntegratorStep",
+                                                          True))  # fmt: skip
+        self.c = ctypes.c_void_p(fmu.component)
+        f: Callable[[str], Any] = lambda name: getattr(fmu.dll, c_function(fmu, major, name))  # noqa: E731
+        self._set_time = f("SetTime")
+        self._set_x = f("SetContinuousStates")
+        self._get_x = f("GetContinuousStates")
+        self._get_dx = f("GetContinuousStateDerivatives" if major == 3 else "GetDerivatives")
+        self._get_z = f("GetEventIndicators")
+        self._get_nominal = f("GetNominalContinuousStates" if major == 1
+                              else "GetNominalsOfContinuousStates")  # fmt: skip
+        self.in_event_mode = major > 1  # FMI 2 / 3 leave initialisation in event mode
+        self.next_time: float | None = None
+        self.pending_end: float | None = None
+        self.t = t0
+        self.counts = {"steps": 0, "rhs": 0, "state_events": 0, "time_events": 0,
+                       "step_events": 0}  # fmt: skip
+        if major == 1:
+            self._fmi1_event_info(init_event, t0)
+        else:
+            self._iterate(t0)
+        self._setup_cvode(t0)
+
+    # CVODE --------------------------------------------------------------
+    def _setup_cvode(self, t0: float) -> None:
+        sd = self.sd = _cvode()
+        n = max(self.nx, 1)  # an FMU without states: one dummy state (root finding only)
+        self.ctx = sd.SUNContext()
+        self._check(sd.SUNContext_Create(sd.SUN_COMM_NULL, ctypes.byref(self.ctx)), "create")
+        self.y = sd.N_VNew_Serial(n, self.ctx)
+        self.abstol = sd.N_VNew_Serial(n, self.ctx)
+        self.py = sd.NV_DATA_S(self.y)
+        self.np_y = np.ctypeslib.as_array(self.py, (n,))
+        self.np_abstol = np.ctypeslib.as_array(sd.NV_DATA_S(self.abstol), (n,))
+        self.np_y[:] = 0.0
+        self.mem = sd.CVodeCreate(sd.CV_BDF, self.ctx)
+        self._rhs = sd.CVRhsFn(self._f)  # kept: CVODE holds the pointers
+        self._root = sd.CVRootFn(self._g)
+        self._error: list[str] = []
+        self._err_fn = sd.SUNErrHandlerFn(
+            lambda line, func, file, msg, code, data, ctx: self._error.append(
+                f"{(func or b'').decode()}: {(msg or b'').decode()}"))  # fmt: skip
+        self._check(sd.SUNContext_PushErrHandler(self.ctx, self._err_fn, None), "set-up")
+        self._check(sd.CVodeInit(self.mem, self._rhs, t0, self.y), "init")
+        if self.nz:
+            self._check(sd.CVodeRootInit(self.mem, self.nz, self._root), "root init")
+            self._check(sd.CVodeSetNoInactiveRootWarn(self.mem), "root init")
+        self.A = sd.SUNDenseMatrix(n, n, self.ctx)
+        self.LS = sd.SUNLinSol_Dense(self.y, self.A, self.ctx)
+        self._check(sd.CVodeSetLinearSolver(self.mem, self.LS, self.A), "linear solver")
+        self.roots = (ctypes.c_int * max(self.nz, 1))()
+        self.tret = ctypes.c_double()
+
+    def _check(self, flag: int, what: str) -> None:
+        if flag < 0:
+            why = f": {self._error[-1]}" if getattr(self, "_error", None) else ""
+            raise SimulationError(f"{self.label}: CVODE {what} failed (flag {flag}){why}")
+
+    def _f(self, t: float, y: Any, ydot: Any, _data: Any) -> int:
+        """dx/dt for CVODE: the FMU's derivatives at time t and states y."""
+        self.counts["rhs"] += 1
+        if self._set_time(self.c, t) > 1:
+            return -1
+        if not self.nx:
+            self.sd.NV_DATA_S(ydot)[0] = 0.0
+            return 0
+        if self._set_x(self.c, self.sd.NV_DATA_S(y), self.nx) > 1:
+            return 1  # recoverable: CVODE retries with a smaller step
+        return 0 if self._get_dx(self.c, self.sd.NV_DATA_S(ydot), self.nx) <= 1 else 1
+
+    def _g(self, t: float, y: Any, gout: Any, _data: Any) -> int:
+        """The FMU's event indicators at time t and states y."""
+        if self._set_time(self.c, t) > 1:
+            return -1
+        if self.nx and self._set_x(self.c, self.sd.NV_DATA_S(y), self.nx) > 1:
+            return -1
+        return 0 if self._get_z(self.c, gout, self.nz) <= 1 else -1
+
+    def _restart(self, t: float) -> None:
+        """CVODE restarted at time t from the FMU's states and nominal values."""
+        if self.nx:
+            if self._get_x(self.c, self.py, self.nx) > 1:
+                raise SimulationError(f"{self.label}: get continuous states failed at t = "
+                                      f"{t:.9g} s")
+            if self._get_nominal(self.c, self.sd.NV_DATA_S(self.abstol), self.nx) > 1:
+                self.np_abstol[:] = 1.0
+            self.np_abstol[:] = self.rtol * np.where(self.np_abstol > 0, self.np_abstol, 1.0)
+        else:
+            self.np_abstol[:] = self.rtol
+        self._check(self.sd.CVodeReInit(self.mem, t, self.y), "restart")
+        self._check(self.sd.CVodeSVtolerances(self.mem, self.rtol, self.abstol), "tolerances")
+
+    # events -------------------------------------------------------------
+    def _fmi1_event_info(self, info: Any, t: float) -> None:
+        """FMI 1: the event iteration until it converges (``info``: a first result)."""
+        while True:
+            converged, _, _, terminate, upcoming, t_next = info or self.fmu.eventUpdate()
+            info = None
+            if terminate:
+                self._terminate(t)
+            if converged:
+                self.next_time = float(t_next) if upcoming else None
+                return
+
+    def _iterate(self, t: float) -> None:
+        """An event iteration at time t: FMI 2 / 3 in event mode, FMI 1 by eventUpdate."""
+        if self.major == 1:
+            self._fmi1_event_info(None, t)
+            return
+        if not self.in_event_mode:
+            self.fmu.enterEventMode()
+            self.in_event_mode = True
+        update = self.fmu.newDiscreteStates if self.major == 2 else self.fmu.updateDiscreteStates
+        while True:
+            needed, terminate, _, _, next_defined, t_next = update()
+            if terminate:
+                self._terminate(t)
+            if not needed:
+                self.next_time = float(t_next) if next_defined else None
+                return
+
+    def _continuous(self) -> None:
+        if self.in_event_mode:
+            self.fmu.enterContinuousTimeMode()
+            self.in_event_mode = False
+
+    def _terminate(self, t: float) -> None:
+        raise TerminationRequested(f"{self.label} requested to end the simulation at "
+                                   f"t = {t:.9g} s", t)
+
+    def _completed_step(self, t: float) -> bool:
+        """completedIntegratorStep: True for a step event."""
+        if self.major == 1:
+            return bool(self.fmu.completedIntegratorStep())
+        event, terminate = self.fmu.completedIntegratorStep()
+        if terminate:
+            self._terminate(t)
+        return bool(event)
+
+    # the macro step -----------------------------------------------------
+    def c_step(self, _c: Any, t_c: ctypes.c_double, h_c: ctypes.c_double, *_: Any) -> int:
+        """The step with doStep's arguments (component, t, h): an FMI status."""
+        return self.step(t_c.value, h_c.value)
+
+    def step(self, t: float, h: float) -> int:
+        """Integrate from t to t + h (s), the inputs as set: 0 (OK) or 3 (error, the reason
+        in :attr:`error`). Raises :class:`TerminationRequested` for an FMU that asks to end
+        the run (at the end of the step: at the next call)."""
+        if self.pending_end is not None:
+            self._terminate(self.pending_end)
+        sd, t_end = self.sd, t + h
+        eps = 1e-12 * max(1.0, abs(t_end))
+        self._set_time(self.c, t)
+        self._iterate(t)  # the inputs set since the last step
+        self._continuous()
+        self._restart(t)
+        t_cur, n = t, 0
+        self.error = ""
+        while t_cur < t_end - eps:
+            time_event = self.next_time is not None and self.next_time < t_end - eps
+            t_stop = max(self.next_time, t_cur) if time_event else t_end  # type: ignore[type-var]
+            if t_stop > t_cur + eps:
+                self._check(sd.CVodeSetStopTime(self.mem, t_stop), "stop time")
+                flag = sd.CVode(self.mem, t_stop, self.y, ctypes.byref(self.tret), 2)  # ONE_STEP
+                if flag < 0:
+                    return self._failed(f"CVODE failed at t = {self.tret.value:.9g} s (flag "
+                                        f"{flag})" + (f": {self._error[-1]}" if self._error
+                                                      else ""))  # fmt: skip
+                n += 1
+                if n > _MAX_STEPS:
+                    return self._failed(f"more than {_MAX_STEPS} internal steps in one macro "
+                                        f"step at t = {t_cur:.9g} s")
+                t_cur = t_stop if flag == 1 else self.tret.value  # CV_TSTOP_RETURN: exactly
+                self._set_time(self.c, t_cur)
+                if self.nx:
+                    self._set_x(self.c, self.py, self.nx)
+                event = flag == sd.CV_ROOT_RETURN
+                self.counts["state_events"] += event
+                if self.needs_completed and self._completed_step(t_cur):
+                    self.counts["step_events"] += 1
+                    event = True
+            else:
+                event = False
+            at_time_event = time_event and t_cur >= t_stop - eps
+            self.counts["time_events"] += at_time_event
+            if (event or at_time_event) and t_cur < t_end - eps:
+                self._iterate(t_cur)
+                self._continuous()
+                self._restart(t_cur)
+        self.counts["steps"] += n
+        self.t = t_end
+        self._set_time(self.c, t_end)
+        try:
+            self._iterate(t_end)  # an event at the end of the step, then inputs may be set
+        except TerminationRequested:
+            self.pending_end = t_end  # the step and its outputs stand
+        return _OK
+
+    def _failed(self, why: str) -> int:
+        self.error = why
+        self.said.append(why)
+        return _ERROR
+
+    def report(self) -> dict[str, Any]:
+        """For run.json: the solver, its tolerance, states, event indicators and counts."""
+        return {"solver": "CVODE (BDF)", "rtol": self.rtol, "states": self.nx,
+                "event_indicators": self.nz, **self.counts}  # fmt: skip
+
+    def free(self) -> None:
+        """Free CVODE's memory (the FMU is the caller's)."""
+        if getattr(self, "mem", None) is None:
+            return
+        sd = self.sd
+        sd.CVodeFree(ctypes.byref(ctypes.c_void_p(self.mem)))
+        sd.SUNLinSolFree_Dense(self.LS)
+        sd.SUNMatDestroy_Dense(self.A)
+        sd.N_VDestroy_Serial(self.y)
+        sd.N_VDestroy_Serial(self.abstol)
+        sd.SUNContext_Free(ctypes.byref(self.ctx))
+        self.mem = None
