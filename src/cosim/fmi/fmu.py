@@ -371,7 +371,7 @@ class FMUComponent(Component):
 
                 self._me = ModelExchangeStepper(self.fmu, self.md, self.major, self.tolerance,
                                                 t0, f"{self.name}: FMU {self.path.name}", info,
-                                                self._messages)  # fmt: skip
+                                                self._messages, bool(self.inputs))  # fmt: skip
         except TerminationRequested:
             raise
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions here

@@ -54,12 +54,18 @@ def _cvode() -> Any:
 class ModelExchangeStepper:
     """Steps the instantiated and initialised fmpy Model Exchange FMU ``fmu`` (FMI
     ``major``) from macro step to macro step. ``label`` heads messages (component and
-    FMU file); ``init_event``: FMI 1's event info returned by its initialisation."""
+    FMU file); ``init_event``: FMI 1's event info returned by its initialisation; ``said``
+    (a list or deque) gets the reason of a failed step; ``has_inputs``: the FMU has inputs
+    (which may jump between steps)."""
 
     def __init__(self, fmu: Any, md: Any, major: int, tolerance: float | None, t0: float,
-                 label: str, init_event: Any = None, said: Any = None) -> None:
+                 label: str, init_event: Any = None, said: Any = None,
+                 has_inputs: bool = True) -> None:
         self.fmu, self.major, self.label = fmu, major, label
         self.said = said if said is not None else []
+        #: inputs may jump between steps: CVODE restarts at every step (else only after
+        #: events and rollbacks)
+        self.restart_each_step = has_inputs
         self.rtol = DEFAULT_RTOL if tolerance is None else tolerance
         self.nx = int(md.numberOfContinuousStates)
         self.nz = int(md.numberOfEventIndicators)
@@ -115,6 +121,10 @@ class ModelExchangeStepper:
         self.LS = sd.SUNLinSol_Dense(self.y, self.A, self.ctx)
         self._check(sd.CVodeSetLinearSolver(self.mem, self.LS, self.A), "linear solver")
         self.roots = (ctypes.c_int * max(self.nz, 1))()
+        self.py_check = (ctypes.c_double * max(self.nx, 1))()
+        self.np_check = np.ctypeslib.as_array(self.py_check)[: self.nx]
+        self.cvode_at_t = False  # CVODE's state is at self.t (set by a step)
+        self.changed_at_end = False
         self.tret = ctypes.c_double()
 
     def _check(self, flag: int, what: str) -> None:
@@ -157,33 +167,38 @@ class ModelExchangeStepper:
         self._check(self.sd.CVodeSVtolerances(self.mem, self.rtol, self.abstol), "tolerances")
 
     # events -------------------------------------------------------------
-    def _fmi1_event_info(self, info: Any, t: float) -> None:
-        """FMI 1: the event iteration until it converges (``info``: a first result)."""
+    def _fmi1_event_info(self, info: Any, t: float) -> bool:
+        """FMI 1: the event iteration until it converges (``info``: a first result); True
+        if the states' values or references changed."""
+        changed = False
         while True:
-            converged, _, _, terminate, upcoming, t_next = info or self.fmu.eventUpdate()
-            info = None
+            converged, refs, values, terminate, upcoming, t_next = (info or
+                                                                    self.fmu.eventUpdate())
+            info, changed = None, changed or refs or values
             if terminate:
                 self._terminate(t)
             if converged:
                 self.next_time = float(t_next) if upcoming else None
-                return
+                return changed
 
-    def _iterate(self, t: float) -> None:
-        """An event iteration at time t: FMI 2 / 3 in event mode, FMI 1 by eventUpdate."""
+    def _iterate(self, t: float) -> bool:
+        """An event iteration at time t: FMI 2 / 3 in event mode, FMI 1 by eventUpdate;
+        True if the values or nominals of the continuous states changed."""
         if self.major == 1:
-            self._fmi1_event_info(None, t)
-            return
+            return self._fmi1_event_info(None, t)
         if not self.in_event_mode:
             self.fmu.enterEventMode()
             self.in_event_mode = True
         update = self.fmu.newDiscreteStates if self.major == 2 else self.fmu.updateDiscreteStates
+        changed = False
         while True:
-            needed, terminate, _, _, next_defined, t_next = update()
+            needed, terminate, nominals, values, next_defined, t_next = update()
+            changed = changed or nominals or values
             if terminate:
                 self._terminate(t)
             if not needed:
                 self.next_time = float(t_next) if next_defined else None
-                return
+                return changed
 
     def _continuous(self) -> None:
         if self.in_event_mode:
@@ -217,9 +232,10 @@ class ModelExchangeStepper:
         sd, t_end = self.sd, t + h
         eps = 1e-12 * max(1.0, abs(t_end))
         self._set_time(self.c, t)
-        self._iterate(t)  # the inputs set since the last step
+        changed = self._iterate(t)  # the inputs set since the last step
         self._continuous()
-        self._restart(t)
+        if changed or self.restart_each_step or not self._continues(t):
+            self._restart(t)
         t_cur, n = t, 0
         self.error = ""
         while t_cur < t_end - eps:
@@ -254,13 +270,23 @@ class ModelExchangeStepper:
                 self._continuous()
                 self._restart(t_cur)
         self.counts["steps"] += n
-        self.t = t_end
+        self.t, self.cvode_at_t = t_end, True
         self._set_time(self.c, t_end)
-        try:
-            self._iterate(t_end)  # an event at the end of the step, then inputs may be set
+        try:  # an event at the end of the step, then inputs may be set
+            self.changed_at_end = self._iterate(t_end)
         except TerminationRequested:
             self.pending_end = t_end  # the step and its outputs stand
         return _OK
+
+    def _continues(self, t: float) -> bool:
+        """True if CVODE may go on from where it stopped: at t, at the FMU's states (no
+        rollback, no change by the event iteration at the end of the last step)."""
+        if self.changed_at_end or self.t != t or not self.cvode_at_t:
+            return False
+        if self.nx:
+            self._get_x(self.c, self.py_check, self.nx)
+            return bool(np.array_equal(self.np_check, self.np_y))
+        return True
 
     def _failed(self, why: str) -> int:
         self.error = why
