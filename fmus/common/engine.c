@@ -358,6 +358,15 @@ int engine_do_step(Engine *e, double step_size) {
     return ENG_OK;
 }
 
+int engine_derivatives(Engine *e, double dy[]) {
+    if (e->st.mode != MODE_STEP)
+        return engine_error(e, ENG_ERROR, "derivatives: the FMU is not initialized");
+    HydInputs in[N_ACT];
+    inputs_of(e, e->st.v, 0.0, in);
+    hyd_rhs(&e->sys, in, e->st.y, dy);
+    return ENG_OK;
+}
+
 int engine_store_state(Engine *e, void **slot, const EngineState *src) {
     if (!*slot) *slot = malloc(sizeof(EngineState));
     if (!*slot) return engine_error(e, ENG_ERROR, "FMU state: out of memory");

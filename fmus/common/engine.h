@@ -56,6 +56,8 @@ int engine_directional_derivative(Engine *e, const unsigned int unknown[], size_
                                   const unsigned int known[], size_t nk, const double seed[],
                                   double sensitivity[]);
 int engine_do_step(Engine *e, double step_size);
+/* Model Exchange: dy/dt of the states e->st.y at the current variables (step mode). */
+int engine_derivatives(Engine *e, double dy[]);
 /* Copy src into *slot, allocating it when NULL (fmiGetFMUState, fmiDeserializeFMUState). */
 int engine_store_state(Engine *e, void **slot, const EngineState *src);
 int engine_restore(Engine *e, const EngineState *s);

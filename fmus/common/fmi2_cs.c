@@ -1,12 +1,23 @@
-/* FMI 2.0 co-simulation interface onto the FMI-independent engine (engine.c). */
+/* FMI 2.0 co-simulation interface onto the FMI-independent engine (engine.c); with
+ * COSIM_MODEL_EXCHANGE defined the common part of the Model Exchange interface (fmi2_me.c
+ * adds the rest and the states and derivatives as variables beyond N_VARS). */
 #include <stdlib.h>
 #include <string.h>
 
 #include "engine.h"
 #include "fmi2Functions.h"
 
+#ifdef COSIM_MODEL_EXCHANGE
+#define FMI2_KIND fmi2ModelExchange
+#define FMI2_KIND_NAME "Model Exchange"
+fmi2Status me_get_real(Engine *e, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]);
+#else
+#define FMI2_KIND fmi2CoSimulation
+#define FMI2_KIND_NAME "co-simulation"
+#endif
+
 typedef struct {
-    Engine eng;
+    Engine eng; /* first: fmi2_me.c takes the component as its Engine */
     fmi2CallbackFunctions cb;
     int logging_on;
 } Component;
@@ -48,7 +59,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)fmuResourceLocation;
     (void)visible;
     const char *name = instanceName ? instanceName : MODEL_IDENTIFIER;
-    const char *why = fmuType != fmi2CoSimulation ? "only co-simulation is supported"
+    const char *why = fmuType != FMI2_KIND ? "only " FMI2_KIND_NAME " is supported"
                       : (!fmuGUID || strcmp(fmuGUID, MODEL_TOKEN) != 0)
                           ? "GUID does not match this binary (rebuild the FMU)" : NULL;
     if (why) {
@@ -92,7 +103,11 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[]) {
+#ifdef COSIM_MODEL_EXCHANGE
+    return me_get_real(ENG(c), vr, nvr, value);
+#else
     return engine_get(ENG(c), vr, nvr, value);
+#endif
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

@@ -154,6 +154,7 @@ class FMUComponent(Component):
         self.settle = dict(settle or {})
         self.settle_report: dict[str, Any] = {}
         self._me: Any = None  # a Model Exchange FMU's integrator
+        self._me_report: dict[str, Any] = {}  # what it did, kept after terminate
         input_start = dict(start or {})
         self.path = resolve_fmu(path)
         check_fmu_zip(self.path)
@@ -828,6 +829,7 @@ class FMUComponent(Component):
             finally:
                 self._states = []
                 if self._me is not None:
+                    self._me_report = self._me.report()
                     self._me.free()
                     self._me = None
                 fmu.freeInstance()
@@ -843,7 +845,8 @@ class FMUComponent(Component):
             "guid": md.instantiationToken if self.fmi3 else md.guid,
             "fmi_version": md.fmiVersion,
             "interface": self.interface,
-            **({"integrator": self._me.report()} if self._me is not None else {}),
+            **({"integrator": self._me.report() if self._me is not None
+                else self._me_report} if self.model_exchange else {}),
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
             **({"tolerance": self.tolerance} if self.tolerance is not None else {}),

@@ -35,9 +35,12 @@ from cosim.errors import CosimError, ModelError
 from cosim.paths import cache_dir, repo_root
 
 FMI_VERSIONS = ("2.0", "3.0")
+MODEL_EXCHANGE = "2.0-me"  # FMI 2.0 Model Exchange: built on request, not by build_all
 _PKG_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
 _COMMON = ("hydcore.h", "hydcore.c", "rosenbrock.h", "rosenbrock.c", "engine.h", "engine.c")
-_WRAPPER = {"2.0": "fmi2_cs.c", "3.0": "fmi3_cs.c"}
+_WRAPPER = {"2.0": ("fmi2_cs.c",), "3.0": ("fmi3_cs.c",),
+            MODEL_EXCHANGE: ("fmi2_cs.c", "fmi2_me.c")}  # fmt: skip
+_STATES = ("p_A", "p_B", "x_spool", "v_spool")  # per actuator (engine.h), then the pump's p_P
 
 # SI base-unit exponents of every unit the variable tables may use.
 _UNITS: dict[str, dict[str, int]] = {
@@ -188,8 +191,8 @@ def _load_model(name: str) -> Model:
 def _inputs_hash(model: Model, fmi_version: str) -> str:
     """Hash of everything an FMU is made from: sources, tables, this generator, FMI version."""
     h = hashlib.sha256(fmi_version.encode())
-    files = [*model.sources, *model.tables, source_dir() / "common" / _WRAPPER[fmi_version],
-             Path(__file__)]
+    files = [*model.sources, *model.tables,
+             *(source_dir() / "common" / w for w in _WRAPPER[fmi_version]), Path(__file__)]
     for f in files:
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     return h.hexdigest()
@@ -318,23 +321,32 @@ def _log_categories(root: ET.Element) -> None:
         ET.SubElement(cats, "Category", name=c, description=f"messages of status {c[9:]}")
 
 
+def _states(model: Model) -> list[str]:
+    """Names of the continuous states of a Model Exchange FMU, in the engine's order."""
+    names = [f"{a.name + '.' if a.name else ''}state.{x}" for a in model.actuators
+             for x in _STATES]  # fmt: skip
+    return names + (["state.p_P"] if model.pump else [])
+
+
 def _model_description(model: Model, fmi_version: str, sources: list[str]) -> bytes:
-    fmi3 = fmi_version == "3.0"
+    fmi3, me = fmi_version == "3.0", fmi_version == MODEL_EXCHANGE
     root = ET.Element("fmiModelDescription", {
-        "fmiVersion": fmi_version, "modelName": model.name, "description": model.description,
+        "fmiVersion": "2.0" if me else fmi_version, "modelName": model.name,
+        "description": model.description,
         ("instantiationToken" if fmi3 else "guid"): _token(model),
         "generationTool": "cosim.hydraulics.build", "variableNamingConvention": "flat",
         **({} if fmi3 else {"numberOfEventIndicators": "0"}),
     })
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model.name,
-        "canHandleVariableCommunicationStepSize": "true",
+    cs_only = {} if me else {"canHandleVariableCommunicationStepSize": "true"}
+    cs = ET.SubElement(root, "ModelExchange" if me else "CoSimulation", {
+        "modelIdentifier": model.name, **cs_only,
         ("canGetAndSetFMUState" if fmi3 else "canGetAndSetFMUstate"): "true",
         ("canSerializeFMUState" if fmi3 else "canSerializeFMUstate"): "true",
         ("providesDirectionalDerivatives" if fmi3 else "providesDirectionalDerivative"): "true",
-        "maxOutputDerivativeOrder": "1",
-        **({} if fmi3 else {"canInterpolateInputs": "true",
-                            "canNotUseMemoryManagementFunctions": "true"}),
+        **({"completedIntegratorStepNotNeeded": "true"} if me else
+           {"maxOutputDerivativeOrder": "1"}),
+        **({} if fmi3 else {"canNotUseMemoryManagementFunctions": "true"}),
+        **({} if fmi3 or me else {"canInterpolateInputs": "true"}),
     })
     if not fmi3:
         files = ET.SubElement(cs, "SourceFiles")
@@ -356,6 +368,15 @@ def _model_description(model: Model, fmi_version: str, sources: list[str]) -> by
             sv = ET.SubElement(mv, "ScalarVariable", {"name": v.name, "valueReference": str(i),
                                                       "description": v.description, **a})
             ET.SubElement(sv, "Real", values)
+    states = _states(model) if me else []
+    n = len(model.variables)
+    for i, x in enumerate(states + [f"der({x})" for x in states]):  # states, derivatives
+        vr[x] = n + i
+        sv = ET.SubElement(mv, "ScalarVariable", {"name": x, "valueReference": str(n + i),
+                                                  "causality": "local",
+                                                  "variability": "continuous"})  # fmt: skip
+        ET.SubElement(sv, "Real", {"derivative": str(n + i - len(states) + 1)}
+                      if i >= len(states) else {})  # fmt: skip
     ms = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in model.variables if v.kind == "output"]
     # FMI 2 refers to variables by their 1-based index, FMI 3 by value reference.
@@ -365,11 +386,15 @@ def _model_description(model: Model, fmi_version: str, sources: list[str]) -> by
     for v in outputs:
         attrs = {key: ref(v.name)}
         if v.depends is not None:
-            attrs["dependencies"] = " ".join(ref(d) for d in v.depends)
+            attrs["dependencies"] = " ".join(ref(d) for d in (*v.depends, *states))
         ET.SubElement(parents[0], "Output" if fmi3 else "Unknown", attrs)
+    if me:
+        ders = ET.SubElement(ms, "Derivatives")
+        for x in states:
+            ET.SubElement(ders, "Unknown", {key: ref(f"der({x})")})
     init_parent = ms if fmi3 else ET.SubElement(ms, "InitialUnknowns")
-    for v in outputs:
-        ET.SubElement(init_parent, "InitialUnknown" if fmi3 else "Unknown", {key: ref(v.name)})
+    for name in [v.name for v in outputs] + states + [f"der({x})" for x in states]:
+        ET.SubElement(init_parent, "InitialUnknown" if fmi3 else "Unknown", {key: ref(name)})
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -411,10 +436,13 @@ def _fmi_headers() -> Path:
 
 
 def fmu_file(model: str, fmi_version: str = "2.0") -> Path:
-    """Path of the built FMU (without building): ``<Model>.fmu`` or ``<Model>_fmi3.fmu``."""
-    if fmi_version not in FMI_VERSIONS:
-        raise ModelError(f"fmi_version {fmi_version!r} must be one of {FMI_VERSIONS}")
-    return output_dir() / (f"{model}.fmu" if fmi_version == "2.0" else f"{model}_fmi3.fmu")
+    """Path of the built FMU (without building): ``<Model>.fmu``, ``<Model>_fmi3.fmu`` or
+    (FMI 2.0 Model Exchange, ``fmi_version`` "2.0-me") ``<Model>_me.fmu``."""
+    if fmi_version not in (*FMI_VERSIONS, MODEL_EXCHANGE):
+        raise ModelError(f"fmi_version {fmi_version!r} must be one of "
+                         f"{(*FMI_VERSIONS, MODEL_EXCHANGE)}")
+    suffix = {"2.0": "", "3.0": "_fmi3", MODEL_EXCHANGE: "_me"}[fmi_version]
+    return output_dir() / f"{model}{suffix}.fmu"
 
 
 def _up_to_date(path: Path, digest: str) -> bool:
@@ -444,7 +472,7 @@ def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
     with tempfile.TemporaryDirectory(prefix="cosim-fmu-") as tmp:
         sources_dir = Path(tmp) / "sources"
         sources_dir.mkdir()
-        for f in [*model.sources, source_dir() / "common" / _WRAPPER[fmi_version]]:
+        for f in [*model.sources, *(source_dir() / "common" / w for w in _WRAPPER[fmi_version])]:
             shutil.copy2(f, sources_dir / f.name)
         header, body = _c_tables(model)
         (sources_dir / "model_vars.h").write_text(header)
@@ -455,6 +483,7 @@ def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
         (Path(tmp) / lib).parent.mkdir(parents=True)
         cmd = [*c_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
                "-fvisibility=hidden", f"-I{sources_dir}", f"-I{_fmi_headers()}",
+               *(["-DCOSIM_MODEL_EXCHANGE"] if fmi_version == MODEL_EXCHANGE else []),
                *[str(sources_dir / n) for n in names if n.endswith(".c")],
                "-o", str(Path(tmp) / lib), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)

@@ -1,0 +1,95 @@
+"""Model Exchange FMUs stepped by CVODE (cosim.fmi.model_exchange): our hydraulic cylinder
+exported for Model Exchange (the same C as the co-simulation FMU, fmus/common/fmi2_me.c)
+against the co-simulation FMU, whose own Rosenbrock integrator is independent of CVODE;
+tolerance, rollback, isolation and the run record as for co-simulation FMUs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.errors import ModelError
+from cosim.fmi import make_fmu
+from cosim.fmi.fmu import FMUComponent
+from cosim.hydraulics.build import MODEL_EXCHANGE, fmu_path
+
+
+@pytest.fixture(scope="module")
+def me_fmu() -> Path:
+    return fmu_path("HydraulicCylinder", MODEL_EXCHANGE)
+
+
+def _drive(c: FMUComponent, n: int = 300, h: float = 1e-3) -> np.ndarray:
+    """A valve step to 0.6 at 0.05 s with the piston moving at 0.05 m/s: the outputs at
+    every step."""
+    c.setup(0.0)
+    u = np.array([p.start for p in c.inputs])
+    i_u, i_s, i_v = (c.input_index(x) for x in ("u", "s", "s_dot"))
+    rows = []
+    try:
+        for k in range(n):
+            t = k * h
+            u[i_u], u[i_v], u[i_s] = (0.6 if t >= 0.05 else 0.0), 0.05, 0.3 + 0.05 * t
+            c.set_inputs(u)
+            assert c.do_step(t, h)
+            rows.append(c.get_outputs()[:3].copy())  # F, p_A, p_B
+    finally:
+        c.terminate()
+    return np.array(rows)
+
+
+def test_model_exchange_cylinder_matches_co_simulation(me_fmu: Path) -> None:
+    me = FMUComponent("cyl", me_fmu, tolerance=1e-8)
+    assert me.interface == "model-exchange" and me.model_exchange
+    assert [p.name for p in me.outputs][:3] == ["F", "p_A", "p_B"]
+    assert me.can_get_set_state and not me.can_interpolate_inputs
+    cs = FMUComponent("cyl", fmu_path("HydraulicCylinder"), tolerance=1e-8)
+    y_me, y_cs = _drive(me), _drive(cs)
+    assert np.ptp(y_cs[:, 1]) > 1e6  # the step moves the pressures (Pa)
+    scale = np.max(np.abs(y_cs), axis=0)
+    assert np.max(np.abs(y_me - y_cs) / scale) < 1e-5
+    info = me.metadata()
+    assert info["interface"] == "model-exchange"
+    assert info["integrator"]["solver"] == "CVODE (BDF)" and info["integrator"]["rtol"] == 1e-8
+    assert info["integrator"]["states"] == 4 and info["integrator"]["steps"] > 300
+
+
+def test_model_exchange_tolerance_converges(me_fmu: Path) -> None:
+    """The component's tolerance is CVODE's: the error against a tight run falls with it."""
+    ref = _drive(FMUComponent("cyl", me_fmu, tolerance=1e-10))
+    errs = [np.max(np.abs(_drive(FMUComponent("cyl", me_fmu, tolerance=tol))[:, 1]
+                          - ref[:, 1])) for tol in (1e-4, 1e-7)]  # fmt: skip
+    assert errs[1] < 0.05 * errs[0]
+
+
+def test_model_exchange_rollback_and_worker(me_fmu: Path) -> None:
+    """A step repeated after a rollback gives the same outputs, in process and in a worker."""
+    for isolate in (False, True):
+        c = make_fmu("cyl", me_fmu, isolate=isolate)
+        c.setup(0.0)
+        try:
+            u = np.array([p.start for p in c.inputs])
+            u[c.input_index("u")] = 0.5
+            c.set_inputs(u)
+            c.do_step(0.0, 0.01)
+            state = c.get_state()
+            c.do_step(0.01, 0.01)
+            y1 = c.get_outputs()
+            c.set_state(state)
+            c.set_inputs(u)
+            c.do_step(0.01, 0.01)
+            assert np.array_equal(c.get_outputs(), y1)
+            c.free_state(state)
+        finally:
+            c.terminate()
+
+
+def test_interface_choice(me_fmu: Path) -> None:
+    with pytest.raises(ModelError, match="has no co-simulation interface; use interface = "
+                                         "'model-exchange'"):
+        FMUComponent("cyl", me_fmu, interface="co-simulation")
+    with pytest.raises(ModelError, match="interface = 'me'; use one of co-simulation, "
+                                         "model-exchange"):
+        FMUComponent("cyl", me_fmu, interface="me")
