@@ -25,9 +25,9 @@ def vendor(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_ours_and_the_mapped_vendor_pass(vendor: Path) -> None:
     ours = check_cylinder(fmu_path("HydraulicCylinder"))
-    assert len(ours) == 3 and all(f.ok for f in ours), "\n".join(map(str, ours))
+    assert len(ours) == 5 and all(f.ok for f in ours), "\n".join(map(str, ours))
     theirs = check_cylinder(vendor, GOOD, stroke=0.8)
-    assert len(theirs) == 2 and all(f.ok for f in theirs), "\n".join(map(str, theirs))
+    assert len(theirs) == 4 and all(f.ok for f in theirs), "\n".join(map(str, theirs))
 
 
 def test_a_missing_sign_is_caught_with_the_fix(vendor: Path) -> None:
@@ -69,3 +69,40 @@ def test_cosim_fmus_check_exit_codes(vendor: Path, tmp_path: Path, capsys) -> No
     assert main(["fmus", "check", str(tmp_path / "none.fmu")]) == 2
     assert main(["fmus", "info", str(vendor)]) == 0
     assert "rodPosition" in capsys.readouterr().out
+
+
+def test_a_mirrored_position_is_caught_and_blamed_on_s(vendor: Path) -> None:
+    """``s`` mapped without its sign and offset reads the rod from the other end: the other
+    checks cannot see it (mid-stroke is symmetric); the end stops can, and name s."""
+    mirrored = check_cylinder(vendor, {**GOOD, "s": "rodPosition"}, stroke=0.8)
+    failed = [f for f in mirrored if not f.ok]
+    assert [f.check for f in failed] == ["position direction (end stops, 2 % beyond each end)"]
+    assert 's = { scale = -1, offset = "stroke" }' in failed[0].detail
+
+
+def test_s_reversed_without_offset_is_not_blamed_on_f_or_u(vendor: Path) -> None:
+    no_offset = check_cylinder(vendor, {**GOOD, "s": {"name": "rodPosition", "scale": -1}},
+                               stroke=0.8)
+    inside = next(f for f in no_offset if f.check.startswith("position inside"))
+    assert not inside.ok and "s is outside the FMU's stroke" in inside.detail
+    assert not any("F: scale = -1" in f.detail or "u: scale = -1" in f.detail
+                   for f in no_offset)  # fmt: skip
+    assert all("fix s first" in f.detail for f in no_offset[:2])
+
+
+def test_offset_stroke_in_a_check_map(vendor: Path, tmp_path: Path) -> None:
+    """``offset = "stroke"`` as in hydraulics.toml: the stroke given, or the FMU's own
+    stroke parameter mapped (strokeLength, 800 mm)."""
+    s_map = {"name": "rodPosition", "scale": -1, "offset": "stroke"}
+    given = check_cylinder(vendor, {**GOOD, "s": s_map}, stroke=0.8)
+    assert all(f.ok for f in given), "\n".join(map(str, given))
+    mapped = check_cylinder(vendor, {**GOOD, "s": s_map, "stroke": "strokeLength"})
+    assert all(f.ok for f in mapped), "\n".join(map(str, mapped))
+    with pytest.raises(ModelError, match='offset = "stroke" needs the stroke'):
+        check_cylinder(vendor, {**GOOD, "s": s_map})
+    from cosim.cli import main
+
+    good = tmp_path / "stroke.toml"
+    good.write_text(MAP.replace("offset = 0.8", 'offset = "stroke"').format(
+        F='{ name = "rodForce", scale = -1 }'))  # fmt: skip
+    assert main(["fmus", "check", str(vendor), "--map", str(good)]) == 0
