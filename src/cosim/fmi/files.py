@@ -1,5 +1,6 @@
 """FMU files: where an FMU named in a model file is, its zip checked and unpacked into a
-private folder (members escaping it refused), folders of killed runs removed, its hash."""
+private folder (members escaping it refused), the platforms it has binaries for, folders of
+killed runs removed, its hash."""
 
 from __future__ import annotations
 
@@ -107,3 +108,27 @@ def file_sha256(path: Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def binary_platforms(fmu: Path) -> list[str]:
+    """The platforms an FMU has binaries for (``binaries/<platform>/``, e.g. linux64 for
+    FMI 1 and 2, x86_64-linux for FMI 3)."""
+    with zipfile.ZipFile(fmu) as zf:
+        parts = [PurePosixPath(n.replace("\\", "/")).parts for n in zf.namelist()]
+    return sorted({p[1] for p in parts if len(p) > 2 and p[0] == "binaries"})
+
+
+def check_platform(fmu: Path, major: int, model_identifier: str) -> None:
+    """Raise :class:`ModelError` if the FMU has no binary of ``model_identifier`` for this
+    platform, naming the platforms it has."""
+    import fmpy
+
+    here = fmpy.platform_tuple if major == 3 else fmpy.platform
+    lib = f"binaries/{here}/{model_identifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(fmu) as zf:
+        if lib in zf.namelist():
+            return
+    has = binary_platforms(fmu)
+    raise ModelError(f"FMU {fmu.name} has no binary for this platform ({lib} is missing; it "
+                     f"has {', '.join(has) if has else 'no binaries at all'}); ask for an "
+                     f"export for {here}, or build it from its sources")

@@ -44,6 +44,7 @@ from cosim.errors import ModelError, SimulationError, TerminationRequested
 from cosim.fmi import instances, relative_tolerance
 from cosim.fmi.files import (
     check_fmu_zip,
+    check_platform,
     file_sha256,
     remove_stale_folders,
     resolve_fmu,
@@ -168,6 +169,7 @@ class FMUComponent(Component):
         self.interface = instances.choose_interface(md, self.path, interface)
         self.model_exchange = self.interface == instances.MODEL_EXCHANGE
         caps = instances.interface_of(md, self.interface)
+        check_platform(self.path, self.major, caps.modelIdentifier)
         self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
         cs = None if self.model_exchange else caps
         self.can_interpolate_inputs = self.major == 2 and bool(cs and cs.canInterpolateInputs)
@@ -853,6 +855,8 @@ class FMUComponent(Component):
             **({"messages": list(self._messages)} if self._messages else {}),
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
             **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
+            **({"port_map": {k: dataclasses.asdict(m) for k, m in self.port_map.items()}}
+               if self.port_map else {}),
             **({"settle": dict(self.settle_report)} if self.settle_report else {}),
             **({"text_parameters": dict(self.text_parameters)} if self.text_parameters else {}),
         }

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cosim.fmi.files import binary_platforms
 from cosim.fmi.fmu import FMUComponent
 from cosim.fmi.instances import interface_of
 
@@ -24,7 +25,8 @@ def describe(path: str | Path) -> str:
     also = ' (also model-exchange: interface = "model-exchange")' if both else ""
     lines = [f"{c.path.name}: {md.modelName}, FMI {md.fmiVersion} {c.interface}{also} "
              f"({md.generationTool or 'unknown tool'})",
-             "capabilities: " + ", ".join(f"{k} {v}" for k, v in caps.items())]  # fmt: skip
+             "capabilities: " + ", ".join(f"{k} {v}" for k, v in caps.items()),
+             "platforms: " + ", ".join(binary_platforms(c.path))]  # fmt: skip
     for title, ports in (("inputs", c.inputs), ("outputs", c.outputs)):
         lines.append(f"{title}:")
         for p in ports:

@@ -283,7 +283,8 @@ def _serve(conn: Connection) -> None:
                     comp.free_state(s)
                 value = None
             elif op == "metadata":
-                value = {k: v for k, v in comp.metadata().items() if k in ("slope", "settle")}
+                value = {k: v for k, v in comp.metadata().items()
+                         if k in ("slope", "settle", "messages", "integrator")}
             elif op == "exit":
                 comp.terminate()
                 conn.send_bytes(pickle.dumps(("ok", None)))

@@ -44,8 +44,8 @@ class Finding:
 
 def _run(comp: Any, u: float, s0: float, v: float, T: float, h: float = 1e-3) -> np.ndarray:
     """Outputs after ``T`` s with valve ``u``, position from ``s0`` at rate ``v``."""
-    comp.setup(0.0)
     try:
+        comp.setup(0.0)  # in the try: a failed set-up leaves no unpacked folder
         x = np.array([p.start for p in comp.inputs], dtype=float)
         iu, is_, iv = (comp.input_index(n) for n in ("u", "s", "s_dot"))
         y = comp.get_outputs()

@@ -16,6 +16,7 @@ from cosim.errors import ModelError
 UNITS: dict[str, tuple[str, float]] = {
     "1": ("1", 1.0),
     "": ("1", 1.0),
+    "-": ("1", 1.0),  # dimensionless as SimulationX and 20-sim write it
     "%": ("1", 0.01),
     "s": ("s", 1.0),
     "ms": ("s", 1e-3),
