@@ -257,6 +257,7 @@ def _build_component(name: str, spec: dict[str, Any], base: Path) -> Component:
             slope=spec.get("slope"),
             isolate=spec.get("isolate"),
             timeout=spec.get("timeout"),
+            interface=spec.get("interface"),
         )
     if "type" not in spec:
         raise ModelError(f"{where}: give either 'type = \"module:Class\"' or 'fmu = \"...\"'")

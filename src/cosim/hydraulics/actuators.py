@@ -22,7 +22,9 @@ a worker process (:mod:`cosim.fmi.worker`; ``isolate = false`` to keep it in thi
 ``timeout`` in s): a crash or a hang fails the run with a message. Ours (by model name) run
 in this process unless ``isolate = true`` or ``COSIM_ISOLATE_FMUS`` says otherwise.
 ``tolerance`` (e.g. in ``[common]``) is the relative tolerance asked of the FMU's own
-integrator (FMI's experiment tolerance; left out: the FMU's default).
+integrator (FMI's experiment tolerance; left out: the FMU's default), or of CVODE for a
+Model Exchange FMU; ``interface = "model-exchange"`` picks that interface of an FMU that has
+both.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from cosim.errors import ModelError
 
 ADAPTER_KEYS = ("port_map", "units", "fmu_parameters")
 WORKER_KEYS = ("isolate", "timeout")
-FMU_KEYS = ("tolerance",)  # the FMU's own integration: its relative tolerance
+FMU_KEYS = ("tolerance", "interface")  # its integration's tolerance; which FMI interface
 STIFFNESS = ("finite-difference", "none")
 
 
