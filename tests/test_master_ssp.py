@@ -89,3 +89,84 @@ def test_ssp_bad_input(tmp_path) -> None:
     s.add(PiecewiseConstant("valve", [0.0], [0.0]))
     with pytest.raises(ModelError, match="no FMU components"):
         export_ssp(s, tmp_path / "x.ssp")
+
+
+NESTED = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+  xmlns:osp="https://opensimulationplatform.com/xsd/OspModelDescription" version="1.0" name="n">
+ <ssd:System name="top">
+  <ssd:Elements>
+   <ssd:Component name="a" source="resources/DecayCS.fmu">
+    <ssd:Connectors>
+     <ssd:Connector name="x" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+     <ssv:ParameterSet version="1.0" name="a"><ssv:Parameters>
+      <ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter>
+     </ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+   </ssd:Component>
+   <ssd:System name="tail">
+    <ssd:Connectors>
+     <ssd:Connector name="in" kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors>
+    <ssd:Elements>
+     <ssd:Component name="b" type="application/x-fmu-sharedlibrary" source="resources/DecayCS.fmu">
+      <ssd:Connectors>
+       <ssd:Connector name="u" kind="input"><ssc:Real{unit}/></ssd:Connector></ssd:Connectors>
+      <ssd:ParameterBindings>
+       <ssd:ParameterBinding source="resources/b.ssv"/></ssd:ParameterBindings>
+     </ssd:Component>
+     <ssd:Component name="c" type="application/x-fmu-sharedlibrary" source="resources/DecayCS.fmu"/>
+    </ssd:Elements>
+    <ssd:Connections>
+     <ssd:Connection startConnector="in" endElement="b" endConnector="u">
+      <ssc:LinearTransformation factor="2" offset="0"/></ssd:Connection>
+     <ssd:Connection startElement="b" startConnector="x" endElement="c" endConnector="u"/>
+    </ssd:Connections>
+   </ssd:System>
+  </ssd:Elements>
+  <ssd:Connections>
+   <ssd:Connection startElement="a" startConnector="x" endElement="tail" endConnector="in">
+    <ssc:LinearTransformation factor="0.5" offset="0.1"/></ssd:Connection>
+  </ssd:Connections>
+ </ssd:System>
+ <ssd:DefaultExperiment startTime="0" stopTime="1">
+  <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">
+   <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.05"/></osp:Algorithm>
+  </ssc:Annotation></ssd:Annotations>
+ </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"""
+SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+ version="1.0" name="b"><ssv:Parameters>
+ <ssv:Parameter name="k"><ssv:Real value="5"/></ssv:Parameter>
+ <ssv:Parameter name="x0"><ssv:Real value="0"/></ssv:Parameter></ssv:Parameters>
+</ssv:ParameterSet>
+"""
+
+
+def test_nested_systems_flattened_with_composed_transformations(tmp_path) -> None:
+    """A system inside the system (another tool's layout): components ``tail_b``, ``tail_c``;
+    a.x reaches b.u through the subsystem's connector, the two transformations composed
+    (2 (0.5 x + 0.1) = x + 0.2); the step from libcosim's annotation."""
+    from vendor_fmus import build_test_fmu
+
+    (tmp_path / "resources").mkdir()
+    build_test_fmu("DecayCS", tmp_path / "resources", "decay_fmi1_cs")
+    (tmp_path / "resources" / "b.ssv").write_text(SSV)
+    (tmp_path / "n.ssd").write_text(NESTED.replace("{unit}", ""))
+    system, run = import_ssp(tmp_path / "n.ssd")
+    assert set(system.components) == {"a", "tail_b", "tail_c"}
+    assert run["simulation"] == {"start_time": 0.0, "stop_time": 1.0, "step": 0.05}
+    (conn,) = [c for c in system.connections if c.dst == "tail_b"]
+    assert (conn.src, conn.src_port, conn.scale, conn.offset) == ("a", "x", 1.0, 0.2)
+    res = simulate(system, MasterOptions(step=0.05, algorithm="jacobi"), 1.0)
+    x_a, x_b = res.recorder["a.x"], res.recorder["tail_b.x"]
+    assert np.allclose(x_a, np.exp(-2.0 * res.recorder.time), atol=1e-12)
+    for k in range(len(x_b) - 1):  # b: exact over each step with u = x_a + 0.2 held (Jacobi)
+        u = x_a[k] + 0.2
+        assert x_b[k + 1] == pytest.approx(u + (x_b[k] - u) * np.exp(-5.0 * 0.05), rel=1e-12)
+    (tmp_path / "bad.ssd").write_text(NESTED.replace("{unit}", ' unit="bar"'))
+    with pytest.raises(ModelError, match=r"connector b.u has unit 'bar', its FMU variable '1'"):
+        import_ssp(tmp_path / "bad.ssd")

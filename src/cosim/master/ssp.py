@@ -1,11 +1,15 @@
 """SSP 1.0: import a system of FMUs from an ``.ssp`` archive or an ``.ssd`` file, and export
 the FMU part of a :class:`cosim.system.System` to an ``.ssp`` archive.
 
-Supported (what OMSimulator and libcosim write for flat systems of FMUs): components of
-type ``application/x-fmu-sharedlibrary``, their Real connectors, parameter bindings inline
-or in ``.ssv`` files, component-to-component connections with an optional linear
-transformation, and the default experiment. Nested systems, signal dictionaries and
-connections to system-level connectors are reported as unsupported.
+Supported (what OMSimulator, libcosim and FMI tools write): components of type
+``application/x-fmu-sharedlibrary``, their Real connectors, parameter bindings inline or in
+``.ssv`` files, connections with an optional linear transformation (composed along a path),
+nested systems (flattened: component ``sub_comp`` for ``comp`` in system ``sub``, their
+connections through the systems' connectors resolved to the components), and the default
+experiment with a step from its tool annotations (libcosim's ``baseStepSize``, any
+``stepSize`` or ``fixedStepSize``). A connector's ``unit`` that differs from its FMU's
+variable is an error naming both. Signal dictionaries and connectors of the top system that
+nothing drives are reported as unsupported.
 """
 
 from __future__ import annotations
@@ -77,9 +81,95 @@ def _extract_ssp(path: Path) -> tuple[Path, Path]:
     return ssd, folder
 
 
+Node = tuple[str, str, str]  # ("comp" | "system", flat name or system path, connector)
+
+
+def _collect(sys_el: ET.Element, prefix: str, p: Path, comps: dict[str, ET.Element],
+             edges: list[tuple[Node, Node, float, float]]) -> None:
+    """The FMU components of ``sys_el`` and its nested systems (flat names ``prefix`` +
+    name) and every connection as (start, end, factor, offset)."""
+    subs = set()
+    for el in sys_el.iterfind("ssd:Elements/*", NS):
+        name, tag = el.get("name", ""), el.tag.split("}")[-1]
+        if tag == "System":
+            subs.add(name)
+            _collect(el, f"{prefix}{name}_", p, comps, edges)
+        elif tag == "Component" and el.get("type", FMU_TYPE) == FMU_TYPE:
+            if prefix + name in comps:
+                raise ModelError(f"SSP {p}: two components flatten to {prefix + name!r}; "
+                                 "rename one")
+            comps[prefix + name] = el
+        else:
+            raise ModelError(f"SSP {p}: element {name!r} ({tag}, {el.get('type')}) is not "
+                             "supported; only FMU components and systems of them")  # fmt: skip
+
+    def node(element: str | None, connector: str) -> Node:
+        if not element:
+            return ("system", prefix, connector)
+        if element in subs:
+            return ("system", f"{prefix}{element}_", connector)
+        return ("comp", prefix + element, connector)
+
+    for conn in sys_el.iterfind("ssd:Connections/ssd:Connection", NS):
+        lin = conn.find("ssc:LinearTransformation", NS)
+        factor, offset = (1.0, 0.0) if lin is None else (float(lin.get("factor", "1")),
+                                                         float(lin.get("offset", "0")))
+        edges.append((node(conn.get("startElement"), conn.get("startConnector", "")),
+                      node(conn.get("endElement"), conn.get("endConnector", "")),
+                      factor, offset))  # fmt: skip
+
+
+def _resolve(edges: list[tuple[Node, Node, float, float]],
+             p: Path) -> list[tuple[Node, Node, float, float]]:
+    """Component-to-component connections: each path through systems' connectors walked
+    back to the component output that drives it, the transformations composed."""
+    incoming: dict[Node, tuple[Node, float, float]] = {}
+    for start, end, f, o in edges:
+        if end in incoming:
+            raise ModelError(f"SSP {p}: connector {end[2]!r} of {end[1] or 'the system'} is "
+                             "driven twice")  # fmt: skip
+        incoming[end] = (start, f, o)
+    out = []
+    for end, (start, f, o) in incoming.items():
+        if end[0] != "comp":
+            continue
+        seen = set()
+        while start[0] == "system":
+            if start not in incoming or start in seen:
+                raise ModelError(f"SSP {p}: connector {start[2]!r} of system "
+                                 f"{start[1].rstrip('_') or 'top'} feeds {end[1]}.{end[2]} "
+                                 "but nothing drives it; connect it inside the SSP")
+            seen.add(start)
+            start, f2, o2 = incoming[start]
+            f, o = f * f2, f * o2 + o
+        out.append((start, end, f, o))
+    return out
+
+
+def _step(exp: ET.Element) -> float | None:
+    """A fixed step (s) from the default experiment's tool annotations, if one is given."""
+    for el in exp.iter():
+        for attr in ("baseStepSize", "stepSize", "fixedStepSize"):
+            if el.get(attr) is not None:
+                return float(el.get(attr, "0"))
+    return None
+
+
+def _check_units(comp: Any, el: ET.Element, p: Path) -> None:
+    """A connector's declared unit must be its FMU variable's."""
+    for c in el.iterfind("ssd:Connectors/ssd:Connector", NS):
+        real = c.find("ssc:Real", NS)
+        unit = None if real is None else real.get("unit")
+        port = comp._ours.get(c.get("name", ""), c.get("name", ""))
+        if unit is not None and port in comp._unit and unit != comp._unit[port]:
+            raise ModelError(f"SSP {p}: connector {el.get('name')}.{c.get('name')} has unit "
+                             f"{unit!r}, its FMU variable {comp._unit[port]!r}; fix the SSP "
+                             "(or give the FMU's unit)")  # fmt: skip
+
+
 def import_ssp(path: str | Path) -> tuple[System, dict[str, Any]]:
     """Build a System of FMU components from an ``.ssp`` or ``.ssd``; returns it and the
-    run settings found (``{"simulation": {"start_time", "stop_time"}}``)."""
+    run settings found (``{"simulation": {"start_time", "stop_time", "step"}}``)."""
     from cosim.fmi.fmu import FMUComponent
 
     p = Path(path)
@@ -92,38 +182,32 @@ def import_ssp(path: str | Path) -> tuple[System, dict[str, Any]]:
     if sys_el is None:
         raise ModelError(f"SSP file {p}: no <ssd:System> element")
     system = System(sys_el.get("name") or root.get("name") or p.stem)
+    comps: dict[str, ET.Element] = {}
+    edges: list[tuple[Node, Node, float, float]] = []
+    _collect(sys_el, "", p, comps, edges)
     fmus: dict[str, FMUComponent] = {}
-    for comp in sys_el.iterfind("ssd:Elements/*", NS):
-        name = comp.get("name", "")
-        tag = comp.tag.split("}")[-1]
-        ctype = comp.get("type", FMU_TYPE)
-        if tag != "Component" or ctype != FMU_TYPE:
-            raise ModelError(f"SSP {p}: element {name!r} ({tag}, {ctype}) is not supported; "
-                             "only FMU components in one flat system")  # fmt: skip
+    for name, comp in comps.items():
         source = comp.get("source", "")
         fmus[name] = FMUComponent(name, base / source, parameters=_parameters(comp, base))
+        _check_units(fmus[name], comp, p)
         system.add(fmus[name])
         system.sources[name] = {"fmu": source}
-    for conn in sys_el.iterfind("ssd:Connections/ssd:Connection", NS):
-        a, b = conn.get("startElement"), conn.get("endElement")
-        spec = f"{a}.{conn.get('startConnector')} -> {b}.{conn.get('endConnector')}"
-        if not a or not b:
-            raise ModelError(f"SSP {p}: connection {spec} uses a system connector; "
-                             "connect components directly")  # fmt: skip
-        c = system.connect(spec)
-        lin = conn.find("ssc:LinearTransformation", NS)
-        if lin is not None:  # acts on the FMUs' own units: raw_dst = factor raw_src + offset
-            src, dst = fmus[c.src], fmus[c.dst]
-            f_src, f_dst = src.si_scale(c.src_port), dst.si_scale(c.dst_port)
-            system.connections[-1] = type(c)(
-                c.src, c.src_port, c.dst, c.dst_port, float(lin.get("factor", "1")) * f_dst / f_src,
-                float(lin.get("offset", "0")) * f_dst)  # fmt: skip
+    for (_, a, a_port), (_, b, b_port), factor, offset in _resolve(edges, p):
+        c = system.connect(f"{a}.{fmus[a]._ours.get(a_port, a_port)} -> "
+                           f"{b}.{fmus[b]._ours.get(b_port, b_port)}")
+        if factor != 1.0 or offset != 0.0:  # on the FMUs' own units: raw_dst = f raw_src + o
+            f_src, f_dst = fmus[a].si_scale(c.src_port), fmus[b].si_scale(c.dst_port)
+            system.connections[-1] = type(c)(c.src, c.src_port, c.dst, c.dst_port,
+                                             factor * f_dst / f_src, offset * f_dst)
     sim: dict[str, float] = {}
     exp = root.find("ssd:DefaultExperiment", NS)
     if exp is not None:
         for key, attr in (("start_time", "startTime"), ("stop_time", "stopTime")):
             if exp.get(attr) is not None:
                 sim[key] = float(exp.get(attr, "0"))
+        step = _step(exp)
+        if step is not None:
+            sim["step"] = step
     return system, {"simulation": sim}
 
 
