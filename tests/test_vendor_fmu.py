@@ -145,6 +145,10 @@ def test_vendor_fmu_without_our_parameters(vendor: Path, tmp_path: Path) -> None
     src = run.result.info["components"]["cyl_main"]["source"]
     assert {"p_A0", "p_B0", "p_relief", "omega_v", "p_S"} <= set(src["dropped_parameters"])
     assert any("initial chamber pressures" in x for x in src["lost"])
+    report = (tmp_path / "run" / "report.md").read_text()  # what it lacks, its map
+    assert "## FMUs from other tools" in report
+    row = next(line for line in report.splitlines() if line.startswith("| cyl_main |"))
+    assert "no initial chamber pressures" in row and "s = rodPosition x-1 + 0.9" in row
 
 
 def test_system_file_vendor_with_slope(vendor: Path) -> None:

@@ -109,3 +109,17 @@ def test_readme_vendor_example_is_valid_and_complete() -> None:
     spec = actuator_spec({"common": {"p_S": 2.1e7}, **data}, "main", np.array([1.2, 2.0]),
                          5e4)  # fmt: skip
     assert spec.adapter["port_map"]["s"]["offset"] == pytest.approx(0.8)  # offset = "stroke"
+
+
+def test_a_reversed_force_sign_is_named_by_the_hold_phase(vendor: Path, capfd) -> None:
+    """Without initial pressures the hold phase drives F to the holding force through the
+    valve; with F's sign missing from the map it drives F away, and says which sign."""
+    port_map = {"u": "valveCommand", "s": {"name": "rodPosition", "scale": -1, "offset": 0.8},
+                "s_dot": {"name": "rodVelocity", "scale": -1}, "F": "rodForce"}
+    settle = {"input": "u", "output": "F", "target": 1e5, "scale": 3e5, "time": 0.3}
+    c = make_fmu("cyl", vendor, port_map=port_map, settle=settle)
+    c.setup(0.0)
+    c.terminate()
+    err = capfd.readouterr().err
+    assert "moved away from the target" in err and "F: scale = -1" in err
+    assert c.settle_report["sign_reversed"] is True

@@ -403,6 +403,7 @@ class FMUComponent(Component):
         n = max(1, int(round((t1 - t0) / h)))
         n_hold = min(n - 1, int(round(hold / h)))
         y = self.get_outputs()
+        y0 = float(y[i_y])
         for k in range(n):
             t = t0 + (t1 - t0) * k / n
             x[i_u] = (self.inputs[i_u].start if k >= n - n_hold else
@@ -417,8 +418,15 @@ class FMUComponent(Component):
         self.settle_report = {"output": st["output"], "target": target, "reached": float(y[i_y]),
                               "error": err, "time_s": t1 - t0}  # fmt: skip
         if abs(err) > 0.01 * max(abs(target), scale * 1e-3):
+            away = abs(err) > abs(y0 - target)  # the loop drove it the wrong way
+            self.settle_report["sign_reversed"] = away
             print(f"warning: {self.name}: the hold phase of FMU {self.path.name} brought "
-                  f"{st['output']} to {y[i_y]:.6g}, not {target:.6g}", file=sys.stderr)
+                  f"{st['output']} to {y[i_y]:.6g}, not {target:.6g}" + (
+                      f"; it moved away from the target as {st['input']} opened towards it: "
+                      f"the FMU's {st['output']} or {st['input']} has the opposite sign to "
+                      f"ours ({st['output']}: scale = -1 or {st['input']}: scale = -1 in its "
+                      "port map; 'cosim fmus check' tests both)" if away else ""),
+                  file=sys.stderr)  # fmt: skip
 
     def _groups(self, names: list[str]) -> list[tuple[Any, list[str]]]:
         """``names`` grouped by FMU variable (the elements of an array together)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -122,6 +123,7 @@ def write_report(run: MissionRun, plots: bool = True, drawer: Drawer | None = No
     if "productivity" in info:
         lines += productivity_lines(info["productivity"])
     lines += _watchdog_lines(run.result.watchdog)
+    lines += _fmu_lines(info.get("components", {}))
     lines += ["", "## Events", ""]
     lines += [f"- {e.t:7.2f} s  [{e.kind}] {e.message}" for e in run.supervisor.events]
     lines += _energy_lines(info.get("coupling_energy", []))
@@ -262,3 +264,24 @@ def _watchdog_lines(summary: dict) -> list[str]:
                          f"{v['lower_Pa'] / 1e6:.2f} .. {v['upper_Pa'] / 1e6:.2f} | "
                          f"{v['steps_out']} | {flag} |")
     return lines
+
+
+def _fmu_lines(components: dict) -> list[str]:
+    """What each vendor FMU lacks and how it is mapped (run.json's ``source``,
+    ``port_map``), for the FMUs that lack something or are mapped."""
+    rows = []
+    for name, c in components.items():
+        src, pm = c.get("source") or {}, c.get("port_map") or {}
+        lost = list(src.get("lost", []))
+        if src.get("dropped_parameters"):
+            lost.append("parameters it does not have: " + ", ".join(src["dropped_parameters"]))
+        mapped = ", ".join(f"{k} = {m['name']}" + (f" x{m['scale']:g}" if m["scale"] != 1 else "")
+                           + (f" + {m['offset']:g}" if m["offset"] else "")
+                           for k, m in pm.items())  # fmt: skip
+        if lost or mapped:
+            rows.append(f"| {name} | {Path(c.get('fmu', '')).name} | {'; '.join(lost) or '-'} "
+                        f"| {mapped or '-'} |")
+    if not rows:
+        return []
+    return ["", "## FMUs from other tools", "", "| component | FMU | what it lacks | port map |",
+            "|---|---|---|---|", *rows]
