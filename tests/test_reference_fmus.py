@@ -28,6 +28,8 @@ def test_reference_fmu(build: str, model: str) -> None:
     for interface in _interfaces(fmu):
         row = run_one(fmu, ROOT / "refs", interface, isolate=False)
         assert row["status"] == "completed", row
+        done, total = row["rows"].split("/")
+        assert done == total, row  # Stair: its last step, at its request to end, recorded
         n_ok, n = map(int, row["match"].split("/"))
         if interface == "co-simulation":  # the CSVs are the co-simulation results
             assert n_ok == n and row["worst"] < 1e-6, row

@@ -723,8 +723,7 @@ class FMUComponent(Component):
         self._t_c.value, self._h_c.value = t, h
         status = self._step(*self._step_args)
         if status == _DISCARD:
-            self._check_terminated(t)
-            return False
+            return self._check_terminated(t, h)
         if status > 1:
             self._fail("doStep", status, t)
         if self.fmi3 and not self.model_exchange and self._flags[1].value:
@@ -732,16 +731,21 @@ class FMUComponent(Component):
         self._t = t + h
         return True
 
-    def _check_terminated(self, t: float) -> None:
-        """FMI 2: a discarded step of an FMU that asks to end the run (fmi2Terminated)."""
+    def _check_terminated(self, t: float, h: float) -> bool:
+        """FMI 2: a discarded step of an FMU that asks to end the run (fmi2Terminated).
+        True if it still reached t + h (its outputs stand; the run ends at the next step)."""
         if not self.fmi3:
             try:
                 done = self.fmu.getBooleanStatus(3)  # fmi2Terminated
                 last = self.fmu.getRealStatus(2)  # fmi2LastSuccessfulTime
             except Exception:  # noqa: BLE001 - optional in FMI 2, many FMUs return an error
-                return
+                return False
+            if done and last >= t + h - 1e-12 * max(1.0, abs(t + h)):
+                self._t = self._end_at = t + h
+                return True
             if done:
                 self._terminated(last if last >= t else t)
+        return False
 
     def _terminated(self, t: float) -> None:
         self._t = t
@@ -791,9 +795,9 @@ class FMUComponent(Component):
             status = do_step(*step_args)
             if status:
                 if status == _DISCARD:
-                    self._check_terminated(t)
-                    return False
-                if status > 1:
+                    if not self._check_terminated(t, h):
+                        return False
+                elif status > 1:
                     self._fail("doStep", status, t)
             elif fmi3 and flags[1].value:
                 self._end_at = t + h
