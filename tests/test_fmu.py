@@ -511,17 +511,28 @@ def test_crane_lifting_speed_is_load_independent_below_saturation(make):
     assert speeds[1] == pytest.approx(speeds[0], rel=0.05)
 
 
-def test_crane_pump_flow_saturates_and_is_shared(make):
+@pytest.mark.parametrize("compensator", [0.0, 1.0, 2.0])
+def test_crane_pump_flow_saturates_and_is_shared(make, compensator):
+    """Three sections fully open on a 1.5 l/s pump lifting 12, 3 and 1 t: the pump runs at
+    full displacement, below its LS target, and all its flow goes into the cylinders.
+    Uncompensated (0) and pre-compensated (1, dp_comp across each open edge while the pump
+    can) the heaviest load gets the least flow; post-compensated (2, flow sharing) every
+    section gets the same fraction of its nominal flow K_v sqrt(dp) (within 1 %)."""
     masses = {"main": 12000.0, "jib": 3000.0, "ext": 1000.0}
     Q_pump = 1.5e-3
-    a = crane(make, masses, Q_pump=Q_pump)
+    a = crane(make, masses, Q_pump=Q_pump, compensator=compensator)
     v = lift(a, masses, 1.5, **{"main.u": 1.0, "jib.u": 1.0, "ext.u": 1.0})
     p_P, p_LS, Q_P = a.get("p_P", "p_LS", "Q_P")
-    assert Q_P == pytest.approx(Q_pump, rel=1e-9)  # the pump is at full displacement
+    assert Q_P == pytest.approx(Q_pump, rel=1e-6)  # the pump is at full displacement
     assert p_P < p_LS + a.params["dp_margin"] - 0.5 * a.params["dp_reg"]  # below LS target
     flows = {k: v[k] * math.pi / 4 * a.params[f"{k}.D_piston"] ** 2 for k in masses}
     assert sum(flows.values()) == pytest.approx(Q_pump, rel=0.02)  # all pump flow is used
-    assert flows["main"] < flows["ext"]  # the heaviest load gets the least flow
+    if compensator < 2.0:
+        assert flows["main"] < 0.5 * flows["ext"]  # the heaviest load gets the least flow
+    else:
+        share = [flows[k] * math.sqrt(a.params[f"{k}.dp_nom"]) / a.params[f"{k}.Q_nom"]
+                 for k in masses]
+        assert max(share) - min(share) < 0.01 * max(share), share
 
 
 def test_crane_fmi3_agrees_with_fmi2(make):

@@ -121,6 +121,14 @@ static int build_params(Engine *e, HydSystem *sys) {
     sys->dp_reg = v[VR_dp_reg];
     sys->V_pump = v[VR_V_pump];
     sys->beta_pump = v[VR_beta_pump];
+    sys->tau_pump = v[VR_tau_pump];
+    sys->comp = (int)lround(v[VR_compensator]);
+    sys->dp_comp = v[VR_dp_comp];
+    sys->p_LS_relief = v[VR_p_LS_relief];
+    sys->eta_hm = v[VR_eta_hm];
+    if (fabs(v[VR_compensator] - sys->comp) > 1e-9)
+        return engine_error(e, ENG_ERROR, "parameter compensator = %g must be 0 (none), 1 (pre) "
+                            "or 2 (post, flow sharing)", v[VR_compensator]);
 #endif
     if (!(sys->p_S > sys->p_T))
         return engine_error(e, ENG_ERROR, "parameter p_S = %g Pa must be above p_T = %g Pa",
@@ -195,6 +203,8 @@ static void outputs_of(const Engine *e, const HydSystem *sys, const double *v, d
     vout[VR_p_P] = sup.p_P;
     vout[VR_Q_P] = sup.Q_P;
     vout[VR_p_LS] = sup.p_LS;
+    vout[VR_eps_P] = sup.eps;
+    vout[VR_P_shaft] = sup.P_shaft;
 #endif
 }
 

@@ -15,11 +15,22 @@
  * Force: F = p_A a_A - p_B a_B - F_friction(s_dot) + F_end(s, s_dot). Interface outputs for
  * the mechanics' implicit solve: k_h = -dF/ds through the locked chambers, d_h = -dF/ds_dot
  * (friction slope, viscous friction, cushion damping).
- * Load-sensing pump (Hopsan-like, displacement dynamics neglected): the regulator drives the
- * pump flow Q = Q_pump sat(1/2 + (p_target - p_P)/dp_reg) (sat: clamp to 0..1) towards the pressure
- * p_target = min(p_LS + dp_margin, p_S), where p_LS is the highest load pressure of the open
- * sections; dp_P/dt = beta_pump / V_pump (Q - sum of the sections' supply flows). When the
- * sections ask for more than Q_pump, the flow saturates and p_P falls below p_target.
+ * Load-sensing pump (after Hopsan's Q-type LS pump): the regulator commands the displacement
+ * fraction eps_cmd = sat(1/2 + (p_target - p_P)/dp_reg) (sat: clamp to 0..1) for the pressure
+ * p_target = min(p_LS + dp_margin, p_S) (LS control and pressure cut-off at p_S); the
+ * displacement follows it with the time constant tau_pump, d eps/dt = (eps_cmd - eps)/tau_pump;
+ * the pump delivers Q = eps Q_pump and dp_P/dt = beta_pump / V_pump (Q - sum of the sections'
+ * supply flows). p_LS is the LS line: the highest load pressure of the open sections through
+ * the shuttle valve chain, limited by the LS relief valve at p_LS_relief. When the sections
+ * ask for more than Q_pump, eps saturates at 1 and p_P falls below p_target.
+ * Sections (comp): uncompensated (the inlet edge sees p_P - p_load: the light loads take the
+ * flow first), pre-compensated (a compensator before the edge holds dp_comp across it: the
+ * heaviest load stalls first when the pump saturates) or post-compensated, flow sharing
+ * (LUDV: the compensator after the edge throttles from p_LS down to the section's load, every
+ * edge sees p_P - p_LS and all flows scale by one factor). Compensators are ideal (no spool
+ * dynamics). Sources: H. Murrenhoff, Grundlagen der Fluidtechnik (LS and LUDV systems);
+ * Bosch Rexroth RE 64122 (M4 LS control blocks, flow sharing), Danfoss PVG 32 technical
+ * information (pre-compensated sections); Hopsan component library (LS pump, Q-type).
  */
 #include "hydcore.h"
 
@@ -84,38 +95,76 @@ static double port_valves(const HydParams *p, double pr) {
            p->G_makeup * cracked(p->p_T - pr);
 }
 
+/* max(a, b) and min(a, b), rounded over DP_KINK where they meet. */
+static double smax(double a, double b) { return b + ramp(a - b, DP_KINK); }
+static double smin(double a, double b) { return a - ramp(a - b, DP_KINK); }
+
+/* What a section's inlet edge sees: the supply (pump line) pressure, the LS line pressure
+ * and how the section is compensated. */
+typedef struct {
+    double p_P, p_LS;
+    int comp;
+    double dp_comp;
+} Inlet;
+
+/* Spool position of an actuator: its state, or the command for an ideal spool. */
+static double spool(const HydParams *p, const HydInputs *in, const double y[HYD_NY]) {
+    return p->omega_v > 0.0 ? y[HYD_XV] : clamp(in->u, -1.0, 1.0);
+}
+
+/* Pressure a section's LS port passes to the shuttle network: its inlet-side chamber once
+ * the spool is open by X_LS, blending towards tank as it closes. */
+static double section_load(const HydParams *p, const HydInputs *in, const double y[HYD_NY]) {
+    const double xe = opening(p, spool(p, in, y));
+    const double w_LS = sat_top(fabs(xe) / X_LS, X_KINK);
+    return p->p_T + w_LS * ((xe >= 0.0 ? y[HYD_PA] : y[HYD_PB]) - p->p_T);
+}
+
+/* Pressure drop across the inlet metering edge towards a chamber at p_load. Uncompensated:
+ * p_P - p_load. Pre-compensated: the compensator upstream of the edge holds dp_comp while
+ * p_P - p_load allows it. Post-compensated (LUDV): the compensator downstream of the edge
+ * throttles from the LS line pressure (the highest load) down to its own load, so every
+ * edge sees p_P - p_LS and, when the pump saturates, every section's flow drops by the same
+ * factor; a load above the LS line (an LS relief at work) is reached through the load-holding
+ * check valve only. */
+static double inlet_drop(const Inlet *v, double p_load) {
+    switch (v->comp) {
+    case HYD_COMP_PRE: return smin(v->dp_comp, v->p_P - p_load);
+    case HYD_COMP_POST: return v->p_P - smax(v->p_LS, p_load);
+    default: return v->p_P - p_load;
+    }
+}
+
 static void chambers(const HydParams *p, const HydInputs *in, const double y[HYD_NY],
-                     double p_sup, Chambers *c) {
+                     const Inlet *v, Chambers *c) {
     const double s = clamp(in->s, p->s_min, p->s_max);
     const double Vb_A = p->V_dead_A + p->a_A * (s - p->s_min);
     const double Vb_B = p->V_dead_B + p->a_B * (p->s_max - s);
     const double p_A = y[HYD_PA], p_B = y[HYD_PB];
-    c->x_v = p->omega_v > 0.0 ? y[HYD_XV] : clamp(in->u, -1.0, 1.0);
+    c->x_v = spool(p, in, y);
     c->V_A = Vb_A + p->V_hose_A;
     c->V_B = Vb_B + p->V_hose_B;
     c->beta_A = beta_eff(p, Vb_A, p->V_hose_A, p_A);
     c->beta_B = beta_eff(p, Vb_B, p->V_hose_B, p_B);
     const double xe = opening(p, c->x_v);
-    const double w_LS = sat_top(fabs(xe) / X_LS, X_KINK);
     if (xe >= 0.0) { /* P -> A, B -> T */
-        c->Q_A = p->K_v * xe * reg_sqrt(cracked(p_sup - p_A), p->dp_lam);
+        c->Q_A = p->K_v * xe * reg_sqrt(cracked(inlet_drop(v, p_A)), p->dp_lam);
         c->Q_B = p->K_v * xe * reg_sqrt(p_B - p->p_T, p->dp_lam);
         c->Q_P = c->Q_A;
-        c->p_LS = p->p_T + w_LS * (p_A - p->p_T);
     } else {         /* A -> T, P -> B */
         c->Q_A = p->K_v * xe * reg_sqrt(p_A - p->p_T, p->dp_lam);
-        c->Q_B = p->K_v * xe * reg_sqrt(cracked(p_sup - p_B), p->dp_lam);
+        c->Q_B = p->K_v * xe * reg_sqrt(cracked(inlet_drop(v, p_B)), p->dp_lam);
         c->Q_P = -c->Q_B;
-        c->p_LS = p->p_T + w_LS * (p_B - p->p_T);
     }
+    c->p_LS = section_load(p, in, y);
     const double Q_int = p->C_int * (p_A - p_B);
     c->Q_loss_A = Q_int + port_valves(p, p_A);
     c->Q_loss_B = -Q_int + port_valves(p, p_B);
 }
 
 static void actuator_rhs(const HydParams *p, const HydInputs *in, const double y[HYD_NY],
-                         double p_sup, double dy[HYD_NY], Chambers *c) {
-    chambers(p, in, y, p_sup, c);
+                         const Inlet *v, double dy[HYD_NY], Chambers *c) {
+    chambers(p, in, y, v, c);
     dy[HYD_PA] = c->beta_A / c->V_A * (c->Q_A - p->a_A * in->s_dot - c->Q_loss_A);
     dy[HYD_PB] = c->beta_B / c->V_B * (-c->Q_B + p->a_B * in->s_dot - c->Q_loss_B);
     if (p->omega_v > 0.0) {
@@ -128,15 +177,33 @@ static void actuator_rhs(const HydParams *p, const HydInputs *in, const double y
     }
 }
 
-int hyd_ny(const HydSystem *sys) { return HYD_NY * sys->n_act + (sys->pump ? 1 : 0); }
+int hyd_ny(const HydSystem *sys) { return HYD_NY * sys->n_act + (sys->pump ? 2 : 0); }
+
+/* Index of the pump line pressure; the displacement follows it. */
+static int pump_index(const HydSystem *sys) { return HYD_NY * sys->n_act; }
 
 static double supply_pressure(const HydSystem *sys, const double *y) {
-    return sys->pump ? y[HYD_NY * sys->n_act] : sys->p_S;
+    return sys->pump ? y[pump_index(sys)] : sys->p_S;
 }
 
-static double pump_flow(const HydSystem *sys, double p_P, double p_LS) {
-    const double target = sys->p_S - ramp(sys->p_S - p_LS - sys->dp_margin, DP_KINK);
-    return sys->Q_pump * sat01(0.5 + (target - p_P) / sys->dp_reg, 0.02);
+/* LS line pressure: the highest section load through the shuttle chain (rounded), limited
+ * by the LS relief valve on the pump. */
+static double ls_line(const HydSystem *sys, const double load[]) {
+    double p = sys->p_T;
+    for (int k = 0; k < sys->n_act; k++) p += ramp(load[k] - p, DP_KINK);
+    return sys->pump ? smin(p, sys->p_LS_relief) : p;
+}
+
+/* The pump regulator's displacement command (0..1): LS control towards p_LS + dp_margin,
+ * pressure cut-off at p_S, proportional over dp_reg. */
+static double pump_command(const HydSystem *sys, double p_P, double p_LS) {
+    const double target = smin(p_LS + sys->dp_margin, sys->p_S);
+    return sat01(0.5 + (target - p_P) / sys->dp_reg, 0.02);
+}
+
+/* Delivered flow at displacement fraction eps: never above displacement x speed. */
+static double pump_flow(const HydSystem *sys, double eps) {
+    return sys->Q_pump * clamp(eps, 0.0, 1.0);
 }
 
 void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y) {
@@ -147,50 +214,55 @@ void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y) {
         yk[HYD_XV] = clamp(in[k].u, -1.0, 1.0);
         yk[HYD_VV] = 0.0;
     }
-    if (sys->pump) y[HYD_NY * sys->n_act] = sys->p_T + sys->dp_margin + 0.5 * sys->dp_reg;
+    if (sys->pump) {
+        const int P = pump_index(sys);
+        y[P] = sys->p_T + sys->dp_margin + 0.5 * sys->dp_reg;
+        y[P + 1] = pump_command(sys, y[P], sys->p_T);
+    }
 }
 
-/* One actuator's derivatives and what it takes from the supply. */
+/* One actuator's derivatives, what it takes from the supply and what its LS port sees. */
 typedef struct {
     double dy[HYD_NY];
     double Q_P, p_LS;
 } Section;
 
 static void section(const HydSystem *sys, int k, const HydInputs *in, const double *yk,
-                    double p_sup, Section *r) {
+                    const Inlet *v, Section *r) {
     Chambers c;
-    actuator_rhs(&sys->act[k], in, yk, p_sup, r->dy, &c);
+    actuator_rhs(&sys->act[k], in, yk, v, r->dy, &c);
     r->Q_P = c.Q_P;
     r->p_LS = c.p_LS;
 }
 
-/* Highest load pressure (shuttle valve chain, rounded) and total supply flow of the sections. */
-static void load_sense(const HydSystem *sys, const Section r[], double *p_LS, double *Q_P) {
-    *p_LS = sys->p_T;
+/* Every section at state y: their derivatives, the LS line pressure and the total flow
+ * they draw from the supply line. */
+static void sections(const HydSystem *sys, const HydInputs in[], const double *y, Section r[],
+                     double *p_LS, double *Q_P) {
+    double load[HYD_MAX_ACT];
+    for (int k = 0; k < sys->n_act; k++) load[k] = section_load(&sys->act[k], &in[k], y + HYD_NY * k);
+    *p_LS = ls_line(sys, load);
+    const Inlet v = {supply_pressure(sys, y), *p_LS, sys->comp, sys->dp_comp};
     *Q_P = 0.0;
     for (int k = 0; k < sys->n_act; k++) {
-        *p_LS += ramp(r[k].p_LS - *p_LS, DP_KINK);
+        section(sys, k, &in[k], y + HYD_NY * k, &v, &r[k]);
         *Q_P += r[k].Q_P;
     }
 }
 
-static double pump_rhs(const HydSystem *sys, double p_P, const Section r[]) {
-    double p_LS, Q_P;
-    load_sense(sys, r, &p_LS, &Q_P);
-    return sys->beta_pump / sys->V_pump * (pump_flow(sys, p_P, p_LS) - Q_P);
-}
-
-static void sections(const HydSystem *sys, const HydInputs in[], const double *y, double p_sup,
-                     Section r[]) {
-    for (int k = 0; k < sys->n_act; k++) section(sys, k, &in[k], y + HYD_NY * k, p_sup, &r[k]);
+/* d/dt of the pump line pressure and of the displacement fraction. */
+static void pump_rhs(const HydSystem *sys, const double *y, double p_LS, double Q_P, double dy[2]) {
+    const double p_P = y[pump_index(sys)], eps = y[pump_index(sys) + 1];
+    dy[0] = sys->beta_pump / sys->V_pump * (pump_flow(sys, eps) - Q_P);
+    dy[1] = (pump_command(sys, p_P, p_LS) - eps) / sys->tau_pump;
 }
 
 void hyd_rhs(const HydSystem *sys, const HydInputs in[], const double *y, double *dy) {
-    const double p_sup = supply_pressure(sys, y);
     Section r[HYD_MAX_ACT];
-    sections(sys, in, y, p_sup, r);
+    double p_LS, Q_P;
+    sections(sys, in, y, r, &p_LS, &Q_P);
     for (int k = 0; k < sys->n_act; k++) memcpy(dy + HYD_NY * k, r[k].dy, sizeof r[k].dy);
-    if (sys->pump) dy[HYD_NY * sys->n_act] = pump_rhs(sys, p_sup, r);
+    if (sys->pump) pump_rhs(sys, y, p_LS, Q_P, dy + pump_index(sys));
 }
 
 /* Smooth Stribeck + viscous friction opposing s_dot. */
@@ -231,17 +303,16 @@ static double end_force(const HydParams *p, double s, double v) {
 
 void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, HydOutputs out[],
                  HydSupply *supply) {
-    const double p_sup = supply_pressure(sys, y);
     Section r[HYD_MAX_ACT];
     double Q_P, p_LS;
+    sections(sys, in, y, r, &p_LS, &Q_P);
+    const Inlet v = {supply_pressure(sys, y), p_LS, sys->comp, sys->dp_comp};
     for (int k = 0; k < sys->n_act; k++) {
         const HydParams *p = &sys->act[k];
         const double *yk = y + HYD_NY * k;
         HydOutputs *o = &out[k];
         Chambers c;
-        chambers(p, &in[k], yk, p_sup, &c);
-        r[k].Q_P = c.Q_P;
-        r[k].p_LS = c.p_LS;
+        chambers(p, &in[k], yk, &v, &c);
         o->p_A = yk[HYD_PA];
         o->p_B = yk[HYD_PB];
         o->Q_A = c.Q_A;
@@ -253,10 +324,11 @@ void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, Hy
         o->k_h = c.beta_A * p->a_A * p->a_A / c.V_A + c.beta_B * p->a_B * p->a_B / c.V_B;
         o->d_h = friction_slope(p, in[k].s_dot) + cushion_damping(p, in[k].s, in[k].s_dot);
     }
-    load_sense(sys, r, &p_LS, &Q_P);
-    supply->p_P = p_sup;
+    supply->p_P = v.p_P;
     supply->p_LS = p_LS;
-    supply->Q_P = sys->pump ? pump_flow(sys, p_sup, p_LS) : Q_P;
+    supply->eps = sys->pump ? y[pump_index(sys) + 1] : 0.0;
+    supply->Q_P = sys->pump ? pump_flow(sys, supply->eps) : Q_P;
+    supply->P_shaft = sys->pump ? v.p_P * supply->Q_P / sys->eta_hm : 0.0;
 }
 
 /* ---- integration over a communication step ------------------------------------------- */
@@ -282,39 +354,52 @@ static void rhs_at(const void *ctx, double t, const double *y, double *dy) {
 }
 
 /* dfdy by forward differences that use the structure: a section's states act on its own
- * derivatives and on the pump line only, so each column costs one section, not all. */
+ * derivatives and on the pump only, unless they move the LS line, which post-compensated
+ * sections all see; so most columns cost one section, not all. */
 static void jacobian_at(const void *ctx, double t, const double *y, double *J) {
     const StepContext *c = ctx;
     const HydSystem *sys = c->sys;
-    const int n = hyd_ny(sys), P = n - 1;
-    const double sq = sqrt(DBL_EPSILON), p_sup = supply_pressure(sys, y);
+    const int n = hyd_ny(sys), P = pump_index(sys);
+    const double sq = sqrt(DBL_EPSILON);
     HydInputs in[HYD_MAX_ACT];
     Section base[HYD_MAX_ACT], pert[HYD_MAX_ACT];
-    double yk[HYD_NY];
+    double load[HYD_MAX_ACT], yp[ROS_NMAX], fP[2] = {0.0, 0.0}, gP[2], p_LS, Q_P;
     inputs_at(c, t, in);
-    sections(sys, in, y, p_sup, base);
-    const double fP = sys->pump ? pump_rhs(sys, p_sup, base) : 0.0;
+    sections(sys, in, y, base, &p_LS, &Q_P);
+    if (sys->pump) pump_rhs(sys, y, p_LS, Q_P, fP);
+    for (int k = 0; k < sys->n_act; k++) load[k] = base[k].p_LS;
     memset(J, 0, (size_t)n * n * sizeof *J);
-    for (int k = 0; k < sys->n_act; k++) {
+    memcpy(yp, y, (size_t)n * sizeof *y);
+    for (int col = 0; col < n; col++) {
+        const double dj = sq * fmax(fabs(y[col]), c->scale[col]);
+        const int k = col / HYD_NY;
+        double p_LS2 = p_LS, Q_P2 = Q_P;
+        yp[col] = y[col] + dj;
         memcpy(pert, base, sizeof(Section) * sys->n_act);
-        for (int j = 0; j < HYD_NY; j++) {
-            const int col = HYD_NY * k + j;
-            const double dj = sq * fmax(fabs(y[col]), c->scale[col]);
-            memcpy(yk, y + HYD_NY * k, sizeof yk);
-            yk[j] += dj;
-            section(sys, k, &in[k], yk, p_sup, &pert[k]);
-            for (int i = 0; i < HYD_NY; i++)
-                J[(HYD_NY * k + i) * n + col] = (pert[k].dy[i] - base[k].dy[i]) / dj;
-            if (sys->pump) J[P * n + col] = (pump_rhs(sys, p_sup, pert) - fP) / dj;
+        if (col < P) { /* a section's state */
+            const double keep = load[k];
+            load[k] = section_load(&sys->act[k], &in[k], yp + HYD_NY * k);
+            p_LS2 = ls_line(sys, load);
+            load[k] = keep;
+            if (sys->comp == HYD_COMP_POST && p_LS2 != p_LS) {
+                sections(sys, in, yp, pert, &p_LS2, &Q_P2);
+            } else {
+                const Inlet v = {supply_pressure(sys, y), p_LS2, sys->comp, sys->dp_comp};
+                section(sys, k, &in[k], yp + HYD_NY * k, &v, &pert[k]);
+                Q_P2 += pert[k].Q_P - base[k].Q_P;
+            }
+        } else if (col == P) { /* the supply pressure acts on every section */
+            sections(sys, in, yp, pert, &p_LS2, &Q_P2);
         }
-    }
-    if (sys->pump) { /* the supply pressure acts on every section */
-        const double dp = sq * fmax(fabs(p_sup), c->scale[P]);
-        sections(sys, in, y, p_sup + dp, pert);
-        for (int k = 0; k < sys->n_act; k++)
+        for (int m = 0; m < sys->n_act; m++)
             for (int i = 0; i < HYD_NY; i++)
-                J[(HYD_NY * k + i) * n + P] = (pert[k].dy[i] - base[k].dy[i]) / dp;
-        J[P * n + P] = (pump_rhs(sys, p_sup + dp, pert) - fP) / dp;
+                J[(HYD_NY * m + i) * n + col] = (pert[m].dy[i] - base[m].dy[i]) / dj;
+        if (sys->pump) {
+            pump_rhs(sys, yp, p_LS2, Q_P2, gP);
+            J[P * n + col] = (gP[0] - fP[0]) / dj;
+            J[(P + 1) * n + col] = (gP[1] - fP[1]) / dj;
+        }
+        yp[col] = y[col];
     }
 }
 
@@ -328,7 +413,10 @@ int hyd_integrate(const HydSystem *sys, const HydInputs in0[], const HydInputs r
         ctx.scale[HYD_NY * k + HYD_XV] = 1.0;
         ctx.scale[HYD_NY * k + HYD_VV] = fmax(sys->act[k].omega_v, 1.0);
     }
-    if (sys->pump) ctx.scale[n - 1] = sys->p_S;
+    if (sys->pump) {
+        ctx.scale[n - 2] = sys->p_S;
+        ctx.scale[n - 1] = 1.0;
+    }
     return ros_integrate(rhs_at, jacobian_at, &ctx, n, y, ctx.scale, sys->rtol, H, h_int, msg,
                          nmsg);
 }

@@ -34,15 +34,23 @@ typedef struct {
     double p_A0, p_B0;        /* initial chamber pressures (Pa) */
 } HydParams;
 
+/* pressure compensation of the valve sections on the load-sensing pump */
+enum { HYD_COMP_NONE = 0, HYD_COMP_PRE = 1, HYD_COMP_POST = 2 };
+
 typedef struct {
     int n_act;                /* number of actuators */
     int pump;                 /* 0: constant supply pressure p_S; 1: load-sensing pump */
+    int comp;                 /* HYD_COMP_*: none, pre-compensated, post-compensated (LUDV) */
     HydParams act[HYD_MAX_ACT];
     double p_S;               /* supply pressure, or the pump's pressure cut-off (Pa) */
     double p_T;               /* tank pressure (Pa) */
     double Q_pump;            /* maximum pump flow (m3/s) */
     double dp_margin;         /* load-sensing margin above the highest load pressure (Pa) */
     double dp_reg;            /* proportional band of the pump's flow regulator (Pa) */
+    double tau_pump;          /* time constant of the pump's displacement (s) */
+    double dp_comp;           /* pre-compensator setting: metering-edge drop it holds (Pa) */
+    double p_LS_relief;       /* LS relief valve: highest pressure of the LS line (Pa) */
+    double eta_hm;            /* pump hydro-mechanical efficiency, shaft power = p_P Q_P / eta_hm */
     double V_pump, beta_pump; /* pump line volume (m3) and its effective bulk modulus (Pa) */
     double rtol;              /* relative tolerance of the internal integrator (1) */
 } HydSystem;
@@ -52,13 +60,14 @@ typedef struct { double u, s, s_dot; } HydInputs;
 /* k_h = -dF/ds of the locked actuator, d_h = -dF/ds_dot (friction slope, viscous, cushion) */
 typedef struct { double F, p_A, p_B, Q_A, Q_B, P_hyd, k_h, d_h, x_v; } HydOutputs;
 
-typedef struct { double p_P, Q_P, p_LS; } HydSupply; /* pump pressure, flow, LS pressure */
+/* pump pressure, flow, LS line pressure, displacement fraction, shaft power */
+typedef struct { double p_P, Q_P, p_LS, eps, P_shaft; } HydSupply;
 
-/* Number of states: HYD_NY per actuator, plus the pump line pressure. */
+/* Number of states: HYD_NY per actuator, plus the pump line pressure and displacement. */
 int hyd_ny(const HydSystem *sys);
 
 /* Initial state: chamber pressures p_A0, p_B0, spools at rest at the commands, pump line at
- * its stand-by pressure. */
+ * its stand-by pressure, the pump's displacement at its stand-by setting. */
 void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y);
 
 /* dy/dt of all states. */

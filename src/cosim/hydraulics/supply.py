@@ -4,15 +4,21 @@
 source at ``p_S`` without a flow limit. ``kind = "ls_pump"``: the five valve sections sit in
 one ``HydraulicCrane`` FMU on a load-sensing pump whose flow saturates at ``displacement x
 speed``: the pump holds its line at the highest load pressure plus ``dp_margin`` (cut off at
-``p_cutoff``, the pump's pressure limiter, below the port reliefs), and when the sections
-ask for more than it gives its pressure falls and the heavy loads slow first (the sections
-have no pressure compensators). The pump line's volume and bulk modulus integrate inside
-the same FMU as the sections (one implicit Rosenbrock solve), so the stiff coupling of the
-line to the five sections never crosses a macro step.
+``p_cutoff``, the pump's pressure limiter, below the port reliefs; its displacement
+follows the regulator with the time constant ``tau_pump``). The sections are pressure
+compensated as ``compensator`` says: ``"post"`` (the default: flow sharing, LUDV; when the
+pump saturates every moving section's flow drops by the same factor, so the tip slows along
+its path), ``"pre"`` (each inlet edge held at ``dp_comp``: the heaviest load stalls first) or
+``"none"`` (the light loads take the flow first). The LS line is the highest load through
+the shuttle valves, limited by the LS relief at ``p_LS_relief``. The pump line's volume and
+bulk modulus integrate inside the same FMU as the sections (one implicit Rosenbrock solve),
+so the stiff coupling of the line to the five sections never crosses a macro step.
 
 Keys of ``[supply]`` for ``ls_pump`` (SI): ``displacement`` (m^3/rev), ``speed`` (rev/s),
-``dp_margin`` (Pa), ``p_cutoff`` (Pa), optional ``V_pump`` (m^3), ``beta_pump`` (Pa),
-``dp_reg`` (Pa).
+``dp_margin`` (Pa), ``p_cutoff`` (Pa); optional ``compensator`` ("post", "pre", "none"),
+``dp_comp`` (Pa), ``p_LS_relief`` (Pa), ``tau_pump`` (s), ``eta_hm`` (1, the pump's
+hydro-mechanical efficiency: shaft power ``p_P Q_P / eta_hm``), ``V_pump`` (m^3),
+``beta_pump`` (Pa), ``dp_reg`` (Pa).
 """
 
 from __future__ import annotations
@@ -28,7 +34,9 @@ KINDS = ("constant", "ls_pump")
 CRANE_FMU = "HydraulicCrane"
 COMPONENT = "hyd"  # the crane FMU's component name; its ports "main.F", "p_P", "Q_P" ...
 _REQUIRED = ("displacement", "speed", "dp_margin", "p_cutoff")
-_OPTIONAL = ("V_pump", "beta_pump", "dp_reg")
+_OPTIONAL = ("V_pump", "beta_pump", "dp_reg", "tau_pump", "dp_comp", "p_LS_relief", "eta_hm")
+#: ``[supply] compensator`` -> the crane FMU's ``compensator`` parameter
+COMPENSATORS = {"none": 0.0, "pre": 1.0, "post": 2.0}
 
 
 def supply_kind(hyd: dict[str, Any]) -> str:
@@ -42,14 +50,20 @@ def supply_kind(hyd: dict[str, Any]) -> str:
 
 def pump_parameters(hyd: dict[str, Any]) -> dict[str, float]:
     """The crane FMU's pump parameters from ``[supply]``: ``Q_pump = displacement x speed``
-    (m^3/s), ``dp_margin``, ``p_S`` (the cut-off) and the optional line values."""
+    (m^3/s), ``dp_margin``, ``p_S`` (the cut-off), ``compensator`` (0 none, 1 pre, 2 post)
+    and the optional values."""
     table = dict(hyd.get("supply", {}))
     table.pop("kind", None)
+    comp = table.pop("compensator", "post")
+    if comp not in COMPENSATORS:
+        raise ModelError(f"hydraulics file: [supply] compensator = {comp!r}; use one of "
+                         f"{', '.join(map(repr, COMPENSATORS))}")
     missing = [k for k in _REQUIRED if k not in table]
     extra = set(table) - set(_REQUIRED) - set(_OPTIONAL)
     if missing or extra:
         raise ModelError(f"hydraulics file: [supply] kind = \"ls_pump\" needs "
-                         f"{', '.join(_REQUIRED)} (optional {', '.join(_OPTIONAL)}); " +
+                         f"{', '.join(_REQUIRED)} (optional compensator, "
+                         f"{', '.join(_OPTIONAL)}); " +
                          (f"missing {missing}" if missing else f"unknown {sorted(extra)}"))
     try:
         v = {k: float(x) for k, x in table.items()}
@@ -58,19 +72,27 @@ def pump_parameters(hyd: dict[str, Any]) -> dict[str, float]:
     bad = [k for k, x in v.items() if not (np.isfinite(x) and x > 0)]
     if bad:
         raise ModelError(f"hydraulics file: [supply] {bad[0]} = {v[bad[0]]} must be > 0")
+    if comp == "pre" and "dp_comp" not in v:
+        raise ModelError("hydraulics file: [supply] compensator = \"pre\" needs dp_comp (Pa), "
+                         "the inlet-edge pressure drop the compensators hold (below dp_margin)")
+    if v.get("eta_hm", 1.0) > 1.0:
+        raise ModelError(f"hydraulics file: [supply] eta_hm = {v['eta_hm']} must be <= 1")
     out = {"Q_pump": v["displacement"] * v["speed"], "dp_margin": v["dp_margin"],
-           "p_S": v["p_cutoff"]}
+           "p_S": v["p_cutoff"], "compensator": COMPENSATORS[comp]}
     out.update({k: v[k] for k in _OPTIONAL if k in v})
     return out
 
 
 def inlet_view(hyd: dict[str, Any]) -> dict[str, Any]:
     """``hyd`` as the controller's no-load speed model sees it (half of ``p_S`` across the
-    inlet edge): on the LS pump the inlet edge sees ``dp_margin``, so ``p_S`` is twice it."""
+    inlet edge): on the LS pump the inlet edge sees ``dp_margin`` (``dp_comp`` with
+    pre-compensated sections), so ``p_S`` is twice it."""
     if supply_kind(hyd) != "ls_pump":
         return hyd
-    return {**hyd, "common": {**hyd.get("common", {}),
-                              "p_S": 2.0 * pump_parameters(hyd)["dp_margin"]}}
+    pump = pump_parameters(hyd)
+    dp_inlet = pump["dp_comp"] if pump["compensator"] == COMPENSATORS["pre"] else \
+        pump["dp_margin"]
+    return {**hyd, "common": {**hyd.get("common", {}), "p_S": 2.0 * dp_inlet}}
 
 
 def add_crane_hydraulics(system: Any, boom: Any, hyd: dict[str, Any], limits: np.ndarray,

@@ -1,0 +1,106 @@
+"""The crane FMU's load-sensing valve block on a saturated pump, checked from the recorded
+signals of a short full-fidelity mission (every macro step recorded): post-compensated
+(flow-sharing, LUDV) sections all lose the same share of their flow, pre-compensated ones
+do not; the pump never delivers more than displacement x speed; the pump's energy is what
+the sections take plus what its line stores."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.hydraulics.energy import supply_flow
+
+ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
+DISPLACEMENT = 1.5e-5  # m^3/rev: 0.45 l/s at 30 rev/s, about half what the start asks
+
+
+def _run(folder: Path, compensator: str, **extra: object) -> tuple[dict[str, np.ndarray], dict]:
+    from cosim.studies.mission import mission_case
+
+    case = {"simulation.stop_time": 2.5, "simulation.output_interval": 0.005,
+            "hydraulics.supply.kind": "ls_pump",
+            "hydraulics.supply.displacement": DISPLACEMENT,
+            "hydraulics.supply.compensator": compensator, **extra}
+    m = mission_case(case, folder)
+    assert m["error"] == "" and m["watchdog_trips"] == 0, m
+    names = (folder / "signals.csv").read_text().split("\n", 1)[0].split(",")
+    data = np.loadtxt(folder / "signals.csv", delimiter=",", skiprows=1)
+    sig = {n.split(" [")[0]: data[:, j] for j, n in enumerate(names)}
+    params = json.loads((folder / "run.json").read_text())["components"]["hyd"]["parameters"]
+    return sig, params
+
+
+def _flow_shares(sig: dict[str, np.ndarray], params: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per recorded row and section: the section's supply flow over what its inlet edge
+    passes at the spool's opening with dp_margin across it (1 = its unsaturated flow), and
+    whether the section is moving (spool open by more than 5 %)."""
+    share, moving = [], []
+    for a in ACTUATORS:
+        x_v = sig[f"hyd.{a}.x_v"]
+        Q = supply_flow(sig[f"hyd.{a}.Q_A"], sig[f"hyd.{a}.Q_B"], x_v)
+        K_v = params[f"{a}.Q_nom"] / np.sqrt(params[f"{a}.dp_nom"])
+        full = K_v * np.abs(x_v) * np.sqrt(params["dp_margin"])
+        open_ = np.abs(x_v) > 0.05
+        share.append(np.where(open_, Q / np.where(open_, full, 1.0), np.nan))
+        moving.append(open_)
+    return np.array(share).T, np.array(moving).T
+
+
+def test_post_compensated_sections_share_a_saturated_pump_by_one_factor(tmp_path: Path) -> None:
+    """The first 2.5 s of the mission on a 15 cm3/rev pump: while the pump runs at its limit
+    with at least two sections moving, every moving section gets the same fraction of its
+    unsaturated flow (within 1 %; measured: within 0.3 %), that fraction is below 1 (the
+    pump is short), and the pump's flow is never above displacement x speed."""
+    sig, params = _run(tmp_path / "post", "post")
+    Q_max = DISPLACEMENT * 30.0
+    assert params["Q_pump"] == pytest.approx(Q_max)
+    assert sig["hyd.Q_P"].max() <= Q_max * (1 + 1e-12)
+    share, moving = _flow_shares(sig, params)
+    saturated = (sig["hyd.Q_P"] > 0.999 * Q_max) & (moving.sum(axis=1) >= 2)
+    assert saturated.sum() >= 20, saturated.sum()  # rows (5 ms apart) to judge by
+    s = share[saturated]
+    spread = (np.nanmax(s, axis=1) - np.nanmin(s, axis=1)) / np.nanmax(s, axis=1)
+    assert spread.max() < 0.01, spread.max()
+    assert np.nanmax(s) < 0.95  # they are all slowed: the pump is short
+
+
+def test_pre_compensated_sections_do_not_share_a_saturated_pump(tmp_path: Path) -> None:
+    """The same start on pre-compensated sections (each inlet edge held at dp_comp while
+    the pump can): with the pump saturated the sections' shares differ by far more than the
+    flow-sharing block's 1 % (the heaviest load loses its flow first)."""
+    sig, params = _run(tmp_path / "pre", "pre", **{"hydraulics.supply.dp_comp": 3.0e6})
+    assert params["compensator"] == 1.0
+    Q_max = DISPLACEMENT * 30.0
+    assert sig["hyd.Q_P"].max() <= Q_max * (1 + 1e-12)
+    share, moving = _flow_shares(sig, params)
+    saturated = (sig["hyd.Q_P"] > 0.999 * Q_max) & (moving.sum(axis=1) >= 2)
+    assert saturated.sum() >= 20, saturated.sum()
+    s = share[saturated]
+    spread = (np.nanmax(s, axis=1) - np.nanmin(s, axis=1)) / np.nanmax(s, axis=1)
+    assert np.median(spread) > 0.1, np.median(spread)
+
+
+def test_pump_energy_is_what_the_sections_take_plus_the_line_stores(tmp_path: Path) -> None:
+    """Energy balance from the recorded signals alone (trapezoid rule over the 5 ms rows):
+    the pump's hydraulic work, integral of p_P Q_P, equals the work into the sections' P
+    ports, integral of p_P sum_k Q_S,k (Q_S the flow each section draws: Q_A or -Q_B by its
+    spool), plus the energy stored in the pump line, V_pump / (2 beta_pump) (p_P^2(end) -
+    p_P^2(0)), within 0.1 %; the shaft takes 1 / eta_hm of the pump's work."""
+    sig, params = _run(tmp_path / "post", "post")
+    t, p_P = sig["time"], sig["hyd.p_P"]
+
+    def integral(y: np.ndarray) -> float:
+        return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+    Q_sections = sum(supply_flow(sig[f"hyd.{a}.Q_A"], sig[f"hyd.{a}.Q_B"], sig[f"hyd.{a}.x_v"])
+                     for a in ACTUATORS)
+    E_pump = integral(p_P * sig["hyd.Q_P"])
+    E_sections = integral(p_P * Q_sections)
+    E_line = params["V_pump"] / (2 * params["beta_pump"]) * (p_P[-1] ** 2 - p_P[0] ** 2)
+    assert E_pump > 1e3  # J: a real amount of work
+    assert abs(E_pump - E_sections - E_line) < 1e-3 * E_pump, (E_pump, E_sections, E_line)
+    assert integral(sig["hyd.P_shaft"]) == pytest.approx(E_pump / params["eta_hm"], rel=1e-9)
