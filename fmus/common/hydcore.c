@@ -42,7 +42,8 @@
 
 #define P_AIR (-0.9e5)  /* gauge pressure where the effective bulk modulus has halved (Pa) */
 #define DP_AIR 1.0e4    /* width of that transition (Pa) */
-#define X_LS 0.02       /* opening above which a section's LS port sees its load fully (1) */
+#define X_LS 2.0e-3     /* opening above which a section's LS port sees its load fully (1): the LS
+                        * passage opens with the metering notch, so a fine correction sees it */
 #define DP_KINK 1.0e4   /* cracking pressure / rounding width of valve thresholds (Pa) */
 #define X_KINK 1.0e-3   /* opening width over which overlap and full opening are rounded (1) */
 
@@ -95,9 +96,17 @@ static double port_valves(const HydParams *p, double pr) {
            p->G_makeup * cracked(p->p_T - pr);
 }
 
-/* max(a, b) and min(a, b), rounded over DP_KINK where they meet. */
-static double smax(double a, double b) { return b + ramp(a - b, DP_KINK); }
+/* min(a, b), rounded over DP_KINK where they meet. */
 static double smin(double a, double b) { return a - ramp(a - b, DP_KINK); }
+
+/* max(a, b), exact where a >= b, rounded over DP_KINK above it (b - DP_KINK / 2 for b >
+ * a + DP_KINK): the LS line a is the highest load, so the section that sets it sees
+ * exactly p_P - p_LS across its edge. */
+static double max_over(double a, double b) {
+    const double x = b - a;
+    if (x <= 0.0) return a;
+    return a + (x < DP_KINK ? x * x / (2.0 * DP_KINK) : x - 0.5 * DP_KINK);
+}
 
 /* What a section's inlet edge sees: the supply (pump line) pressure, the LS line pressure
  * and how the section is compensated. */
@@ -130,7 +139,7 @@ static double section_load(const HydParams *p, const HydInputs *in, const double
 static double inlet_drop(const Inlet *v, double p_load) {
     switch (v->comp) {
     case HYD_COMP_PRE: return smin(v->dp_comp, v->p_P - p_load);
-    case HYD_COMP_POST: return v->p_P - smax(v->p_LS, p_load);
+    case HYD_COMP_POST: return v->p_P - max_over(v->p_LS, p_load);
     default: return v->p_P - p_load;
     }
 }

@@ -10,6 +10,11 @@ Per control period ``dt`` (s), following the paper's steps 5-9:
 8. desired joints at the end of the period, ``q_des + q_dot dt``;
 9. stop when the error is below ``tol`` (m).
 
+With a :class:`~cosim.control.flow.FlowBudget` (``RateResolver.flow``, a load-sensing
+pump), rates whose flow exceeds what the pump gives are scaled by one more factor: the tip
+slows along its line, and a :class:`PathFollower` advances its path's clock by that factor,
+so the tip stays on the path and arrives later.
+
 Joints named in ``held`` (the paper holds the pitch joint) get zero rate. The target is
 refreshed every period from the laser, so the loop closes on the measured trunk. A
 :class:`PathFollower` tracks a prescribed :class:`~cosim.control.paths.Path` the same way.
@@ -22,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cosim.control.flow import FlowBudget
 from cosim.control.paths import Path
 from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
@@ -35,17 +41,23 @@ class LimitError(SimulationError):
 
 @dataclass
 class RateResolver:
-    """Tip velocity (m/s) -> joint rates with held joints, damping and rate limiting."""
+    """Tip velocity (m/s) -> joint rates with held joints, damping, rate limiting and the
+    supply's flow budget (``flow``; ``flow_scale`` is the factor it took last, 1 without)."""
 
     kin: BoomKinematics
     held: tuple[int, ...] = (0,)
     damping: float = 0.01
+    flow: FlowBudget | None = None
+    flow_scale: float = 1.0
 
     def rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Joint rates (rad/s, m/s) realising tip velocity ``v`` (m/s) at joints ``q``:
-        damped least squares (``damping`` m) on the position Jacobian, then limited."""
+        damped least squares (``damping`` m) on the position Jacobian, then limited by the
+        joints' rate limits and the flow budget."""
         qdot = self.kin.rates(q, v, damping=self.damping, locked=self.held)
-        return self.kin.limit_rates(qdot)[0]
+        qdot = self.kin.limit_rates(qdot)[0]
+        self.flow_scale = 1.0 if self.flow is None else self.flow.scale(self.kin, q, qdot)
+        return qdot * self.flow_scale if self.flow_scale < 1.0 else qdot
 
 
 @dataclass
@@ -77,6 +89,7 @@ class CapturePlanner:
         self.speed = min(self.vel, self.speed + self.acc * self.dt,
                          math.sqrt(2.0 * self.acc * dist), dist / self.dt)
         qdot = self.resolver.rates(self.q_des, self.speed * e / dist)
+        self.speed *= self.resolver.flow_scale  # the speed the supply allows
         self._advance(qdot)
         return self.q_des.copy(), qdot, False
 
@@ -115,6 +128,11 @@ class PathFollower(CapturePlanner):
         p_ref, v_ref = self.path.sample(self.t)
         p = self.resolver.kin.forward(self.q_des)[:3, 3]
         qdot = self.resolver.rates(self.q_des, v_ref + self.k_p * (p_ref - p))
+        f = self.resolver.flow_scale
+        if f < 1.0:  # the supply is short: the path's clock runs at the speed it allows
+            self.t -= (1.0 - f) * self.dt
+            p_ref, v_ref = self.path.sample(self.t)
+            qdot = self.resolver.rates(self.q_des, f * v_ref + self.k_p * (p_ref - p))
         self._advance(qdot)
         done = self.t >= self.path.duration and float(np.linalg.norm(p_ref - p)) < self.tol
         return self.q_des.copy(), qdot, done

@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from cosim.control.flow import FlowBudget
 from cosim.control.paths import ArcPath, StraightPath
 from cosim.control.planner import CapturePlanner, LimitError, PathFollower, RateResolver
 from cosim.errors import ModelError
@@ -102,6 +103,11 @@ class MissionSupervisor:
         self._next_progress = 0.0
 
     # ------------------------------------------------------------------ helpers
+    def limit_flow(self, budget: FlowBudget) -> None:
+        """Plan joint rates within the supply's flow ``budget`` (a load-sensing pump): a
+        short pump makes the mission slower, its paths unchanged."""
+        self.planner.resolver.flow = budget
+
     @property
     def finished(self) -> bool:
         """True once the last phase has ended."""

@@ -75,6 +75,16 @@ def _piston_area(spec: dict[str, Any], actuator: str) -> float:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] needs {exc.args[0]}") from None
 
 
+def chamber_areas(hyd: dict[str, Any], actuator: str) -> tuple[float, float]:
+    """Areas of chamber A (piston) and B (annulus) of ``actuator``: m^2, or m^3/rad for the
+    slew (its two rack cylinders are alike)."""
+    spec = _table(hyd, actuator)
+    A_A = _piston_area(spec, actuator)
+    if actuator == "slew":
+        return A_A, A_A
+    return A_A, A_A - np.pi / 4 * float(spec["D_rod"]) ** 2
+
+
 def no_load_speed(hyd: dict[str, Any], actuator: str) -> float:
     """Speed at full valve command (m/s; rad/s) with half the supply across the inlet edge."""
     spec = _table(hyd, actuator)
@@ -105,12 +115,11 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     except (TypeError, ValueError) as exc:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] values must be numbers "
                          f"({exc})") from None
-    A_A = _piston_area(params, actuator)
+    A_A, A_B = chamber_areas({"actuator": {actuator: params}}, actuator)
     if actuator == "slew":  # rack and pinion: torque = (p_A - p_B) A r
-        A_B, offset = A_A, 0.0
+        offset = 0.0
         params["theta_range"] = float(limits[1] - limits[0])
     else:
-        A_B = A_A - np.pi / 4 * params["D_rod"] ** 2
         offset = -float(limits[0])
         params["stroke"] = float(limits[1] - limits[0])
     if F_hold >= 0:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ModelError
-from cosim.hydraulics.actuators import ActuatorSpec, actuator_spec
+from cosim.hydraulics.actuators import ActuatorSpec, actuator_spec, chamber_areas
 
 KINDS = ("constant", "ls_pump")
 CRANE_FMU = "HydraulicCrane"
@@ -93,6 +93,14 @@ def inlet_view(hyd: dict[str, Any]) -> dict[str, Any]:
     dp_inlet = pump["dp_comp"] if pump["compensator"] == COMPENSATORS["pre"] else \
         pump["dp_margin"]
     return {**hyd, "common": {**hyd.get("common", {}), "p_S": 2.0 * dp_inlet}}
+
+
+def inlet_areas(hyd: dict[str, Any], actuators: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Chamber A and B areas (m^2; m^3/rad for the slew) of ``actuators`` in joint order:
+    the flow each needs per unit rate extending and retracting (the planner's budget,
+    :class:`cosim.control.flow.FlowBudget`)."""
+    areas = np.array([chamber_areas(hyd, a) for a in actuators])
+    return areas[:, 0], areas[:, 1]
 
 
 def add_crane_hydraulics(system: Any, boom: Any, hyd: dict[str, Any], limits: np.ndarray,

@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
+from cosim.control.flow import FlowBudget
 from cosim.control.harvest import HarvestSupervisor
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import ModelError
 from cosim.hydraulics.actuators import add_actuators, no_load_speed
-from cosim.hydraulics.supply import inlet_view
+from cosim.hydraulics.supply import inlet_areas, inlet_view, pump_parameters, supply_kind
 from cosim.kinematics import BoomKinematics
 from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
@@ -90,6 +91,9 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
                          f"{step} s")
     hyd = _resolve_fmus(*load_toml(machine["hydraulics"], "hydraulics file"))
     actuators = _actuator_models(scenario, inlet_view(hyd))
+    if supply_kind(hyd) == "ls_pump":  # plan within the pump's flow
+        sup.limit_flow(FlowBudget(*inlet_areas(hyd, ACTUATORS), pump_parameters(hyd)["Q_pump"],
+                                  float(ctrl_cfg.get("flow_share", 0.9))))
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
                           tau_hp=float(ctrl_cfg.get("tau_hp", 0.5)))
@@ -160,7 +164,7 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     crane FMU of all five on one pump: :mod:`cosim.hydraulics.supply`), bonded Gauss-Seidel
     with the FMUs' interface stiffness; chamber pressures start at the holding forces of
     ``q0``."""
-    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics, supply_kind
+    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics
     from cosim.mechanics.component import BoomMechanics
     from cosim.mechanics.model import SolverOptions
 

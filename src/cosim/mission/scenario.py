@@ -33,6 +33,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "control.trunk_density": (0.0, 2000.0, "kg/m^3"),
     "control.laser_match": (0.0, 10.0, "m"),
     "control.laser_radius_tol": (0.0, 10.0, "1"),
+    "control.flow_share": (0.0, 10.0, "1"),
     "sensing.rate": (0.0, 1000.0, "Hz"),
     "sensing.fov": (0.0, 6.2832, "rad"),
     "sensing.resolution": (0.0, 1.0, "rad"),
