@@ -104,7 +104,8 @@ def test_dead_worker_is_retried_once_then_failed_and_a_hung_case_is_stopped(
 
 def test_mission_metrics_energy_and_flows_hold_their_relations(tmp_path) -> None:
     """The first 3 s of the full-fidelity mission: the supply gives more energy than the
-    cylinder ports take, and they more than the cylinders' net work on the boom; the step
+    cylinder ports take, and they more than the cylinders' net work on the boom (under
+    their ``_partial`` names: the run stopped before the mission's end); the step
     log's supply energy against the same integral over signals.csv's 20 ms rows (within
     2 %); pressures below the relief setting, so no relief time."""
     from cosim.studies.metrics import supply_flow
@@ -112,11 +113,13 @@ def test_mission_metrics_energy_and_flows_hold_their_relations(tmp_path) -> None
 
     m = mission_case({"simulation.stop_time": 3.0, "hydraulics.common.p_S": 22e6}, tmp_path)
     assert m["status"] == "incomplete" and m["error"] == "" and m["t_end_s"] == 3.0
-    assert m["E_supply_J"] > m["E_cyl_J"] > m["W_cyl_J"] > 0
-    assert m["W_cyl_J"] == pytest.approx(sum(m[f"W_{a}_J"] for a in
+    # stopped before the mission's end: its integrals are kept apart from finished runs'
+    assert m["finished"] == 0 and "E_supply_J" not in m and "W_cyl_J" not in m
+    assert m["E_supply_partial_J"] > m["E_cyl_partial_J"] > m["W_cyl_partial_J"] > 0
+    assert m["W_cyl_partial_J"] == pytest.approx(sum(m[f"W_{a}_partial_J"] for a in
                                              ("pitch", "slew", "main", "jib", "ext")))
-    assert 0 < m["Q_supply_mean_m3s"] < m["Q_supply_max_m3s"]
-    assert m["relief_s"] == 0.0 and max(m[f"p_max_{a}_Pa"] for a in ("main", "jib")) < 26e6
+    assert 0 < m["Q_supply_mean_partial_m3s"] < m["Q_supply_max_m3s"]
+    assert m["relief_partial_s"] == 0.0 and max(m[f"p_max_{a}_Pa"] for a in ("main", "jib")) < 26e6
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["components"]["cyl_main"]["parameters"]["p_S"] == 22e6  # the case's supply
     names = (tmp_path / "signals.csv").read_text().split("\n", 1)[0].split(",")
@@ -125,7 +128,7 @@ def test_mission_metrics_energy_and_flows_hold_their_relations(tmp_path) -> None
     P = sum(22e6 * supply_flow(data[:, col[f"cyl_{a}.Q_A"]], data[:, col[f"cyl_{a}.Q_B"]],
                                data[:, col[f"cyl_{a}.x_v"]])
             for a in ("pitch", "slew", "main", "jib", "ext"))
-    assert np.trapezoid(P, data[:, 0]) == pytest.approx(m["E_supply_J"], rel=0.02)
+    assert np.trapezoid(P, data[:, 0]) == pytest.approx(m["E_supply_partial_J"], rel=0.02)
     assert 0.0 < m["swing_max_rad"] < 0.3 and 0.0 < m["rate_ratio_max"] < 1.0
 
 
@@ -140,4 +143,4 @@ def test_a_case_the_watchdog_stops_is_unstable_with_its_metrics_so_far(tmp_path)
                       "simulation.stop_time": 2.0, "simulation.refine": []}, tmp_path)
     assert m["status"] == "unstable" and m["watchdog_trips"] >= 1
     assert "watchdog" in m["error"] and m["t_end_s"] < 2.0
-    assert m["E_supply_J"] > 0 and m["mission_time_s"] != m["mission_time_s"]  # nan
+    assert m["E_supply_partial_J"] > 0 and m["mission_time_s"] != m["mission_time_s"]  # nan

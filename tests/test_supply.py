@@ -52,13 +52,15 @@ def test_saturated_pump_slows_the_boom_and_never_passes_its_flow_limit(tmp_path:
     ideal = mission_case({"simulation.stop_time": 0.8}, tmp_path / "ideal")
     Q_max = 1.0e-6 * 30.0
     assert m["status"] == "incomplete" and m["watchdog_trips"] == 0 and m["error"] == ""
-    assert m["Q_pump_max_m3s"] == pytest.approx(Q_max)
+    assert m["Q_pump_limit_m3s"] == pytest.approx(Q_max) and m["finished"] == 0
     assert Q_max * 0.99 < m["Q_supply_max_m3s"] <= Q_max * (1 + 1e-12)  # at, never above
     assert m["p_pump_max_Pa"] < 25.0e6
-    assert m["E_supply_J"] > max(m["E_cyl_J"], 0.0)  # starved, the ports may give back
+    assert m["E_supply_partial_J"] > max(m["E_cyl_partial_J"], 0.0)  # starved ports give back
     # the pump's work = what the sections take + what the line stores: the FMU's pump flow
     # against the sum of the section flows the metrics count (Q_A or -Q_B by the spool)
-    assert m["E_supply_J"] == pytest.approx(m["E_sections_J"] + m["E_line_J"], rel=1e-3)
+    assert m["E_supply_partial_J"] == pytest.approx(m["E_sections_partial_J"] +
+                                                    m["E_line_partial_J"], rel=1e-3)
+    assert m["t_flow_limit_partial_s"] > 0.3 and m["dp_LS_p05_Pa"] < m["dp_LS_mean_Pa"]
     assert ideal["Q_supply_max_m3s"] > 2 * Q_max
     travel = {}
     for name in ("pump", "ideal"):

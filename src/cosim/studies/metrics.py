@@ -8,13 +8,28 @@ swing) from a :class:`StepLog` that saw the run. Units: SI, in each name's suffi
 Energy (J): ``E_supply_J`` = integral of ``sum_k p_S,k Q_S,k`` (gauge supply pressure times
 the flow each valve section draws from its supply port: ``Q_A`` while the spool is on the
 P->A side, ``-Q_B`` on the P->B side; on the LS pump, its pressure times its flow,
-``p_P Q_P``, with ``Q_pump_max_m3s`` its flow limit, ``p_pump_max_Pa``, ``E_sections_J``
-the part the sections take, ``p_P sum_k Q_S,k``, and ``E_line_J`` the change of the energy
-stored in the pump line, ``V_pump / (2 beta_pump) (p_P^2(end) - p_P^2(0))``); ``E_cyl_J`` =
+``p_P Q_P``, with ``Q_pump_limit_m3s`` its flow limit (displacement x speed, a setting,
+not a measurement), ``p_pump_max_Pa``, ``E_sections_J`` the part the sections take, ``p_P
+sum_k Q_S,k``, and ``E_line_J`` the change of the energy stored in the pump line,
+``V_pump / (2 beta_pump) (p_P^2(end) - p_P^2(0))``); ``E_cyl_J`` =
 integral of ``sum_k P_hyd,k`` (the hydraulic power into the actuator ports, ``p_A Q_A -
 p_B Q_B``); ``W_cyl_J`` = the net mechanical work of the cylinders on the boom (run.json
 ``coupling_energy``, the mechanics' side), per cylinder ``W_<a>_J``. The trapezoid rule
 over the macro steps.
+
+The LS pump, as its engineer reads it: ``t_flow_limit_s`` (time at 99 % of the flow limit
+or above), ``dp_LS_mean_Pa`` and ``dp_LS_p05_Pa`` (the LS margin reached, ``p_P - p_LS``,
+its mean and 5th percentile while the pump delivers more than 1 % of its limit),
+``E_shaft_J`` (integral of the shaft power ``p_P Q_P / eta_hm``), ``eta_mean`` (the share
+of the shaft energy that reaches the cylinder ports, ``E_cyl_J / E_shaft_J``) and
+``p_pump_ripple_Pa`` (RMS of the pump pressure about its 0.2 s running mean while it
+delivers: the regulator hunting, as real LS pumps do when the LS signal jumps between
+loads). ``cycle_time_s``: from the first capture to the second (one tree's work cycle).
+
+A run that stopped before the mission's end (``finished`` = 0: aborted, unstable, or at
+the stop time) has its integrals over the part it ran (energies, works, mean flow, relief
+time, time at the flow limit, efficiency) under ``<name>_partial_<unit>`` (``E_supply_J``
+-> ``E_supply_partial_J``), never in the finished cases' columns.
 """
 
 from __future__ import annotations
@@ -50,13 +65,14 @@ class StepLog:
     def bind(self, master: Any) -> None:
         """Look up the signals' indices in ``master`` (called before the first step). The
         sections of the crane FMU (``hyd.main.p_A``, on the LS pump) are kept under the
-        names of the single FMUs (``cyl_main.p_A``), its pump as ``pump.p_P``, ``pump.Q_P``."""
+        names of the single FMUs (``cyl_main.p_A``), its pump as ``pump.p_P``, ``pump.Q_P``,
+        ``pump.p_LS``, ``pump.P_shaft``."""
         want = {f"boom.{n}": f"boom.{n}" for n in _BOOM}
         for a in ACTUATORS:
             for n in _CYL:
                 want[f"cyl_{a}.{n}"] = f"cyl_{a}.{n}"
                 want[f"{CRANE}.{a}.{n}"] = f"cyl_{a}.{n}"
-        want.update({f"{CRANE}.{n}": f"pump.{n}" for n in ("p_P", "Q_P")})
+        want.update({f"{CRANE}.{n}": f"pump.{n}" for n in ("p_P", "Q_P", "p_LS", "P_shaft")})
         have = [n for n in want if n in set(master.signal_names)]
         self.names = [want[n] for n in have]
         self._t, self._rows = [], []  # a new run (a finer rung of the same case)
@@ -129,21 +145,70 @@ def _hydraulics(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, 
         return out
     if "pump.p_P" in log:  # the LS pump: its delivered hydraulic power p_P Q_P
         p_P = log["pump.p_P"][keep]
-        out["Q_pump_max_m3s"] = float(crane.get("Q_pump", math.nan))
+        out["Q_pump_limit_m3s"] = float(crane.get("Q_pump", math.nan))
         out["p_pump_max_Pa"] = float(p_P.max())
         out["E_sections_J"] = _integral(t, p_P * Q_sup)  # into the valve sections' P ports
         C = float(crane.get("V_pump", math.nan)) / float(crane.get("beta_pump", math.nan))
         out["E_line_J"] = 0.5 * C * float(p_P[-1] ** 2 - p_P[0] ** 2)  # stored in the line
         Q_sup = log["pump.Q_P"][keep]
         P_sup = p_P * Q_sup
+        out.update(_pump(t, p_P, Q_sup, log, keep, out["Q_pump_limit_m3s"]))
     out["E_supply_J"] = _integral(t, P_sup)
     out["E_cyl_J"] = _integral(t, P_cyl)
+    if "E_shaft_J" in out:
+        out["eta_mean"] = out["E_cyl_J"] / out["E_shaft_J"] if out["E_shaft_J"] > 0 else math.nan
     out["Q_supply_max_m3s"] = float(Q_sup.max())
     span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     out["Q_supply_mean_m3s"] = _integral(t, Q_sup) / span if span > 0 else math.nan
     dt = np.diff(t, prepend=t[0])
     out["relief_s"] = float(dt[above].sum())
     return out
+
+
+def _pump(t: np.ndarray, p_P: np.ndarray, Q_P: np.ndarray, log: StepLog, keep: np.ndarray,
+          Q_limit: float) -> dict[str, float]:
+    """The LS pump's time at its flow limit, LS margin reached, shaft energy and pressure
+    ripple (see the module)."""
+    dt = np.diff(t, prepend=t[0])
+    out = {"t_flow_limit_s": float(dt[Q_P >= 0.99 * Q_limit].sum())}
+    delivering = Q_P > 0.01 * Q_limit
+    if "pump.p_LS" in log and delivering.any():
+        margin = (p_P - log["pump.p_LS"][keep])[delivering]
+        out["dp_LS_mean_Pa"] = float(margin.mean())
+        out["dp_LS_p05_Pa"] = float(np.percentile(margin, 5))
+    if "pump.P_shaft" in log:
+        out["E_shaft_J"] = _integral(t, log["pump.P_shaft"][keep])
+    if len(t) > 2 and delivering.any():
+        n = max(1, round(0.2 / float(np.median(np.diff(t)))))
+        mean = np.convolve(p_P, np.ones(n) / n, mode="same")
+        inner = delivering & (np.arange(len(t)) >= n // 2) & (np.arange(len(t)) < len(t) - n // 2)
+        if inner.any():
+            out["p_pump_ripple_Pa"] = float(np.sqrt(np.mean((p_P - mean)[inner] ** 2)))
+    return out
+
+
+#: integrals over the run: of a run that stopped early they go under ``<name>_partial_<unit>``
+_INTEGRALS = ("E_", "W_")
+_INTEGRAL_NAMES = ("Q_supply_mean_m3s", "relief_s", "t_flow_limit_s", "eta_mean",
+                   "energy_per_m3_J")
+
+
+def _partial_name(name: str) -> str:
+    """``E_supply_J`` -> ``E_supply_partial_J``; ``eta_mean`` -> ``eta_mean_partial``."""
+    head, _, unit = name.rpartition("_")
+    if name == "eta_mean" or not head:
+        return f"{name}_partial"
+    return f"{head}_partial_{unit}"
+
+
+def keep_apart_partial(out: dict[str, Any]) -> dict[str, Any]:
+    """``out`` with its integrals moved to their ``_partial`` names (a run that did not
+    finish its mission: see the module)."""
+    moved = {}
+    for k, v in out.items():
+        integral = k.startswith(_INTEGRALS) or k in _INTEGRAL_NAMES
+        moved[_partial_name(k) if integral else k] = v
+    return moved
 
 
 def _rates(info: dict[str, Any], log: StepLog, t_stop: float) -> dict[str, float]:
@@ -208,7 +273,8 @@ def mission_metrics(folder: str | Path, log: StepLog | None = None) -> dict[str,
     end), ``t_end_s``, phase durations, per capture the encoder and ground-truth errors
     (m) and their largest values, the watchdog's trips, energy and flows, peak pressures
     per cylinder, relief time, peak joint rates against their limits, peak head swing,
-    and the run's ``wall_s`` and ``real_time_factor``."""
+    the LS pump's figures, the run's ``wall_s`` and ``real_time_factor``, and ``finished``
+    (1 if the mission ended; else its integrals carry ``_partial`` names)."""
     folder = Path(folder)
     info = json.loads((folder / "run.json").read_text())
     events_file = folder / "events.json"
@@ -225,6 +291,8 @@ def mission_metrics(folder: str | Path, log: StepLog | None = None) -> dict[str,
     out.update(error_metrics(info))
     captures = mission.get("captures", [])
     out["first_capture_s"] = captures[0]["t_s"] if captures else math.nan
+    out["cycle_time_s"] = captures[1]["t_s"] - captures[0]["t_s"] if len(captures) > 1 \
+        else math.nan
     for k, c in enumerate(captures, 1):
         out[f"capture{k}_encoder_error_m"] = c["encoder_error_m"]
         out[f"capture{k}_axis_error_m"] = c["axis_error_m"]
@@ -247,4 +315,5 @@ def mission_metrics(folder: str | Path, log: StepLog | None = None) -> dict[str,
     stats = info.get("step_stats", {})
     out["run_wall_s"] = stats.get("wall_time_s", math.nan)
     out["real_time_factor"] = stats.get("real_time_factor", math.nan)
-    return out
+    out["finished"] = int(t_complete is not None)
+    return out if t_complete is not None else keep_apart_partial(out)

@@ -107,11 +107,30 @@ def mission_fingerprint(case: dict[str, Any]) -> dict[str, str]:
     return {k: v["sha256"] for k, v in files.items()}
 
 
+def rerun_command(case: dict[str, Any], out_dir: Path) -> str:
+    """The ``cosim run`` command line that reruns ``case`` by hand into ``out_dir/rerun``:
+    its scenario values as ``--set``, its hydraulics values through the case's own
+    hydraulics file (``--set machine.hydraulics=out_dir/hydraulics.toml``)."""
+    import shlex
+
+    scenario, fidelity, overrides, hyd = _split(case)
+    out_dir = Path(out_dir).resolve()
+    words = ["cosim", "run"]
+    if scenario != "mission.toml":
+        words += ["--scenario", scenario]
+    if fidelity is not None:
+        words += ["--fidelity", str(fidelity)]
+    words += [w for k, v in overrides.items() for w in ("--set", f"{k}={_toml_value(v)}")]
+    if hyd:
+        words += ["--set", f"machine.hydraulics={out_dir / 'hydraulics.toml'}"]
+    return shlex.join([*words, "--out", str(out_dir / "rerun")])
+
+
 def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, Any]:
     """Run the mission with ``case`` in ``out_dir`` and return its metrics
     (:func:`~cosim.studies.metrics.mission_metrics`, with ``status`` as in run.json: a run
     that ended unstable or failed part-way is recorded with its status and what it
-    computed, and its failure in ``error``)."""
+    computed, and its failure in ``error``; ``rerun``: :func:`rerun_command`)."""
     scenario, fidelity, overrides, hyd = _split(case)
     if hyd:
         data, _ = _hydraulics_data(_scenario(scenario), hyd)
@@ -131,4 +150,5 @@ def mission_case(case: dict[str, Any], out_dir: Path) -> dict[str, Any]:
         error = str(exc)
     metrics = mission_metrics(out_dir, log)
     metrics["error"] = error
+    metrics["rerun"] = rerun_command(case, out_dir)
     return metrics

@@ -24,6 +24,17 @@ from cosim.studies.sensitivity import METHODS, analyze
 #: metrics of the summary and the default plots, when the rows have them
 DEFAULT_METRICS = ("mission_time_s", "E_supply_J", "W_cyl_J", "Q_supply_max_m3s",
                    "capture_axis_error_max_m", "rate_ratio_max", "swing_max_rad", "wall_s")
+#: the LS pump's table in study.md, when the rows have them
+PUMP_METRICS = ("Q_pump_limit_m3s", "Q_supply_max_m3s", "t_flow_limit_s", "dp_LS_mean_Pa",
+                "dp_LS_p05_Pa", "p_pump_max_Pa", "E_shaft_J", "eta_mean", "energy_per_m3_J",
+                "cycle_time_s", "mission_time_s", "p_pump_ripple_Pa")
+#: pressure ripple (Pa) above which study.md calls the pump's regulator hunting
+HUNTING_PA = 0.5e6
+#: engineering units beside SI in study.md: name suffix -> (unit, factor from SI)
+ENGINEERING = {"_m3s": ("l/min", 6.0e4), "_Pa": ("bar", 1.0e-5),
+               "energy_per_m3_J": ("kWh/m^3", 1.0 / 3.6e6), "_J": ("kJ", 1.0e-3),
+               "displacement": ("cm^3/rev", 1.0e6), "dp_margin": ("bar", 1.0e-5),
+               "p_cutoff": ("bar", 1.0e-5)}
 _COLOURS = {"completed": "tab:green", "completed-with-violations": "tab:orange",
             "incomplete": "tab:gray", "unstable": "tab:red", "failed": "black"}
 
@@ -189,6 +200,34 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _engineering(name: str) -> tuple[str, float] | None:
+    """The engineering unit and factor shown beside the SI value of ``name``, if any."""
+    for suffix, unit in ENGINEERING.items():
+        if name.endswith(suffix):
+            return unit
+    return None
+
+
+def _fmt_eng(name: str, v: Any) -> str:
+    """``v`` in SI, with its engineering value in brackets: "0.0012 (72 l/min)"."""
+    eng = _engineering(name.rpartition(".")[2])
+    if eng is None or not _finite(v):
+        return _fmt(v)
+    return f"{_fmt(v)} ({v * eng[1]:.4g} {eng[0]})"
+
+
+def _ended(r: dict[str, Any]) -> str:
+    """Why a case did not finish its mission and when it stopped."""
+    t = r.get("t_end_s")
+    at = f"at {t:.2f} s" if _finite(t) else "at an unknown time"
+    reason = r.get("error") or r.get("violation") or (
+        "the stop time came first" if r["status"] == "incomplete" else r["status"])
+    partial = [k for k in ("E_supply_partial_J", "E_shaft_partial_J") if _finite(r.get(k))]
+    extra = "; over the part run: " + ", ".join(f"{k} = {_fmt_eng(k, r[k])}" for k in partial) \
+        if partial else ""
+    return f"- case {r['case']} ({r['status']}), stopped {at}: {reason}{extra}"
+
+
 def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
                 wall_s: float | None = None, plots: bool = True) -> dict[str, Any]:
     """Write the study's files into ``out`` from its ``rows`` (see the module): the
@@ -244,6 +283,27 @@ def _rung_outcome(row: dict[str, Any]) -> str:
     return f"{at} ({row['rungs']} rungs)"
 
 
+def _pump_table(rows: list[dict[str, Any]]) -> list[str]:
+    """study.md's table of the LS pump's figures, if the rows have them; a case whose pump
+    pressure ripples by more than :data:`HUNTING_PA` is marked hunting."""
+    shown = [m for m in PUMP_METRICS if any(_finite(r.get(m)) for r in rows)]
+    if "Q_pump_limit_m3s" not in shown:
+        return []
+    lines = ["", "## Pump", "", "`t_flow_limit_s`: time at the flow limit; `dp_LS_*`: the "
+             "LS margin reached (p_P - p_LS while delivering; mean, 5th percentile); "
+             "`eta_mean`: cylinder-port energy over shaft energy; `p_pump_ripple_Pa`: RMS of "
+             f"the pump pressure about its 0.2 s mean (above {HUNTING_PA / 1e5:g} bar: "
+             "hunting).", "", "| case | " + " | ".join(shown) + " | regulator |",
+             "|" + "---|" * (len(shown) + 2)]
+    for r in rows:
+        ripple = r.get("p_pump_ripple_Pa")
+        state = "hunting" if _finite(ripple) and ripple > HUNTING_PA else \
+            "steady" if _finite(ripple) else ""
+        lines.append("| " + " | ".join(_fmt_eng(k, r.get(k, "")) for k in ["case", *shown])
+                     + f" | {state} |")
+    return lines
+
+
 def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
              records: list[dict[str, Any]], skipped: list[str], files: dict[str, Any],
              wall_s: float | None) -> str:
@@ -260,11 +320,20 @@ def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
     if sweep.fixed:
         lines += ["", "Fixed: " + ", ".join(f"{k} = {v!r}" for k, v in sweep.fixed.items())]
     shown = _metrics(rows, None)
-    lines += ["", "## Cases", "", "| case | " + " | ".join([*sweep.names, "status", *shown])
+    lines += ["", "## Cases", "", "SI units as in the names, engineering units in brackets. "
+              "A case that did not finish its mission has no value in the columns of "
+              "integrals (energies, works, mean flows): they are under their `_partial` "
+              "names in results.csv (see \"Cases that did not finish\").", "",
+              "| case | " + " | ".join([*sweep.names, "status", *shown])
               + " |", "|" + "---|" * (len(sweep.names) + len(shown) + 2)]
     for r in rows:
-        lines.append("| " + " | ".join(_fmt(r.get(k, "")) for k in
+        lines.append("| " + " | ".join(_fmt_eng(k, r.get(k, "")) for k in
                                        ["case", *sweep.names, "status", *shown]) + " |")
+    lines += _pump_table(rows)
+    unfinished = [r for r in rows if r.get("finished", 1) == 0 or r["status"] == "failed"]
+    if unfinished:
+        lines += ["", f"## Cases that did not finish ({len(unfinished)} of {len(rows)})", ""]
+        lines += [_ended(r) for r in unfinished]
     front = pareto_front(rows, *pareto)
     if front:
         lines += ["", f"## Pareto front: {pareto[0]} against {pareto[1]} (both minimised)", "",
@@ -289,6 +358,11 @@ def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
     if bad:
         lines += ["", "## Errors", ""] + [f"- case {r['case']} ({r['status']}): {r['error']}"
                                           for r in bad]
+    reruns = [r for r in rows if r.get("rerun")]
+    if reruns:
+        lines += ["", "## Rerun a case", "", "Each case's `cosim run` command line (also in "
+                  "results.csv, column `rerun`):", ""]
+        lines += [f"- case {r['case']}: `{r['rerun']}`" for r in reruns]
     lines += ["", "Files: " + ", ".join(Path(p).name for p in files.values()) +
               ", results.csv, case*/ (each case's run folder)", ""]
     return "\n".join(lines)
