@@ -126,6 +126,32 @@ def test_morris_effects_of_a_linear_model_are_its_slopes(tmp_path: Path) -> None
         analyze(Sweep(dict(s.parameters), mode="lhs", samples=4), res.rows, "y")
 
 
+def test_sensitivity_on_the_finished_cases_states_their_count(tmp_path: Path) -> None:
+    """Cases without the metric (runs that did not finish) take their group out: the
+    Morris slopes of the linear model are still exact from the 8 whole trajectories left
+    of 10, and the Ishigami S1 of the whole Saltelli groups left (800-1000 of 1024; every case
+    with x1 > 2.9 dropped, about 3.5 %) within 0.05 of the analytic values; each record
+    says how many cases it used."""
+    s = Sweep({"a": {"min": 1.0, "max": 5.0}, "b": {"min": 0.0, "max": 0.5},
+               "c": {"min": 0.0, "max": 1.0}}, mode="morris", samples=10, seed=2)
+    res = run_sweep(lambda c, _: {"y": 3 * c["a"] - 2 * c["b"]}, s, tmp_path / "m",
+                    executor="thread")
+    rows = [dict(r, y=math.nan) if r["case"] in (5, 22) else r for r in res.rows]
+    rec = {r["parameter"]: r for r in analyze(s, rows, "y")}
+    assert rec["a"]["mu_star"] == pytest.approx(12.0) and rec["b"]["mu"] == pytest.approx(-1.0)
+    assert rec["a"]["cases"] == 8 * 4 and rec["a"]["cases_planned"] == 40
+    s = Sweep({k: {"min": -PI, "max": PI} for k in ("x1", "x2", "x3")}, mode="saltelli",
+              samples=1024, seed=3)
+    res = run_sweep(ishigami, s, tmp_path / "s", executor="serial")
+    rows = [dict(r, y=math.nan) if r["x1"] > 2.9 else r for r in res.rows]
+    rec = analyze(s, rows, "y")
+    kept = rec[0]["cases"] // 5
+    assert 800 < kept < 1000 and rec[0]["cases_planned"] == 5120
+    assert [r["S1"] for r in rec] == pytest.approx(ishigami_indices()[0], abs=0.05)
+    with pytest.raises(ModelError, match="0 of 1024 groups"):
+        analyze(s, [dict(r, y=math.nan) for r in res.rows], "y")
+
+
 def test_pareto_front_is_the_set_no_case_beats(tmp_path: Path) -> None:
     rows = [{"case": i, "status": st, "t": t, "e": e} for i, (st, t, e) in enumerate([
         ("completed", 1.0, 5.0), ("completed", 2.0, 3.0), ("completed", 2.5, 3.5),
