@@ -1,0 +1,67 @@
+"""What a pump study tells its engineer: each case's ``cosim run`` line reruns it, study.md
+says why and when an unfinished case stopped and keeps its integrals out of the finished
+cases' columns, shows engineering units beside SI and the pump's figures."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+import numpy as np
+
+from cosim.studies.plans import Sweep
+from cosim.studies.report import write_study
+
+
+def test_a_case_reruns_from_its_command_line(tmp_path: Path) -> None:
+    """A kinematic case with a hydraulics key (a 40 cm3/rev LS pump, which the planner's
+    flow budget sees) and a scenario key: its ``rerun`` line, run through the command line,
+    gives the same signals, row for row."""
+    from cosim.cli import main
+    from cosim.status import exit_code
+    from cosim.studies.mission import mission_case
+
+    case = {"fidelity": "kinematic", "control.vel": 0.8, "simulation.stop_time": 6.0,
+            "hydraulics.supply.kind": "ls_pump", "hydraulics.supply.displacement": 4.0e-5}
+    m = mission_case(case, tmp_path / "case")
+    words = shlex.split(m["rerun"])
+    assert words[:2] == ["cosim", "run"] and "--fidelity" in words
+    assert f"machine.hydraulics={(tmp_path / 'case' / 'hydraulics.toml').resolve()}" in words
+    assert main(words[1:]) == exit_code(m["status"])  # incomplete: at the stop time
+    a = np.loadtxt(tmp_path / "case" / "signals.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(tmp_path / "case" / "rerun" / "signals.csv", delimiter=",", skiprows=1)
+    assert a.shape == b.shape and np.array_equal(a, b)
+
+
+def _rows() -> list[dict]:
+    common = {"Q_pump_limit_m3s": 1.2e-3, "Q_supply_max_m3s": 1.2e-3, "dp_LS_mean_Pa": 2.1e6,
+              "dp_LS_p05_Pa": 1.5e6, "p_pump_max_Pa": 2.0e7, "cycle_time_s": 33.0}
+    return [
+        {"case": 0, "x": 1.0, "status": "completed", "finished": 1, "mission_time_s": 50.0,
+         "t_end_s": 60.0, "E_supply_J": 2.5e5, "E_shaft_J": 2.8e5, "t_flow_limit_s": 4.0,
+         "eta_mean": 0.02, "p_pump_ripple_Pa": 1e5, "rerun": "cosim run --set x=1.0",
+         **common},
+        {"case": 1, "x": 2.0, "status": "completed-with-violations", "finished": 0,
+         "mission_time_s": float("nan"), "t_end_s": 49.6, "E_supply_partial_J": 1.9e5,
+         "violation": "missed aspen2: tip 0.051 m from its target", "p_pump_ripple_Pa": 9e5,
+         "rerun": "cosim run --set x=2.0", **common},
+        {"case": 2, "x": 3.0, "status": "incomplete", "finished": 0,
+         "mission_time_s": float("nan"), "t_end_s": 60.0, "E_supply_partial_J": 2.0e5,
+         "rerun": "cosim run --set x=3.0", **common},
+    ]
+
+
+def test_study_md_says_why_unfinished_cases_stopped_in_engineering_units(tmp_path: Path) -> None:
+    rows = _rows()
+    write_study(Sweep({"x": [1.0, 2.0, 3.0]}), rows, tmp_path, plots=False)
+    md = (tmp_path / "study.md").read_text()
+    assert "## Cases that did not finish (2 of 3)" in md
+    assert "- case 1 (completed-with-violations), stopped at 49.60 s: missed aspen2" in md
+    assert "- case 2 (incomplete), stopped at 60.00 s: the stop time came first" in md
+    assert "E_supply_partial_J = 1.9e+05 (190 kJ)" in md
+    table = [ln for ln in md.splitlines() if ln.startswith("| 1 |")][0]
+    assert "190" not in table.split("|")[4]  # its partial energy is not in E_supply_J
+    assert "0.0012 (72 l/min)" in md and "2.1e+06 (21 bar)" in md
+    pump = md.split("## Pump")[1]
+    assert "| 0 |" in pump and pump.count("hunting") >= 2 and "steady" in pump
+    assert "- case 2: `cosim run --set x=3.0`" in md
