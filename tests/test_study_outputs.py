@@ -65,3 +65,22 @@ def test_study_md_says_why_unfinished_cases_stopped_in_engineering_units(tmp_pat
     pump = md.split("## Pump")[1]
     assert "| 0 |" in pump and pump.count("hunting") >= 2 and "steady" in pump
     assert "- case 2: `cosim run --set x=3.0`" in md
+
+
+def test_parquet_columns_carry_their_units_and_pareto_colours_by_a_parameter(
+        tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+    import pytest
+
+    from cosim.errors import ModelError
+
+    rows = _rows()
+    sweep = Sweep({"x": [1.0, 2.0, 3.0]}, options={"pareto_colour": "x"})
+    out = write_study(sweep, rows, tmp_path)
+    assert out["files"]["pareto"].is_file()
+    schema = pq.read_schema(tmp_path / "results.parquet")
+    unit = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
+    assert unit["E_supply_J"] == "J" and unit["Q_pump_limit_m3s"] == "m^3/s"
+    assert unit["dp_LS_mean_Pa"] == "Pa" and unit["t_end_s"] == "s" and unit["status"] == ""
+    with pytest.raises(ModelError, match="pareto_colour = 'y': name one of the parameters"):
+        write_study(Sweep({"x": [1.0]}, options={"pareto_colour": "y"}), rows[:1], tmp_path)

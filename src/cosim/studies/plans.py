@@ -44,6 +44,8 @@ DISTRIBUTIONS = {"uniform": ("min", "max"), "normal": ("mean", "sd"),
 OPTIONS = {"pareto": "two metrics to minimise, e.g. [\"mission_time_s\", \"E_supply_J\"]",
            "sensitivity": "metrics to analyse (saltelli: Sobol indices, morris: mu*, sigma)",
            "scatter": "metrics to plot against every parameter",
+           "pareto_colour": "a parameter colouring pareto.png's points, e.g. "
+                            "\"hydraulics.supply.displacement\"",
            "case_timeout": "wall-clock limit of one case (s); a case past it is failed"}
 _EPS = 1e-12  # unit-cube coordinates are kept inside (eps, 1 - eps) for the unbounded laws
 

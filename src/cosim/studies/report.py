@@ -53,9 +53,22 @@ def pareto_front(rows: list[dict[str, Any]], a: str, b: str) -> list[dict[str, A
     return sorted(front, key=lambda r: r[a])
 
 
+#: SI unit of a metric by the suffix of its name (the metrics' naming rule)
+UNIT_SUFFIXES = {"_m3s": "m^3/s", "_m3": "m^3", "_Pa": "Pa", "_J": "J", "_s": "s", "_m": "m",
+                 "_rad": "rad", "_kg": "kg", "_W": "W", "_pmh": "1/h"}
+
+
+def unit_of(name: str) -> str:
+    """The SI unit of a column by its name's suffix ("" if it has none)."""
+    if name == "energy_per_m3_J":
+        return "J/m^3"
+    return next((u for suffix, u in UNIT_SUFFIXES.items() if name.endswith(suffix)), "")
+
+
 def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
     """``rows`` as a Parquet table (one column per key: whole numbers as int64, other
-    numbers as float64 with NaN where a row has none, the rest as text)."""
+    numbers as float64 with NaN where a row has none, the rest as text); each column
+    whose name ends in a unit carries it in its field metadata (``unit``)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -70,8 +83,12 @@ def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
             data[c] = pa.array([math.nan if v is None else float(v) for v in vals], pa.float64())
         else:
             data[c] = pa.array(["" if v is None else str(v) for v in vals], pa.string())
+    table = pa.table(data)
+    fields = [f.with_metadata({"unit": unit_of(f.name)}) if unit_of(f.name) else f
+              for f in table.schema]
+    table = table.cast(pa.schema(fields))
     tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(pa.table(data), tmp)
+    pq.write_table(table, tmp)
     tmp.replace(path)
     return path
 
@@ -131,22 +148,38 @@ def plot_scatter(sweep: Sweep, rows: list[dict[str, Any]], metrics: list[str],
     return path
 
 
-def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path) -> Path:
-    """Metric ``b`` against ``a`` for every case, the Pareto front joined and labelled."""
+def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path,
+                colour: str | None = None) -> Path:
+    """Metric ``b`` against ``a`` for every case, the Pareto front joined and labelled;
+    with ``colour`` (a parameter) the finished cases coloured by it on a colour bar and
+    the unfinished ones as grey crosses, else every case coloured by status."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    _by_status(ax, rows, a, b, 18)
+    fig, ax = plt.subplots(figsize=(7.2, 5.0))
+    if colour is None:
+        _by_status(ax, rows, a, b, 18)
+    else:
+        pts = [r for r in rows if _finite(r.get(a)) and _finite(r.get(b))
+               and _finite(r.get(colour))]
+        done = [r for r in pts if r["status"] == COMPLETED]
+        other = [r for r in pts if r["status"] != COMPLETED]
+        if done:
+            sc = ax.scatter([r[a] for r in done], [r[b] for r in done], s=30,
+                            c=[r[colour] for r in done], cmap="viridis", label=COMPLETED)
+            fig.colorbar(sc, ax=ax, label=colour)
+        if other:
+            ax.scatter([r[a] for r in other], [r[b] for r in other], s=30, marker="x",
+                       color="tab:gray", label="not completed")
     front = pareto_front(rows, a, b)
     if front:
         ax.plot([r[a] for r in front], [r[b] for r in front], "-o", color="tab:blue", mfc="none",
                 ms=9, label=f"Pareto front ({len(front)})")
-        for r in front:
-            ax.annotate(f"case {r['case']}", (r[a], r[b]), textcoords="offset points",
-                        xytext=(4, 4), fontsize=7)
+        for k, r in enumerate(front):  # alternate above and below: labels of close points
+            ax.annotate(f"{r['case']}", (r[a], r[b]), textcoords="offset points",
+                        xytext=(5, 6 if k % 2 == 0 else -12), fontsize=7)
     ax.set_xlabel(f"{a} (lower is better)")
     ax.set_ylabel(f"{b} (lower is better)")
     missing = sum(1 for r in rows if not (_finite(r.get(a)) and _finite(r.get(b))))
@@ -242,6 +275,9 @@ def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
         raise ModelError(f"[study] pareto = {pareto!r}: name two metrics to minimise")
     for option in ("sensitivity", "scatter"):
         _check_metrics(rows, list(opts.get(option, [])), option)
+    if "pareto_colour" in opts and opts["pareto_colour"] not in sweep.names:
+        raise ModelError(f"[study] pareto_colour = {opts['pareto_colour']!r}: name one of the "
+                         f"parameters ({', '.join(sweep.names)})")
     if "pareto" in opts:
         _check_metrics(rows, pareto, "pareto")
     files: dict[str, Any] = {"results": write_parquet(rows, out / "results.parquet")}
@@ -266,7 +302,8 @@ def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
         if shown:
             files["scatter"] = plot_scatter(sweep, rows, shown, out / "scatter.png")
         if all(any(_finite(r.get(m)) for r in rows) for m in pareto):
-            files["pareto"] = plot_pareto(rows, *pareto, out / "pareto.png")
+            files["pareto"] = plot_pareto(rows, *pareto, out / "pareto.png",
+                                          opts.get("pareto_colour"))
         if records:
             files["sensitivity_plot"] = plot_sensitivity(records, out / "sensitivity.png")
     (out / "study.md").write_text(_summary(sweep, rows, pareto, records, skipped, files, wall_s))
