@@ -26,6 +26,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "control.trunk_density": (0.0, 2000.0, "kg/m^3"),
     "control.laser_match": (0.0, 10.0, "m"),
     "control.laser_radius_tol": (0.0, 10.0, "1"),
+    "control.flow_share": (0.0, 10.0, "1"),
     "sensing.rate": (0.0, 1000.0, "Hz"),
     "sensing.fov": (0.0, 6.2832, "rad"),
     "sensing.resolution": (0.0, 1.0, "rad"),
@@ -92,6 +93,7 @@ CONTROL = _table("control", {
     "trunk_density": ("density of the felled stem (its mass in the drag phase)", 800.0),
     "laser_match": ("a laser trunk this close to the stand's is the target", 1.0),
     "laser_radius_tol": ("... if its fitted radius is within this (relative)", None),
+    "flow_share": ("fraction of the pump's flow the planned joint rates may ask for", 0.9),
 }, {"actuators": table({}, "inner-loop plant data per actuator for PID tuning",
                        names=ACTUATORS, values=table({
                            "omega_h": number("rad/s", "hydraulic-mechanical natural "

@@ -21,6 +21,8 @@ HEAD = table({
                "description": "two metrics to minimise"},
     "sensitivity": {**_METRICS, "description": "metrics to analyse (saltelli, morris)"},
     "scatter": {**_METRICS, "description": "metrics to plot against every parameter"},
+    "pareto_colour": string("a parameter colouring pareto.png's points, e.g. "
+                            "\"hydraulics.supply.displacement\""),
     "case_timeout": number("s", "wall-clock limit of one case", gt=0.0),
 }, "the plan and the outputs")
 

@@ -24,6 +24,17 @@ from cosim.studies.sensitivity import METHODS, analyze
 #: metrics of the summary and the default plots, when the rows have them
 DEFAULT_METRICS = ("mission_time_s", "E_supply_J", "W_cyl_J", "Q_supply_max_m3s",
                    "capture_axis_error_max_m", "rate_ratio_max", "swing_max_rad", "wall_s")
+#: the LS pump's table in study.md, when the rows have them
+PUMP_METRICS = ("Q_pump_limit_m3s", "Q_supply_max_m3s", "t_flow_limit_s", "dp_LS_mean_Pa",
+                "dp_LS_p05_Pa", "p_pump_max_Pa", "E_shaft_J", "eta_mean", "energy_per_m3_J",
+                "cycle_time_s", "mission_time_s", "p_pump_ripple_Pa")
+#: pressure ripple (Pa) above which study.md calls the pump's regulator hunting
+HUNTING_PA = 0.5e6
+#: engineering units beside SI in study.md: name suffix -> (unit, factor from SI)
+ENGINEERING = {"_m3s": ("l/min", 6.0e4), "_Pa": ("bar", 1.0e-5),
+               "energy_per_m3_J": ("kWh/m^3", 1.0 / 3.6e6), "_J": ("kJ", 1.0e-3),
+               "displacement": ("cm^3/rev", 1.0e6), "dp_margin": ("bar", 1.0e-5),
+               "p_cutoff": ("bar", 1.0e-5)}
 _COLOURS = {"completed": "tab:green", "completed-with-violations": "tab:orange",
             "incomplete": "tab:gray", "unstable": "tab:red", "failed": "black"}
 
@@ -42,9 +53,22 @@ def pareto_front(rows: list[dict[str, Any]], a: str, b: str) -> list[dict[str, A
     return sorted(front, key=lambda r: r[a])
 
 
+#: SI unit of a metric by the suffix of its name (the metrics' naming rule)
+UNIT_SUFFIXES = {"_m3s": "m^3/s", "_m3": "m^3", "_Pa": "Pa", "_J": "J", "_s": "s", "_m": "m",
+                 "_rad": "rad", "_kg": "kg", "_W": "W", "_pmh": "1/h"}
+
+
+def unit_of(name: str) -> str:
+    """The SI unit of a column by its name's suffix ("" if it has none)."""
+    if name == "energy_per_m3_J":
+        return "J/m^3"
+    return next((u for suffix, u in UNIT_SUFFIXES.items() if name.endswith(suffix)), "")
+
+
 def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
     """``rows`` as a Parquet table (one column per key: whole numbers as int64, other
-    numbers as float64 with NaN where a row has none, the rest as text)."""
+    numbers as float64 with NaN where a row has none, the rest as text); each column
+    whose name ends in a unit carries it in its field metadata (``unit``)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -59,8 +83,12 @@ def write_parquet(rows: list[dict[str, Any]], path: Path) -> Path:
             data[c] = pa.array([math.nan if v is None else float(v) for v in vals], pa.float64())
         else:
             data[c] = pa.array(["" if v is None else str(v) for v in vals], pa.string())
+    table = pa.table(data)
+    fields = [f.with_metadata({"unit": unit_of(f.name)}) if unit_of(f.name) else f
+              for f in table.schema]
+    table = table.cast(pa.schema(fields))
     tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(pa.table(data), tmp)
+    pq.write_table(table, tmp)
     tmp.replace(path)
     return path
 
@@ -120,22 +148,38 @@ def plot_scatter(sweep: Sweep, rows: list[dict[str, Any]], metrics: list[str],
     return path
 
 
-def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path) -> Path:
-    """Metric ``b`` against ``a`` for every case, the Pareto front joined and labelled."""
+def plot_pareto(rows: list[dict[str, Any]], a: str, b: str, path: Path,
+                colour: str | None = None) -> Path:
+    """Metric ``b`` against ``a`` for every case, the Pareto front joined and labelled;
+    with ``colour`` (a parameter) the finished cases coloured by it on a colour bar and
+    the unfinished ones as grey crosses, else every case coloured by status."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    _by_status(ax, rows, a, b, 18)
+    fig, ax = plt.subplots(figsize=(7.2, 5.0))
+    if colour is None:
+        _by_status(ax, rows, a, b, 18)
+    else:
+        pts = [r for r in rows if _finite(r.get(a)) and _finite(r.get(b))
+               and _finite(r.get(colour))]
+        done = [r for r in pts if r["status"] == COMPLETED]
+        other = [r for r in pts if r["status"] != COMPLETED]
+        if done:
+            sc = ax.scatter([r[a] for r in done], [r[b] for r in done], s=30,
+                            c=[r[colour] for r in done], cmap="viridis", label=COMPLETED)
+            fig.colorbar(sc, ax=ax, label=colour)
+        if other:
+            ax.scatter([r[a] for r in other], [r[b] for r in other], s=30, marker="x",
+                       color="tab:gray", label="not completed")
     front = pareto_front(rows, a, b)
     if front:
         ax.plot([r[a] for r in front], [r[b] for r in front], "-o", color="tab:blue", mfc="none",
                 ms=9, label=f"Pareto front ({len(front)})")
-        for r in front:
-            ax.annotate(f"case {r['case']}", (r[a], r[b]), textcoords="offset points",
-                        xytext=(4, 4), fontsize=7)
+        for k, r in enumerate(front):  # alternate above and below: labels of close points
+            ax.annotate(f"{r['case']}", (r[a], r[b]), textcoords="offset points",
+                        xytext=(5, 6 if k % 2 == 0 else -12), fontsize=7)
     ax.set_xlabel(f"{a} (lower is better)")
     ax.set_ylabel(f"{b} (lower is better)")
     missing = sum(1 for r in rows if not (_finite(r.get(a)) and _finite(r.get(b))))
@@ -189,6 +233,34 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _engineering(name: str) -> tuple[str, float] | None:
+    """The engineering unit and factor shown beside the SI value of ``name``, if any."""
+    for suffix, unit in ENGINEERING.items():
+        if name.endswith(suffix):
+            return unit
+    return None
+
+
+def _fmt_eng(name: str, v: Any) -> str:
+    """``v`` in SI, with its engineering value in brackets: "0.0012 (72 l/min)"."""
+    eng = _engineering(name.rpartition(".")[2])
+    if eng is None or not _finite(v):
+        return _fmt(v)
+    return f"{_fmt(v)} ({v * eng[1]:.4g} {eng[0]})"
+
+
+def _ended(r: dict[str, Any]) -> str:
+    """Why a case did not finish its mission and when it stopped."""
+    t = r.get("t_end_s")
+    at = f"at {t:.2f} s" if _finite(t) else "at an unknown time"
+    reason = r.get("error") or r.get("violation") or (
+        "the stop time came first" if r["status"] == "incomplete" else r["status"])
+    partial = [k for k in ("E_supply_partial_J", "E_shaft_partial_J") if _finite(r.get(k))]
+    extra = "; over the part run: " + ", ".join(f"{k} = {_fmt_eng(k, r[k])}" for k in partial) \
+        if partial else ""
+    return f"- case {r['case']} ({r['status']}), stopped {at}: {reason}{extra}"
+
+
 def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
                 wall_s: float | None = None, plots: bool = True) -> dict[str, Any]:
     """Write the study's files into ``out`` from its ``rows`` (see the module): the
@@ -203,6 +275,9 @@ def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
         raise ModelError(f"[study] pareto = {pareto!r}: name two metrics to minimise")
     for option in ("sensitivity", "scatter"):
         _check_metrics(rows, list(opts.get(option, [])), option)
+    if "pareto_colour" in opts and opts["pareto_colour"] not in sweep.names:
+        raise ModelError(f"[study] pareto_colour = {opts['pareto_colour']!r}: name one of the "
+                         f"parameters ({', '.join(sweep.names)})")
     if "pareto" in opts:
         _check_metrics(rows, pareto, "pareto")
     files: dict[str, Any] = {"results": write_parquet(rows, out / "results.parquet")}
@@ -227,7 +302,8 @@ def write_study(sweep: Sweep, rows: list[dict[str, Any]], out: str | Path,
         if shown:
             files["scatter"] = plot_scatter(sweep, rows, shown, out / "scatter.png")
         if all(any(_finite(r.get(m)) for r in rows) for m in pareto):
-            files["pareto"] = plot_pareto(rows, *pareto, out / "pareto.png")
+            files["pareto"] = plot_pareto(rows, *pareto, out / "pareto.png",
+                                          opts.get("pareto_colour"))
         if records:
             files["sensitivity_plot"] = plot_sensitivity(records, out / "sensitivity.png")
     (out / "study.md").write_text(_summary(sweep, rows, pareto, records, skipped, files, wall_s))
@@ -242,6 +318,27 @@ def _rung_outcome(row: dict[str, Any]) -> str:
     if row.get("unstable_at_finest"):
         return at + ", the finest rung: physics or a mode no rung resolves"
     return f"{at} ({row['rungs']} rungs)"
+
+
+def _pump_table(rows: list[dict[str, Any]]) -> list[str]:
+    """study.md's table of the LS pump's figures, if the rows have them; a case whose pump
+    pressure ripples by more than :data:`HUNTING_PA` is marked hunting."""
+    shown = [m for m in PUMP_METRICS if any(_finite(r.get(m)) for r in rows)]
+    if "Q_pump_limit_m3s" not in shown:
+        return []
+    lines = ["", "## Pump", "", "`t_flow_limit_s`: time at the flow limit; `dp_LS_*`: the "
+             "LS margin reached (p_P - p_LS while delivering; mean, 5th percentile); "
+             "`eta_mean`: cylinder-port energy over shaft energy; `p_pump_ripple_Pa`: RMS of "
+             f"the pump pressure about its 0.2 s mean (above {HUNTING_PA / 1e5:g} bar: "
+             "hunting).", "", "| case | " + " | ".join(shown) + " | regulator |",
+             "|" + "---|" * (len(shown) + 2)]
+    for r in rows:
+        ripple = r.get("p_pump_ripple_Pa")
+        state = "hunting" if _finite(ripple) and ripple > HUNTING_PA else \
+            "steady" if _finite(ripple) else ""
+        lines.append("| " + " | ".join(_fmt_eng(k, r.get(k, "")) for k in ["case", *shown])
+                     + f" | {state} |")
+    return lines
 
 
 def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
@@ -260,11 +357,20 @@ def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
     if sweep.fixed:
         lines += ["", "Fixed: " + ", ".join(f"{k} = {v!r}" for k, v in sweep.fixed.items())]
     shown = _metrics(rows, None)
-    lines += ["", "## Cases", "", "| case | " + " | ".join([*sweep.names, "status", *shown])
+    lines += ["", "## Cases", "", "SI units as in the names, engineering units in brackets. "
+              "A case that did not finish its mission has no value in the columns of "
+              "integrals (energies, works, mean flows): they are under their `_partial` "
+              "names in results.csv (see \"Cases that did not finish\").", "",
+              "| case | " + " | ".join([*sweep.names, "status", *shown])
               + " |", "|" + "---|" * (len(sweep.names) + len(shown) + 2)]
     for r in rows:
-        lines.append("| " + " | ".join(_fmt(r.get(k, "")) for k in
+        lines.append("| " + " | ".join(_fmt_eng(k, r.get(k, "")) for k in
                                        ["case", *sweep.names, "status", *shown]) + " |")
+    lines += _pump_table(rows)
+    unfinished = [r for r in rows if r.get("finished", 1) == 0 or r["status"] == "failed"]
+    if unfinished:
+        lines += ["", f"## Cases that did not finish ({len(unfinished)} of {len(rows)})", ""]
+        lines += [_ended(r) for r in unfinished]
     front = pareto_front(rows, *pareto)
     if front:
         lines += ["", f"## Pareto front: {pareto[0]} against {pareto[1]} (both minimised)", "",
@@ -289,6 +395,11 @@ def _summary(sweep: Sweep, rows: list[dict[str, Any]], pareto: list[str],
     if bad:
         lines += ["", "## Errors", ""] + [f"- case {r['case']} ({r['status']}): {r['error']}"
                                           for r in bad]
+    reruns = [r for r in rows if r.get("rerun")]
+    if reruns:
+        lines += ["", "## Rerun a case", "", "Each case's `cosim run` command line (also in "
+                  "results.csv, column `rerun`):", ""]
+        lines += [f"- case {r['case']}: `{r['rerun']}`" for r in reruns]
     lines += ["", "Files: " + ", ".join(Path(p).name for p in files.values()) +
               ", results.csv, case*/ (each case's run folder)", ""]
     return "\n".join(lines)
