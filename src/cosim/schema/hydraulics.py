@@ -73,6 +73,15 @@ SUPPLY = table({
     "V_pump": number("m^3", "pump line volume", gt=0.0, le=1.0),
     "beta_pump": number("Pa", "bulk modulus of the pump line", gt=0.0, le=1e11),
     "dp_reg": number("Pa", "proportional band of the flow regulator", gt=0.0, le=1e7),
+    "compensator": string("post: flow-sharing sections (LUDV); pre: each inlet edge held at "
+                          "dp_comp; none: uncompensated", enum=("post", "pre", "none"),
+                          default="post"),
+    "dp_comp": number("Pa", "inlet-edge drop the compensators hold (compensator = \"pre\")",
+                      gt=0.0, le=1e7),
+    "p_LS_relief": number("Pa", "LS relief: the highest load signal", gt=0.0, le=1e8),
+    "tau_pump": number("s", "time constant of the pump's displacement", gt=0.0, le=10.0),
+    "eta_hm": number("1", "pump hydro-mechanical efficiency (shaft power p_P Q_P / eta_hm)",
+                     gt=0.0, le=1.0),
 }, "the hydraulic supply (cosim.hydraulics.supply)")
 
 
