@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
+from vendor_fmus import build_test_fmu
 
 from cosim.hydraulics.build import models
 from cosim.paths import model_file
@@ -102,11 +103,15 @@ def _system_file(tmp_path: Path, model: str, edits: dict[str, str], extra: str =
     return path
 
 
-_NAN_SOURCE = """
-[components.src]
-type = "cosim.master.python_components:PiecewiseConstant"
-parameters = { times = [0.0, 0.05], values = [0.0, nan] }
-"""
+_FAILING_FMU = """
+[simulation]
+stop_time = 0.3
+step = 0.01
+[components.cyl]
+fmu = "{fmu}"
+parameters = {{ faultMode = 3, faultTime = 0.1 }}
+start = {{ valveCommand = 0.3 }}
+"""  # the vendor-style test FMU returns an error from doStep at 0.1 s: a real failure
 _JACOBI = {'hydraulics = "cyl" }]': 'hydraulics = "cyl", mode = "none" }]',
            'algorithm = "gauss-seidel"': 'algorithm = "jacobi"', "step = 2e-3 ": "step = 1e-2 ",
            "stop_time = 10.0": "stop_time = 1.5"}
@@ -121,7 +126,7 @@ def _readme_exit_codes() -> dict[str, int]:
 # status -> (a run that ends so: simulate a system file, or run the kinematic mission)
 RUNS = {
     "completed": ("oscillator.toml", {"stop_time = 5.0": "stop_time = 0.2"}, ""),
-    "failed": ("oscillator.toml", {"stop_time = 5.0": "stop_time = 0.2"}, _NAN_SOURCE),
+    "failed": ("failing-fmu",),
     "unstable": ("lift_boom.toml", _JACOBI, ""),
     "completed-with-violations": ("--set", "control.settle_tol=0.001", "--set",
                                   "control.settle_timeout=1.0", "--set",
@@ -141,7 +146,11 @@ def test_each_status_exits_with_its_readme_code(status: str, tmp_path: Path) -> 
     run.json has the status, and stderr has no traceback."""
     out = tmp_path / "out"
     spec = RUNS[status]
-    if spec[0].endswith(".toml"):
+    if spec[0] == "failing-fmu":
+        fmu = build_test_fmu("VendorCylinder", tmp_path, "vendor_cylinder")
+        (tmp_path / "failing.toml").write_text(_FAILING_FMU.format(fmu=fmu))
+        p = cosim("simulate", str(tmp_path / "failing.toml"), "--out", str(out))
+    elif spec[0].endswith(".toml"):
         p = cosim("simulate", str(_system_file(tmp_path, *spec)), "--out", str(out))
     else:
         p = cosim("run", "--fidelity", "kinematic", "-q", *spec, "--out", str(out))
