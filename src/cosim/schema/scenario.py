@@ -110,7 +110,8 @@ SENSING = _table("sensing", {
     "resolution": ("angle between beams", 0.004363),
     "max_range": ("longest range", 15.0),
     "sigma": ("range noise (standard deviation)", 0.01),
-    "mount_height": ("scanner below the hanging point", 0.35),
+    "mount_height": ("scanner below the hanging point: accepted but NOT used yet (the "
+                     "scan plane is at the head's position)", 0.35),
 }, {}, "the 2D laser scanner on the head")
 
 SIMULATION = table({
