@@ -4,8 +4,10 @@ mission metrics hold their physical relations."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -15,8 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.paths import model_file
+from cosim.studies.mission import mission_case, mission_fingerprint
 from cosim.studies.plans import Sweep
-from cosim.studies.sweep import run_sweep
+from cosim.studies.sweep import case_key, run_sweep
 
 HERE = Path(__file__).parent
 STUDY = Sweep({"control.vel": {"min": 0.4, "max": 0.9}, "control.acc": {"min": 0.2, "max": 0.4}},
@@ -27,8 +31,10 @@ import sys
 sys.path.insert(0, {here!r})
 from study_cases import logged_mission
 from cosim.studies.mission import mission_fingerprint
+from cosim.paths import model_file
+from cosim.studies.mission import mission_case, mission_fingerprint
 from cosim.studies.plans import Sweep
-from cosim.studies.sweep import run_sweep
+from cosim.studies.sweep import case_key, run_sweep
 sweep = Sweep({params!r}, mode="lhs", samples=12, seed=7, fixed={fixed!r})
 res = run_sweep(logged_mission, sweep, {out!r}, workers=2, fingerprint=mission_fingerprint)
 print(res.resumed, len(res.rows))
@@ -43,6 +49,7 @@ def _start(out: Path, log: Path) -> subprocess.Popen:
                             start_new_session=True, text=True)
 
 
+@pytest.mark.timeout(300)
 def test_killed_latin_hypercube_study_resumes_without_losing_or_repeating(tmp_path) -> None:
     """12 kinematic missions (1 s each) on 2 workers; the study process group is killed
     (SIGKILL) once 4 cases are finished, then rerun: every case ends exactly once over both
@@ -76,6 +83,49 @@ def test_killed_latin_hypercube_study_resumes_without_losing_or_repeating(tmp_pa
     assert len({r["key"] for r in rows}) == 12
 
 
+def test_a_model_file_edit_reruns_every_case_and_no_edit_reruns_none(tmp_path) -> None:
+    """A copy of the mission's four model files; 2 kinematic cases of 0.2 s. The case key
+    is the SHA-256 of the case and of each file's bytes (digests computed here with
+    hashlib); a rerun with no file changed resumes both cases, and after an edit of any one
+    file (a comment line: new bytes) it resumes none and runs both again, with new keys."""
+    models = tmp_path / "models"
+    models.mkdir()
+    names = {"scenario": "mission.toml", "kinematics": "harvester.toml",
+             "stand": "stand.toml", "hydraulics": "hydraulics.toml"}
+    for name in names.values():
+        shutil.copy(model_file(name), models / name)
+    sweep = Sweep({"control.vel": [0.5, 0.8]}, fixed={
+        "scenario": str(models / "mission.toml"), "fidelity": "kinematic",
+        "simulation.stop_time": 0.2})
+    ran: list[float] = []
+
+    def case(c: dict, out_dir: Path) -> dict:
+        ran.append(c["control.vel"])
+        return mission_case(c, out_dir)
+
+    def study() -> tuple[int, list[str]]:
+        ran.clear()
+        res = run_sweep(case, sweep, tmp_path / "study", executor="serial",
+                        fingerprint=mission_fingerprint)
+        return res.resumed, [r["key"] for r in res.rows]
+
+    def expected_keys() -> list[str]:
+        digests = {k: hashlib.sha256((models / n).read_bytes()).hexdigest()
+                   for k, n in names.items()}
+        return [case_key(c, digests) for c in sweep.cases()]
+
+    assert study() == (0, expected_keys()) and ran == [0.5, 0.8]
+    assert study() == (2, expected_keys()) and ran == []
+    keys = {tuple(expected_keys())}
+    for name in names.values():
+        with (models / name).open("a") as f:
+            f.write("# edited\n")
+        assert study() == (0, expected_keys()), name
+        assert ran == [0.5, 0.8], name
+        keys.add(tuple(expected_keys()))
+    assert len(keys) == 1 + len(names)  # each file's content is part of the key
+
+
 def test_dead_worker_is_retried_once_then_failed_and_a_hung_case_is_stopped(
         tmp_path, monkeypatch) -> None:
     sys.path.insert(0, str(HERE))
@@ -104,7 +154,8 @@ def test_dead_worker_is_retried_once_then_failed_and_a_hung_case_is_stopped(
 
 def test_mission_metrics_energy_and_flows_hold_their_relations(tmp_path) -> None:
     """The first 3 s of the full-fidelity mission: the supply gives more energy than the
-    cylinder ports take, and they more than the cylinders' net work on the boom; the step
+    cylinder ports take, and they more than the cylinders' net work on the boom (under
+    their ``_partial`` names: the run stopped before the mission's end); the step
     log's supply energy against the same integral over signals.csv's 20 ms rows (within
     2 %); pressures below the relief setting, so no relief time."""
     from cosim.studies.metrics import supply_flow
@@ -112,11 +163,13 @@ def test_mission_metrics_energy_and_flows_hold_their_relations(tmp_path) -> None
 
     m = mission_case({"simulation.stop_time": 3.0, "hydraulics.common.p_S": 22e6}, tmp_path)
     assert m["status"] == "incomplete" and m["error"] == "" and m["t_end_s"] == 3.0
-    assert m["E_supply_J"] > m["E_cyl_J"] > m["W_cyl_J"] > 0
-    assert m["W_cyl_J"] == pytest.approx(sum(m[f"W_{a}_J"] for a in
+    # stopped before the mission's end: its integrals are kept apart from finished runs'
+    assert m["finished"] == 0 and "E_supply_J" not in m and "W_cyl_J" not in m
+    assert m["E_supply_partial_J"] > m["E_cyl_partial_J"] > m["W_cyl_partial_J"] > 0
+    assert m["W_cyl_partial_J"] == pytest.approx(sum(m[f"W_{a}_partial_J"] for a in
                                              ("pitch", "slew", "main", "jib", "ext")))
-    assert 0 < m["Q_supply_mean_m3s"] < m["Q_supply_max_m3s"]
-    assert m["relief_s"] == 0.0 and max(m[f"p_max_{a}_Pa"] for a in ("main", "jib")) < 26e6
+    assert 0 < m["Q_supply_mean_partial_m3s"] < m["Q_supply_max_m3s"]
+    assert m["relief_partial_s"] == 0.0 and max(m[f"p_max_{a}_Pa"] for a in ("main", "jib")) < 26e6
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["components"]["cyl_main"]["parameters"]["p_S"] == 22e6  # the case's supply
     names = (tmp_path / "signals.csv").read_text().split("\n", 1)[0].split(",")
@@ -125,7 +178,7 @@ def test_mission_metrics_energy_and_flows_hold_their_relations(tmp_path) -> None
     P = sum(22e6 * supply_flow(data[:, col[f"cyl_{a}.Q_A"]], data[:, col[f"cyl_{a}.Q_B"]],
                                data[:, col[f"cyl_{a}.x_v"]])
             for a in ("pitch", "slew", "main", "jib", "ext"))
-    assert np.trapezoid(P, data[:, 0]) == pytest.approx(m["E_supply_J"], rel=0.02)
+    assert np.trapezoid(P, data[:, 0]) == pytest.approx(m["E_supply_partial_J"], rel=0.02)
     assert 0.0 < m["swing_max_rad"] < 0.3 and 0.0 < m["rate_ratio_max"] < 1.0
 
 
@@ -140,4 +193,4 @@ def test_a_case_the_watchdog_stops_is_unstable_with_its_metrics_so_far(tmp_path)
                       "simulation.stop_time": 2.0, "simulation.refine": []}, tmp_path)
     assert m["status"] == "unstable" and m["watchdog_trips"] >= 1
     assert "watchdog" in m["error"] and m["t_end_s"] < 2.0
-    assert m["E_supply_J"] > 0 and m["mission_time_s"] != m["mission_time_s"]  # nan
+    assert m["E_supply_partial_J"] > 0 and m["mission_time_s"] != m["mission_time_s"]  # nan

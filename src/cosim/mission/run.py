@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
+from cosim.control.flow import FlowBudget
 from cosim.control.harvest import HarvestSupervisor
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import ModelError
 from cosim.hydraulics.actuators import add_actuators, no_load_speed
-from cosim.hydraulics.supply import inlet_view
+from cosim.hydraulics.supply import inlet_areas, inlet_view, pump_parameters, supply_kind
 from cosim.kinematics import BoomKinematics
 from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
@@ -29,7 +30,12 @@ from cosim.master.refinement import DEFAULT_LADDER, Rung, companion, ladder, nee
 from cosim.master.watchdog import Observers, WatchdogOptions
 from cosim.mission.checks import ground_truth, mission_checks, truth_at
 from cosim.mission.drawing import Drawer
-from cosim.mission.error_bar import estimate_errors, missed_tolerances, tolerances
+from cosim.mission.error_bar import (
+    CLIMBED_TOLERANCE,
+    estimate_errors,
+    missed_tolerances,
+    tolerances,
+)
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
 from cosim.mission.scenario import Scenario, load_scenario
@@ -90,6 +96,9 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
                          f"{step} s")
     hyd = _resolve_fmus(*load_toml(machine["hydraulics"], "hydraulics file"))
     actuators = _actuator_models(scenario, inlet_view(hyd))
+    if supply_kind(hyd) == "ls_pump":  # plan within the pump's flow
+        sup.limit_flow(FlowBudget(*inlet_areas(hyd, ACTUATORS), pump_parameters(hyd)["Q_pump"],
+                                  float(ctrl_cfg.get("flow_share", 0.9))))
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
                           tau_hp=float(ctrl_cfg.get("tau_hp", 0.5)))
@@ -160,7 +169,7 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     crane FMU of all five on one pump: :mod:`cosim.hydraulics.supply`), bonded Gauss-Seidel
     with the FMUs' interface stiffness; chamber pressures start at the holding forces of
     ``q0``."""
-    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics, supply_kind
+    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics
     from cosim.mechanics.component import BoomMechanics
     from cosim.mechanics.model import SolverOptions
 
@@ -255,7 +264,9 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     ``error_bar`` (default: the scenario's ``simulation.error_bar``): run the mission once
     more at the next finer rung (in ``out_dir/error_bar/``) and write the run's estimated
     errors into run.json's ``error_estimate`` (:mod:`cosim.mission.error_bar`); not for a
-    run that ended unstable or failed."""
+    run that ended unstable or failed. A run that climbed the ladder gets its error bar
+    whatever ``error_bar`` says, held to the scenario's tolerance or, if it sets none, to
+    :data:`~cosim.mission.error_bar.CLIMBED_TOLERANCE`."""
     sc = load_scenario(scenario)
     if overrides:
         sc = sc.with_overrides(overrides)
@@ -292,10 +303,13 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                                  "failure": result.failure,
                                  "wall_time_s": result.stats.wall_time}))
             missed: list[str] = []
-            if error_bar and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
+            # a run that climbed is checked too: its first step was not enough for it
+            checked = error_bar or n > 0
+            if checked and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
                 est = _error_bar(sc, fid, out, dog, model_files, run, steps, rung)  # failure)
                 result.info["error_estimate"] = est
-                missed = est["missed"] = missed_tolerances(est, tolerance)
+                limit = tolerance or (CLIMBED_TOLERANCE if n > 0 else {})
+                missed = est["missed"] = missed_tolerances(est, limit)
                 tried[-1][1]["tolerance_missed"] = missed
             last = n == len(rungs) - 1
             if last or not (needs_finer(result.status) or missed):
