@@ -232,7 +232,7 @@ def test_full_disk_one_line_exit_4(vendor: Path, tmp_path: Path) -> None:
                         "--out", str(disk / "run"), "-q"], env=_env(tmp_path / "tmp"),
                        capture_output=True, text=True, timeout=300)
     _check_full_disk(r, Path(f"{disk}.copy"), "No space left on device")
-    assert "the results need about" in r.stderr and "MB free" in r.stderr  # the preflight
+    assert "the results need about" in r.stderr and "B free;" in r.stderr  # the preflight
 
 
 def test_file_size_limit_one_line_exit_4(vendor: Path, tmp_path: Path) -> None:
