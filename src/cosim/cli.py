@@ -326,7 +326,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                             case_timeout=sweep.options.get("case_timeout"))
         except KeyboardInterrupt:  # the finished cases' summary; the rest runs on a rerun
             if finished:
-                write_study(sweep, finished, out, wall_s=time.perf_counter() - t0)
+                write_study(sweep, finished, out, wall_s=time.perf_counter() - t0,
+                            plots=False)  # (at once: the plots come with the rerun)
                 with (out / "study.md").open("a") as f:
                     f.write(f"\n**Interrupted** after {len(finished)} of {len(cases)} cases: "
                             "run the study again to finish it.\n")
