@@ -78,11 +78,15 @@ class StreamedRows:
         self.closed = False
         self.failed: WriteFailed | None = None
         self._fd = -1
-        self._guard(self._reserve, self._take_reserve)
-        self._fd = self._guard(self.csv, lambda: os.open(
-            self.csv, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644))
         self._size = 0
-        self._write((",".join(columns) + "\n").encode())
+        try:
+            self._guard(self._reserve, self._take_reserve)
+            self._fd = self._guard(self.csv, lambda: os.open(
+                self.csv, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644))
+            self._write((",".join(columns) + "\n").encode())
+        except WriteFailed:
+            self.close()
+            raise
 
     def _take_reserve(self) -> None:
         fd = os.open(self._reserve, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
