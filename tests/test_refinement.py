@@ -1,10 +1,9 @@
 """Step refinement (cosim.master.refinement): a run that ends unstable at its step is run
 again on finer rungs, and only what is still unstable on the finest rung says so.
 
-The real case: the mission on the load-sensing pump at a 2.2 MPa margin. At the default
-10 / 5 ms the held pitch cylinder chatters (watchdog at 5.75 s); at 5 / 2.5 ms it holds to
-49.8 s and at 2 / 1 ms and 1 / 0.5 ms the whole mission agrees (the same 12 events). The
-tests run its first 8 s, where the 5 ms rung is clean.
+The real case: the mission with the boom's force laws off (friction frozen over the macro
+step). At the default 10 / 5 ms the held pitch cylinder's stick-slip turns to chatter
+(watchdog at 3.83 s); at 5 / 2.5 ms it is resolved. The tests run its first 8 s.
 """
 
 from __future__ import annotations
@@ -22,8 +21,7 @@ from cosim.mission.error_bar import CLIMBED_TOLERANCE
 from cosim.studies.metrics import refinement_metrics
 from cosim.studies.report import _rung_outcome
 
-LOW_MARGIN = {"hydraulics.supply.kind": "ls_pump", "hydraulics.supply.dp_margin": 2.2e6,
-              "simulation.stop_time": 8.0}
+UNRESOLVED = {"simulation.force_laws": False, "simulation.stop_time": 8.0}
 
 
 def test_ladder_halves_down_to_1_ms_at_the_solver_ratio() -> None:
@@ -65,7 +63,7 @@ def test_bad_ladder_in_a_scenario_is_bad_input_before_any_run(tmp_path: Path) ->
     with pytest.raises(ModelError, match=r"simulation.refine: 0.003 s must be > 0 and divide"):
         run_mission(overrides={"simulation.refine": [0.003]}, out_dir=tmp_path / "r",
                     plots=False)
-    with pytest.raises(ModelError, match=r"simulation.error_bar = 'no': needs true or false"):
+    with pytest.raises(ModelError, match=r"simulation.error_bar=no: needs true or false"):
         run_mission(overrides={"simulation.error_bar": "no"}, out_dir=tmp_path / "r",
                     plots=False)
     assert not (tmp_path / "r" / "run.json").exists()
@@ -75,8 +73,8 @@ def test_bad_ladder_in_a_scenario_is_bad_input_before_any_run(tmp_path: Path) ->
 def refined(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     from cosim.studies.mission import mission_case
 
-    out = tmp_path_factory.mktemp("low_margin") / "case"
-    return out, mission_case(dict(LOW_MARGIN), out)
+    out = tmp_path_factory.mktemp("unresolved") / "case"
+    return out, mission_case(dict(UNRESOLVED), out)
 
 
 def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
@@ -90,7 +88,7 @@ def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
     assert [r["step_s"] for r in ref["rungs"]] == [0.01, 0.005]
     assert [r["solver_step_s"] for r in ref["rungs"]] == [0.005, 0.0025]
     first, last = ref["rungs"]
-    assert first["status"] == "unstable" and 5.0 < first["t_end_s"] < 7.0
+    assert first["status"] == "unstable" and 3.0 < first["t_end_s"] < 5.0
     assert "boom.s_dot_pitch" in first["failure"]
     assert last["status"] == "incomplete" and last["t_end_s"] == pytest.approx(8.0)
     assert ref["refined"] and not ref["finest_unstable"]
@@ -119,7 +117,7 @@ def test_without_refinement_the_same_case_is_unstable(tmp_path: Path) -> None:
     finest rung', and the study row says so."""
     from cosim.studies.mission import mission_case
 
-    row = mission_case({**LOW_MARGIN, "simulation.refine": []}, tmp_path / "case")
+    row = mission_case({**UNRESOLVED, "simulation.refine": []}, tmp_path / "case")
     info = json.loads((tmp_path / "case" / "run.json").read_text())
     assert row["status"] == "unstable" and "s_dot_pitch" in row["error"]
     assert info["refinement"]["rungs"][0]["status"] == "unstable"

@@ -109,8 +109,8 @@ def test_cli_sweep_local_processes_exit_codes(tmp_path, capsys) -> None:
     capsys.readouterr()
     assert main(["sweep", str(bad), "--workers", "2", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("cosim: error: sweep file bad.toml, case 1: --set "
-                          "simulation.stop_time=soon: simulation.stop_time needs a number")
+    assert err.startswith("cosim: error: sweep file bad.toml, case 1: study value "
+                          "simulation.stop_time=soon: needs a finite number in s")
     assert "Traceback" not in err and not (tmp_path / "b" / "results.csv").exists()
     assert main(["sweep", str(good), "--dask", "tcp://127.0.0.1:9", "--out",
                  str(tmp_path / "c")]) == 2  # fmt: skip
