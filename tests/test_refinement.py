@@ -17,7 +17,7 @@ import pytest
 
 from cosim.errors import ModelError
 from cosim.master.refinement import DEFAULT_LADDER, Rung, ladder, needs_finer
-from cosim.mission.error_bar import CLIMBED_TOLERANCE
+from cosim.mission.error_bar import SUSPECT_TOLERANCE
 from cosim.studies.metrics import refinement_metrics
 from cosim.studies.report import _rung_outcome
 
@@ -97,7 +97,7 @@ def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
     # a run that climbed is checked against the next rung though no error bar was asked for
     est = info["error_estimate"]
     assert est["companion"]["step_s"] == 0.002 and est["same_events"]
-    assert 0.0 < est["quantities"]["head_m"]["estimate"] < CLIMBED_TOLERANCE["head_m"]
+    assert 0.0 < est["quantities"]["head_m"]["estimate"] < SUSPECT_TOLERANCE["head_m"]
     assert est["missed"] == [] and last["tolerance_missed"] == []
     coarse = json.loads((out / "rungs" / "step-10ms" / "run.json").read_text())
     assert coarse["status"] == "unstable" and coarse["t_end_s"] == first["t_end_s"]

@@ -25,9 +25,11 @@ from cosim.mission.checks import head_path
 TOLERANCES = {"head_m": "the head's position", "joint_rad": "a rotary joint (q1-q4)",
               "joint_m": "the extension (q5)", "p_Pa": "a chamber pressure",
               "W_J": "a cylinder's net work", "event_s": "an event time"}
-#: the tolerance (SI) of a run that climbed the ladder when its scenario sets none: a step
-#: that was unstable for this run says the next one may still be too coarse to be right
-CLIMBED_TOLERANCE = {"head_m": 5e-3}
+#: the tolerance (SI) of a suspect run when its scenario sets none: one that climbed the
+#: ladder (a step that was unstable for it says the next may still be too coarse) or ended
+#: with violations (a miss the next finer step does not repeat is the step's, not the
+#: machine's); a companion that ends otherwise misses it too
+SUSPECT_TOLERANCE = {"head_m": 5e-3}
 
 
 def group(quantity: str) -> str:

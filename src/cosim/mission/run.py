@@ -31,7 +31,7 @@ from cosim.master.watchdog import Observers, WatchdogOptions
 from cosim.mission.checks import ground_truth, mission_checks, truth_at
 from cosim.mission.drawing import Drawer
 from cosim.mission.error_bar import (
-    CLIMBED_TOLERANCE,
+    SUSPECT_TOLERANCE,
     estimate_errors,
     missed_tolerances,
     tolerances,
@@ -264,9 +264,11 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     ``error_bar`` (default: the scenario's ``simulation.error_bar``): run the mission once
     more at the next finer rung (in ``out_dir/error_bar/``) and write the run's estimated
     errors into run.json's ``error_estimate`` (:mod:`cosim.mission.error_bar`); not for a
-    run that ended unstable or failed. A run that climbed the ladder gets its error bar
-    whatever ``error_bar`` says, held to the scenario's tolerance or, if it sets none, to
-    :data:`~cosim.mission.error_bar.CLIMBED_TOLERANCE`."""
+    run that ended unstable or failed. A suspect run, one that climbed the ladder or (full
+    fidelity) ended with violations, gets its error bar whatever ``error_bar`` says
+    (unless ``refine`` is False), held to the scenario's tolerance or, if it sets none, to
+    :data:`~cosim.mission.error_bar.SUSPECT_TOLERANCE`: a violation that a finer step does
+    not repeat is the step's, and the run climbs on."""
     sc = load_scenario(scenario)
     if overrides:
         sc = sc.with_overrides(overrides)
@@ -303,12 +305,14 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                                  "failure": result.failure,
                                  "wall_time_s": result.stats.wall_time}))
             missed: list[str] = []
-            # a run that climbed is checked too: its first step was not enough for it
-            checked = error_bar or n > 0
-            if checked and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
-                est = _error_bar(sc, fid, out, dog, model_files, run, steps, rung)  # failure)
+            # a suspect result is checked too: it climbed (its first step was not enough for
+            # it), or it says the machine missed (violations) where the numerics may have
+            suspect = refine is not False and (n > 0 or (result.status == VIOLATIONS
+                                                         and fid == "cosim"))
+            if (error_bar or suspect) and result.status not in (UNSTABLE, FAILED):
+                est = _error_bar(sc, fid, out, dog, model_files, run, steps, rung)
                 result.info["error_estimate"] = est
-                limit = tolerance or (CLIMBED_TOLERANCE if n > 0 else {})
+                limit = tolerance or (SUSPECT_TOLERANCE if suspect else {})
                 missed = est["missed"] = missed_tolerances(est, limit)
                 tried[-1][1]["tolerance_missed"] = missed
             last = n == len(rungs) - 1
