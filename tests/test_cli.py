@@ -259,6 +259,10 @@ def test_rate_violation_is_marked(tmp_path: Path) -> None:
     info = json.loads((tmp_path / "out" / "run.json").read_text())
     assert info["status"] == "completed-with-violations" and info["mission"]["complete"]
     assert [v for v in info["violations"] if "pitch" in v and "above its limit" in v]
+    # a suspect result: checked against the next rung, which repeats it, so it stays at 10 ms
+    est = info["error_estimate"]
+    assert est["companion"]["step_s"] == 0.005 and est["same_events"] and est["missed"] == []
+    assert info["refinement"]["step_s"] == 0.01 and (tmp_path / "out" / "error_bar").is_dir()
     rows = (tmp_path / "out" / "signals.csv").read_text().splitlines()
     head = rows[0].split(",")
     data = np.array([r.split(",") for r in rows[1:]], float)
