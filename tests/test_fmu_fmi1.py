@@ -65,3 +65,20 @@ def test_fmi1_in_a_worker_and_through_the_master(decay: Path) -> None:
     assert res.status == "completed"
     assert res.recorder["d.x"][-1] == pytest.approx(in_process[-1, 0], rel=1e-12)
     assert res.recorder["d.ticks"][-1] == 4.0
+
+
+def test_fmi1_co_simulation(tmp_path: Path) -> None:
+    """An FMI 1.0 co-simulation FMU (tests/data/decay_fmi1_cs, exact over each step): its
+    capabilities read from Implementation/CoSimulation_StandAlone; steps of any size."""
+    c = FMUComponent("d", build_test_fmu("DecayCS", tmp_path, "decay_fmi1_cs"), {"k": K})
+    assert (c.major, c.interface) == (1, "co-simulation")
+    assert c.can_vary_step and not c.can_get_set_state and not c.can_interpolate_inputs
+    c.setup(0.0)
+    try:
+        t = 0.0
+        for h in (0.1, 0.05, 0.3):
+            assert c.do_step(t, h)
+            t += h
+        assert c.get_outputs()[0] == pytest.approx(np.exp(-K * t), rel=1e-12)
+    finally:
+        c.terminate()

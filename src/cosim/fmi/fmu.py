@@ -165,6 +165,8 @@ class FMUComponent(Component):
             raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc})") from None
         self.md = md
         self.major = instances.fmi_major(md, self.path)
+        if self.major == 1:
+            instances.fmi1_capabilities(md, self.path)
         self.fmi3 = self.major == 3
         self.interface = instances.choose_interface(md, self.path, interface)
         self.model_exchange = self.interface == instances.MODEL_EXCHANGE
@@ -172,7 +174,7 @@ class FMUComponent(Component):
         check_platform(self.path, self.major, caps.modelIdentifier)
         self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
         cs = None if self.model_exchange else caps
-        self.can_interpolate_inputs = self.major == 2 and bool(cs and cs.canInterpolateInputs)
+        self.can_interpolate_inputs = self.major < 3 and bool(cs and cs.canInterpolateInputs)
         self.can_get_output_rates = int(getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1
         self.can_vary_step = self.model_exchange or bool(
             getattr(cs, "canHandleVariableCommunicationStepSize", False))

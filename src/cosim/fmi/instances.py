@@ -24,6 +24,24 @@ def fmi_major(md: Any, path: Path) -> int:
     return int(major)
 
 
+def fmi1_capabilities(md: Any, path: Path) -> None:
+    """FMI 1.0 co-simulation: the capabilities of ``Implementation/*/Capabilities`` (which
+    fmpy does not read) set on ``md.coSimulation`` under their FMI 2 names."""
+    import zipfile
+    from xml.etree import ElementTree as ET
+
+    if md.coSimulation is None:
+        return
+    with zipfile.ZipFile(path) as zf:
+        root = ET.fromstring(zf.read("modelDescription.xml"))
+    caps = root.find("Implementation/*/Capabilities")
+    if caps is None:
+        return
+    for name in ("canHandleVariableCommunicationStepSize", "canInterpolateInputs"):
+        setattr(md.coSimulation, name, caps.get(name, "false") in ("true", "1"))
+    md.coSimulation.maxOutputDerivativeOrder = int(caps.get("maxOutputDerivativeOrder", "0"))
+
+
 def choose_interface(md: Any, path: Path, interface: str | None) -> str:
     """The interface to use: ``interface`` if given (checked), else co-simulation where the
     FMU has it, else Model Exchange."""
