@@ -95,6 +95,7 @@ NESTED = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
   xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
   xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+  xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
   xmlns:osp="https://opensimulationplatform.com/xsd/OspModelDescription" version="1.0" name="n">
  <ssd:System name="top">
   <ssd:Elements>
@@ -113,8 +114,11 @@ NESTED = """<?xml version="1.0" encoding="UTF-8"?>
      <ssd:Component name="b" type="application/x-fmu-sharedlibrary" source="resources/DecayCS.fmu">
       <ssd:Connectors>
        <ssd:Connector name="u" kind="input"><ssc:Real{unit}/></ssd:Connector></ssd:Connectors>
-      <ssd:ParameterBindings>
-       <ssd:ParameterBinding source="resources/b.ssv"/></ssd:ParameterBindings>
+      <ssd:ParameterBindings><ssd:ParameterBinding source="resources/b.ssv">
+       <ssd:ParameterMapping><ssm:ParameterMapping>
+        <ssm:MappingEntry source="rate" target="k">
+         <ssc:LinearTransformation factor="2.5" offset="0"/></ssm:MappingEntry>
+       </ssm:ParameterMapping></ssd:ParameterMapping></ssd:ParameterBinding></ssd:ParameterBindings>
      </ssd:Component>
      <ssd:Component name="c" type="application/x-fmu-sharedlibrary" source="resources/DecayCS.fmu"/>
     </ssd:Elements>
@@ -140,7 +144,7 @@ NESTED = """<?xml version="1.0" encoding="UTF-8"?>
 SSV = """<?xml version="1.0" encoding="UTF-8"?>
 <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
  version="1.0" name="b"><ssv:Parameters>
- <ssv:Parameter name="k"><ssv:Real value="5"/></ssv:Parameter>
+ <ssv:Parameter name="rate"><ssv:Real value="2"/></ssv:Parameter>
  <ssv:Parameter name="x0"><ssv:Real value="0"/></ssv:Parameter></ssv:Parameters>
 </ssv:ParameterSet>
 """
@@ -149,7 +153,8 @@ SSV = """<?xml version="1.0" encoding="UTF-8"?>
 def test_nested_systems_flattened_with_composed_transformations(tmp_path) -> None:
     """A system inside the system (another tool's layout): components ``tail_b``, ``tail_c``;
     a.x reaches b.u through the subsystem's connector, the two transformations composed
-    (2 (0.5 x + 0.1) = x + 0.2); the step from libcosim's annotation."""
+    (2 (0.5 x + 0.1) = x + 0.2); b's k = 2.5 x its .ssv's "rate" through a parameter mapping;
+    the step from libcosim's annotation."""
     from vendor_fmus import build_test_fmu
 
     (tmp_path / "resources").mkdir()

@@ -1,9 +1,10 @@
 """The Modelica Reference FMUs (FMI 1.0 CS and ME, 2.0 and 3.0 both interfaces) against
 their reference CSVs and independent solutions (benchmarks/reference_fmus.py), a fast subset.
-Their code is not ours to ship: the test runs where they are built, with
-``COSIM_REFERENCE_FMUS`` naming a folder of build folders (``fmi1-CS``, ``fmi1-ME``,
-``fmi2``, ``fmi3``, each with its ``*.fmu``) and ``refs/<Model>/<Model>_out.csv``; it is
-skipped elsewhere (a CI machine cannot fetch and build them)."""
+Their code is not ours to ship: the test runs where they are built
+(``python benchmarks/build_reference_fmus.py OUT`` clones and builds them, then names the
+folder for ``COSIM_REFERENCE_FMUS``: ``fmi1-CS``, ``fmi1-ME``, ``fmi2``, ``fmi3`` with the
+``*.fmu``, ``refs/<Model>/<Model>_out.csv``); it is skipped elsewhere. FMI 1.0 and Model
+Exchange are tested everywhere with our own FMUs (test_fmu_fmi1.py, test_fmu_model_exchange.py)."""
 
 from __future__ import annotations
 

@@ -3,7 +3,8 @@ the FMU part of a :class:`cosim.system.System` to an ``.ssp`` archive.
 
 Supported (what OMSimulator, libcosim and FMI tools write): components of type
 ``application/x-fmu-sharedlibrary``, their Real connectors, parameter bindings inline or in
-``.ssv`` files, connections with an optional linear transformation (composed along a path),
+``.ssv`` files, parameter mappings (inline or ``.ssm``: renames with a linear
+transformation), connections with an optional linear transformation (composed along a path),
 nested systems (flattened: component ``sub_comp`` for ``comp`` in system ``sub``, their
 connections through the systems' connectors resolved to the components), and the default
 experiment with a step from its tool annotations (libcosim's ``baseStepSize``, any
@@ -29,6 +30,7 @@ NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
 }
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 
@@ -61,10 +63,32 @@ def _parameters(comp: ET.Element, base: Path) -> dict[str, float]:
             psets = [_parse(base / src)]
         else:
             psets = list(binding.iterfind("ssd:ParameterValues/ssv:ParameterSet", NS))
+        values: dict[str, float] = {}
         for pset in psets:
-            for name, value in _values(pset).items():
-                params[name.removeprefix(prefix)] = value
+            values.update(_values(pset))
+        for name, value in _mapped(binding, base, values).items():
+            params[name.removeprefix(prefix)] = value
     return params
+
+
+def _mapped(binding: ET.Element, base: Path, values: dict[str, float]) -> dict[str, float]:
+    """``values`` through the binding's parameter mapping (inline or an ``.ssm`` file): each
+    entry renames ``source`` to ``target``, with its linear transformation if any."""
+    pm = binding.find("ssd:ParameterMapping", NS)
+    if pm is None:
+        return values
+    src = pm.get("source")
+    mapping = _parse(base / src) if src else pm.find("ssm:ParameterMapping", NS)
+    out = dict(values)
+    for entry in [] if mapping is None else mapping.iterfind("ssm:MappingEntry", NS):
+        source, target = entry.get("source", ""), entry.get("target", "")
+        if source in values:
+            lin = entry.find("ssc:LinearTransformation", NS)
+            f, o = (1.0, 0.0) if lin is None else (float(lin.get("factor", "1")),
+                                                   float(lin.get("offset", "0")))
+            out.pop(source, None)
+            out[target] = f * values[source] + o
+    return out
 
 
 def _extract_ssp(path: Path) -> tuple[Path, Path]:
