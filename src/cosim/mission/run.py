@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
+from cosim.control.flow import FlowBudget
 from cosim.control.harvest import HarvestSupervisor
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import ModelError
 from cosim.hydraulics.actuators import add_actuators, no_load_speed
-from cosim.hydraulics.supply import inlet_view
+from cosim.hydraulics.supply import inlet_areas, inlet_view, pump_parameters, supply_kind
 from cosim.kinematics import BoomKinematics
 from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
@@ -29,7 +30,12 @@ from cosim.master.refinement import DEFAULT_LADDER, Rung, companion, ladder, nee
 from cosim.master.watchdog import Observers, WatchdogOptions
 from cosim.mission.checks import ground_truth, mission_checks, truth_at
 from cosim.mission.drawing import Drawer
-from cosim.mission.error_bar import estimate_errors, missed_tolerances, tolerances
+from cosim.mission.error_bar import (
+    CLIMBED_TOLERANCE,
+    estimate_errors,
+    missed_tolerances,
+    tolerances,
+)
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
 from cosim.mission.scenario import Scenario, load_scenario
@@ -90,6 +96,9 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim",
                          f"{step} s")
     hyd = _resolve_fmus(*load_toml(machine["hydraulics"], "hydraulics file"))
     actuators = _actuator_models(scenario, inlet_view(hyd))
+    if supply_kind(hyd) == "ls_pump":  # plan within the pump's flow
+        sup.limit_flow(FlowBudget(*inlet_areas(hyd, ACTUATORS), pump_parameters(hyd)["Q_pump"],
+                                  float(ctrl_cfg.get("flow_share", 0.9))))
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity == "cosim",
                           tau_hp=float(ctrl_cfg.get("tau_hp", 0.5)))
@@ -160,7 +169,7 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     crane FMU of all five on one pump: :mod:`cosim.hydraulics.supply`), bonded Gauss-Seidel
     with the FMUs' interface stiffness; chamber pressures start at the holding forces of
     ``q0``."""
-    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics, supply_kind
+    from cosim.hydraulics.supply import COMPONENT, add_crane_hydraulics
     from cosim.mechanics.component import BoomMechanics
     from cosim.mechanics.model import SolverOptions
 
@@ -250,11 +259,14 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     A run that ends ``unstable`` is run again on the scenario's step ladder
     (``simulation.refine``, :mod:`cosim.master.refinement`) unless ``refine`` is False;
     each abandoned rung's results stay in ``out_dir/rungs/``, ``notify(message)`` (if
-    given) hears of each new rung, and run.json's ``refinement`` lists them all.
+    given) hears of each new rung and the preflight's warnings, and run.json's
+    ``refinement`` lists them all.
     ``error_bar`` (default: the scenario's ``simulation.error_bar``): run the mission once
     more at the next finer rung (in ``out_dir/error_bar/``) and write the run's estimated
     errors into run.json's ``error_estimate`` (:mod:`cosim.mission.error_bar`); not for a
-    run that ended unstable or failed."""
+    run that ended unstable or failed. A run that climbed the ladder gets its error bar
+    whatever ``error_bar`` says, held to the scenario's tolerance or, if it sets none, to
+    :data:`~cosim.mission.error_bar.CLIMBED_TOLERANCE`."""
     sc = load_scenario(scenario)
     if overrides:
         sc = sc.with_overrides(overrides)
@@ -285,16 +297,19 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         tried: list[tuple[Rung, dict[str, Any]]] = []
         for n, rung in enumerate(rungs):
             run = _run_rung(sc.with_overrides(_rung_keys(sc, rung)), fid, out, dog, progress,
-                            observer, observe, model_files)
+                            observer, observe, model_files, notify)
             result = run.result
             tried.append((rung, {"status": result.status, "t_end_s": result.stats.t_end,
                                  "failure": result.failure,
                                  "wall_time_s": result.stats.wall_time}))
             missed: list[str] = []
-            if error_bar and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
+            # a run that climbed is checked too: its first step was not enough for it
+            checked = error_bar or n > 0
+            if checked and result.status not in (UNSTABLE, FAILED):  # (no error bar of a
                 est = _error_bar(sc, fid, out, dog, model_files, run, steps, rung)  # failure)
                 result.info["error_estimate"] = est
-                missed = est["missed"] = missed_tolerances(est, tolerance)
+                limit = tolerance or (CLIMBED_TOLERANCE if n > 0 else {})
+                missed = est["missed"] = missed_tolerances(est, limit)
                 tried[-1][1]["tolerance_missed"] = missed
             last = n == len(rungs) - 1
             if last or not (needs_finer(result.status) or missed):
@@ -329,7 +344,7 @@ def _error_bar(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
     fine_rung = companion(rungs, final)
     folder = prepare_out(out / "error_bar", "error-bar run folder")
     fine = _run_rung(sc.with_overrides(_rung_keys(sc, fine_rung)), fid, folder, dog, None,
-                     None, None, model_files)
+                     None, None, model_files, None)
     return estimate_errors(run, fine, final, fine_rung)
 
 
@@ -352,11 +367,12 @@ def _rung_keys(sc: Scenario, rung: Rung) -> dict[str, Any]:
 
 
 def _set_aside(out: Path, rung: Rung) -> None:
-    """Move a rung's results (run.json, signals.csv, events.json, and its error-bar run)
-    into ``out/rungs/step-<ms>ms/``: kept, and out of the way of the next rung's."""
+    """Move a rung's results (run.json, signals.csv, signals.parquet, events.json, and its
+    error-bar run) into ``out/rungs/step-<ms>ms/``: kept, and out of the way of the next
+    rung's."""
     keep = out / "rungs" / f"step-{rung.step * 1e3:g}ms"
     keep.mkdir(parents=True, exist_ok=True)
-    for name in ("run.json", "signals.csv", "events.json", "error_bar"):
+    for name in ("run.json", "signals.csv", "signals.parquet", "events.json", "error_bar"):
         if (out / name).exists():
             (out / name).replace(keep / name)
 
@@ -364,9 +380,10 @@ def _set_aside(out: Path, rung: Rung) -> None:
 def _run_rung(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
               progress: Callable[[float, str], None] | None, observer: Any,
               observe: Callable[[System, MissionSupervisor], Any] | None,
-              model_files: dict[str, Any]) -> MissionRun:
+              model_files: dict[str, Any],
+              notify: Callable[[str], None] | None) -> MissionRun:
     """One run of the mission at the steps of ``sc``: simulate, judge, write run.json and
-    events.json (the caller writes the report)."""
+    events.json (the caller writes the report); ``notify`` hears the preflight's warnings."""
     system, sup, kin = build_mission_system(sc, fid)
     sup.on_progress = progress
     sim = sc["simulation"]
@@ -382,7 +399,8 @@ def _run_rung(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
         result = simulate(system, options, float(sim.get("stop_time", 60.0)),
                           out_dir=out, interval=float(sim.get("output_interval", 0.02)),
                           config={"scenario": str(sc.path), "fidelity": fid, **sc.data},
-                          raise_on_failure=False, watchdog=dog, observer=observer)
+                          raise_on_failure=False, watchdog=dog, observer=observer,
+                          notify=notify)
     except KeyboardInterrupt:  # signals.csv and run.json are written: the events too
         write_events(out, sup)
         raise
