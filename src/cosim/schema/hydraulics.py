@@ -55,6 +55,8 @@ def _actuator_keys() -> dict[str, Schema]:
         "timeout": number("s", "longest wait for one FMU call (worker process)", gt=0.0),
         "tolerance": number("1", "relative tolerance asked of the FMU's integrator", gt=0.0,
                             lt=1.0),
+        "interface": string("the FMU's FMI interface where it has both (default: "
+                            "co-simulation)", enum=("co-simulation", "model-exchange")),
         "stiffness": string("interface stiffness for an FMU without k_h",
                             enum=("finite-difference", "none"), default="finite-difference"),
         "p_low": number("Pa", "initial pressure of the low-pressure side", ge=0.0, le=1e8,

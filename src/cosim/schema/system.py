@@ -67,6 +67,8 @@ COMPONENT = {
                        "an output made by a rolled-back finite difference"),
         "isolate": boolean("run the FMU in a worker process"),
         "timeout": number("s", "longest wait for one FMU call", gt=0.0),
+        "interface": string("the FMU's FMI interface where it has both (default: "
+                            "co-simulation)", enum=("co-simulation", "model-exchange")),
     }, "a component: type or fmu"),
     "oneOf": [{"required": ["type"]}, {"required": ["fmu"]}],
     "allOf": [{"if": {"properties": {"type": {"const": t}}, "required": ["type"]},
