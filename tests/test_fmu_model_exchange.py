@@ -1,5 +1,6 @@
 """Model Exchange FMUs stepped by CVODE (cosim.fmi.model_exchange): our hydraulic cylinder
-exported for Model Exchange (the same C as the co-simulation FMU, fmus/common/fmi2_me.c)
+exported for FMI 2.0 and 3.0 Model Exchange (the same C as the co-simulation FMU,
+fmus/common/fmi2_me.c, fmi3_me.c)
 against the co-simulation FMU, whose own Rosenbrock integrator is independent of CVODE;
 tolerance, rollback, isolation and the run record as for co-simulation FMUs."""
 
@@ -13,7 +14,7 @@ import pytest
 from cosim.errors import ModelError
 from cosim.fmi import make_fmu
 from cosim.fmi.fmu import FMUComponent
-from cosim.hydraulics.build import MODEL_EXCHANGE, fmu_path
+from cosim.hydraulics.build import MODEL_EXCHANGE, MODEL_EXCHANGE_3, fmu_path
 
 
 @pytest.fixture(scope="module")
@@ -40,12 +41,14 @@ def _drive(c: FMUComponent, n: int = 300, h: float = 1e-3) -> np.ndarray:
     return np.array(rows)
 
 
-def test_model_exchange_cylinder_matches_co_simulation(me_fmu: Path) -> None:
-    me = FMUComponent("cyl", me_fmu, tolerance=1e-8)
-    assert me.interface == "model-exchange" and me.model_exchange
+@pytest.mark.parametrize(("me_version", "cs_version"), [(MODEL_EXCHANGE, "2.0"),
+                                                         (MODEL_EXCHANGE_3, "3.0")])
+def test_model_exchange_cylinder_matches_co_simulation(me_version: str, cs_version: str) -> None:
+    me = FMUComponent("cyl", fmu_path("HydraulicCylinder", me_version), tolerance=1e-8)
+    assert me.interface == "model-exchange" and me.major == int(cs_version[0])
     assert [p.name for p in me.outputs][:3] == ["F", "p_A", "p_B"]
     assert me.can_get_set_state and not me.can_interpolate_inputs
-    cs = FMUComponent("cyl", fmu_path("HydraulicCylinder"), tolerance=1e-8)
+    cs = FMUComponent("cyl", fmu_path("HydraulicCylinder", cs_version), tolerance=1e-8)
     y_me, y_cs = _drive(me), _drive(cs)
     assert np.ptp(y_cs[:, 1]) > 1e6  # the step moves the pressures (Pa)
     scale = np.max(np.abs(y_cs), axis=0)
@@ -64,10 +67,11 @@ def test_model_exchange_tolerance_converges(me_fmu: Path) -> None:
     assert errs[1] < 0.05 * errs[0]
 
 
-def test_model_exchange_rollback_and_worker(me_fmu: Path) -> None:
+@pytest.mark.parametrize("version", [MODEL_EXCHANGE, MODEL_EXCHANGE_3])
+def test_model_exchange_rollback_and_worker(version: str) -> None:
     """A step repeated after a rollback gives the same outputs, in process and in a worker."""
     for isolate in (False, True):
-        c = make_fmu("cyl", me_fmu, isolate=isolate)
+        c = make_fmu("cyl", fmu_path("HydraulicCylinder", version), isolate=isolate)
         c.setup(0.0)
         try:
             u = np.array([p.start for p in c.inputs])

@@ -377,6 +377,59 @@ int engine_derivatives(Engine *e, double dy[]) {
     return ENG_OK;
 }
 
+int engine_get_me(Engine *e, const unsigned int vr[], size_t n, double value[]) {
+    double dy[N_Y];
+    int have_dy = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] < N_VARS) {
+            const int status = engine_get(e, &vr[i], 1, &value[i]);
+            if (status != ENG_OK) return status;
+        } else if (vr[i] < N_VARS + N_Y) {
+            value[i] = e->st.y[vr[i] - N_VARS];
+        } else if (vr[i] < N_VARS + 2 * N_Y) {
+            if (!have_dy && engine_derivatives(e, dy) != ENG_OK) return ENG_ERROR;
+            have_dy = 1;
+            value[i] = dy[vr[i] - N_VARS - N_Y];
+        } else {
+            return engine_error(e, ENG_ERROR, "unknown value reference %u", vr[i]);
+        }
+    }
+    return ENG_OK;
+}
+
+int engine_set_time(Engine *e, double time) {
+    e->st.v[VR_time] = time;
+    e->outputs_valid = 0;
+    return ENG_OK;
+}
+
+static int check_states(Engine *e, size_t n) {
+    if (n != N_Y) return engine_error(e, ENG_ERROR, "%zu continuous states for %d", n, N_Y);
+    return ENG_OK;
+}
+
+int engine_set_states(Engine *e, const double x[], size_t n) {
+    if (check_states(e, n) != ENG_OK) return ENG_ERROR;
+    memcpy(e->st.y, x, sizeof(double) * N_Y);
+    e->outputs_valid = 0;
+    return ENG_OK;
+}
+
+int engine_get_states(Engine *e, double x[], size_t n) {
+    if (check_states(e, n) != ENG_OK) return ENG_ERROR;
+    memcpy(x, e->st.y, sizeof(double) * N_Y);
+    return ENG_OK;
+}
+
+/* Scales of the states: pressures 10 MPa, spool position 1, spool velocity 100 1/s. */
+int engine_state_nominals(Engine *e, double nominal[], size_t n) {
+    static const double per_actuator[HYD_NY] = {1e7, 1e7, 1.0, 100.0};
+    if (check_states(e, n) != ENG_OK) return ENG_ERROR;
+    for (size_t i = 0; i < n; i++)
+        nominal[i] = i < (size_t)HYD_NY * N_ACT ? per_actuator[i % HYD_NY] : 1e7;
+    return ENG_OK;
+}
+
 int engine_store_state(Engine *e, void **slot, const EngineState *src) {
     if (!*slot) *slot = malloc(sizeof(EngineState));
     if (!*slot) return engine_error(e, ENG_ERROR, "FMU state: out of memory");

@@ -58,6 +58,13 @@ int engine_directional_derivative(Engine *e, const unsigned int unknown[], size_
 int engine_do_step(Engine *e, double step_size);
 /* Model Exchange: dy/dt of the states e->st.y at the current variables (step mode). */
 int engine_derivatives(Engine *e, double dy[]);
+/* Model Exchange: variables by value reference, the states as N_VARS + i and their
+ * derivatives as N_VARS + N_Y + i; the time; the states (n must be N_Y); their scales. */
+int engine_get_me(Engine *e, const unsigned int vr[], size_t n, double value[]);
+int engine_set_time(Engine *e, double time);
+int engine_set_states(Engine *e, const double x[], size_t n);
+int engine_get_states(Engine *e, double x[], size_t n);
+int engine_state_nominals(Engine *e, double nominal[], size_t n);
 /* Copy src into *slot, allocating it when NULL (fmiGetFMUState, fmiDeserializeFMUState). */
 int engine_store_state(Engine *e, void **slot, const EngineState *src);
 int engine_restore(Engine *e, const EngineState *s);

@@ -1,4 +1,6 @@
-/* FMI 3.0 co-simulation interface onto the FMI-independent engine (engine.c). */
+/* FMI 3.0 co-simulation interface onto the FMI-independent engine (engine.c); with
+ * COSIM_MODEL_EXCHANGE defined the common part of the Model Exchange interface (fmi3_me.c
+ * adds the rest and the states and derivatives as variables beyond N_VARS). */
 #include <stdlib.h>
 #include <string.h>
 
@@ -6,7 +8,7 @@
 #include "fmi3Functions.h"
 
 typedef struct {
-    Engine eng;
+    Engine eng; /* first: fmi3_me.c takes the instance as its Engine */
     fmi3LogMessageCallback log;
     fmi3InstanceEnvironment env;
     int logging_on;
@@ -88,7 +90,11 @@ fmi3Status fmi3Reset(fmi3Instance c) {
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 values[], size_t nValues) {
     if (nValues != nvr) return unsupported(c, "fmi3GetFloat64 of arrays");
+#ifdef COSIM_MODEL_EXCHANGE
+    return (fmi3Status)engine_get_me(ENG(c), vr, nvr, values);
+#else
     return (fmi3Status)engine_get(ENG(c), vr, nvr, values);
+#endif
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
@@ -175,10 +181,16 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
                                           fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
+#ifdef COSIM_MODEL_EXCHANGE /* the instance as for co-simulation */
+    return fmi3InstantiateCoSimulation(instanceName, instantiationToken, resourcePath, visible,
+                                       loggingOn, fmi3False, fmi3False, NULL, 0,
+                                       instanceEnvironment, logMessage, NULL);
+#else
     if (logMessage)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError",
                    "only co-simulation is supported");
     return NULL;
+#endif
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(
@@ -186,8 +198,10 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
     fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
     fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption) {
-    return fmi3InstantiateModelExchange(instanceName, instantiationToken, resourcePath, visible,
-                                        loggingOn, instanceEnvironment, logMessage);
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "scheduled execution is not supported");
+    return NULL;
 }
 
 /* Typed access to variable types the model does not have. */
@@ -245,12 +259,31 @@ fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
 #define UNSUPPORTED0(fn)                                                                        \
     fmi3Status fn(fmi3Instance c) { return unsupported(c, #fn); }
 
+#ifndef COSIM_MODEL_EXCHANGE
 UNSUPPORTED0(fmi3EnterEventMode)
+UNSUPPORTED0(fmi3EnterContinuousTimeMode)
+UNSUPPORTED(fmi3UpdateDiscreteStates, fmi3Boolean *discreteStatesNeedUpdate,
+            fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+            fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+            fmi3Float64 *nextEventTime)
+UNSUPPORTED(fmi3CompletedIntegratorStep, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+            fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+UNSUPPORTED(fmi3SetTime, fmi3Float64 time)
+UNSUPPORTED(fmi3SetContinuousStates, const fmi3Float64 continuousStates[],
+            size_t nContinuousStates)
+UNSUPPORTED(fmi3GetContinuousStateDerivatives, fmi3Float64 derivatives[],
+            size_t nContinuousStates)
+UNSUPPORTED(fmi3GetEventIndicators, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+UNSUPPORTED(fmi3GetContinuousStates, fmi3Float64 continuousStates[], size_t nContinuousStates)
+UNSUPPORTED(fmi3GetNominalsOfContinuousStates, fmi3Float64 nominals[],
+            size_t nContinuousStates)
+UNSUPPORTED(fmi3GetNumberOfEventIndicators, size_t *nEventIndicators)
+UNSUPPORTED(fmi3GetNumberOfContinuousStates, size_t *nContinuousStates)
+#endif
 UNSUPPORTED0(fmi3EnterStepMode)
 UNSUPPORTED0(fmi3EnterConfigurationMode)
 UNSUPPORTED0(fmi3ExitConfigurationMode)
 UNSUPPORTED0(fmi3EvaluateDiscreteStates)
-UNSUPPORTED0(fmi3EnterContinuousTimeMode)
 UNSUPPORTED(fmi3GetNumberOfVariableDependencies, fmi3ValueReference valueReference,
             size_t *nDependencies)
 UNSUPPORTED(fmi3GetVariableDependencies, fmi3ValueReference dependent,
@@ -276,22 +309,5 @@ UNSUPPORTED(fmi3SetShiftDecimal, const fmi3ValueReference vr[], size_t nvr,
             const fmi3Float64 shifts[])
 UNSUPPORTED(fmi3SetShiftFraction, const fmi3ValueReference vr[], size_t nvr,
             const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-UNSUPPORTED(fmi3UpdateDiscreteStates, fmi3Boolean *discreteStatesNeedUpdate,
-            fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
-            fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
-            fmi3Float64 *nextEventTime)
-UNSUPPORTED(fmi3CompletedIntegratorStep, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-            fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
-UNSUPPORTED(fmi3SetTime, fmi3Float64 time)
-UNSUPPORTED(fmi3SetContinuousStates, const fmi3Float64 continuousStates[],
-            size_t nContinuousStates)
-UNSUPPORTED(fmi3GetContinuousStateDerivatives, fmi3Float64 derivatives[],
-            size_t nContinuousStates)
-UNSUPPORTED(fmi3GetEventIndicators, fmi3Float64 eventIndicators[], size_t nEventIndicators)
-UNSUPPORTED(fmi3GetContinuousStates, fmi3Float64 continuousStates[], size_t nContinuousStates)
-UNSUPPORTED(fmi3GetNominalsOfContinuousStates, fmi3Float64 nominals[],
-            size_t nContinuousStates)
-UNSUPPORTED(fmi3GetNumberOfEventIndicators, size_t *nEventIndicators)
-UNSUPPORTED(fmi3GetNumberOfContinuousStates, size_t *nContinuousStates)
 UNSUPPORTED(fmi3ActivateModelPartition, fmi3ValueReference clockReference,
             fmi3Float64 activationTime)

@@ -36,10 +36,13 @@ from cosim.paths import cache_dir, repo_root
 
 FMI_VERSIONS = ("2.0", "3.0")
 MODEL_EXCHANGE = "2.0-me"  # FMI 2.0 Model Exchange: built on request, not by build_all
+MODEL_EXCHANGE_3 = "3.0-me"  # FMI 3.0 Model Exchange, likewise
+_SUFFIX = {"2.0": "", "3.0": "_fmi3", MODEL_EXCHANGE: "_me", MODEL_EXCHANGE_3: "_fmi3_me"}
 _PKG_SOURCES = Path(__file__).resolve().parent / "fmu_sources"
 _COMMON = ("hydcore.h", "hydcore.c", "rosenbrock.h", "rosenbrock.c", "engine.h", "engine.c")
 _WRAPPER = {"2.0": ("fmi2_cs.c",), "3.0": ("fmi3_cs.c",),
-            MODEL_EXCHANGE: ("fmi2_cs.c", "fmi2_me.c")}  # fmt: skip
+            MODEL_EXCHANGE: ("fmi2_cs.c", "fmi2_me.c"),
+            MODEL_EXCHANGE_3: ("fmi3_cs.c", "fmi3_me.c")}  # fmt: skip
 _STATES = ("p_A", "p_B", "x_spool", "v_spool")  # per actuator (engine.h), then the pump's p_P
 
 # SI base-unit exponents of every unit the variable tables may use.
@@ -335,9 +338,9 @@ def _states(model: Model) -> list[str]:
 
 
 def _model_description(model: Model, fmi_version: str, sources: list[str]) -> bytes:
-    fmi3, me = fmi_version == "3.0", fmi_version == MODEL_EXCHANGE
+    fmi3, me = fmi_version.startswith("3"), fmi_version.endswith("-me")
     root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0" if me else fmi_version, "modelName": model.name,
+        "fmiVersion": fmi_version[:3], "modelName": model.name,
         "description": model.description,
         ("instantiationToken" if fmi3 else "guid"): _token(model),
         "generationTool": "cosim.hydraulics.build", "variableNamingConvention": "flat",
@@ -349,7 +352,8 @@ def _model_description(model: Model, fmi_version: str, sources: list[str]) -> by
         ("canGetAndSetFMUState" if fmi3 else "canGetAndSetFMUstate"): "true",
         ("canSerializeFMUState" if fmi3 else "canSerializeFMUstate"): "true",
         ("providesDirectionalDerivatives" if fmi3 else "providesDirectionalDerivative"): "true",
-        **({"completedIntegratorStepNotNeeded": "true"} if me else
+        **(({"needsCompletedIntegratorStep": "false"} if fmi3 else
+            {"completedIntegratorStepNotNeeded": "true"}) if me else
            {"maxOutputDerivativeOrder": "1"}),
         **({} if fmi3 else {"canNotUseMemoryManagementFunctions": "true"}),
         **({} if fmi3 or me else {"canInterpolateInputs": "true"}),
@@ -378,11 +382,15 @@ def _model_description(model: Model, fmi_version: str, sources: list[str]) -> by
     n = len(model.variables)
     for i, x in enumerate(states + [f"der({x})" for x in states]):  # states, derivatives
         vr[x] = n + i
-        sv = ET.SubElement(mv, "ScalarVariable", {"name": x, "valueReference": str(n + i),
-                                                  "causality": "local",
-                                                  "variability": "continuous"})  # fmt: skip
-        ET.SubElement(sv, "Real", {"derivative": str(n + i - len(states) + 1)}
-                      if i >= len(states) else {})  # fmt: skip
+        a = {"name": x, "valueReference": str(n + i), "causality": "local",
+             "variability": "continuous"}  # fmt: skip
+        # the derivative names its state: FMI 3 by value reference, FMI 2 by 1-based index
+        der = {"derivative": str(n + i - len(states) + (0 if fmi3 else 1))} if (
+            i >= len(states)) else {}  # fmt: skip
+        if fmi3:
+            ET.SubElement(mv, "Float64", {**a, **der})
+        else:
+            ET.SubElement(ET.SubElement(mv, "ScalarVariable", a), "Real", der)
     ms = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in model.variables if v.kind == "output"]
     # FMI 2 refers to variables by their 1-based index, FMI 3 by value reference.
@@ -395,9 +403,10 @@ def _model_description(model: Model, fmi_version: str, sources: list[str]) -> by
             attrs["dependencies"] = " ".join(ref(d) for d in (*v.depends, *states))
         ET.SubElement(parents[0], "Output" if fmi3 else "Unknown", attrs)
     if me:
-        ders = ET.SubElement(ms, "Derivatives")
+        ders = ms if fmi3 else ET.SubElement(ms, "Derivatives")
         for x in states:
-            ET.SubElement(ders, "Unknown", {key: ref(f"der({x})")})
+            ET.SubElement(ders, "ContinuousStateDerivative" if fmi3 else "Unknown",
+                          {key: ref(f"der({x})")})  # fmt: skip
     init_parent = ms if fmi3 else ET.SubElement(ms, "InitialUnknowns")
     for name in [v.name for v in outputs] + states + [f"der({x})" for x in states]:
         ET.SubElement(init_parent, "InitialUnknown" if fmi3 else "Unknown", {key: ref(name)})
@@ -443,12 +452,11 @@ def _fmi_headers() -> Path:
 
 def fmu_file(model: str, fmi_version: str = "2.0") -> Path:
     """Path of the built FMU (without building): ``<Model>.fmu``, ``<Model>_fmi3.fmu`` or
-    (FMI 2.0 Model Exchange, ``fmi_version`` "2.0-me") ``<Model>_me.fmu``."""
-    if fmi_version not in (*FMI_VERSIONS, MODEL_EXCHANGE):
-        raise ModelError(f"fmi_version {fmi_version!r} must be one of "
-                         f"{(*FMI_VERSIONS, MODEL_EXCHANGE)}")
-    suffix = {"2.0": "", "3.0": "_fmi3", MODEL_EXCHANGE: "_me"}[fmi_version]
-    return output_dir() / f"{model}{suffix}.fmu"
+    (Model Exchange, ``fmi_version`` "2.0-me" / "3.0-me") ``<Model>_me.fmu`` /
+    ``<Model>_fmi3_me.fmu``."""
+    if fmi_version not in _SUFFIX:
+        raise ModelError(f"fmi_version {fmi_version!r} must be one of {tuple(_SUFFIX)}")
+    return output_dir() / f"{model}{_SUFFIX[fmi_version]}.fmu"
 
 
 def _up_to_date(path: Path, digest: str) -> bool:
@@ -474,7 +482,7 @@ def _lock(folder: Path) -> Iterator[None]:
 def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
     import fmpy
 
-    fmi3 = fmi_version == "3.0"
+    fmi3 = fmi_version.startswith("3")
     with tempfile.TemporaryDirectory(prefix="cosim-fmu-") as tmp:
         sources_dir = Path(tmp) / "sources"
         sources_dir.mkdir()
@@ -489,7 +497,7 @@ def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
         (Path(tmp) / lib).parent.mkdir(parents=True)
         cmd = [*c_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra",
                "-fvisibility=hidden", f"-I{sources_dir}", f"-I{_fmi_headers()}",
-               *(["-DCOSIM_MODEL_EXCHANGE"] if fmi_version == MODEL_EXCHANGE else []),
+               *(["-DCOSIM_MODEL_EXCHANGE"] if fmi_version.endswith("-me") else []),
                *[str(sources_dir / n) for n in names if n.endswith(".c")],
                "-o", str(Path(tmp) / lib), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)
