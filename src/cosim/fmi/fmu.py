@@ -51,6 +51,7 @@ from cosim.fmi.files import (
     safe_extract,
 )
 from cosim.fmi.portmap import SLOPE_UNITS, PortMap, known_unit, parse_port_map, parse_quantity
+from cosim.fmi.variables import INT_RANGE, array_size, kind_of, start_values
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor, si_factor
 
@@ -59,61 +60,6 @@ _DISCARD = 2
 
 def _si_unit(unit: str) -> str:
     return UNITS[unit][0] if unit in UNITS else unit
-
-
-_KINDS = {"Real": "real", "Float64": "real", "Float32": "float", "Integer": "int",
-          "Enumeration": "int", **{t: "int" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32",
-          "UInt32", "Int64", "UInt64")}, "Boolean": "bool", "String": "text",
-          "Binary": "text"}  # fmt: skip
-
-
-_INT_RANGE = {t: ((-(2 ** (b - 1)), 2 ** (b - 1) - 1) if t[0] == "I" else (0, 2**b - 1))
-              for t, b in (("Int8", 8), ("UInt8", 8), ("Int16", 16), ("UInt16", 16),
-                           ("Int32", 32), ("UInt32", 32), ("Int64", 64), ("UInt64", 64))}
-_INT_RANGE["Integer"] = _INT_RANGE["Enumeration"] = _INT_RANGE["Int32"]
-
-
-def _kind(fmi_type: str) -> str | None:
-    """real (the Float64 fast path), float, int, bool, text or None (not supported)."""
-    return _KINDS.get(fmi_type)
-
-
-def _array_size(v: Any, theirs: dict[str, Any]) -> int | None:
-    """Number of elements of an FMI 3 array variable (None: a scalar)."""
-    dims = getattr(v, "dimensions", None) or []
-    if not dims:
-        return None
-    n = 1
-    for d in dims:
-        if d.start is not None:
-            n *= int(d.start)
-        else:
-            ref = d.variable if d.variable is not None else next(
-                (w for w in theirs.values() if w.valueReference == d.valueReference), None)
-            if ref is None or ref.start is None:
-                raise ModelError(f"array variable {v.name!r}: dimension without a size "
-                                 "(structural parameter without start)")
-            n *= int(ref.start)
-    return n
-
-
-def _starts(v: Any, n: int) -> list[float]:
-    """Start values of a variable's elements as numbers (0 where none)."""
-    if v.start is None or v.start == "":
-        return [0.0] * n
-    parts = str(v.start).split()
-    if v.type == "Boolean":
-        vals = [1.0 if x in ("true", "1") else 0.0 for x in parts]
-    else:
-        try:
-            vals = [float(x) for x in parts]
-        except ValueError:
-            raise ModelError(f"variable {v.name!r}: start {v.start!r} is not numeric") from None
-    if len(vals) == 1 and n > 1:
-        vals *= n
-    if len(vals) != n:
-        raise ModelError(f"variable {v.name!r}: {len(vals)} start values for {n} elements")
-    return vals
 
 
 #: how many of an FMU's last warnings and errors a failure message quotes
@@ -196,7 +142,7 @@ class FMUComponent(Component):
         self._unit: dict[str, str] = {}
         self.text_parameters: dict[str, str] = {}  # String (and Binary, hex) parameters
         self.skipped: dict[str, str] = {}  # FMU variables that are no port, and why
-        sizes = {v.name: _array_size(v, theirs) for v in md.modelVariables}
+        sizes = {v.name: array_size(v, theirs) for v in md.modelVariables}
         ins: list[Port] = []
         outs: list[tuple[Any, str, str]] = []
         typed_ins: list[Port] = []
@@ -206,7 +152,7 @@ class FMUComponent(Component):
             unit = (m.unit or units.get(ours) or v.unit
                     or (v.declaredType.unit if v.declaredType else None))  # fmt: skip
             unit = unit or "1"
-            kind = _kind(v.type)
+            kind = kind_of(v.type)
             n = sizes[v.name]
             names = [ours] if n is None else [f"{ours}[{i + 1}]" for i in range(n)]
             for el in names:
@@ -230,8 +176,8 @@ class FMUComponent(Component):
             if kind is None or n == 0:
                 self.skipped[v.name] = f"{v.type} {v.causality}: not supported"
                 continue
-            starts = _starts(v, len(names))
-            for el, x0 in zip(names, starts, strict=True):
+            x0s = start_values(v, len(names))
+            for el, x0 in zip(names, x0s, strict=True):
                 value = x0 * self._factor[el] + self._offset[el]
                 if v.causality == "input":
                     port = Port(el, "input", _si_unit(unit) if kind != "bool" else "1",
@@ -245,16 +191,16 @@ class FMUComponent(Component):
         ins += typed_ins  # Float64 first: one ctypes array for them in the step loop
         input_names = {p.name for p in ins}
         deps = {u.variable.name: u.dependencies for u in md.outputs}
-        real_outs = [o for o in outs if _kind(o[0].type) == "real"]
-        for v, ours, unit in real_outs + [o for o in outs if _kind(o[0].type) != "real"]:
+        real_outs = [o for o in outs if kind_of(o[0].type) == "real"]
+        for v, ours, unit in real_outs + [o for o in outs if kind_of(o[0].type) != "real"]:
             d = deps.get(v.name)
             dep = None if d is None else tuple(
                 self._ours.get(x.name, x.name) for x in d
                 if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
             nominal = getattr(v, "nominal", None)  # FMI's scaling magnitude, in SI
-            self.outputs.append(Port(ours, "output", _si_unit(unit) if _kind(v.type) != "bool"
+            self.outputs.append(Port(ours, "output", _si_unit(unit) if kind_of(v.type) != "bool"
                                      else "1", v.description or "", 0.0, dep,
-                                     None if nominal is None or _kind(v.type) != "real"
+                                     None if nominal is None or kind_of(v.type) != "real"
                                      else abs(float(nominal) * self._factor[ours])))
         for key, value in input_start.items():  # start values of inputs (SI)
             i = next((j for j, p in enumerate(ins) if p.name == key), None)
@@ -451,9 +397,9 @@ class FMUComponent(Component):
 
     def _to_raw(self, v: Any, name: str, value: float) -> Any:
         raw = (value - self._offset[name]) / self._factor[name]
-        kind = _kind(v.type)
+        kind = kind_of(v.type)
         if kind == "int":  # rounded and held within the type's range (64-bit: as floats go)
-            lo, hi = _INT_RANGE.get(v.type, _INT_RANGE["Int32"])
+            lo, hi = INT_RANGE.get(v.type, INT_RANGE["Int32"])
             return min(max(int(round(raw)), lo), hi)
         return bool(raw) if kind == "bool" else raw
 
@@ -505,10 +451,10 @@ class FMUComponent(Component):
         c = self._c = ctypes.c_void_p(self.fmu.component)
         self._eval_args: dict[tuple[bytes, bytes], Any] = {}
         self._trial = None
-        real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
+        real_in = [q.name for q in self.inputs if kind_of(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
         real_out = [q.name for q in self.outputs[:n_all_out]
-                    if _kind(self._vars[q.name].type) == "real"]  # fmt: skip
+                    if kind_of(self._vars[q.name].type) == "real"]  # fmt: skip
         n_in, n_out = len(real_in), len(real_out)
         self._typed_in = [q.name for q in self.inputs[n_in:]]
         self._typed_out = [q.name for q in self.outputs[n_out:n_all_out]]
