@@ -28,6 +28,7 @@ from cosim.fmi.instances import c_function
 DEFAULT_RTOL = 1e-6
 _MAX_STEPS = 200_000  # internal steps per macro step before the step is refused
 _OK, _ERROR = 0, 3
+_CV_NORMAL, _CV_ONE_STEP = 1, 2
 
 
 def _cvode() -> Any:
@@ -43,7 +44,9 @@ def _cvode() -> Any:
                             (libs.sundials_sunlinsoldense, "SUNLinSolFree_Dense",
                              [ctypes.c_void_p]),
                             (libs.sundials_core, "SUNContext_Free",
-                             [ctypes.POINTER(ctypes.c_void_p)])):  # fmt: skip
+                             [ctypes.POINTER(ctypes.c_void_p)]),
+                            (libs.sundials_cvode, "CVodeGetNumSteps",
+                             [ctypes.c_void_p, ctypes.POINTER(ctypes.c_long)])):  # fmt: skip
         if not hasattr(sd, name):
             f = getattr(lib, name)
             f.argtypes, f.restype = args, (None if name.startswith("N_V") else ctypes.c_int)
@@ -85,8 +88,11 @@ class ModelExchangeStepper:
         self.next_time: float | None = None
         self.pending_end: float | None = None
         self.t = t0
-        self.counts = {"steps": 0, "rhs": 0, "state_events": 0, "time_events": 0,
+        self.counts = {"calls": 0, "rhs": 0, "state_events": 0, "time_events": 0,
                        "step_events": 0}  # fmt: skip
+        #: one internal step per call where completedIntegratorStep must follow each, else
+        #: CVODE runs to the stop time (or a root) in one call
+        self.itask = _CV_ONE_STEP if self.needs_completed else _CV_NORMAL
         if major == 1:
             self._fmi1_event_info(init_event, t0)
         else:
@@ -106,8 +112,15 @@ class ModelExchangeStepper:
         self.np_abstol = np.ctypeslib.as_array(sd.NV_DATA_S(self.abstol), (n,))
         self.np_y[:] = 0.0
         self.mem = sd.CVodeCreate(sd.CV_BDF, self.ctx)
-        self._rhs = sd.CVRhsFn(self._f)  # kept: CVODE holds the pointers
-        self._root = sd.CVRootFn(self._g)
+        # callbacks taking the vectors as addresses (their data pointers cached: CVODE
+        # works on a fixed set of vectors), cast to the types fmpy's bindings expect
+        self._data: dict[int, Any] = {}
+        self._cb = (ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_void_p,
+                                     ctypes.c_void_p, ctypes.c_void_p)(self._f),
+                    ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_void_p,
+                                     ctypes.POINTER(ctypes.c_double), ctypes.c_void_p)(self._g))
+        self._rhs = ctypes.cast(self._cb[0], sd.CVRhsFn)  # kept: CVODE holds the pointers
+        self._root = ctypes.cast(self._cb[1], sd.CVRootFn)
         self._error: list[str] = []
         self._err_fn = sd.SUNErrHandlerFn(
             lambda line, func, file, msg, code, data, ctx: self._error.append(
@@ -120,10 +133,12 @@ class ModelExchangeStepper:
         self.A = sd.SUNDenseMatrix(n, n, self.ctx)
         self.LS = sd.SUNLinSol_Dense(self.y, self.A, self.ctx)
         self._check(sd.CVodeSetLinearSolver(self.mem, self.LS, self.A), "linear solver")
+        self._check(sd.CVodeSetMaxNumSteps(self.mem, _MAX_STEPS), "step limit")
         self.roots = (ctypes.c_int * max(self.nz, 1))()
         self.py_check = (ctypes.c_double * max(self.nx, 1))()
         self.np_check = np.ctypeslib.as_array(self.py_check)[: self.nx]
         self.cvode_at_t = False  # CVODE's state is at self.t (set by a step)
+        self.steps_before = 0  # CVODE's internal steps before its last restart
         self.changed_at_end = False
         self.tret = ctypes.c_double()
 
@@ -132,23 +147,31 @@ class ModelExchangeStepper:
             why = f": {self._error[-1]}" if getattr(self, "_error", None) else ""
             raise SimulationError(f"{self.label}: CVODE {what} failed (flag {flag}){why}")
 
-    def _f(self, t: float, y: Any, ydot: Any, _data: Any) -> int:
+    def _vector(self, address: int) -> Any:
+        """The data pointer of the N_Vector at ``address``."""
+        data = self._data.get(address)
+        if data is None:
+            data = self._data[address] = self.sd.NV_DATA_S(
+                ctypes.cast(address, self.sd.N_Vector))  # fmt: skip
+        return data
+
+    def _f(self, t: float, y: int, ydot: int, _data: Any) -> int:
         """dx/dt for CVODE: the FMU's derivatives at time t and states y."""
         self.counts["rhs"] += 1
         if self._set_time(self.c, t) > 1:
             return -1
         if not self.nx:
-            self.sd.NV_DATA_S(ydot)[0] = 0.0
+            self._vector(ydot)[0] = 0.0
             return 0
-        if self._set_x(self.c, self.sd.NV_DATA_S(y), self.nx) > 1:
+        if self._set_x(self.c, self._vector(y), self.nx) > 1:
             return 1  # recoverable: CVODE retries with a smaller step
-        return 0 if self._get_dx(self.c, self.sd.NV_DATA_S(ydot), self.nx) <= 1 else 1
+        return 0 if self._get_dx(self.c, self._vector(ydot), self.nx) <= 1 else 1
 
-    def _g(self, t: float, y: Any, gout: Any, _data: Any) -> int:
+    def _g(self, t: float, y: int, gout: Any, _data: Any) -> int:
         """The FMU's event indicators at time t and states y."""
         if self._set_time(self.c, t) > 1:
             return -1
-        if self.nx and self._set_x(self.c, self.sd.NV_DATA_S(y), self.nx) > 1:
+        if self.nx and self._set_x(self.c, self._vector(y), self.nx) > 1:
             return -1
         return 0 if self._get_z(self.c, gout, self.nz) <= 1 else -1
 
@@ -163,6 +186,7 @@ class ModelExchangeStepper:
             self.np_abstol[:] = self.rtol * np.where(self.np_abstol > 0, self.np_abstol, 1.0)
         else:
             self.np_abstol[:] = self.rtol
+        self.steps_before += self._steps()  # a restart clears CVODE's counters
         self._check(self.sd.CVodeReInit(self.mem, t, self.y), "restart")
         self._check(self.sd.CVodeSVtolerances(self.mem, self.rtol, self.abstol), "tolerances")
 
@@ -243,7 +267,7 @@ class ModelExchangeStepper:
             t_stop = max(self.next_time, t_cur) if time_event else t_end  # type: ignore[type-var]
             if t_stop > t_cur + eps:
                 self._check(sd.CVodeSetStopTime(self.mem, t_stop), "stop time")
-                flag = sd.CVode(self.mem, t_stop, self.y, ctypes.byref(self.tret), 2)  # ONE_STEP
+                flag = sd.CVode(self.mem, t_stop, self.y, ctypes.byref(self.tret), self.itask)
                 if flag < 0:
                     return self._failed(f"CVODE failed at t = {self.tret.value:.9g} s (flag "
                                         f"{flag})" + (f": {self._error[-1]}" if self._error
@@ -252,7 +276,9 @@ class ModelExchangeStepper:
                 if n > _MAX_STEPS:
                     return self._failed(f"more than {_MAX_STEPS} internal steps in one macro "
                                         f"step at t = {t_cur:.9g} s")
-                t_cur = t_stop if flag == 1 else self.tret.value  # CV_TSTOP_RETURN: exactly
+                # at the stop time exactly: CV_TSTOP_RETURN, or CV_SUCCESS of a whole CV_NORMAL
+                at_stop = flag == 1 or (flag == 0 and self.itask == _CV_NORMAL)
+                t_cur = t_stop if at_stop else self.tret.value
                 self._set_time(self.c, t_cur)
                 if self.nx:
                     self._set_x(self.c, self.py, self.nx)
@@ -269,7 +295,7 @@ class ModelExchangeStepper:
                 self._iterate(t_cur)
                 self._continuous()
                 self._restart(t_cur)
-        self.counts["steps"] += n
+        self.counts["calls"] += n
         self.t, self.cvode_at_t = t_end, True
         self._set_time(self.c, t_end)
         try:  # an event at the end of the step, then inputs may be set
@@ -294,9 +320,18 @@ class ModelExchangeStepper:
         return _ERROR
 
     def report(self) -> dict[str, Any]:
-        """For run.json: the solver, its tolerance, states, event indicators and counts."""
+        """For run.json: the solver, its tolerance, states, event indicators and counts
+        (CVODE's internal steps, our calls of it, right-hand sides, events)."""
         return {"solver": "CVODE (BDF)", "rtol": self.rtol, "states": self.nx,
-                "event_indicators": self.nz, **self.counts}  # fmt: skip
+                "event_indicators": self.nz, "steps": self.steps_before + self._steps(),
+                **self.counts}  # fmt: skip
+
+    def _steps(self) -> int:
+        """CVODE's internal steps since its last restart."""
+        steps = ctypes.c_long()
+        if getattr(self, "mem", None) is not None:
+            self.sd.CVodeGetNumSteps(self.mem, ctypes.byref(steps))
+        return steps.value
 
     def free(self) -> None:
         """Free CVODE's memory (the FMU is the caller's)."""
