@@ -59,6 +59,29 @@ def test_model_exchange_cylinder_matches_co_simulation(me_version: str, cs_versi
     assert info["integrator"]["states"] == 4 and info["integrator"]["steps"] > 300
 
 
+def test_model_exchange_output_rates_match_co_simulation(me_fmu: Path) -> None:
+    """The stepper's output rates (a central difference along the trajectory, inputs held)
+    against the co-simulation FMU's own (fmi2GetRealOutputDerivatives), mid-stroke while
+    the pressures rise: dF/dt, dp_A/dt, dp_B/dt within 1e-3."""
+    rates = []
+    for c in (FMUComponent("cyl", me_fmu, tolerance=1e-9),
+              FMUComponent("cyl", fmu_path("HydraulicCylinder"), tolerance=1e-9)):
+        assert c.can_get_output_rates
+        c.setup(0.0)
+        try:
+            u = np.array([p.start for p in c.inputs])
+            u[c.input_index("u")], u[c.input_index("s")] = 0.3, 0.45
+            for k in range(20):
+                c.set_inputs(u)
+                c.do_step(k * 1e-3, 1e-3)
+            rates.append(c.output_rates(np.arange(3)))
+            assert np.array_equal(c.output_rates(np.arange(3)), rates[-1])  # no side effect
+        finally:
+            c.terminate()
+    assert abs(rates[1][0]) > 1e6  # N/s: the force is still rising
+    assert np.max(np.abs(rates[0] - rates[1]) / np.abs(rates[1])) < 1e-3
+
+
 def test_model_exchange_tolerance_converges(me_fmu: Path) -> None:
     """The component's tolerance is CVODE's: the error against a tight run falls with it."""
     ref = _drive(FMUComponent("cyl", me_fmu, tolerance=1e-10))

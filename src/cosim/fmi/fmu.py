@@ -121,7 +121,8 @@ class FMUComponent(Component):
         self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
         cs = None if self.model_exchange else caps
         self.can_interpolate_inputs = self.major < 3 and bool(cs and cs.canInterpolateInputs)
-        self.can_get_output_rates = int(getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1
+        self.can_get_output_rates = self.model_exchange or int(
+            getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1  # ME: by the stepper
         self.can_vary_step = self.model_exchange or bool(
             getattr(cs, "canHandleVariableCommunicationStepSize", False))
         theirs = {v.name: v for v in md.modelVariables}
@@ -483,7 +484,7 @@ class FMUComponent(Component):
             self._np_der = np.ctypeslib.as_array(self._buf_der)
             self._der_in_args = [(c, self._vr_in, ctypes.c_size_t(n_in), o, self._buf_der)
                                  for o in orders]  # fmt: skip
-        if self.can_get_output_rates:
+        if self.can_get_output_rates and not self.model_exchange:  # ME: by the stepper
             self._get_der = dll[fn("GetRealOutputDerivatives")]
             self._der_args: dict[bytes, Any] = {}
             if self.can_interpolate_inputs:
@@ -604,6 +605,10 @@ class FMUComponent(Component):
             return super().output_rates(indices)
         if self._trial is not None:
             self._restore()
+        if self.model_exchange:
+            idx = [int(i) for i in indices]
+            rates = self._me.output_rates([self._vr_out[i] for i in idx])
+            return rates * self._f_out[idx] if self._der_scaled else rates
         if self.can_interpolate_inputs:  # the inputs held: no input derivatives
             status = self._set_der(*self._zero_der_args)
             if status > 1:

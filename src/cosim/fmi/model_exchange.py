@@ -82,6 +82,7 @@ class ModelExchangeStepper:
         self._get_x = f("GetContinuousStates")
         self._get_dx = f("GetContinuousStateDerivatives" if major == 3 else "GetDerivatives")
         self._get_z = f("GetEventIndicators")
+        self._get_real = f("GetReal")
         self._get_nominal = f("GetNominalContinuousStates" if major == 1
                               else "GetNominalsOfContinuousStates")  # fmt: skip
         self.in_event_mode = major > 1  # FMI 2 / 3 leave initialisation in event mode
@@ -313,6 +314,39 @@ class ModelExchangeStepper:
             self._get_x(self.c, self.py_check, self.nx)
             return bool(np.array_equal(self.np_check, self.np_y))
         return True
+
+    def output_rates(self, vrs: list[int]) -> np.ndarray:
+        """d/dt of the outputs ``vrs`` (FMU units per s) along the trajectory at the end of
+        the last step, the inputs held: a central difference of the outputs at the states
+        moved by -+ dt along their derivatives (dt = 1e-7 s, wider at late times)."""
+        n = len(vrs)
+        vr, out = (ctypes.c_uint32 * n)(*vrs), (ctypes.c_double * n)()
+        tail = (ctypes.c_size_t(n),) if self.major == 3 else ()
+        self._continuous()  # states may be set in continuous-time mode only
+        x0 = np.zeros(self.nx)  # the FMU's own states (before the first step: its initial)
+        if self.nx:
+            self._get_x(self.c, x0.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), self.nx)
+        dx = np.zeros(self.nx)
+        if self.nx and self._get_dx(self.c, dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                                    self.nx) > 1:  # fmt: skip
+            raise SimulationError(f"{self.label}: derivatives failed at t = {self.t:.9g} s")
+        dt = 1e-7 * max(1.0, abs(self.t))
+        y = []
+        for sign in (1.0, -1.0):
+            x = np.ascontiguousarray(x0 + sign * dt * dx)
+            self._set_time(self.c, self.t + sign * dt)
+            if self.nx:
+                self._set_x(self.c, x.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), self.nx)
+            if self._get_real(self.c, vr, ctypes.c_size_t(n), out, *tail) > 1:
+                raise SimulationError(f"{self.label}: get outputs failed at t = {self.t:.9g} s")
+            y.append(np.ctypeslib.as_array(out).copy())
+        self._set_time(self.c, self.t)
+        if self.nx:  # back exactly: CVODE goes on
+            self._set_x(self.c, x0.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), self.nx)
+        if self.major > 1:
+            self.fmu.enterEventMode()  # rest in event mode again: any input may be set
+            self.in_event_mode = True
+        return (y[0] - y[1]) / (2.0 * dt)
 
     def _failed(self, why: str) -> int:
         self.error = why
