@@ -22,9 +22,11 @@ def me_fmu() -> Path:
     return fmu_path("HydraulicCylinder", MODEL_EXCHANGE)
 
 
-def _drive(c: FMUComponent, n: int = 300, h: float = 1e-3) -> np.ndarray:
-    """A valve step to 0.6 at 0.05 s with the piston moving at 0.05 m/s: the outputs at
-    every step."""
+def _drive(c: FMUComponent, n: int = 300, h: float = 1e-3, ramp: bool = False,
+           rates: bool = True) -> np.ndarray:
+    """A valve step to 0.6 at 0.05 s with the piston moving at 0.05 m/s (with ``ramp``, a
+    valve ramp of 20 /s instead, given to the FMU as input derivatives if ``rates``): the
+    outputs at every step."""
     c.setup(0.0)
     u = np.array([p.start for p in c.inputs])
     i_u, i_s, i_v = (c.input_index(x) for x in ("u", "s", "s_dot"))
@@ -33,6 +35,11 @@ def _drive(c: FMUComponent, n: int = 300, h: float = 1e-3) -> np.ndarray:
         for k in range(n):
             t = k * h
             u[i_u], u[i_v], u[i_s] = (0.6 if t >= 0.05 else 0.0), 0.05, 0.3 + 0.05 * t
+            if ramp:
+                u[i_u] = min(20.0 * t, 0.6)
+                rate = np.zeros(len(u))
+                rate[i_u], rate[i_s] = (20.0 if 20.0 * (t + h) <= 0.6 else 0.0), 0.05
+                c.set_input_derivatives(rate if rates else 0.0 * rate)
             c.set_inputs(u)
             assert c.do_step(t, h)
             rows.append(c.get_outputs()[:3].copy())  # F, p_A, p_B
@@ -47,7 +54,7 @@ def test_model_exchange_cylinder_matches_co_simulation(me_version: str, cs_versi
     me = FMUComponent("cyl", fmu_path("HydraulicCylinder", me_version), tolerance=1e-8)
     assert me.interface == "model-exchange" and me.major == int(cs_version[0])
     assert [p.name for p in me.outputs][:3] == ["F", "p_A", "p_B"]
-    assert me.can_get_set_state and not me.can_interpolate_inputs
+    assert me.can_get_set_state and me.can_interpolate_inputs and me.can_get_output_rates
     cs = FMUComponent("cyl", fmu_path("HydraulicCylinder", cs_version), tolerance=1e-8)
     y_me, y_cs = _drive(me), _drive(cs)
     assert np.ptp(y_cs[:, 1]) > 1e6  # the step moves the pressures (Pa)
@@ -80,6 +87,18 @@ def test_model_exchange_output_rates_match_co_simulation(me_fmu: Path) -> None:
             c.terminate()
     assert abs(rates[1][0]) > 1e6  # N/s: the force is still rising
     assert np.max(np.abs(rates[0] - rates[1]) / np.abs(rates[1])) < 1e-3
+
+
+def test_model_exchange_interpolates_inputs_as_co_simulation(me_fmu: Path) -> None:
+    """Input derivatives (a valve ramp, the piston's motion): the stepper moves the inputs
+    along during its steps as the co-simulation FMU does (fmi2SetRealInputDerivatives); the
+    two agree far closer than either does with the inputs held."""
+    cs = _drive(FMUComponent("cyl", fmu_path("HydraulicCylinder"), tolerance=1e-8), ramp=True)
+    me = _drive(FMUComponent("cyl", me_fmu, tolerance=1e-8), ramp=True)
+    held = _drive(FMUComponent("cyl", me_fmu, tolerance=1e-8), ramp=True, rates=False)
+    scale = np.max(np.abs(cs), axis=0)
+    err, err_held = (np.max(np.abs(y - cs) / scale) for y in (me, held))
+    assert err < 1e-5 and err_held > 100 * err
 
 
 def test_model_exchange_tolerance_converges(me_fmu: Path) -> None:

@@ -120,7 +120,8 @@ class FMUComponent(Component):
         check_platform(self.path, self.major, caps.modelIdentifier)
         self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
         cs = None if self.model_exchange else caps
-        self.can_interpolate_inputs = self.major < 3 and bool(cs and cs.canInterpolateInputs)
+        self.can_interpolate_inputs = self.model_exchange or (  # ME: by the stepper
+            self.major < 3 and bool(cs and cs.canInterpolateInputs))
         self.can_get_output_rates = self.model_exchange or int(
             getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1  # ME: by the stepper
         self.can_vary_step = self.model_exchange or bool(
@@ -477,7 +478,7 @@ class FMUComponent(Component):
         self._n_in, self._n_out = n_in, n_out
         self._eval_ok = (self._slope is None and not self._typed_in and not self._typed_out
                          and len(vr_in) == n_in)  # fmt: skip
-        if self.can_interpolate_inputs:
+        if self.can_interpolate_inputs and not self.model_exchange:
             self._set_der = dll[fn("SetRealInputDerivatives")]
             orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
             self._buf_der = (ctypes.c_double * n_in)()
@@ -552,6 +553,13 @@ class FMUComponent(Component):
             self._restore()
         if self._typed_in:
             values = values[:self._n_in]
+        if self.model_exchange:  # the stepper moves them along during its steps
+            if order != 1:
+                raise ModelError(f"{self.name}: a Model Exchange FMU takes first input "
+                                 "derivatives only")  # fmt: skip
+            self._me.interpolate_inputs(self._vr_in, self._np_in,
+                                        values / self._f_in if self._der_scaled else values)
+            return
         self._np_der[...] = values / self._f_in if self._der_scaled else values
         status = self._set_der(*self._der_in_args[order - 1])
         if status > 1:

@@ -83,6 +83,8 @@ class ModelExchangeStepper:
         self._get_dx = f("GetContinuousStateDerivatives" if major == 3 else "GetDerivatives")
         self._get_z = f("GetEventIndicators")
         self._get_real = f("GetReal")
+        self._set_real = f("SetReal")
+        self._in: tuple[Any, ...] | None = None  # inputs moving during a step (interpolated)
         self._get_nominal = f("GetNominalContinuousStates" if major == 1
                               else "GetNominalsOfContinuousStates")  # fmt: skip
         self.in_event_mode = major > 1  # FMI 2 / 3 leave initialisation in event mode
@@ -156,10 +158,29 @@ class ModelExchangeStepper:
                 ctypes.cast(address, self.sd.N_Vector))  # fmt: skip
         return data
 
+    def interpolate_inputs(self, vr: Any, u: np.ndarray, rates: np.ndarray) -> None:
+        """The inputs ``vr`` (a ctypes array of value references) move at ``rates`` (FMU
+        units per s) during the following steps, from their values at each step's start
+        (``u``: a live view of the inputs as last set); zero rates: held."""
+        if not np.any(rates):
+            self._in = None
+            return
+        n = len(vr)
+        buf = (ctypes.c_double * n)()
+        tail = (ctypes.c_size_t(n),) if self.major == 3 else ()
+        self._in = (vr, u, np.array(rates, dtype=float), buf, np.ctypeslib.as_array(buf),
+                    tail, np.array(u, dtype=float), self.t)  # fmt: skip
+
+    def _move_inputs(self, t: float) -> bool:
+        """The interpolated inputs set for time t; False if the FMU refused them."""
+        vr, _, rates, buf, np_buf, tail, u0, t0 = self._in  # type: ignore[misc]
+        np_buf[...] = u0 + rates * (t - t0)
+        return self._set_real(self.c, vr, ctypes.c_size_t(len(vr)), buf, *tail) <= 1
+
     def _f(self, t: float, y: int, ydot: int, _data: Any) -> int:
         """dx/dt for CVODE: the FMU's derivatives at time t and states y."""
         self.counts["rhs"] += 1
-        if self._set_time(self.c, t) > 1:
+        if self._set_time(self.c, t) > 1 or (self._in is not None and not self._move_inputs(t)):
             return -1
         if not self.nx:
             self._vector(ydot)[0] = 0.0
@@ -170,7 +191,7 @@ class ModelExchangeStepper:
 
     def _g(self, t: float, y: int, gout: Any, _data: Any) -> int:
         """The FMU's event indicators at time t and states y."""
-        if self._set_time(self.c, t) > 1:
+        if self._set_time(self.c, t) > 1 or (self._in is not None and not self._move_inputs(t)):
             return -1
         if self.nx and self._set_x(self.c, self._vector(y), self.nx) > 1:
             return -1
@@ -256,6 +277,8 @@ class ModelExchangeStepper:
             self._terminate(self.pending_end)
         sd, t_end = self.sd, t + h
         eps = 1e-12 * max(1.0, abs(t_end))
+        if self._in is not None:  # the inputs as set now, at the step's start
+            self._in = (*self._in[:6], np.array(self._in[1], dtype=float), t)
         self._set_time(self.c, t)
         changed = self._iterate(t)  # the inputs set since the last step
         self._continuous()
@@ -299,6 +322,8 @@ class ModelExchangeStepper:
         self.counts["calls"] += n
         self.t, self.cvode_at_t = t_end, True
         self._set_time(self.c, t_end)
+        if self._in is not None and not self._move_inputs(t_end):  # as at the end
+            return self._failed(f"the FMU refused its interpolated inputs at t = {t_end:.9g} s")
         try:  # an event at the end of the step, then inputs may be set
             self.changed_at_end = self._iterate(t_end)
         except TerminationRequested:
