@@ -143,23 +143,22 @@ def test_interface_choice(me_fmu: Path) -> None:
 
 def test_model_exchange_cylinder_swapped_into_the_mission(me_fmu: Path, tmp_path: Path) -> None:
     """The main cylinder as a Model Exchange FMU (CVODE) against the co-simulation FMU
-    (its Rosenbrock), both asked 1e-6 (``tolerance``): the first 2 s of the mission with
-    the same joints within 0.5 mrad and the same chamber pressures within 1 %."""
+    (its Rosenbrock), both at the hydraulics file's tolerance: the first 2 s of the mission
+    with the same joints within 0.5 mrad and the same chamber pressures within 1 %."""
     from test_vendor_fmu import _hydraulics
 
     from cosim.mission import run_mission
 
-    tol = "\ntolerance = 1e-6"
     runs = {}
     for name, fmu, extra in (("cs", "HydraulicCylinder", ""), ("me", me_fmu, "\nisolate = false")):
         (tmp_path / name).mkdir()
-        hyd = _hydraulics(tmp_path / name, fmu, tol + extra)
+        hyd = _hydraulics(tmp_path / name, fmu, extra)
         runs[name] = run_mission(out_dir=tmp_path / name / "run", fidelity="cosim",
                                  plots=False, overrides={"simulation.stop_time": 2.0,
                                                          "machine.hydraulics": str(hyd)})
     r_cs, r_me = runs["cs"].result.recorder, runs["me"].result.recorder
     info = runs["me"].result.info["components"]["cyl_main"]
-    assert info["interface"] == "model-exchange" and info["integrator"]["rtol"] == 1e-6
+    assert info["interface"] == "model-exchange" and info["integrator"]["rtol"] == 1e-4
     assert runs["cs"].result.info["status"] == runs["me"].result.info["status"]
     for q in ("boom.q2", "boom.q3", "boom.q4", "boom.q5"):
         assert np.max(np.abs(r_cs[q] - r_me[q])) < 0.5e-3, q
