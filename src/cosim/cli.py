@@ -615,8 +615,8 @@ def build_parser() -> argparse.ArgumentParser:
     fb.set_defaults(func=_cmd_fmus_build)
     fi = fsub.add_parser("info", help="what the adapter sees of any FMU file",
                          formatter_class=_Formatter,
-                         description="Capabilities, ports (our names), units and parameters "
-                                     "of an FMI 2.0 / 3.0 co-simulation FMU.")
+                         description="Interfaces, platforms, capabilities, ports (our names), "
+                                     "units and parameters of an FMI 1.0 / 2.0 / 3.0 FMU.")
     fi.add_argument("fmu", help="the .fmu file")
     fi.set_defaults(func=_cmd_fmus_info)
     fc = fsub.add_parser("check", help="test a vendor cylinder FMU through a port map",

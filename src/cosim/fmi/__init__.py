@@ -1,6 +1,6 @@
-"""FMI import: any FMI 2.0 / 3.0 co-simulation FMU as a cosim component (fmpy), port maps
-from our names to a vendor FMU's (units, signs, offsets), out-of-process workers.
-Knows nothing of hydraulics."""
+"""FMI import: any FMI 1.0 / 2.0 / 3.0 FMU, co-simulation or Model Exchange (integrated by
+CVODE), as a cosim component (fmpy), port maps from our names to a vendor FMU's (units,
+signs, offsets), out-of-process workers. Knows nothing of hydraulics."""
 
 from __future__ import annotations
 
