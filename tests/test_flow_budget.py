@@ -112,3 +112,4 @@ def test_flow_budget_needs_a_pump_and_a_share() -> None:
         FlowBudget(np.ones(5), np.ones(5), 0.0)
     with pytest.raises(ValueError, match="share <= 10"):
         FlowBudget(np.ones(5), np.ones(5), 1e-3, share=0.0)
+

@@ -58,8 +58,8 @@ def test_saturated_pump_slows_the_boom_and_never_passes_its_flow_limit(tmp_path:
     assert m["E_supply_partial_J"] > max(m["E_cyl_partial_J"], 0.0)  # starved ports give back
     # the pump's work = what the sections take + what the line stores: the FMU's pump flow
     # against the sum of the section flows the metrics count (Q_A or -Q_B by the spool)
-    assert m["E_supply_partial_J"] == pytest.approx(m["E_sections_partial_J"] +
-                                                    m["E_line_partial_J"], rel=1e-3)
+    assert m["E_supply_partial_J"] == pytest.approx(
+        m["E_sections_partial_J"] + m["E_relief_partial_J"] + m["E_line_partial_J"], rel=1e-3)
     assert m["t_flow_limit_partial_s"] > 0.3 and m["dp_LS_p05_Pa"] < m["dp_LS_mean_Pa"]
     assert ideal["Q_supply_max_m3s"] > 2 * Q_max
     travel = {}

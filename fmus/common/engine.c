@@ -126,6 +126,11 @@ static int build_params(Engine *e, HydSystem *sys) {
     sys->dp_comp = v[VR_dp_comp];
     sys->p_LS_relief = v[VR_p_LS_relief];
     sys->eta_hm = v[VR_eta_hm];
+    sys->p_relief_P = v[VR_p_relief_P];
+    sys->G_relief_P = sys->Q_pump / (0.05 * sys->p_relief_P); /* as the port reliefs */
+    if (!(sys->p_relief_P > sys->p_S))
+        return engine_error(e, ENG_ERROR, "parameter p_relief_P = %g Pa must be above the "
+                            "pressure cut-off p_S = %g Pa", sys->p_relief_P, sys->p_S);
     if (fabs(v[VR_compensator] - sys->comp) > 1e-9)
         return engine_error(e, ENG_ERROR, "parameter compensator = %g must be 0 (none), 1 (pre) "
                             "or 2 (post, flow sharing)", v[VR_compensator]);
@@ -205,6 +210,7 @@ static void outputs_of(const Engine *e, const HydSystem *sys, const double *v, d
     vout[VR_p_LS] = sup.p_LS;
     vout[VR_eps_P] = sup.eps;
     vout[VR_P_shaft] = sup.P_shaft;
+    vout[VR_Q_relief_P] = sup.Q_relief;
 #endif
 }
 

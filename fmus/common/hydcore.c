@@ -20,7 +20,9 @@
  * p_target = min(p_LS + dp_margin, p_S) (LS control and pressure cut-off at p_S); the
  * displacement follows it with the time constant tau_pump, d eps/dt = (eps_cmd - eps)/tau_pump;
  * the pump delivers Q = eps Q_pump and dp_P/dt = beta_pump / V_pump (Q - sum of the sections'
- * supply flows). p_LS is the LS line: the highest load pressure of the open sections through
+ * supply flows - Q_relief), Q_relief the pump line's relief valve above p_relief_P (fully
+ * open, passing Q_pump, at 1.05 p_relief_P): it caps the pressure peaks of the cut-off, whose
+ * displacement lags. p_LS is the LS line: the highest load pressure of the open sections through
  * the shuttle valve chain, limited by the LS relief valve at p_LS_relief. When the sections
  * ask for more than Q_pump, eps saturates at 1 and p_P falls below p_target.
  * Sections (comp): uncompensated (the inlet edge sees p_P - p_load: the light loads take the
@@ -210,6 +212,11 @@ static double pump_command(const HydSystem *sys, double p_P, double p_LS) {
     return sat01(0.5 + (target - p_P) / sys->dp_reg, 0.02);
 }
 
+/* Flow through the pump line's relief valve to tank at pump pressure p_P. */
+static double pump_relief(const HydSystem *sys, double p_P) {
+    return sys->G_relief_P * cracked(p_P - sys->p_relief_P);
+}
+
 /* Delivered flow at displacement fraction eps: never above displacement x speed. */
 static double pump_flow(const HydSystem *sys, double eps) {
     return sys->Q_pump * clamp(eps, 0.0, 1.0);
@@ -262,7 +269,7 @@ static void sections(const HydSystem *sys, const HydInputs in[], const double *y
 /* d/dt of the pump line pressure and of the displacement fraction. */
 static void pump_rhs(const HydSystem *sys, const double *y, double p_LS, double Q_P, double dy[2]) {
     const double p_P = y[pump_index(sys)], eps = y[pump_index(sys) + 1];
-    dy[0] = sys->beta_pump / sys->V_pump * (pump_flow(sys, eps) - Q_P);
+    dy[0] = sys->beta_pump / sys->V_pump * (pump_flow(sys, eps) - Q_P - pump_relief(sys, p_P));
     dy[1] = (pump_command(sys, p_P, p_LS) - eps) / sys->tau_pump;
 }
 
@@ -338,6 +345,7 @@ void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, Hy
     supply->eps = sys->pump ? y[pump_index(sys) + 1] : 0.0;
     supply->Q_P = sys->pump ? pump_flow(sys, supply->eps) : Q_P;
     supply->P_shaft = sys->pump ? v.p_P * supply->Q_P / sys->eta_hm : 0.0;
+    supply->Q_relief = sys->pump ? pump_relief(sys, v.p_P) : 0.0;
 }
 
 /* ---- integration over a communication step ------------------------------------------- */

@@ -16,8 +16,9 @@ so the stiff coupling of the line to the five sections never crosses a macro ste
 
 Keys of ``[supply]`` for ``ls_pump`` (SI): ``displacement`` (m^3/rev), ``speed`` (rev/s),
 ``dp_margin`` (Pa), ``p_cutoff`` (Pa); optional ``compensator`` ("post", "pre", "none"),
-``dp_comp`` (Pa), ``p_LS_relief`` (Pa), ``tau_pump`` (s), ``eta_hm`` (1, the pump's
-hydro-mechanical efficiency: shaft power ``p_P Q_P / eta_hm``), ``V_pump`` (m^3),
+``dp_comp`` (Pa), ``p_LS_relief`` (Pa), ``p_relief_P`` (Pa, the pump line's relief valve,
+above ``p_cutoff``), ``tau_pump`` (s), ``eta_hm`` (1, the pump's hydro-mechanical
+efficiency: shaft power ``p_P Q_P / eta_hm``), ``V_pump`` (m^3),
 ``beta_pump`` (Pa), ``dp_reg`` (Pa).
 """
 
@@ -34,7 +35,8 @@ KINDS = ("constant", "ls_pump")
 CRANE_FMU = "HydraulicCrane"
 COMPONENT = "hyd"  # the crane FMU's component name; its ports "main.F", "p_P", "Q_P" ...
 _REQUIRED = ("displacement", "speed", "dp_margin", "p_cutoff")
-_OPTIONAL = ("V_pump", "beta_pump", "dp_reg", "tau_pump", "dp_comp", "p_LS_relief", "eta_hm")
+_OPTIONAL = ("V_pump", "beta_pump", "dp_reg", "tau_pump", "dp_comp", "p_LS_relief", "eta_hm",
+             "p_relief_P")
 #: ``[supply] compensator`` -> the crane FMU's ``compensator`` parameter
 COMPENSATORS = {"none": 0.0, "pre": 1.0, "post": 2.0}
 
