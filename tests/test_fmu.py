@@ -535,6 +535,28 @@ def test_crane_pump_flow_saturates_and_is_shared(make, compensator):
         assert max(share) - min(share) < 0.01 * max(share), share
 
 
+def test_crane_pump_relief_caps_the_cut_off_peak(make):
+    """The main section lifts 12 t at full opening on a 3 l/s pump, then closes: the pump's
+    displacement lags its regulator (tau_pump), so the line pressure overshoots; the pump
+    line's relief valve spills the excess and caps it within 6 % of its setting (without
+    it, up to eps Q_pump tau_pump beta_pump / V_pump, some 100 MPa more). The line has no
+    leakage: dead-headed, it stays near the relief setting while the displacement winds
+    down and then holds what it has."""
+    masses = {"main": 12000.0}
+    a = crane(make, masses, Q_pump=3e-3, tau_pump=0.15)  # 0.12-0.15 s swing (Hopsan)
+    lift(a, masses, 0.4, **{"main.u": 1.0})
+    assert a.get("eps_P")[0] > 0.3  # delivering
+    a.set(**{"main.u": 0.0})
+    peak, spilt = 0.0, 0.0
+    for _ in range(200):  # 1 s
+        a.step(5e-3)
+        p_P, Q_r = a.get("p_P", "Q_relief_P")
+        peak, spilt = max(peak, p_P), max(spilt, Q_r)
+    p_relief = a.params["p_relief_P"]
+    assert a.params["p_S"] < peak < 1.06 * p_relief and spilt > 0.0
+    assert a.get("eps_P")[0] < 0.01  # the regulator took the displacement back
+
+
 def test_crane_fmi3_agrees_with_fmi2(make):
     runs = []
     for version in ("2.0", "3.0"):
