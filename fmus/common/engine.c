@@ -122,6 +122,7 @@ static int build_params(Engine *e, HydSystem *sys) {
     sys->V_pump = v[VR_V_pump];
     sys->beta_pump = v[VR_beta_pump];
     sys->tau_pump = v[VR_tau_pump];
+    sys->tau_LS = v[VR_tau_LS];
     sys->comp = (int)lround(v[VR_compensator]);
     sys->dp_comp = v[VR_dp_comp];
     sys->p_LS_relief = v[VR_p_LS_relief];

@@ -15,7 +15,7 @@ enum { MODE_INSTANTIATED, MODE_INIT, MODE_STEP, MODE_TERMINATED, MODE_FAILED };
 
 typedef void (*EngineLogger)(void *env, int status, const char *message);
 
-#define N_Y (HYD_NY * N_ACT + 2 * HAS_PUMP) /* 4 per actuator; pump line pressure, displacement */
+#define N_Y (HYD_NY * N_ACT + 3 * HAS_PUMP) /* 4 per actuator; pump p_P, eps, LS line p_LS */
 #if N_ACT > HYD_MAX_ACT || N_Y > ROS_NMAX
 #error "too many actuators: raise HYD_MAX_ACT (hydcore.h) and ROS_NMAX (rosenbrock.h)"
 #endif
@@ -23,7 +23,7 @@ typedef void (*EngineLogger)(void *env, int status, const char *message);
 /* Everything a rollback must restore; saved and serialized as a whole. */
 typedef struct {
     double v[N_VARS];    /* all variables by value reference */
-    double y[N_Y];       /* per actuator p_A, p_B, spool position, velocity; pump p_P, eps */
+    double y[N_Y];       /* per actuator p_A, p_B, spool position, velocity; pump p_P, eps, p_LS */
     double rate[N_VARS]; /* first time derivatives of the inputs over the step */
     double h_int;        /* internal step size carried between steps (s) */
     double rtol;         /* relative tolerance of the internal integrator */

@@ -48,6 +48,7 @@
                         * passage opens with the metering notch, so a fine correction sees it */
 #define DP_KINK 1.0e4   /* cracking pressure / rounding width of valve thresholds (Pa) */
 #define X_KINK 1.0e-3   /* opening width over which overlap and full opening are rounded (1) */
+#define LS_FILL 2.0e-3  /* time constant of the LS line filling through the shuttles (s) [E] */
 
 typedef struct {
     double x_v, V_A, V_B, beta_A, beta_B;
@@ -188,16 +189,16 @@ static void actuator_rhs(const HydParams *p, const HydInputs *in, const double y
     }
 }
 
-int hyd_ny(const HydSystem *sys) { return HYD_NY * sys->n_act + (sys->pump ? 2 : 0); }
+int hyd_ny(const HydSystem *sys) { return HYD_NY * sys->n_act + (sys->pump ? 3 : 0); }
 
-/* Index of the pump line pressure; the displacement follows it. */
+/* Index of the pump line pressure; the displacement and the LS line pressure follow it. */
 static int pump_index(const HydSystem *sys) { return HYD_NY * sys->n_act; }
 
 static double supply_pressure(const HydSystem *sys, const double *y) {
     return sys->pump ? y[pump_index(sys)] : sys->p_S;
 }
 
-/* LS line pressure: the highest section load through the shuttle chain (rounded), limited
+/* What the shuttle chain passes to the LS line: the highest section load (rounded), limited
  * by the LS relief valve on the pump. */
 static double ls_line(const HydSystem *sys, const double load[]) {
     double p = sys->p_T;
@@ -234,6 +235,7 @@ void hyd_initial_state(const HydSystem *sys, const HydInputs in[], double *y) {
         const int P = pump_index(sys);
         y[P] = sys->p_T + sys->dp_margin + 0.5 * sys->dp_reg;
         y[P + 1] = pump_command(sys, y[P], sys->p_T);
+        y[P + 2] = sys->p_T;
     }
 }
 
@@ -251,14 +253,21 @@ static void section(const HydSystem *sys, int k, const HydInputs *in, const doub
     r->p_LS = c.p_LS;
 }
 
-/* Every section at state y: their derivatives, the LS line pressure and the total flow
- * they draw from the supply line. */
+/* The LS line pressure the compensators and the pump see: its state on the pump, else
+ * what the shuttles pass (p_sh). */
+static double ls_pressure(const HydSystem *sys, const double *y, double p_sh) {
+    return sys->pump ? y[pump_index(sys) + 2] : p_sh;
+}
+
+/* Every section at state y: their derivatives, what the shuttle chain passes (p_sh) and
+ * the total flow they draw from the supply line. */
 static void sections(const HydSystem *sys, const HydInputs in[], const double *y, Section r[],
-                     double *p_LS, double *Q_P) {
+                     double *p_sh, double *Q_P) {
     double load[HYD_MAX_ACT];
     for (int k = 0; k < sys->n_act; k++) load[k] = section_load(&sys->act[k], &in[k], y + HYD_NY * k);
-    *p_LS = ls_line(sys, load);
-    const Inlet v = {supply_pressure(sys, y), *p_LS, sys->comp, sys->dp_comp};
+    *p_sh = ls_line(sys, load);
+    const Inlet v = {supply_pressure(sys, y), ls_pressure(sys, y, *p_sh), sys->comp,
+                     sys->dp_comp};
     *Q_P = 0.0;
     for (int k = 0; k < sys->n_act; k++) {
         section(sys, k, &in[k], y + HYD_NY * k, &v, &r[k]);
@@ -266,19 +275,22 @@ static void sections(const HydSystem *sys, const HydInputs in[], const double *y
     }
 }
 
-/* d/dt of the pump line pressure and of the displacement fraction. */
-static void pump_rhs(const HydSystem *sys, const double *y, double p_LS, double Q_P, double dy[2]) {
-    const double p_P = y[pump_index(sys)], eps = y[pump_index(sys) + 1];
+/* d/dt of the pump line pressure, the displacement fraction and the LS line pressure
+ * (filling from the shuttles' p_sh within LS_FILL, draining through the bleed in tau_LS). */
+static void pump_rhs(const HydSystem *sys, const double *y, double p_sh, double Q_P, double dy[3]) {
+    const int P = pump_index(sys);
+    const double p_P = y[P], eps = y[P + 1], p_LS = y[P + 2];
     dy[0] = sys->beta_pump / sys->V_pump * (pump_flow(sys, eps) - Q_P - pump_relief(sys, p_P));
     dy[1] = (pump_command(sys, p_P, p_LS) - eps) / sys->tau_pump;
+    dy[2] = ramp(p_sh - p_LS, DP_KINK) / LS_FILL - ramp(p_LS - p_sh, DP_KINK) / sys->tau_LS;
 }
 
 void hyd_rhs(const HydSystem *sys, const HydInputs in[], const double *y, double *dy) {
     Section r[HYD_MAX_ACT];
-    double p_LS, Q_P;
-    sections(sys, in, y, r, &p_LS, &Q_P);
+    double p_sh, Q_P;
+    sections(sys, in, y, r, &p_sh, &Q_P);
     for (int k = 0; k < sys->n_act; k++) memcpy(dy + HYD_NY * k, r[k].dy, sizeof r[k].dy);
-    if (sys->pump) pump_rhs(sys, y, p_LS, Q_P, dy + pump_index(sys));
+    if (sys->pump) pump_rhs(sys, y, p_sh, Q_P, dy + pump_index(sys));
 }
 
 /* Smooth Stribeck + viscous friction opposing s_dot. */
@@ -320,8 +332,9 @@ static double end_force(const HydParams *p, double s, double v) {
 void hyd_outputs(const HydSystem *sys, const HydInputs in[], const double *y, HydOutputs out[],
                  HydSupply *supply) {
     Section r[HYD_MAX_ACT];
-    double Q_P, p_LS;
-    sections(sys, in, y, r, &p_LS, &Q_P);
+    double Q_P, p_sh;
+    sections(sys, in, y, r, &p_sh, &Q_P);
+    const double p_LS = ls_pressure(sys, y, p_sh);
     const Inlet v = {supply_pressure(sys, y), p_LS, sys->comp, sys->dp_comp};
     for (int k = 0; k < sys->n_act; k++) {
         const HydParams *p = &sys->act[k];
@@ -371,8 +384,8 @@ static void rhs_at(const void *ctx, double t, const double *y, double *dy) {
 }
 
 /* dfdy by forward differences that use the structure: a section's states act on its own
- * derivatives and on the pump only, unless they move the LS line, which post-compensated
- * sections all see; so most columns cost one section, not all. */
+ * derivatives and on the pump's (through its flow and the shuttles) only, so each of their
+ * columns costs one section; the pump line and LS line pressures act on every section. */
 static void jacobian_at(const void *ctx, double t, const double *y, double *J) {
     const StepContext *c = ctx;
     const HydSystem *sys = c->sys;
@@ -380,41 +393,37 @@ static void jacobian_at(const void *ctx, double t, const double *y, double *J) {
     const double sq = sqrt(DBL_EPSILON);
     HydInputs in[HYD_MAX_ACT];
     Section base[HYD_MAX_ACT], pert[HYD_MAX_ACT];
-    double load[HYD_MAX_ACT], yp[ROS_NMAX], fP[2] = {0.0, 0.0}, gP[2], p_LS, Q_P;
+    double load[HYD_MAX_ACT], yp[ROS_NMAX], fP[3] = {0.0, 0.0, 0.0}, gP[3], p_sh, Q_P;
     inputs_at(c, t, in);
-    sections(sys, in, y, base, &p_LS, &Q_P);
-    if (sys->pump) pump_rhs(sys, y, p_LS, Q_P, fP);
+    sections(sys, in, y, base, &p_sh, &Q_P);
+    if (sys->pump) pump_rhs(sys, y, p_sh, Q_P, fP);
     for (int k = 0; k < sys->n_act; k++) load[k] = base[k].p_LS;
     memset(J, 0, (size_t)n * n * sizeof *J);
     memcpy(yp, y, (size_t)n * sizeof *y);
     for (int col = 0; col < n; col++) {
         const double dj = sq * fmax(fabs(y[col]), c->scale[col]);
-        const int k = col / HYD_NY;
-        double p_LS2 = p_LS, Q_P2 = Q_P;
+        double p_sh2 = p_sh, Q_P2 = Q_P;
         yp[col] = y[col] + dj;
         memcpy(pert, base, sizeof(Section) * sys->n_act);
         if (col < P) { /* a section's state */
+            const int k = col / HYD_NY;
             const double keep = load[k];
+            const Inlet v = {supply_pressure(sys, y), ls_pressure(sys, y, p_sh), sys->comp,
+                             sys->dp_comp};
             load[k] = section_load(&sys->act[k], &in[k], yp + HYD_NY * k);
-            p_LS2 = ls_line(sys, load);
+            p_sh2 = ls_line(sys, load);
             load[k] = keep;
-            if (sys->comp == HYD_COMP_POST && p_LS2 != p_LS) {
-                sections(sys, in, yp, pert, &p_LS2, &Q_P2);
-            } else {
-                const Inlet v = {supply_pressure(sys, y), p_LS2, sys->comp, sys->dp_comp};
-                section(sys, k, &in[k], yp + HYD_NY * k, &v, &pert[k]);
-                Q_P2 += pert[k].Q_P - base[k].Q_P;
-            }
-        } else if (col == P) { /* the supply pressure acts on every section */
-            sections(sys, in, yp, pert, &p_LS2, &Q_P2);
+            section(sys, k, &in[k], yp + HYD_NY * k, &v, &pert[k]);
+            Q_P2 += pert[k].Q_P - base[k].Q_P;
+        } else if (col != P + 1) { /* the pump line or LS line pressure */
+            sections(sys, in, yp, pert, &p_sh2, &Q_P2);
         }
         for (int m = 0; m < sys->n_act; m++)
             for (int i = 0; i < HYD_NY; i++)
                 J[(HYD_NY * m + i) * n + col] = (pert[m].dy[i] - base[m].dy[i]) / dj;
         if (sys->pump) {
-            pump_rhs(sys, yp, p_LS2, Q_P2, gP);
-            J[P * n + col] = (gP[0] - fP[0]) / dj;
-            J[(P + 1) * n + col] = (gP[1] - fP[1]) / dj;
+            pump_rhs(sys, yp, p_sh2, Q_P2, gP);
+            for (int i = 0; i < 3; i++) J[(P + i) * n + col] = (gP[i] - fP[i]) / dj;
         }
         yp[col] = y[col];
     }
@@ -431,8 +440,9 @@ int hyd_integrate(const HydSystem *sys, const HydInputs in0[], const HydInputs r
         ctx.scale[HYD_NY * k + HYD_VV] = fmax(sys->act[k].omega_v, 1.0);
     }
     if (sys->pump) {
-        ctx.scale[n - 2] = sys->p_S;
-        ctx.scale[n - 1] = 1.0;
+        ctx.scale[n - 3] = sys->p_S;
+        ctx.scale[n - 2] = 1.0;
+        ctx.scale[n - 1] = sys->p_S;
     }
     return ros_integrate(rhs_at, jacobian_at, &ctx, n, y, ctx.scale, sys->rtol, H, h_int, msg,
                          nmsg);

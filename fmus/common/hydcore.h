@@ -48,6 +48,7 @@ typedef struct {
     double dp_margin;         /* load-sensing margin above the highest load pressure (Pa) */
     double dp_reg;            /* proportional band of the pump's flow regulator (Pa) */
     double tau_pump;          /* time constant of the pump's displacement (s) */
+    double tau_LS;            /* time constant of the LS line draining through its bleed (s) */
     double dp_comp;           /* pre-compensator setting: metering-edge drop it holds (Pa) */
     double p_LS_relief;       /* LS relief valve: highest pressure of the LS line (Pa) */
     double eta_hm;            /* pump hydro-mechanical efficiency, shaft power = p_P Q_P / eta_hm */
@@ -66,7 +67,8 @@ typedef struct { double F, p_A, p_B, Q_A, Q_B, P_hyd, k_h, d_h, x_v; } HydOutput
  * the pump line's relief valve */
 typedef struct { double p_P, Q_P, p_LS, eps, P_shaft, Q_relief; } HydSupply;
 
-/* Number of states: HYD_NY per actuator, plus the pump line pressure and displacement. */
+/* Number of states: HYD_NY per actuator, plus the pump line pressure, the pump's
+ * displacement and the LS line pressure. */
 int hyd_ny(const HydSystem *sys);
 
 /* Initial state: chamber pressures p_A0, p_B0, spools at rest at the commands, pump line at

@@ -9,15 +9,17 @@ follows the regulator with the time constant ``tau_pump``). The sections are pre
 compensated as ``compensator`` says: ``"post"`` (the default: flow sharing, LUDV; when the
 pump saturates every moving section's flow drops by the same factor, so the tip slows along
 its path), ``"pre"`` (each inlet edge held at ``dp_comp``: the heaviest load stalls first) or
-``"none"`` (the light loads take the flow first). The LS line is the highest load through
-the shuttle valves, limited by the LS relief at ``p_LS_relief``. The pump line's volume and
+``"none"`` (the light loads take the flow first). The LS line fills from the highest load
+through the shuttle valves, limited by the LS relief at ``p_LS_relief``, and drains
+through its bleed orifice in ``tau_LS``. The pump line's volume and
 bulk modulus integrate inside the same FMU as the sections (one implicit Rosenbrock solve),
 so the stiff coupling of the line to the five sections never crosses a macro step.
 
 Keys of ``[supply]`` for ``ls_pump`` (SI): ``displacement`` (m^3/rev), ``speed`` (rev/s),
 ``dp_margin`` (Pa), ``p_cutoff`` (Pa); optional ``compensator`` ("post", "pre", "none"),
 ``dp_comp`` (Pa), ``p_LS_relief`` (Pa), ``p_relief_P`` (Pa, the pump line's relief valve,
-above ``p_cutoff``), ``tau_pump`` (s), ``eta_hm`` (1, the pump's hydro-mechanical
+above ``p_cutoff``), ``tau_pump`` (s), ``tau_LS`` (s, the LS line's bleed: how fast the
+LS signal decays once the loads close), ``eta_hm`` (1, the pump's hydro-mechanical
 efficiency: shaft power ``p_P Q_P / eta_hm``), ``V_pump`` (m^3),
 ``beta_pump`` (Pa), ``dp_reg`` (Pa).
 """
@@ -35,8 +37,8 @@ KINDS = ("constant", "ls_pump")
 CRANE_FMU = "HydraulicCrane"
 COMPONENT = "hyd"  # the crane FMU's component name; its ports "main.F", "p_P", "Q_P" ...
 _REQUIRED = ("displacement", "speed", "dp_margin", "p_cutoff")
-_OPTIONAL = ("V_pump", "beta_pump", "dp_reg", "tau_pump", "dp_comp", "p_LS_relief", "eta_hm",
-             "p_relief_P")
+_OPTIONAL = ("V_pump", "beta_pump", "dp_reg", "tau_pump", "tau_LS", "dp_comp", "p_LS_relief",
+             "eta_hm", "p_relief_P")
 #: ``[supply] compensator`` -> the crane FMU's ``compensator`` parameter
 COMPENSATORS = {"none": 0.0, "pre": 1.0, "post": 2.0}
 
