@@ -43,11 +43,11 @@ def _rows() -> list[dict]:
          **common},
         {"case": 1, "x": 2.0, "status": "completed-with-violations", "finished": 0,
          "mission_time_s": float("nan"), "t_end_s": 49.6, "E_supply_partial_J": 1.9e5,
-         "violation": "missed aspen2: tip 0.051 m from its target", "p_pump_ripple_Pa": 9e5,
+         "violation": "missed aspen2: tip 0.051 m from its target", "p_pump_ripple_Pa": 2e6,
          "rerun": "cosim run --set x=2.0", **common},
         {"case": 2, "x": 3.0, "status": "incomplete", "finished": 0,
          "mission_time_s": float("nan"), "t_end_s": 60.0, "E_supply_partial_J": 2.0e5,
-         "rerun": "cosim run --set x=3.0", **common},
+         "p_pump_ripple_Pa": 1.5e6, "rerun": "cosim run --set x=3.0", **common},
     ]
 
 

@@ -28,8 +28,10 @@ DEFAULT_METRICS = ("mission_time_s", "E_supply_J", "W_cyl_J", "Q_supply_max_m3s"
 PUMP_METRICS = ("Q_pump_limit_m3s", "Q_supply_max_m3s", "t_flow_limit_s", "dp_LS_mean_Pa",
                 "dp_LS_p05_Pa", "p_pump_max_Pa", "E_shaft_J", "eta_mean", "energy_per_m3_J",
                 "cycle_time_s", "mission_time_s", "p_pump_ripple_Pa")
-#: pressure ripple (Pa) above which study.md calls the pump's regulator hunting
-HUNTING_PA = 0.5e6
+#: pressure ripple (Pa) above which study.md calls the pump's regulator hunting (measured on
+#: the mission's first 12 s at 1-2 ms: 2.0-2.5 MPa with the LS signal jumping between the
+#: held pitch section's load and the next, 0.7-0.9 MPa with the LS line's bleed)
+HUNTING_PA = 1.0e6
 #: engineering units beside SI in study.md: name suffix -> (unit, factor from SI)
 ENGINEERING = {"_m3s": ("l/min", 6.0e4), "_Pa": ("bar", 1.0e-5),
                "energy_per_m3_J": ("kWh/m^3", 1.0 / 3.6e6), "_J": ("kJ", 1.0e-3),
