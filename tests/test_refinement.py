@@ -21,8 +21,10 @@ from cosim.master.refinement import DEFAULT_LADDER, Rung, ladder, needs_finer
 from cosim.studies.metrics import refinement_metrics
 from cosim.studies.report import _rung_outcome
 
-LOW_MARGIN = {"hydraulics.supply.kind": "ls_pump", "hydraulics.supply.dp_margin": 2.2e6,
-              "simulation.stop_time": 8.0}
+#: plain Jacobi rings up the pitch cylinder at 10, 5 and 2 ms (README: the pressure check
+#: trips within 0.3-2.2 s) and runs the first 3 s clean at 1 ms
+JACOBI = {"simulation.algorithm": "jacobi", "simulation.stop_time": 3.0,
+          "simulation.refine": [0.001]}
 
 
 def test_ladder_halves_down_to_1_ms_at_the_solver_ratio() -> None:
@@ -74,37 +76,37 @@ def test_bad_ladder_in_a_scenario_is_bad_input_before_any_run(tmp_path: Path) ->
 def refined(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     from cosim.studies.mission import mission_case
 
-    out = tmp_path_factory.mktemp("low_margin") / "case"
-    return out, mission_case(dict(LOW_MARGIN), out)
+    out = tmp_path_factory.mktemp("jacobi") / "case"
+    return out, mission_case(dict(JACOBI), out)
 
 
 def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
-    """10 / 5 ms trips the watchdog on the pitch cylinder before 8 s; the case goes on at
-    5 / 2.5 ms, which runs the 8 s clean (``incomplete``: the stop time came first). The
+    """10 / 5 ms trips the watchdog on the pitch cylinder within 1 s; the case goes on at
+    1 / 0.5 ms, which runs the 3 s clean (``incomplete``: the stop time came first). The
     coarse rung's results are kept beside it, the final ones are the fine rung's own."""
     out, row = refined
     info = json.loads((out / "run.json").read_text())
     ref = info["refinement"]
-    assert [r["step_s"] for r in ref["rungs"]] == [0.01, 0.005]
-    assert [r["solver_step_s"] for r in ref["rungs"]] == [0.005, 0.0025]
+    assert [r["step_s"] for r in ref["rungs"]] == [0.01, 0.001]
+    assert [r["solver_step_s"] for r in ref["rungs"]] == [0.005, 0.0005]
     first, last = ref["rungs"]
-    assert first["status"] == "unstable" and 5.0 < first["t_end_s"] < 7.0
-    assert "boom.s_dot_pitch" in first["failure"]
-    assert last["status"] == "incomplete" and last["t_end_s"] == pytest.approx(8.0)
+    assert first["status"] == "unstable" and 0.2 < first["t_end_s"] < 1.0
+    assert "cyl_pitch" in first["failure"]
+    assert last["status"] == "incomplete" and last["t_end_s"] == pytest.approx(3.0)
     assert ref["refined"] and not ref["finest_unstable"]
-    assert info["status"] == "incomplete" and info["options"]["step"] == 0.005
+    assert info["status"] == "incomplete" and info["options"]["step"] == 0.001
     assert info["watchdog"]["trips"] == []
     coarse = json.loads((out / "rungs" / "step-10ms" / "run.json").read_text())
     assert coarse["status"] == "unstable" and coarse["t_end_s"] == first["t_end_s"]
     t = np.loadtxt(out / "signals.csv", delimiter=",", skiprows=1, usecols=0)
-    assert t[-1] == pytest.approx(8.0) and np.all(np.diff(t) > 0)
+    assert t[-1] == pytest.approx(3.0) and np.all(np.diff(t) > 0)
     report = (out / "report.md").read_text()
     assert "## Steps (refined" in report and "| 10 | 5 | unstable |" in report
     # the study row: the step it needed, the per-step log of the last rung only
     assert row["status"] == "incomplete" and row["error"] == ""
-    assert (row["step_s"], row["solver_step_s"], row["rungs"]) == (0.005, 0.0025, 2)
+    assert (row["step_s"], row["solver_step_s"], row["rungs"]) == (0.001, 0.0005, 2)
     assert row["unstable_at_finest"] == 0 and row["watchdog_trips"] == 0
-    assert _rung_outcome({"case": 0, **row}) == "incomplete at 5 ms (2 rungs)"
+    assert _rung_outcome({"case": 0, **row}) == "incomplete at 1 ms (2 rungs)"
 
 
 def test_without_refinement_the_same_case_is_unstable(tmp_path: Path) -> None:
@@ -112,9 +114,9 @@ def test_without_refinement_the_same_case_is_unstable(tmp_path: Path) -> None:
     finest rung', and the study row says so."""
     from cosim.studies.mission import mission_case
 
-    row = mission_case({**LOW_MARGIN, "simulation.refine": []}, tmp_path / "case")
+    row = mission_case({**JACOBI, "simulation.refine": []}, tmp_path / "case")
     info = json.loads((tmp_path / "case" / "run.json").read_text())
-    assert row["status"] == "unstable" and "s_dot_pitch" in row["error"]
+    assert row["status"] == "unstable" and "cyl_pitch" in row["error"]
     assert info["refinement"]["rungs"][0]["status"] == "unstable"
     assert not info["refinement"]["refined"] and info["refinement"]["finest_unstable"]
     assert (row["rungs"], row["unstable_at_finest"]) == (1, 1)
