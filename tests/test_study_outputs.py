@@ -8,6 +8,7 @@ import shlex
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from cosim.studies.plans import Sweep
 from cosim.studies.report import write_study
@@ -70,7 +71,6 @@ def test_study_md_says_why_unfinished_cases_stopped_in_engineering_units(tmp_pat
 def test_parquet_columns_carry_their_units_and_pareto_colours_by_a_parameter(
         tmp_path: Path) -> None:
     import pyarrow.parquet as pq
-    import pytest
 
     from cosim.errors import ModelError
 
@@ -84,3 +84,41 @@ def test_parquet_columns_carry_their_units_and_pareto_colours_by_a_parameter(
     assert unit["dp_LS_mean_Pa"] == "Pa" and unit["t_end_s"] == "s" and unit["status"] == ""
     with pytest.raises(ModelError, match="pareto_colour = 'y': name one of the parameters"):
         write_study(Sweep({"x": [1.0]}, options={"pareto_colour": "y"}), rows[:1], tmp_path)
+
+
+def test_a_finished_missions_energy_is_over_the_mission_not_to_the_stop_time(
+        tmp_path: Path) -> None:
+    """A run that finished its mission at 50 s and held on to its 100 s stop time: the
+    pump's energy (10 MPa x 1 l/s = 10 kW) is 500 kJ, the mission's, and its time at the
+    flow limit 50 s; the same run stopped at 50 s without finishing has them under the
+    ``_partial`` names."""
+    import json
+
+    from cosim.studies.metrics import StepLog, mission_metrics
+
+    t = np.arange(0.0, 100.0 + 1e-9, 0.01)
+    names = ["pump.p_P", "pump.Q_P", "pump.p_LS", "pump.P_shaft", "pump.Q_relief_P",
+             *(f"cyl_main.{n}" for n in ("p_A", "p_B", "Q_A", "Q_B", "P_hyd", "x_v"))]
+    row = {"pump.p_P": 10e6, "pump.Q_P": 1e-3, "pump.p_LS": 7e6, "pump.P_shaft": 10e3 / 0.9,
+           "pump.Q_relief_P": 0.0, "cyl_main.p_A": 9e6, "cyl_main.p_B": 1e6,
+           "cyl_main.Q_A": 1e-3, "cyl_main.Q_B": 0.9e-3, "cyl_main.P_hyd": 8.1e3,
+           "cyl_main.x_v": 0.5}
+    log = StepLog()
+    log.names = names
+    log._t = list(t)
+    log._rows = [np.array([row[n] for n in names])] * len(t)
+    crane = {"Q_pump": 1e-3, "V_pump": 2e-3, "beta_pump": 1e9}
+    for finished, folder in ((True, tmp_path / "done"), (False, tmp_path / "stopped")):
+        folder.mkdir()
+        info = {"status": "completed" if finished else "completed-with-violations",
+                "t_end_s": 100.0 if finished else 50.0,
+                "mission": {"t_complete_s": 50.0 if finished else None},
+                "components": {"hyd": {"parameters": crane}}}
+        (folder / "run.json").write_text(json.dumps(info))
+        m = mission_metrics(folder, log)
+        key = "" if finished else "_partial"
+        assert m[f"E_supply{key}_J"] == pytest.approx(500e3, rel=1e-9)
+        assert m[f"E_shaft{key}_J"] == pytest.approx(500e3 / 0.9, rel=1e-9)
+        assert m[f"t_flow_limit{key}_s"] == pytest.approx(50.0, abs=0.011)
+        assert m["dp_LS_mean_Pa"] == pytest.approx(3e6) and m["finished"] == int(finished)
+        assert (f"E_supply{'_partial' if finished else ''}_J" in m) is False

@@ -1,6 +1,8 @@
 """A mission case's metrics, from its run folder and a log of every macro step.
 
-The status, the violations, the captures and the coupling work come from the run's own
+The per-step metrics cover the mission: up to its end if it finished (the run may go on,
+holding, to its stop time), else up to where the run stopped. The status, the violations,
+the captures and the coupling work (over the whole run) come from the run's own
 ``run.json`` and ``events.json`` (the vocabulary of ``cosim run``: :mod:`cosim.status`);
 what needs every macro step (energy, flows, peak pressures, relief time, joint rates, head
 swing) from a :class:`StepLog` that saw the run. Units: SI, in each name's suffix.
@@ -313,9 +315,10 @@ def mission_metrics(folder: str | Path, log: StepLog | None = None) -> dict[str,
         out[f"W_{b['bond'].split('.')[-1]}_J"] = b["mechanics_work_J"]
     if bonds:
         out["W_cyl_J"] = float(sum(b["mechanics_work_J"] for b in bonds))
-    if log is not None:
-        out.update(_hydraulics(info, log, t_end))
-        out.update(_rates(info, log, t_end))
+    if log is not None:  # over the mission: to its end if it finished (not the stop time)
+        t_stop = t_end if t_complete is None else min(float(t_complete), t_end)
+        out.update(_hydraulics(info, log, t_stop))
+        out.update(_rates(info, log, t_stop))
     stats = info.get("step_stats", {})
     out["run_wall_s"] = stats.get("wall_time_s", math.nan)
     out["real_time_factor"] = stats.get("real_time_factor", math.nan)
