@@ -296,3 +296,13 @@ def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> 
     (tmp_path / "s.csv").write_text("name,x,y,dbh,height\na,5.0,1.0,0.3,18\nb,5.1,1.0,0.3,18\n")
     one_line(main(["check", str(tmp_path / "s.csv")]), capsys.readouterr().err,
              "trees 'a' (#1) and 'b' (#2) overlap")
+
+
+def test_the_supply_schema_knows_every_key_the_supply_reads() -> None:
+    """The hydraulics schema's [supply] table and cosim.hydraulics.supply agree on the keys
+    (a key the loader reads but the schema refuses would make a valid file bad input)."""
+    from cosim.hydraulics import supply
+    from cosim.schema.hydraulics import SUPPLY
+
+    keys = set(SUPPLY["properties"])
+    assert {*supply._REQUIRED, *supply._OPTIONAL, "kind", "compensator"} <= keys

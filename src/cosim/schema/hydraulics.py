@@ -82,6 +82,8 @@ SUPPLY = table({
                       gt=0.0, le=1e7),
     "p_LS_relief": number("Pa", "LS relief: the highest load signal", gt=0.0, le=1e8),
     "tau_pump": number("s", "time constant of the pump's displacement", gt=0.0, le=10.0),
+    "tau_LS": number("s", "LS line bleed time constant", gt=0.0, le=100.0),
+    "p_relief_P": number("Pa", "pump line relief valve (over the cut-off)", gt=0.0, le=1e8),
     "eta_hm": number("1", "pump hydro-mechanical efficiency (shaft power p_P Q_P / eta_hm)",
                      gt=0.0, le=1.0),
 }, "the hydraulic supply (cosim.hydraulics.supply)")
