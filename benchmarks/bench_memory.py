@@ -75,7 +75,7 @@ def main(lengths: list[float]) -> None:
                   f"({rows} rows, signals.csv {(out / 'signals.csv').stat().st_size / 1e6:.1f} "
                   f"MB, signals.parquet {(out / 'signals.parquet').stat().st_size / 1e6:.1f} "
                   f"MB, {streamed[stop][1]:.0f} s wall)", flush=True)
-            memory[stop] = _peak([sys.executable, "-c", "import sys; from cosim.master.recorder "
+            memory[stop] = _peak([sys.executable, "-c", "import sys; from cosim.run_system "
                                   "import run_file; run_file(sys.argv[1], stop=float(sys.argv[2]))",
                                   str(system), str(stop)])
             print(f"in memory {stop:7g} s: peak RSS {memory[stop][0]:6.1f} MB "

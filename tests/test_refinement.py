@@ -154,7 +154,7 @@ def test_error_bar_against_the_monolithic_reference(tmp_path: Path) -> None:
     at 10 ms and with losses at 20 ms."""
     import lift_boom_reference as lbr
 
-    from cosim.master.recorder import run_file
+    from cosim.run_system import run_file
 
     for model, h in (("lift_boom.toml", 0.01), ("lift_boom_losses.toml", 0.02)):
         ref = lbr.solve(model, 10.0, rtol=1e-10, grid=1e-4)

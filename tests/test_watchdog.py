@@ -16,9 +16,9 @@ from cosim.cli import main
 from cosim.errors import ModelError, UnstableRun
 from cosim.master import MasterOptions, simulate
 from cosim.master.algorithm import BondEnergy
-from cosim.master.recorder import run_file
 from cosim.master.watchdog import UnstableWarning, Watchdog, WatchdogOptions
 from cosim.paths import model_file
+from cosim.run_system import run_file
 from cosim.status import EXIT_CODES, failure_status, worst
 from cosim.studies.sweep import Sweep, run_sweep
 from cosim.system import PowerBond, load_system, system_from_dict

@@ -384,7 +384,7 @@ def _cmd_fmus_check(args: argparse.Namespace) -> int:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from cosim.check import check_system_run
-    from cosim.master.recorder import run_file
+    from cosim.run_system import run_file
 
     check_system_run(args.system, args.stop, args.step)  # before the run folder is made
     out = out_folder(args.out, args.overwrite)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -25,8 +25,19 @@ from cosim.kinematics.names import (
     JOINT_UNITS,
 )
 
-if TYPE_CHECKING:
-    from cosim.kinematics.boom import BoomKinematics
+
+class Arm(Protocol):
+    """What the solver needs of a boom (:class:`~cosim.kinematics.boom.BoomKinematics`):
+    joint limits (5, 2; rad or m), the hanging point's pose and position Jacobian, the joint
+    frames, the joint check and the cylinder lengths (m)."""
+
+    joint_limits: np.ndarray
+
+    def forward(self, q: np.ndarray) -> np.ndarray: ...
+    def jacobian(self, q: np.ndarray) -> np.ndarray: ...
+    def frames(self, q: np.ndarray) -> np.ndarray: ...
+    def check_joints(self, q: np.ndarray) -> np.ndarray: ...
+    def to_cylinders(self, q: np.ndarray) -> np.ndarray: ...
 
 #: a joint closer than this to a limit counts as "at the limit" (rad or m)
 _AT_LIMIT = 1e-6
@@ -68,7 +79,7 @@ def _check_target(target: np.ndarray) -> np.ndarray:
     return t
 
 
-def _seeds(boom: BoomKinematics, target: np.ndarray, q0: np.ndarray, free: np.ndarray):
+def _seeds(boom: Arm, target: np.ndarray, q0: np.ndarray, free: np.ndarray):
     """Start points: q0, and q0 with the slew turned towards the target, several d5/theta4."""
     yield q0
     frames = boom.frames(q0)
@@ -85,7 +96,7 @@ def _seeds(boom: BoomKinematics, target: np.ndarray, q0: np.ndarray, free: np.nd
 
 
 def solve_position(
-    boom: BoomKinematics,
+    boom: Arm,
     target: np.ndarray,
     q0: np.ndarray | None = None,
     locked: tuple[int, ...] = (),
@@ -176,7 +187,7 @@ def bounded_least_squares(
     return x, r
 
 
-def _blocking(boom: BoomKinematics, q: np.ndarray, target: np.ndarray, free: np.ndarray):
+def _blocking(boom: Arm, q: np.ndarray, target: np.ndarray, free: np.ndarray):
     """The joint limits at which moving further inwards would bring the point closer."""
     r = boom.forward(q)[:3, 3] - target
     grad = boom.jacobian(q)[:3].T @ r  # d(|r|^2 / 2)/dq

@@ -44,7 +44,7 @@ from cosim.master.component import Component
 from cosim.master.graph import algebraic_loops, feeds_through, loop_groups, step_order
 
 if TYPE_CHECKING:
-    from cosim.system import PowerBond, System
+    from cosim.master.system import PowerBond, System
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
 Coupling = Literal["consistent", "predicted"]

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from cosim.system import PowerBond
+    from cosim.master.system import PowerBond
 
 
 @dataclass

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from cosim.master.component import Component
 
 if TYPE_CHECKING:
-    from cosim.system import System
+    from cosim.master.system import System
 
 
 def feeds_through(comp: Component, input_name: str) -> bool:

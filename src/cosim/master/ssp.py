@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import ModelError
-from cosim.system import System
+from cosim.master.system import System
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -13,7 +13,7 @@ from cosim.sensing.stand import Tree
 from cosim.status import COMPLETED, INCOMPLETE, VIOLATIONS
 
 if TYPE_CHECKING:
-    from cosim.mission.run import MissionRun
+    from cosim.mission.result import MissionRun
 
 
 def head_path(rec: Any) -> tuple[np.ndarray, np.ndarray] | None:

@@ -21,7 +21,7 @@ from cosim.kinematics.names import JOINT_NAMES
 from cosim.mission.productivity import fmt_or_na
 
 if TYPE_CHECKING:
-    from cosim.mission.run import MissionRun
+    from cosim.mission.result import MissionRun
     from cosim.sensing.stand import Stand
 
 _COLOURS = {"capture": "#cfe8ff", "fell": "#ffe0c2", "drag": "#d8f5d0", "process": "#eee",

@@ -26,9 +26,10 @@ import numpy as np
 
 from cosim.control.harvest import ELEMENT_ORDER, ELEMENTS
 from cosim.hydraulics.energy import supply_flow
+from cosim.mission.result import phase_spans
 
 if TYPE_CHECKING:
-    from cosim.mission.run import MissionRun
+    from cosim.mission.result import MissionRun
 
 
 def element_times(run: MissionRun) -> dict[str, float]:
@@ -37,8 +38,6 @@ def element_times(run: MissionRun) -> dict[str, float]:
     tally = getattr(run.supervisor, "element_time", None)
     if tally is not None:
         return {k: float(tally.get(k, 0.0)) for k in ELEMENT_ORDER}
-    from cosim.mission.report import phase_spans
-
     out = dict.fromkeys(ELEMENT_ORDER, 0.0)
     rec = run.result.recorder
     end = float(rec.time[-1]) if len(rec.time) else 0.0

@@ -11,9 +11,10 @@ from cosim.kinematics.names import JOINT_NAMES
 from cosim.mission.drawing import Drawer
 from cosim.mission.figures import MissionFigures, figure_tasks
 from cosim.mission.productivity import productivity_lines
+from cosim.mission.result import phase_spans
 
 if TYPE_CHECKING:
-    from cosim.mission.run import MissionRun
+    from cosim.mission.result import MissionRun
 
 #: the paper's phase boundaries (s), Figures 9-14
 PAPER_PHASES = [("capture", 0.0, 7.9), ("fell", 7.9, 11.1), ("drag", 11.1, 18.7),
@@ -25,23 +26,6 @@ def tip_positions(kin, q: np.ndarray) -> np.ndarray:
     """Hanging-point positions (n, 3) in {0} (m) of recorded joints ``q`` (n, 5)."""
     lo, hi = kin.joint_limits[:, 0], kin.joint_limits[:, 1]
     return np.array([kin.forward(np.clip(qk, lo, hi))[:3, 3] for qk in q])
-
-
-def phase_spans(run: MissionRun, t_end: float) -> list[tuple[str, float, float]]:
-    """(kind, start, end) of every phase the supervisor entered."""
-    starts: dict[int, tuple[str, float]] = {}
-    for e in run.supervisor.events:
-        if 0 <= e.phase < len(run.supervisor.phases) and e.phase not in starts:
-            starts[e.phase] = (e.kind, e.t)
-        elif e.phase >= len(run.supervisor.phases):
-            t_end = e.t  # mission complete
-    order = sorted(starts)
-    spans = []
-    for j, i in enumerate(order):
-        kind, t0 = starts[i]
-        t1 = starts[order[j + 1]][1] if j + 1 < len(order) else t_end
-        spans.append((kind, t0, t1))
-    return spans
 
 
 def _refinement_lines(ref: dict[str, Any]) -> list[str]:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +24,7 @@ from cosim.hydraulics.actuators import add_actuators, no_load_speed
 from cosim.hydraulics.supply import inlet_areas, inlet_view, pump_parameters, supply_kind
 from cosim.kinematics import BoomKinematics
 from cosim.master.algorithm import MasterOptions
-from cosim.master.recorder import RunResult, run_error, simulate, watchdog_options, write_run_json
+from cosim.master.recorder import run_error, simulate, watchdog_options, write_run_json
 from cosim.master.refinement import DEFAULT_LADDER, Rung, companion, ladder, needs_finer, summary
 from cosim.master.watchdog import Observers, WatchdogOptions
 from cosim.mission.checks import ground_truth, mission_checks, truth_at
@@ -38,6 +37,7 @@ from cosim.mission.error_bar import (
 )
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
+from cosim.mission.result import MissionRun
 from cosim.mission.scenario import Scenario, load_scenario
 from cosim.mission.world import make_supervisor, mission_stand, on_chassis
 from cosim.paths import file_digest, load_toml
@@ -48,16 +48,6 @@ from cosim.status import COMPLETED, FAILED, UNSTABLE, VIOLATIONS
 from cosim.system import System
 
 FIDELITIES = ("kinematic", "cosim")
-
-
-@dataclass
-class MissionRun:
-    """What a mission produced: the master's result, the supervisor and the run folder."""
-
-    result: RunResult
-    supervisor: MissionSupervisor
-    folder: Path
-    kin: BoomKinematics
 
 
 def _actuator_models(scenario: Scenario, hyd: dict[str, Any]) -> dict[str, ActuatorModel]:
