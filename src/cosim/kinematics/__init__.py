@@ -59,6 +59,7 @@ Linkage (the paper's Fig. 3 is lost; our mechanism, see models/harvester.toml)
     range.
 """
 
-from cosim.kinematics.boom import CYLINDER_POINTS, PINS, BoomKinematics
+from cosim.kinematics.boom import BoomKinematics
+from cosim.kinematics.layout import CYLINDER_POINTS, PINS
 
 __all__ = ["BoomKinematics", "CYLINDER_POINTS", "PINS"]

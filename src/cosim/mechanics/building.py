@@ -12,7 +12,7 @@ import numpy as np
 from exudyn.rigidBodyUtilities import RigidBodyInertia
 
 from cosim.errors import ModelError
-from cosim.kinematics.boom import CYLINDER_POINTS, PINS
+from cosim.kinematics.layout import CYLINDER_POINTS, PINS
 from cosim.mechanics.data import HEAD_BODIES, MOVING_BODIES, BodyData
 from cosim.mechanics.layout import ACTUATORS, LINEAR_CYLINDERS
 from cosim.mechanics.rigid_body import axes_frame
