@@ -223,15 +223,15 @@ def test_cosim_check_finds_each_mutation_in_one_line(tmp_path, capsys, name, old
 
 
 def test_set_parses_booleans_as_booleans(capsys) -> None:
-    from cosim.cli import _overrides
+    from cosim.commands.values import set_overrides
     from cosim.mission import load_scenario
 
     sc = load_scenario("mission.toml")
-    assert sc.with_overrides(_overrides(["simulation.force_laws=false"])).data[
+    assert sc.with_overrides(set_overrides(["simulation.force_laws=false"])).data[
         "simulation"]["force_laws"] is False
     for word in ("no", "off", "0", '"false"'):
         with pytest.raises(Exception, match="true or false|needs true"):
-            sc.with_overrides(_overrides([f"simulation.force_laws={word}"]))
+            sc.with_overrides(set_overrides([f"simulation.force_laws={word}"]))
 
 
 def test_the_schemas_know_the_keys_the_code_reads() -> None:

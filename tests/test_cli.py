@@ -336,8 +336,8 @@ def test_simulate_progress_on_a_terminal(tmp_path: Path) -> None:
 
 def test_progress_bar_leaves_the_process_single_threaded() -> None:
     """A thread (tqdm's monitor) would keep the run's figures from forked drawing."""
-    code = ("import threading; from cosim.cli import _progress; "
-            "bar = _progress(False, total=1.0, desc='t', unit='s'); bar.update(0.5); "
+    code = ("import threading; from cosim.commands.output import progress_bar; "
+            "bar = progress_bar(False, total=1.0, desc='t', unit='s'); bar.update(0.5); "
             "from cosim.mission import drawing; "
             "print(threading.active_count(), drawing.workers(2)); bar.close()")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

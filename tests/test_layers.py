@@ -20,7 +20,7 @@ LAYERS = (
     ("system", "run_system"),
     ("mission",),
     ("studies", "viewer"),
-    ("check", "cli", "__main__"),
+    ("check", "commands", "cli", "__main__"),
 )
 LAYER = {part: i for i, parts in enumerate(LAYERS) for part in parts}
 

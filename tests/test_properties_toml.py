@@ -26,7 +26,7 @@ tomli_w = pytest.importorskip("tomli_w")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from cosim.cli import _overrides  # noqa: E402
+from cosim.commands.values import set_overrides  # noqa: E402
 from cosim.errors import ModelError  # noqa: E402
 from cosim.mission.scenario import load_scenario  # noqa: E402
 from cosim.schema.scenario import RANGES  # noqa: E402
@@ -69,7 +69,7 @@ def in_range(draw) -> tuple[str, float]:
 @given(in_range())
 def test_set_on_the_command_line_equals_editing_the_file(kv) -> None:
     key, value = kv
-    overrides = _overrides([f"{key}={_literal(value)}"])
+    overrides = set_overrides([f"{key}={_literal(value)}"])
     assert overrides == {key: value} and type(overrides[key]) is float
     by_set = BASE.with_overrides(overrides)
     by_file = _from_file(key, value)
@@ -92,7 +92,7 @@ def out_of_range(draw) -> tuple[str, float]:
 def test_a_value_out_of_range_is_refused_from_the_command_line_and_from_the_file(kv) -> None:
     key, value = kv
     with pytest.raises(ModelError, match=f"--set {key}=.*out of range; valid: .*{key}"):
-        BASE.with_overrides(_overrides([f"{key}={_literal(value)}"]))
+        BASE.with_overrides(set_overrides([f"{key}={_literal(value)}"]))
     with pytest.raises(ModelError, match=f"{key} = .*out of range; valid: .*{key}"):
         _from_file(key, value)
 

@@ -1,0 +1,74 @@
+"""What the commands show and where they write: the run folder of ``--out`` (a new
+``-2``, ``-3`` folder beside an earlier run, locked), the progress bar on stderr, the
+violations and warnings, and an error on one line."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import CosimError
+
+
+def out_folder(arg: str, overwrite: bool) -> Path:
+    """The run folder for ``--out arg``: ``arg`` itself if new, empty, or ``overwrite``;
+    else (it holds an earlier run, or one going on) the first free ``arg-2``, ``arg-3``
+    ...; created, checked to be writable and locked (:mod:`cosim.folder_lock`) before
+    anything runs. With ``overwrite``, a folder another run is writing into is refused."""
+    from cosim.folder_lock import FolderBusy, hold
+    from cosim.mission.run import prepare_out
+
+    out = Path(arg)
+    if out.exists() and not out.is_dir():
+        raise CosimError(f"--out {arg}: is a file, not a folder; name a new folder, e.g. "
+                         f"--out {arg}-run")
+    k, folder = 1, out
+    while True:
+        if overwrite or not (_holds_run(folder) or folder.is_file()):
+            try:
+                prepare_out(folder)
+            except CosimError as exc:
+                raise CosimError(f"--out {arg}: {exc}".replace(" (--out)", "")) from None
+            try:
+                hold(folder)
+                break
+            except FolderBusy:
+                if overwrite:
+                    raise
+        k += 1
+        folder = out.with_name(f"{out.name}-{k}")
+    if k > 1:
+        print(f"cosim: {arg} holds an earlier run or one going on; writing to {folder} "
+              f"(--overwrite to reuse {arg})", file=sys.stderr)
+    return folder
+
+
+def _holds_run(p: Path) -> bool:
+    return p.is_dir() and any((p / n).exists() for n in ("run.json", "results.csv",
+                                                         "signals.csv"))
+
+
+def progress_bar(quiet: bool, count: str = "{n:.1f}/{total:g}", **kwargs: object) -> Any:
+    """A tqdm progress bar on stderr; silent with ``--quiet`` or when stderr is no terminal.
+
+    Without tqdm's monitor thread (it only corrects a bar's refresh rate): a thread in the
+    process keeps the figures from being drawn in forked processes (cosim.mission.drawing)."""
+    from tqdm import tqdm
+
+    tqdm.monitor_interval = 0
+    return tqdm(disable=quiet or not sys.stderr.isatty(), leave=False, dynamic_ncols=True,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| " + count + " {unit} "
+                           "[{elapsed}<{remaining}{postfix}]", **kwargs)
+
+
+def print_findings(violations: list[str], warnings: list[str]) -> None:
+    for v in violations:
+        print(f"cosim: violation: {v}", file=sys.stderr)
+    for w in warnings:
+        print(f"cosim: warning: {w}", file=sys.stderr)
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line."""
+    return " ".join(str(exc).split("\n")[0].split()) if str(exc).strip() else type(exc).__name__

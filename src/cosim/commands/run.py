@@ -1,0 +1,79 @@
+"""``cosim run``: the paper's mission (or a scenario) with its progress, the optional live
+view, and the status as the exit code."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from cosim.commands.output import out_folder, print_findings, progress_bar
+from cosim.commands.values import set_overrides
+from cosim.errors import CosimError, RunError
+from cosim.status import exit_code
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from cosim.check import scenario_errors
+    from cosim.mission import load_scenario, run_mission
+
+    overrides = set_overrides(args.set)
+    sc = load_scenario(args.scenario)  # bad keys and values end here, before any run
+    sc = sc.with_overrides(overrides) if overrides else sc
+    if args.step is not None:  # checked here too: a bad --step ends before any run
+        sc = sc.with_overrides({"simulation.step": args.step})
+    for error in scenario_errors(sc)[:1]:  # its machine, stand and hydraulics files
+        raise CosimError(error)
+    default = "runs/mission-kinematic" if args.fidelity == "kinematic" else "runs/mission"
+    out = out_folder(args.out or default, args.overwrite)
+    stop = float(sc["simulation"].get("stop_time", 60.0))
+    with progress_bar(args.quiet, total=stop, unit="s", desc="mission") as bar:
+        wall0 = time.perf_counter()
+
+        def progress(t: float, phase: str) -> None:
+            bar.update(t - bar.n)
+            wall = time.perf_counter() - wall0
+            bar.set_postfix_str(f"phase {phase}, {t / wall if wall > 0 else 0:.1f}x real time",
+                                refresh=False)
+
+        live = _live_view(args, sc, out) if args.realtime else None
+        ended = ("failed", "interrupted")
+        try:
+            run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
+                              fidelity=args.fidelity, overrides=overrides,
+                              on_unstable=args.on_unstable, progress=progress,
+                              observe=live.observe if live else None,
+                              plots=not args.no_plots, refine=not args.realtime,
+                              error_bar=True if args.error_bar else None,
+                              notify=lambda m: bar.write(f"cosim: {m}", file=sys.stderr))
+            ended = (run.result.status, run.result.failure)
+        except RunError as exc:
+            ended = (exc.status, str(exc))
+            raise
+        finally:
+            if live is not None:
+                print(f"cosim: {live.finish(*ended)}", file=sys.stderr)
+        bar.update(run.result.stats.t_end - bar.n)
+    st = run.result.stats
+    print_findings(run.result.info.get("violations", []), run.result.warnings)
+    ref = run.result.info.get("refinement", {})
+    at = f" (refined to {ref['step_s'] * 1e3:g} ms steps)" if ref.get("refined") else ""
+    print(f"mission {run.result.status}{at}: {len(run.supervisor.events)} events, "
+          f"{st.steps} macro steps in {st.wall_time:.1f} s wall; results, report.md"
+          f"{'' if args.no_plots else ' and plots'} in {run.folder}")
+    return exit_code(run.result.status)
+
+
+def _live_view(args: argparse.Namespace, sc: Any, out: Path) -> Any:
+    """``--realtime``: the live view's server, its address printed (and opened)."""
+    from cosim.viewer.live import live_run
+    from cosim.viewer.page import open_in_browser
+
+    live = live_run(sc, out, args.fidelity, port=args.port)
+    print(f"cosim: live view at {live.url} (pause and resume the run there)", file=sys.stderr,
+          flush=True)
+    if not args.no_open:
+        open_in_browser(live.url)
+    return live
