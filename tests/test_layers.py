@@ -1,7 +1,6 @@
 """The package's layering, read from the source with :mod:`ast` (every import: at module
-level, under ``TYPE_CHECKING`` and inside functions): no import circle among cosim's modules
-(outside :mod:`cosim.fmi`, whose own circle is being taken apart), and no module importing
-one of a higher layer. docs/architecture.md describes the layers."""
+level, under ``TYPE_CHECKING`` and inside functions): no import circle among cosim's modules,
+and no module importing one of a higher layer. docs/architecture.md describes the layers."""
 
 from __future__ import annotations
 
@@ -116,7 +115,7 @@ def test_scan_sees_every_kind_of_import():
 
 def test_no_import_circles():
     graph = _graph()
-    cycles = [c for c in _cycles(graph) if not all(m.startswith("cosim.fmi") for m in c)]
+    cycles = _cycles(graph)
     assert not cycles, f"import circles: {cycles}"
 
 

@@ -4,29 +4,15 @@ signs, offsets), out-of-process workers. Knows nothing of hydraulics."""
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import ModelError
+from cosim.fmi.tolerance import relative_tolerance
 
 ISOLATE_ENV = "COSIM_ISOLATE_FMUS"
-
-
-def relative_tolerance(name: str, value: Any) -> float | None:
-    """``value`` as an FMU's relative integration tolerance (0 < value < 1), or None;
-    ``name`` (a component, a file's table) heads the error message."""
-    if value is None:
-        return None
-    try:
-        tol = float(value)
-    except (TypeError, ValueError):
-        tol = math.nan
-    if not 0.0 < tol < 1.0:
-        raise ModelError(f"{name}: tolerance = {value!r} must be a relative tolerance between 0 "
-                         "and 1 (e.g. 1e-4), or left out for the FMU's default")
-    return tol
+__all__ = ["ISOLATE_ENV", "make_fmu", "relative_tolerance"]
 
 
 def make_fmu(name: str, path: str | Path, parameters: dict[str, Any] | None = None, *,

@@ -41,7 +41,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError, TerminationRequested
-from cosim.fmi import instances, relative_tolerance
+from cosim.fmi import instances
 from cosim.fmi.files import (
     check_fmu_zip,
     check_platform,
@@ -51,6 +51,7 @@ from cosim.fmi.files import (
     safe_extract,
 )
 from cosim.fmi.portmap import SLOPE_UNITS, PortMap, known_unit, parse_port_map, parse_quantity
+from cosim.fmi.tolerance import relative_tolerance
 from cosim.fmi.variables import INT_RANGE, array_size, kind_of, start_values
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor, si_factor

@@ -103,7 +103,7 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     adapter: dict[str, Any] = {k: dict(spec.pop(k)) for k in ADAPTER_KEYS if k in spec}
     adapter.update({k: spec.pop(k) for k in WORKER_KEYS + FMU_KEYS if k in spec})
     if "tolerance" in adapter:
-        from cosim.fmi import relative_tolerance
+        from cosim.fmi.tolerance import relative_tolerance
 
         adapter["tolerance"] = relative_tolerance(f"hydraulics file: [actuator.{actuator}]",
                                                   adapter["tolerance"])
