@@ -176,6 +176,13 @@ def test_bad_joint_input(boom, q, match):
         boom.jacobian(np.array(q, dtype=float))
 
 
+def test_a_batch_names_its_first_joint_out_of_range(boom):
+    q = np.tile(boom.joint_limits.mean(axis=1), (4, 1))
+    q[2, 3] = -3.0
+    with pytest.raises(ValueError, match=r"theta4 \(jib\) = -3.0 rad .*\[-2.6, 0.1\]"):
+        boom.forward(q)
+
+
 def test_bad_rate_input(boom):
     q = boom.joint_limits.mean(axis=1)
     with pytest.raises(ValueError, match="twist"):

@@ -50,6 +50,20 @@ def test_unreachable_targets_name_the_blocking_limit(boom, target, blocking):
     text = "; ".join(reach.blocking)
     for expected in blocking:
         assert expected in text
+    # exactly the free joints held at a limit, those that the target pulls beyond it: a
+    # step of 1e-6 back into the range moves the point away at first order (> 1e-3 m per
+    # rad or m; a joint the distance is stationary in is not named)
+    lo, hi = boom.joint_limits.T
+    pushing = []
+    for i in range(1, 5):
+        inwards = 1.0 if reach.q[i] <= lo[i] + 1e-9 else -1.0 if reach.q[i] >= hi[i] - 1e-9 \
+            else 0.0
+        step = np.zeros(5)
+        step[i] = 1e-6 * inwards
+        away = np.linalg.norm(boom.forward(reach.q + step)[:3, 3] - target) - reach.error
+        if inwards and away > 1e-3 * 1e-6:
+            pushing.append(f"{('theta1', 'theta2', 'theta3', 'theta4', 'd5')[i]} ")
+    assert sorted(b.split("(")[0] for b in reach.blocking) == sorted(pushing)
     # the reported configuration is the closest one: the limits stop every improvement
     assert np.linalg.norm(boom.forward(reach.q)[:3, 3] - target) == pytest.approx(reach.error)
     with pytest.raises(ValueError, match="out of reach"):

@@ -113,17 +113,26 @@ def test_no_dead_point_over_joint_range(boom):
         "output": ("K", "J", "O4"),
     }
     axis_pin = {"O1": "O1", "O3": "O3", "drive": "G", "toggle": "G", "output": "G"}
+    # the margins the kinematics reports (dead_point_margins), by name, per driven joint
+    reported = {0: {"pitch A-O1-B": "O1"}, 2: {"main C-O3-M": "O3"},
+                3: {"jib drive": "drive", "jib toggle": "toggle", "jib output": "output"}}
     signs = {}
     for i in (0, 2, 3):
         for value in np.linspace(lo[i], hi[i], 301):
             q = boom.joint_limits.mean(axis=1)
             q[i] = value
             p, axes = boom.points_world(q), boom.joint_axes_world(q)
+            sines = {}
             for key, (o, a, b) in triangles.items():
                 u, w = p[a] - p[o], p[b] - p[o]
                 s = np.cross(u, w) @ axes[axis_pin[key]] / np.linalg.norm(u) / np.linalg.norm(w)
                 assert abs(s) > np.sin(np.radians(10.0)), (key, q)
                 assert np.sign(s) == signs.setdefault(key, np.sign(s)), (key, q)
+                sines[key] = s
+            margins = boom.dead_point_margins(value, i)
+            assert set(margins) == set(reported[i])
+            for name, key in reported[i].items():
+                assert abs(float(margins[name])) == pytest.approx(abs(sines[key]), abs=1e-9)
 
 
 def test_linkage_closes_and_links_are_rigid(boom):
@@ -234,3 +243,24 @@ def test_single_pose_closed_form_equals_batched_laws(boom):
     c[:], pose[:], frames[:] = 0.0, 0.0, 0.0
     assert np.array_equal(boom.to_cylinders(qk), batched[7])
     assert np.array_equal(boom.forward(qk), boom.frames(qk)[6]) and boom.forward(qk)[3, 3] == 1
+
+
+def test_rated_actuator_rates_are_the_joint_limits_through_the_steepest_lever(boom):
+    """Each actuator's rated speed is its joint's rate limit times the largest |dc_i/dq_i|
+    over the joint's range: here by central differences of the cylinder variables on a
+    fine grid (the rating samples 21 points: within 2 % below the fine maximum); the slew
+    and the extension are their joints (lever 1)."""
+    lo, hi = boom.joint_limits.T
+    rated = boom.rated_actuator_rates()
+    h = 1e-6
+    for i in range(5):
+        lever = []
+        for value in np.linspace(lo[i] + h, hi[i] - h, 401):
+            q = boom.joint_limits.mean(axis=1)
+            q[i] = value + h
+            c_hi = boom.to_cylinders(q)[i]
+            q[i] = value - h
+            lever.append(abs(c_hi - boom.to_cylinders(q)[i]) / (2 * h))
+        steepest = boom.joint_rate_limits[i] * max(lever)
+        assert 0.98 * steepest <= rated[i] <= steepest * (1 + 1e-6), i
+    assert rated[1] == boom.joint_rate_limits[1] and rated[4] == boom.joint_rate_limits[4]
