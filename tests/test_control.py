@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import cont2discrete
 
-from cosim.control.pid import DiscretePID, tune_pid
+from cosim.control.pid import DiscretePID, PIDGains, tune_pid
 from cosim.errors import ModelError
 
 K_V, OMEGA_H, ZETA_H = 0.25, 2 * np.pi * 6.0, 0.2  # m/s at full command, rad/s, 1
@@ -69,14 +69,40 @@ def test_pid_settles_on_step_and_tracks_ramp() -> None:
     assert abs(y[-1] - ramp[-1]) < 2e-3
 
 
-def test_saturation_and_anti_windup() -> None:
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_saturation_and_anti_windup(sign: float) -> None:
+    """A 0.5 m step either way saturates the valve: the piston runs at the full-command
+    speed K_v, and the integrator held while clamped keeps the overshoot below 5 %."""
     dt = 0.01
     pid = DiscretePID([tune_pid(K_V, OMEGA_H, ZETA_H, dt)])
     t = np.arange(0, 8, dt)
-    y = _simulate(pid, dt, np.full(len(t), 0.5))  # a 0.5 m step saturates the valve
+    y = sign * _simulate(pid, dt, np.full(len(t), sign * 0.5))
     # saturated: the piston runs at the full-command speed K_v (after the resonance decays)
     assert (y[150] - y[100]) / (50 * dt) == pytest.approx(K_V, rel=0.02)
     assert y.max() < 0.5 * 1.05 and abs(y[-1] - 0.5) < 1e-3
+
+
+def test_filtered_derivative_of_a_ramp_follows_its_first_order_lag() -> None:
+    """The derivative alone (Kd = 2 s/m, Tf = 50 ms) of an error ramp of a = 0.3 m/s: the
+    filter (backward Euler of Kd s / (Tf s + 1)) gives Kd a (1 - r^k), r = Tf / (Tf + dt),
+    after k periods (the first period has no previous error); each actuator its own."""
+    dt, a = 0.01, 0.3
+    pid = DiscretePID([PIDGains(0.0, 0.0, 2.0, 0.05), PIDGains(0.0, 0.0, 1.0, 0.02)])
+    r = np.array([0.05 / 0.06, 0.02 / 0.03])
+    for k in range(60):
+        u = pid.step(np.array([a * k * dt, -a * k * dt]), dt, u_max=1.0)
+        np.testing.assert_allclose(u, [2.0 * a, -1.0 * a] * (1.0 - r**k), atol=1e-12)
+    assert u[0] == pytest.approx(2.0 * a, rel=1e-4)
+
+
+def test_an_error_vector_of_the_wrong_length_is_refused() -> None:
+    """Five actuators, four errors: refused, on the first period and on a later one."""
+    for periods_before in (0, 1):
+        pid = DiscretePID([PIDGains(1.0, 0.0, 0.0, 0.0)] * 5)
+        for _ in range(periods_before):
+            pid.step(np.zeros(5), 0.01)
+        with pytest.raises(ValueError):
+            pid.step(np.zeros(4), 0.01)
 
 
 def test_command_clamp_below_full_opening_holds_its_speed_without_windup() -> None:

@@ -65,6 +65,9 @@ def test_capture_approach_is_straight_at_the_set_speed_and_ends_within_tol(offse
     speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / DT
     assert speed.max() <= VEL * (1 + 1e-3) and speed.max() > 0.99 * VEL
     assert np.abs(np.diff(speed, prepend=0.0)).max() / DT <= ACC * 1.02  # from rest
+    # and it brakes: at every period the tip can still stop at acc within the distance left
+    left = np.linalg.norm(target - tips[:-1], axis=1)
+    assert np.all(speed <= np.sqrt(2 * ACC * left) * (1 + 1e-3))
     assert np.linalg.norm(tips[-1] - target) < TOL
     np.testing.assert_array_equal(qs[:, 0], Q0[0])
     rates = np.abs(np.diff(qs, axis=0)) / DT
@@ -132,6 +135,13 @@ def test_paths_end_where_geometry_says_and_a_point_path_stays_put() -> None:
         np.testing.assert_array_equal(p, P0)
         np.testing.assert_array_equal(v, np.zeros(3))
     np.testing.assert_array_equal(point.tangent(0.0), np.zeros(3))
+    turn = ArcPath(np.zeros(3), P0, 0.0)  # an arc of no angle and no rise: a point too
+    assert turn.length == 0.0
+    np.testing.assert_allclose(turn.point(0.0), P0, atol=1e-12)
+    np.testing.assert_array_equal(turn.tangent(0.0), np.zeros(3))
+    small = ArcPath(np.array([1.0, -2.0, 0.0]), np.array([1.2, -2.0, 3.0]), 0.3)  # 6 cm
+    assert np.linalg.norm(small.tangent(0.0)) == pytest.approx(1.0)
+    np.testing.assert_allclose(small.tangent(0.0), [0.0, 1.0, 0.0], atol=1e-12)
 
 
 PATH_SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None)
