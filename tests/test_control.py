@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import cont2discrete
 
-from cosim.control.pid import DiscretePID, PIDGains, tune_pid
+from cosim.control.pid import DiscretePID, PIDGains, plant, tune_pid
 from cosim.errors import ModelError
 
 K_V, OMEGA_H, ZETA_H = 0.25, 2 * np.pi * 6.0, 0.2  # m/s at full command, rad/s, 1
@@ -93,6 +93,32 @@ def test_filtered_derivative_of_a_ramp_follows_its_first_order_lag() -> None:
         u = pid.step(np.array([a * k * dt, -a * k * dt]), dt, u_max=1.0)
         np.testing.assert_allclose(u, [2.0 * a, -1.0 * a] * (1.0 - r**k), atol=1e-12)
     assert u[0] == pytest.approx(2.0 * a, rel=1e-4)
+
+
+def test_plant_is_the_valve_speed_integrated_with_the_oil_column_resonance() -> None:
+    """s G(s) -> K_v as s -> 0 (full command drives the piston at K_v); at omega_h the
+    column's resonance lifts |s G| to K_v / (2 zeta_h); a decade above it falls as
+    1 / w^2 (within 2 %)."""
+    G = plant(K_V, OMEGA_H, ZETA_H)
+    for w, expected in ((1e-4 * OMEGA_H, K_V), (OMEGA_H, K_V / (2 * ZETA_H)),
+                        (10 * OMEGA_H, K_V / 100)):  # fmt: skip
+        assert abs(1j * w * G(1j * w)) == pytest.approx(expected, rel=0.02), w
+
+
+@pytest.mark.parametrize("name", ["K_v", "omega_h", "zeta_h", "dt"])
+def test_tuning_refuses_a_value_that_is_not_positive_naming_it(name: str) -> None:
+    values = {"K_v": K_V, "omega_h": OMEGA_H, "zeta_h": ZETA_H, "dt": 0.01, name: -1.0}
+    with pytest.raises(ModelError, match=rf"PID tuning: {name}=-1.0 must be positive"):
+        tune_pid(**values)
+
+
+def test_the_command_is_clamped_at_full_opening_and_rate_needs_a_feedforward_gain() -> None:
+    """A large error gives exactly +-1 (default u_max); without feedforward gains a rate
+    reference changes nothing."""
+    pid = DiscretePID([PIDGains(10.0, 0.0, 0.0, 0.0)] * 2)
+    np.testing.assert_array_equal(pid.step(np.array([1.0, -1.0]), 0.01), [1.0, -1.0])
+    u = pid.step(np.array([0.01, -0.02]), 0.01, rate_ref=np.array([0.3, 0.3]))
+    np.testing.assert_array_equal(u, [0.1, -0.2])
 
 
 def test_an_error_vector_of_the_wrong_length_is_refused() -> None:

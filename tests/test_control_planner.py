@@ -38,11 +38,15 @@ def _approach(kin: BoomKinematics, target: np.ndarray) -> tuple[np.ndarray, np.n
     pl.begin(Q0)
     qs = [Q0]
     for _ in range(5000):
-        q, _, arrived = pl.step(target)
+        q, qdot, arrived = pl.step(target)
         if arrived:
             break
         qs.append(q)
     assert arrived, "the planner did not arrive within 50 s"
+    np.testing.assert_array_equal(qdot, np.zeros(5))  # arrived: at rest
+    # a new target 1 m on: from rest again, the first period at acc
+    pl.step(target + np.array([1.0, 0.0, 0.0]))
+    assert pl.speed == pytest.approx(ACC * DT)
     qs = np.array(qs)
     return qs, np.array([kin.forward(q)[:3, 3] for q in qs])
 
