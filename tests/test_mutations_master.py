@@ -180,3 +180,31 @@ def test_bond_rule_orders_mechanics_first_without_feedthrough() -> None:
     s.add(_Stub("mech", ["F_lift", "k_lift"], ["s_lift", "s_dot_lift"]))
     s.bond("mech", "lift", "hyd")
     assert step_order(s, []) == [["mech"], ["hyd"]]
+
+
+def test_bond_work_of_one_step_against_quadrature() -> None:
+    """EnergyBuffer.work over one step: the mechanics receive F - k (s - s0) - d (v - v0)
+    over their motion (velocity linear over the step, so s follows from it), the hydraulics
+    deliver their mean force over v_in h; both against scipy's quadrature of the same
+    integrals (three bonds: spring, damper and both)."""
+    from scipy.integrate import quad
+
+    from cosim.master.bonds import EnergyBuffer
+
+    h = 2e-3
+    F, k, d = np.array([1e4, -2e3, 5e3]), np.array([3e6, 0.0, 1e6]), np.array([0.0, 4e4, 2e4])
+    s0, v0, v1 = np.array([0.2, 0.5, 1.0]), np.array([0.1, -0.3, 0.05]), np.array([0.3, 0.2, -0.1])
+    s1 = s0 + h * (v0 + v1) / 2
+    f0, f1, v_in = np.array([9e3, -1e3, 4e3]), np.array([1.1e4, -3e3, 6e3]), (v0 + v1) / 2
+    q = np.concatenate([F, k, d, v_in, s1, v1, f1])
+    w_mech, w_hyd = EnergyBuffer.work(q, np.concatenate([s0, v0, f0]), h)
+    for j in range(3):
+        def v(t: float, j: int = j) -> float:
+            return v0[j] + (v1[j] - v0[j]) * t / h
+
+        def power(t: float, j: int = j) -> float:
+            s = s0[j] + v0[j] * t + (v1[j] - v0[j]) * t * t / (2 * h)
+            return (F[j] - k[j] * (s - s0[j]) - d[j] * (v(t) - v0[j])) * v(t)
+
+        assert w_mech[j] == pytest.approx(quad(power, 0.0, h)[0], rel=1e-9)
+        assert w_hyd[j] == pytest.approx((f0[j] + f1[j]) / 2 * v_in[j] * h, rel=1e-12)
