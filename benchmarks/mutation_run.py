@@ -44,7 +44,8 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                 "src/cosim/master/ssp.py"),
                ("tests/test_master_algorithms.py", "tests/test_master_oscillator.py",
                 "tests/test_master_ssp.py", "tests/test_system.py", "tests/test_master_fmu.py",
-                "tests/test_mutations_master.py", "tests/test_properties_portmaps.py")),
+                "tests/test_mutations_master.py", "tests/test_properties_portmaps.py",
+                "tests/test_bond_stiffness.py")),
     "fmi": (("src/cosim/fmi/fmu.py", "src/cosim/fmi/portmap.py"),
             ("tests/test_fmu.py", "tests/test_fmu_interface.py", "tests/test_fmi_types.py",
              "tests/test_mutations_fmu.py", "tests/test_extrapolation_fmu.py",
@@ -67,7 +68,7 @@ def _run(cmd: list[str], cwd: Path, env: dict | None = None,
 
 def prepare(group: str, rev: str, tests_rev: str | None, work: Path) -> Path:
     """A clone at ``rev`` (tests from ``tests_rev``) with built FMUs and mutmut's config."""
-    sources, tests = GROUPS[group]
+    sources, _ = GROUPS[group]
     dest = work / group
     shutil.rmtree(dest, ignore_errors=True)
     p = _run(["git", "clone", "-q", "--no-hardlinks", str(ROOT), str(dest)], work)
@@ -77,7 +78,19 @@ def prepare(group: str, rev: str, tests_rev: str | None, work: Path) -> Path:
     if tests_rev:  # that revision's tests/ only (none of the later files)
         shutil.rmtree(dest / "tests")
         _run(["git", "checkout", "-q", tests_rev, "--", "tests"], dest)
-    present = [t for t in tests if (dest / t).is_file()]
+    files = [s for s in sources if (dest / s).is_file()]
+    configure(group, dest, files)
+    env = {**_env(), "PYTHONPATH": str(dest / "src")}
+    p = _run([sys.executable, "-m", "cosim", "fmus", "build"], dest, env)
+    if p.returncode:
+        raise SystemExit(f"{group}: FMU build failed: {p.stderr.strip()}")
+    return dest
+
+
+def configure(group: str, dest: Path, files: list[str]) -> None:
+    """The group's test files in ``dest/tests`` made per test, and mutmut's ``setup.cfg``
+    mutating ``files`` and running those tests."""
+    present = [t for t in GROUPS[group][1] if (dest / t).is_file()]
     for t in present:  # mutmut credits a function to the tests that call it: a module
         # fixture or a cached helper calls it only in the first test that uses it, and a
         # mutant would then run that test alone; per test, every test that reads it runs
@@ -91,17 +104,24 @@ def prepare(group: str, rev: str, tests_rev: str | None, work: Path) -> Path:
         'settings.register_profile("mutmut", suppress_health_check=[\n'
         "    HealthCheck.function_scoped_fixture])\n"
         'settings.load_profile("mutmut")\n')  # fmt: skip
-    files = [s for s in sources if (dest / s).is_file()]
     (dest / "setup.cfg").write_text(
         "[mutmut]\nsource_paths=src/\n"
         "only_mutate=\n" + "".join(f"    {s}\n" for s in files)
         + "pytest_add_cli_args_test_selection=\n" + "".join(f"    {t}\n" for t in present)
         + "pytest_add_cli_args=\n    -p\n    no:cacheprovider\n    -q\n"
         "also_copy=\n    models/\n    fmus/\n")  # fmt: skip
-    env = {**_env(), "PYTHONPATH": str(dest / "src")}
-    p = _run([sys.executable, "-m", "cosim", "fmus", "build"], dest, env)
-    if p.returncode:
-        raise SystemExit(f"{group}: FMU build failed: {p.stderr.strip()}")
+
+
+def rejudge(group: str, work: Path) -> Path:
+    """The copy of an earlier run of ``group`` in ``work`` (its sources and mutants) with
+    this checkout's ``tests/`` laid over it: its survivors are then run again."""
+    dest = work / group
+    if not (dest / "setup.cfg").is_file():
+        raise SystemExit(f"{group}: no earlier run in {dest} to judge again")
+    shutil.rmtree(dest / "tests")
+    shutil.copytree(ROOT / "tests", dest / "tests",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    configure(group, dest, [s for s in GROUPS[group][0] if (dest / s).is_file()])
     return dest
 
 
@@ -118,17 +138,21 @@ def _statuses(dest: Path) -> dict[str, str]:
 
 
 def run_group(dest: Path, minutes: float, niceness: int, sample: int,
-              seed: int) -> dict[str, object]:  # fmt: skip
+              seed: int, only_survivors: bool = False) -> dict[str, object]:  # fmt: skip
     """mutmut's mutants of the group (and its stats: which tests call which function), then
-    ``sample`` of them drawn with ``seed`` (0: all) run for at most ``minutes`` wall time;
-    the counts, the score over the mutants checked, and the survivors."""
+    ``sample`` of them drawn with ``seed`` (0: all) run for at most ``minutes`` wall time
+    (``only_survivors``: those of the sample that survived before); the counts, the score
+    over the mutants checked, and the survivors."""
     nice = ["nice", "-n", str(niceness)]
     # a filter that matches nothing: mutmut generates the mutants and its stats, then stops
     _run([*nice, "mutmut", "run", "__generate_only__"], dest, _env())
-    every = sorted(_statuses(dest))
+    before = _statuses(dest)
+    every = sorted(before)
     chosen = random.Random(seed).sample(every, sample) if 0 < sample < len(every) else every
+    todo = [k for k in chosen if before[k] in ("survived", "no tests")] if only_survivors \
+        else chosen
     t0 = time.monotonic()
-    cmd = [*nice, "mutmut", "run", "--max-children", "1", *chosen]
+    cmd = [*nice, "mutmut", "run", "--max-children", "1", *todo]
     with subprocess.Popen(cmd, cwd=dest, env=_env(), stdout=subprocess.DEVNULL,
                           stderr=subprocess.DEVNULL, start_new_session=True) as proc:  # fmt: skip
         try:
@@ -163,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nice", type=int, default=15)
     ap.add_argument("--sample", type=int, default=60, help="mutants drawn per group (0: all)")
     ap.add_argument("--seed", type=int, default=15)
+    ap.add_argument("--rejudge", action="store_true",
+                    help="run the survivors of an earlier run in --work again, against this "
+                    "checkout's tests/ (the same sources, mutants and sample)")
     args = ap.parse_args(argv)
     unknown = set(args.groups) - set(GROUPS)
     if unknown:
@@ -174,8 +201,9 @@ def main(argv: list[str] | None = None) -> int:
           f"wall s |  ({args.rev}, tests {args.tests_rev or args.rev})\n"
           "|---|---|---|---|---|---|---|---|---|")
     for g in args.groups or list(GROUPS):
-        dest = prepare(g, args.rev, args.tests_rev, args.work)
-        r = run_group(dest, args.minutes, args.nice, args.sample, args.seed)
+        dest = rejudge(g, args.work) if args.rejudge else prepare(g, args.rev, args.tests_rev,
+                                                                   args.work)
+        r = run_group(dest, args.minutes, args.nice, args.sample, args.seed, args.rejudge)
         (dest / "score.json").write_text(json.dumps(r, indent=1))
         cells = [r[k] for k in ("mutants", "sampled", "killed", "survived", "no tests",
                                 "not checked")]  # fmt: skip
