@@ -60,6 +60,9 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 
+KILLED = ("killed", "timeout", "segfault")  # mutmut's statuses of a mutant a test noticed
+
+
 def _run(cmd: list[str], cwd: Path, env: dict | None = None,
          timeout: float | None = None) -> subprocess.CompletedProcess:  # fmt: skip
     return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
@@ -141,7 +144,7 @@ def run_group(dest: Path, minutes: float, niceness: int, sample: int,
               seed: int, only_survivors: bool = False) -> dict[str, object]:  # fmt: skip
     """mutmut's mutants of the group (and its stats: which tests call which function), then
     ``sample`` of them drawn with ``seed`` (0: all) run for at most ``minutes`` wall time
-    (``only_survivors``: those of the sample that survived before); the counts, the score
+    (``only_survivors``: those of the sample not killed before); the counts, the score
     over the mutants checked, and the survivors."""
     nice = ["nice", "-n", str(niceness)]
     # a filter that matches nothing: mutmut generates the mutants and its stats, then stops
@@ -149,8 +152,7 @@ def run_group(dest: Path, minutes: float, niceness: int, sample: int,
     before = _statuses(dest)
     every = sorted(before)
     chosen = random.Random(seed).sample(every, sample) if 0 < sample < len(every) else every
-    todo = [k for k in chosen if before[k] in ("survived", "no tests")] if only_survivors \
-        else chosen
+    todo = [k for k in chosen if before[k] not in KILLED] if only_survivors else chosen
     t0 = time.monotonic()
     cmd = [*nice, "mutmut", "run", "--max-children", "1", *todo]
     with subprocess.Popen(cmd, cwd=dest, env=_env(), stdout=subprocess.DEVNULL,
@@ -167,7 +169,7 @@ def run_group(dest: Path, minutes: float, niceness: int, sample: int,
         counts[s] = counts.get(s, 0) + 1
     survivors = sorted(k for k, s in status.items() if s in ("survived", "no tests"))
     (dest / "survivors.txt").write_text("".join(f"{k}: {status[k]}\n" for k in survivors))
-    killed = counts.get("killed", 0) + counts.get("timeout", 0) + counts.get("segfault", 0)
+    killed = sum(counts.get(k, 0) for k in KILLED)
     checked = killed + counts.get("survived", 0) + counts.get("no tests", 0) \
         + counts.get("suspicious", 0)
     return {"mutants": len(every), "sampled": len(chosen), "killed": killed,
@@ -188,8 +190,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sample", type=int, default=60, help="mutants drawn per group (0: all)")
     ap.add_argument("--seed", type=int, default=15)
     ap.add_argument("--rejudge", action="store_true",
-                    help="run the survivors of an earlier run in --work again, against this "
-                    "checkout's tests/ (the same sources, mutants and sample)")
+                    help="run the mutants an earlier run in --work did not kill (survived, no "
+                    "tests, not checked) again, against this checkout's tests/ (the same "
+                    "sources, mutants and sample)")
     args = ap.parse_args(argv)
     unknown = set(args.groups) - set(GROUPS)
     if unknown:
