@@ -92,6 +92,9 @@ def test_adaptive_rollback_holds_tolerance_where_fixed_mean_step_fails() -> None
                                       atol=1e-6, atol_units={"N": 1.0}, step_max=0.02,
                                       step_min=1e-7))  # fmt: skip
     assert res.failure is None and res.stats.rejected > 0 and res.stats.forced == 0
+    # the step grows by what the error allows, not blindly (26 of 151 rejected; growing 5x
+    # after every accepted step rejects about as many as it accepts)
+    assert res.stats.rejected < 0.3 * res.stats.steps
     assert err_a < 1e-3, err_a  # apex within 1 mm of the 1 m drop height
     mean = 1.2 / res.stats.steps
     assert res.stats.h_max > 100 * res.stats.h_min  # small in contact, large in flight

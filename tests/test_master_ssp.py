@@ -62,6 +62,7 @@ def test_import_ssd_with_ssv_file_and_cli(tmp_path) -> None:
         '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
         ' version="1.0" name="p"><ssv:Parameters>'
         '<ssv:Parameter name="cyl.p_A0"><ssv:Real value="7e6"/></ssv:Parameter>'
+        '<ssv:Parameter name="cyl.p_B0"><ssv:Integer value="2000000"/></ssv:Parameter>'
         "</ssv:Parameters></ssv:ParameterSet>")
     (tmp_path / "sys.ssd").write_text(
         '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
@@ -72,6 +73,7 @@ def test_import_ssd_with_ssv_file_and_cli(tmp_path) -> None:
         '<ssd:DefaultExperiment startTime="0" stopTime="0.05"/></ssd:SystemStructureDescription>')
     system, data = import_ssp(tmp_path / "sys.ssd")
     assert system.components["cyl"].parameters["p_A0"] == 7e6
+    assert system.components["cyl"].parameters["p_B0"] == 2e6
     assert main(["simulate", str(tmp_path / "sys.ssd"), "--out", str(tmp_path / "run"),
                  "--step", "0.01"]) == 0  # fmt: skip
     header, *rows = (tmp_path / "run" / "signals.csv").read_text().splitlines()
@@ -79,9 +81,31 @@ def test_import_ssd_with_ssv_file_and_cli(tmp_path) -> None:
     assert float(rows[0].split(",")[header.split(",").index("cyl.p_A [Pa]")]) == pytest.approx(7e6)
 
 
+def test_ssv_values_of_each_kind() -> None:
+    """A parameter set as other tools write it: Real, Integer and Boolean values (a
+    Boolean as 1.0 / 0.0); a value of another kind (String) is not a number we take."""
+    import xml.etree.ElementTree as ET
+
+    from cosim.master.ssp import NS, _values
+
+    pset = ET.fromstring(
+        f'<ssv:ParameterSet xmlns:ssv="{NS["ssv"]}" version="1.0" name="p"><ssv:Parameters>'
+        '<ssv:Parameter name="a"><ssv:Real value="1.5"/></ssv:Parameter>'
+        '<ssv:Parameter name="n"><ssv:Integer value="3"/></ssv:Parameter>'
+        '<ssv:Parameter name="on"><ssv:Boolean value="true"/></ssv:Parameter>'
+        '<ssv:Parameter name="off"><ssv:Boolean value="false"/></ssv:Parameter>'
+        '<ssv:Parameter name="s"><ssv:String value="x"/></ssv:Parameter>'
+        "</ssv:Parameters></ssv:ParameterSet>")
+    assert _values(pset) == {"a": 1.5, "n": 3.0, "on": 1.0, "off": 0.0}
+
+
 def test_ssp_bad_input(tmp_path) -> None:
     with pytest.raises(ModelError, match="not found"):
         import_ssp(tmp_path / "none.ssp")
+    with zipfile.ZipFile(tmp_path / "empty.ssp", "w") as z:
+        z.writestr("README.txt", "no system here")
+    with pytest.raises(ModelError, match="no SystemStructure.ssd at its root"):
+        import_ssp(tmp_path / "empty.ssp")
     (tmp_path / "bad.ssd").write_text("<not xml")
     with pytest.raises(ModelError, match="cannot read XML"):
         import_ssp(tmp_path / "bad.ssd")

@@ -91,6 +91,7 @@ def test_bond_accuracy_and_per_step_energy_against_the_reference(ref) -> None:
     assert dp < 3.3e-3, dp
     work = abs(energy["hydraulics_work_J"])
     assert work > 5e3  # the lift does work (m g h of the boom and load)
+    assert energy["bond"] == "boom.lift"  # run.json's record names its bond
     assert energy["residual_abs_J"] < 1e-3 * work, energy
     assert abs(energy["residual_J"]) <= energy["residual_abs_J"]
 
