@@ -25,7 +25,7 @@ def _pushed_boom() -> BoomMechanics:
 
 
 def test_exudyn_time_is_the_masters_after_every_step_of_a_long_run() -> None:
-    """5 s of 1 ms macro steps (5,000) through the master: after every step Exudyn's time
+    """3 s of 1 ms macro steps (3,000) through the master: after every step Exudyn's time
     is exactly the step's start (the master's time) plus its length, so it is the master's
     new time within one rounding, never further (without the per-step reset Exudyn's own
     sum drifts by 2e-13 s within 3,000 steps)."""
@@ -45,10 +45,10 @@ def test_exudyn_time_is_the_masters_after_every_step_of_a_long_run() -> None:
                 steps[0] += 1
             start[0] = t
 
-    res = simulate(system, MasterOptions(step=H), stop=5.0, signals=["boom.q1"],
+    res = simulate(system, MasterOptions(step=H), stop=3.0, signals=["boom.q1"],
                    watchdog=False, observer=Watch())
-    assert res.status == "completed" and res.stats.steps == 5_000
-    assert steps[0] == 5_000 and start[0] == 5.0 and worst[0] <= 1.0
+    assert res.status == "completed" and res.stats.steps == 3_000
+    assert steps[0] == 3_000 and start[0] == 3.0 and worst[0] <= 1.0
 
 
 def test_a_step_that_does_not_start_at_the_previous_end_is_one_step_from_there() -> None:

@@ -144,7 +144,7 @@ def test_each_status_exits_with_its_readme_code(status: str, tmp_path: Path) -> 
     if spec[0].endswith(".toml"):
         p = cosim("simulate", str(_system_file(tmp_path, *spec)), "--out", str(out))
     else:
-        p = cosim("run", "--fidelity", "kinematic", "-q", *spec, "--out", str(out))
+        p = cosim("run", "--fidelity", "kinematic", "-q", "--no-plots", *spec, "--out", str(out))
     assert p.returncode == _readme_exit_codes()[status], (p.returncode, p.stderr)
     assert json.loads((out / "run.json").read_text())["status"] == status
     assert "Traceback" not in p.stderr
