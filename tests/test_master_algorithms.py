@@ -123,6 +123,10 @@ def test_algebraic_loop_is_iterated_when_all_can_roll_back() -> None:
     assert res.info["algebraic_loops"]
     assert res.recorder["a.y"][-1] == pytest.approx(2.0, abs=1e-8)  # y = 0.5 y + 1
     assert res.stats.loop_iterations > 5 * res.stats.steps
+    stats = res.info["step_stats"]  # run.json's record of the same run
+    assert stats["macro_steps"] == res.stats.steps == 5
+    assert stats["loop_iterations"] == res.stats.loop_iterations
+    assert stats["step_min_s"] == stats["step_max_s"] == pytest.approx(0.1)
 
 
 def test_algebraic_loop_without_rollback_is_reported(tmp_path, capsys) -> None:
