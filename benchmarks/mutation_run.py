@@ -147,15 +147,18 @@ def run_group(dest: Path, minutes: float, niceness: int, sample: int,
     (``only_survivors``: those of the sample not killed before); the counts, the score
     over the mutants checked, and the survivors."""
     nice = ["nice", "-n", str(niceness)]
+    # an FMU's worker process (a new interpreter) imports the copy's mutated sources, not
+    # the cosim the venv has installed
+    env = {**_env(), "PYTHONPATH": str(dest / "mutants" / "src")}
     # a filter that matches nothing: mutmut generates the mutants and its stats, then stops
-    _run([*nice, "mutmut", "run", "__generate_only__"], dest, _env())
+    _run([*nice, "mutmut", "run", "__generate_only__"], dest, env)
     before = _statuses(dest)
     every = sorted(before)
     chosen = random.Random(seed).sample(every, sample) if 0 < sample < len(every) else every
     todo = [k for k in chosen if before[k] not in KILLED] if only_survivors else chosen
     t0 = time.monotonic()
     cmd = [*nice, "mutmut", "run", "--max-children", "1", *todo]
-    with subprocess.Popen(cmd, cwd=dest, env=_env(), stdout=subprocess.DEVNULL,
+    with subprocess.Popen(cmd, cwd=dest, env=env, stdout=subprocess.DEVNULL,
                           stderr=subprocess.DEVNULL, start_new_session=True) as proc:  # fmt: skip
         try:
             proc.wait(timeout=minutes * 60)
