@@ -162,3 +162,21 @@ def test_tolerance_reaches_the_fmus_own_integrator(fmi_version: str) -> None:
     assert err_tight < 1e-6 < err_loose < 1e-2  # measured 6e-8 and 1.2e-4
     with pytest.raises(ModelError, match="tolerance = -1.0 must be a relative tolerance"):
         FMUComponent("a", fmu_path("HydraulicCylinder", fmi_version), tolerance=-1.0)
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_metadata_names_the_file_its_digest_and_the_standard(fmi_version: str) -> None:
+    """What run.json records of an FMU component: its file, that file's SHA-256 (hashed
+    here), its GUID / instantiation token and the FMI version and model it declares."""
+    import hashlib
+
+    from fmpy import read_model_description
+
+    path = fmu_path("HydraulicCylinder", fmi_version)
+    md = read_model_description(str(path))
+    meta = FMUComponent("cyl", path).metadata()
+    assert meta["fmu"] == str(path)
+    assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert meta["fmi_version"] == md.fmiVersion and meta["fmi_version"][0] == fmi_version[0]
+    assert meta["guid"] == (md.instantiationToken if fmi_version == "3.0" else md.guid)
+    assert meta["model_name"] == md.modelName
