@@ -259,6 +259,10 @@ def test_rate_violation_is_marked(tmp_path: Path) -> None:
     info = json.loads((tmp_path / "out" / "run.json").read_text())
     assert info["status"] == "completed-with-violations" and info["mission"]["complete"]
     assert [v for v in info["violations"] if "pitch" in v and "above its limit" in v]
+    # a suspect result: checked against the next rung, which repeats it, so it stays at 10 ms
+    est = info["error_estimate"]
+    assert est["companion"]["step_s"] == 0.005 and est["same_events"] and est["missed"] == []
+    assert info["refinement"]["step_s"] == 0.01 and (tmp_path / "out" / "error_bar").is_dir()
     rows = (tmp_path / "out" / "signals.csv").read_text().splitlines()
     head = rows[0].split(",")
     data = np.array([r.split(",") for r in rows[1:]], float)
@@ -357,14 +361,15 @@ def test_ctrl_c_keeps_what_the_run_computed(user: Path) -> None:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 120
-    while not out.is_dir() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.05)  # the run folder appears just before the master's loop starts
+    while not (out / "run.json").is_file() and time.monotonic() < deadline and \
+            proc.poll() is None:
+        time.sleep(0.05)  # run.json ("running") is written as the master's loop starts
     time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert err.strip().splitlines() == ["cosim: interrupted (results so far are in the run "
-                                        "folder)"]
+    assert err.strip().splitlines() == ["cosim: interrupted (Ctrl-C); the results so far are "
+                                        "in the run folder"]
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted" and 0.0 < info["t_end_s"] < 600.0
     assert len((out / "signals.csv").read_text().splitlines()) > 2
@@ -372,12 +377,13 @@ def test_ctrl_c_keeps_what_the_run_computed(user: Path) -> None:
 
 
 def test_an_fmu_refusing_its_parameters_is_one_line_naming_them(user: Path) -> None:
-    """A hydraulics file with a value the FMU refuses at initialisation: exit 2 (nothing
-    ran), one line quoting the FMU's own message, run.json and an empty signals.csv kept."""
+    """A hydraulics file with a value the FMU refuses at initialisation (given as the FMU's
+    own parameter, past the hydraulics schema): exit 2 (nothing ran), one line quoting the
+    FMU's own message, run.json and an empty signals.csv kept."""
     far = _copy_models(user / "site")
     hyd = (far / "hydraulics.toml").read_text()
-    (far / "hydraulics.toml").write_text(
-        hyd.replace("[actuator.main]\n", "[actuator.main]\nbeta_hose = -5.0\n", 1))
+    (far / "hydraulics.toml").write_text(hyd.replace(
+        "[actuator.main]\n", "[actuator.main]\nfmu_parameters = { beta_hose = -5.0 }\n", 1))
     r = cosim("run", "--scenario", str(far / "mission.toml"), "--out", "run", cwd=user)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()

@@ -1,10 +1,9 @@
 """Step refinement (cosim.master.refinement): a run that ends unstable at its step is run
 again on finer rungs, and only what is still unstable on the finest rung says so.
 
-The real case: the mission on the load-sensing pump at a 2.2 MPa margin. At the default
-10 / 5 ms the held pitch cylinder chatters (watchdog at 5.75 s); at 5 / 2.5 ms it holds to
-49.8 s and at 2 / 1 ms and 1 / 0.5 ms the whole mission agrees (the same 12 events). The
-tests run its first 8 s, where the 5 ms rung is clean.
+The real case: the mission with the boom's force laws off (friction frozen over the macro
+step). At the default 10 / 5 ms the held pitch cylinder's stick-slip turns to chatter
+(watchdog at 3.83 s); at 5 / 2.5 ms it is resolved. The tests run its first 8 s.
 """
 
 from __future__ import annotations
@@ -18,11 +17,11 @@ import pytest
 
 from cosim.errors import ModelError
 from cosim.master.refinement import DEFAULT_LADDER, Rung, ladder, needs_finer
+from cosim.mission.error_bar import SUSPECT_TOLERANCE
 from cosim.studies.metrics import refinement_metrics
 from cosim.studies.report import _rung_outcome
 
-LOW_MARGIN = {"hydraulics.supply.kind": "ls_pump", "hydraulics.supply.dp_margin": 2.2e6,
-              "simulation.stop_time": 8.0}
+UNRESOLVED = {"simulation.force_laws": False, "simulation.stop_time": 8.0}
 
 
 def test_ladder_halves_down_to_1_ms_at_the_solver_ratio() -> None:
@@ -64,7 +63,7 @@ def test_bad_ladder_in_a_scenario_is_bad_input_before_any_run(tmp_path: Path) ->
     with pytest.raises(ModelError, match=r"simulation.refine: 0.003 s must be > 0 and divide"):
         run_mission(overrides={"simulation.refine": [0.003]}, out_dir=tmp_path / "r",
                     plots=False)
-    with pytest.raises(ModelError, match=r"simulation.error_bar = 'no': needs true or false"):
+    with pytest.raises(ModelError, match=r"simulation.error_bar=no: needs true or false"):
         run_mission(overrides={"simulation.error_bar": "no"}, out_dir=tmp_path / "r",
                     plots=False)
     assert not (tmp_path / "r" / "run.json").exists()
@@ -74,26 +73,32 @@ def test_bad_ladder_in_a_scenario_is_bad_input_before_any_run(tmp_path: Path) ->
 def refined(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     from cosim.studies.mission import mission_case
 
-    out = tmp_path_factory.mktemp("low_margin") / "case"
-    return out, mission_case(dict(LOW_MARGIN), out)
+    out = tmp_path_factory.mktemp("unresolved") / "case"
+    return out, mission_case(dict(UNRESOLVED), out)
 
 
 def test_unstable_run_is_run_again_finer_and_keeps_every_rung(refined) -> None:
     """10 / 5 ms trips the watchdog on the pitch cylinder before 8 s; the case goes on at
-    5 / 2.5 ms, which runs the 8 s clean (``incomplete``: the stop time came first). The
-    coarse rung's results are kept beside it, the final ones are the fine rung's own."""
+    5 / 2.5 ms, which runs the 8 s clean (``incomplete``: the stop time came first) and,
+    having climbed, gets its error bar from 2 / 1 ms. The coarse rung's results are kept
+    beside it, the final ones are the fine rung's own."""
     out, row = refined
     info = json.loads((out / "run.json").read_text())
     ref = info["refinement"]
     assert [r["step_s"] for r in ref["rungs"]] == [0.01, 0.005]
     assert [r["solver_step_s"] for r in ref["rungs"]] == [0.005, 0.0025]
     first, last = ref["rungs"]
-    assert first["status"] == "unstable" and 5.0 < first["t_end_s"] < 7.0
+    assert first["status"] == "unstable" and 3.0 < first["t_end_s"] < 5.0
     assert "boom.s_dot_pitch" in first["failure"]
     assert last["status"] == "incomplete" and last["t_end_s"] == pytest.approx(8.0)
     assert ref["refined"] and not ref["finest_unstable"]
     assert info["status"] == "incomplete" and info["options"]["step"] == 0.005
     assert info["watchdog"]["trips"] == []
+    # a run that climbed is checked against the next rung though no error bar was asked for
+    est = info["error_estimate"]
+    assert est["companion"]["step_s"] == 0.002 and est["same_events"]
+    assert 0.0 < est["quantities"]["head_m"]["estimate"] < SUSPECT_TOLERANCE["head_m"]
+    assert est["missed"] == [] and last["tolerance_missed"] == []
     coarse = json.loads((out / "rungs" / "step-10ms" / "run.json").read_text())
     assert coarse["status"] == "unstable" and coarse["t_end_s"] == first["t_end_s"]
     t = np.loadtxt(out / "signals.csv", delimiter=",", skiprows=1, usecols=0)
@@ -112,7 +117,7 @@ def test_without_refinement_the_same_case_is_unstable(tmp_path: Path) -> None:
     finest rung', and the study row says so."""
     from cosim.studies.mission import mission_case
 
-    row = mission_case({**LOW_MARGIN, "simulation.refine": []}, tmp_path / "case")
+    row = mission_case({**UNRESOLVED, "simulation.refine": []}, tmp_path / "case")
     info = json.loads((tmp_path / "case" / "run.json").read_text())
     assert row["status"] == "unstable" and "s_dot_pitch" in row["error"]
     assert info["refinement"]["rungs"][0]["status"] == "unstable"

@@ -121,6 +121,20 @@ static int build_params(Engine *e, HydSystem *sys) {
     sys->dp_reg = v[VR_dp_reg];
     sys->V_pump = v[VR_V_pump];
     sys->beta_pump = v[VR_beta_pump];
+    sys->tau_pump = v[VR_tau_pump];
+    sys->tau_LS = v[VR_tau_LS];
+    sys->comp = (int)lround(v[VR_compensator]);
+    sys->dp_comp = v[VR_dp_comp];
+    sys->p_LS_relief = v[VR_p_LS_relief];
+    sys->eta_hm = v[VR_eta_hm];
+    sys->p_relief_P = v[VR_p_relief_P];
+    sys->G_relief_P = sys->Q_pump / (0.05 * sys->p_relief_P); /* as the port reliefs */
+    if (!(sys->p_relief_P > sys->p_S))
+        return engine_error(e, ENG_ERROR, "parameter p_relief_P = %g Pa must be above the "
+                            "pressure cut-off p_S = %g Pa", sys->p_relief_P, sys->p_S);
+    if (fabs(v[VR_compensator] - sys->comp) > 1e-9)
+        return engine_error(e, ENG_ERROR, "parameter compensator = %g must be 0 (none), 1 (pre) "
+                            "or 2 (post, flow sharing)", v[VR_compensator]);
 #endif
     if (!(sys->p_S > sys->p_T))
         return engine_error(e, ENG_ERROR, "parameter p_S = %g Pa must be above p_T = %g Pa",
@@ -195,6 +209,9 @@ static void outputs_of(const Engine *e, const HydSystem *sys, const double *v, d
     vout[VR_p_P] = sup.p_P;
     vout[VR_Q_P] = sup.Q_P;
     vout[VR_p_LS] = sup.p_LS;
+    vout[VR_eps_P] = sup.eps;
+    vout[VR_P_shaft] = sup.P_shaft;
+    vout[VR_Q_relief_P] = sup.Q_relief;
 #endif
 }
 
@@ -355,6 +372,68 @@ int engine_do_step(Engine *e, double step_size) {
     e->st.v[VR_time] += step_size;
     for (int i = 0; i < N_VARS; i++) e->st.v[i] += step_size * e->st.rate[i];
     e->outputs_valid = 0;
+    return ENG_OK;
+}
+
+int engine_derivatives(Engine *e, double dy[]) {
+    if (e->st.mode != MODE_STEP)
+        return engine_error(e, ENG_ERROR, "derivatives: the FMU is not initialized");
+    HydInputs in[N_ACT];
+    inputs_of(e, e->st.v, 0.0, in);
+    hyd_rhs(&e->sys, in, e->st.y, dy);
+    return ENG_OK;
+}
+
+int engine_get_me(Engine *e, const unsigned int vr[], size_t n, double value[]) {
+    double dy[N_Y];
+    int have_dy = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] < N_VARS) {
+            const int status = engine_get(e, &vr[i], 1, &value[i]);
+            if (status != ENG_OK) return status;
+        } else if (vr[i] < N_VARS + N_Y) {
+            value[i] = e->st.y[vr[i] - N_VARS];
+        } else if (vr[i] < N_VARS + 2 * N_Y) {
+            if (!have_dy && engine_derivatives(e, dy) != ENG_OK) return ENG_ERROR;
+            have_dy = 1;
+            value[i] = dy[vr[i] - N_VARS - N_Y];
+        } else {
+            return engine_error(e, ENG_ERROR, "unknown value reference %u", vr[i]);
+        }
+    }
+    return ENG_OK;
+}
+
+int engine_set_time(Engine *e, double time) {
+    e->st.v[VR_time] = time;
+    e->outputs_valid = 0;
+    return ENG_OK;
+}
+
+static int check_states(Engine *e, size_t n) {
+    if (n != N_Y) return engine_error(e, ENG_ERROR, "%zu continuous states for %d", n, N_Y);
+    return ENG_OK;
+}
+
+int engine_set_states(Engine *e, const double x[], size_t n) {
+    if (check_states(e, n) != ENG_OK) return ENG_ERROR;
+    memcpy(e->st.y, x, sizeof(double) * N_Y);
+    e->outputs_valid = 0;
+    return ENG_OK;
+}
+
+int engine_get_states(Engine *e, double x[], size_t n) {
+    if (check_states(e, n) != ENG_OK) return ENG_ERROR;
+    memcpy(x, e->st.y, sizeof(double) * N_Y);
+    return ENG_OK;
+}
+
+/* Scales of the states: pressures 10 MPa, spool position 1, spool velocity 100 1/s. */
+int engine_state_nominals(Engine *e, double nominal[], size_t n) {
+    static const double per_actuator[HYD_NY] = {1e7, 1e7, 1.0, 100.0};
+    if (check_states(e, n) != ENG_OK) return ENG_ERROR;
+    for (size_t i = 0; i < n; i++)
+        nominal[i] = i < (size_t)HYD_NY * N_ACT ? per_actuator[i % HYD_NY] : 1e7;
     return ENG_OK;
 }
 

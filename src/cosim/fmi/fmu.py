@@ -1,4 +1,6 @@
-"""FMU adapter: an FMI 2.0 or 3.0 co-simulation FMU as a cosim component, through fmpy.
+"""FMU adapter: an FMI 1.0, 2.0 or 3.0 FMU as a cosim component, through fmpy: its
+co-simulation interface, or its Model Exchange one integrated over each macro step
+(:mod:`cosim.fmi.model_exchange`; ``interface`` chooses where an FMU has both).
 
 - Value references are resolved once; the step loop calls the FMU's C functions
   (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) directly through ctypes on
@@ -39,15 +41,17 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError, TerminationRequested
-from cosim.fmi import relative_tolerance
+from cosim.fmi import instances, relative_tolerance
 from cosim.fmi.files import (
     check_fmu_zip,
+    check_platform,
     file_sha256,
     remove_stale_folders,
     resolve_fmu,
     safe_extract,
 )
 from cosim.fmi.portmap import SLOPE_UNITS, PortMap, known_unit, parse_port_map, parse_quantity
+from cosim.fmi.variables import INT_RANGE, array_size, kind_of, start_values
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor, si_factor
 
@@ -58,67 +62,13 @@ def _si_unit(unit: str) -> str:
     return UNITS[unit][0] if unit in UNITS else unit
 
 
-_KINDS = {"Real": "real", "Float64": "real", "Float32": "float", "Integer": "int",
-          "Enumeration": "int", **{t: "int" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32",
-          "UInt32", "Int64", "UInt64")}, "Boolean": "bool", "String": "text",
-          "Binary": "text"}  # fmt: skip
-
-
-_INT_RANGE = {t: ((-(2 ** (b - 1)), 2 ** (b - 1) - 1) if t[0] == "I" else (0, 2**b - 1))
-              for t, b in (("Int8", 8), ("UInt8", 8), ("Int16", 16), ("UInt16", 16),
-                           ("Int32", 32), ("UInt32", 32), ("Int64", 64), ("UInt64", 64))}
-_INT_RANGE["Integer"] = _INT_RANGE["Enumeration"] = _INT_RANGE["Int32"]
-
-
-def _kind(fmi_type: str) -> str | None:
-    """real (the Float64 fast path), float, int, bool, text or None (not supported)."""
-    return _KINDS.get(fmi_type)
-
-
-def _array_size(v: Any, theirs: dict[str, Any]) -> int | None:
-    """Number of elements of an FMI 3 array variable (None: a scalar)."""
-    dims = getattr(v, "dimensions", None) or []
-    if not dims:
-        return None
-    n = 1
-    for d in dims:
-        if d.start is not None:
-            n *= int(d.start)
-        else:
-            ref = d.variable if d.variable is not None else next(
-                (w for w in theirs.values() if w.valueReference == d.valueReference), None)
-            if ref is None or ref.start is None:
-                raise ModelError(f"array variable {v.name!r}: dimension without a size "
-                                 "(structural parameter without start)")
-            n *= int(ref.start)
-    return n
-
-
-def _starts(v: Any, n: int) -> list[float]:
-    """Start values of a variable's elements as numbers (0 where none)."""
-    if v.start is None or v.start == "":
-        return [0.0] * n
-    parts = str(v.start).split()
-    if v.type == "Boolean":
-        vals = [1.0 if x in ("true", "1") else 0.0 for x in parts]
-    else:
-        try:
-            vals = [float(x) for x in parts]
-        except ValueError:
-            raise ModelError(f"variable {v.name!r}: start {v.start!r} is not numeric") from None
-    if len(vals) == 1 and n > 1:
-        vals *= n
-    if len(vals) != n:
-        raise ModelError(f"variable {v.name!r}: {len(vals)} start values for {n} elements")
-    return vals
-
-
 #: how many of an FMU's last warnings and errors a failure message quotes
 _MESSAGES_KEPT = 3
 
 
 class FMUComponent(Component):
-    """A co-simulation FMU (FMI 2.0 or 3.0) as a component. See the module docstring."""
+    """An FMU (FMI 1.0, 2.0, 3.0; co-simulation or Model Exchange) as a component. See the
+    module docstring."""
 
     def __init__(
         self,
@@ -131,6 +81,7 @@ class FMUComponent(Component):
         slope: dict[str, Any] | None = None,
         settle: dict[str, Any] | None = None,
         tolerance: float | None = None,
+        interface: str | None = None,
     ) -> None:
         """``slope = {output = "k_h", of = "F", by = "s_dot", dv = 1e-3}`` adds an output
         ``k_h = -d(F)/d(x)`` (the locked stiffness of a cylinder without one) measured at every
@@ -141,12 +92,16 @@ class FMUComponent(Component):
         ``time`` s before the start that drives an output to a target (see :meth:`_settle`),
         for an FMU that cannot take a consistent initial state as parameters.
         ``tolerance``: the relative tolerance the FMU's own integrator is asked for
-        (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default)."""
+        (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default), or
+        of the integrator of a Model Exchange FMU. ``interface``: "co-simulation" or
+        "model-exchange" (None: co-simulation where the FMU has it)."""
         super().__init__(name)
         self.tolerance = relative_tolerance(name, tolerance)
         self._messages: collections.deque[str] = collections.deque(maxlen=_MESSAGES_KEPT)
         self.settle = dict(settle or {})
         self.settle_report: dict[str, Any] = {}
+        self._me: Any = None  # a Model Exchange FMU's integrator
+        self._me_report: dict[str, Any] = {}  # what it did, kept after terminate
         input_start = dict(start or {})
         self.path = resolve_fmu(path)
         check_fmu_zip(self.path)
@@ -154,18 +109,23 @@ class FMUComponent(Component):
             md = read_model_description(str(self.path), validate=False)
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions on bad XML
             raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc})") from None
-        if md.coSimulation is None:
-            raise ModelError(f"FMU {self.path} has no co-simulation interface; export it for "
-                             "co-simulation (FMI 2.0 or 3.0)")  # fmt: skip
         self.md = md
-        self.fmi3 = md.fmiVersion.startswith("3")
-        if not (self.fmi3 or md.fmiVersion.startswith("2")):
-            raise ModelError(f"FMU {self.path}: FMI {md.fmiVersion} not supported (2.0, 3.0)")
-        self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
-        self.can_interpolate_inputs = (not self.fmi3) and bool(
-            md.coSimulation.canInterpolateInputs)
-        self.can_get_output_rates = int(md.coSimulation.maxOutputDerivativeOrder or 0) >= 1
-        self.can_vary_step = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
+        self.major = instances.fmi_major(md, self.path)
+        if self.major == 1:
+            instances.fmi1_capabilities(md, self.path)
+        self.fmi3 = self.major == 3
+        self.interface = instances.choose_interface(md, self.path, interface)
+        self.model_exchange = self.interface == instances.MODEL_EXCHANGE
+        caps = instances.interface_of(md, self.interface)
+        check_platform(self.path, self.major, caps.modelIdentifier)
+        self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
+        cs = None if self.model_exchange else caps
+        self.can_interpolate_inputs = self.model_exchange or (  # ME: by the stepper
+            self.major < 3 and bool(cs and cs.canInterpolateInputs))
+        self.can_get_output_rates = self.model_exchange or int(
+            getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1  # ME: by the stepper
+        self.can_vary_step = self.model_exchange or bool(
+            getattr(cs, "canHandleVariableCommunicationStepSize", False))
         theirs = {v.name: v for v in md.modelVariables}
         maps = parse_port_map(name, dict(port_map or {}))
         for ours, m in maps.items():
@@ -184,7 +144,7 @@ class FMUComponent(Component):
         self._unit: dict[str, str] = {}
         self.text_parameters: dict[str, str] = {}  # String (and Binary, hex) parameters
         self.skipped: dict[str, str] = {}  # FMU variables that are no port, and why
-        sizes = {v.name: _array_size(v, theirs) for v in md.modelVariables}
+        sizes = {v.name: array_size(v, theirs) for v in md.modelVariables}
         ins: list[Port] = []
         outs: list[tuple[Any, str, str]] = []
         typed_ins: list[Port] = []
@@ -194,7 +154,7 @@ class FMUComponent(Component):
             unit = (m.unit or units.get(ours) or v.unit
                     or (v.declaredType.unit if v.declaredType else None))  # fmt: skip
             unit = unit or "1"
-            kind = _kind(v.type)
+            kind = kind_of(v.type)
             n = sizes[v.name]
             names = [ours] if n is None else [f"{ours}[{i + 1}]" for i in range(n)]
             for el in names:
@@ -218,8 +178,8 @@ class FMUComponent(Component):
             if kind is None or n == 0:
                 self.skipped[v.name] = f"{v.type} {v.causality}: not supported"
                 continue
-            starts = _starts(v, len(names))
-            for el, x0 in zip(names, starts, strict=True):
+            x0s = start_values(v, len(names))
+            for el, x0 in zip(names, x0s, strict=True):
                 value = x0 * self._factor[el] + self._offset[el]
                 if v.causality == "input":
                     port = Port(el, "input", _si_unit(unit) if kind != "bool" else "1",
@@ -233,16 +193,16 @@ class FMUComponent(Component):
         ins += typed_ins  # Float64 first: one ctypes array for them in the step loop
         input_names = {p.name for p in ins}
         deps = {u.variable.name: u.dependencies for u in md.outputs}
-        real_outs = [o for o in outs if _kind(o[0].type) == "real"]
-        for v, ours, unit in real_outs + [o for o in outs if _kind(o[0].type) != "real"]:
+        real_outs = [o for o in outs if kind_of(o[0].type) == "real"]
+        for v, ours, unit in real_outs + [o for o in outs if kind_of(o[0].type) != "real"]:
             d = deps.get(v.name)
             dep = None if d is None else tuple(
                 self._ours.get(x.name, x.name) for x in d
                 if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
             nominal = getattr(v, "nominal", None)  # FMI's scaling magnitude, in SI
-            self.outputs.append(Port(ours, "output", _si_unit(unit) if _kind(v.type) != "bool"
+            self.outputs.append(Port(ours, "output", _si_unit(unit) if kind_of(v.type) != "bool"
                                      else "1", v.description or "", 0.0, dep,
-                                     None if nominal is None or _kind(v.type) != "real"
+                                     None if nominal is None or kind_of(v.type) != "real"
                                      else abs(float(nominal) * self._factor[ours])))
         for key, value in input_start.items():  # start values of inputs (SI)
             i = next((j for j, p in enumerate(ins) if p.name == key), None)
@@ -277,6 +237,7 @@ class FMUComponent(Component):
         self._t = 0.0
         self._eval_ok = False  # evaluate_outputs: set in _compile (an FMU in this process)
         self._trial: Any = None  # the evaluate_outputs arguments whose trial inputs are set
+        self._end_at: float | None = None  # an FMU asked to end at the end of its last step
 
     def _setup_slope(self, slope: dict[str, Any]) -> None:
         where = f"{self.name}: slope {slope}"
@@ -334,33 +295,6 @@ class FMUComponent(Component):
                 for k, v in self.parameters.items() if v != self._param0.get(k)}  # fmt: skip
 
     # set-up -------------------------------------------------------------
-    def _instantiate(self, common: dict[str, str]) -> None:
-        """Load and instantiate the FMU with a logger that keeps its last warnings and errors
-        for the failure messages (:meth:`_said`) and run.json (``messages``) instead of
-        printing them."""
-        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions
-        from fmpy.fmi2 import fmi2CallbackLoggerTYPE as Logger2
-        from fmpy.fmi3 import FMU3Slave
-
-        said = self._messages
-        said.clear()
-
-        def keep(status: int, message: bytes | None, percent: bool) -> None:
-            if status >= 1 and message:  # warning and worse
-                text = message.decode("utf-8", "replace").strip()
-                said.append(text.replace("%%", "%") if percent else text)
-
-        if self.fmi3:
-            self.fmu = FMU3Slave(guid=self.md.instantiationToken, **common)
-            self.fmu.instantiate(logMessage=lambda env, status, cat, msg: keep(status, msg, False))
-        else:
-            callbacks = fmi2CallbackFunctions()  # FMI 2 messages are printf formats
-            callbacks.logger = Logger2(lambda env, name, status, cat, msg: keep(status, msg, True))
-            callbacks.allocateMemory = defaultCallbacks.allocateMemory
-            callbacks.freeMemory = defaultCallbacks.freeMemory
-            self.fmu = FMU2Slave(guid=self.md.guid, **common)
-            self.fmu.instantiate(callbacks=callbacks)
-
     def _said(self) -> str:
         """What the FMU logged (warnings, errors) since set-up, as a message suffix."""
         return f"; the FMU said: {' / '.join(self._messages)}" if self._messages else ""
@@ -374,18 +308,25 @@ class FMUComponent(Component):
         self._tmp = Path(tempfile.mkdtemp(prefix=f"cosim_{os.getpid()}_{self.name}_"))
         safe_extract(self.path, self._tmp)
         common = {"unzipDirectory": str(self._tmp), "instanceName": self.name,
-                  "modelIdentifier": self.md.coSimulation.modelIdentifier}  # fmt: skip
+                  "modelIdentifier": instances.interface_of(self.md, self.interface)
+                  .modelIdentifier}  # fmt: skip
+        self._messages.clear()
         try:
-            self._instantiate(common)
-            if not self.fmi3:
-                self.fmu.setupExperiment(tolerance=self.tolerance, startTime=t0)
-            self._write_parameters()
-            if self.fmi3:
-                self.fmu.enterInitializationMode(tolerance=self.tolerance, startTime=t0)
-            else:
-                self.fmu.enterInitializationMode()
-            self._set_values([p.name for p in self.inputs], [p.start for p in self.inputs])
-            self.fmu.exitInitializationMode()
+            self.fmu = instances.instantiate(self.md, self.major, self.interface, common,
+                                             self._messages)  # fmt: skip
+            info = instances.initialize(
+                self.fmu, self.major, self.interface, self.tolerance, t0,
+                self._write_parameters,
+                lambda: self._set_values([p.name for p in self.inputs],
+                                         [p.start for p in self.inputs]))  # fmt: skip
+            if self.model_exchange:
+                from cosim.fmi.model_exchange import ModelExchangeStepper
+
+                self._me = ModelExchangeStepper(self.fmu, self.md, self.major, self.tolerance,
+                                                t0, f"{self.name}: FMU {self.path.name}", info,
+                                                self._messages, bool(self.inputs))  # fmt: skip
+        except TerminationRequested:
+            raise
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions here
             raise SimulationError(f"{self.name}: FMU {self.path.name} failed to initialise at "
                                   f"t = {t0:g} s ({exc}){self._said()}") from None
@@ -393,7 +334,7 @@ class FMUComponent(Component):
         if self._n_in:  # the start values, as set_inputs would have left them
             x0 = np.array([q.start for q in self.inputs[:self._n_in]])
             self._np_in[:] = (x0 - self._o_in) / self._f_in
-        self._t = t0
+        self._t, self._end_at = t0, None
         if self.settle:
             self._settle(t0, t_user)
 
@@ -412,6 +353,7 @@ class FMUComponent(Component):
         n = max(1, int(round((t1 - t0) / h)))
         n_hold = min(n - 1, int(round(hold / h)))
         y = self.get_outputs()
+        y0 = float(y[i_y])
         for k in range(n):
             t = t0 + (t1 - t0) * k / n
             x[i_u] = (self.inputs[i_u].start if k >= n - n_hold else
@@ -426,8 +368,15 @@ class FMUComponent(Component):
         self.settle_report = {"output": st["output"], "target": target, "reached": float(y[i_y]),
                               "error": err, "time_s": t1 - t0}  # fmt: skip
         if abs(err) > 0.01 * max(abs(target), scale * 1e-3):
+            away = abs(err) > abs(y0 - target)  # the loop drove it the wrong way
+            self.settle_report["sign_reversed"] = away
             print(f"warning: {self.name}: the hold phase of FMU {self.path.name} brought "
-                  f"{st['output']} to {y[i_y]:.6g}, not {target:.6g}", file=sys.stderr)
+                  f"{st['output']} to {y[i_y]:.6g}, not {target:.6g}" + (
+                      f"; it moved away from the target as {st['input']} opened towards it: "
+                      f"the FMU's {st['output']} or {st['input']} has the opposite sign to "
+                      f"ours ({st['output']}: scale = -1 or {st['input']}: scale = -1 in its "
+                      "port map; 'cosim fmus check' tests both)" if away else ""),
+                  file=sys.stderr)  # fmt: skip
 
     def _groups(self, names: list[str]) -> list[tuple[Any, list[str]]]:
         """``names`` grouped by FMU variable (the elements of an array together)."""
@@ -450,9 +399,9 @@ class FMUComponent(Component):
 
     def _to_raw(self, v: Any, name: str, value: float) -> Any:
         raw = (value - self._offset[name]) / self._factor[name]
-        kind = _kind(v.type)
+        kind = kind_of(v.type)
         if kind == "int":  # rounded and held within the type's range (64-bit: as floats go)
-            lo, hi = _INT_RANGE.get(v.type, _INT_RANGE["Int32"])
+            lo, hi = INT_RANGE.get(v.type, INT_RANGE["Int32"])
             return min(max(int(round(raw)), lo), hi)
         return bool(raw) if kind == "bool" else raw
 
@@ -495,17 +444,19 @@ class FMUComponent(Component):
         written into its ``c_double`` arguments, but releasing the GIL (the FMU's solver)."""
         fmi3 = self.fmi3
         dll = ctypes.PyDLL(self.fmu.dll._name, handle=self.fmu.dll._handle)
-        p = "fmi3" if fmi3 else "fmi2"
-        self._set = dll[f"{p}SetFloat64" if fmi3 else "fmi2SetReal"]
-        self._get = dll[f"{p}GetFloat64" if fmi3 else "fmi2GetReal"]
-        self._step = self.fmu.dll[f"{p}DoStep"]
+
+        def fn(name: str) -> str:
+            return instances.c_function(self.fmu, self.major, name)
+
+        self._set, self._get = dll[fn("SetReal")], dll[fn("GetReal")]
+        self._step = self._me.c_step if self.model_exchange else self.fmu.dll[fn("DoStep")]
         c = self._c = ctypes.c_void_p(self.fmu.component)
         self._eval_args: dict[tuple[bytes, bytes], Any] = {}
         self._trial = None
-        real_in = [q.name for q in self.inputs if _kind(self._vars[q.name].type) == "real"]
+        real_in = [q.name for q in self.inputs if kind_of(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
         real_out = [q.name for q in self.outputs[:n_all_out]
-                    if _kind(self._vars[q.name].type) == "real"]  # fmt: skip
+                    if kind_of(self._vars[q.name].type) == "real"]  # fmt: skip
         n_in, n_out = len(real_in), len(real_out)
         self._typed_in = [q.name for q in self.inputs[n_in:]]
         self._typed_out = [q.name for q in self.outputs[n_out:n_all_out]]
@@ -527,16 +478,15 @@ class FMUComponent(Component):
         self._n_in, self._n_out = n_in, n_out
         self._eval_ok = (self._slope is None and not self._typed_in and not self._typed_out
                          and len(vr_in) == n_in)  # fmt: skip
-        if self.can_interpolate_inputs:
-            self._set_der = dll["fmi2SetRealInputDerivatives"]
+        if self.can_interpolate_inputs and not self.model_exchange:
+            self._set_der = dll[fn("SetRealInputDerivatives")]
             orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
             self._buf_der = (ctypes.c_double * n_in)()
             self._np_der = np.ctypeslib.as_array(self._buf_der)
             self._der_in_args = [(c, self._vr_in, ctypes.c_size_t(n_in), o, self._buf_der)
                                  for o in orders]  # fmt: skip
-        if self.can_get_output_rates:
-            self._get_der = dll[f"{p}GetOutputDerivatives" if fmi3
-                                else "fmi2GetRealOutputDerivatives"]  # fmt: skip
+        if self.can_get_output_rates and not self.model_exchange:  # ME: by the stepper
+            self._get_der = dll[fn("GetRealOutputDerivatives")]
             self._der_args: dict[bytes, Any] = {}
             if self.can_interpolate_inputs:
                 self._zero_der_args = (c, self._vr_in, ctypes.c_size_t(n_in), orders[0],
@@ -545,14 +495,17 @@ class FMUComponent(Component):
         self._get_args = self._value_args(self._vr_out, self._buf_out)
         self._u_typed = [q.start for q in self.inputs[n_in:]]
         self._t_c, self._h_c = ctypes.c_double(), ctypes.c_double()  # doStep's t and h
-        if fmi3:  # noSetFMUStatePriorToCurrentPoint, then the flags and lastSuccessfulTime
+        if self.model_exchange:  # ModelExchangeStepper.c_step(c, t, h)
+            self._step_args: tuple[Any, ...] = (c, self._t_c, self._h_c)
+        elif fmi3:  # noSetFMUStatePriorToCurrentPoint, then the flags and lastSuccessfulTime
             self._flags = [ctypes.c_bool() for _ in range(3)]
             self._last = ctypes.c_double()
-            self._step_args: tuple[Any, ...] = (
+            self._step_args = (
                 c, self._t_c, self._h_c, ctypes.c_bool(True),
                 *[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))  # fmt: skip
-        else:  # fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint)
-            self._step_args = (c, self._t_c, self._h_c, ctypes.c_int(1))
+        else:  # fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint), fmiDoStep's newStep
+            self._step_args = (c, self._t_c, self._h_c,
+                               ctypes.c_int(1) if self.major == 2 else ctypes.c_ubyte(1))
 
     def _value_args(self, vr: Any, buf: Any) -> tuple[Any, ...]:
         """The arguments of fmi2Set/GetReal (c, vr, nvr, values) or fmi3Set/GetFloat64
@@ -600,6 +553,13 @@ class FMUComponent(Component):
             self._restore()
         if self._typed_in:
             values = values[:self._n_in]
+        if self.model_exchange:  # the stepper moves them along during its steps
+            if order != 1:
+                raise ModelError(f"{self.name}: a Model Exchange FMU takes first input "
+                                 "derivatives only")  # fmt: skip
+            self._me.interpolate_inputs(self._vr_in, self._np_in,
+                                        values / self._f_in if self._der_scaled else values)
+            return
         self._np_der[...] = values / self._f_in if self._der_scaled else values
         status = self._set_der(*self._der_in_args[order - 1])
         if status > 1:
@@ -653,6 +613,10 @@ class FMUComponent(Component):
             return super().output_rates(indices)
         if self._trial is not None:
             self._restore()
+        if self.model_exchange:
+            idx = [int(i) for i in indices]
+            rates = self._me.output_rates([self._vr_out[i] for i in idx])
+            return rates * self._f_out[idx] if self._der_scaled else rates
         if self.can_interpolate_inputs:  # the inputs held: no input derivatives
             status = self._set_der(*self._zero_der_args)
             if status > 1:
@@ -713,30 +677,36 @@ class FMUComponent(Component):
         return True
 
     def _do_step(self, t: float, h: float) -> bool:
+        if self._end_at is not None:
+            self._terminated(self._end_at)
         if self._trial is not None:
             self._restore()
         self._t_c.value, self._h_c.value = t, h
         status = self._step(*self._step_args)
         if status == _DISCARD:
-            self._check_terminated(t)
-            return False
+            return self._check_terminated(t, h)
         if status > 1:
             self._fail("doStep", status, t)
-        if self.fmi3 and self._flags[1].value:
-            self._terminated(t + h)
+        if self.fmi3 and not self.model_exchange and self._flags[1].value:
+            self._end_at = t + h  # this step's outputs stand: the run ends at the next step
         self._t = t + h
         return True
 
-    def _check_terminated(self, t: float) -> None:
-        """FMI 2: a discarded step of an FMU that asks to end the run (fmi2Terminated)."""
+    def _check_terminated(self, t: float, h: float) -> bool:
+        """FMI 2: a discarded step of an FMU that asks to end the run (fmi2Terminated).
+        True if it still reached t + h (its outputs stand; the run ends at the next step)."""
         if not self.fmi3:
             try:
                 done = self.fmu.getBooleanStatus(3)  # fmi2Terminated
                 last = self.fmu.getRealStatus(2)  # fmi2LastSuccessfulTime
             except Exception:  # noqa: BLE001 - optional in FMI 2, many FMUs return an error
-                return
+                return False
+            if done and last >= t + h - 1e-12 * max(1.0, abs(t + h)):
+                self._t = self._end_at = t + h
+                return True
             if done:
                 self._terminated(last if last >= t else t)
+        return False
 
     def _terminated(self, t: float) -> None:
         self._t = t
@@ -775,21 +745,23 @@ class FMUComponent(Component):
         set_args, get_args, step_args = self._set_args, self._get_args, self._step_args
         t_c, h_c = self._t_c, self._h_c
         has_inputs = self._n_in > 0
-        fmi3, flags = self.fmi3, getattr(self, "_flags", None)
+        fmi3, flags = self.fmi3 and not self.model_exchange, getattr(self, "_flags", None)
 
         def step(t: float, h: float) -> bool:
+            if self._end_at is not None:
+                self._terminated(self._end_at)
             if has_inputs and set_real(*set_args) > 1:
                 self._fail("set inputs" + self._signals(self.inputs, self._np_in), 3, t)
             t_c.value, h_c.value = t, h
             status = do_step(*step_args)
             if status:
                 if status == _DISCARD:
-                    self._check_terminated(t)
-                    return False
-                if status > 1:
+                    if not self._check_terminated(t, h):
+                        return False
+                elif status > 1:
                     self._fail("doStep", status, t)
             elif fmi3 and flags[1].value:
-                self._terminated(t + h)
+                self._end_at = t + h
             if get_real(*get_args) > 1:
                 self._fail("get outputs", 3, t + h)
             self._t = t + h
@@ -831,6 +803,10 @@ class FMUComponent(Component):
                 pass
             finally:
                 self._states = []
+                if self._me is not None:
+                    self._me_report = self._me.report()
+                    self._me.free()
+                    self._me = None
                 fmu.freeInstance()
         if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
@@ -843,12 +819,17 @@ class FMUComponent(Component):
             "sha256": file_sha256(self.path),
             "guid": md.instantiationToken if self.fmi3 else md.guid,
             "fmi_version": md.fmiVersion,
+            "interface": self.interface,
+            **({"integrator": self._me.report() if self._me is not None
+                else self._me_report} if self.model_exchange else {}),
             "model_name": md.modelName,
             "generation_tool": md.generationTool,
             **({"tolerance": self.tolerance} if self.tolerance is not None else {}),
             **({"messages": list(self._messages)} if self._messages else {}),
             **({"slope": dict(self.slope_report)} if self._slope is not None else {}),
             **({"skipped_variables": dict(self.skipped)} if self.skipped else {}),
+            **({"port_map": {k: dataclasses.asdict(m) for k, m in self.port_map.items()}}
+               if self.port_map else {}),
             **({"settle": dict(self.settle_report)} if self.settle_report else {}),
             **({"text_parameters": dict(self.text_parameters)} if self.text_parameters else {}),
         }

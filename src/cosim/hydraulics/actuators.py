@@ -22,7 +22,9 @@ a worker process (:mod:`cosim.fmi.worker`; ``isolate = false`` to keep it in thi
 ``timeout`` in s): a crash or a hang fails the run with a message. Ours (by model name) run
 in this process unless ``isolate = true`` or ``COSIM_ISOLATE_FMUS`` says otherwise.
 ``tolerance`` (e.g. in ``[common]``) is the relative tolerance asked of the FMU's own
-integrator (FMI's experiment tolerance; left out: the FMU's default).
+integrator (FMI's experiment tolerance; left out: the FMU's default), or of CVODE for a
+Model Exchange FMU; ``interface = "model-exchange"`` picks that interface of an FMU that has
+both.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from cosim.errors import ModelError
 
 ADAPTER_KEYS = ("port_map", "units", "fmu_parameters")
 WORKER_KEYS = ("isolate", "timeout")
-FMU_KEYS = ("tolerance",)  # the FMU's own integration: its relative tolerance
+FMU_KEYS = ("tolerance", "interface")  # its integration's tolerance; which FMI interface
 STIFFNESS = ("finite-difference", "none")
 
 
@@ -75,6 +77,16 @@ def _piston_area(spec: dict[str, Any], actuator: str) -> float:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] needs {exc.args[0]}") from None
 
 
+def chamber_areas(hyd: dict[str, Any], actuator: str) -> tuple[float, float]:
+    """Areas of chamber A (piston) and B (annulus) of ``actuator``: m^2, or m^3/rad for the
+    slew (its two rack cylinders are alike)."""
+    spec = _table(hyd, actuator)
+    A_A = _piston_area(spec, actuator)
+    if actuator == "slew":
+        return A_A, A_A
+    return A_A, A_A - np.pi / 4 * float(spec["D_rod"]) ** 2
+
+
 def no_load_speed(hyd: dict[str, Any], actuator: str) -> float:
     """Speed at full valve command (m/s; rad/s) with half the supply across the inlet edge."""
     spec = _table(hyd, actuator)
@@ -105,12 +117,11 @@ def actuator_spec(hyd: dict[str, Any], actuator: str, limits: np.ndarray,
     except (TypeError, ValueError) as exc:
         raise ModelError(f"hydraulics file: [actuator.{actuator}] values must be numbers "
                          f"({exc})") from None
-    A_A = _piston_area(params, actuator)
+    A_A, A_B = chamber_areas({"actuator": {actuator: params}}, actuator)
     if actuator == "slew":  # rack and pinion: torque = (p_A - p_B) A r
-        A_B, offset = A_A, 0.0
+        offset = 0.0
         params["theta_range"] = float(limits[1] - limits[0])
     else:
-        A_B = A_A - np.pi / 4 * params["D_rod"] ** 2
         offset = -float(limits[0])
         params["stroke"] = float(limits[1] - limits[0])
     if F_hold >= 0:
