@@ -4,7 +4,7 @@ co-simulation interface, or its Model Exchange one integrated over each macro st
 
 - Value references are resolved once; the step loop calls the FMU's C functions
   (fmi2SetReal/fmi2DoStep/fmi2GetReal or the fmi3 Float64 ones) directly through ctypes on
-  preallocated arguments (:meth:`FMUComponent._compile`), not through fmpy's wrappers; the
+  preallocated arguments (:mod:`cosim.fmi.access`), not through fmpy's wrappers; the
   set-back after :meth:`FMUComponent.evaluate_outputs` waits for the next call that needs it.
 - ``port_map`` maps our port and parameter names to a vendor FMU's variables
   (``{ours: theirs}``), each entry a name or a table ``{name, unit, scale, offset}``:
@@ -42,6 +42,7 @@ from fmpy.fmi1 import FMICallException
 
 from cosim.errors import ModelError, SimulationError, TerminationRequested
 from cosim.fmi import instances
+from cosim.fmi.access import VariableAccess
 from cosim.fmi.files import (
     check_fmu_zip,
     check_platform,
@@ -52,7 +53,7 @@ from cosim.fmi.files import (
 )
 from cosim.fmi.portmap import SLOPE_UNITS, PortMap, known_unit, parse_port_map, parse_quantity
 from cosim.fmi.tolerance import relative_tolerance
-from cosim.fmi.variables import INT_RANGE, array_size, kind_of, start_values
+from cosim.fmi.variables import array_size, kind_of, start_values
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor, si_factor
 
@@ -67,7 +68,7 @@ def _si_unit(unit: str) -> str:
 _MESSAGES_KEPT = 3
 
 
-class FMUComponent(Component):
+class FMUComponent(VariableAccess, Component):
     """An FMU (FMI 1.0, 2.0, 3.0; co-simulation or Model Exchange) as a component. See the
     module docstring."""
 
@@ -378,145 +379,6 @@ class FMUComponent(Component):
                       f"ours ({st['output']}: scale = -1 or {st['input']}: scale = -1 in its "
                       "port map; 'cosim fmus check' tests both)" if away else ""),
                   file=sys.stderr)  # fmt: skip
-
-    def _groups(self, names: list[str]) -> list[tuple[Any, list[str]]]:
-        """``names`` grouped by FMU variable (the elements of an array together)."""
-        out: list[tuple[Any, list[str]]] = []
-        for n in names:
-            v = self._vars[n]
-            if out and out[-1][0] is v:
-                out[-1][1].append(n)
-            else:
-                out.append((v, [n]))
-        return out
-
-    def _accessor(self, v: Any, op: str) -> Any:
-        t = v.type
-        if not self.fmi3:
-            t = {"Enumeration": "Integer"}.get(t, t)
-        else:
-            t = {"Enumeration": "Int64"}.get(t, t)
-        return getattr(self.fmu, f"{op}{t}")
-
-    def _to_raw(self, v: Any, name: str, value: float) -> Any:
-        raw = (value - self._offset[name]) / self._factor[name]
-        kind = kind_of(v.type)
-        if kind == "int":  # rounded and held within the type's range (64-bit: as floats go)
-            lo, hi = INT_RANGE.get(v.type, INT_RANGE["Int32"])
-            return min(max(int(round(raw)), lo), hi)
-        return bool(raw) if kind == "bool" else raw
-
-    def _set_values(self, names: list[str], values: list[float]) -> None:
-        """Set variables of any numeric type (SI, ours) through fmpy (the slow path)."""
-        value = dict(zip(names, values, strict=True))
-        for v, els in self._groups(names):
-            self._accessor(v, "set")([v.valueReference],
-                                     [self._to_raw(v, n, value[n]) for n in els])
-
-    def _get_values(self, names: list[str]) -> list[float]:
-        """Values (SI, ours) of variables of any numeric type through fmpy."""
-        out: list[float] = []
-        for v, els in self._groups(names):
-            get = self._accessor(v, "get")
-            raw = get([v.valueReference], len(els)) if self.fmi3 else get([v.valueReference])
-            out += [float(r) * self._factor[n] + self._offset[n]
-                    for n, r in zip(els, raw, strict=True)]  # fmt: skip
-        return out
-
-    def _write_parameters(self) -> None:
-        changed = {self._vars[k].name for k, v in self.parameters.items()
-                   if v != self._param0.get(k)}  # fmt: skip
-        names = [k for k in self.parameters if self._vars[k].name in changed]  # whole arrays
-        self._set_values(names, [self.parameters[k] for k in names])
-        for k, text in self.text_parameters.items():
-            v = self._vars[k]
-            if text != (v.start or ""):
-                if v.type == "Binary":
-                    self.fmu.setBinary([v.valueReference], [bytes.fromhex(text)])
-                else:
-                    self.fmu.setString([v.valueReference], [text])
-
-    def _compile(self) -> None:
-        """Preallocated ctypes arrays and the C functions for the step loop: Set/GetReal
-        (Float64) and the derivative functions as fresh function objects of the FMU's
-        library without ``argtypes``, called with ready ctypes objects only (no argument
-        conversion per call) and holding the GIL (:class:`ctypes.PyDLL`: these calls are
-        short; the GIL's release and return would cost more); doStep likewise, on the times
-        written into its ``c_double`` arguments, but releasing the GIL (the FMU's solver)."""
-        fmi3 = self.fmi3
-        dll = ctypes.PyDLL(self.fmu.dll._name, handle=self.fmu.dll._handle)
-
-        def fn(name: str) -> str:
-            return instances.c_function(self.fmu, self.major, name)
-
-        self._set, self._get = dll[fn("SetReal")], dll[fn("GetReal")]
-        self._step = self._me.c_step if self.model_exchange else self.fmu.dll[fn("DoStep")]
-        c = self._c = ctypes.c_void_p(self.fmu.component)
-        self._eval_args: dict[tuple[bytes, bytes], Any] = {}
-        self._trial = None
-        real_in = [q.name for q in self.inputs if kind_of(self._vars[q.name].type) == "real"]
-        n_all_out = len(self.outputs) - (self._slope is not None)
-        real_out = [q.name for q in self.outputs[:n_all_out]
-                    if kind_of(self._vars[q.name].type) == "real"]  # fmt: skip
-        n_in, n_out = len(real_in), len(real_out)
-        self._typed_in = [q.name for q in self.inputs[n_in:]]
-        self._typed_out = [q.name for q in self.outputs[n_out:n_all_out]]
-        vr_in, vr_out = self._unique_vrs(real_in), self._unique_vrs(real_out)
-        self._vr_in = (ctypes.c_uint32 * len(vr_in))(*vr_in)
-        self._vr_out = (ctypes.c_uint32 * len(vr_out))(*vr_out)
-        self._buf_in = (ctypes.c_double * n_in)()
-        self._buf_out = (ctypes.c_double * n_out)()
-        self._np_in = np.ctypeslib.as_array(self._buf_in) if n_in else np.zeros(0)
-        self._np_out = np.ctypeslib.as_array(self._buf_out) if n_out else np.zeros(0)
-        self._f_in = np.array([self._factor[q] for q in real_in])
-        self._f_out = np.array([self._factor[q] for q in real_out])
-        self._o_in = np.array([self._offset[q] for q in real_in])
-        self._o_out = np.array([self._offset[q] for q in real_out])
-        self._scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0)
-                            or np.any(self._o_in != 0.0) or np.any(self._o_out != 0.0))
-        # derivatives take the factors only (x / 1.0 is x: skipped when all are 1)
-        self._der_scaled = bool(np.any(self._f_in != 1.0) or np.any(self._f_out != 1.0))
-        self._n_in, self._n_out = n_in, n_out
-        self._eval_ok = (self._slope is None and not self._typed_in and not self._typed_out
-                         and len(vr_in) == n_in)  # fmt: skip
-        if self.can_interpolate_inputs and not self.model_exchange:
-            self._set_der = dll[fn("SetRealInputDerivatives")]
-            orders = [(ctypes.c_int * n_in)(*([k] * n_in)) for k in (1, 2)]
-            self._buf_der = (ctypes.c_double * n_in)()
-            self._np_der = np.ctypeslib.as_array(self._buf_der)
-            self._der_in_args = [(c, self._vr_in, ctypes.c_size_t(n_in), o, self._buf_der)
-                                 for o in orders]  # fmt: skip
-        if self.can_get_output_rates and not self.model_exchange:  # ME: by the stepper
-            self._get_der = dll[fn("GetRealOutputDerivatives")]
-            self._der_args: dict[bytes, Any] = {}
-            if self.can_interpolate_inputs:
-                self._zero_der_args = (c, self._vr_in, ctypes.c_size_t(n_in), orders[0],
-                                       (ctypes.c_double * n_in)())  # fmt: skip
-        self._set_args = self._value_args(self._vr_in, self._buf_in)
-        self._get_args = self._value_args(self._vr_out, self._buf_out)
-        self._u_typed = [q.start for q in self.inputs[n_in:]]
-        self._t_c, self._h_c = ctypes.c_double(), ctypes.c_double()  # doStep's t and h
-        if self.model_exchange:  # ModelExchangeStepper.c_step(c, t, h)
-            self._step_args: tuple[Any, ...] = (c, self._t_c, self._h_c)
-        elif fmi3:  # noSetFMUStatePriorToCurrentPoint, then the flags and lastSuccessfulTime
-            self._flags = [ctypes.c_bool() for _ in range(3)]
-            self._last = ctypes.c_double()
-            self._step_args = (
-                c, self._t_c, self._h_c, ctypes.c_bool(True),
-                *[ctypes.byref(b) for b in self._flags], ctypes.byref(self._last))  # fmt: skip
-        else:  # fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint), fmiDoStep's newStep
-            self._step_args = (c, self._t_c, self._h_c,
-                               ctypes.c_int(1) if self.major == 2 else ctypes.c_ubyte(1))
-
-    def _value_args(self, vr: Any, buf: Any) -> tuple[Any, ...]:
-        """The arguments of fmi2Set/GetReal (c, vr, nvr, values) or fmi3Set/GetFloat64
-        (instance, vr, nvr, values, nValues) for the ctypes arrays ``vr`` and ``buf``."""
-        tail = (ctypes.c_size_t(len(buf)),) if self.fmi3 else ()
-        return (self._c, vr, ctypes.c_size_t(len(vr)), buf, *tail)
-
-    def _unique_vrs(self, names: list[str]) -> list[int]:
-        """Value references of ``names``, one per variable (FMI 3 arrays: all elements)."""
-        return [v.valueReference for v, _ in self._groups(names)]
 
     def _fail(self, what: str, status: int, t: float) -> None:
         label = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}.get(status, str(status))
