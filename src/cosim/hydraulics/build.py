@@ -150,7 +150,21 @@ def _check_names(where: str, given: dict, known: dict) -> None:
         raise ModelError(f"{where}: unknown variables {', '.join(unknown)}")
 
 
+_MODELS: dict[tuple[str, str, tuple[int, ...]], Model] = {}
+
+
 def _load_model(name: str) -> Model:
+    """A model's table (:func:`_read_model`), read again only when one of its source
+    folder's tables changed (a mission asks for it once per FMU)."""
+    src = source_dir()
+    stamps = tuple(p.stat().st_mtime_ns for p in sorted(src.glob("*/*.toml")))
+    key = (str(src), name, stamps)
+    if key not in _MODELS:
+        _MODELS[key] = _read_model(name)
+    return _MODELS[key]
+
+
+def _read_model(name: str) -> Model:
     """Read a model's table: system (and pump) variables, then each actuator's variables."""
     src = source_dir()
     if name not in models():

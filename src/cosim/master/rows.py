@@ -28,6 +28,7 @@ from cosim.errors import RunError
 NO_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})  # a full disk, quota, size limit
 RESERVE = 1 << 18  # bytes kept free for run.json by a placeholder file
 FORMAT = "%.12g"  # signals.csv's number format
+CACHE_BYTES = 64 << 20  # columns read back from signals.parquet and kept (bytes)
 
 
 class WriteFailed(RunError):
@@ -76,6 +77,8 @@ class StreamedRows:
         self._writer: Any = None
         self.n = 0
         self.closed = False
+        self._cache: dict[int, np.ndarray] = {}  # columns read back, see column()
+        self._cached = 0  # bytes in _cache
         self.failed: WriteFailed | None = None
         self._fd = -1
         self._size = 0
@@ -166,12 +169,19 @@ class StreamedRows:
         os.replace(self._part, self.parquet)
 
     def column(self, j: int) -> np.ndarray:
-        """Column ``j``: from signals.parquet once written, else from signals.csv."""
+        """Column ``j``: from signals.parquet once written (kept, up to :data:`CACHE_BYTES`
+        in all, for the next read; a copy each time), else from signals.csv."""
         name = self.columns[j]
         if self.closed and self.failed is None:
+            if j in self._cache:
+                return self._cache[j].copy()
             import pyarrow.parquet as pq
 
-            return pq.read_table(self.parquet, columns=[name]).column(0).to_numpy()
+            col = pq.read_table(self.parquet, columns=[name]).column(0).to_numpy()
+            if self._cached + col.nbytes <= CACHE_BYTES:
+                self._cache[j] = col.copy()
+                self._cached += col.nbytes
+            return col
         import pyarrow.csv as pcsv
 
         table = pcsv.read_csv(self.csv, convert_options=pcsv.ConvertOptions(
