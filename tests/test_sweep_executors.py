@@ -97,6 +97,30 @@ def test_cli_sweep_on_a_dask_scheduler_exits_with_the_worst_status(tmp_path) -> 
     assert fast < slow < 8.0
 
 
+def test_dask_workers_elsewhere_write_a_relative_out_where_it_was_given(tmp_path,
+                                                                         monkeypatch) -> None:
+    """Workers started in another folder (as on a cluster, whose workers have their own
+    working folder) and ``--out out`` given relative: the cases land in the folder the user
+    meant, and the same command again resumes every case."""
+    distributed = pytest.importorskip("dask.distributed")
+    (tmp_path / "workers").mkdir()
+    (tmp_path / "user").mkdir()
+    sweep = _sweep_file(tmp_path / "short.toml", 2.0, [0.5, 0.7])
+    monkeypatch.chdir(tmp_path / "workers")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        monkeypatch.chdir(tmp_path / "user")
+        args = ["sweep", str(sweep), "--dask", cluster.scheduler_address, "--out", "out"]
+        assert main(args) == 5  # incomplete: 2 s of the mission
+        assert sorted(p.name for p in (tmp_path / "user" / "out").glob("case*")) == [
+            "case0000", "case0001"]
+        assert not (tmp_path / "workers" / "out").exists()
+        rows = sorted((tmp_path / "user" / "out").glob("case*/case.json"))
+        stamps = [p.stat().st_mtime_ns for p in rows]
+        assert main(args) == 5  # resumed: no case ran again
+        assert [p.stat().st_mtime_ns for p in rows] == stamps
+
+
 def test_cli_sweep_local_processes_exit_codes(tmp_path, capsys) -> None:
     """The default executor from the command line: a full kinematic mission ``completed``
     (exit 0); a study with a case whose override is wrong is bad input (2), named by its

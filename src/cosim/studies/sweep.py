@@ -274,7 +274,7 @@ def run_sweep(run_case: RunCase, sweep: Sweep, out_dir: str | Path, workers: int
                          "for one per core")
     if executor not in EXECUTORS:
         raise ModelError(f"sweep executor {executor!r} unknown ({', '.join(EXECUTORS)})")
-    out = Path(out_dir)
+    out = Path(out_dir).expanduser().resolve()  # absolute: a Dask worker has its own cwd
     if out.exists() and not out.is_dir():
         raise ModelError(f"sweep folder {out} is a file, not a folder; name a new one (--out)")
     out.mkdir(parents=True, exist_ok=True)
