@@ -28,7 +28,7 @@ ALLOWED_UP = {
     # an FMU named by model ("HydraulicCylinder") is built from our C sources on demand
     ("cosim.fmi.files", "cosim.hydraulics.build"),
     # the hydraulics schema documents our FMUs' parameters, read from their C sources
-    ("cosim.schema.hydraulics", "cosim.hydraulics.build"),
+    ("cosim.schema.hydraulics", "cosim.hydraulics.tables"),
 }
 
 

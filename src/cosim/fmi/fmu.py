@@ -22,6 +22,12 @@ co-simulation interface, or its Model Exchange one integrated over each macro st
   corrupt zip is a :class:`cosim.errors.ModelError`. Port maps: :mod:`cosim.fmi.portmap`.
 - Rollback (get/set state) when the FMU declares ``canGetAndSetFMUstate``.
 - ``start`` gives start values of inputs (``{ours: SI value}``), kept while unconnected.
+
+One idea: the adapter, one class whose methods the master calls per step (its ports, port
+maps and units applied on the way in and out, the step loop); over 500 lines because those
+calls share its compiled state. Its variable access and ctypes set-up are
+:mod:`cosim.fmi.access`, instantiation :mod:`cosim.fmi.instances`, Model Exchange
+:mod:`cosim.fmi.model_exchange`.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ DERIVED = ("stroke", "theta_range", "p_A0", "p_B0")
 def fmu_parameters() -> dict[str, Schema]:
     """Our FMUs' parameters as numbers with their unit and range (units joined where the
     cylinder and the slew differ: N / N.m)."""
-    from cosim.hydraulics.build import parameters
+    from cosim.hydraulics.tables import parameters
 
     out: dict[str, Schema] = {}
     for model in MODELS:
