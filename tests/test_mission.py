@@ -94,6 +94,29 @@ def test_bad_scenario_inputs(tmp_path: Path) -> None:
         load_scenario(bad)
 
 
+def test_a_run_can_end_soon_after_the_mission_and_is_the_same_run_until_then(
+        mission, tmp_path: Path) -> None:
+    """``simulation.end_after_complete``: the run ends that long after the last phase,
+    completed, and every recorded row before is the run to the stop time's."""
+    short = run_mission(out_dir=tmp_path / "short", fidelity="kinematic", plots=False,
+                        overrides={"simulation.end_after_complete": 1.5})
+    t_complete = mission.supervisor.t_complete
+    assert short.supervisor.t_complete == t_complete
+    info = json.loads((short.folder / "run.json").read_text())
+    assert info["status"] == "completed"
+    assert info["t_end_s"] == pytest.approx(t_complete + 1.5, abs=0.011)
+    assert info["terminated"]["reason"].startswith("the mission is complete")
+    long_rec, short_rec = mission.result.recorder, short.result.recorder
+    n = len(short_rec.time)
+    assert long_rec.time[n - 1] == short_rec.time[-1] < long_rec.time[-1] - 5.0
+    for name in ("boom.q2", "boom.head_x", "ctrl.u_main", "laser.trunk0_x"):
+        assert np.array_equal(long_rec[name][:n], short_rec[name], equal_nan=True), name
+    assert [e.as_dict() for e in short.supervisor.events] == \
+        [e.as_dict() for e in mission.supervisor.events]
+    with pytest.raises(ModelError, match="end_after_complete"):
+        run_mission(out_dir=tmp_path / "bad", overrides={"simulation.end_after_complete": -1})
+
+
 def test_failure_mid_run_keeps_partial_results(tmp_path: Path) -> None:
     """A drag target beyond reach stops the run at the limit; what ran is kept."""
     text = (Path(load_scenario("mission.toml").path)).read_text()

@@ -46,7 +46,7 @@ from cosim.control.head import HarvesterHead
 from cosim.control.planner import LimitError
 from cosim.control.relocation import WorkPointPlanner
 from cosim.control.supervisor import PHASE_KINDS, MissionSupervisor
-from cosim.errors import ModelError, TerminationRequested
+from cosim.errors import ModelError
 from cosim.mechanics.chassis import Chassis, Drive, Pose
 
 #: work element of each phase kind (a drive's stow counts as boom-in)
@@ -114,8 +114,8 @@ class HarvestSupervisor(MissionSupervisor):
     #: energy (J) of the head's saw and feed rollers
     head_energy: dict[str, float] = field(default_factory=lambda: {"saw": 0.0, "feed": 0.0})
 
-    #: the run ends this long (s) after the last phase (TerminationRequested)
-    end_after_complete: float = 1.0
+    #: a whole stand needs no fixed stop time: the run ends 1 s after its last phase
+    end_after_complete: float | None = 1.0
 
     relocates = True
     phase_kinds: ClassVar[tuple[str, ...]] = (*PHASE_KINDS, "drive")
@@ -371,15 +371,6 @@ class HarvestSupervisor(MissionSupervisor):
             return None
         kind = self.phase["kind"]
         return "boom-in" if kind == "drive" and self._stage == "stow" else ELEMENTS[kind]
-
-    def update(self, t: float, q: np.ndarray, trunks: np.ndarray,
-               ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`MissionSupervisor.update`; the run ends ``end_after_complete`` s after
-        the mission is complete (a whole stand needs no fixed stop time)."""
-        if self.t_complete is not None and t >= self.t_complete + self.end_after_complete:
-            raise TerminationRequested(f"the mission is complete (t = {self.t_complete:.2f} "
-                                       "s)", t)
-        return super().update(t, q, trunks)
 
     def _update(self, t: float, q: np.ndarray, trunks: np.ndarray,
                 ) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ from cosim.control.flow import FlowBudget
 from cosim.control.paths import ArcPath, StraightPath
 from cosim.control.planner import CapturePlanner, LimitError, PathFollower, RateResolver
 from cosim.control.servo import HeadServo, ZVShaper, swing_velocity
-from cosim.errors import ModelError
+from cosim.errors import ModelError, TerminationRequested
 from cosim.kinematics import BoomKinematics
 from cosim.sensing.stand import Stand, Tree
 
@@ -61,6 +61,9 @@ class MissionSupervisor:
     swing: list[float] | None = None
     capture_errors: list[float] = field(default_factory=list)
     t_complete: float | None = None
+    #: the run ends this long (s) after the last phase (TerminationRequested); None: it
+    #: runs on to the stop time
+    end_after_complete: float | None = None
     #: why the mission stopped before its end (a missed capture, the head below ground);
     #: None while it goes on or when it completed
     aborted: str | None = None
@@ -271,6 +274,10 @@ class MissionSupervisor:
                ) -> tuple[np.ndarray, np.ndarray]:
         """Desired joints and joint rates for the control period starting at ``t`` (s),
         from measured joints ``q`` and detected trunks (rows x, y, z, r in m)."""
+        if (self.t_complete is not None and self.end_after_complete is not None
+                and t >= self.t_complete + self.end_after_complete - 1e-9):
+            raise TerminationRequested(f"the mission is complete (t = {self.t_complete:.2f} "
+                                       "s)", t)
         if self.on_progress is not None and t >= self._next_progress:
             self._next_progress = t + self.progress_interval
             n = len(self.phases)

@@ -58,8 +58,10 @@ def make_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
     ctrl, phases = scenario["control"], scenario["phase"]
     table = scenario.get("chassis")
     where = scenario.path.name
+    end = scenario["simulation"].get("end_after_complete")
     if table is None:
-        return MissionSupervisor(kin, stand, phases, ctrl, held=held)
+        return MissionSupervisor(kin, stand, phases, ctrl, held=held,
+                                 end_after_complete=None if end is None else float(end))
     road = stand.road
     heading = road.heading if road is not None else 0.0
     default = [*road.point(0.0), heading] if road is not None else [0.0, 0.0, 0.0]
@@ -88,7 +90,8 @@ def make_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
                             work_points=planner, q_transport=q_transport,
                             rescan=float(table.get("rescan", 0.5)), cycle=cycle,
                             head=(HarvesterHead.from_table(dict(scenario["head"]), where)
-                                  if scenario.get("head") is not None else None))
+                                  if scenario.get("head") is not None else None),
+                            end_after_complete=1.0 if end is None else float(end))
     if cycle:
         _check_reachable(sup, where)
     return sup

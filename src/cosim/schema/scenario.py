@@ -58,6 +58,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "simulation.step": (0.0, 1.0, "s"),
     "simulation.solver_step": (0.0, 1.0, "s"),
     "simulation.stop_time": (0.0, 1.0e6, "s"),
+    "simulation.end_after_complete": (0.0, 1.0e6, "s"),
     "simulation.output_interval": (0.0, 100.0, "s"),
 }
 
@@ -156,6 +157,9 @@ SIMULATION = table({
                        "minimal coordinates; kinematic: ideal actuators",
                        enum=("cosim", "reduced", "kinematic"), default="cosim"),
     "stop_time": ranged("simulation.stop_time", "end of the run", 60.0),
+    "end_after_complete": ranged("simulation.end_after_complete", "the run ends this long "
+                                 "after the mission's last phase instead of at stop_time "
+                                 "(unset: at stop_time; a harvest with a [chassis]: 1 s)"),
     "output_interval": ranged("simulation.output_interval", "recorder interval", 0.02),
     "algorithm": string("macro-step scheme", enum=("gauss-seidel", "jacobi"),
                         default="gauss-seidel"),
