@@ -234,6 +234,14 @@ def test_a_missed_tolerance_climbs_the_ladder_and_is_a_violation_on_its_last_run
                for v in info["violations"])
     assert info["status"] == run.result.status == "incomplete"  # (2 s: the stop came first)
     assert (out / "rungs" / "step-10ms" / "error_bar" / "run.json").is_file()
+    # the 5 / 2.5 ms rung is the 10 / 5 ms rung's error-bar run, taken and not run again:
+    # the same rows as a run of its own at 5 / 2.5 ms
+    assert rungs[1]["error_bar_of"] == "10 / 5 ms" and "error_bar_of" not in rungs[0]
+    own = run_mission(out_dir=tmp_path / "own", plots=False, overrides={
+        "simulation.stop_time": 2.0, "simulation.step": 0.005, "simulation.solver_step": 0.0025})
+    assert own.result.status == "incomplete"
+    assert (own.folder / "signals.csv").read_bytes() == (out / "signals.csv").read_bytes()
+    assert "(the error-bar run of 10 / 5 ms, not run again)" in (out / "report.md").read_text()
     # a tolerance the default step meets: one rung, the estimate within it
     loose = run_mission(out_dir=tmp_path / "loose", plots=False, overrides={
         "simulation.stop_time": 2.0, "simulation.tolerance": {"head_m": 0.01, "p_Pa": 5e6}})

@@ -39,8 +39,11 @@ def _refinement_lines(ref: dict[str, Any]) -> list[str]:
              "|---|---|---|---|---|"]
     for r in ref["rungs"]:
         solver = "-" if r["solver_step_s"] is None else f"{r['solver_step_s'] * 1e3:g}"
+        why = r["failure"] or ("; ".join(r.get("tolerance_missed") or []))
+        if r.get("error_bar_of"):
+            why += f" (the error-bar run of {r['error_bar_of']}, not run again)"
         lines.append(f"| {r['step_s'] * 1e3:g} | {solver} | {r['status']} | "
-                     f"{r['t_end_s']:.2f} | {r['failure'] or ''} |")
+                     f"{r['t_end_s']:.2f} | {why.strip()} |")
     lines += ["", "This report is the last rung's; the others' run.json, events.json and "
               "signals.csv are in rungs/." + (" Even the finest rung ended unstable: physics "
               "or a mode no rung resolves." if ref["finest_unstable"] else ""), ""]

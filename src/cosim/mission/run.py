@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -292,24 +293,33 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     # forked first (one process, matplotlib imported on another core while the run goes on)
     with Drawer(enabled=plots) as drawer:
         tried: list[tuple[Rung, dict[str, Any]]] = []
+        # the error bar's companion run of a rung that missed its tolerance is the next
+        # rung's run (the same steps, the same deterministic mission): taken, not run again
+        # (not with a live page, an observer or an operator, which the companion lacks)
+        reusable = observer is None and observe is None and operator is None
+        fine: MissionRun | None = None
         for n, rung in enumerate(rungs):
             try:
-                run = _run_rung(sc.with_overrides(_rung_keys(sc, rung)), fid, out, dog,
-                                progress, observer, observe, model_files, notify, operator)
+                run = (_adopt(fine, out, rungs[n - 1]) if fine is not None else
+                       _run_rung(sc.with_overrides(_rung_keys(sc, rung)), fid, out, dog,
+                                 progress, observer, observe, model_files, notify, operator))
             except KeyboardInterrupt as exc:  # Ctrl-C: the report of the run so far
                 _interrupted_report(exc, plots, drawer)
                 raise
             result = run.result
             tried.append((rung, {"status": result.status, "t_end_s": result.stats.t_end,
                                  "failure": result.failure,
-                                 "wall_time_s": result.stats.wall_time}))
+                                 "wall_time_s": result.stats.wall_time,
+                                 **({"error_bar_of": rungs[n - 1].label()} if fine else {})}))
+            fine = None
             missed: list[str] = []
             # a suspect result is checked too: it climbed (its first step was not enough for
             # it), or it says the machine missed (violations) where the numerics may have
             suspect = refine is not False and (n > 0 or (result.status == VIOLATIONS
                                                          and fid != "kinematic"))
             if (error_bar or suspect) and result.status not in (UNSTABLE, FAILED):
-                est = _error_bar(sc, fid, out, dog, model_files, run, steps, rung)
+                est, companion_run, fine_rung = _error_bar(sc, fid, out, dog, model_files,
+                                                           run, steps, rung)
                 result.info["error_estimate"] = est
                 limit = tolerance or (SUSPECT_TOLERANCE if suspect else {})
                 missed = est["missed"] = missed_tolerances(est, limit)
@@ -322,10 +332,13 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                         result.status = result.info["status"] = VIOLATIONS
                 break
             why = result.status if not missed else "tolerance missed"
+            if missed and reusable and fine_rung == rungs[n + 1]:
+                fine = companion_run
             _set_aside(out, rung)
             if notify is not None:
+                again = "taking its error-bar run" if fine is not None else "running again"
                 notify(f"{why} at {rung.label()} ({result.failure or '; '.join(missed) or why}); "
-                       f"running again at {rungs[n + 1].label()}")
+                       f"{again} at {rungs[n + 1].label()}")
         result.info["refinement"] = summary(tried)
         write_run_json(out, result.info)
         from cosim.mission.report import write_report
@@ -352,13 +365,25 @@ def _interrupted_report(exc: KeyboardInterrupt, plots: bool, drawer: Drawer) -> 
 
 def _error_bar(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
                model_files: dict[str, Any], run: MissionRun, rungs: list[Rung],
-               final: Rung) -> dict[str, Any]:
-    """The final run's error estimate from a companion run at the next finer rung."""
+               final: Rung) -> tuple[dict[str, Any], MissionRun, Rung]:
+    """The final run's error estimate from a companion run at the next finer rung, the
+    companion run and its rung."""
     fine_rung = companion(rungs, final)
     folder = prepare_out(out / "error_bar", "error-bar run folder")
     fine = _run_rung(sc.with_overrides(_rung_keys(sc, fine_rung)), fid, folder, dog, None,
                      None, None, model_files, None)
-    return estimate_errors(run, fine, final, fine_rung)
+    return estimate_errors(run, fine, final, fine_rung), fine, fine_rung
+
+
+def _adopt(fine: MissionRun, out: Path, coarse: Rung) -> MissionRun:
+    """The error-bar run of rung ``coarse`` (set aside in ``out/rungs/``) as the run in
+    ``out``: its files copied there, its folder ``out``."""
+    kept = out / "rungs" / f"step-{coarse.step * 1e3:g}ms" / "error_bar"
+    for name in ("run.json", "signals.csv", "signals.parquet", "events.json", "stand.csv"):
+        if (kept / name).is_file():
+            shutil.copyfile(kept / name, out / name)
+    fine.result.folder = out
+    return dataclasses.replace(fine, folder=out)
 
 
 def _rungs(sc: Scenario) -> list[Rung]:
