@@ -16,6 +16,7 @@ from typing import NoReturn
 
 from cosim import __version__
 from cosim.commands.check import cmd_check
+from cosim.commands.compare import cmd_compare
 from cosim.commands.fmus import cmd_fmus_build, cmd_fmus_check, cmd_fmus_info
 from cosim.commands.output import one_line
 from cosim.commands.run import cmd_run
@@ -192,6 +193,18 @@ def build_parser() -> argparse.ArgumentParser:
                            "is)")
     view.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     view.set_defaults(func=cmd_view)
+
+    cmp = sub.add_parser("compare", help="two mission runs side by side (markdown)",
+                         formatter_class=_Formatter,
+                         description="Two mission run folders side by side, e.g. an "
+                                     "operator's and the autonomous run of the same scenario: "
+                                     "mission time, time per tree and per capture, capture "
+                                     "accuracy against the true trunk, energy, violations "
+                                     "(docs/viewer.md).")
+    cmp.add_argument("run_a", metavar="RUN_A", help="run folder (the first column)")
+    cmp.add_argument("run_b", metavar="RUN_B", help="run folder (the second column)")
+    cmp.add_argument("--out", default=None, help="markdown file to write (default: print it)")
+    cmp.set_defaults(func=cmd_compare)
 
     simu = sub.add_parser("simulate", help="run a system TOML file through the master",
                           formatter_class=_Formatter, description=_SIMULATE_DESCRIPTION,
