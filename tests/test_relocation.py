@@ -161,3 +161,52 @@ def test_bad_harvest_inputs_end_with_one_line(tmp_path: Path, capsys, case: str,
     assert code == 2
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
     assert not (out / "run.json").exists()
+
+
+def test_the_operator_drives_to_the_planned_work_point(tmp_path: Path) -> None:
+    """The operator's work-point button (paper steps 1 and 8): the tree 16 m ahead is out of
+    reach; the boom goes to the transport pose, the chassis drives along the road within
+    its speed and acceleration and stops at the planner's work point, from which the
+    assist captures the tree (the truth: the real head against the stand's trunk)."""
+    import json
+
+    from cosim.control.operator import InputScript
+    from cosim.mission import run_mission
+
+    stand = ROAD + ('[[tree]]\nname = "far"\nspecies = "pine"\nx = 16.0\ny = 3.0\n'
+                    'dbh = 0.22\nheight = 18.0\n')
+    sc = _scenario(tmp_path, stand, '[[phase]]\nkind = "capture"\ntree = "far"\n\n',
+                   f"speed = 1.5\nacc = 0.6\nq_transport = {Q0.tolist()}\nmargin = 0.4\n")
+    rows = [{"t": 0.2, "input": {"work_point": 1}}, {"t": 0.3, "input": {}},
+            {"t": 10.0, "input": {"assist": 1}}, {"t": 10.1, "input": {}},
+            {"t": 23.0, "input": {"fell": 1}}, {"t": 23.1, "input": {}},
+            {"t": 23.5, "input": {"end": 1}}]
+    (tmp_path / "script.json").write_text(json.dumps(rows))
+    run = run_mission(sc, tmp_path / "run", fidelity="kinematic", plots=False,
+                      overrides={"simulation.stop_time": 30.0},
+                      operator=InputScript.load(tmp_path / "script.json"))
+    sup, kin = run.supervisor, run.kin
+    ctrl = tomllib.loads(sc.read_text())["control"]
+    reach = ReachMap.build(kin, Q0, (0,), ctrl["grip_height"] + ctrl["hang_length"])
+    want = WorkPointPlanner(reach, StripRoad((0.0, 0.0), (30.0, 0.0), 4.0), margin=0.4).choose(
+        np.array([16.0, 3.0, ctrl["grip_height"] + ctrl["hang_length"]]), np.zeros((0, 3)),
+        Pose(0.0, 0.0, 0.0))
+    assert want is not None and 16.0 - 10.2 < want.x < 16.0
+    arrived = next(e for e in sup.events if e.message.startswith("arrived at"))
+    pose = sup.chassis.pose(arrived.t)
+    assert (pose.x, pose.y) == pytest.approx((want.x, want.y), abs=1e-9)
+    ts = np.arange(0.0, 30.0, 0.01)
+    v = np.array([sup.chassis.state(t)[1][0] for t in ts])
+    assert v.max() <= 1.5 + 1e-9 and np.abs(np.diff(v) / 0.01).max() <= 0.6 + 1e-6
+    assert np.abs(v[ts >= arrived.t]).max() < 1e-9  # it stays there
+    rec = run.result.recorder
+    k = int(np.searchsorted(rec.time, arrived.t))
+    q = np.array([rec[f"boom.q{i}"][k] for i in range(1, 6)])
+    assert q == pytest.approx(Q0, abs=1e-6)  # driven in the transport pose
+    caps = run.result.info["mission"]["captures"]
+    assert [c["tree"] for c in caps] == ["far"] and caps[0]["t_s"] > arrived.t
+    assert caps[0]["axis_error_hold_max_m"] < caps[0]["grip_tol_m"]
+    assert sup.felled == {"far"} and run.result.status == "completed"
+    p = run.result.info["productivity"]
+    assert p["distance_driven_m"] == pytest.approx(want.x)
+    assert [w["x_m"] for w in p["work_points"]] == pytest.approx([0.0, want.x])

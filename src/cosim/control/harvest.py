@@ -335,15 +335,19 @@ class HarvestSupervisor(MissionSupervisor):
             self._drive_to = Pose(to[0], to[1], to[2] if len(to) > 2 else self._pose.heading)
         else:
             self._drive_to = self._choose_work_point(ph["for"])
-        q_to = np.asarray(self.q_transport, float).copy()
-        q_to[list(self.held)] = self._q_hold[list(self.held)]
-        q_mid = self._q_hold.copy()
-        q_mid[2], q_mid[4] = max(q_mid[2], q_to[2]), min(q_mid[4], q_to[4])
-        self._move = JointMove(np.array([self._q_hold, q_mid, q_to]),
-                               self.kin.joint_rate_limits, self.dt)
+        self._move = self.stow_move(self._q_hold)
         self._stage = "stow"
         p = self._drive_to
         self._log(t, f"drive to ({p.x:.2f}, {p.y:.2f}) m: boom to the transport pose")
+
+    def stow_move(self, q: np.ndarray) -> JointMove:
+        """The boom's move from joints ``q`` to the transport pose (the held joints kept):
+        the main boom up and the extension in first."""
+        q_to = np.asarray(self.q_transport, float).copy()
+        q_to[list(self.held)] = q[list(self.held)]
+        q_mid = np.asarray(q, float).copy()
+        q_mid[2], q_mid[4] = max(q_mid[2], q_to[2]), min(q_mid[4], q_to[4])
+        return JointMove(np.array([q, q_mid, q_to]), self.kin.joint_rate_limits, self.dt)
 
     def _drive_update(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         """One control period of a drive phase: (q_des, q_dot, finished)."""

@@ -6,7 +6,7 @@ The operator's input is a vector of :data:`INPUTS`: levers in -1..1 (``slew``, `
 ``vx``, ``vy``, ``vz`` for boom-tip mode, the tip's Cartesian velocity in the chassis frame
 {0} at ``control.vel`` m/s for a full lever, at most that for several; ``drive``, the
 chassis speed along its heading at ``[chassis] speed`` m/s) and buttons in 0/1
-(``tip_mode``, ``grip``, ``fell``, ``feed``, ``assist``, ``end``).
+(``tip_mode``, ``grip``, ``fell``, ``feed``, ``assist``, ``end``, ``work_point``).
 :class:`OperatorSupervisor` turns it, every control period, into the desired joints and
 rates of the controller's inner loop:
 
@@ -20,6 +20,9 @@ rates of the controller's inner loop:
 - ``assist`` (a press): the autonomous capture (:class:`~cosim.control.planner.
   CapturePlanner`, closed on the laser) of the nearest standing tree within reach; any lever
   takes the boom back;
+- ``work_point`` (a press): the drive to the next work point (:mod:`cosim.control.work_point`:
+  the boom to the transport pose, the chassis along its heading to the planner's work point
+  for the next marked tree out of reach); any lever stops it;
 - ``grip`` toggles the claws (they close on a standing stem whose axis is within
   ``control.grip_tol`` of the claws' centre), ``fell`` cuts the gripped stem (its mass to
   the head), ``feed`` held feeds the felled stem through the head at :data:`FEED_SPEED`
@@ -48,12 +51,13 @@ import numpy as np
 from cosim.control.harvest import HarvestSupervisor
 from cosim.control.planner import LimitError
 from cosim.control.supervisor import Event
+from cosim.control.work_point import WorkPointGo, next_work_point
 from cosim.errors import ModelError, TerminationRequested
-from cosim.mechanics.chassis import Chassis, Pose
+from cosim.mechanics.chassis import Chassis, Drive, Pose
 from cosim.sensing.stand import Tree
 
 LEVERS = ("slew", "main", "jib", "ext", "vx", "vy", "vz", "drive")
-BUTTONS = ("tip_mode", "grip", "fell", "feed", "assist", "end")
+BUTTONS = ("tip_mode", "grip", "fell", "feed", "assist", "end", "work_point")
 INPUTS = LEVERS + BUTTONS
 #: joint of each joint-mode lever (index into q1..q5)
 JOINT_OF = {"slew": 1, "main": 2, "jib": 3, "ext": 4}
@@ -170,9 +174,13 @@ def write_script(path: Path, log: list[tuple[float, np.ndarray]]) -> None:
 class DrivenChassis(Chassis):
     """A chassis whose speed (m/s) along its heading follows the operator's command, with
     acceleration at most ``acc``: constant-acceleration pieces (start time s, distance m,
-    speed m/s, acceleration m/s^2), one more whenever the acceleration changes."""
+    speed m/s, acceleration m/s^2), one more whenever the acceleration changes; and drives
+    to a point along the heading (:meth:`drive_along`, :class:`Drive`'s smooth profile),
+    each until the next piece (an operator's lever) starts."""
 
     pieces: list[tuple[float, float, float, float]] = field(default_factory=list)
+    #: (drive, distance at its start m, direction +-1) of each :meth:`drive_along`
+    goes: list[tuple[Drive, float, float]] = field(default_factory=list)
 
     def command(self, t: float, v_cmd: float, dt: float) -> None:
         """Speed ``v_cmd`` (m/s, |v| <= ``speed``) asked for the period [t, t + dt]."""
@@ -181,8 +189,23 @@ class DrivenChassis(Chassis):
         if a_new != a:
             self.pieces.append((t, s, v, a_new))
 
+    def drive_along(self, t: float, d: float) -> Drive:
+        """Drive ``d`` m along the heading (back if negative) from rest at ``t`` (s), at
+        ``speed`` with peak acceleration ``acc``; stopped early by the next command."""
+        s0 = self._along(t)[0]
+        p = self.state(t)[0]
+        u = np.array([math.cos(p.heading), math.sin(p.heading)])
+        end = Pose(p.x + d * u[0], p.y + d * u[1], p.heading)
+        drive = Drive(t, p, end, self.speed, self.acc)
+        self.goes.append((drive, s0, math.copysign(1.0, d)))
+        return drive
+
     def _along(self, t: float) -> tuple[float, float, float]:
         k = bisect.bisect_right(self.pieces, (t, math.inf))
+        go = next((g for g in reversed(self.goes) if g[0].t0 <= t), None)
+        if go is not None and (not k or self.pieces[k - 1][0] < go[0].t0):
+            s, v, a = go[0].along(t)
+            return go[1] + go[2] * s, go[2] * v, go[2] * a
         if not k:
             return 0.0, 0.0, 0.0
         t0, s0, v0, a = self.pieces[k - 1]
@@ -199,11 +222,22 @@ class DrivenChassis(Chassis):
         return abs(self._along(t)[1]) > 1e-6
 
     def distance(self, t: float | None = None) -> float:
-        """Distance driven (m) up to ``t`` (s; default: the last piece's start), both ways."""
-        end = self.pieces[-1][0] if t is None and self.pieces else (t or 0.0)
-        total, edges = 0.0, [p[0] for p in self.pieces] + [end]
-        for (t0, _, v0, a), t1 in zip(self.pieces, edges[1:], strict=False):
-            tau = max(0.0, min(t1, end) - t0)
+        """Distance driven (m) up to ``t`` (s; default: the last piece's start or drive's
+        end), both ways: each piece or drive until the next one starts."""
+        segs = sorted([(g[0].t0, 0, g) for g in self.goes] + [(p[0], 1, p) for p in self.pieces],
+                      key=lambda x: x[:2])
+        ends = [x[0] for x in segs] + [g[0].t1 for g in self.goes]
+        end = (max(ends) if ends else 0.0) if t is None else t
+        total = 0.0
+        for i, (t0, kind, seg) in enumerate(segs):
+            t1 = min(segs[i + 1][0] if i + 1 < len(segs) else end, end)
+            if t1 <= t0:
+                continue
+            if kind == 0:
+                total += seg[0].along(t1)[0]
+                continue
+            _, _, v0, a = seg
+            tau = t1 - t0
             stop = -v0 / a if a != 0.0 and 0.0 < -v0 / a < tau else None
             if stop is None:
                 total += abs(v0 * tau + 0.5 * a * tau * tau)
@@ -227,6 +261,7 @@ class OperatorSupervisor(HarvestSupervisor):
         self._q: np.ndarray | None = None
         self._u_prev = np.zeros(len(INPUTS))
         self._assist: str | None = None
+        self._go: WorkPointGo | None = None
         self._vel = float(self.control.get("vel", 0.5))
         self._rates = self.kin.joint_rate_limits * OPERATOR_RATE
         self._qdot_cmd = np.zeros(5)  # the joint-mode rates and tip velocity, ramped
@@ -260,12 +295,21 @@ class OperatorSupervisor(HarvestSupervisor):
             self._q = np.asarray(q, float).copy()
             self._say(t, "operator", "operator at the controls")
         self._pose = self.chassis.pose(t)
-        self.chassis.command(t, lever["drive"] * self.chassis.speed, self.dt)
+        moving_levers = any(lever[n] != 0.0 for n in LEVERS if n != "drive")
+        if self._go is not None and (moving_levers or lever["drive"] != 0.0):
+            self._say(t, "operator", f"drive to the work point for {self._go.tree} "
+                                     "cancelled: the operator took over")
+            self._go = None
+        if self._go is None:
+            self.chassis.command(t, lever["drive"] * self.chassis.speed, self.dt)
         if b["end"]:
             self.t_complete = t
             self._say(t, "end", "mission complete: the operator ended the run")
         self._head_functions(t, q, b, u[INPUTS.index("feed")] > 0.5)
-        moving_levers = any(lever[n] != 0.0 for n in LEVERS if n != "drive")
+        if b["work_point"] and self._go is None and self._assist is None:
+            self._start_go(t)
+        if self._go is not None:
+            return self._go_step(t)
         if b["assist"] and self._assist is None:
             self._start_assist(t)
         elif moving_levers and self._assist is not None:
@@ -306,6 +350,30 @@ class OperatorSupervisor(HarvestSupervisor):
             return self._q.copy(), np.zeros(5)
         self._q = q_new
         return q_new.copy(), qdot
+
+    # ------------------------------------------------------------------ work point
+    def _start_go(self, t: float) -> None:
+        """The drive to the next work point (:mod:`cosim.control.work_point`)."""
+        found = next_work_point(self, t)
+        if isinstance(found, str):
+            self._say(t, "operator", f"work point: {found}")
+            return
+        name, pose = found
+        self._qdot_cmd[:], self._v_cmd[:] = 0.0, 0.0
+        self._go = WorkPointGo(name, pose, self.stow_move(self._q))
+        self._say(t, "drive", f"drive to ({pose.x:.2f}, {pose.y:.2f}) m for {name}: boom to "
+                              "the transport pose")
+
+    def _go_step(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        q_des, qdot, arrived = self._go.step(self, t)
+        self._q = q_des.copy()
+        if arrived:
+            self._pose = self.chassis.pose(t)
+            self.visited.append((t, self._pose))
+            self._say(t, "drive", f"arrived at ({self._pose.x:.2f}, {self._pose.y:.2f}) m, "
+                                  f"the work point for {self._go.tree}")
+            self._go = None
+        return q_des, qdot
 
     # ------------------------------------------------------------------ assist
     def _start_assist(self, t: float) -> None:

@@ -4,7 +4,10 @@ folder keeps of them (``operator.json``, replayable, and run.json's ``operator``
 
 The chassis starts at ``[chassis] start`` (default the strip road's start, else the origin)
 and drives along its heading at up to ``[chassis] speed`` (m/s, default 1), ``acc`` (m/s^2,
-default 0.5); a scenario without a ``[chassis]`` table gets these defaults.
+default 0.5); a scenario without a ``[chassis]`` table gets these defaults. With a strip road
+or ``[chassis] work_points`` the operator's work-point button drives to the work point the
+autonomous harvest would choose for the next marked tree out of reach (``margin``,
+``spacing``; the boom first to ``q_transport``, default the initial joints).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from cosim.control.operator import (
 )
 from cosim.kinematics import BoomKinematics
 from cosim.master.component import Component, Port
-from cosim.mechanics.chassis import Pose
+from cosim.mission.world import chassis_start, work_point_planner
 from cosim.sensing.stand import Stand
 
 
@@ -31,15 +34,13 @@ def operator_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
                         held: tuple[int, ...], source: Any) -> OperatorSupervisor:
     """The supervisor of an operator's run of ``scenario`` with input ``source``."""
     table = scenario.get("chassis") or {}
-    road = stand.road
-    heading = road.heading if road is not None else 0.0
-    start = table.get("start", [*road.point(0.0), heading] if road is not None else [0, 0])
-    pose = Pose(float(start[0]), float(start[1]),
-                float(start[2]) if len(start) > 2 else heading)
+    pose = chassis_start(scenario, stand)
     chassis = DrivenChassis(pose, float(table.get("speed", 1.0)), float(table.get("acc", 0.5)))
     q0 = np.asarray(scenario["initial"]["q"], float)
+    q_transport = kin.check_joints(np.asarray(table.get("q_transport", q0), float))
     return OperatorSupervisor(kin, stand, [], scenario["control"], held=held, chassis=chassis,
-                              q_transport=q0, source=source)
+                              q_transport=q_transport, source=source,
+                              work_points=work_point_planner(scenario, kin, stand, held, pose))
 
 
 class OperatorLevers(Component):

@@ -51,6 +51,39 @@ def _pose(v: Any, key: str, where: str, heading: float) -> Pose:
     return Pose(vals[0], vals[1], vals[2] if len(vals) == 3 else heading)
 
 
+def chassis_start(scenario: Any, stand: Stand) -> Pose:
+    """The chassis' start: ``[chassis] start``, else the strip road's start, else the
+    origin (heading along the road, else 0)."""
+    road = stand.road
+    heading = road.heading if road is not None else 0.0
+    default = [*road.point(0.0), heading] if road is not None else [0.0, 0.0, 0.0]
+    table = scenario.get("chassis") or {}
+    return _pose(table.get("start", default), "start", scenario.path.name, heading)
+
+
+def work_point_planner(scenario: Any, kin: BoomKinematics, stand: Stand,
+                       held: tuple[int, ...], start: Pose) -> WorkPointPlanner | None:
+    """Paper step 8's planner of the scenario's ``[chassis]`` (None without a strip road
+    or work points), its listed work points and drive phases' ends checked against the
+    stand and the reach."""
+    ctrl, table, where = scenario["control"], scenario.get("chassis") or {}, scenario.path.name
+    road = stand.road
+    heading = road.heading if road is not None else 0.0
+    z = float(ctrl.get("grip_height", 0.9)) + float(ctrl.get("hang_length", 1.2))
+    reach = ReachMap.build(kin, np.asarray(scenario["initial"]["q"], float), held, z)
+    margin = float(table.get("margin", 0.3))
+    points = [_pose(p, f"work_points #{i + 1}", where, heading)
+              for i, p in enumerate(table.get("work_points", []))]
+    driven = [_pose(ph.get("to"), f"phase #{i + 1} (drive) to", where, heading)
+              for i, ph in enumerate(scenario["phase"])
+              if ph.get("kind") == "drive" and "to" in ph]
+    listed = [start, *points] if points else []
+    check_work_points(listed + driven, stand, reach, float(ctrl.get("grip_height", 0.9)),
+                      margin, float(table.get("clearance", 1.0)), where)
+    return (WorkPointPlanner(reach, road, points, float(table.get("spacing", 0.25)), margin)
+            if road is not None or points else None)
+
+
 def make_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
                     held: tuple[int, ...]) -> MissionSupervisor:
     """The scenario's supervisor: :class:`HarvestSupervisor` with a ``[chassis]`` table
@@ -60,24 +93,10 @@ def make_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
     where = scenario.path.name
     if table is None:
         return MissionSupervisor(kin, stand, phases, ctrl, held=held)
-    road = stand.road
-    heading = road.heading if road is not None else 0.0
-    default = [*road.point(0.0), heading] if road is not None else [0.0, 0.0, 0.0]
-    start = _pose(table.get("start", default), "start", where, heading)
+    start = chassis_start(scenario, stand)
     q0 = np.asarray(scenario["initial"]["q"], float)
     q_transport = kin.check_joints(np.asarray(table.get("q_transport", q0), float))
-    z = float(ctrl.get("grip_height", 0.9)) + float(ctrl.get("hang_length", 1.2))
-    reach = ReachMap.build(kin, q0, held, z)
-    margin = float(table.get("margin", 0.3))
-    points = [_pose(p, f"work_points #{i + 1}", where, heading)
-              for i, p in enumerate(table.get("work_points", []))]
-    driven = [_pose(ph.get("to"), f"phase #{i + 1} (drive) to", where, heading)
-              for i, ph in enumerate(phases) if ph.get("kind") == "drive" and "to" in ph]
-    listed = [start, *points] if points else []
-    check_work_points(listed + driven, stand, reach, float(ctrl.get("grip_height", 0.9)),
-                      margin, float(table.get("clearance", 1.0)), where)
-    planner = (WorkPointPlanner(reach, road, points, float(table.get("spacing", 0.25)),
-                                margin) if road is not None or points else None)
+    planner = work_point_planner(scenario, kin, stand, held, start)
     cycle = bool(scenario.get("harvest", {}).get("cycle", False))
     if cycle and not stand.marked():
         raise ModelError(f"{where}: the stand ({stand.source}) has no marked tree to harvest; "

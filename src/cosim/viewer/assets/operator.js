@@ -8,7 +8,7 @@ const OP = (() => {
   const TIP_KEYS = { KeyW: ['vx', 1], KeyS: ['vx', -1], KeyA: ['vy', 1], KeyD: ['vy', -1],
     KeyR: ['vz', 1], KeyF: ['vz', -1] };
   const COMMON_KEYS = { ArrowUp: ['drive', 1], ArrowDown: ['drive', -1] };
-  const BUTTON_KEYS = { KeyG: 'grip', KeyX: 'fell', KeyC: 'feed', KeyV: 'assist' };
+  const BUTTON_KEYS = { KeyG: 'grip', KeyX: 'fell', KeyC: 'feed', KeyV: 'assist', KeyN: 'work_point' };
   const held = new Set();
   const sent = []; // [input, wall ms] per POST
   let tipMode = false, ended = false, last = '{}', pad = {};
@@ -18,7 +18,7 @@ const OP = (() => {
     + '<button id="op-end" type="button">end run</button><div id="op-help"></div>';
   $('panel').insertBefore(box, $('live-box').nextSibling);
   $('op-help').textContent = 'joint: A/D slew, W/S main, R/F jib, E/Q ext · tip: W/S x, A/D y, '
-    + 'R/F z · arrows: drive · G grip, X fell, C feed, V assist';
+    + 'R/F z · arrows: drive · N next work point · G grip, X fell, C feed, V assist';
   function compose() {
     const u = {};
     const keys = { ...(tipMode ? TIP_KEYS : JOINT_KEYS), ...COMMON_KEYS };
@@ -56,7 +56,8 @@ const OP = (() => {
   window.addEventListener('keyup', (e) => { if (held.delete(e.code)) send(); });
   window.addEventListener('blur', () => { held.clear(); send(); });
   // Gamepad (standard mapping): left stick slew / main (joint) or y / x (tip), right stick
-  // jib / ext (joint) or z (tip), triggers drive, A grip, B fell, X feed, Y assist, back: mode
+  // jib / ext (joint) or z (tip), triggers drive, A grip, B fell, X feed, Y assist, RB next work
+  // point, back: mode
   const dead = (v) => (Math.abs(v) < 0.12 ? 0 : Math.round(v * 100) / 100);
   let modeButton = false;
   function pollPad() {
@@ -66,7 +67,7 @@ const OP = (() => {
       const ax = (k) => dead(g.axes[k] || 0), bt = (k) => (g.buttons[k] ? g.buttons[k].value : 0);
       pad = tipMode ? { vy: -ax(0), vx: -ax(1), vz: -ax(3) } : { slew: -ax(0), main: -ax(1), jib: -ax(3), ext: ax(2) };
       pad.drive = dead(bt(7) - bt(6));
-      for (const [k, n] of [[0, 'grip'], [1, 'fell'], [2, 'feed'], [3, 'assist']]) pad[n] = bt(k) > 0.5 ? 1 : 0;
+      for (const [k, n] of [[0, 'grip'], [1, 'fell'], [2, 'feed'], [3, 'assist'], [5, 'work_point']]) pad[n] = bt(k) > 0.5 ? 1 : 0;
       const m = bt(8) > 0.5;
       if (m && !modeButton) { tipMode = !tipMode; showMode(); }
       modeButton = m;
