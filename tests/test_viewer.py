@@ -85,6 +85,35 @@ def test_body_boxes_have_the_machine_files_inertia(short_run: Path) -> None:
         assert box["centre"] == pytest.approx(mech.bodies[name].com)
 
 
+def test_the_extension_slides_inside_the_jib(short_run: Path) -> None:
+    """The inner tube drawn for the extension lies inside the jib's box across the slide
+    axis at both of its limits, and its length out of the jib's collar grows by the
+    extension's travel (the jib and extension frames of the kinematics)."""
+    machine = replay_scene(short_run)["machine"]
+    tel, jib = machine["telescope"], machine["bodies"]["jib"]
+    kin = BoomKinematics.from_toml("harvester.toml")
+    inner_c, inner_s = np.array(tel["inner"]["centre"]), np.array(tel["inner"]["size"])
+    lo, hi = kin.joint_limits[4]
+    out = []
+    for q5 in (lo, hi):
+        q = kin.joint_limits.mean(axis=1)
+        q[4] = q5
+        f = kin.body_frames(q)
+        T = np.linalg.inv(f["jib"]) @ f["extension"]  # the extension in the jib's frame
+        corners = np.array([inner_c + 0.5 * inner_s * np.array([i, j, k])
+                            for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        c_jib = corners @ T[:3, :3].T + T[:3, 3]
+        axis = int(np.argmax(np.ptp(c_jib, axis=0)))  # the slide axis: the tube's length
+        across = [i for i in range(3) if i != axis]
+        j_lo = np.array(jib["centre"]) - 0.5 * np.array(jib["size"])
+        j_hi = np.array(jib["centre"]) + 0.5 * np.array(jib["size"])
+        assert np.all(c_jib[:, across] > j_lo[across]) and np.all(c_jib[:, across] < j_hi[across])
+        out.append(c_jib[:, axis].max() - tel["collar"]["centre"][axis])
+    assert out[1] - out[0] == pytest.approx(hi - lo, abs=1e-3)
+    bands = np.array(tel["bands"])
+    assert len(bands) >= 4 and np.all(np.abs(bands - inner_c) <= 0.5 * inner_s + 1e-9)
+
+
 def test_page_is_offline_error_free_and_holds_the_boom(browser, page_file: Path,
                                                        short_run: Path) -> None:
     size = page_file.stat().st_size

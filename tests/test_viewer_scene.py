@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from viewer_browser import chromium, open_page
 
@@ -80,6 +81,28 @@ def test_head_stem_logs_cameras_and_bands(browser, run: Path) -> None:
         assert log[2] < 0.5  # on the ground
         page.evaluate(f"cosim.seek({t_proc - 1})")
         assert not page.evaluate("cosim.visible('log:aspen1:1')")
+        # the actuators: the slewing ring turns with the slew joint and the motor's pinion
+        # against it at the gear ratio; the extension's bands slide out of the jib's collar
+        sig = pd.read_csv(run / "signals.csv")
+        seen = []
+        for t in (0.0, 5.0):
+            page.evaluate(f"cosim.seek({t})")
+            ring, pinion = (page.evaluate(f"cosim.axisOf('act:slew:{n}', 0)")
+                            for n in ("ring", "pinion"))
+            band, collar = (np.array(page.evaluate(f"cosim.worldPosition('act:ext:{n}')"))
+                            for n in ("band", "collar"))
+            along = np.array(page.evaluate("cosim.axisOf('body:jib', 2)"))
+            q = [float(np.interp(t, sig["time [s]"], sig[f"boom.q{i} [{u}]"]))
+                 for i, u in ((2, "rad"), (5, "m"))]
+            seen.append((math.atan2(ring[1], ring[0]), math.atan2(pinion[1], pinion[0]),
+                         float((band - collar) @ along), *q))
+        (r0, p0, b0, s0, e0), (r1, p1, b1, s1, e1) = seen
+        assert abs(s1 - s0) > 0.2 and abs(e1 - e0) > 0.02  # the capture slewed and extended
+        assert r1 - r0 == pytest.approx(s1 - s0, abs=2e-3)
+        assert math.remainder(p1 - p0 + 5.0 * (s1 - s0), 2 * math.pi) == pytest.approx(
+            0.0, abs=1e-2)
+        assert b1 - b0 == pytest.approx(e1 - e0, abs=2e-3)
+        page.evaluate(f"cosim.seek({t_proc - 1})")  # back to the drag
         # camera presets: the whole stand from above, the cab's seat on the carrier
         page.evaluate("cosim.camera('top')")
         top = page.evaluate("cosim.cameraPosition()")

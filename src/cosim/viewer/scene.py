@@ -37,12 +37,17 @@ from cosim.paths import load_toml
 from cosim.sensing.laser import LaserScanner
 from cosim.sensing.stand import Stand, load_stand
 
-#: the actuator whose chambers drive each cylinder force element (slew: a rack, not drawn)
+#: the actuator whose chambers drive each cylinder force element (slew: the rack-and-pinion
+#: drive, drawn on the pitch body)
 CYLINDER_ACTUATOR = {"L_AB": "pitch", "L_CM": "main", "L_DE": "jib", "L_HI": "ext"}
 #: the chassis pose signals of a harvester that drives (m, m, rad)
 CHASSIS = ("boom.chassis_x", "boom.chassis_y", "boom.chassis_heading")
 #: share of the shortest pin-to-pin length taken by the barrel
 BARREL_SHARE = 0.9
+#: m between the bands drawn on the extension (they slide out of the jib's collar)
+BAND_SPACING = 0.25
+#: the extension's cross section drawn as this share of the jib's (the inner tube)
+INNER_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,10 @@ def _box_of_inertia(mass: float, inertia: np.ndarray) -> list[float]:
     d = np.diag(np.asarray(inertia, float))
     return [round(float(math.sqrt(max(6.0 * (d.sum() - 2.0 * i) / mass, 0.0025))), 3)
             for i in d]
+
+
+def _r4(v: Any) -> list[float]:
+    return [round(float(x), 4) for x in v]
 
 
 def flat(values: Any, decimals: int) -> list[float | None]:
@@ -148,6 +157,44 @@ class BoomScene:
                         "r_barrel": round(0.5 * bore + 0.02, 3), "r_rod": round(0.5 * rod, 3)})
         return out
 
+    def _telescope(self) -> dict[str, Any]:
+        """The extension sliding in the jib (along the axis its origin moves in the jib's
+        frame between the extension's limits): the collar at the jib box's mouth (box
+        centre and edges, jib frame, m), the inner tube (extension frame) and bands
+        every :data:`BAND_SPACING` m along the extension's box (centres, edges, extension
+        frame, m), which show the slide against the collar."""
+        q = self._q_mid()
+        ends = []
+        for q5 in self.kin.joint_limits[4]:
+            q[4] = q5
+            f = self.kin.body_frames(q)
+            ends.append(np.linalg.inv(f["jib"]) @ f["extension"])
+        axis = ends[1][:3, 3] - ends[0][:3, 3]
+        axis /= np.linalg.norm(axis)
+        axis_ext = ends[0][:3, :3].T @ axis
+        jib, ext = self._body_box("jib"), self._body_box("extension")
+        k = int(np.argmax(np.abs(axis)))
+        size = np.asarray(jib["size"], float)
+        mouth = np.asarray(jib["centre"]) + np.sign(axis[k]) * 0.5 * size[k] * np.eye(3)[k]
+        collar = size * 1.18
+        collar[k] = 0.12
+        # the inner tube: the extension box's length on the jib's centre line, its cross
+        # section INNER_SHARE of the jib's (the jib's box axes in the extension's frame)
+        ke = int(np.argmax(np.abs(axis_ext)))
+        inner_centre = (np.linalg.inv(ends[0]) @ [*jib["centre"], 1.0])[:3]
+        inner_centre[ke] = ext["centre"][ke]
+        inner = np.abs(ends[0][:3, :3].T @ size) * INNER_SHARE
+        inner[ke] = ext["size"][ke]
+        band = inner * 1.04
+        band[ke] = 0.03
+        n = int(inner[ke] // BAND_SPACING)
+        offsets = (np.arange(n) - (n - 1) / 2) * BAND_SPACING
+        bands = [inner_centre + o * np.eye(3)[ke] for o in offsets]
+        return {"collar": {"centre": _r4(mouth - 0.06 * np.sign(axis[k]) * np.eye(3)[k]),
+                           "size": _r4(collar)},
+                "inner": {"centre": _r4(inner_centre), "size": _r4(inner)},
+                "bands": [_r4(b) for b in bands], "band_size": _r4(band)}
+
     def _head(self) -> dict[str, Any]:
         """The hanging chain under the tool point: lengths (m) and the head's box."""
         if self.mech is None:
@@ -185,6 +232,8 @@ class BoomScene:
                      for n, b in kin.point_body.items()},
             "tool": [round(float(v), 4) for v in kin.tool[:3, 3]],
             "cylinders": self._cylinders(),
+            "telescope": self._telescope(),
+            "slew_range": [round(float(v), 4) for v in self.kin.joint_limits[1]],
             "head": self._head(),
             "hang_length": self.hang,
             "ground_z": self.ground_z,

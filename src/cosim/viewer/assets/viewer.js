@@ -85,10 +85,12 @@ const chassis = new THREE.Group(); chassis.name = 'body:chassis'; stat.add(chass
 }
 
 const bodies = { chassis };
-for (const [name, b] of Object.entries(M.bodies)) {
+for (const [name, mass] of Object.entries(M.bodies)) { // the extension: the inner tube in the jib
+  const b = name === 'extension' ? M.telescope.inner : mass;
   const g = new THREE.Group(); g.name = 'body:' + name;
   const box = new THREE.Mesh(new THREE.BoxGeometry(...b.size),
-    mat(name.startsWith('link') ? 0x6d7479 : name === 'extension' ? 0x9aa3a8 : 0xf0b323));
+    (name === 'extension' ? mat(0xc3cace, { metalness: 0.5, roughness: 0.35 })
+      : mat(name.startsWith('link') ? 0x6d7479 : 0xf0b323)));
   box.position.set(...b.centre); g.add(box); moving.add(g); bodies[name] = g;
 }
 const pinMat = mat(0x2b2f33);
@@ -106,12 +108,45 @@ const cylinders = M.cylinders.map((c) => {
   return { c, barrel, rod };
 });
 
-// the slew actuator: the rotary drive about the slew axis, on the pitch body under the column
-const slewDrive = new THREE.Mesh(new THREE.CylinderGeometry(0.42, 0.42, 0.28, 28), mat(0x8a8f94));
-slewDrive.name = 'act:slew'; slewDrive.rotation.x = Math.PI / 2;
+// the slew actuator: a slewing ring gear under the column, on the pitch body at the slew
+// axis (O2), turning with the slew, driven by a hydraulic motor's pinion meshing with it
+// behind the column (the motor coloured by the slew's pressure)
+const slewParts = {};
 if (M.pins.O2 && bodies[M.pins.O2.body]) {
-  slewDrive.position.set(M.pins.O2.xyz[0], M.pins.O2.xyz[1], M.pins.O2.xyz[2] - 0.14);
-  bodies[M.pins.O2.body].add(slewDrive);
+  const P = M.bodies[M.pins.O2.body], top = P.centre[2] + P.size[2] / 2;
+  const R = P.size[1] / 2 + 0.05, r = R / 5, z = top + 0.06; // m: the ring's and pinion's pitch radii
+  const unit = new THREE.Group(); unit.name = 'act:slew';
+  unit.position.set(M.pins.O2.xyz[0], M.pins.O2.xyz[1], 0); bodies[M.pins.O2.body].add(unit);
+  const steel = mat(0x5d6368, { metalness: 0.4 });
+  const gear = (radius, teeth, name) => {
+    const g = new THREE.Group(); g.name = name;
+    const disc = new THREE.Mesh(new THREE.CylinderGeometry(radius - 0.02, radius - 0.02, 0.1, 40), steel);
+    disc.rotation.x = Math.PI / 2; g.add(disc);
+    for (let k = 0; k < teeth; k++) {
+      const a = 2 * Math.PI * k / teeth, tooth = new THREE.Mesh(new THREE.BoxGeometry(0.045, 0.03, 0.1), steel);
+      tooth.position.set(radius * Math.cos(a), radius * Math.sin(a), 0); tooth.rotation.z = a; g.add(tooth);
+    }
+    return g;
+  };
+  slewParts.ring = gear(R, 50, 'act:slew:ring'); slewParts.ring.position.z = z; unit.add(slewParts.ring);
+  slewParts.pinion = gear(r, 10, 'act:slew:pinion');
+  slewParts.pinion.position.set(-R - r, 0, z); unit.add(slewParts.pinion);
+  const motor = new THREE.Mesh(new THREE.CylinderGeometry(0.11, 0.11, 0.34, 20), mat(0x8a8f94));
+  motor.rotation.x = Math.PI / 2; motor.position.set(-R - r, 0, z + 0.05 + 0.17); motor.name = 'act:slew:motor';
+  unit.add(motor);
+  const bracket = new THREE.Mesh(new THREE.BoxGeometry(0.3, 0.3, z - 0.05 - P.centre[2]), steel);
+  bracket.position.set(-R - r, 0, (z - 0.05 + P.centre[2]) / 2); unit.add(bracket);
+  Object.assign(slewParts, { motor, ratio: R / r });
+}
+// the telescope: the jib's collar at its mouth, bands on the extension sliding out of it
+{
+  const T = M.telescope, dark = mat(0x2b2f33);
+  const collar = new THREE.Mesh(new THREE.BoxGeometry(...T.collar.size), dark);
+  collar.position.set(...T.collar.centre); collar.name = 'act:ext:collar'; bodies.jib.add(collar);
+  for (const c of T.bands) {
+    const band = new THREE.Mesh(new THREE.BoxGeometry(...T.band_size), dark);
+    band.position.set(...c); band.name = 'act:ext:band'; bodies.extension.add(band);
+  }
 }
 const head = new THREE.Group(); head.name = 'head'; moving.add(head);
 const H = M.head;
@@ -306,7 +341,11 @@ function applyState(t) {
     barrel.quaternion.setFromUnitVectors(Y, d); rod.quaternion.copy(barrel.quaternion);
     barrel.material.color.copy(pressureColor(pressureOf(c.actuator, i, a)));
   }
-  slewDrive.material.color.copy(pressureColor(pressureOf('slew', i, a)));
+  if (slewParts.ring) { // the ring turns with the slew, the pinion against it at the gear ratio
+    const th = lerpAt(F.q, 5, i, a, 1);
+    slewParts.ring.rotation.z = th; slewParts.pinion.rotation.z = -slewParts.ratio * th + Math.PI / 10;
+    slewParts.motor.material.color.copy(pressureColor(pressureOf('slew', i, a)));
+  }
   // the head hangs from the tool point towards its recorded centre; the rotator keeps it
   // facing the slew direction
   const tip = v3(F.tip, i, a), hc = v3(F.head, i, a);
@@ -634,6 +673,10 @@ window.cosim = {
   screenBox: () => screenBox(moving),
   camera: (mode) => { camChosen = true; setCamera(mode); render(); return camMode; },
   cameraPosition: () => camera.position.toArray(),
+  orbitAt: (target, dist, az, el) => { // a close-up for scripts: orbit about target (m, rad)
+    camChosen = true; camMode = 'orbit'; orbit.target.set(...target); Object.assign(orbit, { dist, az, el });
+    placeCamera(); render(); return camera.position.toArray();
+  },
   axisOf: (name, k) => new THREE.Vector3().setFromMatrixColumn(scene.getObjectByName(name).matrixWorld, k).normalize().toArray(),
   videoMode: (caption) => { captionBase = `${META.folder || 'run'} · ${caption}`; document.body.classList.add('video'); resize(); render(); return true; },
   received, runControl,
