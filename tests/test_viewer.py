@@ -238,15 +238,29 @@ def test_replay_of_a_run_that_failed_part_way(browser, tmp_path: Path) -> None:
 
 def test_video_and_stills(browser, page_file: Path, tmp_path: Path) -> None:
     """At 8x and 10 frames/s, 12 s of run make 16 frames of 640x360 that change over
-    time, and one still per phase reached plus the end."""
+    time, and one still per phase reached plus the end; the joints' plot in the corner has
+    its time cursor at the run's start in the first frame and at its end in the last;
+    a kinematic run has no pressures to plot."""
+    from cosim.errors import CosimError
     from cosim.viewer.video import render_video
 
     events = json.loads((page_file.parent / "events.json").read_text())
     v = render_video(page_file, tmp_path / "run.mp4", events, speed=8.0, fps=10.0,
-                     size=(640, 360), browser=browser)
+                     size=(640, 360), browser=browser, pip="joints")
     frames = _frames(v.path)
     assert frames.shape[1:] == (360, 640, 3) and len(frames) == v.frames == 16
     assert np.abs(frames[0].astype(int) - frames[-1]).mean() > 1.0
+    # the plot: 0.3 of the width (192 x 86 px) 12 px from the right, 10 px from the bottom;
+    # its plot area 44 px from its left and 10 px from its right, the cursor the whitest
+    # column there
+    w, h = 192, 86
+    x0, y0 = 640 - 12 - w, 360 - 10 - h
+    cursor = [int(np.argmax(f[y0 + 32:y0 + h - 20, x0:x0 + w].min(axis=2).mean(axis=0)))
+              for f in (frames[0], frames[-1])]
+    assert cursor[0] == pytest.approx(44, abs=3) and cursor[1] == pytest.approx(w - 10, abs=3)
+    with pytest.raises(CosimError, match="--pip pressures: the run recorded no chamber"):
+        render_video(page_file, tmp_path / "p.mp4", events, size=(640, 360), browser=browser,
+                     pip="pressures", stills=False)
     assert [p.name for p in v.stills] == ["run-phase1-capture.png", "run-phase2-fell.png",
                                          "run-phase3-drag.png", "run-end.png"]
     assert all(p.stat().st_size > 10_000 for p in v.stills)

@@ -186,6 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--speed", type=positive_float, default=4.0,
                       help="video: simulated seconds per second of video")
     view.add_argument("--fps", type=positive_float, default=25.0, help="video: frame rate")
+    view.add_argument("--pip", choices=("joints", "pressures"), default=None,
+                      help="video: a plot of the joints or the cap pressures in the corner, "
+                           "with a cursor at the time shown (default: none)")
     view.add_argument("--size", type=frame_size, default=(1280, 720), metavar="WxH",
                       help="video: frame size in pixels (default: 1280x720)")
     view.add_argument("--no-open", action="store_true",

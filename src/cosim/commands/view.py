@@ -18,6 +18,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     if args.out and Path(args.out).is_dir():
         raise CosimError(f"--out {args.out} is a folder; name the page file, e.g. --out "
                          f"{Path(args.out) / 'view.html'}")
+    if args.pip and not args.video:
+        raise CosimError(f"--pip {args.pip} is the video's plot; give --video OUT.mp4 too")
     run = load_run(args.run)
     for w in run.warnings:
         print(f"cosim: warning: {w}", file=sys.stderr)
@@ -38,7 +40,7 @@ def cmd_view(args: argparse.Namespace) -> int:
                 bar.update(k - bar.n)
 
             v = render_video(page, args.video, run.events, speed=args.speed, fps=args.fps,
-                             size=args.size, progress=progress)
+                             size=args.size, progress=progress, pip=args.pip)
         print(f"video: {v.path} ({v.frames} frames at {v.fps:g} fps, {v.speed:g}x real time, "
               f"t = {v.span[0]:g}..{v.span[1]:g} s of {run.status} run {run.path}); stills: "
               f"{', '.join(p.name for p in v.stills)}")

@@ -39,7 +39,7 @@ def page_html(data: dict[str, Any], live: dict[str, str] | None = None) -> str:
             .replace("{{THREE_VERSION}}", THREE_VERSION)
             .replace("{{DATA}}", _script_safe(json.dumps(payload, separators=(",", ":"),
                                                          allow_nan=False)))
-            .replace("{{APP}}", _script_safe(_asset("viewer.js") + (
+            .replace("{{APP}}", _script_safe(_asset("viewer.js") + "\n" + _asset("pip.js") + (
                 "\n" + _asset("operator.js") if live and "input" in live else "")))
             .replace("{{THREE}}", three))
 

@@ -132,12 +132,13 @@ def phase_middles(events: list[dict[str, Any]], t_end: float) -> list[tuple[floa
 def render_video(page_file: str | Path, out: str | Path, events: list[dict[str, Any]],
                  speed: float = 4.0, fps: float = 25.0, size: tuple[int, int] = (1280, 720),
                  stills: bool = True, progress: Callable[[int, int], None] | None = None,
-                 browser: Any = None) -> Video:
+                 browser: Any = None, pip: str | None = None) -> Video:
     """Render the replay page ``page_file`` to ``out`` (MP4): ``fps`` frames per second of
     video, each ``speed / fps`` s of simulated time apart, over the whole run; with
     ``stills``, a PNG at the middle of each phase (and the end) as ``<out>-<phase>.png``.
     ``progress(done, total)`` after each frame; ``browser``: a Playwright browser to use
-    (None: a headless Chromium of its own)."""
+    (None: a headless Chromium of its own); ``pip``: a plot in the corner, "joints" or
+    "pressures" (the cap pressures: a run with hydraulics), with a cursor at the time."""
     try:
         import imageio.v2 as imageio
     except ImportError:
@@ -153,7 +154,10 @@ def render_video(page_file: str | Path, out: str | Path, events: list[dict[str, 
         t_end = float(page.evaluate("cosim.duration()"))
         t_start = float(page.evaluate("cosim.seek(0)"))
         # no UI chrome; a caption of the run (the page's), the speed-up, time and phase
-        page.evaluate(f"cosim.videoMode({json.dumps(f'{speed:g}x speed-up')})")
+        if not page.evaluate(f"cosim.videoMode({json.dumps(f'{speed:g}x speed-up')}, "
+                             f"{json.dumps(pip)})"):
+            raise CosimError(f"--pip {pip}: the run recorded no chamber pressures (kinematic "
+                             "fidelity has no hydraulics); use --pip joints")
         n = max(int(np.floor((t_end - t_start) * fps / speed)) + 1, 1)
         writer = imageio.get_writer(out, fps=fps, codec="libx264", quality=8,
                                     macro_block_size=8, ffmpeg_log_level="error")

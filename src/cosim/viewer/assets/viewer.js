@@ -519,6 +519,7 @@ function buildBands() {
   bands.innerHTML = out.join('');
 }
 let captionBase = null; // video: the caption's run and speed-up (cosim.videoMode)
+const afterRender = []; // drawn after each render with its time (the video's plot: pip.js)
 function render() {
   buildBands();
   const st = applyState(now);
@@ -528,6 +529,7 @@ function render() {
   scrub.value = String(now);
   if (LIVE) $('back-live').hidden = follow;
   renderer.render(scene, camera);
+  for (const f of afterRender) f(now);
   dirty = false;
   return st;
 }
@@ -678,7 +680,10 @@ window.cosim = {
     placeCamera(); render(); return camera.position.toArray();
   },
   axisOf: (name, k) => new THREE.Vector3().setFromMatrixColumn(scene.getObjectByName(name).matrixWorld, k).normalize().toArray(),
-  videoMode: (caption) => { captionBase = `${META.folder || 'run'} · ${caption}`; document.body.classList.add('video'); resize(); render(); return true; },
+  videoMode: (caption, plot = null) => { // no UI chrome, a caption; a plot in the corner (pip.js)
+    captionBase = `${META.folder || 'run'} · ${caption}`; document.body.classList.add('video');
+    const ok = plot == null || pipShow(plot); resize(); render(); return ok;
+  },
   received, runControl,
   ready: true,
 };
