@@ -24,6 +24,7 @@ from cosim.control.operator import (
 from cosim.errors import ModelError
 from cosim.mechanics.chassis import Pose
 from cosim.mission.run import run_mission
+from cosim.viewer.replay import replay_scene
 
 ROOT = Path(__file__).parents[1]
 
@@ -128,6 +129,7 @@ def test_joint_and_tip_mode_and_the_head_functions(tmp_path: Path) -> None:
     assert run.result.status == "completed", run.result.info["violations"]
     report = (run.folder / "report.md").read_text()
     assert "## Operator" in report and f"| logs cut | {len(sup.logs)}," in report
+    assert replay_scene(run.folder)["meta"]["operator"]  # its replay's panel says so
 
 
 def test_the_boom_stops_at_its_limits(tmp_path: Path) -> None:

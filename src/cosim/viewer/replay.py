@@ -30,13 +30,14 @@ def pick_rows(time: np.ndarray, interval: float) -> np.ndarray:
 
 
 def run_meta(run: RunFolder) -> dict[str, Any]:
-    """What the page's panel says of the run: folder, status, fidelity, failure, times."""
+    """What the page's panel says of the run: folder, status, fidelity, failure, times,
+    whether an operator drove it."""
     info = run.info
     return {"folder": run.path.name, "path": str(run.path.resolve()), "status": run.status,
             "fidelity": info.get("config", {}).get("fidelity"),
             "failure": info.get("failure"), "violations": info.get("violations", []),
             "t_end": float(run.time[-1]), "stop": info.get("stop_s"),
-            "case": _case(run.path)}
+            "case": _case(run.path), "operator": "operator" in info}
 
 
 def _case(path: Path) -> dict[str, Any] | None:

@@ -459,7 +459,7 @@ function phaseLine(n) {
   const ev = EVENTS.find((e) => e.phase === n);
   const kind = ev ? ev.kind : (M.cycle ? M.phases[(n - 1) % M.phases.length] : M.phases[n - 1]);
   if (kind === 'end' || (!kind && n > M.phases.length && !M.cycle)) return 'mission complete';
-  if (LIVE && LIVE.input) return 'operator at the controls';
+  if ((LIVE && LIVE.input) || META.operator) return 'operator at the controls'; // live, or its replay
   if (!M.cycle) return `phase ${n}/${M.phases.length}: ${kind || ''}`;
   const felled = events().filter((e) => e.message.startsWith('felled ')).length;
   const working = kind === 'capture' || kind === 'fell' || kind === 'drive' ? 1 : 0;
