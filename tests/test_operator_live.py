@@ -88,6 +88,10 @@ def test_operator_drives_the_boom_from_the_page_and_replays(browser, tmp_path: P
         page.evaluate("window.__pad.axes[1] = 0")
         time.sleep(0.3)
         _hold(page, "ArrowDown", 1.5)  # the chassis back (forward, the head met aspen1)
+        page.keyboard.press("KeyN")  # the next work point: this stand has no strip road
+        page.wait_for_function("document.getElementById('event').textContent"
+                               ".includes('work point: the scenario gives no strip road')",
+                               timeout=10000)
         page.keyboard.press("KeyV")  # the assist captures the nearest tree
         page.wait_for_function("document.getElementById('event').textContent"
                                ".includes('gripped')", timeout=40000)
@@ -107,6 +111,7 @@ def test_operator_drives_the_boom_from_the_page_and_replays(browser, tmp_path: P
         proc.kill()
     assert proc.returncode == 0, err  # the operator ended it: completed
     assert any(s[0].get("main") == 1 for s in sent)  # the pad's stick went out as main
+    assert any(s[0].get("work_point") == 1 for s in sent)  # N went out as the button
     d = _signals(live_dir)
     t = d["time [s]"].to_numpy()
     q = d[[c for c in d.columns if c.startswith("boom.q")]].to_numpy()
