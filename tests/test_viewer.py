@@ -85,6 +85,35 @@ def test_body_boxes_have_the_machine_files_inertia(short_run: Path) -> None:
         assert box["centre"] == pytest.approx(mech.bodies[name].com)
 
 
+def test_the_extension_slides_inside_the_jib(short_run: Path) -> None:
+    """The inner tube drawn for the extension lies inside the jib's box across the slide
+    axis at both of its limits, and its length out of the jib's collar grows by the
+    extension's travel (the jib and extension frames of the kinematics)."""
+    machine = replay_scene(short_run)["machine"]
+    tel, jib = machine["telescope"], machine["bodies"]["jib"]
+    kin = BoomKinematics.from_toml("harvester.toml")
+    inner_c, inner_s = np.array(tel["inner"]["centre"]), np.array(tel["inner"]["size"])
+    lo, hi = kin.joint_limits[4]
+    out = []
+    for q5 in (lo, hi):
+        q = kin.joint_limits.mean(axis=1)
+        q[4] = q5
+        f = kin.body_frames(q)
+        T = np.linalg.inv(f["jib"]) @ f["extension"]  # the extension in the jib's frame
+        corners = np.array([inner_c + 0.5 * inner_s * np.array([i, j, k])
+                            for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        c_jib = corners @ T[:3, :3].T + T[:3, 3]
+        axis = int(np.argmax(np.ptp(c_jib, axis=0)))  # the slide axis: the tube's length
+        across = [i for i in range(3) if i != axis]
+        j_lo = np.array(jib["centre"]) - 0.5 * np.array(jib["size"])
+        j_hi = np.array(jib["centre"]) + 0.5 * np.array(jib["size"])
+        assert np.all(c_jib[:, across] > j_lo[across]) and np.all(c_jib[:, across] < j_hi[across])
+        out.append(c_jib[:, axis].max() - tel["collar"]["centre"][axis])
+    assert out[1] - out[0] == pytest.approx(hi - lo, abs=1e-3)
+    bands = np.array(tel["bands"])
+    assert len(bands) >= 4 and np.all(np.abs(bands - inner_c) <= 0.5 * inner_s + 1e-9)
+
+
 def test_page_is_offline_error_free_and_holds_the_boom(browser, page_file: Path,
                                                        short_run: Path) -> None:
     size = page_file.stat().st_size
@@ -209,15 +238,29 @@ def test_replay_of_a_run_that_failed_part_way(browser, tmp_path: Path) -> None:
 
 def test_video_and_stills(browser, page_file: Path, tmp_path: Path) -> None:
     """At 8x and 10 frames/s, 12 s of run make 16 frames of 640x360 that change over
-    time, and one still per phase reached plus the end."""
+    time, and one still per phase reached plus the end; the joints' plot in the corner has
+    its time cursor at the run's start in the first frame and at its end in the last;
+    a kinematic run has no pressures to plot."""
+    from cosim.errors import CosimError
     from cosim.viewer.video import render_video
 
     events = json.loads((page_file.parent / "events.json").read_text())
     v = render_video(page_file, tmp_path / "run.mp4", events, speed=8.0, fps=10.0,
-                     size=(640, 360), browser=browser)
+                     size=(640, 360), browser=browser, pip="joints")
     frames = _frames(v.path)
     assert frames.shape[1:] == (360, 640, 3) and len(frames) == v.frames == 16
     assert np.abs(frames[0].astype(int) - frames[-1]).mean() > 1.0
+    # the plot: 0.3 of the width (192 x 86 px) 12 px from the right, 10 px from the bottom;
+    # its plot area 44 px from its left and 10 px from its right, the cursor the whitest
+    # column there
+    w, h = 192, 86
+    x0, y0 = 640 - 12 - w, 360 - 10 - h
+    cursor = [int(np.argmax(f[y0 + 32:y0 + h - 20, x0:x0 + w].min(axis=2).mean(axis=0)))
+              for f in (frames[0], frames[-1])]
+    assert cursor[0] == pytest.approx(44, abs=3) and cursor[1] == pytest.approx(w - 10, abs=3)
+    with pytest.raises(CosimError, match="--pip pressures: the run recorded no chamber"):
+        render_video(page_file, tmp_path / "p.mp4", events, size=(640, 360), browser=browser,
+                     pip="pressures", stills=False)
     assert [p.name for p in v.stills] == ["run-phase1-capture.png", "run-phase2-fell.png",
                                          "run-phase3-drag.png", "run-end.png"]
     assert all(p.stat().st_size > 10_000 for p in v.stills)
