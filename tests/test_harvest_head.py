@@ -166,7 +166,8 @@ def test_head_table_is_checked() -> None:
 @pytest.mark.timeout(180)
 def test_a_harvest_timed_by_the_head_logs_every_piece(tmp_path) -> None:
     """Three trees harvested at kinematic fidelity with fell and process timed by the head:
-    each phase lasts the head's time (within a control period), every log and top is in
+    each phase lasts the head's time (within a control period; a process phase with the
+    head's moves between the piles), every log and top is in
     events.json and run.json with its length, top diameter, volume and pile, the logs and
     tops add up to the felled stems' volume (within 1 %), and the energy has its parts."""
     import json
@@ -188,7 +189,8 @@ def test_a_harvest_timed_by_the_head_logs_every_piece(tmp_path) -> None:
     assert len(timed) == 2 * len(sup.felled)
     for e in timed:
         felling, processing = sup.head_work(sup.tree_of(e.phase))
-        want = felling.duration if e.kind == "fell" else processing.duration
+        sorting = sum(m.time for m in sup.pile_moves[sup.tree_of(e.phase)])
+        want = felling.duration if e.kind == "fell" else processing.duration + sorting
         t_end = min(x.t for x in sup.events if x.phase == e.phase + 1)
         assert t_end - e.t == pytest.approx(want, abs=0.011)
     events = json.loads((tmp_path / "run" / "events.json").read_text())

@@ -42,9 +42,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from cosim.control.crane_load import CraneLoad
 from cosim.control.head import HarvesterHead
+from cosim.control.paths import StraightPath
 from cosim.control.planner import LimitError
 from cosim.control.relocation import WorkPointPlanner
+from cosim.control.sorting import PileMove, sort_moves
 from cosim.control.supervisor import PHASE_KINDS, MissionSupervisor
 from cosim.errors import ModelError, TerminationRequested
 from cosim.mechanics.chassis import Chassis, Drive, Pose
@@ -113,6 +116,8 @@ class HarvestSupervisor(MissionSupervisor):
     tree_time: dict[str, dict[str, float]] = field(default_factory=dict)
     #: energy (J) of the head's saw and feed rollers
     head_energy: dict[str, float] = field(default_factory=lambda: {"saw": 0.0, "feed": 0.0})
+    #: the head's moves from pile to pile while each tree is processed (sorting the logs)
+    pile_moves: dict[str, list[PileMove]] = field(default_factory=dict)
 
     #: the run ends this long (s) after the last phase (TerminationRequested)
     end_after_complete: float = 1.0
@@ -208,18 +213,66 @@ class HarvestSupervisor(MissionSupervisor):
         if road is not None and road.offset(grip) < 0.0:
             side = -1.0
         out = copy.deepcopy(self._template)
+        drag_end = None
         for ph in out:
             if ph["kind"] == "capture":
                 ph["tree"] = name
             if ph["kind"] in ("fell", "process") and "duration" not in ph:
                 felling, processing = self.head_work(name)
                 ph["duration"] = (felling if ph["kind"] == "fell" else processing).duration
+                if ph["kind"] == "process" and drag_end is not None:
+                    ph["duration"] += self._sort(name, processing, drag_end)
             if ph["kind"] == "drag":
                 x, y, z = ph["to"][0], side * abs(ph["to"][1]), ph["to"][2]
                 piles = [[x + dx, y, z] for dx in (0.0, 1.0, -1.0, 2.0, 3.0)]
                 ph["to"] = next((p for p in piles if self._path_clear(
                     grip, self._pose.to_world(np.array(p)), name)), piles[0])
+                if any(p["kind"] == "process" and "duration" not in p for p in self._template):
+                    # the head times the process: to the butt log's pile (control.sorting)
+                    first = self.pile_numbers(self.head_work(name)[1])[0]
+                    ph["to"][0] += first * self.head.pile_spacing
+                drag_end = np.asarray(ph["to"], float)
         return out
+
+    def limit_load(self, load: CraneLoad) -> None:
+        """Plan with the crane's speeds and slew acceleration that a stem in the head
+        leaves (:mod:`cosim.control.crane_load`): drags, and the moves between the piles,
+        take longer with a heavy stem."""
+        self.planner.resolver.load = load
+
+    def _carry_limits(self, q: np.ndarray, mass: float, length: float,
+                      direction: np.ndarray) -> tuple[float, float]:
+        """The speed (m/s) and acceleration (m/s^2) of the tip along ``direction`` (unit,
+        {0}) at joints ``q`` with a stem of ``mass`` (kg) and ``length`` (m) in the head: the
+        planner's ``vel`` and ``acc`` cut by the joints' rate limits and the crane's load."""
+        resolver, vel, acc = self.planner.resolver, self.planner.vel, self.planner.acc
+        qdot, scale = self.kin.limit_rates(self.kin.rates(q, vel * direction,
+                                                          damping=resolver.damping,
+                                                          locked=self.held))
+        if resolver.load is None:
+            return vel * scale, acc
+        return (vel * scale * resolver.load.rate_scale(q, qdot, mass),
+                min(acc, resolver.load.slew_acc(q, mass, length)))
+
+    def pile_numbers(self, processing: Any) -> list[int]:
+        """The pile (number in the bucking rule's order) each of ``processing``'s logs and
+        its top drops on; the top where the last log's pile is (left with the branches)."""
+        names = [a.name for a in self.head.rule]
+        piles = [names.index(p.assortment) if p.assortment in names else len(names)
+                 for p in processing.logs]
+        return [*piles, piles[-1] if piles else 0]
+
+    def _sort(self, name: str, processing: Any, tip: np.ndarray) -> float:
+        """Time (s) of the head's moves between the piles while tree ``name`` is processed
+        at the tip point ``tip`` (m, {0}; :mod:`cosim.control.sorting`)."""
+        q = self.kin.inverse_position(tip, self.planner.q_des, locked=self.held)
+        along = np.array([1.0, 0.0, 0.0])  # the chassis' heading is x of {0}
+        moves = sort_moves([*processing.logs, processing.top], self.pile_numbers(processing),
+                           self.head.pile_spacing,
+                           float(self.control.get("trunk_density", 800.0)),
+                           lambda m, L: self._carry_limits(q, m, L, along))
+        self.pile_moves[name] = moves
+        return sum(m.time for m in moves)
 
     def head_work(self, name: str) -> tuple:
         """The head's (Felling, Processing) of tree ``name`` (:mod:`cosim.control.head`)."""
@@ -242,21 +295,22 @@ class HarvestSupervisor(MissionSupervisor):
             self.head_energy["feed"] += processing.energy_feed
             self._drop_logs(t, name, processing)
         super()._end_hold(t)
+        self.planner.resolver.payload = self.load_mass
 
     def _drop_logs(self, t: float, name: str, processing: Any) -> None:
-        """Log events of tree ``name``'s logs and top: each assortment on its pile beside
-        the processing point (the last drag's end), ``head.pile_spacing`` apart along the
-        chassis' heading, the top after the last pile."""
+        """Log events of tree ``name``'s logs and top: each assortment on its pile,
+        ``head.pile_spacing`` apart along the chassis' heading in the bucking rule's order,
+        the butt log's at the processing point (the last drag's end), the top on the last
+        log's (:meth:`pile_numbers`)."""
         drag = next((p for p in reversed(self.phases[: self.index]) if p["kind"] == "drag"),
                     None)
         tip = (np.asarray(drag["to"], float) if drag is not None
                else self.kin.forward(self.planner.q_des)[:3, 3])
         point = self._pose.to_world(tip)
-        names = [a.name for a in self.head.rule]
         along = np.array([math.cos(self._pose.heading), math.sin(self._pose.heading)])
-        for log in [*processing.logs, processing.top]:
-            k = names.index(log.assortment) if log.assortment in names else len(names)
-            xy = point[:2] + k * self.head.pile_spacing * along
+        piles = self.pile_numbers(processing)
+        for log, k in zip([*processing.logs, processing.top], piles, strict=True):
+            xy = point[:2] + (k - piles[0]) * self.head.pile_spacing * along
             pile = [float(xy[0]), float(xy[1]), self.stand.by_name(name).ground_z]
             entry = {"tree": name, "t_s": t, "pile_m": pile, **log.as_dict()}
             self.logs.append(entry)
@@ -327,6 +381,15 @@ class HarvestSupervisor(MissionSupervisor):
             self._begin_drive(t)
             return
         super()._enter(t, q)
+        load = self.planner.resolver.load
+        if load is not None and not self.finished and self.phase["kind"] == "drag" and \
+                self.load_mass > 0.0:  # the stem's inertia on the slew: a gentler start
+            path = self._segments[0]
+            tree = self.stand.by_name(self.tree_of(self.index))
+            acc = min(path.acc, load.slew_acc(self._q_hold, self.load_mass, tree.height))
+            if acc < path.acc:
+                self._segments = [StraightPath(path.start, path.end, path.vel, acc)]
+                self.follower.begin_path(self._q_hold, self._segments[0])
 
     def _begin_drive(self, t: float) -> None:
         ph = self.phase

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cosim.control.crane_load import CraneLoad
 from cosim.control.flow import FlowBudget
 from cosim.control.paths import Path
 from cosim.errors import SimulationError
@@ -41,22 +42,28 @@ class LimitError(SimulationError):
 
 @dataclass
 class RateResolver:
-    """Tip velocity (m/s) -> joint rates with held joints, damping, rate limiting and the
-    supply's flow budget (``flow``; ``flow_scale`` is the factor it took last, 1 without)."""
+    """Tip velocity (m/s) -> joint rates with held joints, damping, rate limiting, the
+    supply's flow budget (``flow``) and the crane's speeds with a ``payload`` (kg) in the head
+    (``load``); ``flow_scale`` is the factor the last two took last (1 without)."""
 
     kin: BoomKinematics
     held: tuple[int, ...] = (0,)
     damping: float = 0.01
     flow: FlowBudget | None = None
     flow_scale: float = 1.0
+    load: CraneLoad | None = None
+    payload: float = 0.0
 
     def rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Joint rates (rad/s, m/s) realising tip velocity ``v`` (m/s) at joints ``q``:
         damped least squares (``damping`` m) on the position Jacobian, then limited by the
-        joints' rate limits and the flow budget."""
+        joints' rate limits, the flow budget and, with a ``payload`` (kg) in the head, the
+        actuator speeds the ``load`` model leaves (:mod:`cosim.control.crane_load`)."""
         qdot = self.kin.rates(q, v, damping=self.damping, locked=self.held)
         qdot = self.kin.limit_rates(qdot)[0]
         self.flow_scale = 1.0 if self.flow is None else self.flow.scale(self.kin, q, qdot)
+        if self.load is not None and self.payload > 0.0:
+            self.flow_scale *= self.load.rate_scale(q, qdot * self.flow_scale, self.payload)
         return qdot * self.flow_scale if self.flow_scale < 1.0 else qdot
 
 

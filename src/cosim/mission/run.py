@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from cosim.control.controller import ACTUATORS, ActuatorModel, BoomController
+from cosim.control.crane_load import CraneLoad
 from cosim.control.flow import FlowBudget
 from cosim.control.harvest import HarvestSupervisor
 from cosim.control.supervisor import MissionSupervisor
@@ -29,6 +30,7 @@ from cosim.master.algorithm import MasterOptions
 from cosim.master.recorder import run_error, simulate, watchdog_options, write_run_json
 from cosim.master.refinement import DEFAULT_LADDER, Rung, companion, ladder, needs_finer, summary
 from cosim.master.watchdog import Observers, WatchdogOptions
+from cosim.mechanics.data import MechanicsData
 from cosim.mission import hydraulics_set
 from cosim.mission.checks import ground_truth, mission_checks, truth_at
 from cosim.mission.drawing import Drawer
@@ -96,6 +98,9 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim", operator: 
     if supply_kind(hyd) == "ls_pump":  # plan within the pump's flow
         sup.limit_flow(FlowBudget(*inlet_areas(hyd, ACTUATORS), pump_parameters(hyd)["Q_pump"],
                                   float(ctrl_cfg.get("flow_share", 0.9))))
+    if isinstance(sup, HarvestSupervisor) and sup.head is not None:  # a stem slows the crane
+        sup.limit_load(CraneLoad.from_files(kin, MechanicsData.from_toml(machine["kinematics"]),
+                                            hyd, ACTUATORS))
     system = System(name=f"mission-{fidelity}")
     ctrl = BoomController("ctrl", sup, actuators, q0, force_feedback=fidelity != "kinematic",
                           tau_hp=float(ctrl_cfg.get("tau_hp", 0.5)))
