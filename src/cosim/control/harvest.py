@@ -309,6 +309,10 @@ class HarvestSupervisor(MissionSupervisor):
         point = self._pose.to_world(tip)
         along = np.array([math.cos(self._pose.heading), math.sin(self._pose.heading)])
         piles = self.pile_numbers(processing)
+        moves = self.pile_moves.get(name, [])
+        if moves:
+            self._log(t, f"sorted: {len(moves)} move(s) of the head between the piles, "
+                         f"{sum(m.time for m in moves):.2f} s of the process")
         for log, k in zip([*processing.logs, processing.top], piles, strict=True):
             xy = point[:2] + (k - piles[0]) * self.head.pile_spacing * along
             pile = [float(xy[0]), float(xy[1]), self.stand.by_name(name).ground_z]
