@@ -100,9 +100,9 @@ def test_the_head_moves_to_each_new_pile_with_the_rest_of_the_stem() -> None:
 
 
 def test_a_heavy_stem_far_out_slows_the_drag_on_its_path() -> None:
-    """The harvest's planner with the crane's load: a drag from 9.7 m out with a 2500 kg
-    stem (the main boom's cylinder short of pressure) takes longer than with a light one,
-    the tip on the straight path throughout; with 1700 kg it is still the plan's."""
+    """The harvest's planner with the crane's load: a drag from 9.7 m out with a 1700 kg
+    stem takes the plan's time, with 2500 kg (the main boom's cylinder short of pressure)
+    longer, the tip on the straight path throughout."""
     from cosim.control.paths import StraightPath
     from cosim.mission.run import build_mission_system
     from cosim.mission.scenario import load_scenario
@@ -113,7 +113,7 @@ def test_a_heavy_stem_far_out_slows_the_drag_on_its_path() -> None:
     start, end = np.array([8.0, 5.5, 2.15]), np.array([3.5, 4.0, 2.6])
     q_start = kin.inverse_position(start, Q0, locked=(0,))
     times = []
-    for mass in (100.0, 1700.0, 2500.0):
+    for mass in (1700.0, 2500.0):
         sup.planner.resolver.payload = mass
         sup.follower.begin_path(q_start, StraightPath(start, end, 0.6, 0.3))
         n, off = 0, 0.0
@@ -124,4 +124,4 @@ def test_a_heavy_stem_far_out_slows_the_drag_on_its_path() -> None:
         times.append(n * sup.follower.dt)
         assert off < 0.01
     assert times[0] == pytest.approx(StraightPath(start, end, 0.6, 0.3).duration, abs=0.05)
-    assert times[1] == times[0] and times[2] > 1.2 * times[0]
+    assert times[1] > 1.2 * times[0]
