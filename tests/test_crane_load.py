@@ -99,29 +99,28 @@ def test_the_head_moves_to_each_new_pile_with_the_rest_of_the_stem() -> None:
     assert short.time == pytest.approx(2.0 * math.sqrt(0.05 / 0.3))
 
 
-def test_a_heavy_stem_far_out_slows_the_drag_on_its_path() -> None:
-    """The harvest's planner with the crane's load: a drag from 9.7 m out with a 1700 kg
-    stem takes the plan's time, with 2500 kg (the main boom's cylinder short of pressure)
-    longer, the tip on the straight path throughout."""
+def test_a_heavy_stem_far_out_slows_the_drag_on_its_path(crane) -> None:
+    """The planner with the crane's load: a drag from 9.7 m out with a 1700 kg stem takes
+    the plan's time, with 2500 kg (the main boom's cylinder short of pressure) longer, the
+    tip on the straight path throughout."""
     from cosim.control.paths import StraightPath
-    from cosim.mission.run import build_mission_system
-    from cosim.mission.scenario import load_scenario
+    from cosim.control.planner import PathFollower, RateResolver
 
-    _, sup, kin = build_mission_system(load_scenario(models_dir() / "harvest_stand.toml"),
-                                       "kinematic")
-    assert sup.planner.resolver.load is not None
+    kin = crane.kin
+    resolver = RateResolver(kin, held=(0,), load=crane)
+    follower = PathFollower(resolver, vel=0.6, acc=0.3, tol=0.03, dt=0.02)
     start, end = np.array([8.0, 5.5, 2.15]), np.array([3.5, 4.0, 2.6])
     q_start = kin.inverse_position(start, Q0, locked=(0,))
     times = []
     for mass in (1700.0, 2500.0):
-        sup.planner.resolver.payload = mass
-        sup.follower.begin_path(q_start, StraightPath(start, end, 0.6, 0.3))
+        resolver.payload = mass
+        follower.begin_path(q_start, StraightPath(start, end, 0.6, 0.3))
         n, off = 0, 0.0
-        while not sup.follower.step_path()[2]:
-            tip = kin.forward(sup.follower.q_des)[:3, 3]
+        while not follower.step_path()[2]:
+            tip = kin.forward(follower.q_des)[:3, 3]
             u = np.clip((tip - start) @ (end - start) / ((end - start) @ (end - start)), 0, 1)
             off, n = max(off, float(np.linalg.norm(start + u * (end - start) - tip))), n + 1
-        times.append(n * sup.follower.dt)
+        times.append(n * follower.dt)
         assert off < 0.01
     assert times[0] == pytest.approx(StraightPath(start, end, 0.6, 0.3).duration, abs=0.05)
     assert times[1] > 1.2 * times[0]
