@@ -166,7 +166,8 @@ def test_head_table_is_checked() -> None:
 @pytest.mark.timeout(180)
 def test_a_harvest_timed_by_the_head_logs_every_piece(tmp_path) -> None:
     """Three trees harvested at kinematic fidelity with fell and process timed by the head:
-    each phase lasts the head's time (within a control period), every log and top is in
+    each phase lasts the head's time (within a control period; a process phase with the
+    head's moves between the piles), every log and top is in
     events.json and run.json with its length, top diameter, volume and pile, the logs and
     tops add up to the felled stems' volume (within 1 %), and the energy has its parts."""
     import json
@@ -183,12 +184,14 @@ def test_a_harvest_timed_by_the_head_logs_every_piece(tmp_path) -> None:
                       overrides={"simulation.step": 0.01, "simulation.output_interval": 0.5})
     sup = run.supervisor
     assert run.result.status == "completed", run.result.info["violations"]
+    assert sup.planner.resolver.load is not None  # the crane's speeds with a stem
     assert len(sup.felled) >= 2
     timed = [e for e in sup.events if e.message.startswith(("fell for", "process for"))]
     assert len(timed) == 2 * len(sup.felled)
     for e in timed:
         felling, processing = sup.head_work(sup.tree_of(e.phase))
-        want = felling.duration if e.kind == "fell" else processing.duration
+        sorting = sum(m.time for m in sup.pile_moves[sup.tree_of(e.phase)])
+        want = felling.duration if e.kind == "fell" else processing.duration + sorting
         t_end = min(x.t for x in sup.events if x.phase == e.phase + 1)
         assert t_end - e.t == pytest.approx(want, abs=0.011)
     events = json.loads((tmp_path / "run" / "events.json").read_text())
