@@ -7,6 +7,7 @@ the step loop's Set/GetReal (Float64), derivative and doStep calls. A mixin of
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -99,7 +100,7 @@ class VariableAccess:
         self._set, self._get = dll[fn("SetReal")], dll[fn("GetReal")]
         self._step = self._me.c_step if self.model_exchange else self.fmu.dll[fn("DoStep")]
         c = self._c = ctypes.c_void_p(self.fmu.component)
-        self._eval_args: dict[tuple[bytes, bytes], Any] = {}
+        self._eval_args: dict[tuple[tuple[int, ...], tuple[int, ...]], Any] = {}
         self._trial = None
         real_in = [q.name for q in self.inputs if kind_of(self._vars[q.name].type) == "real"]
         n_all_out = len(self.outputs) - (self._slope is not None)
@@ -160,6 +161,49 @@ class VariableAccess:
         (instance, vr, nvr, values, nValues) for the ctypes arrays ``vr`` and ``buf``."""
         tail = (ctypes.c_size_t(len(buf)),) if self.fmi3 else ()
         return (self._c, vr, ctypes.c_size_t(len(vr)), buf, *tail)
+
+    def _eval_arguments(self, inputs: tuple[int, ...], outputs: tuple[int, ...]) -> tuple:
+        """The trial set and get of the inputs and outputs at these indexes (ctypes
+        arguments, their buffers as arrays, the ports' factors and offsets), made once per
+        set of ports."""
+        args = self._eval_args.get((inputs, outputs))
+        if args is None:
+            buf_i, buf_o = (ctypes.c_double * len(inputs))(), (ctypes.c_double * len(outputs))()
+            args = self._eval_args[inputs, outputs] = (
+                self._value_args((ctypes.c_uint32 * len(inputs))(
+                    *(self._vr_in[i] for i in inputs)), buf_i),
+                self._value_args((ctypes.c_uint32 * len(outputs))(
+                    *(self._vr_out[i] for i in outputs)), buf_o),
+                np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
+                self._f_in[list(inputs)], self._o_in[list(inputs)],
+                self._f_out[list(outputs)], self._o_out[list(outputs)])  # fmt: skip
+        return args
+
+    def trial_output(self, inputs: tuple[int, int], output: int,
+                     ) -> Callable[[float, float], float]:
+        """:meth:`evaluate_outputs` of one output at two inputs on plain floats (see
+        :meth:`cosim.master.component.Component.trial_output`): the ctypes buffers set and
+        read directly."""
+        if not self._eval_ok:
+            return super().trial_output(inputs, output)
+        args = self._eval_arguments(tuple(inputs), (output,))
+        (_, _, _, buf_i, *_), (_, _, _, buf_o, *_) = args[:2]
+        set_real, get_real, set_args, get_args = self._set, self._get, args[0], args[1]
+        (fi0, fi1), (oi0, oi1) = args[4].tolist(), args[5].tolist()
+        fo, oo = float(args[6][0]), float(args[7][0])
+        scaled = self._scaled
+
+        def value(a: float, b: float) -> float:  # evaluate_outputs on plain floats
+            if self._trial is not args:
+                if self._trial is not None:
+                    self._restore()
+                self._trial = args
+            buf_i[0], buf_i[1] = ((a - oi0) / fi0, (b - oi1) / fi1) if scaled else (a, b)
+            s_set, s_get = set_real(*set_args), get_real(*get_args)
+            if s_set > 1 or s_get > 1:
+                self._fail("evaluate outputs at trial inputs", max(s_set, s_get), self._t)
+            return buf_o[0] * fo + oo if scaled else buf_o[0]
+        return value
 
     def _unique_vrs(self, names: list[str]) -> list[int]:
         """Value references of ``names``, one per variable (FMI 3 arrays: all elements)."""

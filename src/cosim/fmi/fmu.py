@@ -444,19 +444,8 @@ class FMUComponent(VariableAccess, Component):
                          outputs: np.ndarray) -> np.ndarray:
         if not self._eval_ok:
             return super().evaluate_outputs(inputs, values, outputs)
-        inputs, outputs = np.asarray(inputs), np.asarray(outputs)
-        args = self._eval_args.get((inputs.tobytes(), outputs.tobytes()))
-        if args is None:  # ctypes arrays made once per set of ports
-            key = ([int(i) for i in inputs], [int(i) for i in outputs])
-            buf_i, buf_o = (ctypes.c_double * len(key[0]))(), (ctypes.c_double * len(key[1]))()
-            args = self._eval_args[inputs.tobytes(), outputs.tobytes()] = (
-                self._value_args((ctypes.c_uint32 * len(key[0]))(
-                    *(self._vr_in[i] for i in key[0])), buf_i),
-                self._value_args((ctypes.c_uint32 * len(key[1]))(
-                    *(self._vr_out[i] for i in key[1])), buf_o),
-                np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
-                self._f_in[key[0]], self._o_in[key[0]],
-                self._f_out[key[1]], self._o_out[key[1]])  # fmt: skip
+        args = self._eval_arguments(tuple(np.asarray(inputs).tolist()),
+                                    tuple(np.asarray(outputs).tolist()))
         if self._trial is not None and self._trial is not args:
             self._restore()  # other inputs tried before: back to those last set first
         set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args

@@ -161,13 +161,10 @@ class Compiler:
         if (self.options.force_laws and hyd.comp.can_evaluate_outputs and b.d_in is not None
                 and hyd.comp.can_interpolate_inputs
                 and feeds_through(hyd.comp, b.bond.velocity)):
-            f_scale = b.f_scale
-            comp, ins = hyd.comp, np.array([b.s_in, b.v_in], dtype=np.intp)
-            outs, trial = np.array([b.f_local], dtype=np.intp), np.zeros(2)
+            f_scale, force = b.f_scale, hyd.comp.trial_output((b.s_in, b.v_in), b.f_local)
 
             def law(s: float, s_dot: float) -> float:
-                trial[0], trial[1] = s_scale * s + s_off, v_scale * s_dot
-                return f_scale * float(comp.evaluate_outputs(ins, trial, outs)[0])
+                return f_scale * force(s_scale * s + s_off, v_scale * s_dot)
         mech.comp.set_force_law(b.bond.actuator, law)
 
     def _bind_steps(self) -> None:

@@ -91,6 +91,18 @@ class Component:
         feedthrough)."""
         raise NotImplementedError(f"{self.name} cannot evaluate its outputs at trial inputs")
 
+    def trial_output(self, inputs: tuple[int, int], output: int,
+                     ) -> Callable[[float, float], float]:
+        """``f(a, b)``: the output at index ``output`` by :meth:`evaluate_outputs` with the
+        inputs at indexes ``inputs`` set to ``a`` and ``b`` (SI), on plain floats (a force
+        law F(s, s_dot) called at every solver step)."""
+        ins, outs, trial = np.array(inputs, dtype=np.intp), np.array([output], np.intp), np.zeros(2)
+
+        def value(a: float, b: float) -> float:
+            trial[0], trial[1] = a, b
+            return float(self.evaluate_outputs(ins, trial, outs)[0])
+        return value
+
     def set_force_law(self, actuator: str,
                       law: Callable[[float, float], float] | None) -> None:
         """Actuator ``actuator``'s force F(s, s_dot) (N or N m; s in m or rad, s_dot in m/s

@@ -22,7 +22,9 @@ class ForceLaws:
 
     def __init__(self) -> None:
         self.laws: dict[int, Callable[[float, float], float]] = {}
-        self._push = self._d = self._v0 = np.zeros(0)
+        self._push: list[float] = []
+        self._d: list[float] = []
+        self._v0: list[float] = []
         self._base: dict[int, float] | None = None
 
     def __bool__(self) -> bool:
@@ -38,7 +40,8 @@ class ForceLaws:
     def start(self, push: np.ndarray, d: np.ndarray, s_dot0: np.ndarray) -> None:
         """A macro step begins: each actuator's push (N, N m), interface damping (N s/m,
         N m s/rad) and rate s_dot0 (m/s, rad/s) at its start."""
-        self._push, self._d, self._v0 = push, d, s_dot0
+        self._push, self._d, self._v0 = (np.asarray(x, dtype=float).tolist()
+                                         for x in (push, d, s_dot0))
         self._base = None
 
     def pushes(self, s: Sequence[float], s_dot: Sequence[float]) -> dict[int, float]:
@@ -50,5 +53,5 @@ class ForceLaws:
             self._base = now
             return {}
         push, d, v0, base = self._push, self._d, self._v0, self._base
-        return {i: float(push[i] + f - base[i] + d[i] * (s_dot[i] - v0[i]))
+        return {i: push[i] + f - base[i] + d[i] * (float(s_dot[i]) - v0[i])
                 for i, f in now.items()}  # fmt: skip

@@ -122,7 +122,7 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         #: actuators' read-out is reused while it stands (the force laws' first call in a
         #: macro step reads the state the component's read-out has just read)
         self._moves = 0
-        self._act_read: tuple[int, np.ndarray] = (-1, np.zeros(10))
+        self._act_read: tuple[int, list[float]] = (-1, [0.0] * 10)
         self._laws = ForceLaws()  # see set_force_law
         #: whether the coming macro step follows the force laws: only with more than one
         #: solver step (its first takes the laws' values at the step's start as they are)

@@ -9,7 +9,7 @@ import math
 import exudyn as exu
 import numpy as np
 
-from cosim.kinematics.linkage import wrap_near
+from cosim.kinematics.linkage import wrap_near_one
 from cosim.mechanics.rigid_body import (
     OMEGA_FORM,
     Snapshot,
@@ -123,6 +123,8 @@ class Readout:
                 + pairs("ex", "ex") + pairs("u", "ex") + pairs("u", "ey") + pairs("u", "up"))
         self._dot_a, self._dot_b = np.array(dots).T
         self._cyl_slot = np.array(sorted(self.cyl_ends))
+        self._cyl_slots = self._cyl_slot.tolist()
+        self._theta_offsets, self._d5_offset = self.kin.dh[:4, 0].tolist(), float(self.kin.dh[4, 1])
         self._cyl_rate_slot = 5 + self._cyl_slot
         # the actuators alone (the force laws' s, s_dot at every solver step): cylinder
         # spans and rates, the slew angle from the column's x axis, the slew rate
@@ -156,22 +158,24 @@ class Readout:
         is R_prev^T (x axis of body i); the slew rate is the relative angular velocity about
         the slew axis; swing angles of the head's rotator axis u against the vertical."""
         y = (self._quadratic_coordinates() @ self._map).reshape(-1, 3)
-        d = np.einsum("ij,ij->i", y[self._dot_a], y[self._dot_b])
-        out = np.empty(23)
-        length = np.sqrt(d[:4])
-        out[self._cyl_slot], out[self._cyl_rate_slot] = length, d[4:8] / length
-        dh = self.kin.dh
-        out[10:14] = wrap_near(np.arctan2(d[12:16], d[8:12]) - dh[:4, 0], self._q_last[:4])
-        out[14] = d[16] - dh[4, 1]
+        d = np.einsum("ij,ij->i", y[self._dot_a], y[self._dot_b]).tolist()
+        out = [0.0] * 15  # (plain floats: the same arithmetic as on arrays, bit for bit)
+        for j, slot in enumerate(self._cyl_slots):
+            out[slot] = length = math.sqrt(d[j])
+            out[5 + slot] = d[4 + j] / length
+        q_last, theta0 = self._q_last.tolist(), self._theta_offsets
+        for j in range(4):
+            out[10 + j] = wrap_near_one(math.atan2(d[12 + j], d[8 + j]) - theta0[j], q_last[j])
+        out[14] = d[16] - self._d5_offset
         out[4] -= self.hi_offset
         out[1], out[6] = out[11], d[17]
         n_ex = math.sqrt(d[18])
-        out[18] = math.atan2(-d[20] / n_ex, d[21])
-        out[19] = math.atan2(d[19] / n_ex, d[21])
-        out[15:18], out[20:23] = y[self._head_row], y[self._head_rate_row]
-        self._q_last = out[10:15].copy()
-        self._act_read = (self._moves, out[:10].copy())
-        return out
+        out += (*y[self._head_row].tolist(), math.atan2(-d[20] / n_ex, d[21]),
+                math.atan2(d[19] / n_ex, d[21]), *y[self._head_rate_row].tolist())
+        self._act_read = (self._moves, out[:10])
+        read = np.array(out)
+        self._q_last = read[10:15].copy()
+        return read
 
     def joints(self) -> np.ndarray:
         """Joint encoders (theta1..theta4 rad, d5 m) measured from the body poses."""
@@ -183,16 +187,18 @@ class Readout:
         has not moved since."""
         moves, read = self._act_read
         if moves == self._moves:
-            return read[:5].copy(), read[5:].copy()
+            return np.array(read[:5]), np.array(read[5:])
         y = (self._quadratic_coordinates() @ self._map_act).reshape(-1, 3)
-        d = np.einsum("ij,ij->i", y[self._dot_act_a], y[self._dot_act_b])
-        s, s_dot = np.empty(5), np.empty(5)
-        length = np.sqrt(d[:4])
-        s[self._cyl_slot], s_dot[self._cyl_slot] = length, d[4:8] / length
+        d = np.einsum("ij,ij->i", y[self._dot_act_a], y[self._dot_act_b]).tolist()
+        s, s_dot = [0.0] * 5, [0.0] * 5
+        for j, slot in enumerate(self._cyl_slots):
+            s[slot] = length = math.sqrt(d[j])
+            s_dot[slot] = d[4 + j] / length
         s[4] -= self.hi_offset
-        s[1] = wrap_near(math.atan2(d[9], d[8]) - self.kin.dh[1, 0], self._q_last[1])
+        s[1] = wrap_near_one(math.atan2(d[9], d[8]) - self._theta_offsets[1],
+                             float(self._q_last[1]))
         s_dot[1] = d[10]
-        return s, s_dot
+        return np.array(s), np.array(s_dot)
 
     def head(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.
