@@ -207,13 +207,11 @@ class BoomKinematics(LinkageSetup, CylinderMap, BodyPoses):
         Rz[:, 1] = -s
         Rz[:, 11] = q * self._prismatic  # Tz(q) commutes with Rz: slide along z_(i-1)
         T = Rz.reshape(5, 4, 4) @ self._fixed  # T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)
-        frame = self.base
-        chain = [frame]
-        for i in range(5):
-            frame = frame.dot(T[i])  # ndarray.dot: the same BLAS product as @, less overhead
-            chain.append(frame)
-        chain.append(frame.dot(self.tool))
-        out = np.array(chain)
+        out = np.empty((7, 4, 4))
+        out[0] = frame = self.base
+        for i in range(5):  # ndarray.dot: the same BLAS product as @, less overhead
+            frame = frame.dot(T[i], out=out[i + 1])
+        frame.dot(self.tool, out=out[6])
         remember(self._frame_cache, key, out)
         return out
 

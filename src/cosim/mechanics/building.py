@@ -176,7 +176,7 @@ class ModelBuilder:
         self._actuator_parameters = [(self.springs[i], names[i][k]) for k in range(2)
                                      for i in range(n)]  # fmt: skip
         self._force_parameters = [(self.springs[i], names[i][2]) for i in range(n)]
-        self._actuator_values = np.full(len(self._actuator_parameters), np.nan)
+        self._actuator_values = [math.nan] * len(self._actuator_parameters)
         self._force_values = [math.nan] * n  # as set (N, N m; Exudyn's sign)
         self._push, self._push_rate = [0.0] * n, [0.0] * n  # lists: 5 floats are faster
         self._ramping = False
@@ -184,7 +184,8 @@ class ModelBuilder:
         spring_ref = np.array([0.0 if i == 1 else self.mbs.GetObjectParameter(
             self.springs[i], "referenceLength") for i in range(n)])
         #: s0 + this: the spring's s0 from its built reference (m, rad)
-        self._s0_shift = np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset]) - spring_ref
+        self._s0_shift = (np.array([0.0, -self.q0[1], 0.0, 0.0, self.hi_offset])
+                          - spring_ref).tolist()
 
     def _build_friction(self) -> None:
         """Viscous joint friction as rotary / linear dampers (only where non-zero)."""

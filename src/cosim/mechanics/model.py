@@ -149,29 +149,31 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         implicit in the solver, the force follows the ramp at the end of every solver step,
         so it does not jump between macro steps (a jump would reach the first solver step a
         step late through the carried accelerations: first order in the solver step)."""
-        n = len(ACTUATORS)
-        k = np.asarray(stiffness, dtype=float)
-        d = np.zeros(n) if damping is None else np.asarray(damping, dtype=float)
+        n = len(ACTUATORS)  # in plain floats, the same arithmetic as on arrays
+        k = np.asarray(stiffness, dtype=float).tolist()
+        d = [0.0] * n if damping is None else np.asarray(damping, dtype=float).tolist()
         # k (s - s0) = k (s - s_ref) - k (s0 - s_ref): the spring stays at its reference
-        push = np.asarray(force, dtype=float) + k * (s0 + self._s0_shift)
+        f0, s_0 = np.asarray(force, dtype=float).tolist(), np.asarray(s0, dtype=float).tolist()
+        push = [f + k_i * (s + shift)
+                for f, k_i, s, shift in zip(f0, k, s_0, self._s0_shift, strict=True)]
+        v0 = [0.0] * n if s_dot0 is None else np.asarray(s_dot0, dtype=float).tolist()
         if s_dot0 is not None:
-            push += d * s_dot0
-        rate = np.zeros(n) if force_rate is None else np.asarray(force_rate, dtype=float)
-        self._push, self._push_rate = push.tolist(), rate.tolist()
-        self._ramping = bool(rate.any()) or bool(self._laws)
-        self._laws.start(push, d, np.zeros(n) if s_dot0 is None else np.asarray(s_dot0, float))
+            push = [p + d_i * v for p, d_i, v in zip(push, d, v0, strict=True)]
+        rate = [0.0] * n if force_rate is None else np.asarray(force_rate, dtype=float).tolist()
+        self._push, self._push_rate = push, rate
+        self._ramping = any(rate) or bool(self._laws)
+        self._laws.start(push, d, v0)
         if not self._ramping or self._solver is None:  # else _pre_step sets them at each step
             self._set_forces(0.0)
-        d_slew = d.copy()
-        d_slew[1] += self.mech.joint_damping  # the slew drive's damper is also its friction
-        values = np.concatenate((k, d_slew))
-        changed = np.flatnonzero(values != self._actuator_values).tolist()
-        set_par, floats = self.mbs.SetObjectParameter, values.tolist()
+        values = [*k, *d]
+        values[n + 1] += self.mech.joint_damping  # the slew drive's damper is its friction
+        set_par, last = self.mbs.SetObjectParameter, self._actuator_values
+        changed = [j for j, value in enumerate(values) if value != last[j]]
         for j in changed:
-            set_par(*self._actuator_parameters[j], floats[j])
+            set_par(*self._actuator_parameters[j], values[j])
         self._actuator_values = values
         if changed:
-            self._stiffness = np.concatenate((k, d))
+            self._stiffness = np.array([*k, *d])
             if self._interface_moved():
                 self._jacobian_stale = True
 
