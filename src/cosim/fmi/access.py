@@ -136,7 +136,7 @@ class VariableAccess:
                                  for o in orders]  # fmt: skip
         if self.can_get_output_rates and not self.model_exchange:  # ME: by the stepper
             self._get_der = dll[fn("GetRealOutputDerivatives")]
-            self._der_args: dict[bytes, Any] = {}
+            self._der_args: dict[tuple[int, ...], Any] = {}
             if self.can_interpolate_inputs:
                 self._zero_der_args = (c, self._vr_in, ctypes.c_size_t(n_in), orders[0],
                                        (ctypes.c_double * n_in)())  # fmt: skip
@@ -204,6 +204,40 @@ class VariableAccess:
                 self._fail("evaluate outputs at trial inputs", max(s_set, s_get), self._t)
             return buf_o[0] * fo + oo if scaled else buf_o[0]
         return value
+
+    def _der_arguments(self, outputs: tuple[int, ...]) -> tuple:
+        """The output derivatives' get at these indexes (its ctypes arguments, the values'
+        buffer as an array, the ports' factors), made once per set of outputs."""
+        args = self._der_args.get(outputs)
+        if args is None:
+            n = len(outputs)
+            out = (ctypes.c_double * n)()
+            tail = (ctypes.c_size_t(n),) if self.fmi3 else ()
+            args = self._der_args[outputs] = (
+                (self._c, (ctypes.c_uint32 * n)(*(self._vr_out[i] for i in outputs)),
+                 ctypes.c_size_t(n), (ctypes.c_int * n)(*([1] * n)), out, *tail),
+                np.ctypeslib.as_array(out), self._f_out[list(outputs)])  # fmt: skip
+        return args
+
+    def output_rate(self, output: int) -> Callable[[], float]:
+        """:meth:`output_rates` of one output on plain floats (see
+        :meth:`cosim.master.component.Component.output_rate`)."""
+        if not self.can_get_output_rates or self.model_exchange:
+            return super().output_rate(output)  # type: ignore[misc]
+        get_args, _, factors = self._der_arguments((output,))
+        buf, factor = get_args[4], float(factors[0])
+        zero = self._zero_der_args if self.can_interpolate_inputs else None
+        set_der, get_der, scaled = getattr(self, "_set_der", None), self._get_der, self._der_scaled
+
+        def rate() -> float:
+            if self._trial is not None:
+                self._restore()
+            if zero is not None and (status := set_der(*zero)) > 1:
+                self._fail("set input derivatives", status, self._t)
+            if (status := get_der(*get_args)) > 1:
+                self._fail("get output derivatives", status, self._t)
+            return buf[0] * factor if scaled else buf[0]
+        return rate
 
     def _unique_vrs(self, names: list[str]) -> list[int]:
         """Value references of ``names``, one per variable (FMI 3 arrays: all elements)."""

@@ -479,17 +479,7 @@ class FMUComponent(VariableAccess, Component):
             status = self._set_der(*self._zero_der_args)
             if status > 1:
                 self._fail("set input derivatives", status, self._t)
-        key = np.asarray(indices).tobytes()
-        args = self._der_args.get(key)
-        if args is None:  # ctypes arrays made once per set of outputs
-            key_ints = [int(i) for i in indices]
-            n = len(key_ints)
-            out = (ctypes.c_double * n)()
-            tail = (ctypes.c_size_t(n),) if self.fmi3 else ()
-            args = self._der_args[key] = (
-                (self._c, (ctypes.c_uint32 * n)(*(self._vr_out[i] for i in key_ints)),
-                 ctypes.c_size_t(n), (ctypes.c_int * n)(*([1] * n)), out, *tail),
-                np.ctypeslib.as_array(out), self._f_out[key_ints])  # fmt: skip
+        args = self._der_arguments(tuple(np.asarray(indices).tolist()))
         status = self._get_der(*args[0])
         if status > 1:
             self._fail("get output derivatives", status, self._t)

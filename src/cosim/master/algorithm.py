@@ -142,6 +142,7 @@ class Master(Compiler, FastPath, AdaptiveStep, AlgebraicLoops, FiniteDifferenceS
             self.y[u.out] = [p.start for p in u.comp.outputs]
         for bond in self._law_bonds:  # after setup: an FMU knows then what it can do
             self._bind_force_law(*bond)
+        self._bind_rates()
         for unit in self.schedule:
             for _ in range(2 if len(unit) > 1 else 1):
                 for i in unit:
@@ -262,8 +263,8 @@ class Master(Compiler, FastPath, AdaptiveStep, AlgebraicLoops, FiniteDifferenceS
             if hyd.src.size:
                 hyd.u[hyd.dst] = hyd.convert(self._w[hyd.vidx])
                 hyd.comp.set_inputs(hyd.u)
-        from_hyd = [f_scale * comp.output_rates(idx).item(0) + uv[k_in] * yv[v_out]
-                    for _, comp, idx, f_scale, k_in, v_out in u.rate_srcs]  # fmt: skip
+        from_hyd = [f_scale * rate() + uv[k_in] * yv[v_out]
+                    for rate, f_scale, k_in, v_out in u.rate_terms]  # fmt: skip
         if len(from_hyd) == u.f_ins.size:  # (rate_srcs in the order of the bonds)
             return np.array(from_hyd)
         y0 = u.y_prev

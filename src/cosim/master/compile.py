@@ -61,8 +61,7 @@ class Compiler:
         if k_in is not None:
             cb.f_scale = f_scale = float(mech.scale[mech.dst == cb.f_in][0])
             if hyd.comp.can_get_output_rates and self.options.coupling == "consistent":
-                mech.rate_srcs.append((len(mech.stiff), hyd.comp,
-                                       np.array([f_local], dtype=np.intp), f_scale, k_in,
+                mech.rate_srcs.append((len(mech.stiff), hyd.comp, f_local, f_scale, k_in,
                                        cb.sd_out))  # fmt: skip
                 if hyd not in mech.rate_units:
                     mech.rate_units.append(hyd)
@@ -144,6 +143,13 @@ class Compiler:
                 mech = self.units[b.mech]
                 pos_f = next(k for k, st in enumerate(mech.stiff) if st[0] == b.f_in)
                 mech.mean_v.append((pos_f, u, b.v_in, v_scale))
+
+    def _bind_rates(self) -> None:
+        """The hydraulics' output rates of the bonds as plain-float calls (after the
+        components' setup: an FMU's buffers exist then)."""
+        for u in self.units:
+            u.rate_terms = [(comp.output_rate(out), f_scale, k_in, v_out)
+                            for _, comp, out, f_scale, k_in, v_out in u.rate_srcs]
 
     def _bind_force_law(self, b: Bond, hyd: Unit, s_scale: float, s_off: float,
                         v_scale: float) -> None:

@@ -82,6 +82,12 @@ class Component:
         inputs held (only if :attr:`can_get_output_rates`; FMI output derivatives)."""
         raise NotImplementedError(f"{self.name} cannot give output rates")
 
+    def output_rate(self, output: int) -> Callable[[], float]:
+        """``f()``: :meth:`output_rates` of the output at index ``output`` on plain floats
+        (the master's force rates at every step; bound after :meth:`setup`)."""
+        index = np.array([output], dtype=np.intp)
+        return lambda: float(self.output_rates(index)[0])
+
     def evaluate_outputs(self, inputs: np.ndarray, values: np.ndarray,
                          outputs: np.ndarray) -> np.ndarray:
         """The outputs at indexes ``outputs`` at the present state (time and states as

@@ -5,6 +5,7 @@ inputs come from in the output vector ``y``, compiled before the run) and the re
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -64,8 +65,10 @@ class Unit:
         self.f_scale = np.zeros(0)
         self.phi = np.zeros(0)  # the force rates of the step being taken (N/s)
         # bonds whose hydraulics gives output rates: (position in stiff, component, its
-        # output index array, scale of the force, k_x input, s_dot_x in y)
-        self.rate_srcs: list[tuple[int, Component, np.ndarray, float, int, int]] = []
+        # output index, scale of the force, k_x input, s_dot_x in y); and as bound after
+        # the components' setup, (the output's rate, scale, k_x input, s_dot_x in y)
+        self.rate_srcs: list[tuple[int, Component, int, float, int, int]] = []
+        self.rate_terms: list[tuple[Callable[[], float], float, int, int]] = []
         # their units, once each: their other inputs (valve commands) are set to what they
         # will step with before their force rates are taken
         self.rate_units: list[Unit] = []
