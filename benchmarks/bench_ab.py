@@ -7,7 +7,7 @@ Per run: the real-time factor, simulated time over the wall time of the master's
 and results included); the medians and their ratio B / A.
 
     python benchmarks/bench_ab.py --other /tmp/base/src [--stop 20] [--repeats 5]
-        [--fidelity kinematic] [--step 0.002]
+        [--fidelity kinematic | reduced] [--step 0.002]
 
 ``loop_cpu_rtf``: simulated time over the CPU time of the master's loop (``Master.run``
 less the components' set-up and terminate), the figure least moved by a busy neighbour.
@@ -56,7 +56,7 @@ def main() -> None:
     ap.add_argument("--other", required=True, type=Path, help="the other tree's src folder")
     ap.add_argument("--stop", type=float, default=20.0, help="simulated time (s)")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--fidelity", choices=("cosim", "kinematic"), default="cosim")
+    ap.add_argument("--fidelity", choices=("cosim", "reduced", "kinematic"), default="cosim")
     ap.add_argument("--step", type=float, default=0.01, help="macro step (s)")
     args = ap.parse_args()
     here = Path(__file__).resolve().parents[1] / "src"

@@ -180,3 +180,38 @@ def test_metadata_names_the_file_its_digest_and_the_standard(fmi_version: str) -
     assert meta["fmi_version"] == md.fmiVersion and meta["fmi_version"][0] == fmi_version[0]
     assert meta["guid"] == (md.instantiationToken if fmi_version == "3.0" else md.guid)
     assert meta["model_name"] == md.modelName
+
+
+@pytest.mark.parametrize("fmi_version", ["2.0", "3.0"])
+def test_plain_float_force_law_and_rate_are_the_array_calls(fmi_version: str) -> None:
+    """The force law's and the force rate's calls on plain floats (``trial_output``,
+    ``output_rate``: the FMU's ctypes buffers set and read directly) give bit for bit what
+    ``evaluate_outputs`` and ``output_rates`` give, the generic ones of ``Component`` too,
+    trials on another port set in between; the outputs are those of the inputs last set."""
+    from cosim.master.component import Component
+
+    c = FMUComponent("a", fmu_path("HydraulicCylinder", fmi_version))
+    c.setup(0.0)
+    try:
+        names = [p.name for p in c.inputs]
+        i_s, i_v, i_u = names.index("s"), names.index("s_dot"), names.index("u")
+        i_f = [p.name for p in c.outputs].index("F")
+        u = np.array([p.start for p in c.inputs])
+        u[[i_s, i_v, i_u]] = 0.4, 0.01, 0.3
+        c.set_inputs(u)
+        assert c.do_step(0.0, 1e-3)
+        before = c.get_outputs()
+        fast, generic = c.trial_output((i_s, i_v), i_f), Component.trial_output(c, (i_s, i_v),
+                                                                               i_f)
+        for s, v in ((0.45, -0.2), (0.4, 0.0), (0.1, 0.3), (0.45, -0.2)):
+            ref = c.evaluate_outputs(np.array([i_s, i_v]), np.array([s, v]), np.array([i_f]))
+            c.evaluate_outputs(np.array([i_u]), np.array([-0.9]), np.array([i_f]))
+            assert fast(s, v) == generic(s, v) == ref[0]
+            assert type(fast(s, v)) is float
+        if c.can_get_output_rates:
+            rate = c.output_rate(i_f)
+            assert rate() == Component.output_rate(c, i_f)() == c.output_rates(
+                np.array([i_f]))[0]
+        assert np.array_equal(c.get_outputs(), before)
+    finally:
+        c.terminate()
