@@ -444,19 +444,8 @@ class FMUComponent(VariableAccess, Component):
                          outputs: np.ndarray) -> np.ndarray:
         if not self._eval_ok:
             return super().evaluate_outputs(inputs, values, outputs)
-        inputs, outputs = np.asarray(inputs), np.asarray(outputs)
-        args = self._eval_args.get((inputs.tobytes(), outputs.tobytes()))
-        if args is None:  # ctypes arrays made once per set of ports
-            key = ([int(i) for i in inputs], [int(i) for i in outputs])
-            buf_i, buf_o = (ctypes.c_double * len(key[0]))(), (ctypes.c_double * len(key[1]))()
-            args = self._eval_args[inputs.tobytes(), outputs.tobytes()] = (
-                self._value_args((ctypes.c_uint32 * len(key[0]))(
-                    *(self._vr_in[i] for i in key[0])), buf_i),
-                self._value_args((ctypes.c_uint32 * len(key[1]))(
-                    *(self._vr_out[i] for i in key[1])), buf_o),
-                np.ctypeslib.as_array(buf_i), np.ctypeslib.as_array(buf_o),
-                self._f_in[key[0]], self._o_in[key[0]],
-                self._f_out[key[1]], self._o_out[key[1]])  # fmt: skip
+        args = self._eval_arguments(tuple(np.asarray(inputs).tolist()),
+                                    tuple(np.asarray(outputs).tolist()))
         if self._trial is not None and self._trial is not args:
             self._restore()  # other inputs tried before: back to those last set first
         set_args, get_args, np_i, np_o, f_i, o_i, f_o, o_o = args
@@ -490,17 +479,7 @@ class FMUComponent(VariableAccess, Component):
             status = self._set_der(*self._zero_der_args)
             if status > 1:
                 self._fail("set input derivatives", status, self._t)
-        key = np.asarray(indices).tobytes()
-        args = self._der_args.get(key)
-        if args is None:  # ctypes arrays made once per set of outputs
-            key_ints = [int(i) for i in indices]
-            n = len(key_ints)
-            out = (ctypes.c_double * n)()
-            tail = (ctypes.c_size_t(n),) if self.fmi3 else ()
-            args = self._der_args[key] = (
-                (self._c, (ctypes.c_uint32 * n)(*(self._vr_out[i] for i in key_ints)),
-                 ctypes.c_size_t(n), (ctypes.c_int * n)(*([1] * n)), out, *tail),
-                np.ctypeslib.as_array(out), self._f_out[key_ints])  # fmt: skip
+        args = self._der_arguments(tuple(np.asarray(indices).tolist()))
         status = self._get_der(*args[0])
         if status > 1:
             self._fail("get output derivatives", status, self._t)

@@ -61,8 +61,7 @@ class Compiler:
         if k_in is not None:
             cb.f_scale = f_scale = float(mech.scale[mech.dst == cb.f_in][0])
             if hyd.comp.can_get_output_rates and self.options.coupling == "consistent":
-                mech.rate_srcs.append((len(mech.stiff), hyd.comp,
-                                       np.array([f_local], dtype=np.intp), f_scale, k_in,
+                mech.rate_srcs.append((len(mech.stiff), hyd.comp, f_local, f_scale, k_in,
                                        cb.sd_out))  # fmt: skip
                 if hyd not in mech.rate_units:
                     mech.rate_units.append(hyd)
@@ -145,6 +144,13 @@ class Compiler:
                 pos_f = next(k for k, st in enumerate(mech.stiff) if st[0] == b.f_in)
                 mech.mean_v.append((pos_f, u, b.v_in, v_scale))
 
+    def _bind_rates(self) -> None:
+        """The hydraulics' output rates of the bonds as plain-float calls (after the
+        components' setup: an FMU's buffers exist then)."""
+        for u in self.units:
+            u.rate_terms = [(comp.output_rate(out), f_scale, k_in, v_out)
+                            for _, comp, out, f_scale, k_in, v_out in u.rate_srcs]
+
     def _bind_force_law(self, b: Bond, hyd: Unit, s_scale: float, s_off: float,
                         v_scale: float) -> None:
         """Give the mechanics of bond ``b`` the hydraulics' force law F(s, s_dot) at its
@@ -161,13 +167,10 @@ class Compiler:
         if (self.options.force_laws and hyd.comp.can_evaluate_outputs and b.d_in is not None
                 and hyd.comp.can_interpolate_inputs
                 and feeds_through(hyd.comp, b.bond.velocity)):
-            f_scale = b.f_scale
-            comp, ins = hyd.comp, np.array([b.s_in, b.v_in], dtype=np.intp)
-            outs, trial = np.array([b.f_local], dtype=np.intp), np.zeros(2)
+            f_scale, force = b.f_scale, hyd.comp.trial_output((b.s_in, b.v_in), b.f_local)
 
             def law(s: float, s_dot: float) -> float:
-                trial[0], trial[1] = s_scale * s + s_off, v_scale * s_dot
-                return f_scale * float(comp.evaluate_outputs(ins, trial, outs)[0])
+                return f_scale * force(s_scale * s + s_off, v_scale * s_dot)
         mech.comp.set_force_law(b.bond.actuator, law)
 
     def _bind_steps(self) -> None:

@@ -82,6 +82,12 @@ class Component:
         inputs held (only if :attr:`can_get_output_rates`; FMI output derivatives)."""
         raise NotImplementedError(f"{self.name} cannot give output rates")
 
+    def output_rate(self, output: int) -> Callable[[], float]:
+        """``f()``: :meth:`output_rates` of the output at index ``output`` on plain floats
+        (the master's force rates at every step; bound after :meth:`setup`)."""
+        index = np.array([output], dtype=np.intp)
+        return lambda: float(self.output_rates(index)[0])
+
     def evaluate_outputs(self, inputs: np.ndarray, values: np.ndarray,
                          outputs: np.ndarray) -> np.ndarray:
         """The outputs at indexes ``outputs`` at the present state (time and states as
@@ -90,6 +96,18 @@ class Component:
         :attr:`can_evaluate_outputs`; FMI: set, get, set back, for outputs with direct
         feedthrough)."""
         raise NotImplementedError(f"{self.name} cannot evaluate its outputs at trial inputs")
+
+    def trial_output(self, inputs: tuple[int, int], output: int,
+                     ) -> Callable[[float, float], float]:
+        """``f(a, b)``: the output at index ``output`` by :meth:`evaluate_outputs` with the
+        inputs at indexes ``inputs`` set to ``a`` and ``b`` (SI), on plain floats (a force
+        law F(s, s_dot) called at every solver step)."""
+        ins, outs, trial = np.array(inputs, dtype=np.intp), np.array([output], np.intp), np.zeros(2)
+
+        def value(a: float, b: float) -> float:
+            trial[0], trial[1] = a, b
+            return float(self.evaluate_outputs(ins, trial, outs)[0])
+        return value
 
     def set_force_law(self, actuator: str,
                       law: Callable[[float, float], float] | None) -> None:
