@@ -7,6 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cosim.control.servo import swing_offset
+from cosim.kinematics import BoomKinematics
+from cosim.mechanics.data import MechanicsData
 from cosim.mission import crane_demo
 
 
@@ -16,8 +19,20 @@ def test_hydraulic_boom_tracks_setpoints_and_the_coupling_conserves_energy(step:
     assert out.result.failure is None
     assert out.result.recorder.time[-1] == pytest.approx(crane_demo.STOP)
     # the moves are real: each moving joint travels its stroke and the head swings
-    swing = np.abs(out.result.recorder["boom.swing_side"]).max()
+    rec = out.result.recorder
+    swing = np.abs(rec["boom.swing_side"]).max()
     assert swing > 0.01
+    # the swing sensor places the head: its centre of mass off the plumb line below the
+    # hanging point (the kinematics' tool point) as swing_offset says, to 0.1 mm, where it
+    # swings by up to centimetres (the servo's head estimate and the damping's direction)
+    kin, arms = BoomKinematics.from_toml(), MechanicsData.from_toml().swing_arms
+    off = []
+    for k in range(0, len(rec.time), 10):
+        q = np.array([rec[f"boom.q{i}"][k] for i in range(1, 6)])
+        est = kin.forward(q)[:2, 3] + swing_offset(
+            (rec["boom.swing_pin"][k], rec["boom.swing_side"][k]), q[1], arms)[:2]
+        off.append([rec["boom.head_x"][k] - est[0], rec["boom.head_y"][k] - est[1]])
+    assert np.abs(off).max() < 1e-4
     # tracking in steady motion and holds: within 0.5 deg (theta1..4) and 5 mm (d5)
     assert np.all(out.tracking_error[:4] < np.radians(0.5)), np.degrees(out.tracking_error)
     assert out.tracking_error[4] < 5e-3

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from cosim.control.servo import ZVShaper, swing_velocity
+from cosim.control.servo import ZVShaper, pick_trunk, swing_offset, swing_velocity
 
 G = 9.81
 
@@ -53,15 +53,30 @@ def test_zv_shaper_cancels_the_swing_of_its_period() -> None:
 
 def test_swing_velocity_follows_the_head() -> None:
     """The damping velocity is horizontal, scales with the gain, and points where the head
-    swung: a swing about the tip pin (in the boom plane) moves the tip along the slew
-    direction's radial line, a sideways swing along the pin."""
+    swung (:func:`swing_offset`, whose sign the boom's own head checks in
+    test_boom_hydraulics): a swing about the tip pin moves the head out along the slew
+    plane's radial line, a sideways swing along the pin's axis."""
     heading = 0.4
     radial = np.array([math.cos(heading), math.sin(heading), 0.0])
     pin_axis = np.array([-math.sin(heading), math.cos(heading), 0.0])
     v_pin = swing_velocity((0.05, 0.0), heading, 2.0)
     v_side = swing_velocity((0.0, 0.05), heading, 2.0)
     assert v_pin[2] == 0.0 and v_side[2] == 0.0
-    assert abs(v_pin @ pin_axis) < 1e-12 and abs(abs(v_pin @ radial) - 2 * math.sin(0.05)) < 1e-12
-    assert abs(v_side @ radial) < 1e-12 and abs(abs(v_side @ pin_axis) - 2 * math.sin(0.05)) < 1e-12
-    assert np.allclose(swing_velocity((0.05, 0.02), heading, 1.0) * 2.0,
-                       swing_velocity((0.05, 0.02), heading, 2.0))
+    assert abs(v_pin @ pin_axis) < 1e-12 and abs(v_pin @ radial - 2 * math.sin(0.05)) < 1e-12
+    assert abs(v_side @ radial) < 1e-12 and abs(v_side @ pin_axis - 2 * math.sin(0.05)) < 1e-12
+    assert np.allclose(swing_offset((0.05, 0.0), heading, (1.15, 0.9)), 1.15 * v_pin / 2.0)
+    assert np.allclose(swing_offset((0.0, 0.05), heading, (1.15, 0.9)), 0.9 * v_side / 2.0)
+
+
+def test_pick_trunk_takes_the_nearest_designated_one() -> None:
+    """The one trunk-match rule of the laser's world target and of the servo: the nearest
+    placed trunk within the match distance whose radius fits; a nearer stem of another
+    radius, a NaN placement or none within reach: not taken."""
+    guess = np.array([5.0, 2.0, 0.9])
+    xy = [(5.05, 2.0), (5.2, 2.1), (float("nan"), 2.0), (6.5, 2.0)]
+    radii = [0.20, 0.13, 0.13, 0.13]
+    assert pick_trunk(xy, radii, guess, 0.13, 1.0, np.inf) == 0
+    assert pick_trunk(xy, radii, guess, 0.13, 1.0, 0.2) == 1  # 0.20 m is another stem
+    assert pick_trunk(xy, radii, guess, 0.13, 0.1, 0.2) is None
+    assert pick_trunk(xy[2:3], radii[2:3], guess, 0.13, 1.0, np.inf) is None
+    assert pick_trunk([], [], guess, 0.13, 1.0, np.inf) is None

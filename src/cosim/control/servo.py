@@ -39,6 +39,24 @@ from cosim.kinematics import BoomKinematics
 
 #: planned tip speed (m/s) below which the scans are the final approach's own
 SLOW = 0.1
+#: largest trim of the target (m, each of x and y): the boom's tracking error, not a new
+#: target
+TRIM_MAX = 0.05
+
+
+def pick_trunk(xy: list, radii: list[float], guess: np.ndarray, radius: float,
+               match: float, r_tol: float) -> int | None:
+    """Which detected trunk is the designated one: the index of the trunk placed at ``xy``
+    (m, rows x, y) nearest ``guess`` (m, x, y first) among those within ``match`` (m) of it
+    whose radius ``radii`` (m) is within ``r_tol`` (relative) of ``radius`` (m); a fit so
+    far off in radius is another stem or a biased arc. None if there is none."""
+    gx, gy = float(guess[0]), float(guess[1])
+    best, k_best = match, None
+    for k, ((x, y), r) in enumerate(zip(xy, radii, strict=True)):
+        d = math.hypot(x - gx, y - gy)
+        if d < best and abs(r - radius) <= r_tol * radius:  # a NaN placement: never
+            best, k_best = d, k
+    return k_best
 
 
 @dataclass
@@ -52,26 +70,51 @@ class HeadServo:
     window: float = 0.5
     capture_tol: float = 0.005
     still_speed: float = 0.02
+    #: the swing angles' lever arms to the head's point (m; :func:`swing_offset`): 0 for
+    #: a head taken as plumb
+    arms: tuple[float, float] = (0.0, 0.0)
+    #: rate (1/s) at which the tip's command is trimmed by the head's remaining offset from
+    #: the target after arrival: the boom's tracking error (its valves' and pressure
+    #: feedback's give) taken out
+    trim_rate: float = 1.0
     #: encoder head estimates: time (s), x, y (m, chassis frame), heading (rad)
     _history: deque = field(default_factory=lambda: deque(maxlen=400))
     #: the designated trunk's scans: time (s), m x, y (m), head-to-trunk in {0} x, y (m),
     #: 1 if the planned tip was slower than SLOW then
     samples: list[tuple[float, ...]] = field(default_factory=list)
     target: np.ndarray | None = None  # the averaged m (m, chassis frame)
+    trim: np.ndarray = field(default_factory=lambda: np.zeros(2))  # added to it (m)
     sigma: float = math.inf  # the last measurement's centre uncertainty (m)
 
     def begin(self) -> None:
         """A new capture: not handed over yet."""
         self.samples, self.target, self.sigma = [], None, math.inf
+        self.trim = np.zeros(2)
+
+    @property
+    def command(self) -> np.ndarray:
+        """The tip's target (m, x, y, chassis frame): the averaged trunk, trimmed."""
+        return self.target + self.trim
+
+    def settle(self, dt: float) -> None:
+        """After arrival, one control period ``dt`` (s): the trim integrates the head
+        estimate's offset from the target at :attr:`trim_rate`, up to :data:`TRIM_MAX`."""
+        if self.target is not None and self._history:
+            offset = self.target - np.array(self._history[-1][1:3])
+            self.trim = np.clip(self.trim + self.trim_rate * dt * offset, -TRIM_MAX, TRIM_MAX)
 
     @property
     def engaged(self) -> bool:
         """True once the final approach closes on the laser."""
         return self.target is not None
 
-    def record(self, t: float, q: np.ndarray) -> None:
-        """The encoder head estimate at ``t`` (s) from joints ``q``."""
+    def record(self, t: float, q: np.ndarray, swing: list[float] | None = None) -> None:
+        """The encoder head estimate at ``t`` (s) from joints ``q`` and, where the head
+        has a swing sensor, its swing angles ``swing`` (rad; :func:`swing_offset` with
+        :attr:`arms`)."""
         tip = self.kin.forward(q)[:3, 3]
+        if swing is not None:
+            tip = tip + swing_offset(swing, float(q[1]), self.arms)
         self._history.append((t, float(tip[0]), float(tip[1]), float(q[1])))
 
     def _head_at(self, t: float) -> tuple[float, float, float]:
@@ -83,26 +126,24 @@ class HeadServo:
                 radius_tol: float, speed: float = 0.0) -> bool:
         """Take the scan ``rows`` (:data:`cosim.sensing.component.SLOT` columns) of the
         designated trunk: the row placed nearest ``guess`` (x, y; m, chassis frame; the
-        filtered target once engaged) within ``match`` (m), its radius within ``radius_tol``
-        (relative) of ``radius`` (m); ``speed`` (m/s) is the planned tip's. True if it was
-        a new scan of it."""
+        filtered target once engaged) that :func:`pick_trunk` takes with ``match`` (m),
+        ``radius`` (m) and ``radius_tol`` (relative); ``speed`` (m/s) is the planned tip's.
+        True if it was a new scan of it."""
         if not len(rows) or not self._history or \
                 (self.samples and float(rows[:, 7].max()) <= self.samples[-1][0]):
             return False  # the laser holds its last scan
         ref = self.target if self.target is not None else np.asarray(guess[:2], float)
-        best = None
-        for x_w, _, _, r, u, v, s, t_s in rows.tolist():
-            del x_w
+        placed = []  # per row: time, m x, y, head-to-trunk x, y, uncertainty
+        for _, _, _, _, u, v, s, t_s in rows.tolist():
             hx, hy, yaw = self._head_at(t_s)
             c, sn = math.cos(yaw), math.sin(yaw)
             dx, dy = c * u - sn * v, sn * u + c * v
-            d = math.hypot(hx + dx - ref[0], hy + dy - ref[1])
-            if d < match and abs(r - radius) <= radius_tol * radius and \
-                    (best is None or d < best[0]):
-                best = (d, t_s, hx + dx, hy + dy, dx, dy, s)
-        if best is None or (self.samples and best[1] <= self.samples[-1][0]):
+            placed.append((t_s, hx + dx, hy + dy, dx, dy, s))
+        k = pick_trunk([p[1:3] for p in placed], rows[:, 3].tolist(), ref, radius, match,
+                       radius_tol)
+        if k is None or (self.samples and placed[k][0] <= self.samples[-1][0]):
             return False
-        _, t_s, mx, my, dx, dy, s = best
+        t_s, mx, my, dx, dy, s = placed[k]
         if self.target is None and math.hypot(dx, dy) > self.handover:
             return False  # still on the boom-frame plan
         self.samples.append((t_s, mx, my, dx, dy, float(speed < SLOW)))
@@ -113,31 +154,47 @@ class HeadServo:
         return True
 
     def still(self, t: float) -> tuple[bool, float, float]:
-        """Whether the head is on the trunk and still at ``t`` (s), by the scans of the last
-        :attr:`window`: (held, mean head-to-trunk distance in m, head speed in m/s)."""
-        recent = [smp for smp in self.samples if smp[0] >= t - self.window]
-        if len(recent) < 3 or recent[-1][0] - recent[0][0] < 0.5 * self.window:
+        """Whether the head is on the trunk and still at ``t`` (s): over the last
+        :attr:`window`, every head estimate within :attr:`capture_tol` of the target (the
+        laser's trunk, averaged over scans since the planned tip slowed) and its path
+        shorter than :attr:`still_speed` times the window. The scans fix where the trunk
+        is, the encoders and the swing sensor how the head moves since (its motion free of
+        the range noise). Returns (held, largest head-to-trunk distance in m, the head's
+        mean speed in m/s)."""
+        slow = [smp[0] for smp in self.samples if smp[5] > 0]
+        if self.target is None or len(slow) < 3 or slow[-1] - slow[0] < self.window:
             return False, math.inf, math.inf
-        a = np.array(recent)[:, :5]
-        dist = float(np.hypot(*a[:, 3:5].mean(axis=0)))
-        tt = a[:, 0] - a[:, 0].mean()
-        slope = (tt @ (a[:, 3:5] - a[:, 3:5].mean(axis=0))) / float(tt @ tt)
-        speed = float(np.hypot(*slope))  # the head relative to the (fixed) trunk
+        path = np.array([r[:3] for r in self._history if r[0] >= t - self.window - 1e-9])
+        if len(path) < 2:
+            return False, math.inf, math.inf
+        dist = float(np.hypot(*(path[:, 1:3] - self.target).T).max())
+        steps = np.diff(path, axis=0)
+        speed = float(np.hypot(steps[:, 1], steps[:, 2]).sum() / (path[-1, 0] - path[0, 0]))
         return dist < self.capture_tol and speed < self.still_speed, dist, speed
+
+
+def swing_offset(swing: tuple[float, float] | list[float], heading: float,
+                 arms: tuple[float, float]) -> np.ndarray:
+    """Horizontal offset (m, chassis frame; z = 0) of the head's point from below its
+    hanging point, from the swing angles ``swing_pin`` (about the tip pin, whose horizontal
+    axis is normal to the slew plane of azimuth ``heading``, rad) and ``swing_side`` (about
+    the horizontal normal to it), as :meth:`cosim.mechanics.readout.Readout.head` defines
+    them; ``arms`` (m): the point's distances below the tip pin and below the shackle's
+    second pin (:attr:`cosim.mechanics.data.MechanicsData.swing_arms`). A swing about the
+    pin moves the head along the slew plane's radial line, a sideways swing along the pin."""
+    pin, side = swing
+    c, s = math.cos(heading), math.sin(heading)
+    a, b = arms[0] * math.sin(pin), arms[1] * math.sin(side)
+    return np.array([a * c - b * s, a * s + b * c, 0.0])
 
 
 def swing_velocity(swing: tuple[float, float] | list[float], heading: float,
                    gain: float) -> np.ndarray:
-    """Horizontal tip velocity (m/s, chassis frame) that damps the head's swing: ``gain``
-    (m/s per rad) times the head's horizontal swing direction, from the swing angles
-    ``swing_pin`` (about the tip pin, whose horizontal axis is normal to the slew plane of
-    azimuth ``heading``, rad) and ``swing_side`` (about the horizontal normal to it), as
-    :meth:`cosim.mechanics.readout.Readout.head` defines them."""
-    pin, side = swing
-    c, s = math.cos(heading), math.sin(heading)
-    ex, ey = (-s, c), (-c, -s)  # the pin's axis; up x ex
-    a, b = math.sin(pin), math.sin(side)
-    return gain * np.array([a * ey[0] - b * ex[0], a * ey[1] - b * ex[1], 0.0])
+    """Horizontal tip velocity (m/s, chassis frame) that damps the head's swing: toward
+    where the head has swung, ``gain`` (m/s per rad) times the swing (:func:`swing_offset`
+    with unit arms). A pendulum whose suspension follows its bob so, ``x' = gain theta``,
+    gets the damping ``gain / L`` (1/s) into ``L theta'' + gain theta' + g theta = 0``."""
+    return swing_offset(swing, heading, (gain, gain))
 
 
 @dataclass

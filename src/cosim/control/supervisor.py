@@ -18,7 +18,7 @@ import numpy as np
 from cosim.control.flow import FlowBudget
 from cosim.control.paths import ArcPath, StraightPath
 from cosim.control.planner import CapturePlanner, LimitError, PathFollower, RateResolver
-from cosim.control.servo import HeadServo, ZVShaper, swing_velocity
+from cosim.control.servo import HeadServo, ZVShaper, pick_trunk, swing_velocity
 from cosim.errors import ModelError
 from cosim.kinematics import BoomKinematics
 from cosim.sensing.stand import Stand, Tree
@@ -86,7 +86,9 @@ class MissionSupervisor:
         resolver = RateResolver(self.kin, held=self.held)
         common = dict(vel=float(c.get("vel", 0.5)), acc=float(c.get("acc", 0.5)),
                       tol=float(c.get("tol", 0.03)), dt=dt)
-        self.planner = CapturePlanner(resolver, **common)
+        # a capture's own ramp: its shaper (control.shaper_period) cancels the swing it starts
+        self.planner = CapturePlanner(resolver, **{**common, "acc": float(c.get(
+            "capture_acc", common["acc"]))})
         self.follower = PathFollower(resolver, **common)
         self.dt = dt
         self.servo = HeadServo(self.kin, float(c.get("hang_length", 1.2)),
@@ -94,7 +96,8 @@ class MissionSupervisor:
                                average=float(c.get("servo_average", 3.0)),
                                window=float(c.get("capture_window", 0.5)),
                                capture_tol=float(c.get("capture_tol", 0.005)),
-                               still_speed=float(c.get("still_speed", 0.02)))
+                               still_speed=float(c.get("still_speed", 0.02)),
+                               trim_rate=float(c.get("servo_trim_rate", 1.0)))
         period = float(c.get("shaper_period", 0.0))
         self.shaper = ZVShaper(period, dt) if period > 0 else None
         #: per capture: the laser's head-to-trunk distance (m), the head's speed by it
@@ -191,24 +194,20 @@ class MissionSupervisor:
         if self.servo.measure(trunks, target, tree.radius, match, r_tol, self.planner.speed):
             self.laser_fixes += 1
         if self.servo.target is not None:
-            target[:2] = self.servo.target
+            target[:2] = self.servo.command
         return target
 
     def _laser_centre(self, trunks: np.ndarray, guess: np.ndarray, radius: float,
                       match: float, r_tol: float) -> np.ndarray:
         """The detected trunk (rows of :data:`cosim.sensing.component.SLOT`, world x, y
-        first) nearest ``guess`` (m, world) if within ``match`` (m) and its radius within
-        ``r_tol`` of ``radius`` (m, relative), at the guess's height; else ``guess``."""
-        if not len(trunks):
+        first) that :func:`~cosim.control.servo.pick_trunk` takes as the designated one
+        near ``guess`` (m, world), at the guess's height; else ``guess``."""
+        k = pick_trunk(trunks[:, :2].tolist(), trunks[:, 3].tolist(), guess, radius, match,
+                       r_tol)
+        if k is None:
             return guess
-        gx, gy = guess[:2].tolist()
-        rows = trunks.tolist()
-        d = [math.sqrt((r[0] - gx) * (r[0] - gx) + (r[1] - gy) * (r[1] - gy)) for r in rows]
-        k = d.index(min(d))  # the nearest; with a NaN distance (np.argmin's pick) none
-        if d[k] < match and not math.isnan(sum(d)) and abs(rows[k][3] - radius) <= r_tol * radius:
-            self.laser_fixes += 1
-            return np.array([rows[k][0], rows[k][1], guess[2]])
-        return guess
+        self.laser_fixes += 1
+        return np.array([trunks[k, 0], trunks[k, 1], guess[2]])
 
     def to_base(self, p: np.ndarray) -> np.ndarray:
         """A world point (m; stand and laser) in the chassis frame {0}: the same point for
@@ -249,8 +248,8 @@ class MissionSupervisor:
                 self.shaper.begin(self._q_hold)
             self._log(t, f"capture {ph['tree']}: tip at {np.round(tip, 2).tolist()}")
         elif kind == "drag":
-            path = StraightPath(tip, np.asarray(ph["to"], float), self.planner.vel,
-                                self.planner.acc)
+            path = StraightPath(tip, np.asarray(ph["to"], float), self.follower.vel,
+                                self.follower.acc)
             self._segments = [path]
             self.follower.begin_path(self._q_hold, path)
             self._log(t, f"drag to {ph['to']} ({path.length:.2f} m)")
@@ -259,8 +258,8 @@ class MissionSupervisor:
             axis = self.kin.frames(self._q_hold)[1][:3, 3]  # on the slew axis z1
             r0 = via - axis
             dphi = float(ph["arc_to_azimuth"]) - math.atan2(r0[1], r0[0])
-            line = StraightPath(tip, via, self.planner.vel, self.planner.acc)
-            arc = ArcPath(axis, via, dphi, 0.0, self.planner.vel, self.planner.acc)
+            line = StraightPath(tip, via, self.follower.vel, self.follower.acc)
+            arc = ArcPath(axis, via, dphi, 0.0, self.follower.vel, self.follower.acc)
             self._segments = [line, arc]
             self.follower.begin_path(self._q_hold, line)
             self._log(t, f"move: straight {line.length:.2f} m, arc {math.degrees(dphi):.0f} deg")
@@ -298,7 +297,7 @@ class MissionSupervisor:
                 return self._update(t, q, trunks)
             return self._q_hold, np.zeros(5)
         if kind == "capture":
-            self.servo.record(t, q)
+            self.servo.record(t, q, self.swing)
             target = self.capture_target(self.phase["tree"], trunks)
             if self.servo.engaged:  # close on the laser to a fraction of capture_tol
                 self.planner.tol = min(self.planner.tol, 0.25 * self.servo.capture_tol)
@@ -309,8 +308,11 @@ class MissionSupervisor:
                 qdot = qdot + qdot_swing
             if self.shaper is not None:  # the swing's excitation cancelled
                 q_des, qdot = self.shaper.step(q_des, qdot)
+            if arrived and self._arrived_at is None:
+                self._arrived_at = t
+            if self._arrived_at is not None:  # the boom's tracking error trimmed out
+                self.servo.settle(self.dt)
             if arrived:
-                self._arrived_at = self._arrived_at if self._arrived_at is not None else t
                 err, settled = self._tip_settling(t, q, target)
                 laser = (math.nan, math.nan, math.nan)
                 if self.servo.engaged:  # on the trunk and still by the head's laser
@@ -325,6 +327,7 @@ class MissionSupervisor:
                                 if math.isfinite(laser[0]) else "")
                     self._log(t, f"captured {self.phase['tree']}: tip error {err:.3f} m"
                                  f"{by_laser}")
+                    self.planner.q_des = q_des.copy()  # the hold: as last commanded
                     self._enter(t, q)
                 elif t - self._arrived_at > timeout:  # a capture that never got there
                     tree = self.phase["tree"]

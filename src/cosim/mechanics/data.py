@@ -118,6 +118,13 @@ class MechanicsData:
         """Mass of all boom bodies without the head (kg)."""
         return sum(b.mass for b in self.bodies.values())
 
+    @property
+    def swing_arms(self) -> tuple[float, float]:
+        """The head's centre of mass below the shackle's upper (tip) pin and below its
+        lower pin (m), along the hanging line: the lever arms of the two swing angles."""
+        below = self.head["rotator"].length + self.head["head"].com_below
+        return self.head["shackle"].length + below, below
+
     def total_head_mass(self) -> float:
         """Mass of shackle, rotator and head (kg)."""
         return sum(h.body.mass for h in self.head.values())

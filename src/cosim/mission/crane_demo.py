@@ -115,7 +115,8 @@ def run(step: float = 2e-3, stop: float = STOP) -> DemoResult:
     """Run the demo at macro step ``step`` (s); tracking errors are taken over the moves
     (after their first 0.5 s) and the holds."""
     system, _ = build_system(step)
-    signals = [f"boom.q{i}" for i in range(1, 6)] + ["boom.swing_pin", "boom.swing_side"]
+    signals = [f"boom.q{i}" for i in range(1, 6)] + ["boom.swing_pin", "boom.swing_side",
+                                                     "boom.head_x", "boom.head_y"]
     result = simulate(system, MasterOptions(step=step), stop, signals=signals, interval=step)
     rec = result.recorder
     t = rec.time

@@ -154,10 +154,11 @@ def _add_hydraulic_boom(system: System, machine: dict[str, Any], hyd: dict[str, 
     from cosim.mechanics.component import BoomMechanics
     from cosim.mechanics.model import SolverOptions
 
-    boom = on_chassis(BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0,
-                                    max_step=SolverOptions.max_step if solver_step is None
-                                    else float(solver_step),
-                                    boom="reduced" if reduced else "redundant"), sup)
+    mech = BoomMechanics("boom", machine.get("kinematics", "harvester.toml"), q0,
+                         max_step=SolverOptions.max_step if solver_step is None
+                         else float(solver_step), boom="reduced" if reduced else "redundant")
+    sup.servo.arms = mech.mechanics.swing_arms  # where the swing sensor puts the head
+    boom = on_chassis(mech, sup)
     system.add(boom)
     if supply_kind(hyd) == "ls_pump":
         add_crane_hydraulics(system, boom, hyd, kin.cylinder_limits, ACTUATORS)

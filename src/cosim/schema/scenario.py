@@ -33,6 +33,8 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "control.capture_window": (0.0, 10.0, "s"),
     "control.capture_tol": (0.0, 1.0, "m"),
     "control.still_speed": (0.0, 2.0, "m/s"),
+    "control.servo_trim_rate": (-1e-300, 100.0, "1/s"),
+    "control.capture_acc": (0.0, 20.0, "m/s^2"),
     "control.swing_gain": (-1e-300, 10.0, "m/s/rad"),
     "control.shaper_period": (-1e-300, 60.0, "s"),
     "sensing.rate": (0.0, 1000.0, "Hz"),
@@ -98,6 +100,7 @@ CONTROL = _table("control", {
     "dt": ("control period of the outer and inner loops", 0.01),
     "vel": ("tip speed along the planned path", 0.5),
     "acc": ("speed ramp at start and arrival", 0.3),
+    "capture_acc": ("a capture's own speed ramp (default: acc)", None),
     "tol": ("arrival threshold (desired tip)", 0.03),
     "settle_tol": ("measured tip this close to the target ends a capture", 0.05),
     "settle_speed": ("... with the measured tip slower than this", 0.05),
@@ -113,11 +116,14 @@ CONTROL = _table("control", {
     "servo_handover": ("the head's laser sees the trunk this close: the final approach "
                        "closes on it (cosim.control.servo); 0: off, the capture closes on "
                        "the encoders and the laser's world target", 0.0),
-    "servo_average": ("the servo's target: the laser's trunk averaged over this (about "
-                      "the head's swing period)", 3.0),
-    "capture_window": ("the laser's scans over this judge the capture's hold", 0.5),
-    "capture_tol": ("the head this close to the trunk axis by the laser ends a capture", 0.005),
-    "still_speed": ("... with the head slower than this by the laser", 0.02),
+    "servo_average": ("the servo's target: the laser's trunk averaged over this, the "
+                      "head placed by the encoders and the swing sensor", 3.0),
+    "capture_window": ("the head's path over this judges the capture's hold", 0.5),
+    "capture_tol": ("the head this close to the laser's trunk throughout the window ends a "
+                    "capture", 0.005),
+    "still_speed": ("... with the head slower than this on average over it", 0.02),
+    "servo_trim_rate": ("after arrival the target is trimmed by the head's offset from the "
+                        "laser's trunk at this rate (the boom's tracking error; 0: none)", 1.0),
     "shaper_period": ("the hanging head's swing period: a capture's planned joints go "
                       "through a zero-vibration shaper of it (0: none)", 0.0),
     "swing_gain": ("the tip follows the head's swing at this speed per rad of swing, in "
