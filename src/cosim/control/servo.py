@@ -3,28 +3,27 @@ on the head's own laser, not on the encoders).
 
 The laser on the head reports each trunk relative to the head's point, ``(u, v)`` forward
 and left in the head's frame (:mod:`cosim.sensing.component`). The machine knows its head
-only from the encoders: ``h_enc``, ``hang`` below the tip of the boom's forward kinematics,
-heading ``q2`` (the rotator keeps the head along the slew plane). A measurement places the
-trunk at ``m = h_enc(t_s) + R(q2(t_s)) (u, v)`` in the chassis frame, ``t_s`` the time of
-its returns. Whatever the boom's deflection and the head's hang, ``m`` is the point the
-*encoder* head must reach for the *real* head to sit on the trunk: closing the tip on ``m``
-brings the real head to the trunk. The hand-over from the boom-frame plan (the stand's
-designation) happens at the first scan that sees the designated trunk within ``handover``
-(m) of the head; from there the capture's target is the mean of ``m`` over the last
-``average`` (s) of scans - about the hanging head's swing period, so that the target does
-not follow the swing (closing on each scan feeds the swing back into the boom and it
-grows); once the planned tip is slower than :data:`SLOW` the mean is of the scans taken
-since (a scan at speed carries the lag between the encoders and the laser), and the
-capture holds until, over the last ``window`` (s) of scans, the head is on average (the
-distance of the mean offset) within ``capture_tol`` (m) of the trunk axis by the laser
-and moves slower than ``still_speed`` (m/s, the slope of a line through the measured head
-positions).
+from the encoders and the head link's swing sensor: ``h``, the tip of the boom's forward
+kinematics plus the swing's offset of the head from below it (:func:`swing_offset`, zero
+where the head is taken as plumb), heading ``q2`` (the rotator keeps the head along the
+slew plane). A measurement places the trunk at ``m = h(t_s) + R(q2(t_s)) (u, v)`` in the
+chassis frame, ``t_s`` the time of its returns: whatever the boom's deflection and the
+head's swing, ``m`` is the point the head estimate must reach for the real head to sit on
+the trunk. The hand-over from the boom-frame plan (the stand's designation) happens at the
+first scan that sees the designated trunk (:func:`pick_trunk`) within ``handover`` (m) of
+the head; from there the capture's target is the mean of ``m`` over the last ``average``
+(s) of scans; once the planned tip is slower than :data:`SLOW` the mean is of the scans
+taken since (a scan at speed carries the lag between the encoders and the laser). After
+arrival the target is trimmed by the head's remaining offset from it (``trim_rate``, 1/s:
+the boom's tracking error), and the capture holds once, over the last ``window`` (s), the
+head estimate stayed within ``capture_tol`` (m) of the target and moved slower than
+``still_speed`` (m/s) on average: the scans fix where the trunk is, the encoders and the
+swing sensor how the head moved since, free of the range noise.
 
-The hanging head's swing is damped with the boom (:func:`swing_velocity`): while the final
-approach closes, the tip moves toward where the head has swung, at ``swing_gain`` (m/s per
-rad of swing), from the head link's swing sensor - a pendulum whose suspension follows its
-bob this way loses its swing (a lighter option than the model-predictive crane control of
-Kalmari et al.).
+The hanging head's swing can also be damped with the boom (:func:`swing_velocity`): the
+tip moves toward where the head has swung, at ``swing_gain`` (m/s per rad of swing), a
+lighter option than the model-predictive crane control of Kalmari et al.; a capture's
+planned joints can go through a zero-vibration shaper of the swing period (:class:`ZVShaper`).
 """
 
 from __future__ import annotations
@@ -66,7 +65,7 @@ class HeadServo:
     kin: BoomKinematics
     hang: float = 1.25
     handover: float = 1.0
-    average: float = 3.0
+    average: float = 1.0
     window: float = 0.5
     capture_tol: float = 0.005
     still_speed: float = 0.02

@@ -93,7 +93,7 @@ class MissionSupervisor:
         self.dt = dt
         self.servo = HeadServo(self.kin, float(c.get("hang_length", 1.2)),
                                handover=float(c.get("servo_handover", 0.0)),
-                               average=float(c.get("servo_average", 3.0)),
+                               average=float(c.get("servo_average", 1.0)),
                                window=float(c.get("capture_window", 0.5)),
                                capture_tol=float(c.get("capture_tol", 0.005)),
                                still_speed=float(c.get("still_speed", 0.02)),

@@ -117,7 +117,7 @@ CONTROL = _table("control", {
                        "closes on it (cosim.control.servo); 0: off, the capture closes on "
                        "the encoders and the laser's world target", 0.0),
     "servo_average": ("the servo's target: the laser's trunk averaged over this, the "
-                      "head placed by the encoders and the swing sensor", 3.0),
+                      "head placed by the encoders and the swing sensor", 1.0),
     "capture_window": ("the head's path over this judges the capture's hold", 0.5),
     "capture_tol": ("the head this close to the laser's trunk throughout the window ends a "
                     "capture", 0.005),
