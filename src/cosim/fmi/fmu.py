@@ -25,9 +25,9 @@ co-simulation interface, or its Model Exchange one integrated over each macro st
 
 One idea: the adapter, one class whose methods the master calls per step (its ports, port
 maps and units applied on the way in and out, the step loop); over 500 lines because those
-calls share its compiled state. Its variable access and ctypes set-up are
-:mod:`cosim.fmi.access`, instantiation :mod:`cosim.fmi.instances`, Model Exchange
-:mod:`cosim.fmi.model_exchange`.
+calls share its compiled state. Its ports are read by :mod:`cosim.fmi.ports`, its variable
+access and ctypes set-up are :mod:`cosim.fmi.access`, instantiation
+:mod:`cosim.fmi.instances`, Model Exchange :mod:`cosim.fmi.model_exchange`.
 """
 
 from __future__ import annotations
@@ -57,17 +57,13 @@ from cosim.fmi.files import (
     resolve_fmu,
     safe_extract,
 )
-from cosim.fmi.portmap import SLOPE_UNITS, PortMap, known_unit, parse_port_map, parse_quantity
+from cosim.fmi.portmap import SLOPE_UNITS, parse_quantity
+from cosim.fmi.ports import port_table, si_unit
 from cosim.fmi.tolerance import relative_tolerance
-from cosim.fmi.variables import array_size, kind_of, start_values
 from cosim.master.component import Component, Port
-from cosim.master.units import UNITS, conversion_factor, si_factor
+from cosim.master.units import UNITS, conversion_factor
 
 _DISCARD = 2
-
-
-def _si_unit(unit: str) -> str:
-    return UNITS[unit][0] if unit in UNITS else unit
 
 
 #: how many of an FMU's last warnings and errors a failure message quotes
@@ -110,7 +106,6 @@ class FMUComponent(VariableAccess, Component):
         self.settle_report: dict[str, Any] = {}
         self._me: Any = None  # a Model Exchange FMU's integrator
         self._me_report: dict[str, Any] = {}  # what it did, kept after terminate
-        input_start = dict(start or {})
         self.path = resolve_fmu(path)
         check_fmu_zip(self.path)
         try:
@@ -134,92 +129,16 @@ class FMUComponent(VariableAccess, Component):
             getattr(cs, "maxOutputDerivativeOrder", 0) or 0) >= 1  # ME: by the stepper
         self.can_vary_step = self.model_exchange or bool(
             getattr(cs, "canHandleVariableCommunicationStepSize", False))
-        theirs = {v.name: v for v in md.modelVariables}
-        maps = parse_port_map(name, dict(port_map or {}))
-        for ours, m in maps.items():
-            if m.name not in theirs:
-                raise ModelError(f"{name}: port_map maps {ours!r} to {m.name!r}, which FMU "
-                                 f"{self.path.name} does not have (its variables: "
-                                 f"{', '.join(theirs)})")  # fmt: skip
-        self.port_map = maps
-        self._ours = {m.name: ours for ours, m in maps.items()}
-        units = dict(units or {})
-        for ours, unit in units.items():
-            known_unit(unit, f"{name}: units entry {ours!r}")
-        self._vars: dict[str, Any] = {}
-        self._factor: dict[str, float] = {}
-        self._offset: dict[str, float] = {}
-        self._unit: dict[str, str] = {}
-        self.text_parameters: dict[str, str] = {}  # String (and Binary, hex) parameters
-        self.skipped: dict[str, str] = {}  # FMU variables that are no port, and why
-        sizes = {v.name: array_size(v, theirs) for v in md.modelVariables}
-        ins: list[Port] = []
-        outs: list[tuple[Any, str, str]] = []
-        typed_ins: list[Port] = []
-        for v in md.modelVariables:
-            ours = self._ours.get(v.name, v.name)
-            m = maps.get(ours, PortMap(v.name))
-            unit = (m.unit or units.get(ours) or v.unit
-                    or (v.declaredType.unit if v.declaredType else None))  # fmt: skip
-            unit = unit or "1"
-            kind = kind_of(v.type)
-            n = sizes[v.name]
-            names = [ours] if n is None else [f"{ours}[{i + 1}]" for i in range(n)]
-            for el in names:
-                self._unit[el] = unit
-                self._factor[el] = si_factor(unit) * m.scale if kind != "bool" else 1.0
-                self._offset[el] = m.offset if kind != "bool" else 0.0
-                self._vars[el] = v
-            if v.causality == "structuralParameter":
-                self.skipped[v.name] = "structural parameter: read only (array sizes)"
-                continue
-            if v.causality not in ("input", "output", "parameter"):
-                continue
-            if v.causality == "parameter" and v.variability == "constant":
-                continue
-            if kind == "text":
-                if v.causality == "parameter":
-                    self.text_parameters[ours] = v.start or ""
-                else:
-                    self.skipped[v.name] = f"{v.type} {v.causality}: no numeric signal"
-                continue
-            if kind is None or n == 0:
-                self.skipped[v.name] = f"{v.type} {v.causality}: not supported"
-                continue
-            x0s = start_values(v, len(names))
-            for el, x0 in zip(names, x0s, strict=True):
-                value = x0 * self._factor[el] + self._offset[el]
-                if v.causality == "input":
-                    port = Port(el, "input", _si_unit(unit) if kind != "bool" else "1",
-                                v.description or "", value)  # fmt: skip
-                    (ins if kind == "real" else typed_ins).append(port)
-                elif v.causality == "output":
-                    outs.append((v, el, unit))
-                else:
-                    self.parameters[el] = value
+        ports = port_table(name, self.path, md, port_map, units, start)
+        self.port_map, self._ours = ports.maps, ports.ours
+        self._vars, self._unit = ports.vars, ports.unit
+        self._factor, self._offset = ports.factor, ports.offset
+        self.text_parameters = ports.text_parameters  # String (and Binary, hex) parameters
+        self.skipped = ports.skipped  # FMU variables that are no port, and why
+        self.parameters.update(ports.parameters)
         self._param0 = dict(self.parameters)
-        ins += typed_ins  # Float64 first: one ctypes array for them in the step loop
-        input_names = {p.name for p in ins}
-        deps = {u.variable.name: u.dependencies for u in md.outputs}
-        real_outs = [o for o in outs if kind_of(o[0].type) == "real"]
-        for v, ours, unit in real_outs + [o for o in outs if kind_of(o[0].type) != "real"]:
-            d = deps.get(v.name)
-            dep = None if d is None else tuple(
-                self._ours.get(x.name, x.name) for x in d
-                if self._ours.get(x.name, x.name) in input_names)  # fmt: skip
-            nominal = getattr(v, "nominal", None)  # FMI's scaling magnitude, in SI
-            self.outputs.append(Port(ours, "output", _si_unit(unit) if kind_of(v.type) != "bool"
-                                     else "1", v.description or "", 0.0, dep,
-                                     None if nominal is None or kind_of(v.type) != "real"
-                                     else abs(float(nominal) * self._factor[ours])))
-        for key, value in input_start.items():  # start values of inputs (SI)
-            i = next((j for j, p in enumerate(ins) if p.name == key), None)
-            if i is None:
-                raise ModelError(f"{name}: start value for {key!r}, which is not an input of "
-                                 f"FMU {self.path.name} (inputs: "
-                                 f"{', '.join(p.name for p in ins) or 'none'})")  # fmt: skip
-            ins[i] = dataclasses.replace(ins[i], start=float(value))
-        self.inputs = ins
+        self.outputs.extend(ports.outputs)
+        self.inputs = ports.inputs
         self._slope: tuple[int, int, float] | None = None
         self.slope_report: dict[str, Any] = {}
         if slope:
@@ -279,7 +198,7 @@ class FMUComponent(VariableAccess, Component):
         x, unit = parse_quantity(value, f"{self.name}: parameter {key!r}")
         if unit is not None:
             own = self._unit[key]
-            return conversion_factor(unit, _si_unit(own) if own in UNITS else own,
+            return conversion_factor(unit, si_unit(own) if own in UNITS else own,
                                      f"{self.name}: parameter {key!r}") * x  # fmt: skip
         if key in self.port_map:  # our name: SI
             return x
