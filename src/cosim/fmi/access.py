@@ -222,7 +222,7 @@ class VariableAccess:
     def output_rate(self, output: int) -> Callable[[], float]:
         """:meth:`output_rates` of one output on plain floats (see
         :meth:`cosim.master.component.Component.output_rate`)."""
-        if not self.can_get_output_rates or self.model_exchange:
+        if getattr(self, "_der_args", None) is None:  # none, by the stepper (ME) or in a worker
             return super().output_rate(output)  # type: ignore[misc]
         get_args, _, factors = self._der_arguments((output,))
         buf, factor = get_args[4], float(factors[0])
