@@ -77,7 +77,9 @@ def test_realtime_run_streams_at_wall_clock_speed_and_pauses(browser, tmp_path: 
     # ... and the page's: arrival time against simulated time, the pause taken out from
     # the frame where the page paused the run
     wall = wall - np.where(t > t_paused + 0.02, paused, 0.0)
-    live = t > 1.0  # after the page had connected (earlier frames came as one backlog)
+    # after the page had connected: the frames sent before came as one backlog (within
+    # 50 ms), up to 1.5-2 s of simulated time when the page's scene takes long to build
+    live = t > t[wall < wall[0] + 0.05].max() + 0.2
     assert np.diff(wall[live]).max() < 1.0  # states kept coming (a loaded machine batches)
     span = (wall[-1] - wall[live][0]) / (t[-1] - t[live][0])
     # (the pacer's own account above holds 5 %; the page's arrival times also carry the
