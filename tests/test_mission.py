@@ -107,10 +107,12 @@ def test_a_run_can_end_soon_after_the_mission_and_is_the_same_run_until_then(
     assert info["t_end_s"] == pytest.approx(t_complete + 1.5, abs=0.011)
     assert info["terminated"]["reason"].startswith("the mission is complete")
     long_rec, short_rec = mission.result.recorder, short.result.recorder
-    n = len(short_rec.time)
-    assert long_rec.time[n - 1] == short_rec.time[-1] < long_rec.time[-1] - 5.0
+    n = len(short_rec.time) - 1  # its last row is its end, on the rows' 20 ms grid or not
+    assert short_rec.time[n] == pytest.approx(info["t_end_s"], abs=1e-9)
+    assert np.array_equal(long_rec.time[:n], short_rec.time[:n])
+    assert long_rec.time[n - 1] < short_rec.time[n] <= long_rec.time[n] < long_rec.time[-1] - 5
     for name in ("boom.q2", "boom.head_x", "ctrl.u_main", "laser.trunk0_x"):
-        assert np.array_equal(long_rec[name][:n], short_rec[name], equal_nan=True), name
+        assert np.array_equal(long_rec[name][:n], short_rec[name][:n], equal_nan=True), name
     assert [e.as_dict() for e in short.supervisor.events] == \
         [e.as_dict() for e in mission.supervisor.events]
     with pytest.raises(ModelError, match="end_after_complete"):
@@ -163,7 +165,7 @@ def test_truth_checks_see_what_the_encoders_do_not(mission) -> None:
     captures, violations = ground_truth(mission)
     assert [c["tree"] for c in captures] == ["aspen1", "aspen2"] and violations == []
     for c in captures:  # the kinematic plant's claws are where its encoders say: within
-        assert c["axis_error_m"] < sup.control["tol"]  # tol, as the tip (1.6-3.0 cm achieved)
+        assert c["axis_error_m"] < sup.control["tol"]  # tol, as the tip (0.25 / 0.51 cm)
         # the two differ by the laser target's error against the truth: millimetres
         assert c["axis_error_m"] == pytest.approx(c["encoder_error_m"], abs=5e-3)
         assert c["swing_rad"] == 0.0  # the kinematic plant hangs the head plumb
@@ -193,18 +195,16 @@ def test_truth_checks_see_what_the_encoders_do_not(mission) -> None:
     assert v == [f"head through the stem of aspen3 at t = {t[k]:.2f} s"]
 
 
-def test_the_head_servo_brings_the_head_within_a_centimetre(tmp_path: Path) -> None:
-    """With the head-relative servo on (control.servo_handover = 1 m) the final approach
-    closes on the head's laser until the head is within 5 mm of the trunk by it: 5.0 / 2.9
-    mm from the true axis at capture, 5.0 / 3.6 mm at worst through the hold achieved at
-    kinematic fidelity; 1 cm asserted (without it: 1.6 / 3.0 cm)."""
+def test_the_head_servo_brings_the_head_within_a_centimetre(mission) -> None:
+    """The default mission's head-relative servo (control.servo_handover = 1 m) closes the
+    final approach on the head's laser until the head is within 5 mm of the trunk by it:
+    2.5 / 5.1 mm from the true axis at capture, 7.3 / 6.0 mm at worst through the hold
+    achieved at kinematic fidelity; 1 cm asserted (without the servo: 1.6 / 3.0 cm)."""
     from cosim.mission.checks import ground_truth
 
-    run = run_mission(out_dir=tmp_path / "servo", fidelity="kinematic", plots=False,
-                      overrides={"control.servo_handover": 1.0, "simulation.stop_time": 55.0})
-    captures, violations = ground_truth(run)
+    captures, violations = ground_truth(mission)
     assert [c["tree"] for c in captures] == ["aspen1", "aspen2"] and violations == []
     for c in captures:
         assert max(c["axis_error_m"], c["axis_error_hold_max_m"]) < 0.01
-        assert c["laser_error_m"] < run.supervisor.servo.capture_tol
+        assert c["laser_error_m"] < mission.supervisor.servo.capture_tol
         assert c["laser_sigma_m"] < 0.01

@@ -115,6 +115,7 @@ def build_mission_system(scenario: Scenario, fidelity: str = "cosim", operator: 
     laser_rate = max(1, round(1.0 / (float(sens.get("rate", 10.0)) * step)))
     system.add(laser, rate=laser_rate)
     if fidelity == "kinematic":
+        sup.shaper = None  # its head hangs plumb: no swing to shape
         boom = KinematicBoom("boom", kin, q0, np.array([actuators[a].K_v for a in ACTUATORS]),
                              hang_length=float(ctrl_cfg.get("hang_length", 1.25)))
         system.add(on_chassis(boom, sup))

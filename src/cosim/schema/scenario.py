@@ -126,7 +126,8 @@ CONTROL = _table("control", {
     "servo_trim_rate": ("after arrival the target is trimmed by the head's offset from the "
                         "laser's trunk at this rate (the boom's tracking error; 0: none)", 1.0),
     "shaper_period": ("the hanging head's swing period: a capture's planned joints go "
-                      "through a zero-vibration shaper of it (0: none)", 0.0),
+                      "through a zero-vibration shaper of it (0: none; none at kinematic "
+                      "fidelity, whose head hangs plumb)", 0.0),
     "swing_gain": ("the tip follows the head's swing at this speed per rad of swing, in "
                    "the final approach (swing damping; 0: none)", 0.0),
 }, {"actuators": table({}, "inner-loop plant data per actuator for PID tuning",
