@@ -21,7 +21,11 @@ from cosim.mission.error_bar import SUSPECT_TOLERANCE
 from cosim.studies.metrics import refinement_metrics
 from cosim.studies.report import _rung_outcome
 
-UNRESOLVED = {"simulation.force_laws": False, "simulation.stop_time": 8.0}
+#: the mission's first capture on the encoders' target (no head servo, no shaper, the
+#: path's own ramp): the ladder's case, whatever the default capture is
+UNRESOLVED = {"simulation.force_laws": False, "simulation.stop_time": 8.0,
+              "control.servo_handover": 0.0, "control.shaper_period": 0.0,
+              "control.capture_acc": 0.3}
 
 
 def test_ladder_halves_down_to_1_ms_at_the_solver_ratio() -> None:
