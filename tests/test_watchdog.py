@@ -410,7 +410,8 @@ def _short_mission(tmp_path: Path, phases: int = 2) -> Path:
 
 def test_mission_statuses_and_exit_codes(tmp_path: Path) -> None:
     """At kinematic fidelity: a short mission is completed (0); with a capture tolerance it
-    cannot meet it is completed-with-violations (1); cut by the stop time incomplete (5);
+    cannot meet (the encoders' settle_tol: the head servo off, whose laser hold would end
+    the capture first) it is completed-with-violations (1); cut by the stop time incomplete (5);
     the sweep row of the cut one says so too."""
     scenario = str(_short_mission(tmp_path))
     base = ["run", "--scenario", scenario, "--fidelity", "kinematic", "--set",
@@ -418,7 +419,8 @@ def test_mission_statuses_and_exit_codes(tmp_path: Path) -> None:
     assert main([*base, "--out", str(tmp_path / "ok")]) == 0
     assert run_json(tmp_path / "ok")["status"] == "completed"
     assert "Status: **completed**" in (tmp_path / "ok" / "report.md").read_text()
-    assert main([*base, "--out", str(tmp_path / "tol"), "--set", "control.settle_tol=0.001"]) == 1
+    assert main([*base, "--out", str(tmp_path / "tol"), "--set", "control.settle_tol=0.001",
+                 "--set", "control.servo_handover=0"]) == 1
     info = run_json(tmp_path / "tol")
     assert info["status"] == "completed-with-violations"
     assert any("settle_tol" in v for v in info["violations"])
