@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from viewer_browser import chromium, open_page
+from viewer_browser import chromium, kinematic_run, open_page
 
 from cosim.cli import main
 from cosim.errors import RunError
@@ -32,10 +32,7 @@ def browser():
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("viewer") / "run"
-    run_mission(out_dir=out, fidelity="kinematic", plots=False,
-                overrides={"simulation.stop_time": STOP})
-    return out
+    return kinematic_run(tmp_path_factory, "viewer", STOP)
 
 
 @pytest.fixture(scope="module")

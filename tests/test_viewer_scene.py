@@ -12,9 +12,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from viewer_browser import chromium, open_page
+from viewer_browser import chromium, kinematic_run, open_page
 
-from cosim.mission import run_mission
 from cosim.viewer.page import write_page
 from cosim.viewer.replay import replay_scene
 
@@ -28,10 +27,7 @@ def browser():
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("scene") / "run"
-    run_mission(out_dir=out, fidelity="kinematic", plots=False,
-                overrides={"simulation.stop_time": STOP})
-    return out
+    return kinematic_run(tmp_path_factory, "scene", STOP)
 
 
 def _event(run: Path, start: str) -> float:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -24,6 +25,17 @@ def chromium() -> Iterator[Any]:
         pytest.skip(f"no headless Chromium for the viewer tests: {exc}")
     with chromium_browser() as browser:
         yield browser
+
+
+def kinematic_run(tmp_path_factory: pytest.TempPathFactory, name: str, stop: float) -> Path:
+    """The default mission at kinematic fidelity to ``stop`` s (no plots), for the viewer to
+    show: its run folder."""
+    from cosim.mission import run_mission
+
+    out = tmp_path_factory.mktemp(name) / "run"
+    run_mission(out_dir=out, fidelity="kinematic", plots=False,
+                overrides={"simulation.stop_time": stop})
+    return out
 
 
 def open_page(browser: Any, url: str, size: tuple[int, int] = (1280, 720),
