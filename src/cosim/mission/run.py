@@ -385,8 +385,8 @@ def _error_bar(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
 def _adopt(fine: MissionRun, out: Path, coarse: Rung) -> MissionRun:
     """The error-bar run of rung ``coarse`` (set aside in ``out/rungs/``) as the run in
     ``out``: its files copied there, its folder ``out``."""
-    kept = out / "rungs" / f"step-{coarse.step * 1e3:g}ms" / "error_bar"
-    for name in ("run.json", "signals.csv", "signals.parquet", "events.json", "stand.csv"):
+    kept = _rung_folder(out, coarse) / "error_bar"
+    for name in (*RUN_FILES, "stand.csv"):
         if (kept / name).is_file():
             shutil.copyfile(kept / name, out / name)
     fine.result.folder = out
@@ -411,13 +411,21 @@ def _rung_keys(sc: Scenario, rung: Rung) -> dict[str, Any]:
     return keys
 
 
+#: the files of one run in its folder
+RUN_FILES = ("run.json", "signals.csv", "signals.parquet", "events.json")
+
+
+def _rung_folder(out: Path, rung: Rung) -> Path:
+    """Where a rung's results are kept once the next rung runs: ``out/rungs/step-<ms>ms``."""
+    return out / "rungs" / f"step-{rung.step * 1e3:g}ms"
+
+
 def _set_aside(out: Path, rung: Rung) -> None:
-    """Move a rung's results (run.json, signals.csv, signals.parquet, events.json, and its
-    error-bar run) into ``out/rungs/step-<ms>ms/``: kept, and out of the way of the next
-    rung's."""
-    keep = out / "rungs" / f"step-{rung.step * 1e3:g}ms"
+    """Move a rung's results (:data:`RUN_FILES` and its error-bar run) into
+    :func:`_rung_folder`: kept, and out of the way of the next rung's."""
+    keep = _rung_folder(out, rung)
     keep.mkdir(parents=True, exist_ok=True)
-    for name in ("run.json", "signals.csv", "signals.parquet", "events.json", "error_bar"):
+    for name in (*RUN_FILES, "error_bar"):
         if (out / name).exists():
             (out / name).replace(keep / name)
 
