@@ -8,7 +8,7 @@ the laser (``trunk{k}_x/_y/_z/_r/_u/_v/_s/_t``, :data:`~cosim.sensing.component.
 held by the head ``m_load`` (kg). Inner loop: one discrete PID per actuator on the cylinder
 variable (L_AB, theta2, L_CM, L_DE, d5) computed from joint feedback, with velocity
 feedforward ``dc/dq q_dot``, each command clamped at the no-load speed of its joint's rate
-limit (``BoomController._rate_limited_u``). With ``force_feedback`` the controller also
+limit (:func:`cosim.control.inner_loop.inner_loop`). With ``force_feedback`` the controller also
 reads each actuator's force ``F_x`` (N; N m), locked stiffness ``k_x`` (N/m; N m/rad) and the
 head's swing angles ``swing_pin, swing_side`` (rad, for the supervisor's swing damping) and adds
 high-pass filtered force feedback ``u -= omega_h / (K_v k_x) (F_x - F_x,lowpass)``: the
@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.control.inner_loop import clip_joints, inner_loop
 from cosim.control.pid import DiscretePID, PIDGains, tune_pid
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import TerminationRequested
@@ -96,7 +97,12 @@ class BoomController(Component):
         #: the force feedback's corner (rad/s) per actuator, 0 where it takes none
         self._omega_h_list = [actuators[a].omega_h if actuators[a].force_feedback else 0.0
                               for a in ACTUATORS]
-        self._q_lo, self._q_hi = self.kin.joint_limits.T.copy()
+        #: the inner loop's parameters (:func:`~cosim.control.inner_loop.inner_loop`): the
+        #: joints' rate limits, the actuators' lags 2 zeta_h / omega_h (s) and K_v; the
+        #: joints' checked range (2, 5)
+        self._par = np.array([self.kin.joint_rate_limits, self._lag, self._K_v])
+        self._bounds = np.array(self.kin._joint_bounds)
+        self._u_max = np.empty(5)  # the commands' bounds (1) of the last period
         self._F_lp: list[float] | None = None  # low-passed actuator forces (N; N m)
         self._trunk_key: bytes | None = None
         self._trunk_rows = np.zeros((0, len(SLOT)))
@@ -115,7 +121,8 @@ class BoomController(Component):
         self._in[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        q = np.minimum(np.maximum(self._in[:5], self._q_lo), self._q_hi)  # (np.clip: 3x more)
+        q = np.empty(5)  # (a new array: the supervisor may keep it)
+        clip_joints(self._in, self.kin.joint_limits, q)
         n_tr = 5 + len(SLOT) * N_TRUNKS
         trunks = self._trunks(self._in[5:n_tr])
         sup = self.supervisor
@@ -126,10 +133,14 @@ class BoomController(Component):
         if self.force_feedback:
             sup.swing = self._in[n_tr + 10:n_tr + 12].tolist()
         q_des, qdot = sup.update(t, q, trunks)
-        c_des, dcdq_des = self.kin.cylinder_state(q_des)
-        c_meas = self.kin.cylinder_state(q)[0]
-        u_max = self._rate_limited_u(q, h)
-        u = self.pid.step(c_des - c_meas, h, rate_ref=dcdq_des * qdot, u_max=u_max).tolist()
+        q_des, qdot, out, pid, kin = np.asarray(q_des, float), np.asarray(qdot, float), \
+            self._out, self.pid, self.kin
+        if not inner_loop(q, q_des, qdot, h, self._par, self._bounds, kin._linkage,
+                          kin.joint_limits, pid.gains_array, pid.state_array, pid.started,
+                          self._u_max, out):
+            kin.check_joints(q_des)  # raises, naming the joint
+            kin.check_joints(q)
+        pid.started = True
         if self.force_feedback:  # in plain floats: 5 values
             F = self._in[n_tr:n_tr + 5].tolist()
             k = self._in[n_tr + 5:n_tr + 10].tolist()
@@ -137,12 +148,13 @@ class BoomController(Component):
             self._F_lp = F_lp = [lp + (f - lp) * h / (self.tau_hp + h)
                                  for lp, f in zip(F_lp, F, strict=True)]
             limited = []
-            for x, w, kv, k_i, f, lp, m in zip(u, self._omega_h_list, self._K_v_list, k, F,
-                                               F_lp, u_max.tolist(), strict=True):
+            for x, w, kv, k_i, f, lp, m in zip(out[:5].tolist(), self._omega_h_list,
+                                               self._K_v_list, k, F, F_lp,
+                                               self._u_max.tolist(), strict=True):
                 gain = w / (kv * max(k_i, 1e-9)) if k_i > 0 else 0.0
                 limited.append(min(max(x - gain * (f - lp), -m), m))
-            u = limited
-        self._out[:] = [*u, *q_des.tolist(), sup.index, sup.load_mass]
+            out[:5] = limited
+        out[10], out[11] = sup.index, sup.load_mass
         return True
 
     def _trunks(self, values: np.ndarray) -> np.ndarray:
@@ -155,17 +167,6 @@ class BoomController(Component):
             self._trunk_rows.flags.writeable = False
             self._trunk_key = key
         return self._trunk_rows
-
-    def _rate_limited_u(self, q: np.ndarray, h: float) -> np.ndarray:
-        """The valve commands (1, <= 1) whose no-load speed K_v u is each joint's rate limit
-        near the measured joints ``q``: the smallest dc/dq within the travel at the limit,
-        either way, over one period ``h`` (s) and the actuator's lag 2 zeta_h / omega_h
-        (the spool follows the command that late, so the joint has moved on that far). The
-        PID's correction, whose integral keeps the lag it learnt while the planner
-        accelerated, then cannot drive a joint past the limit the planner's rates keep."""
-        lim = self.kin.joint_rate_limits
-        dcdq = self.kin.min_cylinder_rates(q, lim * (h + self._lag))
-        return np.minimum(1.0, dcdq * lim / self._K_v)
 
     def get_outputs(self) -> np.ndarray:
         return self._out.copy()

@@ -142,7 +142,19 @@ class DiscretePID:
         n = len(self.Kp)
         #: per actuator: the integral, the filtered derivative and the last error
         self._state = np.zeros((3, n))
-        self._started = False  # an error seen (the derivative starts at the second step)
+        #: an error seen (the derivative starts at the second step)
+        self.started = False
+
+    @property
+    def gains_array(self) -> np.ndarray:
+        """The gains (5, n) of :func:`~cosim.control.pid_kernel.pid_step`, read-only."""
+        return self._gains
+
+    @property
+    def state_array(self) -> np.ndarray:
+        """The state (3, n) that :func:`~cosim.control.pid_kernel.pid_step` updates in place
+        (a caller stepping it so sets :attr:`started`)."""
+        return self._state
 
     @property
     def integral(self) -> np.ndarray:
@@ -159,9 +171,9 @@ class DiscretePID:
         if e.shape != (n,):  # before any state changes: a refused call leaves none
             raise ValueError(f"PID step: {e.size} errors for {n} actuators")
         u = np.empty(n)
-        pid_step(self._gains, self._state, self._started, e, float(dt),
+        pid_step(self._gains, self._state, self.started, e, float(dt),
                  np.zeros(n) if rate_ref is None else _array(rate_ref, n), _array(u_max, n), u)
-        self._started = True
+        self.started = True
         return u
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from cosim.control.controller import ACTUATOR_UNITS, ACTUATORS, JOINT_UNITS
 from cosim.kinematics import BoomKinematics
 from cosim.master.component import Component, Port
+from cosim.mission.plant_kernel import chain_arrays, plant_step
 
 
 class KinematicBoom(Component):
@@ -29,8 +30,9 @@ class KinematicBoom(Component):
                  tau_v: float = 0.03, hang_length: float = 1.25) -> None:
         super().__init__(name)
         self.kin, self.K_v, self.tau_v, self.hang = kin, np.asarray(K_v, float), tau_v, hang_length
-        self.c = kin.to_cylinders(np.asarray(q0, float))
-        self.x_v = np.zeros(5)
+        #: the cylinder variables c (m; the slew rad) and the spools x_v (1), as rows
+        self._state = np.zeros((2, 5))
+        self._state[0] = kin.to_cylinders(np.asarray(q0, float))
         self.u = np.zeros(5)
         self.inputs = [Port(f"u_{a}", "input", "1") for a in ACTUATORS]
         self.outputs = [Port(f"q{i + 1}", "output", JOINT_UNITS[i], depends_on=())
@@ -38,37 +40,44 @@ class KinematicBoom(Component):
         self.outputs += [Port(f"s_{a}", "output", ACTUATOR_UNITS[i], depends_on=())
                          for i, a in enumerate(ACTUATORS)]
         self.outputs += [Port(f"head_{c}", "output", "m", depends_on=()) for c in "xyz"]
-        self._q_lo, self._q_hi = kin.joint_limits.T.tolist()
-        #: per actuator: K_v and the end stops (plain floats, stepped one by one)
-        self._floats = (self.K_v.tolist(), *kin.cylinder_limits.T.tolist())
+        #: the compiled step's parameters (:func:`~cosim.mission.plant_kernel.plant_step`)
+        self._par = np.array([self.K_v, *kin.cylinder_limits.T, *kin.joint_limits.T,
+                              kin._theta0, kin._revolute], dtype=float)
+        self._chain, self._frames = chain_arrays(kin), np.empty((7, 4, 4))
         self._h, self._a = math.nan, math.nan  # the last step (s) and its spool decay
+        self._y = self.get_outputs()  # (and the kernel loaded before the run)
+
+    @property
+    def c(self) -> np.ndarray:
+        """The cylinder variables (m; the slew rad)."""
+        return self._state[0]
+
+    @property
+    def x_v(self) -> np.ndarray:
+        """The spool positions (1)."""
+        return self._state[1]
 
     def set_inputs(self, values: np.ndarray) -> None:
         self.u[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        if h != self._h:
-            self._h, self._a = h, math.exp(-h / self.tau_v)
-        a, tau = self._a, self.tau_v
-        c, x_v = [], []
-        for ci, x, u, k_v, lo, hi in zip(self.c.tolist(), self.x_v.tolist(), self.u.tolist(),
-                                         *self._floats, strict=True):
-            # exact integral of K_v x_v(t) over the step for the first-order spool, then
-            # the end stops
-            c.append(min(max(ci + k_v * (u * h + (x - u) * tau * (1 - a)), lo), hi))
-            x_v.append(u + (x - u) * a)
-        self.c, self.x_v = np.array(c), np.array(x_v)
+        self._step(h, True, self._y)
         return True
 
-    def get_outputs(self) -> np.ndarray:
-        return np.array(self._output_list())
+    def _step(self, h: float, advance: bool, out: np.ndarray) -> None:
+        """With ``advance`` one step ``h`` (s) of the actuators; the outputs into ``out``."""
+        if h != self._h and advance:
+            self._h, self._a = h, math.exp(-h / self.tau_v)
+        kin = self.kin
+        if not plant_step(self._state, self.u, self._par, kin._linkage, kin._mid,
+                          kin._psi_mid, self._chain, self._frames, self._a, self.tau_v, h,
+                          self.hang, advance, out):
+            kin.to_joints(self.c)  # raises, naming the cylinder
 
-    def _output_list(self) -> list[float]:
-        q = self.kin.to_joints(self.c).tolist()
-        # at an end stop a joint may pass its range by the stroke's spare (a few mrad)
-        q_in = [min(max(x, lo), hi) for x, lo, hi in zip(q, self._q_lo, self._q_hi, strict=True)]
-        head = self.kin.forward(np.array(q_in))[:3, 3].tolist()
-        return [*q, *self.c.tolist(), head[0], head[1], head[2] - self.hang]
+    def get_outputs(self) -> np.ndarray:
+        out = np.empty(len(self.outputs))
+        self._step(0.0, False, out)
+        return out
 
     def fast_step(self, y: np.ndarray, off: int) -> tuple[Any, np.ndarray]:
         """The master's zero-copy path: the valve commands read from the returned array
@@ -76,8 +85,7 @@ class KinematicBoom(Component):
         out = y[off : off + len(self.outputs)]
 
         def step(t: float, h: float) -> bool:
-            self.do_step(t, h)
-            out[:] = self._output_list()
+            self._step(h, True, out)
             return True
 
         return step, self.u
@@ -86,4 +94,4 @@ class KinematicBoom(Component):
         return self.c.copy(), self.x_v.copy()
 
     def set_state(self, state: tuple[np.ndarray, np.ndarray]) -> None:
-        self.c, self.x_v = state[0].copy(), state[1].copy()
+        self._state[0], self._state[1] = state
