@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -32,7 +33,9 @@ from cosim.control.flow import FlowBudget
 from cosim.control.paths import Path
 from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
+from cosim.kinematics.ik import free_joints
 from cosim.kinematics.names import JOINT_NAMES
+from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, path_step, step_params
 
 
 class LimitError(SimulationError):
@@ -53,6 +56,22 @@ class RateResolver:
     flow_scale: float = 1.0
     load: CraneLoad | None = None
     payload: float = 0.0
+
+    @property
+    def compiled(self) -> bool:
+        """Whether a period can be stepped by the compiled kernels
+        (:mod:`cosim.kinematics.step_kernel`): no flow budget and no payload's speeds."""
+        return self.flow is None and (self.load is None or not self.payload > 0.0)
+
+    @cached_property
+    def kernel_args(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,
+                                   np.ndarray]:
+        """The kernels' kinematics: the free joints' indices, the damping (m), the
+        parameters and chain of :func:`~cosim.kinematics.step_kernel.step_params`, a
+        scratch for the frames and the linkages."""
+        par, chain = step_params(self.kin)
+        return (np.flatnonzero(free_joints(self.held)), float(self.damping), par, chain,
+                np.empty((7, 4, 4)), self.kin._linkage)
 
     def rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Joint rates (rad/s, m/s) realising tip velocity ``v`` (m/s) at joints ``q``:
@@ -86,7 +105,20 @@ class CapturePlanner:
 
     def step(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         """One control period towards ``target`` (m, {0}): (q_des, q_dot, arrived)."""
-        kin = self.resolver.kin
+        resolver = self.resolver
+        if resolver.compiled:
+            free, damping, par, chain, frames, linkage = resolver.kernel_args
+            qdot, q_new = np.empty(5), np.empty(5)
+            done, speed = capture_step(self.q_des, np.asarray(target, float), self.speed,
+                                       self.vel, self.acc, self.tol, self.dt, free, damping,
+                                       par, chain, frames, linkage, qdot, q_new)
+            if done == ARRIVED:
+                self.speed = 0.0
+                return self.q_des.copy(), np.zeros(5), True
+            if done == OK:
+                self.speed, resolver.flow_scale, self.q_des = speed, 1.0, q_new
+                return q_new.copy(), qdot, False
+        kin = resolver.kin
         e = target - kin.forward(self.q_des)[:3, 3]
         dist = math.sqrt(e.dot(e))  # np.linalg.norm(e), without its overhead
         if dist < self.tol:
@@ -133,6 +165,15 @@ class PathFollower(CapturePlanner):
         assert self.path is not None, "begin_path first"
         self.t += self.dt
         p_ref, v_ref = self.path.sample(self.t)
+        resolver = self.resolver
+        if resolver.compiled:
+            free, damping, par, chain, frames, linkage = resolver.kernel_args
+            qdot, q_new = np.empty(5), np.empty(5)
+            done, dist = path_step(self.q_des, p_ref, v_ref, self.k_p, self.dt, free, damping,
+                                   par, chain, frames, linkage, qdot, q_new)
+            if done == OK:
+                resolver.flow_scale, self.q_des = 1.0, q_new
+                return q_new.copy(), qdot, self.t >= self.path.duration and dist < self.tol
         p = self.resolver.kin.forward(self.q_des)[:3, 3]
         qdot = self.resolver.rates(self.q_des, v_ref + self.k_p * (p_ref - p))
         f = self.resolver.flow_scale
