@@ -97,11 +97,12 @@ class BoomController(Component):
         #: the force feedback's corner (rad/s) per actuator, 0 where it takes none
         self._omega_h_list = [actuators[a].omega_h if actuators[a].force_feedback else 0.0
                               for a in ACTUATORS]
-        #: the inner loop's parameters (:func:`~cosim.control.inner_loop.inner_loop`): the
+        #: the inner loop's kinematics (:func:`~cosim.control.inner_loop.inner_loop`): the
         #: joints' rate limits, the actuators' lags 2 zeta_h / omega_h (s) and K_v; the
-        #: joints' checked range (2, 5)
-        self._par = np.array([self.kin.joint_rate_limits, self._lag, self._K_v])
-        self._bounds = np.array(self.kin._joint_bounds)
+        #: joints' checked range (2, 5), the linkages and the joints' range
+        self._loop = (np.array([self.kin.joint_rate_limits, self._lag, self._K_v]),
+                      np.array(self.kin._joint_bounds), self.kin._linkage,
+                      self.kin.joint_limits)
         self._u_max = np.empty(5)  # the commands' bounds (1) of the last period
         self._F_lp: list[float] | None = None  # low-passed actuator forces (N; N m)
         self._trunk_key: bytes | None = None
@@ -109,6 +110,7 @@ class BoomController(Component):
         ff = 1.0 / self._K_v
         self.pid = DiscretePID(self.gains, feedforward=ff)
         self._in = np.array([p.start for p in self.inputs])
+        self._slots = self._in[5:5 + len(SLOT) * N_TRUNKS]  # the laser's (a view)
         self._out = np.zeros(len(self.outputs))
         self._out[5:10] = q0  # desired = initial joints until the first control period
 
@@ -124,7 +126,7 @@ class BoomController(Component):
         q = np.empty(5)  # (a new array: the supervisor may keep it)
         clip_joints(self._in, self.kin.joint_limits, q)
         n_tr = 5 + len(SLOT) * N_TRUNKS
-        trunks = self._trunks(self._in[5:n_tr])
+        trunks = self._trunks(self._slots)
         sup = self.supervisor
         if sup.t_aborted is not None and t >= sup.t_aborted + self.end_after_stop:
             raise TerminationRequested(f"{self.name}: the mission stopped at t = "
@@ -133,13 +135,12 @@ class BoomController(Component):
         if self.force_feedback:
             sup.swing = self._in[n_tr + 10:n_tr + 12].tolist()
         q_des, qdot = sup.update(t, q, trunks)
-        q_des, qdot, out, pid, kin = np.asarray(q_des, float), np.asarray(qdot, float), \
-            self._out, self.pid, self.kin
-        if not inner_loop(q, q_des, qdot, h, self._par, self._bounds, kin._linkage,
-                          kin.joint_limits, pid.gains_array, pid.state_array, pid.started,
-                          self._u_max, out):
-            kin.check_joints(q_des)  # raises, naming the joint
-            kin.check_joints(q)
+        q_des, qdot, out, pid = np.asarray(q_des, float), np.asarray(qdot, float), \
+            self._out, self.pid
+        if not inner_loop(q, q_des, qdot, h, *self._loop, pid.gains_array, pid.state_array,
+                          pid.started, self._u_max, out):
+            self.kin.check_joints(q_des)  # raises, naming the joint
+            self.kin.check_joints(q)
         pid.started = True
         if self.force_feedback:  # in plain floats: 5 values
             F = self._in[n_tr:n_tr + 5].tolist()

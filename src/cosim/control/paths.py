@@ -75,15 +75,31 @@ class StraightPath(Path):
 
     @cached_property
     def length(self) -> float:
-        return float(np.linalg.norm(self.end - self.start))
+        return float(np.linalg.norm(self._delta))
+
+    @cached_property
+    def _delta(self) -> np.ndarray:
+        """end - start (m)."""
+        return self.end - self.start
+
+    @cached_property
+    def _tangent(self) -> np.ndarray:
+        """The unit tangent (read-only)."""
+        L = self.length
+        out = self._delta / L if L > 0 else np.zeros(3)
+        out.flags.writeable = False
+        return out
 
     def point(self, l: float) -> np.ndarray:
         L = self.length
-        return self.start + (self.end - self.start) * (l / L if L > 0 else 0.0)
+        return self.start + self._delta * (l / L if L > 0 else 0.0)
 
     def tangent(self, l: float) -> np.ndarray:
-        L = self.length
-        return (self.end - self.start) / L if L > 0 else np.zeros(3)
+        return self._tangent.copy()
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        l, sp = self.arc_length(t)
+        return self.point(l), sp * self._tangent
 
 
 @dataclass(frozen=True)
@@ -108,23 +124,29 @@ class ArcPath(Path):
     def length(self) -> float:
         return math.hypot(self.radius * self.angle, self.dz)
 
+    @cached_property
+    def _start(self) -> tuple[float, float, float, float, float]:
+        """The start's azimuth about the centre (rad), height (m), the centre's x, y (m)
+        and the radius (m)."""
+        r0 = self.start - self.centre
+        return (math.atan2(r0[1], r0[0]), float(self.start[2]), float(self.centre[0]),
+                float(self.centre[1]), self.radius)
+
     def _phi(self, l: float) -> float:
         return self.angle * (l / self.length if self.length > 0 else 0.0)
 
     def point(self, l: float) -> np.ndarray:
-        r0 = self.start - self.centre
-        phi0 = math.atan2(r0[1], r0[0]) + self._phi(l)
-        z = self.start[2] + self.dz * (l / self.length if self.length > 0 else 0.0)
-        return np.array([self.centre[0] + self.radius * math.cos(phi0),
-                         self.centre[1] + self.radius * math.sin(phi0), z])
+        phi0, z0, cx, cy, r = self._start
+        phi = phi0 + self._phi(l)
+        z = z0 + self.dz * (l / self.length if self.length > 0 else 0.0)
+        return np.array([cx + r * math.cos(phi), cy + r * math.sin(phi), z])
 
     def tangent(self, l: float) -> np.ndarray:
-        r0 = self.start - self.centre
-        phi = math.atan2(r0[1], r0[0]) + self._phi(l)
-        t = np.array([-math.sin(phi) * self.radius * self.angle,
-                      math.cos(phi) * self.radius * self.angle, self.dz])
-        n = np.linalg.norm(t)
-        return t / n if n > 0 else np.zeros(3)
+        phi = self._start[0] + self._phi(l)
+        r, a = self.radius, self.angle
+        tx, ty, tz = -math.sin(phi) * r * a, math.cos(phi) * r * a, self.dz
+        n = math.sqrt(tx * tx + ty * ty + tz * tz)  # (np.linalg.norm's sum, in order)
+        return np.array([tx / n, ty / n, tz / n]) if n > 0 else np.zeros(3)
 
 
 @dataclass

@@ -35,7 +35,7 @@ from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
 from cosim.kinematics.ik import free_joints
 from cosim.kinematics.names import JOINT_NAMES
-from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, path_step, step_params
+from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, path_step
 
 
 class LimitError(SimulationError):
@@ -69,8 +69,7 @@ class RateResolver:
         """The kernels' kinematics: the free joints' indices, the damping (m), the
         parameters and chain of :func:`~cosim.kinematics.step_kernel.step_params`, a
         scratch for the frames and the linkages."""
-        par, chain = step_params(self.kin)
-        return (np.flatnonzero(free_joints(self.held)), float(self.damping), par, chain,
+        return (np.flatnonzero(free_joints(self.held)), float(self.damping), *self.kin._chain,
                 np.empty((7, 4, 4)), self.kin._linkage)
 
     def rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -126,7 +126,7 @@ class HeadServo:
         """The encoder head estimate at ``t`` (s) from joints ``q`` and, where the head
         has a swing sensor, its swing angles ``swing`` (rad; :func:`swing_offset` with
         :attr:`arms`)."""
-        tip = self.kin.forward(q)[:3, 3]
+        tip = self.kin.tip(q)
         off = swing_offset(swing, float(q[1]), self.arms) if swing is not None else np.zeros(3)
         tip = tip + off
         self._history.append((t, float(tip[0]), float(tip[1]), float(q[1]), float(off[0]),

@@ -133,6 +133,8 @@ class MissionSupervisor:
         self._tip_prev: tuple[np.ndarray, float] | None = None
         self._segments: list = []
         self._next_progress = 0.0
+        #: the stand's trees, their number and :attr:`ground_z` of them
+        self._ground: tuple[list[Tree] | None, int, float] = (None, 0, 0.0)
 
     # ------------------------------------------------------------------ helpers
     def limit_flow(self, budget: FlowBudget) -> None:
@@ -169,9 +171,12 @@ class MissionSupervisor:
         """True (and the mission stopped) when the claws, ``hang_length`` below the
         measured tip, are below the ground: a broken sensor, a mis-signed actuator or an
         implausible target, never a state to grip or drag from."""
-        tip = self.kin.forward(q)[:3, 3]
+        tip = self.kin.tip(q)
         claws = tip[2] - float(self.control.get("hang_length", 1.2))
-        if claws < self.ground_z:
+        trees = self.stand.trees
+        if self._ground[0] is not trees or self._ground[1] != len(trees):  # (its trees are
+            self._ground = (trees, len(trees), self.ground_z)  # frozen)
+        if claws < self._ground[2]:
             self._abort(t, q, f"head below ground: claws at z = {claws:.2f} m, ground at "
                               f"{self.ground_z:.2f} m (measured tip {np.round(tip, 2).tolist()} m)")
             return True

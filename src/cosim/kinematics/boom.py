@@ -32,6 +32,7 @@ from cosim.kinematics.names import (
     JOINT_UNITS,
 )
 from cosim.kinematics.pose_cache import pose_key, remember
+from cosim.kinematics.step_kernel import pose_frames, step_params
 from cosim.paths import load_toml
 from cosim.tables import number_array
 
@@ -115,6 +116,8 @@ class BoomKinematics(LinkageSetup, CylinderMap, BodyPoses):
         self._revolute_list = self._is_revolute.tolist()
         self._frame_cache: dict[bytes, np.ndarray] = {}
         self._cylinder_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        #: the compiled steps' parameters and D-H chain (:func:`step_params`)
+        self._chain = step_params(self)
         self._load_linkage(data.get("linkage"), f"{source} [linkage]")
         #: joint index -> the linkage that turns its cylinder into the joint's motion
         self._laws: dict[int, CosineLaw | JibLinkage] = {
@@ -195,11 +198,14 @@ class BoomKinematics(LinkageSetup, CylinderMap, BodyPoses):
         out = self._frame_cache.get(key)
         if out is not None:
             return out
+        out = np.empty((7, 4, 4))
+        if key is not None and q.flags.c_contiguous and pose_frames(q, *self._chain, out):
+            remember(self._frame_cache, key, out)  # (the kernel checked q's range)
+            return out
         q = self.check_joints(q)
         if q.ndim != 1:
             raise ValueError(f"frames(q) takes one joint vector of shape (5,), got {q.shape}")
         key = q.tobytes()
-        out = np.empty((7, 4, 4))
         dh_frames(self._theta0, np.ascontiguousarray(q), self._revolute, self._fixed,
                   self.base, self.tool, out)
         remember(self._frame_cache, key, out)
@@ -217,6 +223,10 @@ class BoomKinematics(LinkageSetup, CylinderMap, BodyPoses):
     def forward(self, q: np.ndarray) -> np.ndarray:
         """Pose (4, 4) of the hanging point in {0}: base T1 T2 T3 T4 T5 tool (paper eq. 13)."""
         return self._frames(q)[6].copy()
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        """Position (3,) in {0} (m) of the hanging point: :meth:`forward`'s translation."""
+        return self._frames(q)[6, :3, 3].copy()
 
     # ------------------------------------------------------------------ differential kinematics
     def jacobian(self, q: np.ndarray) -> np.ndarray:
