@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.control.inner_loop import clip_joints, inner_loop
+from cosim.control.inner_loop import inner_loop, measure_joints
 from cosim.control.pid import DiscretePID, PIDGains, tune_pid
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import TerminationRequested
@@ -118,13 +118,19 @@ class BoomController(Component):
         self.pid.reset()
         self._F_lp = None
         self._t = t0
+        # the kernels loaded before the run, on scratch arrays (nothing kept)
+        q, scratch = self._out[5:10].copy(), np.empty((7, 4, 4))
+        measure_joints(q, self.kin.joint_limits, *self.kin._chain, np.empty(5), scratch)
+        inner_loop(q, q, np.zeros(5), self.dt, *self._loop, self.pid.gains_array,
+                   self.pid.state_array.copy(), False, np.empty(5), np.empty(12))
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._in[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        q = np.empty(5)  # (a new array: the supervisor may keep it)
-        clip_joints(self._in, self.kin.joint_limits, q)
+        q, frames = np.empty(5), np.empty((7, 4, 4))  # (new: the supervisor may keep q)
+        if measure_joints(self._in, self.kin.joint_limits, *self.kin._chain, q, frames):
+            self.kin.remember_frames(q, frames)  # the supervisor's tip of q
         n_tr = 5 + len(SLOT) * N_TRUNKS
         trunks = self._trunks(self._slots)
         sup = self.supervisor

@@ -10,15 +10,19 @@ import numpy as np
 from cosim.control.pid_kernel import pid_step
 from cosim.jit import njit
 from cosim.kinematics.linkage_kernels import cylinders_rates, min_rates
+from cosim.kinematics.step_kernel import pose_frames
 
 #: rows of :func:`inner_loop`'s ``par``
 RATE_LIMIT, LAG, K_V = range(3)
 
 
 @njit
-def clip_joints(q_in: np.ndarray, limits: np.ndarray, q: np.ndarray) -> None:
+def measure_joints(q_in: np.ndarray, limits: np.ndarray, par: np.ndarray, chain: np.ndarray,
+                   q: np.ndarray, frames: np.ndarray) -> bool:
     """Into ``q`` (5,): the encoders ``q_in`` (5,) clipped to the joint ranges ``limits``
-    (5, 2) (a NaN stays, as in NumPy's minimum and maximum)."""
+    (5, 2) (a NaN stays, as in NumPy's minimum and maximum); into ``frames`` (7, 4, 4) their
+    frames (:func:`~cosim.kinematics.step_kernel.pose_frames` with ``par`` and ``chain``).
+    False (no frames) where a joint is not finite."""
     for i in range(5):
         v = q_in[i]
         if limits[i, 0] > v:
@@ -26,6 +30,7 @@ def clip_joints(q_in: np.ndarray, limits: np.ndarray, q: np.ndarray) -> None:
         if limits[i, 1] < v:
             v = limits[i, 1]
         q[i] = v
+    return pose_frames(q, par, chain, frames)
 
 
 @njit

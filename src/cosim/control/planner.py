@@ -35,7 +35,7 @@ from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
 from cosim.kinematics.ik import free_joints
 from cosim.kinematics.names import JOINT_NAMES
-from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, path_step
+from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, load_kernels, path_step
 
 
 class LimitError(SimulationError):
@@ -62,6 +62,9 @@ class RateResolver:
         """Whether a period can be stepped by the compiled kernels
         (:mod:`cosim.kinematics.step_kernel`): no flow budget and no payload's speeds."""
         return self.flow is None and (self.load is None or not self.payload > 0.0)
+
+    def __post_init__(self) -> None:
+        load_kernels(*self.kin._chain, self.kin._linkage)
 
     @cached_property
     def kernel_args(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,

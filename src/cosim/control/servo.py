@@ -30,6 +30,7 @@ planned joints can go through a zero-vibration shaper of the swing period (:clas
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -90,6 +91,8 @@ class HeadServo:
     mount: float = 0.0
     #: encoder head estimates: time (s), x, y (m, chassis frame), heading (rad)
     _history: deque = field(default_factory=lambda: deque(maxlen=400))
+    #: their times (s), as a sequence to bisect
+    _times: deque = field(default_factory=lambda: deque(maxlen=400))
     #: the designated trunk's scans: time (s), m x, y (m), head-to-trunk in {0} x, y (m),
     #: 1 if the planned tip was slower than SLOW then, the fitted radius (m), the beam's
     #: unit direction from the scanner to the trunk in {0} x, y
@@ -131,18 +134,21 @@ class HeadServo:
         tip = tip + off
         self._history.append((t, float(tip[0]), float(tip[1]), float(q[1]), float(off[0]),
                               float(off[1])))
+        self._times.append(t)
 
     def _head_at(self, t: float) -> tuple[float, float, float]:
         """The recorded encoder head estimate (x, y in m; heading in rad) nearest ``t`` (of
-        equally near ones, the oldest), found walking back from the newest (the recorded
-        times increase, and a scan's are recent)."""
-        history = self._history
-        k = len(history) - 1
-        best = abs(history[k][0] - t)
-        while k > 0 and not abs(history[k - 1][0] - t) > best:
+        equally near ones, the oldest; the recorded times increase): the first recorded at
+        ``t`` or later or the one before it, then back over equally near ones."""
+        times = self._times
+        k = bisect_left(times, t)
+        if k == len(times) or (k > 0 and not abs(times[k - 1] - t) > abs(times[k] - t)):
             k -= 1
-            best = abs(history[k][0] - t)
-        row = history[k]
+        best = abs(times[k] - t)
+        while k > 0 and not abs(times[k - 1] - t) > best:
+            k -= 1
+            best = abs(times[k] - t)
+        row = self._history[k]
         return row[1], row[2], row[3]
 
     def measure(self, rows: np.ndarray, guess: np.ndarray, radius: float, match: float,
