@@ -214,3 +214,15 @@ def test_one_radius_for_all_scans_places_the_trunk_to_millimetres() -> None:
     scatter = [math.sqrt(np.linalg.eigvalsh(np.cov(np.array(e).T))[-1]) for e in (common, plain)]
     assert scatter[0] < 0.7 * scatter[1]
     assert np.hypot(*np.array(common).T).max() < 0.005
+
+
+def test_median_is_numpys() -> None:
+    """The servo's median of a list: NumPy's, bit for bit, for odd and even counts, repeats
+    and a NaN."""
+    from cosim.control.servo import median
+
+    gen = np.random.default_rng(6)
+    for n in (1, 2, 3, 8, 21, 40):
+        values = gen.normal(0.15, 0.01, n).round(4).tolist()  # (rounded: repeats)
+        assert median(values) == float(np.median(values))
+    assert math.isnan(median([0.1, math.nan, 0.2]))

@@ -118,7 +118,8 @@ class HeadServo:
         estimate's offset from the target at :attr:`trim_rate`, up to :data:`TRIM_MAX`."""
         if self.target is not None and self._history:
             offset = self.target - np.array(self._history[-1][1:3])
-            self.trim = np.clip(self.trim + self.trim_rate * dt * offset, -TRIM_MAX, TRIM_MAX)
+            trim = self.trim + self.trim_rate * dt * offset  # (np.clip: several times slower)
+            self.trim = np.minimum(np.maximum(trim, -TRIM_MAX), TRIM_MAX)
 
     @property
     def engaged(self) -> bool:
@@ -234,7 +235,8 @@ def common_radius_centre(samples: np.ndarray, radii: np.ndarray) -> tuple[np.nda
     in fix it too. The uncertainty combines the kept centres' scatter over their number
     and the median radius's (1.25 times the radii's spread over the root of their number);
     infinite from fewer than three scans."""
-    centres = samples[:, 1:3] - (samples[:, 6] - np.median(radii))[:, None] * samples[:, 7:9]
+    centres = samples[:, 1:3] - (samples[:, 6] - median(radii.tolist()))[:, None] \
+        * samples[:, 7:9]
     kept = centres[_kept(centres)]
     if len(kept) < 3 or len(radii) < 3:
         return robust_mean(centres), math.inf
@@ -256,8 +258,18 @@ def robust_mean(points: np.ndarray, cut: float = 2.5) -> np.ndarray:
 def _kept(points: np.ndarray, cut: float = 2.5) -> np.ndarray:
     """Which ``points`` (n, 2; m) :func:`robust_mean` keeps: those within ``cut`` times
     the points' median distance from their median."""
-    dist = np.hypot(*(points - np.median(points, axis=0)).T)
-    return dist <= cut * float(np.median(dist))
+    dist = np.hypot(*(points - [median(x) for x in points.T.tolist()]).T)
+    return dist <= cut * median(dist.tolist())
+
+
+def median(values: list[float]) -> float:
+    """NumPy's median of ``values`` (the middle one, or the mean of the middle two), by
+    sorting a list: several times faster than ``np.median`` on a few dozen values."""
+    n = len(values)
+    if n == 0 or any(v != v for v in values):  # none, or a NaN: NumPy's own answer
+        return float(np.median(values))
+    s, m = sorted(values), n // 2
+    return s[m] if n % 2 else (s[m - 1] + s[m]) / 2.0
 
 
 def swing_offset(swing: tuple[float, float] | list[float], heading: float,

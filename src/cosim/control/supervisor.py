@@ -382,7 +382,7 @@ class MissionSupervisor:
         """The measured tip's distance (m) from ``target`` (m, {0}) at joints ``q``, and
         whether it has settled there: within ``settle_tol`` and slower than
         ``settle_speed`` since the last call (at ``t``, s)."""
-        tip = self.kin.forward(q)[:3, 3]
+        tip = self.kin.tip(q)
         err = float(np.linalg.norm(tip - target))
         speed = (float(np.linalg.norm(tip - self._tip_prev[0]) / (t - self._tip_prev[1]))
                  if self._tip_prev is not None and t > self._tip_prev[1] else np.inf)
