@@ -171,3 +171,21 @@ def test_head_estimate_at_a_scan_is_the_nearest_record() -> None:
     for t in [*gen.uniform(-0.1, times[-1] + 0.1, 400), *times[::7], *(times[:-1:5] + 0.005)]:
         k_ref = min(range(len(times)), key=lambda k: (abs(times[k] - t), k))
         assert servo._head_at(float(t))[0] == k_ref
+
+
+def test_compiled_path_samples_equal_the_paths() -> None:
+    """Straight lines and arcs (rising, a triangular speed profile too) sampled from before
+    their start to after their end: the compiled sample equals ``Path.sample`` to 1e-14 m and
+    1e-15 m/s."""
+    from cosim.control.path_kernel import path_sample
+
+    start, centre = np.array([5.0, -1.0, 2.5]), np.array([0.2, 0.1, 1.9])
+    paths = [StraightPath(start, start + [-2.0, 3.0, 0.4], 0.6, 0.5),
+             StraightPath(start, start + [0.05, 0.0, 0.0], 0.6, 0.5),
+             ArcPath(centre, start, -1.1, 0.0, 0.6, 0.5), ArcPath(centre, start, 0.4, 0.7)]
+    p, v = np.empty(3), np.empty(3)
+    for path in paths:
+        for t in np.linspace(-0.1, path.duration + 0.1, 97):
+            path_sample(path.kernel_params, float(t), p, v)
+            p_ref, v_ref = path.sample(float(t))
+            assert np.abs(p - p_ref).max() <= 1e-14 and np.abs(v - v_ref).max() <= 1e-15

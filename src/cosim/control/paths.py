@@ -63,6 +63,12 @@ class Path:
         l, sp = self.arc_length(t)
         return self.point(l), sp * self.tangent(l)
 
+    @property
+    def kernel_params(self) -> np.ndarray | None:
+        """The path as :func:`cosim.control.path_kernel.path_sample` takes it; None where it
+        has no compiled sample."""
+        return None
+
 
 @dataclass(frozen=True)
 class StraightPath(Path):
@@ -101,6 +107,11 @@ class StraightPath(Path):
         l, sp = self.arc_length(t)
         return self.point(l), sp * self._tangent
 
+    @cached_property
+    def kernel_params(self) -> np.ndarray:
+        return np.array([0.0, self.length, self.vel, self.acc, self.duration, *self.start,
+                         *self._delta, *self._tangent], dtype=float)
+
 
 @dataclass(frozen=True)
 class ArcPath(Path):
@@ -131,6 +142,11 @@ class ArcPath(Path):
         r0 = self.start - self.centre
         return (math.atan2(r0[1], r0[0]), float(self.start[2]), float(self.centre[0]),
                 float(self.centre[1]), self.radius)
+
+    @cached_property
+    def kernel_params(self) -> np.ndarray:
+        return np.array([1.0, self.length, self.vel, self.acc, self.duration, *self._start,
+                         self.angle, self.dz], dtype=float)
 
     def _phi(self, l: float) -> float:
         return self.angle * (l / self.length if self.length > 0 else 0.0)

@@ -30,12 +30,13 @@ import numpy as np
 
 from cosim.control.crane_load import CraneLoad
 from cosim.control.flow import FlowBudget
+from cosim.control.path_kernel import follow_step, load_follow_step
 from cosim.control.paths import Path
 from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
 from cosim.kinematics.ik import free_joints
 from cosim.kinematics.names import JOINT_NAMES
-from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, load_kernels, path_step
+from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, load_capture_step
 
 
 class LimitError(SimulationError):
@@ -64,7 +65,8 @@ class RateResolver:
         return self.flow is None and (self.load is None or not self.payload > 0.0)
 
     def __post_init__(self) -> None:
-        load_kernels(*self.kin._chain, self.kin._linkage)
+        load_capture_step(*self.kin._chain, self.kin._linkage)  # (before a run)
+        load_follow_step(*self.kin._chain, self.kin._linkage)
 
     @cached_property
     def kernel_args(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,
@@ -166,16 +168,16 @@ class PathFollower(CapturePlanner):
         """One control period along the path: (q_des, q_dot, finished)."""
         assert self.path is not None, "begin_path first"
         self.t += self.dt
-        p_ref, v_ref = self.path.sample(self.t)
-        resolver = self.resolver
-        if resolver.compiled:
+        resolver, path = self.resolver, self.path.kernel_params
+        if resolver.compiled and path is not None:
             free, damping, par, chain, frames, linkage = resolver.kernel_args
             qdot, q_new = np.empty(5), np.empty(5)
-            done, dist = path_step(self.q_des, p_ref, v_ref, self.k_p, self.dt, free, damping,
-                                   par, chain, frames, linkage, qdot, q_new)
+            done, dist = follow_step(path, self.t, self.q_des, self.k_p, self.dt, free,
+                                     damping, par, chain, frames, linkage, qdot, q_new)
             if done == OK:
                 resolver.flow_scale, self.q_des = 1.0, q_new
                 return q_new.copy(), qdot, self.t >= self.path.duration and dist < self.tol
+        p_ref, v_ref = self.path.sample(self.t)
         p = self.resolver.kin.forward(self.q_des)[:3, 3]
         qdot = self.resolver.rates(self.q_des, v_ref + self.k_p * (p_ref - p))
         f = self.resolver.flow_scale

@@ -128,13 +128,10 @@ def path_step(q: np.ndarray, p_ref: np.ndarray, v_ref: np.ndarray, k_p: float, d
     return rate_step(q, v, dt, free, damping, par, frames, linkage, qdot, q_new), dist
 
 
-def load_kernels(par: np.ndarray, chain: np.ndarray, linkage: np.ndarray) -> None:
-    """Each kernel of this module called once on scratch arrays (the middle of the joint
-    range; nothing kept), so that numba loads (or compiles) them before a run, not in its
-    first control periods."""
+def load_capture_step(par: np.ndarray, chain: np.ndarray, linkage: np.ndarray) -> None:
+    """:func:`capture_step` called once on scratch arrays (the middle of the joint range;
+    nothing kept), so that numba loads (or compiles) it before a run, not in its first
+    control periods."""
     q = 0.5 * (par[Q_LO] + par[Q_HI])
-    frames, free, qdot, q_new, p = np.empty((7, 4, 4)), np.arange(1, 5), np.empty(5), \
-        np.empty(5), np.zeros(3)
-    capture_step(q, p, 0.0, 0.5, 0.5, 0.01, 0.01, free, 0.01, par, chain, frames, linkage,
-                 qdot, q_new)
-    path_step(q, p, p, 1.0, 0.01, free, 0.01, par, chain, frames, linkage, qdot, q_new)
+    capture_step(q, np.zeros(3), 0.0, 0.5, 0.5, 0.01, 0.01, np.arange(1, 5), 0.01, par, chain,
+                 np.empty((7, 4, 4)), linkage, np.empty(5), np.empty(5))
