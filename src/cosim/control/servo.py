@@ -130,11 +130,11 @@ class HeadServo:
         """The encoder head estimate at ``t`` (s) from joints ``q`` and, where the head
         has a swing sensor, its swing angles ``swing`` (rad; :func:`swing_offset` with
         :attr:`arms`)."""
-        tip = self.kin.tip(q)
-        off = swing_offset(swing, float(q[1]), self.arms) if swing is not None else np.zeros(3)
-        tip = tip + off
-        self._history.append((t, float(tip[0]), float(tip[1]), float(q[1]), float(off[0]),
-                              float(off[1])))
+        x, y, _ = self.kin.tip(q).tolist()
+        heading = float(q[1])
+        ox, oy, _ = (swing_offset(swing, heading, self.arms).tolist() if swing is not None
+                     else (0.0, 0.0, 0.0))
+        self._history.append((t, x + ox, y + oy, heading, ox, oy))
         self._times.append(t)
 
     def _head_at(self, t: float) -> tuple[float, float, float]:
