@@ -205,3 +205,53 @@ def test_kinematic_mission_compiled_equals_the_kernels_run_as_python(tmp_path: P
     for name, values in compiled.items():
         assert np.abs(values - python[name]).max() < (1e-12 if ".q" in name else 1e-9), name
     assert events == python_events and any(e["kind"] == "capture" for e in events)
+
+
+def test_pairwise_sum_is_numpys_sum_bit_for_bit() -> None:
+    from cosim.jit import pairwise_sum
+
+    rng = np.random.default_rng(3)
+    for n in [*range(1, 140), 255, 256, 257, 1000, 4099]:
+        a = rng.normal(size=n) * 10.0 ** rng.uniform(-4, 4, n)
+        lo = int(rng.integers(0, min(3, n)))
+        assert pairwise_sum(a, lo, n - lo) == float(a[lo:].sum())
+        assert pairwise_sum(a, lo, n - lo) / (n - lo) == float(a[lo:].mean())
+
+
+def test_layer_circles_match_the_numpy_segmentation_and_fits() -> None:
+    """A scan of several trunks: the kernel's circles equal those of NumPy's cuts, the
+    footprint's edge trim, the Python-called fits and NumPy's means, bit for bit."""
+    from cosim.sensing.laser import LaserScanner
+    from cosim.sensing.layer_fit import layer_circles
+    from cosim.sensing.stand import Stand, Tree
+
+    scanner = LaserScanner(sigma=0.012, divergence=0.015, spot=0.008, scan_time=0.02)
+    stand = Stand([Tree(f"t{k}", 2.5 + 0.8 * k, (-1) ** k * (0.4 + 0.3 * k), 0.1 + 0.05 * k,
+                        18.0) for k in range(6)])
+    pose = np.eye(4)  # pitched a little: the returns' heights vary
+    pose[:3, :3] = [[math.cos(0.05), 0.0, math.sin(0.05)], [0.0, 1.0, 0.0],
+                    [-math.sin(0.05), 0.0, math.cos(0.05)]]
+    pose[2, 3] = 1.2
+    scan = scanner.scan(pose, stand, velocity=np.array([0.3, -0.2, 0.05]))
+    keep = np.flatnonzero(scan.valid & (scan.points_world[:, 2] > 0.05))
+    pts, t_beam = np.ascontiguousarray(scan.points_world[keep].T), scan.t_beam[keep]
+    o = scan.sensor_pose[:3, 3]
+    step, (div, spot) = scan.azimuth[1] - scan.azimuth[0], scan.footprint
+    cuts = (np.flatnonzero((np.diff(pts, axis=1) ** 2).sum(axis=0) > 0.08**2) + 1).tolist()
+    expected = []
+    for a, b in zip([0, *cuts], [*cuts, pts.shape[1]], strict=True):
+        dist = (np.linalg.norm(pts[:, a] - o) + np.linalg.norm(pts[:, b - 1] - o)) / 2
+        trim = math.ceil(0.5 * (div * dist + spot) / (step * dist))
+        cl = pts[:, a + trim:b - trim]
+        if cl.shape[1] < 6:
+            continue
+        c, r, rms = fit_circle(cl[:2].T)
+        if 0.02 <= r <= 0.75 and rms <= 0.03:
+            c, r, sigma = fit_circle_ranges(cl[:2].T, o[:2], c, r)
+            expected.append([*c, cl[2].mean(), r, rms, cl.shape[1], sigma,
+                             t_beam[a + trim:b - trim].mean()])
+    rows = np.empty((pts.shape[1] // 6 + 1, 8))
+    count = layer_circles(pts, np.ascontiguousarray(t_beam), np.ascontiguousarray(o), step,
+                          div, spot, 0.08, 6, 0.02, 0.75, 0.03, rows)
+    assert count == len(expected) >= 3
+    assert rows[:count].tolist() == expected

@@ -67,3 +67,33 @@ def lu3_solve(lu: np.ndarray, piv: np.ndarray, b: np.ndarray) -> np.ndarray:
             x[i] -= lu[i, j] * x[j]
         x[i] /= lu[i, i]
     return x
+
+
+@njit
+def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """The sum of ``a[lo:lo + n]`` (1-D float array) in NumPy's own order (its pairwise
+    summation: eight running sums in blocks of up to 128, halves above), so that a kernel's
+    sums and means equal NumPy's ``sum`` and ``mean`` of the same contiguous values bit for
+    bit."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = 8
+        while i < n - n % 8:
+            j = lo + i
+            r0, r1, r2, r3 = r0 + a[j], r1 + a[j + 1], r2 + a[j + 2], r3 + a[j + 3]
+            r4, r5, r6, r7 = r4 + a[j + 4], r5 + a[j + 5], r6 + a[j + 6], r7 + a[j + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+    half = n // 2
+    half -= half % 8
+    return pairwise_sum(a, lo, half) + pairwise_sum(a, lo + half, n - half)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.sensing.laser import Scan
+from cosim.sensing.layer_fit import CIRCLE_COLUMNS, layer_circles
 from cosim.sensing.range_fit import circle_fit, range_fit
 
 
@@ -90,31 +91,21 @@ def extract_trunks(scan: Scan, gap: float = 0.08, min_points: int = 6,
     keep = np.flatnonzero(scan.valid & (pts_all[2] > ground_z + ground_clearance))
     points, elevation = pts_all.take(keep, axis=1), scan.elevation.take(keep)
     t_beam = scan.t_beam.take(keep)
-    origin = scan.sensor_pose[:2, 3]
     if len(keep) == 0:
         return []
     single = elevation.min() == elevation.max()
     circles: list[_Circle] = []
+    az_step = float(scan.azimuth[1] - scan.azimuth[0]) if len(scan.azimuth) > 1 else 0.0
+    sensor = np.ascontiguousarray(scan.sensor_pose[:3, 3], dtype=float)
+    rows = np.empty((len(keep) // max(min_points, 3) + 1, CIRCLE_COLUMNS))
     for el in elevation[:1] if single else np.unique(elevation):
         layer = slice(None) if single else elevation == el
-        pts, t_layer = points[:, layer], t_beam[layer]
-        # clusters: runs of consecutive returns (in beam order) closer than gap
-        step = pts[:, 1:] - pts[:, :-1]
-        step *= step
-        cuts = (np.flatnonzero(step.sum(axis=0) > gap * gap) + 1).tolist()
-        for a, b in zip([0, *cuts], [*cuts, pts.shape[1]], strict=True):
-            trim = _edge_returns(scan, pts[:, a:b], float(np.diff(scan.azimuth[:2])[0])
-                                 if len(scan.azimuth) > 1 else 0.0)
-            if b - a < min_points + 2 * trim:
-                continue
-            a, b = a + trim, b - trim  # less the edge returns
-            cl = pts[:, a:b]
-            c, r, rms = fit_circle(cl[:2].T)
-            if radius_range[0] <= r <= radius_range[1] and rms <= max_rms:
-                c, r, sigma = fit_circle_ranges(cl[:2].T, origin, c, r)
-                circles.append((float(c[0]), float(c[1]), float(cl[2].sum()) / (b - a), r, rms,
-                                b - a, sigma,
-                                float(t_layer[a:b].mean())))
+        count = layer_circles(np.ascontiguousarray(points[:, layer]),
+                              np.ascontiguousarray(t_beam[layer]), sensor, az_step,
+                              *scan.footprint, gap, max(min_points, 3), *radius_range,
+                              max_rms, rows)
+        circles.extend((x, y, z, r, rms, int(n), sigma, tb)
+                       for x, y, z, r, rms, n, sigma, tb in rows[:count].tolist())
     groups: list[list[_Circle]] = []  # circles of one trunk: near the first one's centre
     for circ in circles:
         for group in groups:
@@ -127,21 +118,6 @@ def extract_trunks(scan: Scan, gap: float = 0.08, min_points: int = 6,
     ox, oy = scan.sensor_pose[:2, 3].tolist()
     out.sort(key=lambda t: math.hypot(t.centre[0] - ox, t.centre[1] - oy))
     return out
-
-
-def _edge_returns(scan: Scan, cluster: np.ndarray, step: float) -> int:
-    """How many returns at each end of ``cluster`` (3, n; m) a beam footprint covers
-    partly: half the footprint (divergence x range + spot) over the beam spacing
-    ``step`` (rad) x range (none for a thin beam)."""
-    divergence, spot = scan.footprint
-    if step <= 0 or divergence + spot == 0:
-        return 0
-    o = scan.sensor_pose[:3, 3].tolist()
-    ends = cluster[:, [0, -1]].T.tolist()
-    dist = sum(math.dist(end, o) for end in ends) / 2
-    if dist <= 0:
-        return 0
-    return math.ceil(0.5 * (divergence * dist + spot) / (step * dist))
 
 
 def _combine(group: list[_Circle]) -> TrunkEstimate:
