@@ -206,6 +206,24 @@ def test_prescribed_speed_flow_balance(make):
     assert out["P_hyd"] == pytest.approx(out["p_A"] * out["Q_A"] - out["p_B"] * out["Q_B"])
 
 
+@pytest.mark.parametrize("model", ["HydraulicCylinder", "HydraulicSlew"])
+def test_a_chamber_the_oil_cannot_follow_cavitates_above_vacuum_and_refills(make, model):
+    """Valve closed, the piston pulled out faster than the make-up valve refills chamber A
+    (absolute zero is -101325 Pa gauge): p_A falls to the oil's cavitation pressure and stays
+    there, above vacuum, the chamber no stiffer than its rod side; stopped, the make-up valve
+    fills it back to the tank pressure."""
+    v = 0.4 if model == "HydraulicCylinder" else 5.0  # m/s or rad/s
+    a = make(model, u=0.0, C_int=0.0, s=0.2, s_dot=v, p_A0=2e6, p_B0=2e6).init()
+    a.fmu.setRealInputDerivatives([a.vr["s"]], [1], [v])
+    p_A = [a.run(a.t + 0.01, 1e-3)[1] for _ in range(30)]
+    assert min(p_A) > -0.99e5  # above vacuum (and the watchdog's -1e5 Pa)
+    assert max(p_A[10:]) < -0.97e5  # cavitated: held at about -0.98e5 Pa gauge
+    a.set(s=a.get("s")[0], s_dot=0.0)
+    a.fmu.setRealInputDerivatives([a.vr["s"]], [1], [0.0])
+    p_T = a.params["p_T"]
+    assert a.run(a.t + 0.2, 1e-3)[1] == pytest.approx(p_T, rel=0.05)  # refilled from tank
+
+
 @pytest.mark.parametrize("omega_v", [0.0, -1.0])
 def test_ideal_spool_follows_command_at_once(make, omega_v):
     a = make(omega_v=omega_v, u=0.3, p_A0=5e6).init()

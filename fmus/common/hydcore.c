@@ -11,7 +11,10 @@
  * Q_int = C_int (p_A - p_B); Q_port = C_ext (p - p_T) + G_relief max(p - p_relief, 0)
  *   - G_makeup max(p_T - p, 0): external leakage, port relief and anti-cavitation valves;
  * 1/beta = 1/beta_oil + (V_body/V)/beta_cyl + (V_hose/V)/beta_hose (Rahikainen et al.,
- * Multibody Syst. Dyn. 50, 2020), reduced smoothly towards zero near vapour pressure.
+ * Multibody Syst. Dyn. 50, 2020), halved by released air at P_AIR and zero at the oil's
+ * cavitation pressure P_VAP (a C1 smoothstep over DP_VAP above it), where the chamber holds:
+ * an expanding chamber the oil cannot follow cavitates instead of falling below vacuum, and
+ * an integration step's overshoot below P_VAP returns to it in TAU_VAP.
  * Force: F = p_A a_A - p_B a_B - F_friction(s_dot) + F_end(s, s_dot). Interface outputs for
  * the mechanics' implicit solve: k_h = -dF/ds through the locked chambers, d_h = -dF/ds_dot
  * (friction slope, viscous friction, cushion damping).
@@ -54,6 +57,11 @@
 
 #define P_AIR (-0.9e5)  /* gauge pressure where the effective bulk modulus has halved (Pa) */
 #define DP_AIR 1.0e4    /* width of that transition (Pa) */
+#define P_VAP (-0.98e5) /* gauge pressure at which the oil cavitates (its vapour and released air,
+                         * about 3 kPa absolute): the effective bulk modulus is zero there (Pa) */
+#define DP_VAP 1.0e4    /* it falls to zero over this band above P_VAP (Pa) */
+#define TAU_VAP 1.0e-3  /* below P_VAP (an integration step's overshoot) the pressure returns to
+                         * it with this time constant (s) */
 #define X_LS 5.0e-2     /* opening at which a section's LS passage is fully open (1) [E]: below it
                         * its area, and the LS line's fill from it, grow with the opening */
 #define DP_KINK 1.0e4   /* cracking pressure / rounding width of valve thresholds (Pa) */
@@ -90,11 +98,23 @@ static double cracked(double dp) { return ramp(dp - DP_KINK, DP_KINK); }
 
 static double reg_sqrt(double dp, double dp_lam) { return dp / sqrt(sqrt(dp * dp + dp_lam * dp_lam)); }
 
+/* 1 above P_VAP + DP_VAP, 0 at and below P_VAP, a C1 smoothstep between: a chamber that
+ * expands faster than oil reaches it cavitates at P_VAP instead of falling below vacuum. */
+static double vapour(double pr) {
+    const double z = (pr - P_VAP) / DP_VAP;
+    if (z >= 1.0) return 1.0;
+    if (z <= 0.0) return 0.0;
+    return z * z * (3.0 - 2.0 * z);
+}
+
 static double beta_eff(const HydParams *p, double V_body, double V_hose, double pr) {
     const double V = V_body + V_hose;
     const double inv = 1.0 / p->beta + (V_body / V) / p->beta_cyl + (V_hose / V) / p->beta_hose;
-    return 1.0 / (inv * (1.0 + exp(-(pr - P_AIR) / DP_AIR)));
+    return vapour(pr) / (inv * (1.0 + exp(-(pr - P_AIR) / DP_AIR)));
 }
+
+/* Pressure rate (Pa/s) back up to P_VAP from below it, rounded over DP_KINK / 10 above. */
+static double vapour_return(double pr) { return ramp(P_VAP - pr, 0.1 * DP_KINK) / TAU_VAP; }
 
 /* Signed metering-edge opening (-1..1) of spool position x after the overlap. */
 static double opening(const HydParams *p, double x) {
@@ -201,8 +221,10 @@ static void chambers(const HydParams *p, const HydInputs *in, const double y[HYD
 static void actuator_rhs(const HydParams *p, const HydInputs *in, const double y[HYD_NY],
                          const Inlet *v, double dy[HYD_NY], Chambers *c) {
     chambers(p, in, y, v, c);
-    dy[HYD_PA] = c->beta_A / c->V_A * (c->Q_A - p->a_A * in->s_dot - c->Q_loss_A);
-    dy[HYD_PB] = c->beta_B / c->V_B * (-c->Q_B + p->a_B * in->s_dot - c->Q_loss_B);
+    dy[HYD_PA] = c->beta_A / c->V_A * (c->Q_A - p->a_A * in->s_dot - c->Q_loss_A) +
+                 vapour_return(y[HYD_PA]);
+    dy[HYD_PB] = c->beta_B / c->V_B * (-c->Q_B + p->a_B * in->s_dot - c->Q_loss_B) +
+                 vapour_return(y[HYD_PB]);
     if (p->omega_v > 0.0) {
         const double w = p->omega_v;
         dy[HYD_XV] = y[HYD_VV];
