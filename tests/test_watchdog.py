@@ -151,8 +151,11 @@ def test_unstable_run_raises_unstable_run_naming_the_check(tmp_path: Path) -> No
 
 def test_oscillation_check_alone_catches_the_chatter(tmp_path: Path) -> None:
     """With the energy and pressure checks out of the way, the oscillation check finds the
-    chatter of plain Jacobi at 10 ms in a bonded signal, at a period of a few steps."""
-    path = lift_variant(tmp_path, "jacobi", "none", 1e-2)
+    chatter of plain Jacobi at 20 ms in a bonded signal, at a period of a few steps. (At
+    10 ms the chambers' cavitation bounds the coupling's instability to a limit cycle of
+    about 11 steps, a resolved oscillation that this check rightly passes and the energy and
+    pressure checks stop.)"""
+    path = lift_variant(tmp_path, "jacobi", "none", 2e-2)
     opts = WatchdogOptions(energy_rtol=1e9, energy_signed_rtol=1e9, p_min=-np.inf,
                            relief_margin=1e9)
     res = simulate(*_system_and_options(path), stop=10.0, watchdog=opts,
