@@ -210,3 +210,17 @@ def test_the_head_servo_brings_the_head_within_a_centimetre(mission) -> None:
         assert max(c["axis_error_m"], c["axis_error_hold_max_m"]) < 0.01
         assert c["laser_error_m"] < mission.supervisor.servo.capture_tol
         assert c["laser_sigma_m"] < 0.5 * mission.supervisor.servo.capture_tol
+
+
+def test_a_run_and_its_results_do_not_import_pandas_or_scipy(tmp_path: Path) -> None:
+    """Start-up cost: a kinematic run with its results read back imports neither pandas
+    (pyarrow's table builders and to_numpy would: 0.35 s) nor SciPy's optimize (0.2-0.8 s)."""
+    code = ("import sys; from cosim.mission import run_mission; "
+            f"r = run_mission(out_dir={str(tmp_path)!r}, plots=False, fidelity='kinematic', "
+            "overrides={'simulation.stop_time': 0.3}); "
+            "r.result.recorder.time; "
+            "print(sorted(m for m in ('pandas', 'scipy.optimize') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
+    assert (tmp_path / "signals.parquet").exists()

@@ -136,7 +136,10 @@ class StreamedRows:
         import pyarrow.parquet as pq
 
         data = np.concatenate(self._group) if self._group else np.empty((0, len(self.columns)))
-        table = pa.table({c: data[:, j] for j, c in enumerate(self.columns)})
+        cols = np.ascontiguousarray(data.T)  # (pa.table and pa.array import pandas: 0.35 s)
+        table = pa.Table.from_arrays(
+            [pa.Array.from_buffers(pa.float64(), len(data), [None, pa.py_buffer(c)])
+             for c in cols], names=self.columns)
         if self._writer is None:
             self._writer = pq.ParquetWriter(self._part, table.schema, use_dictionary=False)
         self._writer.write_table(table)
@@ -178,15 +181,15 @@ class StreamedRows:
                 return self._cache[j].copy()
             import pyarrow.parquet as pq
 
-            if not self._cache:
-                meta = pq.read_metadata(self.parquet)
-                if 8 * meta.num_rows * meta.num_columns <= CACHE_BYTES:
-                    table = pq.read_table(self.parquet)
-                    for k, col in enumerate(table.itercolumns()):
-                        self._cache[k] = col.to_numpy()
+            # (ParquetFile, not read_table: that imports pyarrow.dataset and pandas, 0.5 s)
+            with pq.ParquetFile(self.parquet) as file:
+                meta = file.metadata
+                if not self._cache and 8 * meta.num_rows * meta.num_columns <= CACHE_BYTES:
+                    for k, col in enumerate(file.read().itercolumns()):
+                        self._cache[k] = _float64(col)
                     self._cached = 8 * meta.num_rows * meta.num_columns
                     return self._cache[j].copy()
-            col = pq.read_table(self.parquet, columns=[name]).column(0).to_numpy()
+                col = _float64(file.read(columns=[name]).column(0))
             if self._cached + col.nbytes <= CACHE_BYTES:
                 self._cache[j] = col.copy()
                 self._cached += col.nbytes
@@ -196,3 +199,12 @@ class StreamedRows:
         table = pcsv.read_csv(self.csv, convert_options=pcsv.ConvertOptions(
             include_columns=[name]))
         return table.column(0).to_numpy().astype(float)
+
+
+def _float64(col: Any) -> np.ndarray:
+    """A float64 column of signals.parquet (a pyarrow ChunkedArray without nulls) as a new
+    NumPy array, from its data buffers (pyarrow's ``to_numpy`` imports pandas: 0.35 s)."""
+    if col.null_count or col.type != "double":
+        return col.to_numpy(zero_copy_only=False).astype(float)
+    parts = [np.frombuffer(c.buffers()[1], np.float64, len(c), 8 * c.offset) for c in col.chunks]
+    return np.concatenate(parts) if parts else np.empty(0)
