@@ -24,10 +24,12 @@ co-simulation interface, or its Model Exchange one integrated over each macro st
 - ``start`` gives start values of inputs (``{ours: SI value}``), kept while unconnected.
 
 One idea: the adapter, one class whose methods the master calls per step (its ports, port
-maps and units applied on the way in and out, the step loop); over 500 lines because those
-calls share its compiled state. Its ports are read by :mod:`cosim.fmi.ports`, its variable
+maps and units applied on the way in and out, the step loop); about 500 lines because
+those calls share its compiled state. Its ports are read by :mod:`cosim.fmi.ports`, its variable
 access and ctypes set-up are :mod:`cosim.fmi.access`, instantiation
-:mod:`cosim.fmi.instances`, Model Exchange :mod:`cosim.fmi.model_exchange`.
+:mod:`cosim.fmi.instances`, Model Exchange :mod:`cosim.fmi.model_exchange`, the
+finite-difference slope output :mod:`cosim.fmi.slope` and the hold phase before the start
+:mod:`cosim.fmi.settle`.
 """
 
 from __future__ import annotations
@@ -37,7 +39,6 @@ import ctypes
 import dataclasses
 import os
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -57,8 +58,10 @@ from cosim.fmi.files import (
     resolve_fmu,
     safe_extract,
 )
-from cosim.fmi.portmap import SLOPE_UNITS, parse_quantity
+from cosim.fmi.portmap import parse_quantity
 from cosim.fmi.ports import port_table, si_unit
+from cosim.fmi.settle import HoldPhase
+from cosim.fmi.slope import SlopeOutput
 from cosim.fmi.tolerance import relative_tolerance
 from cosim.master.component import Component, Port
 from cosim.master.units import UNITS, conversion_factor
@@ -70,7 +73,7 @@ _DISCARD = 2
 _MESSAGES_KEPT = 3
 
 
-class FMUComponent(VariableAccess, Component):
+class FMUComponent(SlopeOutput, HoldPhase, VariableAccess, Component):
     """An FMU (FMI 1.0, 2.0, 3.0; co-simulation or Model Exchange) as a component. See the
     module docstring."""
 
@@ -166,32 +169,6 @@ class FMUComponent(VariableAccess, Component):
         self._trial: Any = None  # the evaluate_outputs arguments whose trial inputs are set
         self._end_at: float | None = None  # an FMU asked to end at the end of its last step
 
-    def _setup_slope(self, slope: dict[str, Any]) -> None:
-        where = f"{self.name}: slope {slope}"
-        out, of, by = slope.get("output", "k_h"), slope.get("of", "F"), slope.get("by", "s_dot")
-        i_of = next((i for i, q in enumerate(self.outputs) if q.name == of), None)
-        i_by = next((i for i, q in enumerate(self.inputs) if q.name == by), None)
-        if i_of is None or i_by is None:
-            raise ModelError(f"{where}: needs output {of!r} and input {by!r} of FMU "
-                             f"{self.path.name}; map them in port_map")  # fmt: skip
-        if any(q.name == out for q in self.outputs):
-            raise ModelError(f"{where}: FMU {self.path.name} already has an output {out!r}")
-        if not self.can_get_set_state:
-            raise ModelError(f"{where}: FMU {self.path.name} cannot save its state "
-                             "(canGetAndSetFMUstate); the slope needs a rolled-back step")
-        dv = float(slope.get("dv", 1e-3))
-        if not dv > 0:
-            raise ModelError(f"{where}: dv must be > 0")
-        f_unit = self.outputs[i_of].unit
-        v_unit = self.inputs[i_by].unit
-        self._slope = (i_of, i_by, dv)
-        unit = SLOPE_UNITS.get((f_unit, v_unit), f"{f_unit}/({v_unit}.s)")
-        self.outputs.append(Port(out, "output", unit,
-                                 f"-d{of}/d(integral {by}) by a rolled-back step"))  # fmt: skip
-        self.slope_report = {"output": out, "of": of, "by": by, "dv": dv, "negative": 0,
-                             "min": None, "first_negative_t": None}  # fmt: skip
-        self._k = 0.0
-
     # names and units ----------------------------------------------------
     def _parameter_si(self, key: str, value: Any) -> float:
         """A given parameter value in SI: see the module docstring for its unit."""
@@ -264,46 +241,6 @@ class FMUComponent(VariableAccess, Component):
         self._t, self._end_at = t0, None
         if self.settle:
             self._settle(t0, t_user)
-
-    def _settle(self, t0: float, t1: float) -> None:
-        """Hold phase from ``t0`` to ``t1`` (s): input ``input`` by a proportional loop
-        ``u = clip(gain (target - y) / scale, lo, hi)`` drives output ``output`` to
-        ``target``, then ``hold`` s (default 0.1) at the input's start value; the other
-        inputs at their start values. Reached values in :attr:`settle_report`."""
-        st = self.settle
-        i_u, i_y = self.input_index(st["input"]), self.output_index(st["output"])
-        target, scale = float(st["target"]), float(st.get("scale", 1.0))
-        gain, h = float(st.get("gain", 2.0)), float(st.get("step", 1e-3))
-        lo, hi = st.get("limits", (-1.0, 1.0))
-        hold = float(st.get("hold", 0.1))
-        x = np.array([q.start for q in self.inputs], dtype=float)
-        n = max(1, int(round((t1 - t0) / h)))
-        n_hold = min(n - 1, int(round(hold / h)))
-        y = self.get_outputs()
-        y0 = float(y[i_y])
-        for k in range(n):
-            t = t0 + (t1 - t0) * k / n
-            x[i_u] = (self.inputs[i_u].start if k >= n - n_hold else
-                      float(np.clip(gain * (target - y[i_y]) / scale, lo, hi)))  # fmt: skip
-            self.set_inputs(x)
-            if not self._do_step(t, (t1 - t0) / n):
-                raise SimulationError(f"{self.name}: FMU {self.path.name} discarded a step "
-                                      f"of its hold phase at t = {t:.6g} s")
-            y = self.get_outputs()
-        self._t = t1
-        err = float(y[i_y] - target)
-        self.settle_report = {"output": st["output"], "target": target, "reached": float(y[i_y]),
-                              "error": err, "time_s": t1 - t0}  # fmt: skip
-        if abs(err) > 0.01 * max(abs(target), scale * 1e-3):
-            away = abs(err) > abs(y0 - target)  # the loop drove it the wrong way
-            self.settle_report["sign_reversed"] = away
-            print(f"warning: {self.name}: the hold phase of FMU {self.path.name} brought "
-                  f"{st['output']} to {y[i_y]:.6g}, not {target:.6g}" + (
-                      f"; it moved away from the target as {st['input']} opened towards it: "
-                      f"the FMU's {st['output']} or {st['input']} has the opposite sign to "
-                      f"ours ({st['output']}: scale = -1 or {st['input']}: scale = -1 in its "
-                      "port map; 'cosim fmus check' tests both)" if away else ""),
-                  file=sys.stderr)  # fmt: skip
 
     def _fail(self, what: str, status: int, t: float) -> None:
         label = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}.get(status, str(status))
@@ -408,40 +345,6 @@ class FMUComponent(VariableAccess, Component):
         if self._slope is not None:
             return self._slope_step(t, h)
         return self._do_step(t, h)
-
-    def _slope_step(self, t: float, h: float) -> bool:
-        """The step with the slope output: a perturbed step, rollback, the nominal step."""
-        i_of, i_by, dv = self._slope
-        u = np.concatenate([self._np_in * self._f_in + self._o_in, self._u_typed])  # SI
-        state = self.fmu.getFMUState()
-        try:
-            u_pert = u.copy()
-            u_pert[i_by] += dv
-            self.set_inputs(u_pert)
-            if not self._do_step(t, h):
-                return False
-            f_pert = float(self.get_outputs()[i_of])
-            self.fmu.setFMUState(state)
-            self._t = t
-            self.set_inputs(u)
-        finally:
-            self.fmu.freeFMUState(state)
-        if not self._do_step(t, h):
-            return False
-        k = -(f_pert - float(self.get_outputs()[i_of])) / (dv * h)
-        if not k >= 0.0:
-            r = self.slope_report
-            if r["negative"] == 0:
-                r["first_negative_t"] = t
-                print(f"warning: {self.name}: finite-difference {r['output']} of FMU "
-                      f"{self.path.name} is negative ({k:.4g}) at t = {t:.6g} s; the "
-                      "interface takes 0 there (count and minimum in run.json)",
-                      file=sys.stderr)  # fmt: skip
-            r["negative"] += 1
-            r["min"] = k if r["min"] is None or not k >= r["min"] else r["min"]
-            k = 0.0
-        self._k = k
-        return True
 
     def _do_step(self, t: float, h: float) -> bool:
         if self._end_at is not None:
