@@ -226,3 +226,46 @@ def test_median_is_numpys() -> None:
         values = gen.normal(0.15, 0.01, n).round(4).tolist()  # (rounded: repeats)
         assert median(values) == float(np.median(values))
     assert math.isnan(median([0.1, math.nan, 0.2]))
+
+
+def test_a_held_scan_not_taken_is_not_placed_again_unless_its_records_change() -> None:
+    """A scan held over many periods before the hand-over, its returns before, at and
+    after the recorded times, one held until the records it was placed from leave the
+    history: the servo's answers and target equal those of a servo that places every scan
+    afresh."""
+    from cosim.control.servo import HeadServo
+    from cosim.kinematics import BoomKinematics
+
+    kin = BoomKinematics.from_toml("harvester.toml")
+    servos = [HeadServo(kin, handover=1.0) for _ in range(2)]
+    placed = [0, 0]
+    for n, servo in enumerate(servos):  # count the rows placed
+        nearest = servo._nearest
+
+        def counted(t: float, n: int = n, nearest=nearest) -> int:
+            placed[n] += 1
+            return nearest(t)
+
+        servo._nearest = counted
+    q = np.array([0.0, 0.1, 0.35, -0.6, 0.4])
+    guess = kin.tip(q) + [1.2, 0.1, 0.0]
+    answers = [[], []]
+    rows = None
+    for k in range(900):
+        t = 0.01 * k
+        q[1] = 0.1 + 0.05 * math.sin(0.5 * t)  # the head turns: placements move with it
+        if k % 10 == 0 and not 300 <= k < 750:  # a new scan (a long hold between)
+            t_s = t + (-0.05, 0.0, 0.03, -5.0)[k // 10 % 4]  # returns before or after
+            u = 1.6 - 0.001 * k  # the trunk nears the head: handed over late in the run
+            rows = np.array([[0.0, 0.0, 0.0, 0.12, u, 0.1, 0.0, t_s],
+                             [0.0, 0.0, 0.0, 0.3, 0.5, -0.4, 0.0, t_s]])
+            rows.flags.writeable = False
+        for n, servo in enumerate(servos):
+            servo.record(t, q)
+            if n:
+                servo._unseen = None  # placed afresh
+            answers[n].append((servo.measure(rows, guess, 0.12, 1.0, 0.3),
+                               None if servo.target is None else servo.target.tolist()))
+    assert answers[0] == answers[1]
+    assert any(a[0] for a in answers[0]) and answers[0][-1][1] is not None
+    assert placed[0] < 0.6 * placed[1]  # (most held scans not placed again)

@@ -160,17 +160,15 @@ def test_kinematic_plant_step_equals_its_formulas(kin: BoomKinematics) -> None:
 
 
 def test_head_estimate_at_a_scan_is_the_nearest_record() -> None:
-    """Recorded times with repeats and gaps: the estimate at any time is the nearest
-    record's, the oldest of equally near ones (a search of the whole history)."""
+    """Recorded times with repeats and gaps: the estimate taken at any time is the nearest
+    record, the oldest of equally near ones (a search of the whole history)."""
     servo = HeadServo(kin=None)  # type: ignore[arg-type]
     gen = np.random.default_rng(8)
     times = np.cumsum(gen.choice([0.0, 0.01, 0.01, 0.03], 300))
-    for k, t in enumerate(times):
-        servo._history.append((float(t), float(k), 0.0, 0.0, 0.0, 0.0))
-        servo._times.append(float(t))
+    servo._times.extend(times.tolist())
     for t in [*gen.uniform(-0.1, times[-1] + 0.1, 400), *times[::7], *(times[:-1:5] + 0.005)]:
         k_ref = min(range(len(times)), key=lambda k: (abs(times[k] - t), k))
-        assert servo._head_at(float(t))[0] == k_ref
+        assert servo._nearest(float(t)) == k_ref
 
 
 def test_compiled_path_samples_equal_the_paths() -> None:

@@ -93,6 +93,11 @@ class HeadServo:
     _history: deque = field(default_factory=lambda: deque(maxlen=400))
     #: their times (s), as a sequence to bisect
     _times: deque = field(default_factory=lambda: deque(maxlen=400))
+    #: the estimates recorded since the start (the history keeps the last 400)
+    _recorded: int = 0
+    #: the last scan not taken before the hand-over: its rows, the other inputs of
+    #: :meth:`measure` and the oldest record (counted from the first) that placed a row
+    _unseen: tuple | None = None
     #: the designated trunk's scans: time (s), m x, y (m), head-to-trunk in {0} x, y (m),
     #: 1 if the planned tip was slower than SLOW then, the fitted radius (m), the beam's
     #: unit direction from the scanner to the trunk in {0} x, y
@@ -136,11 +141,12 @@ class HeadServo:
                      else (0.0, 0.0, 0.0))
         self._history.append((t, x + ox, y + oy, heading, ox, oy))
         self._times.append(t)
+        self._recorded += 1
 
-    def _head_at(self, t: float) -> tuple[float, float, float]:
-        """The recorded encoder head estimate (x, y in m; heading in rad) nearest ``t`` (of
-        equally near ones, the oldest; the recorded times increase): the first recorded at
-        ``t`` or later or the one before it, then back over equally near ones."""
+    def _nearest(self, t: float) -> int:
+        """The index of the recorded encoder head estimate nearest ``t`` (of equally near
+        ones, the oldest; the recorded times increase): the first recorded at ``t`` or later
+        or the one before it, then back over equally near ones."""
         times = self._times
         k = bisect_left(times, t)
         if k == len(times) or (k > 0 and not abs(times[k - 1] - t) > abs(times[k] - t)):
@@ -149,8 +155,7 @@ class HeadServo:
         while k > 0 and not abs(times[k - 1] - t) > best:
             k -= 1
             best = abs(times[k] - t)
-        row = self._history[k]
-        return row[1], row[2], row[3]
+        return k
 
     def measure(self, rows: np.ndarray, guess: np.ndarray, radius: float, match: float,
                 radius_tol: float, speed: float = 0.0) -> bool:
@@ -162,10 +167,19 @@ class HeadServo:
         if not len(rows) or not self._history or \
                 (self.samples and float(rows[:, 7].max()) <= self.samples[-1][0]):
             return False  # the laser holds its last scan
+        inputs = (float(guess[0]), float(guess[1]), radius, match, radius_tol, self.mount,
+                  self.handover)
+        unseen = self._unseen
+        if self.target is None and unseen is not None and rows is unseen[0] and \
+                inputs == unseen[1] and unseen[2] >= self._recorded - len(self._times):
+            return False  # the same scan, placed from the same (kept) records, not taken
         ref = self.target if self.target is not None else np.asarray(guess[:2], float)
         placed = []  # per row: time, m x, y, head-to-trunk x, y, beam x, y
+        used = self._recorded  # the oldest record placing a row (counted from the first)
         for _, _, _, _, u, v, _, t_s in rows.tolist():
-            hx, hy, yaw = self._head_at(t_s)
+            k = self._nearest(t_s)
+            used = min(used, self._recorded - len(self._times) + k)
+            _, hx, hy, yaw, _, _ = self._history[k]
             c, sn = math.cos(yaw), math.sin(yaw)
             dx, dy = c * u - sn * v, sn * u + c * v
             bu, bv = u + self.mount, v  # from the scanner, in the head's frame
@@ -174,11 +188,17 @@ class HeadServo:
                            (c * bu - sn * bv) / b, (sn * bu + c * bv) / b))
         k = pick_trunk([p[1:3] for p in placed], rows[:, 3].tolist(), ref, radius, match,
                        radius_tol)
+        # a scan not taken before the hand-over gives the same answer until a newer record
+        # would place a row nearer (none while the newest is past every row's time) or the
+        # oldest record used leaves the history
+        if self.target is None and self._times[-1] >= max(p[0] for p in placed):
+            self._unseen = (rows, inputs, used)
         if k is None or (self.samples and placed[k][0] <= self.samples[-1][0]):
             return False
         t_s, mx, my, dx, dy, bx, by = placed[k]
         if self.target is None and math.hypot(dx, dy) > self.handover:
             return False  # still on the boom-frame plan
+        self._unseen = None
         self.samples.append((t_s, mx, my, dx, dy, float(speed < SLOW), float(rows[k, 3]),
                              bx, by))
         slow = [smp for smp in self.samples if smp[5] > 0]
