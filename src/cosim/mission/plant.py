@@ -17,7 +17,7 @@ import numpy as np
 from cosim.control.controller import ACTUATOR_UNITS, ACTUATORS, JOINT_UNITS
 from cosim.kinematics import BoomKinematics
 from cosim.master.component import Component, Port
-from cosim.mission.plant_kernel import chain_arrays, plant_step
+from cosim.mission.plant_kernel import plant_step
 
 
 class KinematicBoom(Component):
@@ -43,7 +43,10 @@ class KinematicBoom(Component):
         #: the compiled step's parameters (:func:`~cosim.mission.plant_kernel.plant_step`)
         self._par = np.array([self.K_v, *kin.cylinder_limits.T, *kin.joint_limits.T,
                               kin._theta0, kin._revolute], dtype=float)
-        self._chain, self._frames = chain_arrays(kin), np.empty((7, 4, 4))
+        #: the kernel's arrays: the state, the commands, the parameters, the linkages, their
+        #: branches, the D-H chain and a scratch for its frames
+        self._args = (self._state, self.u, self._par, kin._linkage, kin._mid, kin._psi_mid,
+                      *kin._chain[1:], np.empty((7, 4, 4)))
         self._h, self._a = math.nan, math.nan  # the last step (s) and its spool decay
         self._y = self.get_outputs()  # (and the kernel loaded before the run)
 
@@ -68,11 +71,8 @@ class KinematicBoom(Component):
         """With ``advance`` one step ``h`` (s) of the actuators; the outputs into ``out``."""
         if h != self._h and advance:
             self._h, self._a = h, math.exp(-h / self.tau_v)
-        kin = self.kin
-        if not plant_step(self._state, self.u, self._par, kin._linkage, kin._mid,
-                          kin._psi_mid, self._chain, self._frames, self._a, self.tau_v, h,
-                          self.hang, advance, out):
-            kin.to_joints(self.c)  # raises, naming the cylinder
+        if not plant_step(*self._args, self._a, self.tau_v, h, self.hang, advance, out):
+            self.kin.to_joints(self.c)  # raises, naming the cylinder
 
     def get_outputs(self) -> np.ndarray:
         out = np.empty(len(self.outputs))

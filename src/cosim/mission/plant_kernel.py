@@ -15,12 +15,6 @@ from cosim.kinematics.linkage_kernels import joints
 K_V, C_LO, C_HI, Q_LO, Q_HI, THETA0, REVOLUTE = range(7)
 
 
-def chain_arrays(kin: object) -> np.ndarray:
-    """The D-H chain of a :class:`~cosim.kinematics.BoomKinematics` as one array (7, 4, 4):
-    the five rows' fixed parts, the base and the tool."""
-    return np.ascontiguousarray(np.concatenate([kin._fixed, kin.base[None], kin.tool[None]]))
-
-
 @njit
 def plant_step(state: np.ndarray, u: np.ndarray, par: np.ndarray, linkage: np.ndarray,
                mid: np.ndarray, psi_mid: float, chain: np.ndarray, frames: np.ndarray,
@@ -31,9 +25,10 @@ def plant_step(state: np.ndarray, u: np.ndarray, par: np.ndarray, linkage: np.nd
     time constant ``tau`` (s; ``decay`` = exp(-h / tau)), c moves by the exact integral of
     K_v x_v, then stops at its end stops. Then into ``out`` (13,): the joints (the
     linkages ``linkage`` inverted on the branches nearest ``mid`` and ``psi_mid``), c and
-    the head ``hang`` (m) plumb below the tool of the chain (:func:`chain_arrays`) at the
-    joints clipped to their range; ``par`` (7, 5): K_v, c's end stops, the joints' range,
-    the D-H offsets and the revolute flags. False where a linkage cannot be assembled."""
+    the head ``hang`` (m) plumb below the tool of the D-H ``chain``
+    (:func:`~cosim.kinematics.step_kernel.step_params`) at the joints clipped to their
+    range; ``par`` (7, 5): K_v, c's end stops, the joints' range, the D-H offsets and the
+    revolute flags. False where a linkage cannot be assembled."""
     c, x_v = state[0], state[1]
     if advance:
         for i in range(5):
