@@ -115,7 +115,7 @@ def test_inner_loop_equals_the_python_inner_loop(kin: BoomKinematics) -> None:
         qdot = gen.normal(0, 0.1, 5)
         out, u_max = np.empty(12), np.empty(5)
         assert inner_loop(q, q_des, qdot, h, *ctrl._loop, ctrl.pid.gains_array,
-                          ctrl.pid.state_array, ctrl.pid.started, u_max, out)
+                          ctrl.pid.state_array, ctrl.pid.started, np.empty((8, 5)), u_max, out)
         ctrl.pid.started = True
         c_des, dcdq_des = kin.cylinder_state(q_des)
         bound = np.minimum(1.0, kin.min_cylinder_rates(q, lim * (h + ctrl._lag)) * lim
@@ -128,7 +128,7 @@ def test_inner_loop_equals_the_python_inner_loop(kin: BoomKinematics) -> None:
     q_bad = Q0.copy()
     q_bad[2] = hi[2] + 0.1
     assert not inner_loop(Q0, q_bad, np.zeros(5), h, *ctrl._loop, ctrl.pid.gains_array,
-                          ctrl.pid.state_array, True, u_max, out)
+                          ctrl.pid.state_array, True, np.empty((8, 5)), u_max, out)
 
 
 def test_kinematic_plant_step_equals_its_formulas(kin: BoomKinematics) -> None:

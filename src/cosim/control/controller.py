@@ -104,6 +104,7 @@ class BoomController(Component):
                       np.array(self.kin._joint_bounds), self.kin._linkage,
                       self.kin.joint_limits)
         self._u_max = np.empty(5)  # the commands' bounds (1) of the last period
+        self._frames, self._work = np.empty((7, 4, 4)), np.empty((8, 5))  # the kernels' scratch
         self._F_lp: list[float] | None = None  # low-passed actuator forces (N; N m)
         self._trunk_key: bytes | None = None
         self._trunk_rows = np.zeros((0, len(SLOT)))
@@ -119,21 +120,26 @@ class BoomController(Component):
         self._F_lp = None
         self._t = t0
         # the kernels loaded before the run, on scratch arrays (nothing kept)
-        q, scratch = self._out[5:10].copy(), np.empty((7, 4, 4))
-        measure_joints(q, self.kin.joint_limits, *self.kin._chain, np.empty(5), scratch)
+        q = self._out[5:10].copy()
+        measure_joints(q, self.kin.joint_limits, *self.kin._chain, self._frames, np.empty(5),
+                       np.empty(3))
         inner_loop(q, q, np.zeros(5), self.dt, *self._loop, self.pid.gains_array,
-                   self.pid.state_array.copy(), False, np.empty(5), np.empty(12))
+                   self.pid.state_array.copy(), False, self._work, np.empty(5), np.empty(12))
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._in[:] = values
 
     def do_step(self, t: float, h: float) -> bool:
-        q, frames = np.empty(5), np.empty((7, 4, 4))  # (new: the supervisor may keep q)
-        if measure_joints(self._in, self.kin.joint_limits, *self.kin._chain, q, frames):
-            self.kin.remember_frames(q, frames)  # the supervisor's tip of q
+        q, tip = np.empty(5), np.empty(3)  # (new: the supervisor may keep them)
+        sup = self.supervisor
+        if measure_joints(self._in, self.kin.joint_limits, *self.kin._chain, self._frames, q,
+                          tip):
+            tip.flags.writeable = False
+            sup.measured = (q, tip)
+        else:
+            sup.measured = None
         n_tr = 5 + len(SLOT) * N_TRUNKS
         trunks = self._trunks(self._slots)
-        sup = self.supervisor
         if sup.t_aborted is not None and t >= sup.t_aborted + self.end_after_stop:
             raise TerminationRequested(f"{self.name}: the mission stopped at t = "
                                        f"{sup.t_aborted:.2f} s ({sup.aborted}); the run ends "
@@ -144,7 +150,7 @@ class BoomController(Component):
         q_des, qdot, out, pid = np.asarray(q_des, float), np.asarray(qdot, float), \
             self._out, self.pid
         if not inner_loop(q, q_des, qdot, h, *self._loop, pid.gains_array, pid.state_array,
-                          pid.started, self._u_max, out):
+                          pid.started, self._work, self._u_max, out):
             self.kin.check_joints(q_des)  # raises, naming the joint
             self.kin.check_joints(q)
         pid.started = True
@@ -180,15 +186,12 @@ class BoomController(Component):
 
     def fast_step(self, y: np.ndarray, off: int) -> tuple[Any, np.ndarray]:
         """The master's zero-copy path: the inputs read from the returned array (no
-        set_inputs), the outputs written into ``y[off:off + 12]``."""
-        out, mine = y[off : off + len(self.outputs)], self._out
-
-        def step(t: float, h: float) -> bool:
-            self.do_step(t, h)
-            out[:] = mine
-            return True
-
-        return step, self._in
+        set_inputs), the outputs written straight into ``y[off:off + 12]`` by
+        :meth:`do_step`."""
+        out = y[off : off + len(self.outputs)]
+        out[:] = self._out
+        self._out = out  # (do_step writes the outputs there; get_outputs copies them)
+        return self.do_step, self._in
 
     def metadata(self) -> dict[str, Any]:
         return {"pid_gains": {a: g.__dict__ for a, g in zip(ACTUATORS, self.gains, strict=True)},

@@ -18,11 +18,12 @@ RATE_LIMIT, LAG, K_V = range(3)
 
 @njit
 def measure_joints(q_in: np.ndarray, limits: np.ndarray, par: np.ndarray, chain: np.ndarray,
-                   q: np.ndarray, frames: np.ndarray) -> bool:
+                   frames: np.ndarray, q: np.ndarray, tip: np.ndarray) -> bool:
     """Into ``q`` (5,): the encoders ``q_in`` (5,) clipped to the joint ranges ``limits``
-    (5, 2) (a NaN stays, as in NumPy's minimum and maximum); into ``frames`` (7, 4, 4) their
-    frames (:func:`~cosim.kinematics.step_kernel.pose_frames` with ``par`` and ``chain``).
-    False (no frames) where a joint is not finite."""
+    (5, 2) (a NaN stays, as in NumPy's minimum and maximum); into ``tip`` (3,) the hanging
+    point's position (m) at them (:func:`~cosim.kinematics.step_kernel.pose_frames` with
+    ``par`` and ``chain``, into the scratch ``frames``). False (no tip) where a joint is
+    not finite."""
     for i in range(5):
         v = q_in[i]
         if limits[i, 0] > v:
@@ -30,14 +31,18 @@ def measure_joints(q_in: np.ndarray, limits: np.ndarray, par: np.ndarray, chain:
         if limits[i, 1] < v:
             v = limits[i, 1]
         q[i] = v
-    return pose_frames(q, par, chain, frames)
+    if not pose_frames(q, par, chain, frames):
+        return False
+    for i in range(3):
+        tip[i] = frames[6, i, 3]
+    return True
 
 
 @njit
 def inner_loop(q: np.ndarray, q_des: np.ndarray, qdot: np.ndarray, h: float,
                par: np.ndarray, bounds: np.ndarray, linkage: np.ndarray, limits: np.ndarray,
-               gains: np.ndarray, pid_state: np.ndarray, started: bool, u_max: np.ndarray,
-               out: np.ndarray) -> bool:
+               gains: np.ndarray, pid_state: np.ndarray, started: bool, work: np.ndarray,
+               u_max: np.ndarray, out: np.ndarray) -> bool:
     """One period ``h`` (s) of the inner loop at the measured joints ``q`` (5,) for the
     desired joints ``q_des`` (5,) and rates ``qdot`` (5,): into ``out[:5]`` the valve
     commands (1), into ``out[5:10]`` ``q_des``, into ``u_max`` (5,) each command's bound.
@@ -51,19 +56,18 @@ def inner_loop(q: np.ndarray, q_des: np.ndarray, qdot: np.ndarray, h: float,
     ``pid_state`` updated) act on the cylinder variables' error with the feedforward
     dc/dq(q_des) ``qdot``. ``par`` (3, 5): the joints' rate limits, the lags (s) and K_v;
     ``bounds`` (2, 5) the joints' checked range, ``limits`` (5, 2) their range, ``linkage``
-    :func:`~cosim.kinematics.linkage_kernels.pack`'s. False (nothing written) where ``q``
-    or ``q_des`` is outside ``bounds`` or not finite."""
+    :func:`~cosim.kinematics.linkage_kernels.pack`'s, ``work`` (8, 5) a scratch. False
+    (nothing written) where ``q`` or ``q_des`` is outside ``bounds`` or not finite."""
     for i in range(5):
         if not (bounds[0, i] <= q_des[i] <= bounds[1, i] and bounds[0, i] <= q[i] <= bounds[1, i]):
             return False
-    c_des, r_des, c_meas, r_meas = np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    c_des, r_des, c_meas, r_meas = work[0], work[1], work[2], work[3]
+    reach, slowest, e, rate_ref = work[4], work[5], work[6], work[7]
     cylinders_rates(linkage, q_des, c_des, r_des)
     cylinders_rates(linkage, q, c_meas, r_meas)
-    reach, slowest = np.empty(5), np.empty(5)
     for i in range(5):
         reach[i] = par[RATE_LIMIT, i] * (h + par[LAG, i])
     min_rates(linkage, q, reach, limits, r_meas, slowest)
-    e, rate_ref = np.empty(5), np.empty(5)
     for i in range(5):
         v = slowest[i] * par[RATE_LIMIT, i] / par[K_V, i]
         u_max[i] = 1.0 if v > 1.0 else v  # (NumPy's minimum: a NaN stays)

@@ -131,11 +131,12 @@ class HeadServo:
         """True once the final approach closes on the laser."""
         return self.target is not None
 
-    def record(self, t: float, q: np.ndarray, swing: list[float] | None = None) -> None:
-        """The encoder head estimate at ``t`` (s) from joints ``q`` and, where the head
-        has a swing sensor, its swing angles ``swing`` (rad; :func:`swing_offset` with
-        :attr:`arms`)."""
-        x, y, _ = self.kin.tip(q).tolist()
+    def record(self, t: float, q: np.ndarray, swing: list[float] | None = None,
+               tip: np.ndarray | None = None) -> None:
+        """The encoder head estimate at ``t`` (s) from joints ``q`` (their hanging point
+        ``tip`` in m, where known) and, where the head has a swing sensor, its swing angles
+        ``swing`` (rad; :func:`swing_offset` with :attr:`arms`)."""
+        x, y, _ = (self.kin.tip(q) if tip is None else tip).tolist()
         heading = float(q[1])
         ox, oy, _ = (swing_offset(swing, heading, self.arms).tolist() if swing is not None
                      else (0.0, 0.0, 0.0))

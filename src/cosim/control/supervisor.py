@@ -59,6 +59,10 @@ class MissionSupervisor:
     laser_fixes: int = 0
     #: the head's swing angles (rad: about the tip pin, sideways) where a sensor gives them
     swing: list[float] | None = None
+    #: this control period's measured joints (the array given to :meth:`update`) and their
+    #: hanging point (m, {0}; read-only), where the caller computed it; None: by the
+    #: kinematics
+    measured: tuple[np.ndarray, np.ndarray] | None = None
     capture_errors: list[float] = field(default_factory=list)
     t_complete: float | None = None
     #: the run ends this long (s) after the last phase (TerminationRequested); None: it
@@ -167,11 +171,17 @@ class MissionSupervisor:
         self._q_hold = np.asarray(q_hold, float).copy()
         self._log(t, f"mission stopped: {reason}")
 
+    def _tip(self, q: np.ndarray) -> np.ndarray:
+        """The hanging point (m, {0}) at the joints ``q``: :attr:`measured`'s if ``q`` is
+        its joints, else by the kinematics."""
+        m = self.measured
+        return m[1] if m is not None and m[0] is q else self.kin.tip(q)
+
     def _check_ground(self, t: float, q: np.ndarray) -> bool:
         """True (and the mission stopped) when the claws, ``hang_length`` below the
         measured tip, are below the ground: a broken sensor, a mis-signed actuator or an
         implausible target, never a state to grip or drag from."""
-        tip = self.kin.tip(q)
+        tip = self._tip(q)
         claws = tip[2] - float(self.control.get("hang_length", 1.2))
         trees = self.stand.trees
         if self._ground[0] is not trees or self._ground[1] != len(trees):  # (its trees are
@@ -315,7 +325,7 @@ class MissionSupervisor:
                 return self._update(t, q, trunks)
             return self._q_hold, np.zeros(5)
         if kind == "capture":
-            self.servo.record(t, q, self.swing)
+            self.servo.record(t, q, self.swing, self._tip(q))
             target = self.capture_target(self.phase["tree"], trunks)
             if self.servo.engaged:  # close on the laser to a fraction of capture_tol
                 self.planner.tol = min(self.planner.tol, 0.25 * self.servo.capture_tol)
@@ -382,7 +392,7 @@ class MissionSupervisor:
         """The measured tip's distance (m) from ``target`` (m, {0}) at joints ``q``, and
         whether it has settled there: within ``settle_tol`` and slower than
         ``settle_speed`` since the last call (at ``t``, s)."""
-        tip = self.kin.tip(q)
+        tip = self._tip(q)
         err = float(np.linalg.norm(tip - target))
         speed = (float(np.linalg.norm(tip - self._tip_prev[0]) / (t - self._tip_prev[1]))
                  if self._tip_prev is not None and t > self._tip_prev[1] else np.inf)

@@ -224,13 +224,6 @@ class BoomKinematics(LinkageSetup, CylinderMap, BodyPoses):
         """Pose (4, 4) of the hanging point in {0}: base T1 T2 T3 T4 T5 tool (paper eq. 13)."""
         return self._frames(q)[6].copy()
 
-    def remember_frames(self, q: np.ndarray, frames: np.ndarray) -> None:
-        """Keep ``frames`` (7, 4, 4; not to be modified), the frames of the joints ``q`` (5,;
-        float64, within their checked range) that a caller's kernel computed
-        (:func:`~cosim.kinematics.step_kernel.pose_frames`), for :meth:`frames` and
-        :meth:`tip` at ``q``."""
-        remember(self._frame_cache, q.tobytes(), frames)
-
     def tip(self, q: np.ndarray) -> np.ndarray:
         """Position (3,) in {0} (m) of the hanging point: :meth:`forward`'s translation."""
         return self._frames(q)[6, :3, 3].copy()
