@@ -132,12 +132,9 @@ class BoomController(Component):
     def do_step(self, t: float, h: float) -> bool:
         q, tip = np.empty(5), np.empty(3)  # (new: the supervisor may keep them)
         sup = self.supervisor
-        if measure_joints(self._in, self.kin.joint_limits, *self.kin._chain, self._frames, q,
-                          tip):
-            tip.flags.writeable = False
-            sup.measured = (q, tip)
-        else:
-            sup.measured = None
+        ok = measure_joints(self._in, self.kin.joint_limits, *self.kin._chain, self._frames, q,
+                            tip)
+        sup.measured = (q, tip) if ok else None
         n_tr = 5 + len(SLOT) * N_TRUNKS
         trunks = self._trunks(self._slots)
         if sup.t_aborted is not None and t >= sup.t_aborted + self.end_after_stop:

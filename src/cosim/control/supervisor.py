@@ -60,8 +60,8 @@ class MissionSupervisor:
     #: the head's swing angles (rad: about the tip pin, sideways) where a sensor gives them
     swing: list[float] | None = None
     #: this control period's measured joints (the array given to :meth:`update`) and their
-    #: hanging point (m, {0}; read-only), where the caller computed it; None: by the
-    #: kinematics
+    #: hanging point (m, {0}; not to be modified), where the caller computed it; None: by
+    #: the kinematics
     measured: tuple[np.ndarray, np.ndarray] | None = None
     capture_errors: list[float] = field(default_factory=list)
     t_complete: float | None = None
