@@ -1,5 +1,6 @@
 """The master's fast path: fixed step, zero-order hold, no algebraic loop and no interface
-stiffness; ``y`` is updated in place, each unit's inputs a scalar copy or one gather."""
+stiffness; ``y`` is updated in place, each unit's inputs a scalar copy, one take (all its
+inputs plainly connected, in order) or one gather."""
 
 from __future__ import annotations
 
@@ -28,8 +29,11 @@ class FastPath:
             plain = not u.scaled and not u.shifted
             # one plain connection: a scalar copy, the cheapest exchange
             scalar = (int(u.dst[0]), int(u.src[0])) if plain and u.src.size == 1 else None
-            self._fast.append((u, None if bound is None else bound[0], scalar,
-                               u.src.size > 0 and scalar is None, u.rate))  # fmt: skip
+            # every input plainly connected, in order: one take into the inputs
+            whole = plain and scalar is None and np.array_equal(u.dst, np.arange(u.u.size))
+            gather = 2 if whole else int(u.src.size > 0 and scalar is None)
+            self._fast.append((u, None if bound is None else bound[0], scalar, gather,
+                               u.rate))  # fmt: skip
 
     def _fast_attempt(self, t: float, h: float) -> None:
         """The fixed-step, zero-order-hold case without loops or interface stiffness: ``y``
@@ -46,6 +50,8 @@ class FastPath:
                 big_h = h
             if scalar is not None:
                 u.u[scalar[0]] = y_in[scalar[1]]
+            elif gather == 2:
+                y_in.take(u.src, out=u.u)
             elif gather:
                 u.u[u.dst] = u.convert(y_in[u.src])
             if step is not None:
