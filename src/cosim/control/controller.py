@@ -135,12 +135,12 @@ class BoomController(Component):
         ok = measure_joints(self._in, self.kin.joint_limits, *self.kin._chain, self._frames, q,
                             tip)
         sup.measured = (q, tip) if ok else None
-        n_tr = 5 + len(SLOT) * N_TRUNKS
         trunks = self._trunks(self._slots)
         if sup.t_aborted is not None and t >= sup.t_aborted + self.end_after_stop:
             raise TerminationRequested(f"{self.name}: the mission stopped at t = "
                                        f"{sup.t_aborted:.2f} s ({sup.aborted}); the run ends "
                                        f"{self.end_after_stop:g} s later", t)  # fmt: skip
+        n_tr = 5 + len(SLOT) * N_TRUNKS
         if self.force_feedback:
             sup.swing = self._in[n_tr + 10:n_tr + 12].tolist()
         q_des, qdot = sup.update(t, q, trunks)

@@ -51,7 +51,7 @@ class FastPath:
             if scalar is not None:
                 u.u[scalar[0]] = y_in[scalar[1]]
             elif gather == 2:
-                y_in.take(u.src, out=u.u)
+                y_in.take(u.src, out=u.u, mode="clip")  # (valid indices: no check)
             elif gather:
                 u.u[u.dst] = u.convert(y_in[u.src])
             if step is not None:
