@@ -116,6 +116,8 @@ class MissionSupervisor:
         self.capture_laser: list[tuple[float, float, float]] = []
         #: (tree, grip height in m) -> the stand's trunk axis point there (m, world)
         self._grip_points: dict[tuple[str, float], np.ndarray] = {}
+        #: capture targets (their bytes) found within reach (the boom's reach is fixed)
+        self._reachable: set[bytes] = set()
         for i, ph in enumerate(self.phases):
             kind = ph.get("kind")
             if kind not in self.phase_kinds:
@@ -241,8 +243,13 @@ class MissionSupervisor:
         """The capture target of ``tree_name``; :class:`LimitError` naming the blocking
         joint or cylinder limits when the boom cannot reach it from here."""
         target = self.capture_target(tree_name, trunks)
+        key = target.tobytes()
+        if key in self._reachable:  # (a phase's entry checks the target checked at the start)
+            return target
         reach = self.kin.reachability(target, locked=self.held, tol=1e-3)
-        if not reach:
+        if reach:
+            self._reachable.add(key)
+        else:
             raise LimitError(
                 f"tree {tree_name!r}: capture point {np.round(target, 2).tolist()} m is out of "
                 f"reach by {reach.error:.2f} m ({'; '.join(reach.blocking)}); move the chassis "
