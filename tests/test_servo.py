@@ -229,10 +229,10 @@ def test_median_is_numpys() -> None:
 
 
 def test_a_held_scan_not_taken_is_not_placed_again_unless_its_records_change() -> None:
-    """A scan held over many periods before the hand-over, its returns before, at and
-    after the recorded times, one held until the records it was placed from leave the
-    history: the servo's answers and target equal those of a servo that places every scan
-    afresh."""
+    """Scans held over many periods before and after the hand-over, their returns before,
+    at and after the recorded times, one held until the records it was placed from leave
+    the history, some without the trunk: the servo's answers and target equal those of a
+    servo that places every scan afresh."""
     from cosim.control.servo import HeadServo
     from cosim.kinematics import BoomKinematics
 
@@ -259,6 +259,8 @@ def test_a_held_scan_not_taken_is_not_placed_again_unless_its_records_change() -
             u = 1.6 - 0.001 * k  # the trunk nears the head: handed over late in the run
             rows = np.array([[0.0, 0.0, 0.0, 0.12, u, 0.1, 0.0, t_s],
                              [0.0, 0.0, 0.0, 0.3, 0.5, -0.4, 0.0, t_s]])
+            if k >= 800 and k % 20:  # after the hand-over, scans without the trunk too
+                rows = rows[1:]
             rows.flags.writeable = False
         for n, servo in enumerate(servos):
             servo.record(t, q)

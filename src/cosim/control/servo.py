@@ -95,8 +95,9 @@ class HeadServo:
     _times: deque = field(default_factory=lambda: deque(maxlen=400))
     #: the estimates recorded since the start (the history keeps the last 400)
     _recorded: int = 0
-    #: the last scan not taken before the hand-over: its rows, the other inputs of
-    #: :meth:`measure` and the oldest record (counted from the first) that placed a row
+    #: the last scan not taken: its rows, the other inputs of :meth:`measure` (the
+    #: reference point, the last sample's time) and the oldest record (counted from the
+    #: first) that placed a row
     _unseen: tuple | None = None
     #: the designated trunk's scans: time (s), m x, y (m), head-to-trunk in {0} x, y (m),
     #: 1 if the planned tip was slower than SLOW then, the fitted radius (m), the beam's
@@ -168,13 +169,14 @@ class HeadServo:
         if not len(rows) or not self._history or \
                 (self.samples and float(rows[:, 7].max()) <= self.samples[-1][0]):
             return False  # the laser holds its last scan
-        inputs = (float(guess[0]), float(guess[1]), radius, match, radius_tol, self.mount,
-                  self.handover)
-        unseen = self._unseen
-        if self.target is None and unseen is not None and rows is unseen[0] and \
-                inputs == unseen[1] and unseen[2] >= self._recorded - len(self._times):
-            return False  # the same scan, placed from the same (kept) records, not taken
         ref = self.target if self.target is not None else np.asarray(guess[:2], float)
+        inputs = (float(ref[0]), float(ref[1]), radius, match, radius_tol, self.mount,
+                  self.handover, self.target is None,
+                  self.samples[-1][0] if self.samples else -math.inf)
+        unseen = self._unseen
+        if unseen is not None and rows is unseen[0] and inputs == unseen[1] and \
+                unseen[2] >= self._recorded - len(self._times):
+            return False  # the same scan, placed from the same (kept) records, not taken
         placed = []  # per row: time, m x, y, head-to-trunk x, y, beam x, y
         used = self._recorded  # the oldest record placing a row (counted from the first)
         for _, _, _, _, u, v, _, t_s in rows.tolist():
@@ -189,10 +191,10 @@ class HeadServo:
                            (c * bu - sn * bv) / b, (sn * bu + c * bv) / b))
         k = pick_trunk([p[1:3] for p in placed], rows[:, 3].tolist(), ref, radius, match,
                        radius_tol)
-        # a scan not taken before the hand-over gives the same answer until a newer record
+        # a scan not taken gives the same answer to the same inputs until a newer record
         # would place a row nearer (none while the newest is past every row's time) or the
         # oldest record used leaves the history
-        if self.target is None and self._times[-1] >= max(p[0] for p in placed):
+        if self._times[-1] >= max(p[0] for p in placed):
             self._unseen = (rows, inputs, used)
         if k is None or (self.samples and placed[k][0] <= self.samples[-1][0]):
             return False
