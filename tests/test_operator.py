@@ -153,3 +153,28 @@ def test_cli_rejects_a_bad_script_and_both_operator_flags(tmp_path: Path) -> Non
     r = subprocess.run([*base, "--operator", "--operator-script", str(bad)],
                        capture_output=True, text=True, env=env)
     assert r.returncode == 2 and "give one" in r.stderr
+
+
+@pytest.mark.timeout(300)
+def test_a_script_unstable_at_the_default_step_is_run_again_finer(tmp_path: Path) -> None:
+    """Levers reversed blindly at full fidelity: at 10 ms the held pitch joint's loop chatters
+    (the watchdog stops the run at 2.55 s); a script can be replayed, so the run climbs the
+    step ladder like the mission and completes at 5 ms, and its error bar comes from the same
+    script at 2 ms (a live page's session cannot be replayed: it stops)."""
+    rows = [{"t": 0.2, "input": {"ext": 1, "jib": -1}},
+            {"t": 2.0, "input": {"ext": -1, "jib": 1}}, {"t": 3.0, "input": {"end": 1}}]
+    script = tmp_path / "blind.json"
+    script.write_text(json.dumps(rows))
+    run = run_mission(out_dir=tmp_path / "run", fidelity="cosim", plots=False,
+                      operator=InputScript.load(script))
+    info = json.loads((tmp_path / "run" / "run.json").read_text())
+    first, last = info["refinement"]["rungs"][0], info["refinement"]["rungs"][-1]
+    assert (first["step_s"], first["status"]) == (0.01, "unstable")
+    assert "oscillation" in first["failure"] and first["t_end_s"] < 3.0
+    assert (last["step_s"], last["status"]) == (0.005, "completed")
+    assert run.result.status == "completed" and run.result.stats.t_end >= 3.0
+    est = info["error_estimate"]
+    assert est["companion"]["status"] == "completed" and est["same_events"]
+    for folder in ("run", "run/error_bar"):  # both driven by the script's inputs
+        log = json.loads((tmp_path / folder / "operator.json").read_text())
+        assert [r["t"] for r in log][:3] == [0.2, 2.0, 3.0]

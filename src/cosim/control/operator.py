@@ -97,7 +97,11 @@ def as_dict(u: np.ndarray) -> dict[str, float]:
 
 
 class InputScript:
-    """A sequence of inputs (times in s, ascending), each held until the next."""
+    """A sequence of inputs (times in s, ascending), each held until the next. Replayable:
+    the same inputs at the same times however often it is asked, so a run it drives can be
+    run again at a finer step (a live page's input cannot)."""
+
+    replayable = True
 
     def __init__(self, times: list[float], inputs: list[np.ndarray]) -> None:
         self.times, self.inputs = list(times), [np.asarray(u, float) for u in inputs]

@@ -267,8 +267,9 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
     ``overrides`` may hold keys of the hydraulics file (``hydraulics.supply.dp_margin``,
     :mod:`cosim.mission.hydraulics_set`): the run reads its changed copy in ``out_dir``.
     ``operator``: an input source (:mod:`cosim.control.operator`) driving the run in place
-    of the phases (:mod:`cosim.mission.operated`); such a run is neither refined nor
-    error-barred, its inputs go to ``operator.json``."""
+    of the phases (:mod:`cosim.mission.operated`), its inputs going to ``operator.json``; a
+    replayable one (a script) is refined and error-barred as the mission is, a live one
+    neither."""
     overrides, hyd = hydraulics_set.split(overrides or {})
     sc = load_scenario(scenario)
     if overrides:
@@ -284,8 +285,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         dog.check()
     fid = fidelity or sc["simulation"].get("fidelity", "cosim")
     steps = _rungs(sc)
-    if operator is not None:
-        refine, error_bar = False, False
+    if operator is not None and not getattr(operator, "replayable", False):
+        refine, error_bar = False, False  # a live session cannot be run again
     rungs = steps if refine is not False else steps[:1]
     tolerance = tolerances(sc["simulation"].get("tolerance", {}),
                            f"{sc.path.name}: simulation.tolerance")
@@ -330,7 +331,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
                                                          and fid != "kinematic"))
             if (error_bar or suspect) and result.status not in (UNSTABLE, FAILED):
                 est, companion_run, fine_rung = _error_bar(sc, fid, out, dog, model_files,
-                                                           run, steps, rung)
+                                                           run, steps, rung, operator)
                 result.info["error_estimate"] = est
                 limit = tolerance or (SUSPECT_TOLERANCE if suspect else {})
                 missed = est["missed"] = missed_tolerances(est, limit)
@@ -376,13 +377,13 @@ def _interrupted_report(exc: KeyboardInterrupt, plots: bool, drawer: Drawer) -> 
 
 def _error_bar(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
                model_files: dict[str, Any], run: MissionRun, rungs: list[Rung],
-               final: Rung) -> tuple[dict[str, Any], MissionRun, Rung]:
-    """The final run's error estimate from a companion run at the next finer rung, the
-    companion run and its rung."""
+               final: Rung, operator: Any = None) -> tuple[dict[str, Any], MissionRun, Rung]:
+    """The final run's error estimate from a companion run at the next finer rung (driven
+    by the same replayable ``operator``, if any), the companion run and its rung."""
     fine_rung = companion(rungs, final)
     folder = prepare_out(out / "error_bar", "error-bar run folder")
     fine = _run_rung(sc.with_overrides(_rung_keys(sc, fine_rung)), fid, folder, dog, None,
-                     None, None, model_files, None)
+                     None, None, model_files, None, operator)
     return estimate_errors(run, fine, final, fine_rung), fine, fine_rung
 
 
