@@ -12,7 +12,7 @@ extension's 28 Hz stick-slip into chatter that spreads to the other cylinders.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, MutableSequence, Sequence
 
 import numpy as np
 
@@ -45,13 +45,21 @@ class ForceLaws:
         self._base = None
 
     def pushes(self, s: Sequence[float], s_dot: Sequence[float]) -> dict[int, float]:
-        """Before a solver step at ``s``, ``s_dot`` (by actuator index): the pushes of the
-        actuators with a law, in place of those at the macro step's start; none at its first
-        solver step (there the laws' values at s0, s_dot0 are taken)."""
-        now = {i: law(float(s[i]), float(s_dot[i])) for i, law in self.laws.items()}
+        """:meth:`follow` as a dict: the pushes of the actuators with a law by index (none
+        at the macro step's first solver step)."""
+        push: dict[int, float] = {}
+        self.follow(s, s_dot, push)
+        return push
+
+    def follow(self, s: Sequence[float], s_dot: Sequence[float],
+               push: MutableSequence[float] | dict[int, float]) -> None:
+        """Before a solver step at ``s``, ``s_dot`` (by actuator index): into ``push`` the
+        pushes of the actuators with a law, in place of those at the macro step's start;
+        none at its first solver step (there the laws' values at s0, s_dot0 are taken)."""
         if self._base is None:
-            self._base = now
-            return {}
-        push, d, v0, base = self._push, self._d, self._v0, self._base
-        return {i: push[i] + f - base[i] + d[i] * (float(s_dot[i]) - v0[i])
-                for i, f in now.items()}  # fmt: skip
+            self._base = {i: law(float(s[i]), float(s_dot[i])) for i, law in self.laws.items()}
+            return
+        push0, d, v0, base = self._push, self._d, self._v0, self._base
+        for i, law in self.laws.items():
+            v = float(s_dot[i])
+            push[i] = push0[i] + law(float(s[i]), v) - base[i] + d[i] * (v - v0[i])

@@ -26,11 +26,7 @@ import numpy as np
 from cosim.errors import SimulationError
 from cosim.kinematics.boom import BoomKinematics
 from cosim.mechanics.data import BodyData
-
-#: rows of A holding the links' J_v and J_w
-_V = np.r_[0:3, 6:9]
-_W = np.r_[3:6, 9:12]
-_EYE = np.eye(3)
+from cosim.mechanics.reduced_kernel import linkage_terms
 
 
 def _rz(angle: float) -> np.ndarray:
@@ -94,36 +90,23 @@ class LinkageInertia:
         """The links' mass matrix M_L (5, 5), generalized force (5,) (weight and velocity
         products; N, N m) and the rate ratios (3,) d(pin angle)/dtheta4 of the pins G (rocker
         on the main boom), J (coupler on the rocker), K (jib on the coupler) at time ``t``
-        (s), joints ``q``,
-        rates ``q_dot``; ``axes``, ``origins`` (3, 3): world axes and points of the joints
-        theta1..theta3; ``frame3`` (4, 4): the world pose of the main-boom frame {3};
-        ``gravity`` (3,) (m/s^2)."""
+        (s), joints ``q``, rates ``q_dot``; ``axes``, ``origins`` (3, 3): world axes and
+        points of the joints theta1..theta3; ``frame3`` (4, 4): the world pose of the
+        main-boom frame {3}; ``gravity`` (3,) (m/s^2). Compiled
+        (:func:`cosim.mechanics.reduced_kernel.linkage_terms`)."""
         r, r_rate, angle, angle_rate = self.planar(float(q[3]))
-        R3, o3 = frame3[:3, :3], frame3[:3, 3]
-        p = r @ R3.T + o3  # (2, 3) world centres
-        # A (12, 5): per link the rows of J_v and J_w; W (12, 12): their mass and inertia
-        A, W = np.zeros((12, 5)), np.zeros((12, 12))
-        A[_V, :3] = _cross(axes, p[:, None, :] - origins).transpose(0, 2, 1).reshape(6, 3)
-        A[3:6, :3] = A[9:12, :3] = axes.T
-        A[_V, 3] = (r_rate @ R3.T).ravel()
-        A[_W, 3] = np.outer(angle_rate, R3[:, 2]).ravel()
-        force = np.zeros(12)
-        for k in range(2):
-            c, s = math.cos(angle[k]), math.sin(angle[k])
-            R = R3 @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            Iw = R @ self._inertia[k] @ R.T
-            W[6 * k:6 * k + 3, 6 * k:6 * k + 3] = self._mass[k] * _EYE
-            W[6 * k + 3:6 * k + 6, 6 * k + 3:6 * k + 6] = Iw
-            w = A[6 * k + 3:6 * k + 6] @ q_dot
-            wx, wy, wz = w.tolist()
-            lx, ly, lz = (Iw @ w).tolist()  # the angular momentum; its gyroscopic torque:
-            force[6 * k:6 * k + 6] = (*(self._mass[k] * gravity).tolist(),
-                                      wz * ly - wy * lz, wx * lz - wz * lx, wy * lx - wx * ly)
-        if self._A_last is not None and t > self._t_last:
-            force -= W @ ((A - self._A_last) @ q_dot) / (t - self._t_last)
+        A, M, force = np.empty((12, 5)), np.empty((5, 5)), np.empty(5)
+        last = self._A_last
+        dt = t - self._t_last if last is not None and t > self._t_last else 0.0
+        linkage_terms(r, r_rate, angle, angle_rate, np.ascontiguousarray(frame3, dtype=float),
+                      np.ascontiguousarray(axes, dtype=float),
+                      np.ascontiguousarray(origins, dtype=float),
+                      np.ascontiguousarray(q_dot[:5], dtype=float), self._mass, self._inertia,
+                      np.ascontiguousarray(gravity, dtype=float), A if last is None else last,
+                      dt, A, M, force)
         self._A_last, self._t_last = A, t
-        ratios = np.array([angle_rate[0], angle_rate[1] - angle_rate[0], 1.0 - angle_rate[1]])
-        return A.T @ W @ A, A.T @ force, ratios
+        psi_dot, chi_dot = angle_rate.tolist()
+        return M, force, np.array([psi_dot, chi_dot - psi_dot, 1.0 - chi_dot])
 
     def energy(self, q: np.ndarray, q_dot: np.ndarray, axes: np.ndarray, origins: np.ndarray,
                frame3: np.ndarray, gravity: np.ndarray) -> float:

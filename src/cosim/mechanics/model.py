@@ -31,6 +31,7 @@ own modules, mixed into it; the body kinematics in numpy are :mod:`cosim.mechani
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -257,7 +258,7 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         converged slowly. Exudyn still renews it within a step that converges badly."""
         if self._solver is None:
             self.start(t, min(h, self.options.max_step))
-        n = max(1, int(np.ceil(h / self.options.max_step - 1e-9)))
+        n = max(1, math.ceil(h / self.options.max_step - 1e-9))
         self._follow_laws = n > 1 and bool(self._laws)
         it, h_step = self._it, h / n
         self._keep_jacobian = (not self._jacobian_stale and h_step == self._jacobian_h
@@ -296,8 +297,7 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
         if self._follow_laws:
-            for i, push in self._laws.pushes(*self.actuators()).items():
-                self._push[i] = push
+            self._laws.follow(*self.actuators(), self._push)
         if self._ramping:
             self._set_forces(t - self._t_macro)
         self._moves += 1  # the coming solver step moves the state

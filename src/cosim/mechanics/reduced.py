@@ -34,12 +34,22 @@ import numpy as np
 from cosim.errors import ModelError, SimulationError
 from cosim.kinematics.boom import BoomKinematics
 from cosim.kinematics.layout import PINS
+from cosim.kinematics.linkage_kernels import cylinders_rates, pack
 from cosim.mechanics.data import HEAD_BODIES, BodyData, MechanicsData
 from cosim.mechanics.force_laws import ForceLaws
 from cosim.mechanics.interrupt import PreStepGuard
 from cosim.mechanics.layout import ACTUATORS
 from cosim.mechanics.linkage_inertia import LinkageInertia
 from cosim.mechanics.model import BoomModel, SolverOptions
+from cosim.mechanics.reduced_kernel import (
+    PUSH,
+    D,
+    K,
+    interface_start,
+    joint_forces,
+    joint_springs,
+    moved,
+)
 from cosim.mechanics.rigid_body import axes_frame
 
 #: the tree's links in order: boom joints, then the head's pins
@@ -96,13 +106,19 @@ class ReducedBoomModel(BoomModel):
         self._laws = ForceLaws()
         self._follow_laws = False
         n = len(ACTUATORS)
-        self._push, self._push_rate = [0.0] * n, [0.0] * n
-        self._k_list, self._d_list = [0.0] * n, [0.0] * n  # the tree's P and D: at step()
-        self._q0_list = self.q0.tolist()
+        self._linkage_p = pack(kin.pitch_law, kin.main_law, kin.jib_law)
+        #: the macro step's interface terms (:mod:`cosim.mechanics.reduced_kernel`); the
+        #: force laws write their pushes into its first row (BoomModel._pre_step)
+        self._w = np.zeros((5, n))
+        self._push = self._w[PUSH]
+        self._zeros = np.zeros(n)
+        # what goes to Exudyn: the tree's joint forces, predicted joints, P and D (8,); the
+        # links' mass matrix (8, 8) and generalized force (8,)
+        self._f, self._x_p, self._P, self._D = (np.zeros(8) for _ in range(4))
+        self._M_links, self._f_links = np.zeros((8, 8)), np.zeros(8)
         self._ramping = True  # the linearization is renewed before every solver step
         self._t_macro = 0.0
         self._stiffness = np.zeros(2 * n)
-        self._stiffness_list = [0.0] * (2 * n)
         self._jacobian_h = 0.0
         self._jacobian_iteration = self._jacobian_tolerance = np.zeros(n)
         self._jacobian_stale = True
@@ -189,18 +205,13 @@ class ReducedBoomModel(BoomModel):
         return com, R @ data.inertia @ R.T
 
     # ------------------------------------------------------------------ actuation
-    def _law_state(self, q: list[float]) -> tuple[list[float], list[float]]:
-        """Cylinder variables c (m, rad) and rates dc_i/dq_i at joints ``q`` (5 floats) by
-        the kinematics' compiled linkage (no range check: an end stop may push a joint
-        slightly past its range); :class:`SimulationError` where the linkage cannot be
-        assembled."""
-        c, r = self._cylinders(np.array(q))
-        return c.tolist(), r.tolist()
-
     def _cylinders(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_law_state` as arrays (5,), (5,) at joints ``q`` (5,; float64)."""
+        """Cylinder variables c (5,) (m, rad) and rates dc_i/dq_i (5,) at joints ``q`` (5,;
+        float64) by the kinematics' compiled linkage (no range check: an end stop may push a
+        joint slightly past its range); :class:`SimulationError` where the linkage cannot be
+        assembled."""
         c, r = np.empty(5), np.empty(5)
-        self.kin.cylinder_state_into(np.ascontiguousarray(q, dtype=float), c, r)
+        cylinders_rates(self._linkage_p, np.ascontiguousarray(q, dtype=float), c, r)
         if not math.isfinite(c[0] + c[2] + c[3]):
             raise SimulationError(f"the jib linkage cannot be assembled at q = {q.tolist()}")
         return c, r
@@ -210,75 +221,60 @@ class ReducedBoomModel(BoomModel):
                       force_rate: np.ndarray | None = None) -> None:  # fmt: skip
         """As :meth:`BoomModel.set_actuators`: actuator i pushes with ``force[i] +
         force_rate[i] tau - stiffness[i] (s_i - s0[i]) - damping[i] (s_dot_i - s_dot0[i])``."""
-        n = len(ACTUATORS)  # in plain floats, the same arithmetic as on arrays
-        k = np.asarray(stiffness, dtype=float).tolist()
-        d = [0.0] * n if damping is None else np.asarray(damping, dtype=float).tolist()
-        v0 = [0.0] * n if s_dot0 is None else np.asarray(s_dot0, dtype=float).tolist()
-        push = [f + k_i * s + d_i * v for f, k_i, s, d_i, v in zip(
-            np.asarray(force, dtype=float).tolist(), k, np.asarray(s0, dtype=float).tolist(),
-            d, v0, strict=True)]
-        rate = [0.0] * n if force_rate is None else np.asarray(force_rate, dtype=float).tolist()
-        self._push, self._push_rate = push, rate
-        self._laws.start(push, d, v0)
-        if [*k, *d] != self._stiffness_list:
-            self._stiffness_list = [*k, *d]
-            self._stiffness = np.array(self._stiffness_list)
-            self._k_list, self._d_list = k, d
+        def vector(a: np.ndarray | None) -> np.ndarray:
+            return self._zeros if a is None else np.ascontiguousarray(a, dtype=float)
+
+        w, d, v0 = self._w, vector(damping), vector(s_dot0)
+        if interface_start(vector(force), vector(stiffness), vector(s0), d, v0,
+                           vector(force_rate), w):
+            self._stiffness = np.concatenate((w[K], w[D]))
             if self._interface_moved():
                 self._jacobian_stale = True
+        self._laws.start(w[PUSH], d, v0)
 
     def _set_joint_springs(self) -> None:
         """The tree's joint P and D: k r^2, d r^2 and the pin friction (r of the macro
         step's start)."""
-        self._rates_list = rates = self._rates.tolist()  # (plain floats: the same bits)
-        r2 = [r * r for r in rates]
-        P = [k * x for k, x in zip(self._k_list, r2, strict=True)] + [0.0, 0.0, 0.0]
-        D = self._pin_damping.tolist()
-        for i, (d, x) in enumerate(zip(self._d_list, r2, strict=True)):
-            D[i] += d * x
-        D[3] = self._d_list[3] * r2[3] + self.mech.joint_damping * (1.0 + self._pin_ratio2)
+        joint_springs(self._w, self._rates, self._pin_damping, self.mech.joint_damping,
+                      self._pin_ratio2, self._P, self._D)
         set_par = self.mbs.SetObjectParameter
-        set_par(self._tree, "jointPControlVector", P)
-        set_par(self._tree, "jointDControlVector", D)
+        set_par(self._tree, "jointPControlVector", self._P)
+        set_par(self._tree, "jointDControlVector", self._D)
 
     def _set_forces(self, tau: float) -> None:
         """The joint forces at ``tau`` (s) into the macro step: r_i (push_i - k_i c_i) with
         c_i linearized about the predicted end of the coming solver step."""
-        x, v = (a[:5].tolist() for a in self._joint_state()[:2])
-        h = self._h_solver
-        x_p = [a + h * b for a, b in zip(x, v, strict=True)]
-        c, r = self._law_state([a + b for a, b in zip(x_p, self._q0_list, strict=True)])
+        x, v = self._joint_state()[:2]
         # the damper d r^2 of the P-D terms holds r of the macro step's start: the rest here
-        f = [ri * (push + rate * tau - k * ci) - d * (ri * ri - rm * rm) * vi
-             for ri, ci, push, rate, k, d, rm, vi in zip(
-                 r, c, self._push, self._push_rate, self._k_list, self._d_list,
-                 self._rates_list, v, strict=True)]
+        if not joint_forces(self._linkage_p, x, v, self.q0, self._h_solver, tau, self._w,
+                            self._f, self._x_p):
+            raise SimulationError("the jib linkage cannot be assembled at q = "
+                                  f"{(self._x_p[:5] + self.q0).tolist()}")
         set_par = self.mbs.SetObjectParameter
-        set_par(self._tree, "jointForceVector", f + [0.0, 0.0, 0.0])
-        set_par(self._tree, "jointPositionOffsetVector", x_p + [0.0, 0.0, 0.0])
+        set_par(self._tree, "jointForceVector", self._f)
+        set_par(self._tree, "jointPositionOffsetVector", self._x_p)
 
     def _update_macro(self, t: float) -> None:
         """At a macro step's start: the rates r_i of the joint springs and, once the joints
         moved by ``link_pose_change`` or their rates by ``link_rate_change`` since the last
         time, the linkage's pin ratios and the links' mass matrix and generalized force."""
         x, v, _, self._rates = self._joint_state()
-        x, v = x[:5], v[:5]
-        q = x + self.q0
         last = self._link_at
-        if (last is not None and np.abs(x - last[0]).max() <= self.link_pose_change
-                and np.abs(v - last[1]).max() <= self.link_rate_change):
+        if last is not None and not moved(x, v, *last, self.link_pose_change,
+                                          self.link_rate_change):
             self._set_joint_springs()
             return
-        self._link_at = x, v
+        self._link_at = x, v  # (the read state's arrays: not modified)
         axes, origins, frame3 = self._main_chain()
-        M5, f5, ratios = self.linkage.terms(t, q, v, axes, origins, frame3, self.gravity)
+        M5, f5, ratios = self.linkage.terms(t, x[:5] + self.q0, v[:5], axes, origins, frame3,
+                                            self.gravity)
         self._pin_ratio2 = float(ratios @ ratios)
         self._set_joint_springs()
-        M, f = np.zeros((8, 8)), np.zeros(8)
+        M, f = self._M_links, self._f_links
         M[:5, :5], f[:5] = M5, f5
         set_par = self.mbs.SetObjectParameter
         set_par(self._links, "massMatrix", M)
-        set_par(self._links, "forceVector", f.tolist())
+        set_par(self._links, "forceVector", f)
 
     def _main_chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World axes (3, 3) and points (3, 3) of the joints theta1..theta3 and the world
@@ -303,7 +299,7 @@ class ReducedBoomModel(BoomModel):
     def step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h`` (s); :meth:`BoomModel.step` after renewing the
         macro step's joint springs and linkage terms."""
-        h_solver = h / max(1, int(np.ceil(h / self.options.max_step - 1e-9)))
+        h_solver = h / max(1, math.ceil(h / self.options.max_step - 1e-9))
         if self._solver is None:
             self.start(t, h_solver)
         self._h_solver = h_solver
