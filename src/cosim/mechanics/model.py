@@ -128,10 +128,10 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         #: whether the coming macro step follows the force laws: only with more than one
         #: solver step (its first takes the laws' values at the step's start as they are)
         self._follow_laws = False
-        self._stiffness = np.zeros(2 * len(ACTUATORS))  # interface stiffness and damping
+        self._stiffness = [0.0] * (2 * len(ACTUATORS))  # interface stiffness and damping
         self._jacobian_h = 0.0
         #: k + 2 d / h of the interface when the Newton matrix was made, and 5 % of it
-        self._jacobian_iteration = self._jacobian_tolerance = np.zeros(len(ACTUATORS))
+        self._jacobian_iteration = self._jacobian_tolerance = [0.0] * len(ACTUATORS)
         self._jacobian_stale = True
         self._keep_jacobian = False
         #: called with the end time of every coming solver step (s): prescribed motion,
@@ -174,7 +174,7 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
             set_par(*self._actuator_parameters[j], values[j])
         self._actuator_values = values
         if changed:
-            self._stiffness = np.array([*k, *d])
+            self._stiffness = [*k, *d]
             if self._interface_moved():
                 self._jacobian_stale = True
 
@@ -197,13 +197,16 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
     def _interface_moved(self) -> bool:
         """Whether the interface stiffness or damping in the iteration matrix, k + 2 d / h,
         moved by more than 5 % since the Newton matrix was made."""
-        now = self._iteration_stiffness()
-        return bool((np.abs(now - self._jacobian_iteration) > self._jacobian_tolerance).any())
+        return any(abs(now - then) > tol for now, then, tol in zip(
+            self._iteration_stiffness(), self._jacobian_iteration, self._jacobian_tolerance,
+            strict=True))
 
-    def _iteration_stiffness(self) -> np.ndarray:
-        """k + 2 d / h of the interface (h: the solver step of the Newton matrix)."""
-        n = len(ACTUATORS)
-        return self._stiffness[:n] + 2.0 * self._stiffness[n:] / max(self._jacobian_h, 1e-12)
+    def _iteration_stiffness(self) -> list[float]:
+        """k + 2 d / h of the interface (h: the solver step of the Newton matrix; plain
+        floats)."""
+        n, h = len(ACTUATORS), max(self._jacobian_h, 1e-12)
+        return [k + 2.0 * d / h for k, d in zip(self._stiffness[:n], self._stiffness[n:],
+                                                strict=True)]
 
     def attach_payload(self, mass: float, com: np.ndarray, inertia: np.ndarray) -> None:
         """Rigidly add a gripped trunk to the head: ``mass`` (kg), ``com`` (m) and ``inertia``
@@ -281,8 +284,8 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         if it.newtonJacobiCount != jacobians:
             self._jacobian_h, self._jacobian_stale = h_step, False
             self._jacobian_iteration = self._iteration_stiffness()
-            self._jacobian_tolerance = self.jacobian_stiffness_change * np.abs(
-                self._jacobian_iteration)
+            change = self.jacobian_stiffness_change
+            self._jacobian_tolerance = [change * abs(x) for x in self._jacobian_iteration]
         if not ok:
             raise SimulationError(f"Exudyn step at t = {t:.9g} s, h = {h:g} s failed: "
                                   f"{self._failure or self._solver.GetErrorString()}")
@@ -297,7 +300,7 @@ class BoomModel(ModelBuilder, Readout, JointLocks):
         """Exudyn pre-step hook (``t``: the end of the coming solver step): the forces of
         the ramp there; keep the Newton matrix at the first step of :meth:`step`."""
         if self._follow_laws:
-            self._laws.follow(*self.actuators(), self._push)
+            self._laws.follow(*self._law_inputs(), self._push)
         if self._ramping:
             self._set_forces(t - self._t_macro)
         self._moves += 1  # the coming solver step moves the state

@@ -185,9 +185,15 @@ class Readout:
         """Actuator values s (m, rad) and rates s_dot (m/s, rad/s) as in :meth:`readout`,
         computing only these (a third of its cost), or the last read-out's while the state
         has not moved since."""
+        s, s_dot = self._law_inputs()
+        return np.array(s), np.array(s_dot)
+
+    def _law_inputs(self) -> tuple[list[float], list[float]]:
+        """:meth:`actuators` as lists of floats (the force laws' s, s_dot before a solver
+        step); not to be modified."""
         moves, read = self._act_read
         if moves == self._moves:
-            return np.array(read[:5]), np.array(read[5:])
+            return read[:5], read[5:]
         d = self._read(self._sparse_act, self._dot_act_a, self._dot_act_b)[1]
         s, s_dot = [0.0] * 5, [0.0] * 5
         for j, slot in enumerate(self._cyl_slots):
@@ -197,7 +203,7 @@ class Readout:
         s[1] = wrap_near_one(math.atan2(d[9], d[8]) - self._theta_offsets[1],
                              float(self._q_last[1]))
         s_dot[1] = d[10]
-        return np.array(s), np.array(s_dot)
+        return s, s_dot
 
     def head(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.

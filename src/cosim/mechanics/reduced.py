@@ -118,9 +118,9 @@ class ReducedBoomModel(BoomModel):
         self._M_links, self._f_links = np.zeros((8, 8)), np.zeros(8)
         self._ramping = True  # the linearization is renewed before every solver step
         self._t_macro = 0.0
-        self._stiffness = np.zeros(2 * n)
+        self._stiffness = [0.0] * (2 * n)
         self._jacobian_h = 0.0
-        self._jacobian_iteration = self._jacobian_tolerance = np.zeros(n)
+        self._jacobian_iteration = self._jacobian_tolerance = [0.0] * n
         self._jacobian_stale = True
         self._keep_jacobian = False
         self._rates = self._cylinders(self.q0)[1]  # r_i of the macro step's P and D
@@ -227,7 +227,7 @@ class ReducedBoomModel(BoomModel):
         w, d, v0 = self._w, vector(damping), vector(s_dot0)
         if interface_start(vector(force), vector(stiffness), vector(s0), d, v0,
                            vector(force_rate), w):
-            self._stiffness = np.concatenate((w[K], w[D]))
+            self._stiffness = w[K].tolist() + w[D].tolist()
             if self._interface_moved():
                 self._jacobian_stale = True
         self._laws.start(w[PUSH], d, v0)
@@ -368,8 +368,13 @@ class ReducedBoomModel(BoomModel):
 
     def actuators(self) -> tuple[np.ndarray, np.ndarray]:
         """Actuator values s (m, rad) and rates s_dot (m/s, rad/s) from the joints."""
+        c, s_dot = self._law_inputs()
+        return c.copy(), s_dot
+
+    def _law_inputs(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`actuators` for the force laws before a solver step; not to be modified."""
         _, v, c, r = self._joint_state()
-        return c.copy(), r * v[:5]
+        return c, r * v[:5]
 
     def readout(self) -> np.ndarray:
         """All measurements (23,) as :meth:`BoomModel.readout`: actuator values and rates,
