@@ -10,7 +10,7 @@ import exudyn as exu
 import numpy as np
 
 from cosim.kinematics.linkage import wrap_near_one
-from cosim.mechanics.readout_kernel import read_vectors, sparse_columns
+from cosim.mechanics.readout_kernel import read_out, read_vectors, sparse_columns
 from cosim.mechanics.rigid_body import (
     OMEGA_FORM,
     Snapshot,
@@ -122,10 +122,10 @@ class Readout:
                 + pairs("z_jib", "o45") + pairs("z_pitch", "w_slew", rate=True)
                 + pairs("ex", "ex") + pairs("u", "ex") + pairs("u", "ey") + pairs("u", "up"))
         self._dot_a, self._dot_b = np.array(dots).T
-        self._cyl_slot = np.array(sorted(self.cyl_ends))
-        self._cyl_slots = self._cyl_slot.tolist()
+        self._cyl_slots = sorted(self.cyl_ends)
         self._theta_offsets, self._d5_offset = self.kin.dh[:4, 0].tolist(), float(self.kin.dh[4, 1])
-        self._cyl_rate_slot = 5 + self._cyl_slot
+        self._layout = np.array([*self._cyl_slots, self._head_row, self._head_rate_row])
+        self._offsets = np.array([*self._theta_offsets, self._d5_offset, self.hi_offset])
         # the actuators alone (the force laws' s, s_dot at every solver step): cylinder
         # spans and rates, the slew angle from the column's x axis, the slew rate
         act = [first["cyl"] + j for j in range(4)] + [
@@ -158,22 +158,12 @@ class Readout:
         Joint angles from R_prev^T R_i = Rz(theta_i + offset) Rx(alpha_i), whose first column
         is R_prev^T (x axis of body i); the slew rate is the relative angular velocity about
         the slew axis; swing angles of the head's rotator axis u against the vertical."""
-        y, d = self._read(self._sparse, self._dot_a, self._dot_b)
-        out = [0.0] * 15  # (plain floats: the same arithmetic as on arrays, bit for bit)
-        for j, slot in enumerate(self._cyl_slots):
-            out[slot] = length = math.sqrt(d[j])
-            out[5 + slot] = d[4 + j] / length
-        q_last, theta0 = self._q_last.tolist(), self._theta_offsets
-        for j in range(4):
-            out[10 + j] = wrap_near_one(math.atan2(d[12 + j], d[8 + j]) - theta0[j], q_last[j])
-        out[14] = d[16] - self._d5_offset
-        out[4] -= self.hi_offset
-        out[1], out[6] = out[11], d[17]
-        n_ex = math.sqrt(d[18])
-        out += (*y[self._head_row].tolist(), math.atan2(-d[20] / n_ex, d[21]),
-                math.atan2(d[19] / n_ex, d[21]), *y[self._head_rate_row].tolist())
-        self._act_read = (self._moves, out[:10])
-        read = np.array(out)
+        sd = self.mbs.systemData
+        xv = np.concatenate((sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)))
+        read = np.empty(23)
+        read_out(xv, self._gather_e, self._ref_e, self._gather_p, *self._sparse, self._dot_a,
+                 self._dot_b, self._layout, self._offsets, self._q_last, read)
+        self._act_read = (self._moves, read[:10].tolist())
         self._q_last = read[10:15].copy()
         return read
 

@@ -8,6 +8,8 @@ read-out sums a few hundred products instead of the dense 2 x 191 x 75 one.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cosim.jit import njit
@@ -62,3 +64,43 @@ def read_vectors(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray,
     for k in range(dot_a.shape[0]):
         a, b = 3 * dot_a[k], 3 * dot_b[k]
         d[k] = flat[a] * flat[b] + flat[a + 1] * flat[b + 1] + flat[a + 2] * flat[b + 2]
+
+
+@njit
+def _wrap_near(angle: float, centre: float) -> float:
+    """``cosim.kinematics.linkage.wrap_near_one``: ``angle`` (rad) within pi of ``centre``."""
+    return centre + (angle - centre + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit
+def read_out(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray, gather_p: np.ndarray,
+             start: np.ndarray, rows: np.ndarray, values: np.ndarray, dot_a: np.ndarray,
+             dot_b: np.ndarray, layout: np.ndarray, offsets: np.ndarray, q_last: np.ndarray,
+             out: np.ndarray) -> None:
+    """All 23 measurements of :meth:`cosim.mechanics.readout.Readout.readout` into ``out``
+    from :func:`read_vectors`' vectors and dot products: the cylinders' lengths (the
+    square roots of their spans' squares) and rates, the joint angles from their frames'
+    axes (each within pi of ``q_last``), d5, the head's centre, swing angles and velocity.
+    ``layout``: the cylinders' actuator slots (4,), then the rows of the head's centre and of
+    its rate in the vectors; ``offsets``: the D-H angle offsets of theta1..theta4 (4,), d5's
+    offset and the extension cylinder's (m)."""
+    y, d = np.empty((2, start.shape[0] - 1)), np.empty(dot_a.shape[0])
+    read_vectors(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, y, d)
+    for j in range(4):
+        slot = layout[j]
+        length = math.sqrt(d[j])
+        out[slot] = length
+        out[5 + slot] = d[4 + j] / length
+    for j in range(4):
+        out[10 + j] = _wrap_near(math.atan2(d[12 + j], d[8 + j]) - offsets[j], q_last[j])
+    out[14] = d[16] - offsets[4]
+    out[4] -= offsets[5]
+    out[1], out[6] = out[11], d[17]
+    n_ex = math.sqrt(d[18])
+    flat = y.reshape(-1)
+    head, head_rate = 3 * layout[4], 3 * layout[5]
+    for a in range(3):
+        out[15 + a] = flat[head + a]
+        out[20 + a] = flat[head_rate + a]
+    out[18] = math.atan2(-d[20] / n_ex, d[21])
+    out[19] = math.atan2(d[19] / n_ex, d[21])
