@@ -46,15 +46,18 @@ from cosim.mechanics.reduced_kernel import (
     D,
     K,
     interface_start,
+    joint_cylinders,
     joint_forces,
     joint_springs,
     moved,
 )
 from cosim.mechanics.rigid_body import axes_frame
+from cosim.mechanics.tree_kernel import link_frames, tree_readout
 
 #: the tree's links in order: boom joints, then the head's pins
 LINKS = ("pitch", "column", "main", "jib", "extension") + HEAD_BODIES
 _BOOM_PINS = ("O1", "O2", "O3", "O4")
+_PRISMATIC = LINKS.index("extension")  # the tree's one prismatic joint
 _OUT = exu.OutputVariableType
 _CURRENT = exu.ConfigurationType.Current
 
@@ -179,6 +182,7 @@ class ReducedBoomModel(BoomModel):
             jointVelocityOffsetVector=[0.0] * 8, jointPControlVector=[0.0] * 8,
             jointDControlVector=[0.0] * 8, visualization=eii.VObjectKinematicTree(show=False)))
         self._coms, self._inertias, self._masses = coms, inertias, masses
+        self._rot, self._off = np.array(rotations), np.array(offsets)  # for tree_kernel
         marker = self.mbs.AddMarker
         self._com_marker = [marker(eii.MarkerKinematicTreeRigid(
             objectNumber=self._tree, linkNumber=i, localPosition=coms[i].tolist()))
@@ -279,13 +283,11 @@ class ReducedBoomModel(BoomModel):
     def _main_chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World axes (3, 3) and points (3, 3) of the joints theta1..theta3 and the world
         pose (4, 4) of the main boom's D-H frame {3}."""
-        out = self.mbs.GetMarkerOutput
-        R = [np.asarray(out(self._origin_marker[i], _OUT.RotationMatrix)).reshape(3, 3)
-             for i in range(3)]
-        o = np.array([out(self._origin_marker[i], _OUT.Position) for i in range(3)])
+        R, o = np.empty((len(LINKS), 3, 3)), np.empty((len(LINKS), 3))
+        link_frames(self._rot, self._off, _PRISMATIC, self._joint_state()[0], R, o)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R[2], o[2]
-        return np.array([Ri[:, 2] for Ri in R]), o, T @ self._main_to_dh3
+        return R[:3, :, 2].copy(), o[:3].copy(), T @ self._main_to_dh3
 
     def start(self, t0: float, h: float) -> None:
         """Initialise the implicit solver at ``t0`` (s) for steps of ``h`` (s); its starting
@@ -363,8 +365,12 @@ class ReducedBoomModel(BoomModel):
         if self._state_read[0] != self._moves:
             sd = self.mbs.systemData
             x, v = sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)
-            self._state_read = (self._moves, x, v, *self._cylinders(x[:5] + self.q0))
-        return self._state_read[1:]
+            c, r, s_dot = np.empty(5), np.empty(5), np.empty(5)
+            if not joint_cylinders(self._linkage_p, x, v, self.q0, c, r, s_dot):
+                raise SimulationError("the jib linkage cannot be assembled at q = "
+                                      f"{(x[:5] + self.q0).tolist()}")
+            self._state_read = (self._moves, x, v, c, r, s_dot)
+        return self._state_read[1:5]
 
     def actuators(self) -> tuple[np.ndarray, np.ndarray]:
         """Actuator values s (m, rad) and rates s_dot (m/s, rad/s) from the joints."""
@@ -373,33 +379,18 @@ class ReducedBoomModel(BoomModel):
 
     def _law_inputs(self) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`actuators` for the force laws before a solver step; not to be modified."""
-        _, v, c, r = self._joint_state()
-        return c, r * v[:5]
+        self._joint_state()
+        return self._state_read[3], self._state_read[5]
 
     def readout(self) -> np.ndarray:
         """All measurements (23,) as :meth:`BoomModel.readout`: actuator values and rates,
-        joints, head centre of mass (m), swing angles (rad), head velocity (m/s)."""
+        joints, head centre of mass (m), swing angles (rad), head velocity (m/s), from the
+        tree's frames (:func:`cosim.mechanics.tree_kernel.tree_readout`)."""
         x, v, c, r = self._joint_state()
-        q = x[:5] + self.q0
         out = np.empty(23)
-        out[:5], out[5:10], out[10:15] = c, r * v[:5], q
-        get = self.mbs.GetMarkerOutput
-        head = self._com_marker[7]
-        out[15:18] = get(head, _OUT.Position)
-        out[20:23] = get(head, _OUT.Velocity)
-        # the rotator's axis u and the shackle pin (third columns), in plain floats
-        ux, uy, uz = np.asarray(get(head, _OUT.RotationMatrix)).ravel()[2::3].tolist()
-        px, py, pz = np.asarray(get(self._origin_marker[5],
-                                    _OUT.RotationMatrix)).ravel()[2::3].tolist()
-        ax, ay, az = self.up.tolist()
-        along = px * ax + py * ay + pz * az
-        ex, ey, ez = px - along * ax, py - along * ay, pz - along * az  # the pin, horizontal
-        n_ex = math.sqrt(ex * ex + ey * ey + ez * ez)
-        up_u = ux * ax + uy * ay + uz * az
-        side = ux * (ay * ez - az * ey) + uy * (az * ex - ax * ez) + uz * (ax * ey - ay * ex)
-        out[18] = math.atan2(-side / n_ex, up_u)  # about the pin; side: u . (up x pin)
-        out[19] = math.atan2((ux * ex + uy * ey + uz * ez) / n_ex, up_u)
-        self._q_last = q
+        tree_readout(self._rot, self._off, _PRISMATIC, self._coms[-1], self.up, x, v, self.q0,
+                     c, r, out)
+        self._q_last = out[10:15].copy()
         return out
 
     def tool_point(self) -> np.ndarray:

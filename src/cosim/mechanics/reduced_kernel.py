@@ -57,6 +57,21 @@ def joint_springs(w: np.ndarray, rates: np.ndarray, pin: np.ndarray, joint_dampi
 
 
 @njit
+def joint_cylinders(p: np.ndarray, x: np.ndarray, v: np.ndarray, q0: np.ndarray,
+                    c: np.ndarray, r: np.ndarray, s_dot: np.ndarray) -> bool:
+    """Into ``c``, ``r`` and ``s_dot`` (5,) the cylinder variables (m, rad), their rates
+    dc/dq and the actuators' rates r v (m/s, rad/s) at the tree's coordinates ``x`` (from
+    ``q0``) and rates ``v`` by the linkage ``p``; False where it cannot be assembled."""
+    q = np.empty(5)
+    for i in range(5):
+        q[i] = x[i] + q0[i]
+    cylinders_rates(p, q, c, r)
+    for i in range(5):
+        s_dot[i] = r[i] * v[i]
+    return math.isfinite(c[0] + c[2] + c[3])
+
+
+@njit
 def joint_forces(p: np.ndarray, x: np.ndarray, v: np.ndarray, q0: np.ndarray, h: float,
                  tau: float, w: np.ndarray, f: np.ndarray, x_p: np.ndarray) -> bool:
     """Before a solver step of ``h`` (s) at ``tau`` (s) into the macro step, from the tree's
