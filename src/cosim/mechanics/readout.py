@@ -4,13 +4,14 @@ matrix product (mixed into :class:`cosim.mechanics.model.BoomModel`)."""
 
 from __future__ import annotations
 
-import math
-
 import exudyn as exu
 import numpy as np
 
-from cosim.kinematics.linkage import wrap_near_one
-from cosim.mechanics.readout_kernel import read_out, read_vectors, sparse_columns
+from cosim.mechanics.readout_kernel import (
+    read_actuators,
+    read_out,
+    sparse_columns,
+)
 from cosim.mechanics.rigid_body import (
     OMEGA_FORM,
     Snapshot,
@@ -138,18 +139,6 @@ class Readout:
             + [(5, 4), (6, 4), (7, n_act + 8)]).T
         self._sparse, self._sparse_act = sparse_columns(self._map), sparse_columns(self._map_act)
 
-    def _read(self, sparse: tuple[np.ndarray, ...], dot_a: np.ndarray, dot_b: np.ndarray,
-              ) -> tuple[np.ndarray, list[float]]:
-        """The measured vectors (n, 3) of the map ``sparse`` (values, then rates) at the
-        current state and the dot products of the pairs ``dot_a``, ``dot_b`` of them
-        (:func:`cosim.mechanics.readout_kernel.read_vectors`)."""
-        sd = self.mbs.systemData
-        xv = np.concatenate((sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)))
-        y, d = np.empty((2, len(sparse[0]) - 1)), np.empty(len(dot_a))
-        read_vectors(xv, self._gather_e, self._ref_e, self._gather_p, *sparse, dot_a, dot_b, y,
-                     d)
-        return y.reshape(-1, 3), d.tolist()
-
     def readout(self) -> np.ndarray:
         """All measurements at once (23,): actuator values s (L_AB, theta2, L_CM, L_DE, d5;
         m, rad) from the attachment points, their rates s_dot, joint encoders q (theta1..
@@ -178,22 +167,18 @@ class Readout:
         s, s_dot = self._law_inputs()
         return np.array(s), np.array(s_dot)
 
-    def _law_inputs(self) -> tuple[list[float], list[float]]:
-        """:meth:`actuators` as lists of floats (the force laws' s, s_dot before a solver
-        step); not to be modified."""
+    def _law_inputs(self) -> tuple[list[float] | np.ndarray, list[float] | np.ndarray]:
+        """:meth:`actuators` as sequences of floats (the force laws' s, s_dot before a solver
+        step; :func:`cosim.mechanics.readout_kernel.read_actuators`); not to be modified."""
         moves, read = self._act_read
         if moves == self._moves:
             return read[:5], read[5:]
-        d = self._read(self._sparse_act, self._dot_act_a, self._dot_act_b)[1]
-        s, s_dot = [0.0] * 5, [0.0] * 5
-        for j, slot in enumerate(self._cyl_slots):
-            s[slot] = length = math.sqrt(d[j])
-            s_dot[slot] = d[4 + j] / length
-        s[4] -= self.hi_offset
-        s[1] = wrap_near_one(math.atan2(d[9], d[8]) - self._theta_offsets[1],
-                             float(self._q_last[1]))
-        s_dot[1] = d[10]
-        return s, s_dot
+        sd, out = self.mbs.systemData, np.empty(10)
+        xv = np.concatenate((sd.GetODE2Coordinates(_CURRENT), sd.GetODE2Coordinates_t(_CURRENT)))
+        read_actuators(xv, self._gather_e, self._ref_e, self._gather_p, *self._sparse_act,
+                       self._dot_act_a, self._dot_act_b, self._layout, self._offsets,
+                       self._q_last, out)
+        return out[:5], out[5:]
 
     def head(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head centre of mass (m), swing angles (rad) and head velocity (m/s), world frame.

@@ -104,3 +104,24 @@ def read_out(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray, gather_p: 
         out[20 + a] = flat[head_rate + a]
     out[18] = math.atan2(-d[20] / n_ex, d[21])
     out[19] = math.atan2(d[19] / n_ex, d[21])
+
+
+@njit
+def read_actuators(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray,
+                   gather_p: np.ndarray, start: np.ndarray, rows: np.ndarray,
+                   values: np.ndarray, dot_a: np.ndarray, dot_b: np.ndarray,
+                   layout: np.ndarray, offsets: np.ndarray, q_last: np.ndarray,
+                   out: np.ndarray) -> None:
+    """The actuators' values and rates (10,) of :func:`read_out` into ``out`` from the
+    actuators' map alone (its vectors: the four cylinder spans, the column's and pitch
+    frame's axes of the slew angle, the slew rate)."""
+    y, d = np.empty((2, start.shape[0] - 1)), np.empty(dot_a.shape[0])
+    read_vectors(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, y, d)
+    for j in range(4):
+        slot = layout[j]
+        length = math.sqrt(d[j])
+        out[slot] = length
+        out[5 + slot] = d[4 + j] / length
+    out[4] -= offsets[5]
+    out[1] = _wrap_near(math.atan2(d[9], d[8]) - offsets[1], q_last[1])
+    out[6] = d[10]
