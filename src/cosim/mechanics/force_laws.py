@@ -37,10 +37,10 @@ class ForceLaws:
         else:
             self.laws[i] = law
 
-    def start(self, push: np.ndarray, d: np.ndarray, s_dot0: np.ndarray) -> None:
+    def start(self, push: Sequence[float], d: Sequence[float], s_dot0: Sequence[float]) -> None:
         """A macro step begins: each actuator's push (N, N m), interface damping (N s/m,
         N m s/rad) and rate s_dot0 (m/s, rad/s) at its start."""
-        self._push, self._d, self._v0 = (np.asarray(x, dtype=float).tolist()
+        self._push, self._d, self._v0 = (x.tolist() if isinstance(x, np.ndarray) else list(x)
                                          for x in (push, d, s_dot0))
         self._base = None
 
