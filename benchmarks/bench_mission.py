@@ -49,7 +49,8 @@ SETUP = "set-up and terminate (not in the loop)"
 #: part -> (module, class or None, function names); a name missing in the code is skipped
 PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "boom: Exudyn solve": ("cosim.mechanics.model", "BoomModel", ("step",)),
-    "boom: readout": ("cosim.mechanics.readout", "Readout", ("readout", "actuators")),
+    "boom: readout": ("cosim.mechanics.readout", "Readout", ("readout", "actuators",
+                                                          "_law_inputs")),
     "boom: set_actuators, force laws": ("cosim.mechanics.model", "BoomModel",
                                         ("set_actuators", "_set_forces", "_pre_step")),
     "boom: other glue": ("cosim.mechanics.component", "BoomMechanics",
