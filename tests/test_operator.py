@@ -21,7 +21,7 @@ from cosim.control.operator import (
     input_vector,
     write_script,
 )
-from cosim.errors import ModelError
+from cosim.errors import ModelError, UnstableRun
 from cosim.mechanics.chassis import Pose
 from cosim.mission.run import run_mission
 from cosim.viewer.replay import replay_scene
@@ -165,8 +165,16 @@ def test_a_script_unstable_at_the_default_step_is_run_again_finer(tmp_path: Path
             {"t": 2.0, "input": {"ext": -1, "jib": 1}}, {"t": 3.0, "input": {"end": 1}}]
     script = tmp_path / "blind.json"
     script.write_text(json.dumps(rows))
+
+    class Session(InputScript):  # the same inputs from a source that cannot be replayed
+        replayable = False
+
+    live = Session.load(script)
+    with pytest.raises(UnstableRun, match="--operator-script .*operator.json replays"):
+        run_mission(out_dir=tmp_path / "live", fidelity="cosim", plots=False, operator=live)
+    assert not (tmp_path / "live" / "rungs").exists()  # stopped, not refined
     run = run_mission(out_dir=tmp_path / "run", fidelity="cosim", plots=False,
-                      operator=InputScript.load(script))
+                      operator=InputScript.load(tmp_path / "live" / "operator.json"))
     info = json.loads((tmp_path / "run" / "run.json").read_text())
     first, last = info["refinement"]["rungs"][0], info["refinement"]["rungs"][-1]
     assert (first["step_s"], first["status"]) == (0.01, "unstable")

@@ -360,8 +360,12 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
             trip = next((t for t in result.watchdog.get("trips", []) if t["action"] == "stop"),
                         None)  # fmt: skip
             at = f" at {rung.label()}, the finest step tried" if len(tried) > 1 else ""
+            replay = (f"; --operator-script {out / 'operator.json'} replays the session's "
+                      "inputs and runs them again at finer steps"
+                      if operator is not None and not getattr(operator, "replayable", False)
+                      and result.status == UNSTABLE else "")  # fmt: skip
             raise run_error(f"mission {result.status}{at}: {result.failure} (partial results "
-                            f"in {out})", result.status, result.stats.steps > 0, trip)
+                            f"in {out}{replay})", result.status, result.stats.steps > 0, trip)
         return run
 
 
