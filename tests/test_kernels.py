@@ -255,3 +255,37 @@ def test_layer_circles_match_the_numpy_segmentation_and_fits() -> None:
                           div, spot, 0.08, 6, 0.02, 0.75, 0.03, rows)
     assert count == len(expected) >= 3
     assert rows[:count].tolist() == expected
+
+
+def test_a_first_compile_says_so_once_on_a_terminal_and_a_cached_load_says_nothing(
+        tmp_path: Path) -> None:
+    """A kernel compiled for the first time (an empty numba cache) tells a terminal once; a
+    second process loads it from the cache silently; a pipe (a script, a test) hears
+    nothing."""
+    import pty
+
+    code = "import numpy as np; from cosim.jit import lu3; lu3(np.eye(3)); lu3(2 * np.eye(3))"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def on_a_terminal() -> str:
+        out = bytearray()
+        pid, fd = pty.fork()
+        if pid == 0:  # the child: stdout and stderr are the terminal
+            os.execve(sys.executable, [sys.executable, "-c", code], env)
+        while True:
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:  # the child closed the terminal
+                break
+            if not chunk:
+                break
+            out += chunk
+        assert os.waitpid(pid, 0)[1] == 0
+        return out.decode()
+
+    first, second = on_a_terminal(), on_a_terminal()
+    assert first.count("compiling its kernels") == 1
+    assert "compiling" not in second
+    piped = subprocess.run([sys.executable, "-c", code], env={
+        **env, "NUMBA_CACHE_DIR": str(tmp_path / "other")}, capture_output=True, text=True)
+    assert piped.returncode == 0 and piped.stderr == ""

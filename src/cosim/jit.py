@@ -14,13 +14,36 @@ order is NumPy's own; they are not bit-equal to it where NumPy used BLAS or LAPA
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from typing import TypeVar
 
 import numba
 import numpy as np
+from numba.core import event
 
 F = TypeVar("F", bound=Callable)
+
+
+class _FirstCompile(event.Listener):
+    """Says once, on a terminal, that the kernels are being compiled: the first run after an
+    install or an upgrade compiles them (about half a minute of CPU for a fidelity's set),
+    which would otherwise look like a run that hangs before it starts. A kernel loaded from
+    the cache does not compile and says nothing."""
+
+    said = False
+
+    def on_start(self, event: event.Event) -> None:
+        if not self.said and sys.stderr.isatty():
+            _FirstCompile.said = True
+            print("cosim: compiling its kernels for this machine, once after an install or "
+                  "an upgrade (up to a minute)", file=sys.stderr, flush=True)
+
+    def on_end(self, event: event.Event) -> None:
+        pass
+
+
+event.register("numba:compile", _FirstCompile())
 
 
 def njit(fn: F) -> F:
