@@ -73,6 +73,24 @@ def _wrap_near(angle: float, centre: float) -> float:
 
 
 @njit
+def _spans(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray, gather_p: np.ndarray,
+           start: np.ndarray, rows: np.ndarray, values: np.ndarray, dot_a: np.ndarray,
+           dot_b: np.ndarray, layout: np.ndarray, out: np.ndarray,
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`read_vectors`' vectors and dot products, returned, and from them the four
+    cylinders' lengths (m) and rates (m/s) into their actuator slots (``layout``) of
+    ``out``."""
+    y, d = np.empty((2, start.shape[0] - 1)), np.empty(dot_a.shape[0])
+    read_vectors(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, y, d)
+    for j in range(4):
+        slot = layout[j]
+        length = math.sqrt(d[j])
+        out[slot] = length
+        out[5 + slot] = d[4 + j] / length
+    return y, d
+
+
+@njit
 def read_out(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray, gather_p: np.ndarray,
              start: np.ndarray, rows: np.ndarray, values: np.ndarray, dot_a: np.ndarray,
              dot_b: np.ndarray, layout: np.ndarray, offsets: np.ndarray, q_last: np.ndarray,
@@ -84,13 +102,8 @@ def read_out(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray, gather_p: 
     ``layout``: the cylinders' actuator slots (4,), then the rows of the head's centre and of
     its rate in the vectors; ``offsets``: the D-H angle offsets of theta1..theta4 (4,), d5's
     offset and the extension cylinder's (m)."""
-    y, d = np.empty((2, start.shape[0] - 1)), np.empty(dot_a.shape[0])
-    read_vectors(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, y, d)
-    for j in range(4):
-        slot = layout[j]
-        length = math.sqrt(d[j])
-        out[slot] = length
-        out[5 + slot] = d[4 + j] / length
+    y, d = _spans(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, layout,
+                  out)
     for j in range(4):
         out[10 + j] = _wrap_near(math.atan2(d[12 + j], d[8 + j]) - offsets[j], q_last[j])
     out[14] = d[16] - offsets[4]
@@ -115,13 +128,8 @@ def read_actuators(xv: np.ndarray, gather_e: np.ndarray, ref_e: np.ndarray,
     """The actuators' values and rates (10,) of :func:`read_out` into ``out`` from the
     actuators' map alone (its vectors: the four cylinder spans, the column's and pitch
     frame's axes of the slew angle, the slew rate)."""
-    y, d = np.empty((2, start.shape[0] - 1)), np.empty(dot_a.shape[0])
-    read_vectors(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, y, d)
-    for j in range(4):
-        slot = layout[j]
-        length = math.sqrt(d[j])
-        out[slot] = length
-        out[5 + slot] = d[4 + j] / length
+    _, d = _spans(xv, gather_e, ref_e, gather_p, start, rows, values, dot_a, dot_b, layout,
+                  out)
     out[4] -= offsets[5]
     out[1] = _wrap_near(math.atan2(d[9], d[8]) - offsets[1], q_last[1])
     out[6] = d[10]
