@@ -271,3 +271,15 @@ def test_a_held_scan_not_taken_is_not_placed_again_unless_its_records_change() -
     assert answers[0] == answers[1]
     assert any(a[0] for a in answers[0]) and answers[0][-1][1] is not None
     assert placed[0] < 0.6 * placed[1]  # (most held scans not placed again)
+
+
+def test_sample_variance_is_numpys() -> None:
+    """The servo's sample variance of points (n, 2) and of radii (n,): NumPy's ``var`` and
+    ``std`` with ddof 1, bit for bit, over counts across NumPy's blocks of eight."""
+    from cosim.control.servo import _sample_var
+
+    gen = np.random.default_rng(9)
+    for n in range(3, 40):
+        points, radii = gen.normal(5.0, 0.01, (n, 2)), gen.normal(0.15, 0.004, n)
+        assert np.array_equal(_sample_var(points), np.var(points, axis=0, ddof=1))
+        assert math.sqrt(_sample_var(radii)) == float(np.std(radii, ddof=1))

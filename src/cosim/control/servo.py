@@ -263,9 +263,17 @@ def common_radius_centre(samples: np.ndarray, radii: np.ndarray) -> tuple[np.nda
     kept = centres[_kept(centres)]
     if len(kept) < 3 or len(radii) < 3:
         return robust_mean(centres), math.inf
-    var = float(np.var(kept, axis=0, ddof=1).sum()) / len(kept) \
-        + (1.25 * float(np.std(radii, ddof=1))) ** 2 / len(radii)
-    return kept.mean(axis=0), math.sqrt(var)
+    var = float(_sample_var(kept).sum()) / len(kept) \
+        + (1.25 * math.sqrt(_sample_var(radii))) ** 2 / len(radii)
+    return np.add.reduce(kept, axis=0) / len(kept), math.sqrt(var)
+
+
+def _sample_var(x: np.ndarray) -> np.ndarray | float:
+    """``np.var(x, axis=0, ddof=1)`` in its own operations (its sums, the deviations'
+    squares), without its argument handling (tens of us a call)."""
+    n = len(x)
+    d = x - np.add.reduce(x, axis=0, keepdims=True) / n
+    return np.add.reduce(d * d, axis=0) / (n - 1)
 
 
 def robust_mean(points: np.ndarray, cut: float = 2.5) -> np.ndarray:
