@@ -19,13 +19,14 @@ are not scanned. The sensor's velocity during a scan is the pose change since th
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from cosim.master.component import Component, Port
 from cosim.sensing.laser import LaserScanner
-from cosim.sensing.stand import Stand
+from cosim.sensing.stand import Stand, Tree
 from cosim.sensing.trunks import extract_trunks
 
 #: trunk slots of the scanner's outputs (the nearest trunks found, empty slots r = 0)
@@ -51,6 +52,16 @@ class LaserComponent(Component):
         self._head = np.zeros(4)
         self._last: tuple[float, np.ndarray] | None = None
         self._out = np.zeros(len(self.outputs))
+
+    def setup(self, t0: float) -> None:
+        """Loads (or compiles) the scan's kernels before the run, not in its first scan: one
+        scan of a scratch trunk by a copy of the scanner (its own noise generator: the run's
+        scans are untouched), its trunk extracted."""
+        pose = np.eye(4)
+        pose[2, 3] = 1.0
+        scan = dataclasses.replace(self.scanner).scan(pose, Stand([Tree("scratch", 2.0, 0.0,
+                                                                         0.3, 10.0)]))
+        extract_trunks(scan)
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._head = np.asarray(values, float).copy()
