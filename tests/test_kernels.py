@@ -289,3 +289,36 @@ def test_a_first_compile_says_so_once_on_a_terminal_and_a_cached_load_says_nothi
     piped = subprocess.run([sys.executable, "-c", code], env={
         **env, "NUMBA_CACHE_DIR": str(tmp_path / "other")}, capture_output=True, text=True)
     assert piped.returncode == 0 and piped.stderr == ""
+
+
+@pytest.mark.parametrize("sigma, dropout", [(0.012, 0.05), (0.0, 0.0), (0.01, 0.0)])
+def test_placed_returns_equal_numpys_masks_noise_and_points(sigma: float, dropout: float,
+                                                             ) -> None:
+    """The scan's returns: out of range -> NaN and hit -2, then noise, then drop-outs, then
+    the points d r + o, equal to the same steps in NumPy bit for bit."""
+    from cosim.sensing.raycast import place_returns
+
+    gen = np.random.default_rng(5)
+    n = 721
+    rng0 = gen.uniform(0.0, 20.0, n)
+    rng0[::50] = np.inf  # beams that hit nothing
+    hit0 = gen.integers(-1, 4, n)
+    d0 = gen.normal(size=(3, n))
+    o = np.array([1.5, -0.3, 2.0])
+    noise = gen.normal(0.0, sigma, n) if sigma else np.empty(0)
+    drop = gen.random(n) if dropout else np.empty(0)
+    rng, hit, d = rng0.copy(), hit0.copy(), d0.copy()
+    lost = np.flatnonzero((rng > 15.0) | (rng < 0.05))
+    rng[lost], hit[lost] = np.nan, -2
+    if sigma:
+        rng += noise
+    if dropout:
+        rng[drop < dropout] = np.nan
+    d *= rng
+    d += o[:, None]
+    r2, h2, d2 = rng0.copy(), hit0.copy(), d0.copy()
+    place_returns(r2, h2, d2, o, 0.05, 15.0, noise, drop, dropout)
+    np.testing.assert_array_equal(r2, rng)
+    np.testing.assert_array_equal(h2, hit)
+    np.testing.assert_array_equal(d2, d)
+    assert np.isnan(r2).sum() >= len(lost)

@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim.sensing.raycast import cast_scan
+from cosim.sensing.raycast import cast_scan, place_returns
 from cosim.sensing.stand import Stand
+
+_NONE = np.empty(0)  # no noise or drop-outs drawn
 
 
 @dataclass
@@ -66,6 +68,8 @@ class LaserScanner:
     spot: float = 0.0
     scan_time: float = 0.0
     _rng: np.random.Generator = field(init=False, repr=False)
+    _trunks_key: tuple | None = field(default=None, init=False, repr=False)
+    _trunks_arrays: tuple = field(default=(), init=False, repr=False)
 
     def __post_init__(self) -> None:
         for name, lo, hi in (("fov", 1e-3, 2 * np.pi), ("resolution", 1e-5, 0.5),
@@ -119,26 +123,33 @@ class LaserScanner:
         """Cast all beams from ``sensor_pose`` (4x4 in {0}, at the end of the scan) against
         ``stand`` (trees named in ``exclude`` are skipped, e.g. felled ones); the sensor
         moved at ``velocity`` (m/s, {0}; default still) while the beams swept."""
-        R, o = sensor_pose[:3, :3], sensor_pose[:3, 3]
+        R, o = sensor_pose[:3, :3], np.ascontiguousarray(sensor_pose[:3, 3])
         n = self._dirs_sensor.shape[1]
         moving = velocity is not None and self.scan_time > 0
-        trees = [(k, t) for k, t in enumerate(stand.trees) if t.name not in exclude]
         rng, hit, d = np.empty(n), np.empty(n, np.int64), np.empty((3, n))
-        cast_scan(np.ascontiguousarray(R), np.ascontiguousarray(o),
+        cast_scan(np.ascontiguousarray(R), o,
                   np.asarray(velocity, float) if moving else np.zeros(3), self._dirs_sensor,
-                  self._t_beam, *self._edge_rays,
-                  np.array([t.cylinder for _, t in trees], float).reshape(-1, 8),
-                  np.array([k for k, _ in trees], np.int64),
-                  np.array([t.height * math.sin(t.lean) for _, t in trees], float),
+                  self._t_beam, *self._edge_rays, *self._trunks(stand, exclude),
                   float(ground_z), self.max_range, rng, hit, d)
-        lost = np.flatnonzero((rng > self.max_range) | (rng < self.min_range))
-        rng[lost], hit[lost] = np.nan, -2
-        if self.sigma > 0:
-            rng += self._rng.normal(0.0, self.sigma, n)
-        if self.dropout > 0:
-            rng[self._rng.random(n) < self.dropout] = np.nan
-        d *= rng
-        d += o[:, None]  # placed from the pose at the end of the scan
+        # the noise drawn as NumPy draws it (the same generator calls, in the same order)
+        noise = self._rng.normal(0.0, self.sigma, n) if self.sigma > 0 else _NONE
+        drop = self._rng.random(n) if self.dropout > 0 else _NONE
+        place_returns(rng, hit, d, o, self.min_range, self.max_range, noise, drop,
+                      self.dropout)  # placed from the pose at the end of the scan
         return Scan(self._el, self._az, rng, hit, d.T, sensor_pose.copy(), self._t_beam,
                     (self.divergence, self.spot))
+
+    def _trunks(self, stand: Stand, exclude: set[str] | frozenset[str],
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`cast_scan`'s trunks of ``stand`` less those named in ``exclude``: their
+        cylinders (k, 8), indexes in the stand (k,) and lean reach (k,; m), made again only
+        when the stand's trees or ``exclude`` change."""
+        key = (id(stand.trees), len(stand.trees), frozenset(exclude))
+        if self._trunks_key != key:
+            trees = [(k, t) for k, t in enumerate(stand.trees) if t.name not in exclude]
+            self._trunks_key, self._trunks_arrays = key, (
+                np.array([t.cylinder for _, t in trees], float).reshape(-1, 8),
+                np.array([k for k, _ in trees], np.int64),
+                np.array([t.height * math.sin(t.lean) for _, t in trees], float))
+        return self._trunks_arrays
 

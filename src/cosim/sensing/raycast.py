@@ -140,3 +140,26 @@ def cast_scan(R: np.ndarray, o: np.ndarray, velocity: np.ndarray, dirs: np.ndarr
             rng[i], hit[i] = r_all[0, i], h_all[0, i]
     else:
         echo(r_all, h_all, rng, hit)
+
+
+@njit
+def place_returns(rng: np.ndarray, hit: np.ndarray, d: np.ndarray, o: np.ndarray,
+                  min_range: float, max_range: float, noise: np.ndarray, drop: np.ndarray,
+                  dropout: float) -> None:
+    """The scan's measured returns from :func:`cast_scan`'s echoes: ``rng`` (n,; m) NaN and
+    ``hit`` -2 (no return) beyond ``max_range`` or nearer than ``min_range``, plus the range
+    ``noise`` (n,; m; none if empty), NaN where ``drop`` (n,; none if empty) is below
+    ``dropout``; into ``d`` (3, n; the beams' directions) the returns' points, the direction
+    times the range from ``o`` (3,; m)."""
+    noisy, dropping = noise.shape[0] > 0, drop.shape[0] > 0
+    for i in range(rng.shape[0]):
+        r = rng[i]
+        if r > max_range or r < min_range:
+            r, hit[i] = np.nan, -2
+        if noisy:
+            r += noise[i]
+        if dropping and drop[i] < dropout:
+            r = np.nan
+        rng[i] = r
+        for c in range(3):
+            d[c, i] = d[c, i] * r + o[c]
