@@ -83,7 +83,9 @@ def test_rate_limited_approach_keeps_every_joint_at_or_under_its_limit() -> None
     factor: every joint at or under its limit, the fastest at it (within 1e-9), and the tip
     slower than vel, still on the straight line (1 mm) and arriving."""
     slow = copy.copy(KIN)
-    slow.joint_rate_limits = KIN.joint_rate_limits * 0.1
+    slow.joint_rate_limits = KIN.joint_rate_limits * 0.1  # (the compiled steps' too)
+    with pytest.raises(ValueError, match="read-only"):  # changed in place: refused
+        slow.joint_rate_limits[0] = 1.0
     target = P0 + np.array(TARGETS[0])
     qs, tips = _approach(slow, target)
     ratio = np.abs(np.diff(qs, axis=0)) / DT / slow.joint_rate_limits

@@ -47,6 +47,19 @@ class BoomKinematics(LinkageSetup, CylinderMap, BodyPoses):
 
     joint_types = "RRRRP"
 
+    @property
+    def joint_rate_limits(self) -> np.ndarray:
+        """The joints' rate limits (5,; rad/s, m/s for d5), read-only: assign new ones to
+        change them, and the compiled steps' parameters (:func:`step_params`) follow."""
+        return self._rate_limits
+
+    @joint_rate_limits.setter
+    def joint_rate_limits(self, limits: np.ndarray) -> None:
+        self._rate_limits = np.array(limits, dtype=float)
+        self._rate_limits.flags.writeable = False
+        if hasattr(self, "_chain"):  # (built at the end of __init__)
+            self._chain = step_params(self)
+
     def __init__(self, data: dict, source: str = "<dict>") -> None:
         """Build from the parsed machine file ``data`` (tables [kinematics] and [linkage]);
         ``source`` names it in error messages. Raises ModelError on inconsistent data."""
