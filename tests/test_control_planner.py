@@ -24,6 +24,7 @@ from cosim.control.planner import (  # noqa: E402
     RateResolver,
 )
 from cosim.kinematics import BoomKinematics  # noqa: E402
+from cosim.paths import load_toml  # noqa: E402
 
 KIN = BoomKinematics.from_toml("harvester.toml")
 Q0 = np.array([0.0, 0.0, 0.55, -1.55, 0.1])
@@ -82,8 +83,9 @@ def test_rate_limited_approach_keeps_every_joint_at_or_under_its_limit() -> None
     """With the joint-rate limits at a tenth, the limiter (step 7) scales the rates by one
     factor: every joint at or under its limit, the fastest at it (within 1e-9), and the tip
     slower than vel, still on the straight line (1 mm) and arriving."""
-    slow = copy.copy(KIN)
-    slow.joint_rate_limits = KIN.joint_rate_limits * 0.1
+    data = copy.deepcopy(load_toml("harvester.toml", "machine file")[0])
+    data["kinematics"]["joint_rate_limits"] = (KIN.joint_rate_limits * 0.1).tolist()
+    slow = BoomKinematics(data)  # (the compiled kernels take the limits at construction)
     target = P0 + np.array(TARGETS[0])
     qs, tips = _approach(slow, target)
     ratio = np.abs(np.diff(qs, axis=0)) / DT / slow.joint_rate_limits

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.control.inner_loop import inner_loop, measure_joints
+from cosim.control.inner_loop import force_feedback, inner_loop, measure_joints
 from cosim.control.pid import DiscretePID, PIDGains, tune_pid
 from cosim.control.supervisor import MissionSupervisor
 from cosim.errors import TerminationRequested
@@ -93,10 +93,9 @@ class BoomController(Component):
             for a in ACTUATORS]
         self._K_v = np.array([actuators[a].K_v for a in ACTUATORS])
         self._lag = np.array([2 * actuators[a].zeta_h / actuators[a].omega_h for a in ACTUATORS])
-        self._K_v_list = self._K_v.tolist()
         #: the force feedback's corner (rad/s) per actuator, 0 where it takes none
-        self._omega_h_list = [actuators[a].omega_h if actuators[a].force_feedback else 0.0
-                              for a in ACTUATORS]
+        self._omega_h = np.array([actuators[a].omega_h if actuators[a].force_feedback else 0.0
+                                  for a in ACTUATORS])
         #: the inner loop's kinematics (:func:`~cosim.control.inner_loop.inner_loop`): the
         #: joints' rate limits, the actuators' lags 2 zeta_h / omega_h (s) and K_v; the
         #: joints' checked range (2, 5), the linkages and the joints' range
@@ -105,19 +104,25 @@ class BoomController(Component):
                       self.kin.joint_limits)
         self._u_max = np.empty(5)  # the commands' bounds (1) of the last period
         self._frames, self._work = np.empty((7, 4, 4)), np.empty((8, 5))  # the kernels' scratch
-        self._F_lp: list[float] | None = None  # low-passed actuator forces (N; N m)
+        self._F_lp = np.zeros(5)  # low-passed actuator forces (N; N m)
+        self._F_started = False  # whether _F_lp holds them
         self._trunk_key: bytes | None = None
         self._trunk_rows = np.zeros((0, len(SLOT)))
         ff = 1.0 / self._K_v
         self.pid = DiscretePID(self.gains, feedforward=ff)
         self._in = np.array([p.start for p in self.inputs])
-        self._slots = self._in[5:5 + len(SLOT) * N_TRUNKS]  # the laser's (a view)
+        n_tr = 5 + len(SLOT) * N_TRUNKS
+        self._slots = self._in[5:n_tr]  # the laser's (a view)
+        # the actuators' forces and locked stiffnesses, the head's swing (views; with
+        # force feedback)
+        self._F, self._k = self._in[n_tr:n_tr + 5], self._in[n_tr + 5:n_tr + 10]
+        self._swing = self._in[n_tr + 10:n_tr + 12]
         self._out = np.zeros(len(self.outputs))
         self._out[5:10] = q0  # desired = initial joints until the first control period
 
     def setup(self, t0: float) -> None:
         self.pid.reset()
-        self._F_lp = None
+        self._F_started = False
         self._t = t0
         # the kernels loaded before the run, on scratch arrays (nothing kept)
         q = self._out[5:10].copy()
@@ -125,6 +130,9 @@ class BoomController(Component):
                        np.empty(3))
         inner_loop(q, q, np.zeros(5), self.dt, *self._loop, self.pid.gains_array,
                    self.pid.state_array.copy(), False, self._work, np.empty(5), np.empty(12))
+        if self.force_feedback:
+            force_feedback(np.zeros(5), np.ones(5), self.dt, self.tau_hp, self._omega_h,
+                           self._K_v, False, np.empty(5), np.ones(5), np.zeros(12))
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._in[:] = values
@@ -140,9 +148,8 @@ class BoomController(Component):
             raise TerminationRequested(f"{self.name}: the mission stopped at t = "
                                        f"{sup.t_aborted:.2f} s ({sup.aborted}); the run ends "
                                        f"{self.end_after_stop:g} s later", t)  # fmt: skip
-        n_tr = 5 + len(SLOT) * N_TRUNKS
         if self.force_feedback:
-            sup.swing = self._in[n_tr + 10:n_tr + 12].tolist()
+            sup.swing = self._swing.tolist()
         q_des, qdot = sup.update(t, q, trunks)
         q_des, qdot, out, pid = np.asarray(q_des, float), np.asarray(qdot, float), \
             self._out, self.pid
@@ -151,19 +158,10 @@ class BoomController(Component):
             self.kin.check_joints(q_des)  # raises, naming the joint
             self.kin.check_joints(q)
         pid.started = True
-        if self.force_feedback:  # in plain floats: 5 values
-            F = self._in[n_tr:n_tr + 5].tolist()
-            k = self._in[n_tr + 5:n_tr + 10].tolist()
-            F_lp = F if self._F_lp is None else self._F_lp
-            self._F_lp = F_lp = [lp + (f - lp) * h / (self.tau_hp + h)
-                                 for lp, f in zip(F_lp, F, strict=True)]
-            limited = []
-            for x, w, kv, k_i, f, lp, m in zip(out[:5].tolist(), self._omega_h_list,
-                                               self._K_v_list, k, F, F_lp,
-                                               self._u_max.tolist(), strict=True):
-                gain = w / (kv * max(k_i, 1e-9)) if k_i > 0 else 0.0
-                limited.append(min(max(x - gain * (f - lp), -m), m))
-            out[:5] = limited
+        if self.force_feedback:
+            force_feedback(self._F, self._k, h, self.tau_hp, self._omega_h, self._K_v,
+                           self._F_started, self._F_lp, self._u_max, out)
+            self._F_started = True
         out[10], out[11] = sup.index, sup.load_mass
         return True
 

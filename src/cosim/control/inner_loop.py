@@ -76,3 +76,27 @@ def inner_loop(q: np.ndarray, q_des: np.ndarray, qdot: np.ndarray, h: float,
         out[5 + i] = q_des[i]
     pid_step(gains, pid_state, started, e, h, rate_ref, u_max, out[:5])
     return True
+
+
+@njit
+def force_feedback(F: np.ndarray, k: np.ndarray, h: float, tau_hp: float, omega_h: np.ndarray,
+                   K_v: np.ndarray, started: bool, F_lp: np.ndarray, u_max: np.ndarray,
+                   out: np.ndarray) -> None:
+    """One period ``h`` (s) of the valves' high-pass filtered force feedback on the commands
+    ``out[:5]`` (1): the actuator forces ``F`` (5,; N, N m) low-passed with ``tau_hp`` (s)
+    into ``F_lp`` (from ``F`` itself where not ``started``), each command less
+    ``omega_h / (K_v k) (F - F_lp)`` with the locked stiffness ``k`` (5,; N/m, N m/rad; none
+    where it is not positive or ``omega_h`` (rad/s) is 0), kept within ``u_max`` (5,), in
+    the Python code's operations and order (its ``min`` and ``max``)."""
+    for i in range(5):
+        f = F[i]
+        lp = F_lp[i] if started else f
+        lp = lp + (f - lp) * h / (tau_hp + h)
+        F_lp[i] = lp
+        k_i = k[i]
+        gain = omega_h[i] / (K_v[i] * (1e-9 if 1e-9 > k_i else k_i)) if k_i > 0 else 0.0
+        v = out[i] - gain * (f - lp)
+        m = u_max[i]
+        if -m > v:
+            v = -m
+        out[i] = m if m < v else v

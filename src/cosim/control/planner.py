@@ -36,7 +36,7 @@ from cosim.errors import SimulationError
 from cosim.kinematics import BoomKinematics
 from cosim.kinematics.ik import free_joints
 from cosim.kinematics.names import JOINT_NAMES
-from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, load_capture_step
+from cosim.kinematics.step_kernel import ARRIVED, OK, capture_step, load_capture_step, pose_rates
 
 
 class LimitError(SimulationError):
@@ -82,6 +82,13 @@ class RateResolver:
         damped least squares (``damping`` m) on the position Jacobian, then limited by the
         joints' rate limits, the flow budget and, with a ``payload`` (kg) in the head, the
         actuator speeds the ``load`` model leaves (:mod:`cosim.control.crane_load`)."""
+        if self.compiled and len(v) == 3 and self.damping > 0.0:
+            free, damping, par, chain, frames, _ = self.kernel_args
+            qdot = np.empty(5)
+            if pose_rates(np.asarray(q, float), np.asarray(v, float), free, damping, par,
+                          chain, frames, qdot) == OK:
+                self.flow_scale = 1.0
+                return qdot
         qdot = self.kin.rates(q, v, damping=self.damping, locked=self.held)
         qdot = self.kin.limit_rates(qdot)[0]
         self.flow_scale = 1.0 if self.flow is None else self.flow.scale(self.kin, q, qdot)

@@ -51,14 +51,12 @@ def pose_frames(q: np.ndarray, par: np.ndarray, chain: np.ndarray, frames: np.nd
 
 
 @njit
-def rate_step(q: np.ndarray, v: np.ndarray, dt: float, free: np.ndarray, damping: float,
-              par: np.ndarray, frames: np.ndarray, linkage: np.ndarray, qdot: np.ndarray,
-              q_new: np.ndarray) -> int:
+def limited_rates(v: np.ndarray, free: np.ndarray, damping: float, par: np.ndarray,
+                  frames: np.ndarray, qdot: np.ndarray) -> int:
     """Into ``qdot`` (5,) the rates (rad/s, m/s) for the velocity ``v`` (3,; m/s) of the
-    hanging point at joints ``q`` (5,; ``frames`` theirs) by damped least squares
-    (``damping`` m) on the ``free`` joints, scaled by one factor to the rate limits; into
-    ``q_new`` (5,) ``q + qdot dt``; :data:`OK` if that is within the joint range and its
-    cylinders (``linkage``) within theirs."""
+    hanging point at the joints whose ``frames`` these are, by damped least squares
+    (``damping`` m) on the ``free`` joints, scaled by one factor to the rate limits;
+    :data:`NOT_FINITE` where ``v`` or a rate is not finite."""
     for i in range(3):
         if not math.isfinite(v[i]):
             return NOT_FINITE
@@ -73,6 +71,21 @@ def rate_step(q: np.ndarray, v: np.ndarray, dt: float, free: np.ndarray, damping
     factor = 1.0 if ratio <= 1.0 else 1.0 / ratio
     for i in range(5):
         qdot[i] = qdot[i] * factor
+    return OK
+
+
+@njit
+def rate_step(q: np.ndarray, v: np.ndarray, dt: float, free: np.ndarray, damping: float,
+              par: np.ndarray, frames: np.ndarray, linkage: np.ndarray, qdot: np.ndarray,
+              q_new: np.ndarray) -> int:
+    """Into ``qdot`` (5,) the rates of :func:`limited_rates` for the velocity ``v`` (3,;
+    m/s) of the hanging point at joints ``q`` (5,; ``frames`` theirs); into ``q_new`` (5,)
+    ``q + qdot dt``; :data:`OK` if that is within the joint range and its cylinders
+    (``linkage``) within theirs."""
+    done = limited_rates(v, free, damping, par, frames, qdot)
+    if done != OK:
+        return done
+    for i in range(5):
         q_new[i] = q[i] + qdot[i] * dt
         if q_new[i] < par[Q_LO, i] or q_new[i] > par[Q_HI, i]:
             return JOINT_RANGE
@@ -82,6 +95,20 @@ def rate_step(q: np.ndarray, v: np.ndarray, dt: float, free: np.ndarray, damping
         if not par[CB_LO, i] <= c[i] <= par[CB_HI, i]:
             return CYLINDER_RANGE
     return OK
+
+
+@njit
+def pose_rates(q: np.ndarray, v: np.ndarray, free: np.ndarray, damping: float,
+               par: np.ndarray, chain: np.ndarray, frames: np.ndarray,
+               qdot: np.ndarray) -> int:
+    """Into ``qdot`` (5,) the rates of :func:`limited_rates` for the velocity ``v`` (3,;
+    m/s) of the hanging point at joints ``q`` (5,): :meth:`BoomKinematics.rates
+    <cosim.kinematics.boom.BoomKinematics.rates>` (damped, position only) then
+    :meth:`~cosim.kinematics.boom.BoomKinematics.limit_rates`; :data:`BAD_POSE` where
+    ``q`` is outside its checked range."""
+    if not pose_frames(q, par, chain, frames):
+        return BAD_POSE
+    return limited_rates(v, free, damping, par, frames, qdot)
 
 
 @njit
@@ -135,3 +162,5 @@ def load_capture_step(par: np.ndarray, chain: np.ndarray, linkage: np.ndarray) -
     q = 0.5 * (par[Q_LO] + par[Q_HI])
     capture_step(q, np.zeros(3), 0.0, 0.5, 0.5, 0.01, 0.01, np.arange(1, 5), 0.01, par, chain,
                  np.empty((7, 4, 4)), linkage, np.empty(5), np.empty(5))
+    pose_rates(q, np.zeros(3), np.arange(1, 5), 0.01, par, chain, np.empty((7, 4, 4)),
+               np.empty(5))
