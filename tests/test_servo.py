@@ -283,3 +283,27 @@ def test_sample_variance_is_numpys() -> None:
         points, radii = gen.normal(5.0, 0.01, (n, 2)), gen.normal(0.15, 0.004, n)
         assert np.array_equal(_sample_var(points), np.var(points, axis=0, ddof=1))
         assert math.sqrt(_sample_var(radii)) == float(np.std(radii, ddof=1))
+
+
+@pytest.mark.parametrize("period", [0.01, 0.02, 0.5])  # half a period: 1, 1 and 25 steps
+def test_zv_shaper_ring_is_the_delay_line_bit_for_bit(period: float) -> None:
+    """The compiled shaper's ring gives, bit for bit, the delay line's NumPy formulas: half
+    the plan, half the plan of ``lag`` ago, whose rate is its difference to the next one."""
+    from collections import deque
+
+    rng = np.random.default_rng(7)
+    shaper, dt = ZVShaper(period, 0.01), 0.01
+    q0 = rng.normal(size=5)
+    shaper.begin(q0)
+    n = round(shaper.lag / dt)
+    past = deque([q0.copy()] * n, maxlen=n)
+    for _ in range(80):
+        q_des, qdot = rng.normal(size=5), rng.normal(size=5)
+        old = past[0]
+        past.append(q_des.copy())
+        want = 0.5 * (q_des + old), 0.5 * (qdot + (past[0] - old) / dt)
+        got = shaper.step(q_des, qdot)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+    with pytest.raises(ValueError, match="begun with 5 joints"):
+        shaper.step(np.zeros(3), np.zeros(3))

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cosim.control.shaper_kernel import zv_step
 from cosim.kinematics import BoomKinematics
 
 #: planned tip speed (m/s) below which the scans are the final approach's own
@@ -139,8 +140,7 @@ class HeadServo:
         ``swing`` (rad; :func:`swing_offset` with :attr:`arms`)."""
         x, y, _ = (self.kin.tip(q) if tip is None else tip).tolist()
         heading = float(q[1])
-        ox, oy, _ = (swing_offset(swing, heading, self.arms).tolist() if swing is not None
-                     else (0.0, 0.0, 0.0))
+        ox, oy = swing_xy(swing, heading, self.arms) if swing is not None else (0.0, 0.0)
         self._history.append((t, x + ox, y + oy, heading, ox, oy))
         self._times.append(t)
         self._recorded += 1
@@ -312,10 +312,16 @@ def swing_offset(swing: tuple[float, float] | list[float], heading: float,
     them; ``arms`` (m): the point's distances below the tip pin and below the shackle's
     second pin (:attr:`cosim.mechanics.data.MechanicsData.swing_arms`). A swing about the
     pin moves the head along the slew plane's radial line, a sideways swing along the pin."""
+    return np.array([*swing_xy(swing, heading, arms), 0.0])
+
+
+def swing_xy(swing: tuple[float, float] | list[float], heading: float,
+             arms: tuple[float, float]) -> tuple[float, float]:
+    """:func:`swing_offset`'s x and y (m), in plain floats."""
     pin, side = swing
     c, s = math.cos(heading), math.sin(heading)
     a, b = arms[0] * math.sin(pin), arms[1] * math.sin(side)
-    return np.array([a * c - b * s, a * s + b * c, 0.0])
+    return a * c - b * s, a * s + b * c
 
 
 def swing_velocity(swing: tuple[float, float] | list[float], heading: float,
@@ -336,7 +342,12 @@ class ZVShaper:
 
     period: float
     dt: float
-    _past: deque = field(default_factory=deque)
+    #: the plans of the last half period, a ring (its oldest row :attr:`_oldest`)
+    _past: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+    _oldest: int = 0
+
+    def __post_init__(self) -> None:  # the kernel loaded before a run, on scratch arrays
+        zv_step(np.zeros((1, 1)), 0, np.zeros(1), np.zeros(1), 1.0, np.empty(1), np.empty(1))
 
     @property
     def lag(self) -> float:
@@ -347,11 +358,16 @@ class ZVShaper:
     def begin(self, q: np.ndarray) -> None:
         """Start from joints ``q`` (at rest)."""
         n = round(self.lag / self.dt)
-        self._past = deque([np.array(q, float)] * n, maxlen=n)
+        self._past, self._oldest = np.tile(np.asarray(q, float), (n, 1)), 0
 
     def step(self, q_des: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The shaped (q_des, q_dot) of this period's planned ``q_des`` and ``qdot``."""
-        old = self._past[0]  # the plan half a period ago
-        self._past.append(np.array(q_des, float))
-        rate = (self._past[0] - old) / self.dt  # the delayed plan's rate
-        return 0.5 * (q_des + old), 0.5 * (qdot + rate)
+        """The shaped (q_des, q_dot) of this period's planned ``q_des`` and ``qdot``: half of
+        them, half the plan of half a period ago and its rate
+        (:func:`~cosim.control.shaper_kernel.zv_step`)."""
+        if self._past.shape[1] != len(q_des) or len(qdot) != len(q_des):
+            raise ValueError(f"the shaper was begun with {self._past.shape[1]} joints, "
+                             f"stepped with {len(q_des)} and {len(qdot)} rates")
+        q_out, qdot_out = np.empty(len(q_des)), np.empty(len(q_des))
+        self._oldest = zv_step(self._past, self._oldest, np.asarray(q_des, float),
+                               np.asarray(qdot, float), self.dt, q_out, qdot_out)
+        return q_out, qdot_out
