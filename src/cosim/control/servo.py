@@ -100,6 +100,8 @@ class HeadServo:
     #: reference point, the last sample's time) and the oldest record (counted from the
     #: first) that placed a row
     _unseen: tuple | None = None
+    #: the last scan's rows and the newest row's time (s)
+    _newest: tuple = (None, -math.inf)
     #: the designated trunk's scans: time (s), m x, y (m), head-to-trunk in {0} x, y (m),
     #: 1 if the planned tip was slower than SLOW then, the fitted radius (m), the beam's
     #: unit direction from the scanner to the trunk in {0} x, y
@@ -166,9 +168,14 @@ class HeadServo:
         filtered target once engaged) that :func:`pick_trunk` takes with ``match`` (m),
         ``radius`` (m) and ``radius_tol`` (relative); ``speed`` (m/s) is the planned tip's.
         True if it was a new scan of it."""
-        if not len(rows) or not self._history or \
-                (self.samples and float(rows[:, 7].max()) <= self.samples[-1][0]):
-            return False  # the laser holds its last scan
+        if not len(rows) or not self._history:
+            return False
+        if self.samples:
+            newest = self._newest
+            if rows is not newest[0] or rows.flags.writeable:  # (read-only: the same scan)
+                self._newest = newest = (rows, float(rows[:, 7].max()))
+            if newest[1] <= self.samples[-1][0]:
+                return False  # the laser holds its last scan
         ref = self.target if self.target is not None else np.asarray(guess[:2], float)
         inputs = (float(ref[0]), float(ref[1]), radius, match, radius_tol, self.mount,
                   self.handover, self.target is None,

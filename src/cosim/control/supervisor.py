@@ -400,9 +400,13 @@ class MissionSupervisor:
         whether it has settled there: within ``settle_tol`` and slower than
         ``settle_speed`` since the last call (at ``t``, s)."""
         tip = self._tip(q)
-        err = float(np.linalg.norm(tip - target))
-        speed = (float(np.linalg.norm(tip - self._tip_prev[0]) / (t - self._tip_prev[1]))
-                 if self._tip_prev is not None and t > self._tip_prev[1] else np.inf)
+        d = tip - target  # (np.linalg.norm's sqrt(d . d), without its overhead)
+        err = math.sqrt(d.dot(d))
+        if self._tip_prev is not None and t > self._tip_prev[1]:
+            d = tip - self._tip_prev[0]
+            speed = math.sqrt(d.dot(d)) / (t - self._tip_prev[1])
+        else:
+            speed = math.inf
         self._tip_prev = (tip, t)
         return err, (err < float(self.control.get("settle_tol", 0.05))
                      and speed < float(self.control.get("settle_speed", 0.05)))
