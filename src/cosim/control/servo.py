@@ -33,6 +33,7 @@ import math
 from bisect import bisect_left
 from collections import deque
 from dataclasses import dataclass, field
+from itertools import islice
 
 import numpy as np
 
@@ -231,18 +232,15 @@ class HeadServo:
         slow = [smp[0] for smp in self.samples if smp[5] > 0]
         if self.target is None or len(slow) < 3 or slow[-1] - slow[0] < self.window:
             return False, math.inf, math.inf
-        cut, recent = t - self.window - 1e-9, []  # (recorded times increase: from the newest)
-        for r in reversed(self._history):
-            if not r[0] >= cut:
-                break
-            recent.append(r)
-        rows = np.array(recent[::-1])
-        if len(rows) < 2:
+        # the records since the window's start (their times increase; np.diff's steps)
+        k = bisect_left(self._times, t - self.window - 1e-9)
+        if len(self._times) - k < 2:
             return False, math.inf, math.inf
+        rows = np.array(list(islice(self._history, k, None)))
         path, swing = rows[:, :3], rows[:, 4:6]
         dist = float(np.hypot(*(path[:, 1:3] - self.target).T).max())
-        steps = np.diff(path, axis=0)
-        speed = float(np.hypot(steps[:, 1], steps[:, 2]).sum() / (path[-1, 0] - path[0, 0]))
+        steps = path[1:, 1:3] - path[:-1, 1:3]
+        speed = float(np.hypot(steps[:, 0], steps[:, 1]).sum() / (path[-1, 0] - path[0, 0]))
         held = dist < self.capture_tol and speed < self.still_speed \
             and self.target_sigma < CERTAIN * self.capture_tol
         if held and self.swing_period > 0:  # amplitude from offset and rate (1/omega),
