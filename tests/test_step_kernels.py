@@ -3,8 +3,9 @@ planner's and the path follower's periods (:mod:`cosim.kinematics.step_kernel`) 
 the resolver's Python path, the controller's inner loop (:mod:`cosim.control.inner_loop`)
 against the kinematics' cylinder transforms, rate limit and the PIDs' step, the kinematic
 plant's step (:mod:`cosim.mission.plant_kernel`) against its formulas on the kinematics'
-inverse and forward transforms, and the servo's head estimate at a scan's time against a
-search of its whole history."""
+inverse and forward transforms, the servo's head estimate at a scan's time against a
+search of its whole history, and the full-fidelity additions (the swing damping's rates,
+the valves' force feedback) against the Python they replace."""
 
 from __future__ import annotations
 
@@ -187,3 +188,62 @@ def test_compiled_path_samples_equal_the_paths() -> None:
             path_sample(path.kernel_params, float(t), p, v)
             p_ref, v_ref = path.sample(float(t))
             assert np.abs(p - p_ref).max() <= 1e-14 and np.abs(v - v_ref).max() <= 1e-15
+
+
+def test_swing_damping_rates_equal_the_kinematics_python_path(kin: BoomKinematics) -> None:
+    """The resolver's compiled rates (:func:`~cosim.kinematics.step_kernel.pose_rates`) are
+    the kinematics' damped rates then their one-factor limit, bit for bit, over random poses
+    and tip velocities, the limit active in some; a velocity that is not finite raises the
+    Python path's error."""
+    rng = np.random.default_rng(3)
+    resolver, python = RateResolver(kin, held=(0,)), PythonResolver(kin, held=(0,))
+    lo, hi = kin.joint_limits.T
+    limited = 0
+    for _ in range(200):
+        q = lo + (hi - lo) * rng.uniform(0.05, 0.95, 5)
+        v = rng.normal(size=3) * rng.choice([0.05, 0.5, 5.0])
+        want = kin.limit_rates(kin.rates(q, v, damping=resolver.damping, locked=(0,)))
+        limited += want[1] < 1.0
+        np.testing.assert_array_equal(resolver.rates(q, v), want[0])
+        np.testing.assert_array_equal(python.rates(q, v), want[0])
+    assert 20 < limited < 180
+    with pytest.raises(ValueError, match="finite"):
+        resolver.rates(Q0, np.array([0.1, math.nan, 0.0]))
+
+
+def _force_feedback_python(u: list[float], F: list[float], k: list[float], F_lp: list[float],
+                           h: float, tau_hp: float, omega_h: list[float], K_v: list[float],
+                           u_max: list[float]) -> tuple[list[float], list[float]]:
+    """The controller's force feedback as it was written in plain floats (the reference)."""
+    F_lp = [lp + (f - lp) * h / (tau_hp + h) for lp, f in zip(F_lp, F, strict=True)]
+    out = []
+    for x, w, kv, k_i, f, lp, m in zip(u, omega_h, K_v, k, F, F_lp, u_max, strict=True):
+        gain = w / (kv * max(k_i, 1e-9)) if k_i > 0 else 0.0
+        out.append(min(max(x - gain * (f - lp), -m), m))
+    return out, F_lp
+
+
+def test_force_feedback_kernel_equals_the_plain_float_formulas() -> None:
+    """The compiled force feedback (:func:`~cosim.control.inner_loop.force_feedback`) gives
+    the plain-float formulas' commands and low-passed forces bit for bit over 300 periods:
+    stiffnesses zero, negative, tiny and NaN among them, commands clipped both ways, an
+    actuator without feedback (omega_h 0), the first period from the forces themselves."""
+    from cosim.control.inner_loop import force_feedback
+
+    rng = np.random.default_rng(5)
+    omega_h, K_v = np.array([60.0, 0.0, 45.0, 50.0, 80.0]), rng.uniform(0.01, 0.5, 5)
+    F_lp, ref_lp, clipped = np.zeros(5), None, 0
+    for n in range(300):
+        F = rng.normal(size=5) * 1e4
+        k = rng.choice([0.0, -1.0, 1e-12, math.nan, 1e6, 3e7], 5)
+        u, u_max = rng.normal(size=5) * 0.6, rng.uniform(0.2, 1.0, 5)
+        want, ref_lp = _force_feedback_python(u.tolist(), F.tolist(), k.tolist(),
+                                              F.tolist() if ref_lp is None else ref_lp, 0.01,
+                                              0.5, omega_h.tolist(), K_v.tolist(),
+                                              u_max.tolist())
+        out = np.concatenate([u, np.zeros(7)])
+        force_feedback(F, k, 0.01, 0.5, omega_h, K_v, n > 0, F_lp, u_max, out)
+        np.testing.assert_array_equal(out[:5], want)
+        np.testing.assert_array_equal(F_lp, ref_lp)
+        clipped += int(np.sum(np.abs(out[:5]) == u_max))
+    assert clipped > 100
