@@ -33,9 +33,11 @@ import math
 from bisect import bisect_left
 from collections import deque
 from dataclasses import dataclass, field
+from itertools import islice
 
 import numpy as np
 
+from cosim.control.shaper_kernel import zv_step
 from cosim.kinematics import BoomKinematics
 
 #: planned tip speed (m/s) below which the scans are the final approach's own
@@ -99,6 +101,8 @@ class HeadServo:
     #: reference point, the last sample's time) and the oldest record (counted from the
     #: first) that placed a row
     _unseen: tuple | None = None
+    #: the last scan's rows and the newest row's time (s)
+    _newest: tuple = (None, -math.inf)
     #: the designated trunk's scans: time (s), m x, y (m), head-to-trunk in {0} x, y (m),
     #: 1 if the planned tip was slower than SLOW then, the fitted radius (m), the beam's
     #: unit direction from the scanner to the trunk in {0} x, y
@@ -139,8 +143,7 @@ class HeadServo:
         ``swing`` (rad; :func:`swing_offset` with :attr:`arms`)."""
         x, y, _ = (self.kin.tip(q) if tip is None else tip).tolist()
         heading = float(q[1])
-        ox, oy, _ = (swing_offset(swing, heading, self.arms).tolist() if swing is not None
-                     else (0.0, 0.0, 0.0))
+        ox, oy = swing_xy(swing, heading, self.arms) if swing is not None else (0.0, 0.0)
         self._history.append((t, x + ox, y + oy, heading, ox, oy))
         self._times.append(t)
         self._recorded += 1
@@ -166,9 +169,14 @@ class HeadServo:
         filtered target once engaged) that :func:`pick_trunk` takes with ``match`` (m),
         ``radius`` (m) and ``radius_tol`` (relative); ``speed`` (m/s) is the planned tip's.
         True if it was a new scan of it."""
-        if not len(rows) or not self._history or \
-                (self.samples and float(rows[:, 7].max()) <= self.samples[-1][0]):
-            return False  # the laser holds its last scan
+        if not len(rows) or not self._history:
+            return False
+        if self.samples:
+            newest = self._newest
+            if rows is not newest[0] or rows.flags.writeable:  # (read-only: the same scan)
+                self._newest = newest = (rows, float(rows[:, 7].max()))
+            if newest[1] <= self.samples[-1][0]:
+                return False  # the laser holds its last scan
         ref = self.target if self.target is not None else np.asarray(guess[:2], float)
         inputs = (float(ref[0]), float(ref[1]), radius, match, radius_tol, self.mount,
                   self.handover, self.target is None,
@@ -224,18 +232,15 @@ class HeadServo:
         slow = [smp[0] for smp in self.samples if smp[5] > 0]
         if self.target is None or len(slow) < 3 or slow[-1] - slow[0] < self.window:
             return False, math.inf, math.inf
-        cut, recent = t - self.window - 1e-9, []  # (recorded times increase: from the newest)
-        for r in reversed(self._history):
-            if not r[0] >= cut:
-                break
-            recent.append(r)
-        rows = np.array(recent[::-1])
-        if len(rows) < 2:
+        # the records since the window's start (their times increase; np.diff's steps)
+        k = bisect_left(self._times, t - self.window - 1e-9)
+        if len(self._times) - k < 2:
             return False, math.inf, math.inf
+        rows = np.array(list(islice(self._history, k, None)))
         path, swing = rows[:, :3], rows[:, 4:6]
         dist = float(np.hypot(*(path[:, 1:3] - self.target).T).max())
-        steps = np.diff(path, axis=0)
-        speed = float(np.hypot(steps[:, 1], steps[:, 2]).sum() / (path[-1, 0] - path[0, 0]))
+        steps = path[1:, 1:3] - path[:-1, 1:3]
+        speed = float(np.hypot(steps[:, 0], steps[:, 1]).sum() / (path[-1, 0] - path[0, 0]))
         held = dist < self.capture_tol and speed < self.still_speed \
             and self.target_sigma < CERTAIN * self.capture_tol
         if held and self.swing_period > 0:  # amplitude from offset and rate (1/omega),
@@ -312,10 +317,16 @@ def swing_offset(swing: tuple[float, float] | list[float], heading: float,
     them; ``arms`` (m): the point's distances below the tip pin and below the shackle's
     second pin (:attr:`cosim.mechanics.data.MechanicsData.swing_arms`). A swing about the
     pin moves the head along the slew plane's radial line, a sideways swing along the pin."""
+    return np.array([*swing_xy(swing, heading, arms), 0.0])
+
+
+def swing_xy(swing: tuple[float, float] | list[float], heading: float,
+             arms: tuple[float, float]) -> tuple[float, float]:
+    """:func:`swing_offset`'s x and y (m), in plain floats."""
     pin, side = swing
     c, s = math.cos(heading), math.sin(heading)
     a, b = arms[0] * math.sin(pin), arms[1] * math.sin(side)
-    return np.array([a * c - b * s, a * s + b * c, 0.0])
+    return a * c - b * s, a * s + b * c
 
 
 def swing_velocity(swing: tuple[float, float] | list[float], heading: float,
@@ -336,7 +347,12 @@ class ZVShaper:
 
     period: float
     dt: float
-    _past: deque = field(default_factory=deque)
+    #: the plans of the last half period, a ring (its oldest row :attr:`_oldest`)
+    _past: np.ndarray = field(default_factory=lambda: np.zeros((1, 0)))
+    _oldest: int = 0
+
+    def __post_init__(self) -> None:  # the kernel loaded before a run, on scratch arrays
+        zv_step(np.zeros((1, 1)), 0, np.zeros(1), np.zeros(1), 1.0, np.empty(1), np.empty(1))
 
     @property
     def lag(self) -> float:
@@ -347,11 +363,16 @@ class ZVShaper:
     def begin(self, q: np.ndarray) -> None:
         """Start from joints ``q`` (at rest)."""
         n = round(self.lag / self.dt)
-        self._past = deque([np.array(q, float)] * n, maxlen=n)
+        self._past, self._oldest = np.tile(np.asarray(q, float), (n, 1)), 0
 
     def step(self, q_des: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The shaped (q_des, q_dot) of this period's planned ``q_des`` and ``qdot``."""
-        old = self._past[0]  # the plan half a period ago
-        self._past.append(np.array(q_des, float))
-        rate = (self._past[0] - old) / self.dt  # the delayed plan's rate
-        return 0.5 * (q_des + old), 0.5 * (qdot + rate)
+        """The shaped (q_des, q_dot) of this period's planned ``q_des`` and ``qdot``: half of
+        them, half the plan of half a period ago and its rate
+        (:func:`~cosim.control.shaper_kernel.zv_step`)."""
+        if self._past.shape[1] != len(q_des) or len(qdot) != len(q_des):
+            raise ValueError(f"the shaper was begun with {self._past.shape[1]} joints, "
+                             f"stepped with {len(q_des)} and {len(qdot)} rates")
+        q_out, qdot_out = np.empty(len(q_des)), np.empty(len(q_des))
+        self._oldest = zv_step(self._past, self._oldest, np.asarray(q_des, float),
+                               np.asarray(qdot, float), self.dt, q_out, qdot_out)
+        return q_out, qdot_out
