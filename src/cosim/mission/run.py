@@ -285,7 +285,8 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         dog.check()
     fid = fidelity or sc["simulation"].get("fidelity", "cosim")
     steps = _rungs(sc)
-    if operator is not None and not getattr(operator, "replayable", False):
+    live = operator is not None and not getattr(operator, "replayable", False)
+    if live:
         refine, error_bar = False, False  # a live session cannot be run again
     rungs = steps if refine is not False else steps[:1]
     tolerance = tolerances(sc["simulation"].get("tolerance", {}),
@@ -362,8 +363,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
             at = f" at {rung.label()}, the finest step tried" if len(tried) > 1 else ""
             replay = (f"; --operator-script {out / 'operator.json'} replays the session's "
                       "inputs and runs them again at finer steps"
-                      if operator is not None and not getattr(operator, "replayable", False)
-                      and result.status == UNSTABLE else "")  # fmt: skip
+                      if live and result.status == UNSTABLE else "")  # fmt: skip
             raise run_error(f"mission {result.status}{at}: {result.failure} (partial results "
                             f"in {out}{replay})", result.status, result.stats.steps > 0, trip)
         return run
