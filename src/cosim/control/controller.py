@@ -96,12 +96,7 @@ class BoomController(Component):
         #: the force feedback's corner (rad/s) per actuator, 0 where it takes none
         self._omega_h = np.array([actuators[a].omega_h if actuators[a].force_feedback else 0.0
                                   for a in ACTUATORS])
-        #: the inner loop's kinematics (:func:`~cosim.control.inner_loop.inner_loop`): the
-        #: joints' rate limits, the actuators' lags 2 zeta_h / omega_h (s) and K_v; the
-        #: joints' checked range (2, 5), the linkages and the joints' range
-        self._loop = (np.array([self.kin.joint_rate_limits, self._lag, self._K_v]),
-                      np.array(self.kin._joint_bounds), self.kin._linkage,
-                      self.kin.joint_limits)
+        self._loop = self._loop_kinematics()
         self._u_max = np.empty(5)  # the commands' bounds (1) of the last period
         self._frames, self._work = np.empty((7, 4, 4)), np.empty((8, 5))  # the kernels' scratch
         self._F_lp = np.zeros(5)  # low-passed actuator forces (N; N m)
@@ -124,6 +119,7 @@ class BoomController(Component):
         self.pid.reset()
         self._F_started = False
         self._t = t0
+        self._loop = self._loop_kinematics()  # (the kinematics as they are at the start)
         # the kernels loaded before the run, on scratch arrays (nothing kept)
         q = self._out[5:10].copy()
         measure_joints(q, self.kin.joint_limits, *self.kin._chain, self._frames, np.empty(5),
@@ -133,6 +129,13 @@ class BoomController(Component):
         if self.force_feedback:
             force_feedback(np.zeros(5), np.ones(5), self.dt, self.tau_hp, self._omega_h,
                            self._K_v, False, np.empty(5), np.ones(5), np.zeros(12))
+
+    def _loop_kinematics(self) -> tuple[np.ndarray, ...]:
+        """The inner loop's kinematics (:func:`~cosim.control.inner_loop.inner_loop`): the
+        joints' rate limits, the actuators' lags 2 zeta_h / omega_h (s) and K_v; the joints'
+        checked range (2, 5), the linkages and the joints' range."""
+        return (np.array([self.kin.joint_rate_limits, self._lag, self._K_v]),
+                np.array(self.kin._joint_bounds), self.kin._linkage, self.kin.joint_limits)
 
     def set_inputs(self, values: np.ndarray) -> None:
         self._in[:] = values
