@@ -83,7 +83,10 @@ def test_rate_limited_approach_keeps_every_joint_at_or_under_its_limit() -> None
     factor: every joint at or under its limit, the fastest at it (within 1e-9), and the tip
     slower than vel, still on the straight line (1 mm) and arriving."""
     slow = copy.copy(KIN)
+    early = RateResolver(slow, held=(0,))  # made and used before the limits change
+    np.testing.assert_array_equal(early.kernel_args[2][2], KIN.joint_rate_limits)
     slow.joint_rate_limits = KIN.joint_rate_limits * 0.1  # (the compiled steps' too)
+    np.testing.assert_array_equal(early.kernel_args[2][2], slow.joint_rate_limits)
     with pytest.raises(ValueError, match="read-only"):  # changed in place: refused
         slow.joint_rate_limits[0] = 1.0
     target = P0 + np.array(TARGETS[0])

@@ -69,13 +69,19 @@ class RateResolver:
         load_follow_step(*self.kin._chain, self.kin._linkage)
 
     @cached_property
+    def _kernel_own(self) -> tuple[np.ndarray, float, np.ndarray]:
+        """The free joints' indices, the damping (m) and a scratch for the frames."""
+        return np.flatnonzero(free_joints(self.held)), float(self.damping), np.empty((7, 4, 4))
+
+    @property
     def kernel_args(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,
                                    np.ndarray]:
         """The kernels' kinematics: the free joints' indices, the damping (m), the
-        parameters and chain of :func:`~cosim.kinematics.step_kernel.step_params`, a
-        scratch for the frames and the linkages."""
-        return (np.flatnonzero(free_joints(self.held)), float(self.damping), *self.kin._chain,
-                np.empty((7, 4, 4)), self.kin._linkage)
+        parameters and chain of :func:`~cosim.kinematics.step_kernel.step_params` (the
+        kinematics' present ones: new rate limits renew them), a scratch for the frames and
+        the linkages."""
+        free, damping, frames = self._kernel_own
+        return free, damping, *self.kin._chain, frames, self.kin._linkage
 
     def rates(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Joint rates (rad/s, m/s) realising tip velocity ``v`` (m/s) at joints ``q``:
