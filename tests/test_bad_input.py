@@ -67,6 +67,11 @@ RUN_CORPUS = [
     ("hydraulics.toml", "p_S = 24.0e6", "p_S = -24.0e6", "common.p_S"),
     ("hydraulics.toml", "D_rod = 0.09", "D_rod = 0.2", "D_piston"),
     ("harvester.toml", "mass = 560.0", "mass = 1e308", "mechanics.bodies.main.mass"),
+    ("mission.toml", 'tree = "aspen2"', 'tree = "aspen9"', "tree = 'aspen9': no such tree"),
+    ("hydraulics.toml", 'fmu = "HydraulicSlew"', 'fmu = "HydraulicSlw"',
+     "did you mean 'HydraulicSlew'"),
+    ("hydraulics.toml", 'fmu = "HydraulicSlew"', 'fmu = "Acme/Vendor.fmu"',
+     "[actuator.slew] fmu = 'Acme/Vendor.fmu': no such file"),
 ]
 INCLUDE_KEY = {"stand.toml": "stand", "hydraulics.toml": "hydraulics",
                "harvester.toml": "kinematics"}
@@ -171,6 +176,7 @@ MUTATIONS = [
     ("mission.toml", 'kinematics = "harvester.toml"', 'kinematics = "nothere.toml"',
      "nothere.toml"),
     ("mission.toml", "via = [4.5, 3.0, 3.0]", "via = [14.5, 3.0, 3.0]", "reach"),
+    ("mission.toml", 'tree = "aspen1"', 'tree = "Aspen1"', "did you mean 'aspen1'"),
     ("harvest_stand.toml", "dbh_min = 0.07 ", "dbh_min = 0.5 ", "dbh_mean"),
     ("harvest_stand.toml", 'species = "pine"', 'species = "oak"', "stand.species"),
     ("harvest_stand.toml", "speed = 1.0 ", "sped = 1.0 ", "did you mean 'speed'"),
@@ -190,6 +196,8 @@ MUTATIONS = [
     ("hydraulics.toml", "[actuator.ext]", "[actuator.extension]", "did you mean 'ext'"),
     ("hydraulics.toml", "p_T = 0.3e6", "p_T = 30e6", "common.p_T"),
     ("hydraulics.toml", 'fmu = "HydraulicSlew"', "fmu = 3", "actuator.slew.fmu"),
+    ("hydraulics.toml", 'fmu = "HydraulicCylinder"', 'fmu = "cylinder.fmu"',
+     "[actuator.pitch] fmu = 'cylinder.fmu': no such file"),
     ("hydraulics.toml", "r_pinion = 0.14", "r_pinon = 0.14", "did you mean 'r_pinion'"),
     # stand
     ("stand.toml", "dbh = 0.26", "dbh = 3.0", "tree #1.dbh"),

@@ -1,7 +1,8 @@
 """``cosim check FILE``: an input file checked without running it. Its kind is told from
 its content (or ``--kind``), it is checked against the kind's schema and physical sense
-(:mod:`cosim.schema`), and a scenario also for the files it names and whether its drag and
-move targets are within the boom's reach. ``cosim run`` and ``cosim simulate`` make the
+(:mod:`cosim.schema`); a hydraulics file also for the FMUs it names, and a scenario also for
+the files it names, the trees its phases name and whether its drag and move targets are
+within the boom's reach. ``cosim run`` and ``cosim simulate`` make the
 same checks before their run folder is made."""
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import ModelError
+from cosim.schema.core import suggest
 from cosim.schema.kinds import detect, kind
 
 
@@ -24,6 +26,8 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
     data, p = load_toml(p, "input file", check=False)
     name = kind_name or detect(data, str(p))
     errors = kind(name).errors(data, str(p))
+    if name == "hydraulics" and not errors:
+        errors = fmu_errors(data, p)
     if name == "scenario" and not errors:
         from cosim.mission.scenario import Scenario
 
@@ -43,7 +47,8 @@ def _csv_stand(p: Path) -> list[str]:
 
 def scenario_errors(sc: Any) -> list[str]:
     """Errors of the files a valid :class:`~cosim.mission.scenario.Scenario` names, then
-    its targets out of the boom's reach."""
+    the trees its phases name that its stand lacks, then its targets out of the boom's
+    reach."""
     from cosim.mission.scenario import INCLUDED
 
     errors: list[str] = []
@@ -55,7 +60,54 @@ def scenario_errors(sc: Any) -> list[str]:
                                  "machine")[1]
         except ModelError as exc:
             errors.append(str(exc))
-    return errors or reach_errors(sc.data, sc.model_path("kinematics"), sc.path.name)
+    return errors or tree_errors(sc) or reach_errors(sc.data, sc.model_path("kinematics"),
+                                                     sc.path.name)
+
+
+def tree_errors(sc: Any) -> list[str]:
+    """The trees a scenario's capture (``tree``) and drive (``for``) phases name that its
+    stand file does not hold; none for a generated ``[stand]`` or a harvest cycle (whose
+    phases take the stand's marked trees in turn)."""
+    from cosim.sensing.stand import load_stand
+
+    if "stand" in sc.data or sc.data.get("harvest", {}).get("cycle", False):
+        return []
+    path = sc.model_path("stand")
+    names = [t.name for t in load_stand(path).trees]
+    out = []
+    for i, ph in enumerate(sc.data["phase"]):
+        key = "tree" if ph["kind"] == "capture" else "for" if ph["kind"] == "drive" else None
+        if key in ph and ph[key] not in names:
+            out.append(f"{sc.path.name}: phase #{i + 1} ({ph['kind']}) {key} = {ph[key]!r}: "
+                       f"no such tree in {path}{suggest(ph[key], names)}")
+    return out
+
+
+def fmu_errors(data: dict[str, Any], path: Path) -> list[str]:
+    """The FMUs a hydraulics file ``path`` names that are not there: a ``.fmu`` file (or
+    any name with a folder) is looked for next to the file, any other name must be one of
+    our models (cosim.hydraulics.build)."""
+    from cosim.hydraulics.tables import models
+
+    ours = models()
+    out = []
+    tables = {"common": data.get("common", {}),
+              **{f"actuator.{k}": v for k, v in data["actuator"].items()}}
+    for table, spec in tables.items():
+        fmu = spec.get("fmu")
+        if fmu is None:
+            continue
+        where = f"{path}: [{table}] fmu = {fmu!r}"
+        f = Path(fmu)
+        if f.suffix.lower() == ".fmu" or len(f.parts) > 1:
+            here = f if f.is_absolute() else path.parent / f
+            if not (here.is_file() or f.is_file()):  # next to the file, else the working one
+                out.append(f"{where}: no such file ({here.resolve()}); a relative path is "
+                           "read from the hydraulics file's folder, fix the path")
+        elif fmu not in ours:
+            out.append(f"{where}: no such model of ours{suggest(fmu, ours)} (a vendor FMU is "
+                       "named by its .fmu file)")
+    return out
 
 
 def reach_errors(data: dict[str, Any], machine: Path, where: str) -> list[str]:
