@@ -199,6 +199,10 @@ MUTATIONS = [
     ("hydraulics.toml", 'fmu = "HydraulicCylinder"', 'fmu = "cylinder.fmu"',
      "[actuator.pitch] fmu = 'cylinder.fmu': no such file"),
     ("hydraulics.toml", "r_pinion = 0.14", "r_pinon = 0.14", "did you mean 'r_pinion'"),
+    ("hydraulics.toml", "[actuator.main]", '[actuator.main]\nport_map = { uu = "valveCommand" }',
+     "did you mean 'u'"),
+    ("hydraulics.toml", "[actuator.main]", '[actuator.main]\nunits = { pA = "bar" }',
+     "did you mean 'p_A'"),
     # stand
     ("stand.toml", "dbh = 0.26", "dbh = 3.0", "tree #1.dbh"),
     ("stand.toml", 'name = "aspen2"', 'name = "aspen1"', "unique"),

@@ -39,15 +39,26 @@ def fmu_parameters() -> dict[str, Schema]:
     return out
 
 
+@cache
+def our_names() -> tuple[str, ...]:
+    """Our FMUs' ports (inputs and outputs) and parameters by their name within an actuator:
+    what a vendor FMU's ``port_map`` and ``units`` may name."""
+    from cosim.hydraulics.tables import load_model
+
+    ports = {v.base or v.name for m in MODELS for v in load_model(m).variables
+             if v.kind in ("input", "output")}
+    return tuple(sorted(ports | set(fmu_parameters())))
+
+
 def _actuator_keys() -> dict[str, Schema]:
     """Keys of ``[common]`` and ``[actuator.<name>]``: FMU parameters and adapter options."""
     return {
         "fmu": string("our model name (HydraulicCylinder, HydraulicSlew) or a vendor .fmu "
                       "path", default="HydraulicCylinder"),
         "port_map": table({}, "our port or parameter -> the vendor FMU's name, or { name, "
-                          "unit, scale, offset }", values={}),
+                          "unit, scale, offset }", values={}, names=our_names()),
         "units": table({}, "the vendor FMU's unit per port, e.g. { p_A = \"bar\" }",
-                       values={"type": "string"}),
+                       values={"type": "string"}, names=our_names()),
         "fmu_parameters": table({}, "the vendor FMU's own parameters (its names and units, "
                                 "or \"210 bar\")", values={}),
         "isolate": boolean("run the FMU in a worker process (default: a vendor file yes, "
