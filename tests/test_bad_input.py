@@ -288,6 +288,8 @@ def test_the_reference_pages_in_docs_match_the_schemas() -> None:
      "study parameter hydraulics.supply.displacement=-1: out of range"),
     ('[study]\nplan = "grid"\n[parameters]\n"simulation.force_laws" = ["no"]\n',
      "simulation.force_laws=no: needs true or false"),
+    ('[study]\nplan = "lhs"\nsamples = 2\n[parameters]\n"control.vel" = 0.5\n',
+     "'control.vel' = 0.5: give a range {min = .., max = ..}, a distribution"),
 ])
 def test_a_bad_study_case_ends_the_sweep_before_its_folder(tmp_path, capsys, study,
                                                            needle) -> None:

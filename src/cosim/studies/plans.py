@@ -60,7 +60,7 @@ class Distribution:
             spec = {"dist": "discrete", "values": spec}
         if not isinstance(spec, dict):
             raise ModelError(f"{where}: parameter {name!r} = {spec!r}: give a range {{min = .., "
-                             "max = ..}}, a distribution {dist = \"normal\", mean = .., sd = ..}"
+                             "max = ..}, a distribution {dist = \"normal\", mean = .., sd = ..}"
                              " or a list of values")
         spec = dict(spec)
         kind = spec.pop("dist", "uniform")
