@@ -94,6 +94,21 @@ def test_a_bad_file_ends_cosim_run_before_the_run_folder(tmp_path, capsys, monke
     assert out.out == "" and listing(tmp_path) == before  # nothing written
 
 
+def test_an_fmu_that_is_no_zip_ends_cosim_run_leaving_no_folder(tmp_path, capsys,
+                                                               monkeypatch) -> None:
+    """Found as the run sets up its FMUs (after its folder was made): the folder, and the
+    parent made for it, are removed again."""
+    path = mutated(tmp_path, "hydraulics.toml", 'fmu = "HydraulicSlew"', 'fmu = "junk.fmu"')
+    (tmp_path / "junk.fmu").write_text("not a zip\n")
+    before = listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    code = main(["run", "--set", f'machine.hydraulics="{path}"', "--fidelity", "cosim",
+                 "--out", str(tmp_path / "runs" / "out")])
+    out = capsys.readouterr()
+    one_line(code, out.err, "junk.fmu is not a valid zip archive")
+    assert listing(tmp_path) == before
+
+
 @pytest.mark.parametrize(("args", "needle"), [
     (["run", "--set", "simulation.force_laws=no"], "--set simulation.force_laws=no"),
     (["run", "--set", "control=1"], "control is a table"),

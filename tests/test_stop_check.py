@@ -84,4 +84,4 @@ def test_a_short_stop_time_is_bad_input_before_the_study(tmp_path: Path, capsys)
                               "(control.vel=0.5")
     assert "has not ended its kinematic mission by 12 s" in err[-1]
     assert 'set "simulation.stop_time" = 20 or more in [fixed]' in err[-1]
-    assert [p.name for p in (tmp_path / "out").iterdir()] == [".cosim.lock"]  # no case ran
+    assert not (tmp_path / "out").exists()  # no case ran, no folder left

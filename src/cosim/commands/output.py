@@ -26,12 +26,14 @@ def out_folder(arg: str, overwrite: bool) -> Path:
     k, folder = 1, out
     while True:
         if overwrite or not (_holds_run(folder) or folder.is_file()):
+            missing = [p for p in (folder, *folder.parents) if not p.exists()]
             try:
                 prepare_out(folder)
             except CosimError as exc:
                 raise CosimError(f"--out {arg}: {exc}".replace(" (--out)", "")) from None
             try:
                 hold(folder)
+                _made[folder] = missing
                 break
             except FolderBusy:
                 if overwrite:
@@ -42,6 +44,25 @@ def out_folder(arg: str, overwrite: bool) -> Path:
         print(f"cosim: {arg} holds an earlier run or one going on; writing to {folder} "
               f"(--overwrite to reuse {arg})", file=sys.stderr)
     return folder
+
+
+_made: dict[Path, list[Path]] = {}  # a run folder -> the folders out_folder made for it
+
+
+def discard_unused(folder: Path) -> None:
+    """Remove the run folder ``folder`` of :func:`out_folder` if it holds nothing but its
+    lock (the command ended on bad input before writing anything): the lock file, and the
+    folder and its parents where out_folder made them."""
+    from cosim.folder_lock import LOCK_FILE
+
+    if [p.name for p in folder.iterdir()] != [LOCK_FILE]:
+        return
+    (folder / LOCK_FILE).unlink()
+    for p in _made.pop(folder, []):  # the deepest first
+        try:
+            p.rmdir()
+        except OSError:  # not empty (another run's folder beside it), or gone
+            return
 
 
 def _holds_run(p: Path) -> bool:

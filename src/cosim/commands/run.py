@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from cosim.commands.output import out_folder, print_findings, progress_bar
+from cosim.commands.output import discard_unused, out_folder, print_findings, progress_bar
 from cosim.commands.values import set_overrides
 from cosim.errors import CosimError, RunError
 from cosim.status import exit_code
@@ -64,6 +64,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             ended = (run.result.status, run.result.failure)
         except RunError as exc:
             ended = (exc.status, str(exc))
+            discard_unused(out)
+            raise
+        except CosimError:  # bad input found as the run was set up: no empty folder left
+            discard_unused(out)
             raise
         except KeyboardInterrupt:
             ended = ("interrupted", "interrupted (Ctrl-C); report.md of the run so far written")

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cosim.commands.output import one_line, out_folder, progress_bar
+from cosim.commands.output import discard_unused, one_line, out_folder, progress_bar
 from cosim.errors import CosimError
 from cosim.status import exit_code
 
@@ -49,7 +49,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     else:
         out = out_folder(args.out, args.overwrite)
     if sweep.options.get("stop_check", True):  # with --out checked: the corner runs
-        _check_stop_time(sweep, args, out)
+        try:
+            _check_stop_time(sweep, args, out)
+        except CosimError:
+            discard_unused(out)  # no study folder left holding only its lock
+            raise
     counts: dict[str, int] = {}
     finished: list[dict] = []
     t0 = time.perf_counter()
