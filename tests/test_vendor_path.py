@@ -81,6 +81,16 @@ def test_no_binary_for_this_platform_is_refused_when_loading(vendor: Path,
         make_fmu("cyl", other)
 
 
+def test_info_describes_an_fmu_without_a_binary_for_this_platform(vendor: Path,
+                                                                  tmp_path: Path) -> None:
+    """``cosim fmus info`` of a vendor's Windows-only export: its ports, to write the port
+    map with, and that it cannot run here."""
+    text = describe(_without_binary(vendor, tmp_path))
+    assert ("platforms: win64 (no binaries/linux64/VendorCylinder.so: it cannot run on this "
+            "platform)") in text
+    assert re.search(r"rodForce +Real +\[kN\]", text)
+
+
 def test_fmus_check_leaves_no_folder_when_the_fmu_fails(vendor: Path) -> None:
     def folders() -> set[Path]:
         return set(Path(tempfile.gettempdir()).glob("cosim_*_cylinder_*"))

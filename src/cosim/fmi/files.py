@@ -121,17 +121,24 @@ def binary_platforms(fmu: Path) -> list[str]:
     return sorted({p[1] for p in parts if len(p) > 2 and p[0] == "binaries"})
 
 
-def check_platform(fmu: Path, major: int, model_identifier: str) -> None:
-    """Raise :class:`ModelError` if the FMU has no binary of ``model_identifier`` for this
-    platform, naming the platforms it has."""
+def missing_binary(fmu: Path, major: int, model_identifier: str) -> str | None:
+    """The binary of ``model_identifier`` for this platform that the FMU lacks
+    (``binaries/<platform>/<identifier>.so``), or None if it has it."""
     import fmpy
 
     here = fmpy.platform_tuple if major == 3 else fmpy.platform
     lib = f"binaries/{here}/{model_identifier}{fmpy.sharedLibraryExtension}"
     with zipfile.ZipFile(fmu) as zf:
-        if lib in zf.namelist():
-            return
-    has = binary_platforms(fmu)
+        return None if lib in zf.namelist() else lib
+
+
+def check_platform(fmu: Path, major: int, model_identifier: str) -> None:
+    """Raise :class:`ModelError` if the FMU has no binary of ``model_identifier`` for this
+    platform, naming the platforms it has."""
+    lib = missing_binary(fmu, major, model_identifier)
+    if lib is None:
+        return
+    has, here = binary_platforms(fmu), lib.split("/")[1]
     raise ModelError(f"FMU {fmu.name} has no binary for this platform ({lib} is missing; it "
                      f"has {', '.join(has) if has else 'no binaries at all'}); ask for an "
                      f"export for {here}, or build it from its sources")

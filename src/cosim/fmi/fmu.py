@@ -89,6 +89,7 @@ class FMUComponent(SlopeOutput, HoldPhase, VariableAccess, Component):
         settle: dict[str, Any] | None = None,
         tolerance: float | None = None,
         interface: str | None = None,
+        binary: bool = True,
     ) -> None:
         """``slope = {output = "k_h", of = "F", by = "s_dot", dv = 1e-3}`` adds an output
         ``k_h = -d(F)/d(x)`` (the locked stiffness of a cylinder without one) measured at every
@@ -101,7 +102,8 @@ class FMUComponent(SlopeOutput, HoldPhase, VariableAccess, Component):
         ``tolerance``: the relative tolerance the FMU's own integrator is asked for
         (``fmi2SetupExperiment`` / ``fmi3EnterInitializationMode``; None: its default), or
         of the integrator of a Model Exchange FMU. ``interface``: "co-simulation" or
-        "model-exchange" (None: co-simulation where the FMU has it)."""
+        "model-exchange" (None: co-simulation where the FMU has it). ``binary`` False:
+        the FMU only described (``cosim fmus info``), a binary for this platform not needed."""
         super().__init__(name)
         self.tolerance = relative_tolerance(name, tolerance)
         self._messages: collections.deque[str] = collections.deque(maxlen=_MESSAGES_KEPT)
@@ -123,7 +125,8 @@ class FMUComponent(SlopeOutput, HoldPhase, VariableAccess, Component):
         self.interface = instances.choose_interface(md, self.path, interface)
         self.model_exchange = self.interface == instances.MODEL_EXCHANGE
         caps = instances.interface_of(md, self.interface)
-        check_platform(self.path, self.major, caps.modelIdentifier)
+        if binary:
+            check_platform(self.path, self.major, caps.modelIdentifier)
         self.can_get_set_state = bool(getattr(caps, "canGetAndSetFMUstate", False))
         cs = None if self.model_exchange else caps
         self.can_interpolate_inputs = self.model_exchange or (  # ME: by the stepper

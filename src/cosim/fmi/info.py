@@ -5,15 +5,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cosim.fmi.files import binary_platforms
+from cosim.fmi.files import binary_platforms, missing_binary
 from cosim.fmi.fmu import FMUComponent
 from cosim.fmi.instances import interface_of
 
 
 def describe(path: str | Path) -> str:
     """A text table of the FMU at ``path`` as the adapter sees it (units: the FMU's own)."""
-    c = FMUComponent("fmu", path)
+    c = FMUComponent("fmu", path, binary=False)  # one without a binary for here described
     md = c.md
+    lib = missing_binary(c.path, c.major, interface_of(md, c.interface).modelIdentifier)
+    here = f" (no {lib}: it cannot run on this platform)" if lib else ""
     caps = {
         "canGetAndSetFMUstate": c.can_get_set_state,
         "canInterpolateInputs": c.can_interpolate_inputs,
@@ -26,7 +28,7 @@ def describe(path: str | Path) -> str:
     lines = [f"{c.path.name}: {md.modelName}, FMI {md.fmiVersion} {c.interface}{also} "
              f"({md.generationTool or 'unknown tool'})",
              "capabilities: " + ", ".join(f"{k} {v}" for k, v in caps.items()),
-             "platforms: " + ", ".join(binary_platforms(c.path))]  # fmt: skip
+             "platforms: " + (", ".join(binary_platforms(c.path)) or "none") + here]
     for title, ports in (("inputs", c.inputs), ("outputs", c.outputs)):
         lines.append(f"{title}:")
         for p in ports:
