@@ -100,6 +100,21 @@ def test_version_and_help(user: Path) -> None:
     assert "user cache" in cosim("fmus", "build", "--help", cwd=user).stdout
 
 
+def test_output_into_a_closed_pipe_is_no_traceback(user: Path) -> None:
+    """``cosim check FILE | head -0``: the reader is gone before the line is written; the
+    command ends quietly with 141 (128 + SIGPIPE), as a shell's tools do."""
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        res = subprocess.run([sys.executable, "-m", "cosim", "check", "mission.toml"],
+                             stdout=w, stderr=subprocess.PIPE, text=True, cwd=user,
+                             env={**os.environ, "PYTHONPATH": src}, timeout=120)
+    finally:
+        os.close(w)
+    assert res.returncode == 141 and res.stderr == "", res.stderr
+
+
 def test_fmus_build_says_up_to_date(user: Path) -> None:
     cosim("fmus", "build", cwd=user)  # builds what is stale
     res = cosim("fmus", "build", cwd=user)

@@ -18,7 +18,7 @@ from cosim import __version__
 from cosim.commands.check import cmd_check
 from cosim.commands.compare import cmd_compare
 from cosim.commands.fmus import cmd_fmus_build, cmd_fmus_check, cmd_fmus_info
-from cosim.commands.output import one_line
+from cosim.commands.output import PIPE_CLOSED_EXIT, one_line, stdout_closed
 from cosim.commands.run import cmd_run
 from cosim.commands.simulate import cmd_simulate
 from cosim.commands.sweep import cmd_sweep
@@ -311,6 +311,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             NotADirectoryError, PermissionError) as exc:
         print(f"cosim: error: {one_line(exc)}", file=sys.stderr)
         return BAD_INPUT_EXIT
+    except BrokenPipeError:
+        if not stdout_closed():
+            raise
+        return PIPE_CLOSED_EXIT  # its reader is gone (| head): no traceback, nothing to say
     except OSError as exc:
         if exc.errno not in NO_ROOM:
             raise

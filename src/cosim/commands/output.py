@@ -4,6 +4,7 @@ violations and warnings, and an error on one line."""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -93,3 +94,27 @@ def print_findings(violations: list[str], warnings: list[str]) -> None:
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line."""
     return " ".join(str(exc).split("\n")[0].split()) if str(exc).strip() else type(exc).__name__
+
+
+#: the exit code when stdout's reader went away (``cosim ... | head``): 128 + SIGPIPE
+PIPE_CLOSED_EXIT = 141
+
+
+def stdout_closed() -> bool:
+    """Whether stdout is a pipe whose reader has gone (``cosim fmus info X | head``); if so
+    stdout is sent to the null device, so that nothing fails again at the exit."""
+    import select
+    import stat
+
+    try:
+        fd = sys.stdout.fileno()
+        if not stat.S_ISFIFO(os.fstat(fd).st_mode):
+            return False
+        poll = select.poll()
+        poll.register(fd, select.POLLOUT)
+        if not any(ev & select.POLLERR for _, ev in poll.poll(0)):
+            return False
+        os.dup2(os.open(os.devnull, os.O_WRONLY), fd)
+    except (OSError, ValueError):  # no stdout at all
+        return False
+    return True
