@@ -143,6 +143,14 @@ def test_negative_mass_in_simulate_and_view_into_a_folder(tmp_path) -> None:
     assert listing(tmp_path) == {Path("oscillator.toml"), Path("page")}
 
 
+def test_an_unknown_port_ends_cosim_simulate_leaving_no_folder(tmp_path, capsys) -> None:
+    """Found as the system is built (after its folder was made): the folder is removed."""
+    osc = mutated(tmp_path, "oscillator.toml", '"m1.x1 -> m2.x1"', '"m1.x9 -> m2.x1"')
+    code = main(["simulate", str(osc), "--out", str(tmp_path / "out")])
+    one_line(code, capsys.readouterr().err, "component 'm1' has no output 'x9'")
+    assert listing(tmp_path) == {Path("oscillator.toml")}
+
+
 def test_the_readme_scenario_path_works_outside_the_checkout(tmp_path) -> None:
     res = cosim("check", "models/harvest_stand.toml", cwd=tmp_path)
     assert res.returncode == 0 and res.stdout.startswith("OK"), res.stderr

@@ -8,7 +8,8 @@ import sys
 import time
 from pathlib import Path
 
-from cosim.commands.output import out_folder, print_findings, progress_bar
+from cosim.commands.output import discard_unused, out_folder, print_findings, progress_bar
+from cosim.errors import CosimError
 from cosim.status import BAD_INPUT_EXIT, exit_code
 
 
@@ -28,10 +29,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             wall = time.perf_counter() - wall0
             bar.set_postfix_str(f"{t / wall if wall > 0 else 0:.1f}x real time", refresh=False)
 
-        res = run_file(args.system, out_dir=out, stop=args.stop, step=args.step,
-                       on_unstable=args.on_unstable, raise_on_failure=False, progress=progress,
-                       error_bar=args.error_bar,
-                       notify=lambda m: bar.write(f"cosim: {m}", file=sys.stderr))
+        try:
+            res = run_file(args.system, out_dir=out, stop=args.stop, step=args.step,
+                           on_unstable=args.on_unstable, raise_on_failure=False,
+                           progress=progress, error_bar=args.error_bar,
+                           notify=lambda m: bar.write(f"cosim: {m}", file=sys.stderr))
+        except CosimError:  # bad input found as the system was set up: no empty folder left
+            discard_unused(out)
+            raise
     print_findings([], res.warnings)
     if res.failure:
         print(f"cosim: {res.status}: {res.failure}", file=sys.stderr)
