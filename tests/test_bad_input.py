@@ -131,6 +131,23 @@ def test_bad_options_are_one_line_before_anything_runs(tmp_path, args, needle) -
     assert listing(tmp_path) == set()
 
 
+@pytest.mark.parametrize(("value", "needle"), [
+    ("simulation.refine=[0.02]", "--set simulation.refine: 0.02 s must be > 0 and divide"),
+    ("simulation.refine=[0.001, 0.002]", "--set simulation.refine = [0.001, 0.002]: the macro "
+                                         "steps must decrease"),
+    ('initial.q=[0, 0, 0.55, -1.55, "a"]', '--set initial.q=... (initial.q #5 = "a"): needs'),
+    ("machine.held_joints=[9]", "--set machine.held_joints=... (machine.held_joints #1 = 9): "
+                                "out of range"),
+])
+def test_a_bad_list_by_set_names_the_option_before_the_run_folder(tmp_path, capsys, value,
+                                                                  needle) -> None:
+    """A list set on the command line: its bad entry named as part of the ``--set``, and
+    the step ladder's steps checked with the rest, before the run folder is made."""
+    code = main(["run", "--set", value, "--out", str(tmp_path / "out")])
+    one_line(code, capsys.readouterr().err, needle)
+    assert listing(tmp_path) == set()
+
+
 def test_negative_mass_in_simulate_and_view_into_a_folder(tmp_path) -> None:
     osc = mutated(tmp_path, "oscillator.toml", "m1 = 1.0", "m1 = -1.0")
     res = cosim("simulate", str(osc), "--out", str(tmp_path / "out"), cwd=tmp_path)

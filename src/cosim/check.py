@@ -60,8 +60,25 @@ def scenario_errors(sc: Any) -> list[str]:
                                  "machine")[1]
         except ModelError as exc:
             errors.append(str(exc))
-    return errors or tree_errors(sc) or reach_errors(sc.data, sc.model_path("kinematics"),
-                                                     sc.path.name)
+    return (errors or refine_errors(sc) or tree_errors(sc)
+            or reach_errors(sc.data, sc.model_path("kinematics"), sc.path.name))
+
+
+def refine_errors(sc: Any) -> list[str]:
+    """The step ladder's finer macro steps (``simulation.refine``) as the run reads them
+    (:func:`cosim.master.refinement.ladder`): positive, decreasing, dividing the control
+    period."""
+    from cosim.master.refinement import DEFAULT_LADDER, ladder
+
+    sim = sc.data["simulation"]
+    where = ("--set simulation.refine" if "simulation.refine" in sc.overridden else
+             f"{sc.path.name}: simulation.refine")
+    try:
+        ladder(float(sim.get("step", 0.01)), None, float(sc.data["control"].get("dt", 0.01)),
+               sim.get("refine", DEFAULT_LADDER), where)
+    except ModelError as exc:
+        return [str(exc)]
+    return []
 
 
 def tree_errors(sc: Any) -> list[str]:

@@ -186,9 +186,9 @@ def options(overridden: Overridden) -> dict[str, str]:
 def _source(path: str, value: Any, where: str, overridden: dict[str, str]) -> str:
     """Where a value came from: ``--set key=value``, ``--stop 5`` or ``file: key = value``."""
     for key, option in overridden.items():
-        if path == key or path.startswith(key + "."):
+        if path == key or path.startswith((key + ".", key + " #")):
             text = value if isinstance(value, str) else _literal(value)
-            text = text if path == key else "..."
+            text = text if path == key else f"... ({path} = {_literal(value)})"
             return f"{option}{text}" if option.endswith("=") else f"{option} {text}"
     return f"{where}: {path} = {_literal(value)}" if path else where
 
