@@ -171,3 +171,31 @@ def test_pareto_front_is_the_set_no_case_beats(tmp_path: Path) -> None:
     assert (tmp_path / "pareto.png").is_file()
     with pytest.raises(ModelError, match="no metric 'energy'"):
         write_study(Sweep({"t": [1.0]}, options={"pareto": ["t", "energy"]}), rows, tmp_path)
+
+
+def test_a_scenario_named_by_a_study_is_the_one_next_to_it(tmp_path: Path, monkeypatch,
+                                                           capsys) -> None:
+    """A study run from another folder, whose working folder holds a mission.toml of its
+    own: its cases run the scenario beside the study file (stop time 4 s: incomplete), not
+    the working folder's or the package's (60 s: the kinematic mission completes)."""
+    import json
+
+    from cosim.cli import main
+    from cosim.paths import model_file
+
+    site, other = tmp_path / "site", tmp_path / "elsewhere"
+    site.mkdir()
+    other.mkdir()
+    text = model_file("mission.toml").read_text()
+    (site / "mission.toml").write_text(text.replace("stop_time = 60.0 ", "stop_time = 4.0 "))
+    (other / "mission.toml").write_text(text)
+    (site / "study.toml").write_text('[study]\nplan = "grid"\n[parameters]\n'
+                                     '"control.vel" = [0.6]\n[fixed]\n'
+                                     'scenario = "mission.toml"\nfidelity = "kinematic"\n')
+    monkeypatch.chdir(other)
+    assert Sweep.from_toml(site / "study.toml").cases()[0]["scenario"] == str(
+        (site / "mission.toml").resolve())
+    code = main(["sweep", str(site / "study.toml"), "--out", str(tmp_path / "out"), "-q"])
+    run = json.loads((tmp_path / "out" / "case0000" / "run.json").read_text())
+    assert (code, run["status"]) == (5, "incomplete"), capsys.readouterr().err
+    assert run["model_files"]["scenario"]["path"] == str((site / "mission.toml").resolve())

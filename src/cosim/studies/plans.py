@@ -207,5 +207,19 @@ class Sweep:
         head = dict(data.get("study", data.get("sweep", {})))
         mode = head.pop("plan", head.pop("mode", "grid"))
         kw = {k: head.pop(k) for k in ("samples", "seed", "levels") if k in head}
-        return cls(parameters=data.get("parameters", {}), mode=mode,
-                   fixed=data.get("fixed", {}), where=f"sweep file {p.name}", options=head, **kw)
+        parameters, fixed = dict(data.get("parameters", {})), dict(data.get("fixed", {}))
+        if "scenario" in fixed:
+            fixed["scenario"] = _next_to(p, fixed["scenario"])
+        if isinstance(parameters.get("scenario"), list):
+            parameters["scenario"] = [_next_to(p, s) for s in parameters["scenario"]]
+        return cls(parameters=parameters, mode=mode, fixed=fixed, where=f"sweep file {p.name}",
+                   options=head, **kw)
+
+
+def _next_to(study: Path, scenario: Any) -> Any:
+    """A scenario a study file names: the file next to the study file where there is one
+    (its absolute path, so every case and worker reads it from any working folder), else
+    as given (the working folder, then the package's models)."""
+    if isinstance(scenario, str) and (study.parent / scenario).is_file():
+        return str((study.parent / scenario).resolve())
+    return scenario
