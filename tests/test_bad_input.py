@@ -264,6 +264,13 @@ MUTATIONS = [
     ("study_supply.toml", "[fixed]", "[fixd]", "did you mean 'fixed'"),
     ("study_supply.toml", "case_timeout = 3600.0", "case_timout = 3600.0",
      "did you mean 'case_timeout'"),
+    # study: the values of its cases, as cosim sweep checks them
+    ("sweep_vel.toml", '"control.vel" = [', '"control.vell" = [', "case 0: study value "
+     "control.vell=0.4: unknown key 'vell' in [control]; did you mean 'vel'?"),
+    ("sweep_vel.toml", "[0.4, 0.6, 0.8]", "[0.4, 6.0]", "case 1: study value control.vel=6"),
+    ("sweep_vel.toml", 'fidelity = "cosim"', 'fidelity = "cosmi"', "fidelity = 'cosmi'"),
+    ("study_supply.toml", "min = 0.4, max = 0.9", "min = 0.9, max = 0.4",
+     "min = 0.9 must be below max = 0.4"),
 ]
 
 

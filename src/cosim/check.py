@@ -1,9 +1,10 @@
 """``cosim check FILE``: an input file checked without running it. Its kind is told from
 its content (or ``--kind``), it is checked against the kind's schema and physical sense
-(:mod:`cosim.schema`); a hydraulics file also for the FMUs it names, and a scenario also for
-the files it names, the trees its phases name and whether its drag and move targets are
-within the boom's reach. ``cosim run`` and ``cosim simulate`` make the
-same checks before their run folder is made."""
+(:mod:`cosim.schema`); a study also for its plan and the values of its cases, a hydraulics
+file for the FMUs it names, a scenario for the files it names, the trees its phases name,
+its step ladder and whether its drag and move targets are within the boom's reach.
+``cosim run``, ``cosim simulate`` and ``cosim sweep`` make the same checks before their
+run folder is made."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import ModelError
+from cosim.errors import CosimError, ModelError
 from cosim.schema.core import suggest
 from cosim.schema.kinds import detect, kind
 
@@ -28,11 +29,35 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
     errors = kind(name).errors(data, str(p))
     if name == "hydraulics" and not errors:
         errors = fmu_errors(data, p)
+    if name == "study" and not errors:
+        try:
+            load_study(p)
+        except CosimError as exc:
+            errors = [str(exc)]
     if name == "scenario" and not errors:
         from cosim.mission.scenario import Scenario
 
         errors = scenario_errors(Scenario(data, p.resolve()))
     return name, errors
+
+
+def load_study(path: str | Path) -> tuple[Any, list[dict[str, Any]]]:
+    """A study file's :class:`~cosim.studies.plans.Sweep` (its fidelity as a study runs it)
+    and its cases, each checked against its scenario and hydraulics file
+    (:func:`cosim.studies.mission.check_case`); :class:`CosimError` naming the case and
+    the key, before anything runs."""
+    from cosim.commands.output import one_line
+    from cosim.studies.mission import check_case, with_study_fidelity
+    from cosim.studies.plans import Sweep
+
+    sweep = with_study_fidelity(Sweep.from_toml(path))
+    cases = sweep.cases()
+    for i, case in enumerate(cases):
+        try:
+            check_case(case)
+        except CosimError as exc:
+            raise CosimError(f"{sweep.where}, case {i}: {one_line(exc)}") from None
+    return sweep, cases
 
 
 def _csv_stand(p: Path) -> list[str]:

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cosim.commands.output import discard_unused, one_line, out_folder, progress_bar
+from cosim.commands.output import discard_unused, out_folder, progress_bar
 from cosim.errors import CosimError
 from cosim.status import exit_code
 
@@ -18,27 +18,17 @@ if TYPE_CHECKING:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from cosim.studies.sweep import Sweep, check_dask, run_sweep
+    from cosim.check import load_study
+    from cosim.studies.sweep import check_dask, run_sweep
 
     executor = "dask" if args.dask is not None else args.executor
     if executor == "dask" and args.dask:
         check_dask(args.dask)  # first: no scheduler, no wait for the mission's imports
     from cosim.mission.run import prepare_out
-    from cosim.studies.mission import (
-        check_case,
-        mission_case,
-        mission_fingerprint,
-        with_study_fidelity,
-    )
+    from cosim.studies.mission import mission_case, mission_fingerprint
     from cosim.studies.report import write_study
 
-    sweep = with_study_fidelity(Sweep.from_toml(args.sweep))
-    cases = sweep.cases()
-    for i, case in enumerate(cases):
-        try:
-            check_case(case)
-        except CosimError as exc:
-            raise CosimError(f"{sweep.where}, case {i}: {one_line(exc)}") from None
+    sweep, cases = load_study(args.sweep)  # every case checked: bad input before any runs
     study = Path(args.out)
     resume = not args.overwrite and (study / "results.csv").is_file()
     if resume:
