@@ -62,6 +62,7 @@ nav:
       - Hydraulics: schema-hydraulics.md
       - System: schema-system.md
       - Study: schema-study.md
+      - Port map: schema-portmap.md
   - API reference:
       - Overview: api.md
       - cosim.kinematics: api/kinematics.md

@@ -71,6 +71,30 @@ def test_cosim_fmus_check_exit_codes(vendor: Path, tmp_path: Path, capsys) -> No
     assert "rodPosition" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize(("old", "new", "needle"), [
+    ("stroke = 0.8", "strok = 0.8", "unknown key 'strok' in the top level; did you mean "
+                                    "'stroke'?"),
+    ("[port_map]", "[port_mapp]", "did you mean 'port_map'?"),
+    ('u = "valveCommand"', 'uu = "valveCommand"', "unknown name 'uu' in [port_map]; did you "
+                                                  "mean 'u'?"),
+    ("stroke = 0.8", 'stroke = "0.8 m"', 'stroke = "0.8 m": needs a finite number in m'),
+    ("stroke = 0.8", "stroke = -0.8", "stroke = -0.8: out of range"),
+])
+def test_a_careless_map_file_is_one_line_naming_its_key(vendor: Path, tmp_path: Path, capsys,
+                                                        old: str, new: str,
+                                                        needle: str) -> None:
+    """A misspelt key of the map file was ignored (``strok``: the test ran on 0.5 m and
+    blamed ``s``'s sign), a stroke in words was a bare float() error."""
+    from cosim.cli import main
+
+    text = MAP.format(F='{ name = "rodForce", scale = -1 }')
+    assert old in text
+    (tmp_path / "map.toml").write_text(text.replace(old, new, 1))
+    assert main(["fmus", "check", str(vendor), "--map", str(tmp_path / "map.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cosim: error: ") and needle in err and len(err.splitlines()) == 1
+
+
 def test_a_mirrored_position_is_caught_and_blamed_on_s(vendor: Path) -> None:
     """``s`` mapped without its sign and offset reads the rod from the other end: the other
     checks cannot see it (mid-stroke is symmetric); the end stops can, and name s."""

@@ -13,7 +13,8 @@ from cosim.schema.core import Schema
 from cosim.schema.kinds import MODULES, kind
 
 TITLES = {"scenario": "Scenario file", "machine": "Machine file", "stand": "Stand file",
-          "hydraulics": "Hydraulics file", "system": "System file", "study": "Study file"}
+          "hydraulics": "Hydraulics file", "system": "System file", "study": "Study file",
+          "portmap": "Port map file"}
 
 
 #: checks beyond the schema that ``cosim check`` and ``cosim run`` make on a kind

@@ -11,15 +11,18 @@ from cosim.schema.core import Kind
 
 #: file kinds -> their module in cosim.schema
 MODULES = {"scenario": "scenario", "machine": "machine", "stand": "stand",
-           "hydraulics": "hydraulics", "system": "system", "study": "study"}
+           "hydraulics": "hydraulics", "system": "system", "study": "study",
+           "portmap": "portmap"}
 #: the ``what`` of :func:`cosim.paths.load_toml` -> the kind it names
 _WHAT = {"scenario": "scenario", "machine file": "machine", "stand file": "stand",
-         "hydraulics file": "hydraulics", "system file": "system", "sweep file": "study"}
+         "hydraulics file": "hydraulics", "system file": "system", "sweep file": "study",
+         "port map file": "portmap"}
 #: top-level tables that tell a file's kind, in order of precedence
 _MARKS = (("phase", "scenario"), ("components", "system"), ("kinematics", "machine"),
           ("mechanics", "machine"), ("actuator", "hydraulics"), ("tree", "stand"),
           ("parameters", "study"), ("study", "study"), ("sweep", "study"),
-          ("common", "hydraulics"), ("initial", "scenario"), ("control", "scenario"))
+          ("common", "hydraulics"), ("initial", "scenario"), ("control", "scenario"),
+          ("port_map", "portmap"))
 
 
 def kind(name: str) -> Kind:
@@ -39,5 +42,6 @@ def detect(data: dict[str, Any], where: str) -> str:
         if mark in data:
             return name
     raise ModelError(f"{where}: cannot tell what kind of file this is (no [[phase]], "
-                     "[components], [kinematics], [actuator.*], [[tree]] or [parameters]); "
+                     "[components], [kinematics], [actuator.*], [[tree]], [parameters] or "
+                     "[port_map]); "
                      f"give --kind ({', '.join(MODULES)})")
