@@ -94,6 +94,33 @@ def test_missing_compiler_gives_clear_error(tmp_path, monkeypatch):
         build.fmu_path("HydraulicCylinder")
 
 
+def test_a_broken_compiler_or_folder_is_one_line_naming_the_fix(tmp_path, monkeypatch,
+                                                                 capsys):
+    """``cosim fmus build`` with CC naming no program, a compiler that fails (its first
+    error on the line, the whole output in a log), an FMU folder that cannot be made: one
+    line each, exit 2 (they were a bare errno, or a line that stopped at "failed:")."""
+    from cosim.cli import main
+
+    monkeypatch.delenv("CC", raising=False)
+    cc = build.c_compiler()[0]
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path / "fmus"))
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    assert main(["fmus", "build", "--force"]) == 2
+    assert "no-cc cannot be run (No such file or directory) to build the hydraulic FMUs; " \
+           "install gcc or clang, or set the CC environment variable" in capsys.readouterr().err
+    monkeypatch.setenv("CC", f"{cc} -include {tmp_path / 'none.h'}")
+    assert main(["fmus", "build", "--force"]) == 2
+    err = capsys.readouterr().err.strip()
+    log = tmp_path / "fmus" / "build" / "HydraulicCrane.log"
+    assert len(err.splitlines()) == 1 and "none.h: No such file or directory" in err, err
+    assert f"(its command and output: {log})" in err and "none.h" in log.read_text()
+    (tmp_path / "file").write_text("")
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path / "file" / "fmus"))
+    assert main(["fmus", "build"]) == 2
+    assert f"cannot build the FMUs in {tmp_path / 'file' / 'fmus'} (Not a directory); set " \
+           "COSIM_FMU_DIR to a writable folder" in capsys.readouterr().err
+
+
 def test_unknown_model_and_version_are_rejected():
     with pytest.raises(ModelError, match="HydraulicCylinder"):
         build.fmu_path("Hydraulic")

@@ -334,8 +334,13 @@ def _up_to_date(path: Path, digest: str) -> bool:
 @contextlib.contextmanager
 def _lock(folder: Path) -> Iterator[None]:
     """Serialise builds of concurrent processes (pytest-xdist, parallel studies)."""
-    (folder / "build").mkdir(parents=True, exist_ok=True)
-    with open(folder / "build" / ".lock", "w") as fh:
+    try:
+        (folder / "build").mkdir(parents=True, exist_ok=True)
+        fh = open(folder / "build" / ".lock", "w")  # noqa: SIM115 - closed by the with below
+    except OSError as exc:
+        raise CosimError(f"cannot build the FMUs in {folder} ({exc.strerror or exc}); set "
+                         "COSIM_FMU_DIR to a writable folder") from None
+    with fh:
         if sys.platform != "win32":
             import fcntl
 
@@ -364,10 +369,21 @@ def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
                *(["-DCOSIM_MODEL_EXCHANGE"] if fmi_version.endswith("-me") else []),
                *[str(sources_dir / n) for n in names if n.endswith(".c")],
                "-o", str(Path(tmp) / lib), "-lm"]
-        res = subprocess.run(cmd, capture_output=True, text=True)
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True)
+        except OSError as exc:  # $CC names no program
+            raise CosimError(f"the C compiler {cmd[0]} cannot be run ({exc.strerror or exc}) "
+                             "to build the hydraulic FMUs; install gcc or clang, or set the "
+                             "CC environment variable to one") from None
         if res.returncode != 0 or res.stderr.strip():
-            raise CosimError(f"compiling {model.name} (FMI {fmi_version}) failed:\n"
-                             f"{' '.join(cmd)}\n{res.stderr}")
+            log = target.parent / "build" / f"{target.stem}.log"
+            log.write_text(f"{' '.join(cmd)}\n{res.stderr}")
+            said = [s.strip() for s in res.stderr.splitlines() if s.strip()]
+            first = next((s for s in said if "error" in s), said[0] if said else
+                         f"exit code {res.returncode}")
+            raise CosimError(f"compiling {model.name} (FMI {fmi_version}) with {cmd[0]} failed: "
+                             f"{first} (its command and output: {log}); fix the compiler's "
+                             "installation or set CC to another")
         part = target.with_name(f".{os.getpid()}.{target.name}")
         with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("modelDescription.xml", _model_description(model, fmi_version, names))
