@@ -84,6 +84,18 @@ def test_builds_into_another_folder_on_demand(tmp_path, monkeypatch):
     monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path))
     p = build.fmu_path("HydraulicSlew", "3.0")
     assert p == tmp_path / "HydraulicSlew_fmi3.fmu" and validate_fmu(str(p)) == []
+    assert not (tmp_path / "build" / "HydraulicSlew_fmi3.log").exists()  # no warning
+
+
+def test_a_compiler_warning_does_not_stop_the_build(tmp_path, monkeypatch):
+    """A compiler that warns where ours does not (here gcc's -Wconversion): the FMU is
+    built, what it said kept in the log beside it (a warning used to end the run)."""
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", f"{build.c_compiler()[0]} -Wconversion")
+    p = build.fmu_path("HydraulicSlew", "3.0")
+    assert validate_fmu(str(p)) == []
+    assert "warning:" in (tmp_path / "build" / "HydraulicSlew_fmi3.log").read_text()
 
 
 def test_missing_compiler_gives_clear_error(tmp_path, monkeypatch):

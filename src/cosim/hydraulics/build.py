@@ -375,9 +375,11 @@ def _build(model: Model, fmi_version: str, target: Path, digest: str) -> None:
             raise CosimError(f"the C compiler {cmd[0]} cannot be run ({exc.strerror or exc}) "
                              "to build the hydraulic FMUs; install gcc or clang, or set the "
                              "CC environment variable to one") from None
-        if res.returncode != 0 or res.stderr.strip():
-            log = target.parent / "build" / f"{target.stem}.log"
+        log = target.parent / "build" / f"{target.stem}.log"  # what the compiler said
+        log.unlink(missing_ok=True)
+        if res.stderr.strip():  # warnings (another compiler's) do not stop the build
             log.write_text(f"{' '.join(cmd)}\n{res.stderr}")
+        if res.returncode != 0:
             said = [s.strip() for s in res.stderr.splitlines() if s.strip()]
             first = next((s for s in said if "error" in s), said[0] if said else
                          f"exit code {res.returncode}")
