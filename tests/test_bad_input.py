@@ -359,6 +359,18 @@ def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> Non
     assert listing(tmp_path) == before
 
 
+@pytest.mark.parametrize("args", [["run", "--fidelity", "kinematic", "--out", "{long}"],
+                                  ["check", "{long}.toml"], ["sweep", "{long}.toml"],
+                                  ["simulate", "{long}.toml"]], ids=lambda a: a[0])
+def test_a_file_name_too_long_is_one_line(tmp_path, capsys, monkeypatch, args) -> None:
+    """A path no file can have (255 bytes at most a name) was a traceback (OSError)."""
+    monkeypatch.chdir(tmp_path)
+    long = "x" * 300
+    code = main([a.format(long=long) for a in args])
+    one_line(code, capsys.readouterr().err, "characters): File name too long; give another path")
+    assert listing(tmp_path) == set()
+
+
 def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> None:
     (tmp_path / "s.csv").write_text("name,x,y,dbh,height\na,5.0,1.0,0.3,18\nb,5.1,1.0,0.3,18\n")
     one_line(main(["check", str(tmp_path / "s.csv")]), capsys.readouterr().err,

@@ -18,7 +18,13 @@ from cosim import __version__
 from cosim.commands.check import cmd_check
 from cosim.commands.compare import cmd_compare
 from cosim.commands.fmus import cmd_fmus_build, cmd_fmus_check, cmd_fmus_info
-from cosim.commands.output import PIPE_CLOSED_EXIT, one_line, stdout_closed
+from cosim.commands.output import (
+    BAD_PATH,
+    PIPE_CLOSED_EXIT,
+    bad_path,
+    one_line,
+    stdout_closed,
+)
 from cosim.commands.run import cmd_run
 from cosim.commands.simulate import cmd_simulate
 from cosim.commands.sweep import cmd_sweep
@@ -316,6 +322,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         return PIPE_CLOSED_EXIT  # its reader is gone (| head): no traceback, nothing to say
     except OSError as exc:
+        if exc.errno in BAD_PATH:  # a path given that no file can have (too long, read-only)
+            print(f"cosim: error: {bad_path(exc)}", file=sys.stderr)
+            return BAD_INPUT_EXIT
         if exc.errno not in NO_ROOM:
             raise
         print(f"cosim: failed: cannot write {exc.filename or 'the results'} ({exc.strerror}); "

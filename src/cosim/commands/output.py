@@ -4,6 +4,7 @@ violations and warnings, and an error on one line."""
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 from pathlib import Path
@@ -118,3 +119,15 @@ def stdout_closed() -> bool:
     except (OSError, ValueError):  # no stdout at all
         return False
     return True
+
+
+#: errors of a path the user gave that no run can use: too long, on a read-only disk, a
+#: folder where a file goes, a loop of links (bad input, exit 2)
+BAD_PATH = frozenset({errno.ENAMETOOLONG, errno.EROFS, errno.EISDIR, errno.ELOOP})
+
+
+def bad_path(exc: OSError) -> str:
+    """The one line for an :data:`BAD_PATH` error: the path, what is wrong, the fix."""
+    name = str(exc.filename)
+    shown = name if len(name) <= 80 else f"{name[:40]}...{name[-20:]} ({len(name)} characters)"
+    return f"{shown}: {exc.strerror}; give another path"
