@@ -184,3 +184,26 @@ def test_case_timeout_on_dask_kills_the_hanging_case_and_the_study_goes_on(tmp_p
     assert again.resumed == 2 and again.status == "failed"
     assert {i: (tmp_path / f"case{i:04d}" / "case.json").stat().st_mtime_ns
             for i in (0, 2)} == stamps
+
+
+def no_room_case(case: dict, out_dir: Path) -> dict:
+    """A case whose process can write no more (RLIMIT_FSIZE 0, SIGXFSZ ignored: every write
+    fails with EFBIG, as on a full disk): its row cannot be written."""
+    import resource
+    import signal
+
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (0, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+    return {"y": case["x"]}
+
+
+def test_a_full_disk_in_a_case_process_ends_the_study_without_a_traceback(tmp_path,
+                                                                          capfd) -> None:
+    """The case's process said so to the study (which ends with the disk's error, exit 4
+    on the command line) instead of dying with a traceback and being run again."""
+    import errno
+
+    with pytest.raises(OSError) as exc:
+        run_sweep(no_room_case, Sweep({"x": [1.0]}), tmp_path, workers=1)
+    assert exc.value.errno == errno.EFBIG
+    assert "Traceback" not in capfd.readouterr().err

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import CosimError, ModelError
+from cosim.master.rows import NO_ROOM
 from cosim.status import COMPLETED, FAILED, STATUSES, UNSTABLE, worst
 from cosim.studies.plans import Sweep
 from cosim.studies.worker import warm_up
@@ -155,6 +156,10 @@ def _child(conn: Any, run_case: RunCase, index: int, case: dict[str, Any], out: 
         conn.send(_run_one(run_case, index, case, out, key))
     except KeyboardInterrupt:  # the study is stopping: the case's partial results are
         pass  # written, it has no row (it runs again on a rerun)
+    except OSError as exc:  # a full disk ends the study (its line, exit 4), not the case
+        if exc.errno not in NO_ROOM:
+            raise
+        conn.send(exc)
     finally:
         conn.close()
 
@@ -264,6 +269,8 @@ def _run_isolated(run_case: RunCase, index: int, case: dict[str, Any], out: str,
         finally:
             recv.close()
             cases.done(proc)
+        if isinstance(row, OSError):  # the disk is full: no retry, no row
+            raise row
         if row is not None:
             return row
         if cases.stopping.is_set():
