@@ -328,6 +328,17 @@ def test_the_reference_pages_in_docs_match_the_schemas() -> None:
             f"docs/schema-{name}.md is stale: python -m cosim.schema.docs docs")
 
 
+def test_cosim_check_takes_every_kind_it_has_a_schema_for(tmp_path, capsys) -> None:
+    """``--kind`` offers every kind of cosim.schema (the port map file's was missing)."""
+    from cosim.schema.kinds import MODULES
+
+    (tmp_path / "map.toml").write_text("stroke = 0.8\n")  # no table tells its kind
+    for name in MODULES:
+        code = main(["check", str(tmp_path / "map.toml"), "--kind", name])
+        assert "invalid choice" not in capsys.readouterr().err
+        assert (code == 0) == (name == "portmap"), name
+
+
 @pytest.mark.parametrize(("study", "needle"), [
     ('[sweep]\nmode = "grid"\n[parameters]\n"control.vell" = [0.4]\n',
      "case 0: study value control.vell=0.4: unknown key 'vell' in [control]; did you mean"),

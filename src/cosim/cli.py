@@ -254,14 +254,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     chk = sub.add_parser("check", help="check an input file without running it",
                          formatter_class=_Formatter,
-                         description="Check a scenario, machine, stand, hydraulics, system "
-                                     "or study file against its schema (docs/schema-*.md) "
+                         description="Check a scenario, machine, stand, hydraulics, system, "
+                                     "study or port map file against its schema (docs/schema-*.md) "
                                      "and for physical sense, without running anything: "
                                      "prints OK (exit 0) or each error on a line (exit 2).")
     chk.add_argument("file", help="the TOML (or stand CSV) file: a path, or a name in the "
                                   "package's models")
     chk.add_argument("--kind", choices=("scenario", "machine", "stand", "hydraulics",
-                                        "system", "study"), default=None,
+                                        "system", "study", "portmap"), default=None,
                      help="the file's kind (default: told from its tables)")
     chk.set_defaults(func=cmd_check)
 
