@@ -370,6 +370,20 @@ def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> Non
     assert listing(tmp_path) == before
 
 
+@pytest.mark.parametrize(("args", "needle"), [
+    (["view", ".", "--rate", "0"], "--rate: 0 must be a number > 0 (Hz), e.g. 10"),
+    (["view", ".", "--speed", "-2", "--video", "v.mp4"], "(x real time), e.g. 4"),
+    (["view", ".", "--fps", "x", "--video", "v.mp4"], "'x' is not a number; give frames/s"),
+    (["run", "--step", "0"], "--step: 0 must be a number > 0 (s), e.g. 0.01"),
+])
+def test_a_bad_number_option_names_its_unit(tmp_path, capsys, monkeypatch, args,
+                                            needle) -> None:
+    """--rate is in Hz, --speed a factor, --fps frames/s (they were all "seconds")."""
+    monkeypatch.chdir(tmp_path)
+    one_line(main(args), capsys.readouterr().err, needle)
+    assert listing(tmp_path) == set()
+
+
 @pytest.mark.parametrize("args", [["run", "--fidelity", "kinematic", "--out", "{long}"],
                                   ["check", "{long}.toml"], ["sweep", "{long}.toml"],
                                   ["simulate", "{long}.toml"]], ids=lambda a: a[0])

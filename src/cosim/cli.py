@@ -28,7 +28,13 @@ from cosim.commands.output import (
 from cosim.commands.run import cmd_run
 from cosim.commands.simulate import cmd_simulate
 from cosim.commands.sweep import cmd_sweep
-from cosim.commands.values import frame_size, port_number, positive_float, positive_int
+from cosim.commands.values import (
+    frame_size,
+    port_number,
+    positive_float,
+    positive_int,
+    positive_number,
+)
 from cosim.commands.view import cmd_view
 from cosim.errors import CosimError, RunError
 from cosim.status import BAD_INPUT_EXIT, FAILED, exit_code
@@ -183,15 +189,16 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("run", help="run folder (cosim run's, a sweep case's, a failed run's)")
     view.add_argument("--out", default=None,
                       help="page file (default: view.html in the run folder)")
-    view.add_argument("--rate", type=positive_float, default=10.0,
+    view.add_argument("--rate", type=positive_number("Hz", "10"), default=10.0,
                       help="frames per second of simulated time kept in the page (the page "
                            "interpolates between them)")
     view.add_argument("--video", default=None, metavar="OUT.mp4",
                       help="render the run offscreen (headless Chromium) to an MP4 video and "
                            "stills (OUT-phase<n>-<kind>.png) instead of writing the page")
-    view.add_argument("--speed", type=positive_float, default=4.0,
+    view.add_argument("--speed", type=positive_number("x real time", "4"), default=4.0,
                       help="video: simulated seconds per second of video")
-    view.add_argument("--fps", type=positive_float, default=25.0, help="video: frame rate")
+    view.add_argument("--fps", type=positive_number("frames/s", "25"), default=25.0,
+                      help="video: frame rate")
     view.add_argument("--pip", choices=("joints", "pressures"), default=None,
                       help="video: a plot of the joints or the cap pressures in the corner, "
                            "with a cursor at the time shown (default: none)")

@@ -1,25 +1,36 @@
-"""The command line's option values: seconds and counts that must be positive, a frame size,
-a port, and the ``--set key=value`` overrides of a scenario. A bad value is one line naming
-it and the fix (exit 2)."""
+"""The command line's option values: numbers (seconds, rates) and counts that must be
+positive, a frame size, a port, and the ``--set key=value`` overrides of a scenario. A bad
+value is one line naming it, its unit and the fix (exit 2)."""
 
 from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 
 from cosim.errors import CosimError
 
 
-def positive_float(text: str) -> float:
-    """An option value that must be a finite number > 0 (s)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number; give seconds, e.g. "
-                                         "0.01") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text} must be a number of seconds > 0, e.g. 0.01")
-    return v
+def positive_number(unit: str, example: str) -> Callable[[str], float]:
+    """An option type: a finite number > 0 in ``unit`` ("s", "Hz", "frames/s", ...), its
+    message naming the unit and ``example``."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number; give {unit}, e.g. "
+                                             f"{example}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{text} must be a number > 0 ({unit}), e.g. "
+                                             f"{example}")
+        return v
+
+    return parse
+
+
+#: an option value in seconds (a step, a stop time)
+positive_float = positive_number("s", "0.01")
 
 
 def positive_int(text: str) -> int:
