@@ -367,6 +367,11 @@ def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> Non
              "signals.csv is corrupt (could not convert string 'zz'")
     one_line(main(["fmus", "info", str(run)]), capsys.readouterr().err,
              "is a folder; name the .fmu file")
+    (tmp_path / "junk.ssp").write_text("not a zip\n")
+    before = listing(tmp_path)
+    one_line(main(["simulate", str(tmp_path / "junk.ssp"), "--out", str(tmp_path / "out")]),
+             capsys.readouterr().err, "junk.ssp is not a valid zip archive (File is not a zip "
+                                      "file); the file is corrupt or not an SSP")
     assert listing(tmp_path) == before
 
 

@@ -38,8 +38,9 @@ def resolve_fmu(spec: str | Path, base: Path | None = None) -> Path:
 
 
 def _corrupt(fmu: Path, exc: Exception) -> ModelError:
-    return ModelError(f"FMU {fmu} is not a valid zip archive ({exc}); the file is corrupt "
-                      "or not an FMU, rebuild or download it again")
+    what = "SSP" if fmu.suffix.lower() == ".ssp" else "FMU"  # both zips, checked alike
+    return ModelError(f"{what} {fmu} is not a valid zip archive ({exc}); the file is corrupt "
+                      f"or not an {what}, rebuild or download it again")
 
 
 def _check_members(fmu: Path, zf: zipfile.ZipFile, root: Path) -> None:
