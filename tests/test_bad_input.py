@@ -148,6 +148,25 @@ def test_a_bad_list_by_set_names_the_option_before_the_run_folder(tmp_path, caps
     assert listing(tmp_path) == set()
 
 
+@pytest.mark.parametrize(("args", "needle"), [
+    (["run", "--scenario", "harvester.toml"], "harvester.toml is a machine file, not a "
+                                              "scenario; give a scenario (such as "),
+    (["simulate", "mission.toml"], "mission.toml is a scenario, not a system file"),
+    (["sweep", "lift_boom.toml"], "lift_boom.toml is a system file, not a study file"),
+    (["run", "--set", 'machine.kinematics="stand.toml"'], "stand.toml is a stand file, not a "
+                                                           "machine file"),
+    (["check", "harvester.toml", "--kind", "stand"], "is a machine file, not a stand file"),
+])
+def test_a_file_of_another_kind_is_named_as_such(tmp_path, capsys, monkeypatch, args,
+                                                 needle) -> None:
+    """A machine file given as the scenario was "unknown key 'kinematics' in the top
+    level; known: chassis, control ..."."""
+    monkeypatch.chdir(tmp_path)
+    code = main([*args, *(["--out", str(tmp_path / "out")] if args[0] != "check" else [])])
+    one_line(code, capsys.readouterr().err, needle)
+    assert listing(tmp_path) == set()
+
+
 def test_negative_mass_in_simulate_and_view_into_a_folder(tmp_path) -> None:
     osc = mutated(tmp_path, "oscillator.toml", "m1 = 1.0", "m1 = -1.0")
     res = cosim("simulate", str(osc), "--out", str(tmp_path / "out"), cwd=tmp_path)

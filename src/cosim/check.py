@@ -14,7 +14,7 @@ from typing import Any
 
 from cosim.errors import CosimError, ModelError
 from cosim.schema.core import suggest
-from cosim.schema.kinds import detect, kind
+from cosim.schema.kinds import detect, kind, other_kind
 
 
 def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, list[str]]:
@@ -26,7 +26,8 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
         return "stand", _csv_stand(p)
     data, p = load_toml(p, "input file", check=False)
     name = kind_name or detect(data, str(p))
-    errors = kind(name).errors(data, str(p))
+    other = other_kind(data, str(p), kind(name))  # a machine file named as the stand ...
+    errors = [other] if other else kind(name).errors(data, str(p))
     if name == "hydraulics" and not errors:
         errors = fmu_errors(data, p)
     if name == "study" and not errors:
@@ -191,6 +192,9 @@ def check_system_run(path: str | Path, stop: float | None, step: float | None) -
     for key, (_, value) in given.items():
         if value is not None and isinstance(sim, dict):
             sim[key.partition(".")[2]] = value
+    other = other_kind(data, str(p), kind("system"))
+    if other:
+        raise ModelError(other)
     kind("system").validate(data, str(p), {k: o for k, (o, v) in given.items()
                                            if v is not None})
 

@@ -53,10 +53,13 @@ def load_toml(name: str | Path, what: str = "model file", check: bool = True,
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"{what} {p} is not valid TOML: {exc}") from None
     if check:
-        from cosim.schema.kinds import kind_of_what
+        from cosim.schema.kinds import kind_of_what, other_kind
 
         kind = kind_of_what(what)
         if kind is not None:
+            other = other_kind(data, str(p), kind)
+            if other:
+                raise ModelError(other)
             kind.validate(data, str(p))
     if len(_TOML_CACHE) >= _TOML_CACHE_SIZE:
         del _TOML_CACHE[next(iter(_TOML_CACHE))]

@@ -45,3 +45,13 @@ def detect(data: dict[str, Any], where: str) -> str:
                      "[components], [kinematics], [actuator.*], [[tree]], [parameters] or "
                      "[port_map]); "
                      f"give --kind ({', '.join(MODULES)})")
+
+
+def other_kind(data: dict[str, Any], where: str, want: Kind) -> str | None:
+    """The line for a file whose tables tell another kind than ``want`` (a machine file
+    given as the scenario), naming both and an example of ``want``; None otherwise."""
+    found = next((name for mark, name in _MARKS if mark in data), None)
+    if found is None or found == want.name:
+        return None
+    return (f"{where} is a {kind(found).what}, not a {want.what}; give a {want.what} (such as "
+            f"{want.example})")
