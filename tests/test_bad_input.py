@@ -138,6 +138,8 @@ def test_bad_options_are_one_line_before_anything_runs(tmp_path, args, needle) -
     ('initial.q=[0, 0, 0.55, -1.55, "a"]', '--set initial.q=... (initial.q #5 = "a"): needs'),
     ("machine.held_joints=[9]", "--set machine.held_joints=... (machine.held_joints #1 = 9): "
                                 "out of range"),
+    ('hydraulics.actuator.main.fmu="Acme/Nope.fmu"', "--set hydraulics.actuator.main.fmu="
+                                                     "Acme/Nope.fmu: no such file"),
 ])
 def test_a_bad_list_by_set_names_the_option_before_the_run_folder(tmp_path, capsys, value,
                                                                   needle) -> None:
@@ -365,6 +367,8 @@ def test_cosim_check_takes_every_kind_it_has_a_schema_for(tmp_path, capsys) -> N
      "study parameter hydraulics.supply.displacement=-1: out of range"),
     ('[study]\nplan = "grid"\n[parameters]\n"simulation.force_laws" = ["no"]\n',
      "simulation.force_laws=no: needs true or false"),
+    ('[study]\nplan = "grid"\n[parameters]\n"hydraulics.actuator.main.fmu" = ["Nope.fmu"]\n',
+     "case 0: study parameter hydraulics.actuator.main.fmu=Nope.fmu: no such file"),
     ('[study]\nplan = "lhs"\nsamples = 2\n[parameters]\n"control.vel" = 0.5\n',
      "'control.vel' = 0.5: give a range {min = .., max = ..}, a distribution"),
 ])

@@ -14,6 +14,7 @@ from typing import Any
 
 from cosim.errors import CosimError, ModelError
 from cosim.schema.core import suggest
+from cosim.schema.hydraulics import missing_fmus
 from cosim.schema.kinds import detect, kind, other_kind
 
 
@@ -29,7 +30,7 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
     other = other_kind(data, str(p), kind(name))  # a machine file named as the stand ...
     errors = [other] if other else kind(name).errors(data, str(p))
     if name == "hydraulics" and not errors:
-        errors = fmu_errors(data, p)
+        errors = missing_fmus(data, p)
     if name == "study" and not errors:
         try:
             load_study(p)
@@ -123,33 +124,6 @@ def tree_errors(sc: Any) -> list[str]:
         if key in ph and ph[key] not in names:
             out.append(f"{sc.path.name}: phase #{i + 1} ({ph['kind']}) {key} = {ph[key]!r}: "
                        f"no such tree in {path}{suggest(ph[key], names)}")
-    return out
-
-
-def fmu_errors(data: dict[str, Any], path: Path) -> list[str]:
-    """The FMUs a hydraulics file ``path`` names that are not there: a ``.fmu`` file (or
-    any name with a folder) is looked for next to the file, any other name must be one of
-    our models (cosim.hydraulics.build)."""
-    from cosim.hydraulics.tables import models
-
-    ours = models()
-    out = []
-    tables = {"common": data.get("common", {}),
-              **{f"actuator.{k}": v for k, v in data["actuator"].items()}}
-    for table, spec in tables.items():
-        fmu = spec.get("fmu")
-        if fmu is None:
-            continue
-        where = f"{path}: [{table}] fmu = {fmu!r}"
-        f = Path(fmu)
-        if f.suffix.lower() == ".fmu" or len(f.parts) > 1:
-            here = f if f.is_absolute() else path.parent / f
-            if not (here.is_file() or f.is_file()):  # next to the file, else the working one
-                out.append(f"{where}: no such file ({here.resolve()}); a relative path is "
-                           "read from the hydraulics file's folder, fix the path")
-        elif fmu not in ours:
-            out.append(f"{where}: no such model of ours{suggest(fmu, ours)} (a vendor FMU is "
-                       "named by its .fmu file)")
     return out
 
 

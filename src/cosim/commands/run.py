@@ -18,13 +18,16 @@ from cosim.status import exit_code
 def cmd_run(args: argparse.Namespace) -> int:
     from cosim.check import scenario_errors
     from cosim.mission import hydraulics_set, load_scenario, run_mission
+    from cosim.schema.hydraulics import missing_fmus
 
     overrides = set_overrides(args.set)
     scenario_keys, hyd = hydraulics_set.split(overrides)
     sc = load_scenario(args.scenario)  # bad keys and values end here, before any run
     sc = sc.with_overrides(scenario_keys) if scenario_keys else sc
     if hyd:  # hydraulics.<table>.<key>: a key of the hydraulics file
-        hydraulics_set.applied(sc.model_path("hydraulics"), hyd)
+        path = sc.model_path("hydraulics")
+        for error in missing_fmus(hydraulics_set.applied(path, hyd), path, hyd)[:1]:
+            raise CosimError(error)  # an FMU --set names that is not there
     if args.step is not None:  # checked here too: a bad --step ends before any run
         sc = sc.with_overrides({"simulation.step": args.step})
     for error in scenario_errors(sc)[:1]:  # its machine, stand and hydraulics files

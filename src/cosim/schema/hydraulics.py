@@ -7,10 +7,12 @@ the run."""
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from functools import cache
+from pathlib import Path
 from typing import Any
 
-from cosim.schema.core import Kind, Schema, Where, boolean, number, string, table
+from cosim.schema.core import Kind, Schema, Where, boolean, number, string, suggest, table
 
 ACTUATORS = ("pitch", "slew", "main", "jib", "ext")
 #: FMU models whose parameters an actuator table may set
@@ -152,6 +154,37 @@ def _pump(data: dict[str, Any], where: Where) -> list[str]:
     missing = [k for k in ("displacement", "speed", "dp_margin", "p_cutoff") if k not in sup]
     return [f"{where('')}: [supply] kind = \"ls_pump\" lacks {', '.join(missing)}; add them"
             ] if missing else []
+
+
+def missing_fmus(data: dict[str, Any], path: Path, given: Collection[str] = (),
+                 option: str = "--set") -> list[str]:
+    """The FMUs a hydraulics file ``path`` (its tables ``data``) names that are not there,
+    one line each: a ``.fmu`` file (or any name with a folder) is looked for next to the
+    file, then in the working folder; any other name must be one of our models. A key of
+    ``given`` (e.g. "actuator.main.fmu", set by ``option``) is named as ``option
+    hydraulics.<key>=...`` instead of by the file."""
+    from cosim.hydraulics.tables import models
+
+    ours = models()
+    out = []
+    tables = {"common": data.get("common", {}),
+              **{f"actuator.{k}": v for k, v in data["actuator"].items()}}
+    for name, spec in tables.items():
+        fmu = spec.get("fmu")
+        if fmu is None:
+            continue
+        where = (f"{option} hydraulics.{name}.fmu={fmu}" if f"{name}.fmu" in given else
+                 f"{path}: [{name}] fmu = {fmu!r}")
+        f = Path(fmu)
+        if f.suffix.lower() == ".fmu" or len(f.parts) > 1:
+            here = f if f.is_absolute() else path.parent / f
+            if not (here.is_file() or f.is_file()):  # next to the file, else the working one
+                out.append(f"{where}: no such file ({here.resolve()}); a relative path is "
+                           f"read from the folder of {path.name}, fix the path")
+        elif fmu not in ours:
+            out.append(f"{where}: no such model of ours{suggest(fmu, ours)} (a vendor FMU is "
+                       "named by its .fmu file)")
+    return out
 
 
 KIND = Kind("hydraulics", "hydraulics file", schema(), (_sizes, _pump),

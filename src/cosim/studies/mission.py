@@ -18,6 +18,7 @@ from cosim.errors import ModelError, RunError
 from cosim.mission import hydraulics_set
 from cosim.mission.run import fmu_files, run_mission
 from cosim.mission.scenario import Scenario, load_scenario
+from cosim.schema.hydraulics import missing_fmus
 from cosim.studies.metrics import StepLog, mission_metrics
 
 if TYPE_CHECKING:
@@ -72,7 +73,10 @@ def check_case(case: dict[str, Any]) -> None:
         raise ModelError(f"study: fidelity = {fidelity!r}; use 'cosim', 'reduced' or "
                          "'kinematic'")
     if hyd:
-        hydraulics_set.applied(sc.model_path("hydraulics"), hyd, "study parameter")
+        path = sc.model_path("hydraulics")
+        data = hydraulics_set.applied(path, hyd, "study parameter")
+        for error in missing_fmus(data, path, hyd, "study parameter")[:1]:
+            raise ModelError(error)
 
 
 def mission_fingerprint(case: dict[str, Any]) -> dict[str, str]:
