@@ -74,3 +74,23 @@ def test_a_failing_step_ends_the_run_with_one_message(vendor: Path, mode: int, a
     assert res.status == "failed" and len(re.findall(re.escape(what), res.failure)) == 1, \
         res.failure
     assert res.recorder.time[-1] == pytest.approx(0.1)  # the step from 0.1 s failed
+
+
+def test_an_fmu_of_scheduled_execution_only_is_refused_saying_so(tmp_path: Path) -> None:
+    """An FMI 3 FMU with only ``<ScheduledExecution>`` (the Reference FMUs' Clocks): the
+    message says what it has and that cosim does not run it."""
+    import zipfile
+
+    fmu = tmp_path / "Clocks.fmu"
+    with zipfile.ZipFile(fmu, "w") as zf:
+        zf.writestr("modelDescription.xml",
+                    '<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion='
+                    '"3.0" modelName="Clocks" instantiationToken="{C5F142BA}">\n'
+                    ' <ScheduledExecution modelIdentifier="Clocks"/>\n <ModelVariables>\n'
+                    '  <Float64 name="time" valueReference="0" causality="independent" '
+                    'variability="continuous"/>\n </ModelVariables>\n <ModelStructure/>\n'
+                    '</fmiModelDescription>\n')
+    with pytest.raises(ModelError, match=r"declares neither co-simulation nor Model Exchange "
+                                         r"\(only FMI 3 Scheduled Execution, which cosim does "
+                                         r"not run\); ask for an export"):
+        FMUComponent("clocks", fmu)

@@ -49,7 +49,10 @@ def choose_interface(md: Any, path: Path, interface: str | None) -> str:
            MODEL_EXCHANGE: md.modelExchange is not None}  # fmt: skip
     if interface is None:
         if not any(has.values()):
-            raise ModelError(f"FMU {path} declares neither co-simulation nor Model Exchange")
+            only = (" (only FMI 3 Scheduled Execution, which cosim does not run)" if
+                    getattr(md, "scheduledExecution", None) is not None else "")
+            raise ModelError(f"FMU {path} declares neither co-simulation nor Model "
+                             f"Exchange{only}; ask for an export with one of them")
         return CO_SIMULATION if has[CO_SIMULATION] else MODEL_EXCHANGE
     if interface not in INTERFACES:
         raise ModelError(f"FMU {path.name}: interface = {interface!r}; use one of "
