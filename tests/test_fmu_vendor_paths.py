@@ -104,3 +104,19 @@ def test_a_hold_phase_too_short_to_arrive_is_reported_without_blaming_a_sign(
     assert r["sign_reversed"] is False and 0.0 < r["reached"] < 0.99e5
     err = capsys.readouterr().err
     assert "brought F to" in err and "not 100000" in err and "opposite sign" not in err
+
+
+def test_a_slope_negative_from_the_start_names_the_sign_to_fix(vendor: Path, capsys) -> None:
+    """F mapped without its sign: the finite-difference k_h is negative at the first step;
+    the warning names F and s_dot and the port map fix (it named only the value)."""
+    c = FMUComponent("cyl", vendor, port_map={**GOOD, "F": "rodForce"}, slope=SLOPE,
+                     start={"s": 0.4})
+    c.setup(0.0)
+    c.set_inputs(np.array([0.0, 0.4, 0.0]))
+    c.do_step(0.0, 0.01)
+    c.terminate()
+    assert c.slope_report["negative"] == 1
+    err = capsys.readouterr().err
+    assert "k_h of FMU VendorCylinder.fmu is negative" in err
+    assert "negative from the start, F or s_dot has the opposite sign to ours (scale = -1 in " \
+           "its port map; cosim fmus check tests the map)" in err

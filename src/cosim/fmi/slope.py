@@ -76,7 +76,9 @@ class SlopeOutput:
                 r["first_negative_t"] = t
                 print(f"warning: {self.name}: finite-difference {r['output']} of FMU "
                       f"{self.path.name} is negative ({k:.4g}) at t = {t:.6g} s; the "
-                      "interface takes 0 there (count and minimum in run.json)",
+                      "interface takes 0 there (count and minimum in run.json); negative "
+                      f"from the start, {r['of']} or {r['by']} has the opposite sign to ours "
+                      f"(scale = -1 in its port map; cosim fmus check tests the map)",
                       file=sys.stderr)  # fmt: skip
             r["negative"] += 1
             r["min"] = k if r["min"] is None or not k >= r["min"] else r["min"]
