@@ -215,6 +215,24 @@ def test_earlier_run_folder_is_kept(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "run.json").stat().st_mtime_ns > 0
 
 
+def test_out_dot_inside_a_run_folder_goes_beside_it(tmp_path: Path, monkeypatch) -> None:
+    """``--out .`` (and ``..``) in a folder holding a run: the new run goes to ``<folder>-2``
+    beside it (it was "PosixPath('.') has an empty name")."""
+    from cosim.commands.output import out_folder
+    from cosim.folder_lock import release_all
+
+    run = tmp_path / "runs" / "run"
+    run.mkdir(parents=True)
+    (run / "run.json").write_text("{}")
+    monkeypatch.chdir(run)
+    try:
+        assert out_folder(".", overwrite=False) == tmp_path / "runs" / "run-2"
+        (tmp_path / "runs" / "run.json").write_text("{}")
+        assert out_folder("..", overwrite=False) == tmp_path / "runs-2"
+    finally:
+        release_all()
+
+
 def _on_terminal(args: list[str], cwd: Path) -> tuple[int, str]:
     """Run ``cosim args`` with stdout and stderr on a pseudo-terminal (120 columns)."""
     import fcntl

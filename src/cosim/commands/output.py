@@ -22,6 +22,8 @@ def out_folder(arg: str, overwrite: bool) -> Path:
     from cosim.mission.run import prepare_out
 
     out = Path(arg)
+    if out.name in ("", ".."):  # "." or "..": the folder's own name, for "<out>-2" beside it
+        out = out.resolve()
     if out.exists() and not out.is_dir():
         raise CosimError(f"--out {arg}: is a file, not a folder; name a new folder, e.g. "
                          f"--out {arg}-run")
