@@ -430,6 +430,15 @@ def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> 
              "trees 'a' (#1) and 'b' (#2) overlap")
 
 
+def test_a_csv_stand_with_a_misspelt_column_is_refused(tmp_path, capsys) -> None:
+    """The column ``leen`` was ignored: the trees stood upright without a word."""
+    (tmp_path / "s.csv").write_text("name,x,y,dbh,height,leen\na,5.0,1.0,0.3,18,0.1\n")
+    one_line(main(["check", str(tmp_path / "s.csv")]), capsys.readouterr().err,
+             "s.csv: column 'leen' is no key of a tree; did you mean 'lean'?")
+    (tmp_path / "s.csv").write_text("name,x,y,dbh,height,lean\na,5.0,1.0,0.3,18,0.1\n")
+    assert main(["check", str(tmp_path / "s.csv")]) == 0
+
+
 def test_the_supply_schema_knows_every_key_the_supply_reads() -> None:
     """The hydraulics schema's [supply] table and cosim.hydraulics.supply agree on the keys
     (a key the loader reads but the schema refuses would make a valid file bad input)."""

@@ -63,13 +63,22 @@ def load_study(path: str | Path) -> tuple[Any, list[dict[str, Any]]]:
 
 
 def _csv_stand(p: Path) -> list[str]:
+    """A CSV stand's errors: a column that is no key of a stand's tree (a misspelt one was
+    ignored), then what :func:`cosim.sensing.stand.load_stand` finds."""
+    import csv
+
+    from cosim.schema.stand import TREE
     from cosim.sensing.stand import load_stand
 
     try:
         load_stand(p)
     except ModelError as exc:
         return [str(exc)]
-    return []
+    with p.open(newline="") as f:
+        header = next(csv.reader(f), [])
+    known = TREE["properties"]
+    return [f"{p.name}: column {c!r} is no key of a tree{suggest(c, known)}" for c in header
+            if c.strip() not in known]
 
 
 def scenario_errors(sc: Any) -> list[str]:
