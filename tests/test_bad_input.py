@@ -150,6 +150,14 @@ def test_a_bad_list_by_set_names_the_option_before_the_run_folder(tmp_path, caps
     assert listing(tmp_path) == set()
 
 
+def test_a_bad_operator_script_ends_before_the_run_folder(tmp_path, capsys) -> None:
+    (tmp_path / "ops.txt").write_text("junk\n")
+    code = main(["run", "--operator-script", str(tmp_path / "ops.txt"), "--out",
+                 str(tmp_path / "out")])
+    one_line(code, capsys.readouterr().err, "ops.txt: cannot be read")
+    assert listing(tmp_path) == {Path("ops.txt")}
+
+
 @pytest.mark.parametrize(("args", "needle"), [
     (["run", "--scenario", "harvester.toml"], "harvester.toml is a machine file, not a "
                                               "scenario; give a scenario (such as "),

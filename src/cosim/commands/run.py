@@ -35,6 +35,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.operator and args.operator_script:
         raise CosimError("--operator and --operator-script: give one (the page drives the "
                          "run, or the script does)")
+    script = None
+    if args.operator_script:  # a bad script ends here, before the run folder is made
+        from cosim.control.operator import InputScript
+
+        script = InputScript.load(args.operator_script)
     default = ("runs/mission" if args.fidelity in (None, "cosim")
                else f"runs/mission-{args.fidelity}")
     out = out_folder(args.out or default, args.overwrite)
@@ -50,10 +55,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         live, operator = _live_view(args, sc, out) if args.realtime or args.operator else \
             (None, None)
-        if args.operator_script:
-            from cosim.control.operator import InputScript
-
-            operator = InputScript.load(args.operator_script)
+        if script is not None:  # the inputs replayed (also with the live view)
+            operator = script
         ended = ("failed", "interrupted")
         try:
             run = run_mission(scenario=sc.path, out_dir=out, macro_step=args.step,
