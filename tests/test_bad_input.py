@@ -398,6 +398,13 @@ def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> Non
              "signals.csv is corrupt (could not convert string 'zz'")
     one_line(main(["fmus", "info", str(run)]), capsys.readouterr().err,
              "is a folder; name the .fmu file")
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "junk.fmu", "w") as zf:  # a zip, but of no FMU
+        zf.writestr("readme.txt", "not an FMU\n")
+    one_line(main(["fmus", "info", str(tmp_path / "junk.fmu")]), capsys.readouterr().err,
+             "no item named 'modelDescription.xml' in the archive\"); it is not an FMU or is "
+             "damaged: export it again")
     (tmp_path / "junk.ssp").write_text("not a zip\n")
     before = listing(tmp_path)
     one_line(main(["simulate", str(tmp_path / "junk.ssp"), "--out", str(tmp_path / "out")]),

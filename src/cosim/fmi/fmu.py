@@ -116,7 +116,8 @@ class FMUComponent(SlopeOutput, HoldPhase, VariableAccess, Component):
         try:
             md = read_model_description(str(self.path), validate=False)
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain exceptions on bad XML
-            raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc})") from None
+            raise ModelError(f"FMU {self.path}: cannot read modelDescription.xml ({exc}); it "
+                             "is not an FMU or is damaged: export it again") from None
         self.md = md
         self.major = instances.fmi_major(md, self.path)
         if self.major == 1:
