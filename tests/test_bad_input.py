@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -443,6 +444,15 @@ def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> 
     (tmp_path / "s.csv").write_text("name,x,y,dbh,height\na,5.0,1.0,0.3,18\nb,5.1,1.0,0.3,18\n")
     one_line(main(["check", str(tmp_path / "s.csv")]), capsys.readouterr().err,
              "trees 'a' (#1) and 'b' (#2) overlap")
+
+
+def test_a_capture_tree_beyond_the_boom_is_found_by_check(tmp_path, capsys) -> None:
+    """``cosim check`` said OK; ``cosim run`` refused it (the tree out of reach)."""
+    shutil.copy(model_file("mission.toml"), tmp_path / "mission.toml")
+    mutated(tmp_path, "stand.toml", "x = 6.2", "x = 30.2")
+    one_line(main(["check", str(tmp_path / "mission.toml")]), capsys.readouterr().err,
+             "mission.toml: phase #1 (capture) tree = 'aspen1' stands 30.3 m from the slew "
+             "axis, beyond the boom's reach of at most")
 
 
 def test_a_csv_stand_with_a_misspelt_column_is_refused(tmp_path, capsys) -> None:

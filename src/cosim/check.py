@@ -119,33 +119,46 @@ def refine_errors(sc: Any) -> list[str]:
 
 def tree_errors(sc: Any) -> list[str]:
     """The trees a scenario's capture (``tree``) and drive (``for``) phases name that its
-    stand file does not hold; none for a generated ``[stand]`` or a harvest cycle (whose
-    phases take the stand's marked trees in turn)."""
+    stand file does not hold, and on a standing machine (no ``[chassis]``) the capture
+    trees beyond the boom's longest reach (:func:`boom_reach`); none for a generated
+    ``[stand]`` or a harvest cycle (whose phases take the stand's marked trees in turn)."""
     from cosim.sensing.stand import load_stand
 
     if "stand" in sc.data or sc.data.get("harvest", {}).get("cycle", False):
         return []
-    path = sc.model_path("stand")
-    names = [t.name for t in load_stand(path).trees]
+    path, machine = sc.model_path("stand"), sc.model_path("kinematics")
+    trees = {t.name: t for t in load_stand(path).trees}
+    reach = None if "chassis" in sc.data else boom_reach(machine)  # a moving machine: no
     out = []
     for i, ph in enumerate(sc.data["phase"]):
         key = "tree" if ph["kind"] == "capture" else "for" if ph["kind"] == "drive" else None
-        if key in ph and ph[key] not in names:
-            out.append(f"{sc.path.name}: phase #{i + 1} ({ph['kind']}) {key} = {ph[key]!r}: "
-                       f"no such tree in {path}{suggest(ph[key], names)}")
+        where = f"{sc.path.name}: phase #{i + 1} ({ph['kind']}) {key} = {ph.get(key)!r}"
+        tree = trees.get(ph.get(key, ""))
+        if key in ph and tree is None:
+            out.append(f"{where}: no such tree in {path}{suggest(ph[key], trees)}")
+        elif key == "tree" and reach is not None and math.hypot(tree.x, tree.y) > reach:
+            out.append(f"{where} stands {math.hypot(tree.x, tree.y):.1f} m from the slew axis, "
+                       f"beyond the boom's reach of at most {reach:.1f} m ({machine.name}); "
+                       f"move it closer in {path.name} or capture another tree")
     return out
+
+
+def boom_reach(machine: Path) -> float:
+    """The boom's longest reach from the slew axis (m): the sum of its link lengths and the
+    full extension, from the machine file ``machine``."""
+    from cosim.paths import load_toml
+
+    kin = load_toml(machine, "machine file")[0]["kinematics"]
+    dh, tool = kin["dh"], kin["tool"]
+    return (sum(abs(r[2]) for r in dh[1:]) + sum(abs(r[1]) for r in dh[3:])
+            + kin["joint_limits"][4][1] + math.hypot(tool[0][3], tool[2][3]))
 
 
 def reach_errors(data: dict[str, Any], machine: Path, where: str) -> list[str]:
     """Drag and move targets (in the chassis frame {0}, also on a moving harvester) lie
     within the boom's longest reach from the slew axis, the sum of its link lengths and
     the full extension (m); one line per target beyond it."""
-    from cosim.paths import load_toml
-
-    kin = load_toml(machine, "machine file")[0]["kinematics"]
-    dh, tool = kin["dh"], kin["tool"]
-    reach = (sum(abs(r[2]) for r in dh[1:]) + sum(abs(r[1]) for r in dh[3:])
-             + kin["joint_limits"][4][1] + math.hypot(tool[0][3], tool[2][3]))
+    reach = boom_reach(machine)
     out = []
     for i, ph in enumerate(data["phase"]):
         target = ph.get("to") if ph["kind"] == "drag" else ph.get("via") \

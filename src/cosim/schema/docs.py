@@ -23,7 +23,15 @@ NOTES = {"scenario": ["The machine, stand and hydraulics files that [machine] na
                       "Drag and move targets (in the chassis frame {0}, also on a moving "
                       "harvester) lie within the boom's longest reach from the slew axis, the "
                       "sum of its link lengths and the full extension (`cosim check`, `cosim "
-                      "run`)."]}
+                      "run`).",
+                      "The trees its capture and drive phases name are in its stand; on a "
+                      "standing machine (no [chassis]) each capture tree within that reach; "
+                      "the finer steps of simulation.refine divide control.dt and decrease "
+                      "(`cosim check`, `cosim run`)."],
+         "hydraulics": ["Every FMU it names is there: a .fmu file next to it (or in the "
+                        "working folder), or one of our models (`cosim check`, `cosim run`)."],
+         "study": ["Its plan holds (ranges, distributions, sizes) and every case's values "
+                   "apply to its scenario and hydraulics file (`cosim check`, `cosim sweep`)."]}
 
 
 def _type(s: Schema) -> str:
