@@ -446,6 +446,17 @@ def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> 
              "trees 'a' (#1) and 'b' (#2) overlap")
 
 
+def test_cosim_check_takes_several_files_and_reports_each(tmp_path, capsys) -> None:
+    """``cosim check models/*.toml``: it took one file ("unrecognized arguments")."""
+    bad = mutated(tmp_path, "mission.toml", "vel = 0.6 ", "vell = 0.6 ")
+    code = main(["check", "stand.toml", str(tmp_path / "none.toml"), str(bad), "hydraulics.toml"])
+    out = capsys.readouterr()
+    assert code == 2 and out.out.splitlines() == ["OK: stand.toml is a valid stand file",
+                                                  "OK: hydraulics.toml is a valid hydraulics file"]
+    err = out.err.splitlines()
+    assert len(err) == 2 and "none.toml' not found" in err[0] and "did you mean 'vel'" in err[1]
+
+
 def test_a_capture_tree_beyond_the_boom_is_found_by_check(tmp_path, capsys) -> None:
     """``cosim check`` said OK; ``cosim run`` refused it (the tree out of reach)."""
     shutil.copy(model_file("mission.toml"), tmp_path / "mission.toml")

@@ -265,8 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "study or port map file against its schema (docs/schema-*.md) "
                                      "and for physical sense, without running anything: "
                                      "prints OK (exit 0) or each error on a line (exit 2).")
-    chk.add_argument("file", help="the TOML (or stand CSV) file: a path, or a name in the "
-                                  "package's models")
+    chk.add_argument("file", nargs="+", help="the TOML (or stand CSV) files: paths, or "
+                                             "names in the package's models")
     chk.add_argument("--kind", choices=("scenario", "machine", "stand", "hydraulics",
                                         "system", "study", "portmap"), default=None,
                      help="the file's kind (default: told from its tables)")
