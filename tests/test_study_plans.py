@@ -199,3 +199,20 @@ def test_a_scenario_named_by_a_study_is_the_one_next_to_it(tmp_path: Path, monke
     run = json.loads((tmp_path / "out" / "case0000" / "run.json").read_text())
     assert (code, run["status"]) == (5, "incomplete"), capsys.readouterr().err
     assert run["model_files"]["scenario"]["path"] == str((site / "mission.toml").resolve())
+
+
+def test_a_machine_file_named_by_a_study_is_the_one_next_to_it(tmp_path: Path,
+                                                               monkeypatch) -> None:
+    """``"machine.hydraulics" = "hyd.toml"`` in [fixed]: beside the study file, from any
+    working folder (it was looked up in the working folder only: not found)."""
+    from cosim.check import load_study
+    from cosim.paths import model_file
+
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "hyd.toml").write_text(model_file("hydraulics.toml").read_text())
+    (tmp_path / "site" / "study.toml").write_text(
+        '[study]\nplan = "grid"\n[parameters]\n"control.vel" = [0.6]\n[fixed]\n'
+        '"machine.hydraulics" = "hyd.toml"\nfidelity = "kinematic"\n')
+    monkeypatch.chdir(tmp_path)
+    case = load_study(tmp_path / "site" / "study.toml")[1][0]  # every case checked
+    assert case["machine.hydraulics"] == str((tmp_path / "site" / "hyd.toml").resolve())

@@ -208,18 +208,23 @@ class Sweep:
         mode = head.pop("plan", head.pop("mode", "grid"))
         kw = {k: head.pop(k) for k in ("samples", "seed", "levels") if k in head}
         parameters, fixed = dict(data.get("parameters", {})), dict(data.get("fixed", {}))
-        if "scenario" in fixed:
-            fixed["scenario"] = _next_to(p, fixed["scenario"])
-        if isinstance(parameters.get("scenario"), list):
-            parameters["scenario"] = [_next_to(p, s) for s in parameters["scenario"]]
+        for key in FILE_KEYS:
+            if key in fixed:
+                fixed[key] = _next_to(p, fixed[key])
+            if isinstance(parameters.get(key), list):
+                parameters[key] = [_next_to(p, s) for s in parameters[key]]
         return cls(parameters=parameters, mode=mode, fixed=fixed, where=f"sweep file {p.name}",
                    options=head, **kw)
 
 
-def _next_to(study: Path, scenario: Any) -> Any:
-    """A scenario a study file names: the file next to the study file where there is one
-    (its absolute path, so every case and worker reads it from any working folder), else
-    as given (the working folder, then the package's models)."""
-    if isinstance(scenario, str) and (study.parent / scenario).is_file():
-        return str((study.parent / scenario).resolve())
-    return scenario
+#: the study keys whose values name files: the scenario and the files its [machine] names
+FILE_KEYS = ("scenario", "machine.kinematics", "machine.stand", "machine.hydraulics")
+
+
+def _next_to(study: Path, name: Any) -> Any:
+    """A file a study file names (:data:`FILE_KEYS`): the file next to the study file where
+    there is one (its absolute path, so every case and worker reads it from any working
+    folder), else as given (the working folder, then the package's models)."""
+    if isinstance(name, str) and (study.parent / name).is_file():
+        return str((study.parent / name).resolve())
+    return name
