@@ -5,6 +5,7 @@ step goes (issue 11's table: boom solve, read-out, actuator writes, glue; contro
 supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; master).
 
     python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only] [--step 0.01]
+    python benchmarks/bench_mission.py --parts-only --fidelity reduced   # the reduced boom
     python benchmarks/bench_mission.py --whole [--repeats 3]
 
 CPU time (``time.process_time``), because the machine may be shared: a busy neighbour
@@ -72,6 +73,14 @@ PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "laser: glue": ("cosim.sensing.component", "LaserComponent", ("do_step", "set_inputs")),
     SETUP: ("cosim.master.algorithm", "Master", ("initialize", "terminate")),
 }
+#: the reduced boom's own methods of the same parts (its class overrides BoomModel's)
+REDUCED_PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
+    "boom: Exudyn solve": ("cosim.mechanics.reduced", "ReducedBoomModel", ("step",)),
+    "boom: readout": ("cosim.mechanics.reduced", "ReducedBoomModel",
+                      ("readout", "actuators", "_law_inputs")),
+    "boom: set_actuators, force laws": ("cosim.mechanics.reduced", "ReducedBoomModel",
+                                        ("set_actuators", "_set_forces", "_update_macro")),
+}
 LOOP = ("cosim.master.algorithm", "Master", "run")
 #: the parts that are compiled code: Exudyn's solver steps and the FMUs' own integration
 FLOOR = ("boom: Exudyn solve", "FMUs: doStep (C)")
@@ -111,7 +120,7 @@ class PartTimer:
     def install(self) -> None:
         import importlib
 
-        for part, (module, cls, names) in PARTS.items():
+        for part, (module, cls, names) in [*PARTS.items(), *REDUCED_PARTS.items()]:
             mod = importlib.import_module(module)
             owner = getattr(mod, cls) if cls else mod
             for n in names:
@@ -225,6 +234,8 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=8.0, help="simulated time (s), default 8")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parts-only", action="store_true", help="only the split (cosim runs)")
+    ap.add_argument("--fidelity", choices=("cosim", "reduced"), default="cosim",
+                    help="the boom of the split and of --step's runs (default: cosim)")
     ap.add_argument("--step", type=float, action="append",
                     help="only the full-fidelity runs at this macro step (s); repeatable")
     ap.add_argument("--whole", action="store_true",
@@ -239,7 +250,8 @@ def main() -> None:
         print(f"median outside the loop: {sorted(w - lo for w, lo in runs)[len(runs) // 2]:.2f} s")
         return
     stop = args.stop
-    configs = CONFIGS if not args.step else tuple(("cosim", h) for h in args.step)
+    configs = (CONFIGS if not args.step and args.fidelity == "cosim"
+               else tuple((args.fidelity, h) for h in args.step or (0.002, 0.010)))
     print(f"first {stop:g} s of the mission; CPU time; " + header(args.repeats, WARMUP))
     if not args.parts_only:
         runs = interleaved({c: (lambda c=c: run_once(*c, stop)) for c in configs},
@@ -259,7 +271,7 @@ def main() -> None:
                   f"x; kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x "
                   "(medians)")
     timer = PartTimer()
-    cosim = [c for c in configs if c[0] == "cosim"]
+    cosim = [c for c in configs if c[0] != "kinematic"]
     split = interleaved({c: (lambda c=c: run_once(*c, stop, timer)) for c in cosim},
                         args.repeats, 0, key=lambda r: r["loop"])
     print("\nus per macro step by part (exclusive CPU time, timed runs; median run of "
