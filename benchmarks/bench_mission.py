@@ -6,7 +6,7 @@ supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; maste
 
     python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only] [--step 0.01]
     python benchmarks/bench_mission.py --parts-only --fidelity reduced   # the reduced boom
-    python benchmarks/bench_mission.py --whole [--repeats 3]
+    python benchmarks/bench_mission.py --whole [--repeats 3] [--fidelity reduced]
 
 CPU time (``time.process_time``), because the machine may be shared: a busy neighbour
 slows the wall clock of a run, much less its CPU time. The real-time factor comes from
@@ -218,15 +218,21 @@ def run_once(fidelity: str, step: float, stop: float,
             "calls": timer.calls if timer is not None else 0}
 
 
-def whole_run(out: str) -> tuple[float, float]:
-    """Wall time (s) of ``cosim run`` (the 60 s mission with plots, a new process) and of
-    the master's loop inside it."""
+def whole_run(out: str, fidelity: str = "cosim") -> tuple[float, float, float, float]:
+    """Wall time (s) of ``cosim run`` (the 60 s mission with plots, a new process), the
+    wall time of the master's loop inside it, the process's CPU time (s; its drawing
+    processes' included) and the simulated time (s)."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "cosim", "run", "--out", out, "--overwrite",
-                    "--quiet"], check=True)
+                    "--quiet", "--fidelity", fidelity], check=True)
     whole = time.perf_counter() - t0
-    loop = json.loads((Path(out) / "run.json").read_text())["step_stats"]["wall_time_s"]
-    return whole, loop
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    run = json.loads((Path(out) / "run.json").read_text())
+    return whole, run["step_stats"]["wall_time_s"], cpu, run["t_end_s"]
 
 
 def main() -> None:
@@ -234,8 +240,9 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=8.0, help="simulated time (s), default 8")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parts-only", action="store_true", help="only the split (cosim runs)")
-    ap.add_argument("--fidelity", choices=("cosim", "reduced"), default="cosim",
-                    help="the boom of the split and of --step's runs (default: cosim)")
+    ap.add_argument("--fidelity", choices=("cosim", "reduced", "kinematic"), default="cosim",
+                    help="the boom of the split, of --step's runs and of --whole's (default: "
+                    "cosim; kinematic: --whole only)")
     ap.add_argument("--step", type=float, action="append",
                     help="only the full-fidelity runs at this macro step (s); repeatable")
     ap.add_argument("--whole", action="store_true",
@@ -243,11 +250,15 @@ def main() -> None:
     args = ap.parse_args()
     if args.whole:
         with tempfile.TemporaryDirectory() as tmp:
-            runs = [whole_run(tmp) for _ in range(args.repeats)]
-        for whole, loop in runs:
-            print(f"cosim run (60 s mission, plots): {whole:.2f} s wall, the loop {loop:.2f} s: "
-                  f"{whole - loop:.2f} s outside the loop")
-        print(f"median outside the loop: {sorted(w - lo for w, lo in runs)[len(runs) // 2]:.2f} s")
+            runs = [whole_run(tmp, args.fidelity) for _ in range(args.repeats)]
+        for whole, loop, cpu, t_end in runs:
+            print(f"cosim run --fidelity {args.fidelity} ({t_end:.2f} s simulated, plots): "
+                  f"{whole:.2f} s wall, the loop {loop:.2f} s: {whole - loop:.2f} s outside the "
+                  f"loop; {cpu:.2f} s CPU: real-time factor {t_end / cpu:.1f} (CPU), "
+                  f"{t_end / whole:.1f} (wall)")
+        print(f"median outside the loop: {sorted(w - lo for w, lo, *_ in runs)[len(runs) // 2]:.2f}"
+              f" s; median whole-run real-time factor (CPU): "
+              f"{sorted(t / c for *_, c, t in runs)[len(runs) // 2]:.1f}")
         return
     stop = args.stop
     configs = (CONFIGS if not args.step and args.fidelity == "cosim"
