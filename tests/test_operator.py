@@ -13,16 +13,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.control.driven_chassis import DrivenChassis
 from cosim.control.live_input import LiveInput
 from cosim.control.operator import (
     INPUTS,
-    DrivenChassis,
+    OPERATOR_RATE,
+    RAMP_S,
     InputScript,
     input_vector,
     write_script,
 )
 from cosim.errors import ModelError, UnstableRun
 from cosim.mechanics.chassis import Pose
+from cosim.mission.operated import LIVE_SOLVER_STEP as LIVE
 from cosim.mission.run import run_mission
 from cosim.viewer.replay import replay_scene
 
@@ -48,10 +51,15 @@ def test_live_input_takes_each_change_in_turn_and_its_log_replays(tmp_path: Path
     assert live.at(0.0)[INPUTS.index("grip")] == 1.0  # the same period again: the same
     assert not live.at(0.01).any()
     assert not live.at(0.02).any() and len(live.log) == 2
-    write_script(tmp_path / "operator.json", live.log)
+    steps = {"step_s": 0.01, "solver_step_s": 0.0025}
+    write_script(tmp_path / "operator.json", live.log, steps)
     script = InputScript.load(tmp_path / "operator.json")
     for t in (-0.01, 0.0, 0.005, 0.01, 1.0):
         assert np.array_equal(script.at(t), live.at(t) if t >= 0 else np.zeros(len(INPUTS)))
+    assert script.steps == steps  # the steps its run ran at, for the replay to start there
+    (tmp_path / "steps.json").write_text('{"steps": {"step_s": -1}, "inputs": []}')
+    with pytest.raises(ModelError, match="steps = .* needs step_s and solver_step_s in s"):
+        InputScript.load(tmp_path / "steps.json")
     (tmp_path / "bad.json").write_text('[{"t": 1}, {"t": 0.5}]')
     with pytest.raises(ModelError, match="the times must ascend"):
         InputScript.load(tmp_path / "bad.json")
@@ -155,34 +163,91 @@ def test_cli_rejects_a_bad_script_and_both_operator_flags(tmp_path: Path) -> Non
     assert r.returncode == 2 and "give one" in r.stderr
 
 
+#: levers reversed blindly at full speed, alternate ones each way: the head down onto the
+#: ground, the extension into its end stop, then every lever reversed
+BLIND = [{"t": 0.2, "input": {"slew": 1, "main": -1, "jib": 1, "ext": -1}},
+         {"t": 3.2, "input": {"slew": -1, "main": 1, "jib": -1, "ext": 1}},
+         {"t": 4.5, "input": {"end": 1}}]
+
+
+class Session(InputScript):
+    """The same inputs from a source that cannot be replayed (a live page's)."""
+
+    replayable = False
+
+
+def test_a_limit_stops_the_boom_as_a_released_lever_does(tmp_path: Path) -> None:
+    """The blind levers at kinematic fidelity: the claws stop above the ground, the
+    extension at its end stop, and the desired rates change by at most one ramp step a
+    control period (a full lever to rest over RAMP_S), also where a limit stops them."""
+    run = _run(tmp_path, BLIND, 5.0)
+    rec, kin = run.result.recorder, run.kin
+    q = np.column_stack([rec[f"ctrl.q_des{i}"] for i in range(1, 6)])
+    n = int(np.searchsorted(rec.time, 4.5 - 1e-9))  # the rows every 20 ms, until "end"
+    rate = np.diff(q[:n], axis=0) / np.diff(rec.time[:n])[:, None]
+    periods = round(float(np.diff(rec.time[:n]).max()) / 0.01)  # 10 ms control periods
+    ramp_step = OPERATOR_RATE * kin.joint_rate_limits * 0.01 / RAMP_S  # a period's change
+    jump = np.abs(np.diff(rate, axis=0)).max(axis=0)
+    assert np.all(jump <= periods * ramp_step * (1 + 1e-6)), jump / ramp_step
+    claws = [kin.forward(x)[2, 3] - 1.25 for x in q]
+    assert 0.05 <= min(claws) < 0.06  # stopped at the ground's margin
+    assert q[:, 4].min() == pytest.approx(0.0, abs=1e-9)  # retracted to its end stop
+
+
+@pytest.mark.timeout(180)
+def test_a_live_session_holds_blind_levers_and_its_replay_runs_the_same(
+        tmp_path: Path) -> None:
+    """A live session at full fidelity runs the boom's solver at 2.5 ms: the blind levers
+    (the scenario's 5 ms chatters there) complete. Its operator.json records its steps, so
+    its replay starts on the same rung and is the same run, signal for signal."""
+    script = tmp_path / "blind.json"
+    script.write_text(json.dumps(BLIND))
+    live = run_mission(out_dir=tmp_path / "live", fidelity="cosim", plots=False,
+                       operator=Session.load(script))
+    assert live.result.status == "completed" and live.result.stats.t_end >= 4.5
+    info = json.loads((tmp_path / "live" / "run.json").read_text())
+    assert (info["refinement"]["step_s"], info["refinement"]["solver_step_s"]) == (0.01, LIVE)
+    recorded = InputScript.load(tmp_path / "live" / "operator.json")
+    assert recorded.steps == {"step_s": 0.01, "solver_step_s": LIVE}
+    replay = run_mission(out_dir=tmp_path / "replay", fidelity="cosim", plots=False,
+                         operator=recorded)
+    rungs = json.loads((tmp_path / "replay" / "run.json").read_text())["refinement"]["rungs"]
+    assert [(r["step_s"], r["solver_step_s"], r["status"]) for r in rungs] == [
+        (0.01, LIVE, "completed")]
+    a, b = live.result.recorder, replay.result.recorder
+    assert a.names == b.names and np.array_equal(a.time, b.time)
+    for name in a.names:
+        assert np.array_equal(a[name], b[name]), name
+
+
 @pytest.mark.timeout(300)
 def test_a_script_unstable_at_the_default_step_is_run_again_finer(tmp_path: Path) -> None:
-    """Levers reversed blindly at full fidelity: at 10 ms the held pitch joint's loop chatters
-    (the watchdog stops the run at 2.55 s); a script can be replayed, so the run climbs the
-    step ladder like the mission and completes at 5 ms, and its error bar comes from the same
-    script at 2 ms (a live page's session cannot be replayed: it stops)."""
-    rows = [{"t": 0.2, "input": {"ext": 1, "jib": -1}},
-            {"t": 2.0, "input": {"ext": -1, "jib": 1}}, {"t": 3.0, "input": {"end": 1}}]
+    """The blind levers at full fidelity at the scenario's 10 / 5 ms (a live session whose
+    user set the solver step): the extension's end stop is not resolved (the watchdog stops
+    the run at 3.83 s). A live session cannot be repeated: it stops and names its replay. A
+    script can: the run climbs the step ladder like the mission and completes at 5 / 2.5 ms,
+    and its error bar comes from the same script at 2 ms."""
     script = tmp_path / "blind.json"
-    script.write_text(json.dumps(rows))
-
-    class Session(InputScript):  # the same inputs from a source that cannot be replayed
-        replayable = False
-
-    live = Session.load(script)
+    script.write_text(json.dumps(BLIND))
     with pytest.raises(UnstableRun, match="--operator-script .*operator.json replays"):
-        run_mission(out_dir=tmp_path / "live", fidelity="cosim", plots=False, operator=live)
+        run_mission(out_dir=tmp_path / "live", fidelity="cosim", plots=False,
+                    operator=Session.load(script),
+                    overrides={"simulation.solver_step": 0.005})  # the user's step is kept
     assert not (tmp_path / "live" / "rungs").exists()  # stopped, not refined
+    recorded = InputScript.load(tmp_path / "live" / "operator.json")
+    assert recorded.steps == {"step_s": 0.01, "solver_step_s": 0.005}
     run = run_mission(out_dir=tmp_path / "run", fidelity="cosim", plots=False,
-                      operator=InputScript.load(tmp_path / "live" / "operator.json"))
+                      operator=recorded)
     info = json.loads((tmp_path / "run" / "run.json").read_text())
     first, last = info["refinement"]["rungs"][0], info["refinement"]["rungs"][-1]
-    assert (first["step_s"], first["status"]) == (0.01, "unstable")
-    assert "oscillation" in first["failure"] and first["t_end_s"] < 3.0
-    assert (last["step_s"], last["status"]) == (0.005, "completed")
-    assert run.result.status == "completed" and run.result.stats.t_end >= 3.0
+    assert (first["step_s"], first["solver_step_s"], first["status"]) == (0.01, 0.005,
+                                                                          "unstable")
+    assert "watchdog" in first["failure"] and first["t_end_s"] < 4.5
+    assert (last["step_s"], last["solver_step_s"], last["status"]) == (0.005, 0.0025,
+                                                                       "completed")
+    assert run.result.status == "completed" and run.result.stats.t_end >= 4.5
     est = info["error_estimate"]
     assert est["companion"]["status"] == "completed" and est["same_events"]
     for folder in ("run", "run/error_bar"):  # both driven by the script's inputs
-        log = json.loads((tmp_path / folder / "operator.json").read_text())
-        assert [r["t"] for r in log][:3] == [0.2, 2.0, 3.0]
+        log = json.loads((tmp_path / folder / "operator.json").read_text())["inputs"]
+        assert [r["t"] for r in log][:3] == [0.2, 3.2, 4.5]

@@ -40,7 +40,7 @@ from __future__ import annotations
 import bisect
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +51,6 @@ from cosim.control.planner import LimitError
 from cosim.control.supervisor import Event
 from cosim.control.work_point import WorkPointGo, next_work_point
 from cosim.errors import ModelError, TerminationRequested
-from cosim.mechanics.chassis import Chassis, Drive, Pose
 from cosim.sensing.stand import Tree
 
 LEVERS = ("slew", "main", "jib", "ext", "vx", "vy", "vz", "drive")
@@ -64,6 +63,9 @@ OPERATOR_RATE = 0.5
 #: s from rest to a full lever's rate (and back): the valves' ramps, as on crane levers (a
 #: step in the valve command rings the full-fidelity boom's hydraulic modes)
 RAMP_S = 0.5
+#: the share added to the boom's braking distance before a limit: a cylinder's stroke and
+#: the ground curve in joint space, so a straight look-ahead would brake late
+BRAKE_MARGIN = 0.2
 #: m/s, the feed rollers' speed (harvester heads feed at 3-6 m/s)
 FEED_SPEED = 4.0
 #: m, the logs' length (a saw log; the bucking of a real head follows price lists)
@@ -103,20 +105,25 @@ class InputScript:
 
     replayable = True
 
-    def __init__(self, times: list[float], inputs: list[np.ndarray]) -> None:
+    def __init__(self, times: list[float], inputs: list[np.ndarray],
+                 steps: dict[str, float | None] | None = None) -> None:
         self.times, self.inputs = list(times), [np.asarray(u, float) for u in inputs]
         self.log = list(zip(self.times, self.inputs, strict=True))
+        self.steps = steps  # the recorded run's step_s and solver_step_s (s), if known
 
     @classmethod
     def load(cls, path: str | Path) -> InputScript:
-        """An ``operator.json`` (a run's, or written by hand): ``[{"t": s, "input": {name:
-        value}}, ...]``; :class:`ModelError` naming the file and the fix."""
+        """An ``operator.json``: a run's, ``{"steps": {"step_s": s, "solver_step_s": s},
+        "inputs": [...]}`` (the steps the run ran at), or written by hand, the inputs
+        alone: ``[{"t": s, "input": {name: value}}, ...]``; :class:`ModelError` naming the
+        file and the fix."""
         p = Path(path)
         try:
-            rows = json.loads(p.read_text())
+            data = json.loads(p.read_text())
         except (OSError, ValueError) as exc:
             raise ModelError(f"operator script {p}: cannot be read ({exc}); give a run's "
                              "operator.json") from None
+        rows = data.get("inputs") if isinstance(data, dict) else data
         if not isinstance(rows, list) or not all(isinstance(r, dict) and "t" in r
                                                  for r in rows):
             raise ModelError(f"operator script {p}: needs a list of {{\"t\": s, \"input\": "
@@ -124,8 +131,14 @@ class InputScript:
         times = [float(r["t"]) for r in rows]
         if any(b < a for a, b in zip(times, times[1:], strict=False)):
             raise ModelError(f"operator script {p}: the times must ascend")
+        steps = data.get("steps") if isinstance(data, dict) else None
+        if steps is not None and not (isinstance(steps, dict) and all(
+                v is None or isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+                for v in steps.values())):
+            raise ModelError(f"operator script {p}: steps = {steps!r} needs step_s and "
+                             "solver_step_s in s (a run's operator.json)")
         return cls(times, [input_vector(r.get("input", {}), f"{p} at t = {r['t']}")
-                           for r in rows])
+                           for r in rows], steps)
 
     def at(self, t: float) -> np.ndarray:
         """The input held at ``t`` (s): the last entry at or before it (zeros before)."""
@@ -133,86 +146,13 @@ class InputScript:
         return self.inputs[k - 1] if k else np.zeros(len(INPUTS))
 
 
-def write_script(path: Path, log: list[tuple[float, np.ndarray]]) -> None:
-    """The input log as ``operator.json`` (replayable with :meth:`InputScript.load`)."""
+def write_script(path: Path, log: list[tuple[float, np.ndarray]],
+                 steps: dict[str, float | None] | None = None) -> None:
+    """The input log as ``operator.json`` (replayable with :meth:`InputScript.load`), with
+    the ``steps`` it ran at (``step_s``, ``solver_step_s``, s) if given."""
     rows = [{"t": round(t, 6), "input": as_dict(u)} for t, u in log]
-    path.write_text(json.dumps(rows, indent=1) + "\n")
-
-
-@dataclass
-class DrivenChassis(Chassis):
-    """A chassis whose speed (m/s) along its heading follows the operator's command, with
-    acceleration at most ``acc``: constant-acceleration pieces (start time s, distance m,
-    speed m/s, acceleration m/s^2), one more whenever the acceleration changes; and drives
-    to a point along the heading (:meth:`drive_along`, :class:`Drive`'s smooth profile),
-    each until the next piece (an operator's lever) starts."""
-
-    pieces: list[tuple[float, float, float, float]] = field(default_factory=list)
-    #: (drive, distance at its start m, direction +-1) of each :meth:`drive_along`
-    goes: list[tuple[Drive, float, float]] = field(default_factory=list)
-
-    def command(self, t: float, v_cmd: float, dt: float) -> None:
-        """Speed ``v_cmd`` (m/s, |v| <= ``speed``) asked for the period [t, t + dt]."""
-        s, v, a = self._along(t)
-        a_new = min(max((v_cmd - v) / dt, -self.acc), self.acc)
-        if a_new != a:
-            self.pieces.append((t, s, v, a_new))
-
-    def drive_along(self, t: float, d: float) -> Drive:
-        """Drive ``d`` m along the heading (back if negative) from rest at ``t`` (s), at
-        ``speed`` with peak acceleration ``acc``; stopped early by the next command."""
-        s0 = self._along(t)[0]
-        p = self.state(t)[0]
-        u = np.array([math.cos(p.heading), math.sin(p.heading)])
-        end = Pose(p.x + d * u[0], p.y + d * u[1], p.heading)
-        drive = Drive(t, p, end, self.speed, self.acc)
-        self.goes.append((drive, s0, math.copysign(1.0, d)))
-        return drive
-
-    def _along(self, t: float) -> tuple[float, float, float]:
-        k = bisect.bisect_right(self.pieces, (t, math.inf))
-        go = next((g for g in reversed(self.goes) if g[0].t0 <= t), None)
-        if go is not None and (not k or self.pieces[k - 1][0] < go[0].t0):
-            s, v, a = go[0].along(t)
-            return go[1] + go[2] * s, go[2] * v, go[2] * a
-        if not k:
-            return 0.0, 0.0, 0.0
-        t0, s0, v0, a = self.pieces[k - 1]
-        tau = t - t0
-        return s0 + v0 * tau + 0.5 * a * tau * tau, v0 + a * tau, a
-
-    def state(self, t: float) -> tuple[Pose, np.ndarray, np.ndarray]:
-        s, v, a = self._along(t)
-        p = self.pose0
-        u = np.array([math.cos(p.heading), math.sin(p.heading)])
-        return Pose(p.x + s * u[0], p.y + s * u[1], p.heading), v * u, a * u
-
-    def moving(self, t: float) -> bool:
-        return abs(self._along(t)[1]) > 1e-6
-
-    def distance(self, t: float | None = None) -> float:
-        """Distance driven (m) up to ``t`` (s; default: the last piece's start or drive's
-        end), both ways: each piece or drive until the next one starts."""
-        segs = sorted([(g[0].t0, 0, g) for g in self.goes] + [(p[0], 1, p) for p in self.pieces],
-                      key=lambda x: x[:2])
-        ends = [x[0] for x in segs] + [g[0].t1 for g in self.goes]
-        end = (max(ends) if ends else 0.0) if t is None else t
-        total = 0.0
-        for i, (t0, kind, seg) in enumerate(segs):
-            t1 = min(segs[i + 1][0] if i + 1 < len(segs) else end, end)
-            if t1 <= t0:
-                continue
-            if kind == 0:
-                total += seg[0].along(t1)[0]
-                continue
-            _, _, v0, a = seg
-            tau = t1 - t0
-            stop = -v0 / a if a != 0.0 and 0.0 < -v0 / a < tau else None
-            if stop is None:
-                total += abs(v0 * tau + 0.5 * a * tau * tau)
-            else:
-                total += abs(v0 * stop + 0.5 * a * stop * stop) + abs(0.5 * a * (tau - stop) ** 2)
-        return total
+    data = rows if steps is None else {"steps": steps, "inputs": rows}
+    path.write_text(json.dumps(data, indent=1) + "\n")
 
 
 @dataclass
@@ -295,6 +235,7 @@ class OperatorSupervisor(HarvestSupervisor):
         else:
             for name, i in JOINT_OF.items():
                 qdot_want[i] = lever[name] * self._rates[i]
+        qdot_want, v_want = self._brake(qdot_want, v_want)
         step = self._rates * self.dt / RAMP_S
         self._qdot_cmd += np.clip(qdot_want - self._qdot_cmd, -step, step)
         dv = v_want - self._v_cmd
@@ -305,17 +246,48 @@ class OperatorSupervisor(HarvestSupervisor):
             qdot += self.planner.resolver.rates(self._q, self._v_cmd)
         return self._advance(qdot)
 
+    def _brake(self, qdot_want: np.ndarray, v_want: np.ndarray,
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The wanted joint rates (rad/s, m/s) and tip velocity (m/s), released where the
+        boom, ramped down from its commands now as from a released lever, would stop only
+        past a limit: a joint before its limit, every joint and the tip before a pose
+        :meth:`_blocked`. So a limit stops the boom over up to ``RAMP_S``, as a lever does,
+        not within one period from full speed: such a step in the valve commands rings the
+        full-fidelity boom's hydraulic modes (the held pitch joint's loop chatters). A
+        reversed lever is kept: it brakes as fast."""
+        joint, tip = self._qdot_cmd, np.zeros(5)
+        if self._v_cmd.any():
+            tip = self.planner.resolver.rates(self._q, self._v_cmd)
+        t_joint = RAMP_S * np.abs(joint) / np.maximum(self._rates, 1e-12)
+        t_tip = RAMP_S * float(np.linalg.norm(self._v_cmd)) / max(self._vel, 1e-12)
+        # this period and the next, then the ramp's braking distance with BRAKE_MARGIN
+        q_stop = self._q + (joint + tip) * 2 * self.dt + (joint * t_joint + tip * t_tip) * (
+            1.0 + BRAKE_MARGIN) / 2
+        lo, hi = self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1]
+        past = (q_stop < lo) | (q_stop > hi)
+        if self._blocked(np.minimum(np.maximum(q_stop, lo), hi)):
+            past[:] = True
+        on = qdot_want * joint > 0.0  # still driven towards the limit
+        qdot_want = np.where(past & on, 0.0, qdot_want)
+        if (past.any() and tip.any()) and float(v_want @ self._v_cmd) > 0.0:
+            v_want = np.zeros(3)
+        return qdot_want, v_want
+
+    def _blocked(self, q: np.ndarray) -> bool:
+        """Whether joints ``q`` put a cylinder past its stroke or the claws below ground."""
+        kin = self.kin
+        c = kin.to_cylinders(q)
+        claws = kin.forward(q)[2, 3] - float(self.control.get("hang_length", 1.2))
+        return bool(np.any(c < kin.cylinder_limits[:, 0]) or np.any(c > kin.cylinder_limits[:, 1])
+                    or claws < self.ground_z + 0.05)
+
     def _advance(self, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The desired joints one period on at ``qdot``: a joint stops at its limit; a pose
-        past a cylinder's stroke or with the claws below ground is not taken (held)."""
-        kin = self.kin
-        lo, hi = kin.joint_limits[:, 0], kin.joint_limits[:, 1]
+        :meth:`_blocked` is not taken (held)."""
+        lo, hi = self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1]
         q_new = np.minimum(np.maximum(self._q + qdot * self.dt, lo), hi)
         qdot = np.where((q_new <= lo) | (q_new >= hi), 0.0, qdot)
-        c = kin.to_cylinders(q_new)
-        claws = kin.forward(q_new)[2, 3] - float(self.control.get("hang_length", 1.2))
-        if (np.any(c < kin.cylinder_limits[:, 0]) or np.any(c > kin.cylinder_limits[:, 1])
-                or claws < self.ground_z + 0.05):
+        if self._blocked(q_new):
             return self._q.copy(), np.zeros(5)
         self._q = q_new
         return q_new.copy(), qdot

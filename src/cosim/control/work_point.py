@@ -2,7 +2,7 @@
 next marked tree out of reach by the order along the strip road, its work point from the
 planner (:class:`~cosim.control.relocation.WorkPointPlanner`, as the autonomous harvest
 chooses it), the boom to the transport pose, then the chassis along its heading to the
-work point, stopping there (:meth:`~cosim.control.operator.DrivenChassis.drive_along`)."""
+work point, stopping there (:meth:`~cosim.control.driven_chassis.DrivenChassis.drive_along`)."""
 
 from __future__ import annotations
 

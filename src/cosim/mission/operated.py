@@ -1,6 +1,7 @@
 """A mission run driven by an operator (:mod:`cosim.control.operator`): its supervisor in
 place of the scenario's phases, the operator's inputs as recorded signals, and what the run
-folder keeps of them (``operator.json``, replayable, and run.json's ``operator``).
+folder keeps of them (``operator.json``, replayable, and run.json's ``operator``), and the
+steps an operator's run is run at (:func:`operator_steps`).
 
 The chassis starts at ``[chassis] start`` (default the strip road's start, else the origin)
 and drives along its heading at up to ``[chassis] speed`` (m/s, default 1), ``acc`` (m/s^2,
@@ -17,11 +18,38 @@ from typing import Any
 
 import numpy as np
 
-from cosim.control.operator import INPUTS, DrivenChassis, OperatorSupervisor, write_script
+from cosim.control.driven_chassis import DrivenChassis
+from cosim.control.operator import INPUTS, OperatorSupervisor, write_script
 from cosim.kinematics import BoomKinematics
 from cosim.master.component import Component, Port
+from cosim.mission.scenario import Scenario
 from cosim.mission.world import chassis_start, work_point_planner
 from cosim.sensing.stand import Stand
+
+#: s, the boom's solver step at most in a live session at full or reduced fidelity: levers
+#: reversed blindly at full speed make the held pitch joint's loop chatter at 5 ms (the
+#: scenario's, which a script's run climbs away from) and hold at 2.5 ms (docs/viewer.md)
+LIVE_SOLVER_STEP = 0.0025
+
+
+def operator_steps(scenario: Scenario, fidelity: str, source: Any,
+                   live: bool) -> dict[str, float]:
+    """The step overrides of an operator's run of ``scenario`` with input ``source``: a
+    ``live`` session at full or reduced fidelity runs its boom's solver at
+    :data:`LIVE_SOLVER_STEP` at most; a script recorded by a run (its ``steps``) starts at
+    that run's macro and solver step. A step that the user set (``--set``, ``--step``:
+    ``scenario.overridden``) is kept."""
+    if live:
+        solver = scenario["simulation"].get("solver_step")
+        if fidelity == "kinematic" or solver is None or "simulation.solver_step" in \
+                scenario.overridden:  # None: the boom's default, LIVE_SOLVER_STEP
+            return {}
+        return {"simulation.solver_step": min(float(solver), LIVE_SOLVER_STEP)}
+    steps = getattr(source, "steps", None) or {}
+    keys = {"simulation.step": steps.get("step_s"),
+            "simulation.solver_step": steps.get("solver_step_s")}
+    return {k: float(v) for k, v in keys.items() if v is not None
+            and k not in scenario.overridden}
 
 
 def operator_supervisor(scenario: Any, kin: BoomKinematics, stand: Stand,
@@ -59,11 +87,15 @@ class OperatorLevers(Component):
         return self._y.copy()
 
 
-def operator_record(out: Path, sup: OperatorSupervisor) -> dict[str, Any]:
-    """Write the inputs into ``out/operator.json``; the summary for run.json: the number
-    of input changes, the trees felled and the logs cut (a live run's key-to-valve latency
-    is run.json's ``latency``: :mod:`cosim.viewer.operator`)."""
-    write_script(out / "operator.json", sup.source.log)
+def operator_record(out: Path, sup: OperatorSupervisor, scenario: Scenario) -> dict[str, Any]:
+    """Write the inputs into ``out/operator.json`` with the steps of ``scenario`` they ran
+    at (its replay starts there); the summary for run.json: the number of input changes,
+    the trees felled and the logs cut (a live run's key-to-valve latency is run.json's
+    ``latency``: :mod:`cosim.viewer.operator`)."""
+    sim = scenario["simulation"]
+    solver = sim.get("solver_step")
+    write_script(out / "operator.json", sup.source.log, {
+        "step_s": float(sim["step"]), "solver_step_s": None if solver is None else float(solver)})
     return {"inputs": len(sup.source.log), "script": "operator.json",
             "felled": sorted(sup.felled), "logs": sup.logs}
 

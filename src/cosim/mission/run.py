@@ -41,7 +41,12 @@ from cosim.mission.error_bar import (
     missed_tolerances,
     tolerances,
 )
-from cosim.mission.operated import OperatorLevers, operator_record, operator_supervisor
+from cosim.mission.operated import (
+    OperatorLevers,
+    operator_record,
+    operator_steps,
+    operator_supervisor,
+)
 from cosim.mission.plant import KinematicBoom
 from cosim.mission.productivity import productivity
 from cosim.mission.result import MissionRun
@@ -284,8 +289,10 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         dog = dataclasses.replace(dog, on_unstable=on_unstable)
         dog.check()
     fid = fidelity or sc["simulation"].get("fidelity", "cosim")
-    steps = _rungs(sc)
     live = operator is not None and not getattr(operator, "replayable", False)
+    if operator is not None:
+        sc = sc.with_overrides(operator_steps(sc, fid, operator, live), "operator steps")
+    steps = _rungs(sc)
     if live:
         refine, error_bar = False, False  # a live session cannot be run again
     rungs = steps if refine is not False else steps[:1]
@@ -467,7 +474,7 @@ def _run_rung(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
     except KeyboardInterrupt as exc:  # signals.csv and run.json are written: the events too
         write_events(out, sup)
         if operator is not None:
-            operator_record(out, sup)
+            operator_record(out, sup, sc)
         if getattr(exc, "result", None) is not None:  # the run so far, for report.md
             exc.run = MissionRun(exc.result, sup, out, kin)
         raise
@@ -488,7 +495,7 @@ def _run_rung(sc: Scenario, fid: str, out: Path, dog: WatchdogOptions,
     result.info["productivity"] = productivity(run, _supply_pressure(model_files)
                                                if fid != "kinematic" else None)
     if operator is not None:
-        result.info["operator"] = operator_record(out, sup)
+        result.info["operator"] = operator_record(out, sup, sc)
     write_run_json(out, result.info)
     write_events(out, sup)
     return run
