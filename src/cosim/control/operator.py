@@ -16,7 +16,8 @@ rates of the controller's inner loop:
   (:class:`~cosim.control.planner.RateResolver`, with the held joints and rate limits);
 - both ramp to a new lever position over ``RAMP_S`` (from rest to full);
 - a desired pose past a joint or cylinder limit, or with the claws below ground, is not
-  taken: the boom stops there;
+  taken: the boom stops there, braked before it as from a released lever (over up to
+  ``RAMP_S``, not from full speed within a period);
 - ``assist`` (a press): the autonomous capture (:class:`~cosim.control.planner.
   CapturePlanner`, closed on the laser) of the nearest standing tree within reach; any lever
   takes the boom back;
@@ -250,8 +251,9 @@ class OperatorSupervisor(HarvestSupervisor):
                ) -> tuple[np.ndarray, np.ndarray]:
         """The wanted joint rates (rad/s, m/s) and tip velocity (m/s), released where the
         boom, ramped down from its commands now as from a released lever, would stop only
-        past a limit: a joint before its limit, every joint and the tip before a pose
-        :meth:`_blocked`. So a limit stops the boom over up to ``RAMP_S``, as a lever does,
+        past a limit: a joint lever before its joint's limit, every lever and the tip before
+        a pose :meth:`_blocked` (in tip mode a joint at its limit stops there, the others
+        go on). So a limit stops the boom over up to ``RAMP_S``, as a lever does,
         not within one period from full speed: such a step in the valve commands rings the
         full-fidelity boom's hydraulic modes (the held pitch joint's loop chatters). A
         reversed lever is kept: it brakes as fast."""
@@ -265,11 +267,10 @@ class OperatorSupervisor(HarvestSupervisor):
             1.0 + BRAKE_MARGIN) / 2
         lo, hi = self.kin.joint_limits[:, 0], self.kin.joint_limits[:, 1]
         past = (q_stop < lo) | (q_stop > hi)
-        if self._blocked(np.minimum(np.maximum(q_stop, lo), hi)):
-            past[:] = True
+        blocked = self._blocked(np.minimum(np.maximum(q_stop, lo), hi))
         on = qdot_want * joint > 0.0  # still driven towards the limit
-        qdot_want = np.where(past & on, 0.0, qdot_want)
-        if (past.any() and tip.any()) and float(v_want @ self._v_cmd) > 0.0:
+        qdot_want = np.where((past | blocked) & on, 0.0, qdot_want)
+        if blocked and float(v_want @ self._v_cmd) > 0.0:
             v_want = np.zeros(3)
         return qdot_want, v_want
 
