@@ -1,6 +1,7 @@
 """The operator's input mapping (cosim.control.operator): inputs checked, scripts replayed,
-the driven chassis, joint and tip mode through the kinematics, grip / fell / feed, and the
-command line's errors; kinematic runs of a few seconds."""
+the driven chassis, joint and tip mode through the kinematics, grip / fell / feed, a limit's
+braking, the command line's errors (kinematic runs of a few seconds); the steps of a live
+session and of a replay, and blind levers at full fidelity (a few seconds each)."""
 
 from __future__ import annotations
 
@@ -25,11 +26,13 @@ from cosim.control.operator import (
 )
 from cosim.errors import ModelError, UnstableRun
 from cosim.mechanics.chassis import Pose
-from cosim.mission.operated import LIVE_SOLVER_STEP as LIVE
+from cosim.mission import load_scenario
+from cosim.mission.operated import LIVE_SOLVER_STEP, operator_steps
 from cosim.mission.run import run_mission
 from cosim.viewer.replay import replay_scene
 
 ROOT = Path(__file__).parents[1]
+LIVE = LIVE_SOLVER_STEP
 
 
 def test_inputs_are_checked_by_name_and_range() -> None:
@@ -192,6 +195,28 @@ def test_a_limit_stops_the_boom_as_a_released_lever_does(tmp_path: Path) -> None
     claws = [kin.forward(x)[2, 3] - 1.25 for x in q]
     assert 0.05 <= min(claws) < 0.06  # stopped at the ground's margin
     assert q[:, 4].min() == pytest.approx(0.0, abs=1e-9)  # retracted to its end stop
+
+
+def test_the_steps_of_an_operators_run() -> None:
+    """A live session at full or reduced fidelity: the boom's solver at LIVE_SOLVER_STEP at
+    most, unless the user set it (then theirs); a recorded script: its run's steps, unless
+    the user set them; a hand-written script or a kinematic session: the scenario's."""
+    sc = load_scenario(ROOT / "models" / "mission.toml")
+    assert sc["simulation"]["solver_step"] > LIVE  # the scenario's 5 ms
+    live = Session([], [])
+    for fid in ("cosim", "reduced"):
+        assert operator_steps(sc, fid, live, True) == {"simulation.solver_step": LIVE}
+    assert operator_steps(sc, "kinematic", live, True) == {}
+    mine = sc.with_overrides({"simulation.solver_step": 0.004})
+    assert operator_steps(mine, "cosim", live, True) == {}  # the user's 4 ms is used
+    finer = sc.with_overrides({"simulation.solver_step": 0.001})
+    assert operator_steps(finer, "cosim", live, True) == {}
+    recorded = InputScript([], [], {"step_s": 0.01, "solver_step_s": LIVE})
+    assert operator_steps(sc, "cosim", recorded, False) == {
+        "simulation.step": 0.01, "simulation.solver_step": LIVE}
+    stepped = sc.with_overrides({"simulation.step": 0.005})  # --step 0.005
+    assert operator_steps(stepped, "cosim", recorded, False) == {"simulation.solver_step": LIVE}
+    assert operator_steps(sc, "cosim", InputScript([], []), False) == {}
 
 
 @pytest.mark.timeout(180)
