@@ -27,8 +27,9 @@ from cosim.mission.world import chassis_start, work_point_planner
 from cosim.sensing.stand import Stand
 
 #: s, the boom's solver step at most in a live session at full or reduced fidelity: levers
-#: reversed blindly at full speed make the held pitch joint's loop chatter at 5 ms (the
-#: scenario's, which a script's run climbs away from) and hold at 2.5 ms (docs/viewer.md)
+#: reversed blindly at full speed (the extension leaving its end stop under load) stop a run
+#: unstable at the scenario's 5 ms, which a script's run climbs away from and a session
+#: cannot, and hold at 2.5 ms, at about 1.6x the CPU (docs/viewer.md)
 LIVE_SOLVER_STEP = 0.0025
 
 
