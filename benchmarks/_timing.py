@@ -1,4 +1,4 @@
-"""Timing discipline shared by the benchmarks (issue 15): warm up, repeat, interleave the
+"""Timing discipline shared by the benchmarks: warm up, repeat, interleave the
 compared variants (A B C A B C ... so a slow spell of a shared machine hits all of them),
 report the median with the min-max range, and take every figure of a row from one run
 (the run whose headline figure is the median), never the minimum of each column.

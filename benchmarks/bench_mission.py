@@ -1,7 +1,7 @@
 """Mission throughput: the real-time factor of the paper's mission at full fidelity for macro
 steps of 2 ms and at the default 10 ms (5 ms solver steps; and the kinematic-fidelity plant at
 2 ms), and where the time of a macro
-step goes (issue 11's table: boom solve, read-out, actuator writes, glue; controller
+step goes (boom solve, read-out, actuator writes, glue; controller
 supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; master).
 
     python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only] [--step 0.01]
@@ -21,7 +21,7 @@ head's distance from the true trunk axis at the capture (run.json's ``mission.ca
 
 ``--whole``: the whole 60 s mission as a user runs it (``cosim run``, a new process, plots
 included), its wall time against the wall time of the master's loop in it (run.json's
-``step_stats.wall_time_s``): the start-up and tail outside the loop (issue 11: within 1.5 s).
+``step_stats.wall_time_s``): the start-up and tail outside the loop.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Mutation probe (issue 15): does the test suite notice a broken product?
+"""Mutation probe: does the test suite notice a broken product?
 
 Each named fault is one textual change to the sources (Python or the FMUs' C, whose FMUs
 the copy then rebuilds on first use). For every fault the script clones the repository at
@@ -9,7 +9,7 @@ A fault is *caught* when at least one test fails; the failing tests are listed.
 
     python benchmarks/mutation_probe.py                      # all faults, HEAD
     python benchmarks/mutation_probe.py relief bond-order    # some of them
-    python benchmarks/mutation_probe.py --rev 813188f        # the suite before issue 15
+    python benchmarks/mutation_probe.py --rev 813188f        # an older suite
     python benchmarks/mutation_probe.py --tests tests/test_fmu.py relief
 
 Outside CI: each fault runs its test files afresh (FMU rebuilds, missions), 1-5 min each.

@@ -1,4 +1,4 @@
-"""Mutation testing of the Python core with mutmut 3 (issue 15), outside CI: it is slow.
+"""Mutation testing of the Python core with mutmut 3, outside CI: it is slow.
 
 For each module group (the master, the FMI adapter, the kinematics, the control) the script
 clones the repository at ``--rev`` into ``--work/<group>`` (never touching the checkout it

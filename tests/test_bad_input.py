@@ -52,7 +52,7 @@ def mutated(folder: Path, name: str, old: str, new: str) -> Path:
     return path
 
 
-# -- the corpus, through the real interpreter -------------------------------------
+# -- the bad-input corpus, through the real interpreter -------------------------------------
 # (file, old, new): a scenario-side edit run by `cosim run --scenario` (or the file the
 # scenario names), what the line must name
 RUN_CORPUS = [

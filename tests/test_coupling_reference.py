@@ -1,4 +1,4 @@
-"""The coupling judged against a monolithic reference of the same equations (issue 8).
+"""The coupling judged against a monolithic reference of the same equations.
 
 ``models/lift_boom_losses.toml`` (the one-cylinder lift boom with friction, leakage, hose
 compliance, spool dynamics, overlap and a lift - hold - lower - hold cycle) co-simulated
@@ -7,7 +7,7 @@ FMU's equations (tests/hydref.py) as one stiff ODE, Radau at rtol 1e-10. The ref
 checked first: converged in its tolerance, and, with the losses off, equal to the Exudyn
 monolithic reference of tests/test_lift_boom.py (HydraulicActuatorSimple).
 
-Targets (issue 8): piston position within 1 mm and cap pressure within 5 % of its peak at
+Targets: piston position within 1 mm and cap pressure within 5 % of its peak at
 a 5 ms macro step, 2 mm and 10 % at 10 ms; the observed convergence order from 2.5, 5 and
 10 ms at least about 1. The same targets on lift_boom.toml (no losses), against the same
 kind of reference.

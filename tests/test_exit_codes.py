@@ -1,5 +1,5 @@
 """Exit codes of ``python -m cosim`` (a real interpreter, as a user or CI calls it) and of
-``cosim fmus build`` (issue 15: untested). README: 0 completed, 1 completed-with-violations,
+``cosim fmus build``. README: 0 completed, 1 completed-with-violations,
 2 bad input (one line on stderr naming the input and the fix, never a traceback),
 3 unstable, 4 failed, 5 incomplete, 130 interrupted; each status is produced by a real run.
 """

@@ -1,5 +1,5 @@
 """Input extrapolation (``MasterOptions.extrapolation`` 0, 1, 2) through the FMU adapter,
-FMI 2.0 and 3.0 (issue 15: the adapter's input-derivative path never ran in the suite).
+FMI 2.0 and 3.0 (the adapter's input-derivative path).
 
 1. A signal path: a quadratic source u(t) = 0.2 + 0.5 t - 0.3 t^2 drives the
    HydraulicCylinder's valve, Jacobi at 10 ms (the source is never stepped before the FMU,
@@ -147,7 +147,7 @@ def test_fmi3_gets_the_extrapolated_end_value(order: int, spool_ref, monkeypatch
 
 MODEL = "lift_boom_losses.toml"
 T_END = 4.0  # s: the lift (0.5-2.7 s), the stop and the hold after it
-TARGETS = {5e-3: (1e-3, 0.05), 1e-2: (2e-3, 0.10)}  # issue 8: position m, p_A / peak p_A
+TARGETS = {5e-3: (1e-3, 0.05), 1e-2: (2e-3, 0.10)}  # targets: position m, p_A / peak p_A
 
 
 @pytest.fixture(scope="module")
@@ -184,7 +184,7 @@ CASES = [(v, o) for v in ("2.0", "3.0") for o in (1, 2)]
 def test_extrapolated_lift_boom_is_never_reported_good_when_it_is_not(version, order,
                                                                      lift_ref) -> None:
     """Whatever extrapolation does to the bond, a run is ``completed`` only within the
-    issue-8 targets at 5 ms; otherwise its status says so (the watchdog or a failure)."""
+    coupling's targets at 5 ms; otherwise its status says so (the watchdog or a failure)."""
     res = _lift(version, 5e-3, order)
     ds, dp = _errors(res, lift_ref)
     max_s, max_p = TARGETS[5e-3]
@@ -195,7 +195,7 @@ def test_extrapolated_lift_boom_is_never_reported_good_when_it_is_not(version, o
 @pytest.mark.parametrize(("version", "order"), CASES)
 def test_extrapolated_lift_boom_within_targets_or_refused(version, order, lift_ref) -> None:
     """Either the master refuses the option for a bonded FMU before the first step, or the
-    run meets the issue-8 targets at 5 ms (1 mm, 5 % of the peak cap pressure). Achieved:
+    run meets the coupling's targets at 5 ms (1 mm, 5 % of the peak cap pressure). Achieved:
     FMI 2 0.28 mm / 0.87 %, FMI 3 0.051 mm / 0.51 % (orders 1 and 2 alike: the bond force is
     not extrapolated, the interface model predicts it; the valve command is a ramp)."""
     from cosim.errors import ModelError
@@ -216,7 +216,7 @@ def test_order0_lift_boom_fmi2_and_fmi3_agree_within_targets(h: float,
     achieves 0.0094 / 0.063 mm and 0.10 / 0.33 % at 5 / 10 ms, FMI 3 (no input ramps: FMI 3
     takes no input derivatives, so the FMU sees s and s_dot constant over each step)
     0.062 mm / 0.90 % at 5 ms and 0.47 mm / 6.5 % at 10 ms (its force belongs to the step's
-    mean velocity; the master moves it to the boom's along d_h), ``completed``: the issue-8
+    mean velocity; the master moves it to the boom's along d_h), ``completed``: the coupling's
     targets hold for both versions at 5 and 10 ms."""
     max_s, max_p = TARGETS[h]
     for version in ("2.0", "3.0"):

@@ -1,4 +1,4 @@
-"""Physics and FMI behaviour of the HydraulicCylinder / HydraulicSlew FMUs (issue 3).
+"""Physics and FMI behaviour of the HydraulicCylinder / HydraulicSlew FMUs.
 
 The FMUs are driven directly through fmpy (independent of cosim.fmi.fmu). The
 reference is a separate Python implementation of the model equations (documented in

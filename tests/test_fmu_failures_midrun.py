@@ -1,5 +1,5 @@
 """An FMU that discards a step or returns an error part-way through a run, through the FMU
-adapter (issue 15: neither path was exercised). The HydraulicCylinder FMU (FMI 2.0 and 3.0)
+adapter. The HydraulicCylinder FMU (FMI 2.0 and 3.0)
 is driven by a source whose velocity jumps at 0.05 s:
 
 - to 1e200 m/s: the chambers' pressures overflow inside the step, the FMU's integrator

@@ -1,4 +1,4 @@
-"""Property-based tests (hypothesis) where the inputs are a space, not a point (issue 15):
+"""Property-based tests (hypothesis) where the inputs are a space, not a point:
 the kinematics over the whole joint ranges, unit conversions, the rate limiter.
 
 Tolerances: the round trips are exact inverses in closed form (cosine law, four-bar), so

@@ -76,7 +76,7 @@ def test_cosim_2ms_within_tenths_of_a_mm_and_percent(setup) -> None:
 
 def test_cosim_10ms_stable_within_a_mm(setup) -> None:
     """At 10 ms: achieved 0.34 mm and p_A 4.2 % of the peak (the lossless boom rings for
-    ever: phase drift); bounded at 1 mm (issue 8: 2 mm) and 8 % (issue 8: 10 %)."""
+    ever: phase drift); bounded at 1 mm (the coupling's target: 2 mm) and 8 % (target: 10 %)."""
     e = errors(setup, 1e-2)
     assert not e["failed"] and e["s"] < 1e-3 and e["p_A"] < 0.08, e
 

@@ -1,13 +1,13 @@
 """The full-fidelity mission at the default macro step (10 ms, the boom's solver steps 5 ms)
 against a 1 ms run, over the first capture and the start of felling (9.2 s; the
 capture ends at about 8.9 s by the head servo): the coupling and
-the boom's solver steps are converged (issue 8). The whole 60 s mission at 5 and 10 ms is
+the boom's solver steps are converged. The whole 60 s mission at 5 and 10 ms is
 benchmarks/bench_mission_convergence.py (head 0.37 mm, events exact, net work within 1.2 %).
 
 Achieved here over 8 s: see each test. With the boom's forces held as a staircase over each
 macro step (before the ramp), the jib's work was about 5 % off at 5 ms over the first
-capture: the 1 % bound below catches that; 0.5 mm for the head is 10x tighter than issue 8's
-5 mm.
+capture: the 1 % bound below catches that; 0.5 mm for the head is 10x tighter than the target of
+the coupling, 5 mm.
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ def test_coupling_energy_and_pressures(capture, request: pytest.FixtureRequest) 
     pressures stay inside tank .. relief (fully open at 1.05 p_relief = 27.3 MPa: 1.06).
 
     ``residual_abs_J`` of a bond is the sum over macro steps of |w_mech - w_hyd| (what the
-    net residual cancels over out-and-back moves, issue 15). Achieved at 2 / 5 ms over this
+    net residual cancels over out-and-back moves). Achieved at 2 / 5 ms over this
     capture (J of per-step error; work): pitch (held) 0.015 / 0.039 (0.3-0.6 J), slew
     0.030 / 0.17 (64 J), main 0.018 / 0.094 (4.6 kJ), jib 0.069 / 0.43 (5.3 kJ), ext
     0.30 / 0.65 (563 J). Bounds:

@@ -1,5 +1,5 @@
 """The HydraulicCylinder FMU's relief valve, end cushions and end stops, through the FMU
-adapter (issue 15: removing them from the C sources went unnoticed by the suite).
+adapter (removing them from the C sources must not go unnoticed by the suite).
 
 Each test drives the FMU (FMI 2.0 and 3.0) into the regime where the feature acts and
 checks it against physics, with a control run that switches the feature off by its

@@ -1,5 +1,5 @@
-"""The master's step order for power bonds and the SSP linear transformations (issue 15:
-reversing the bond order or scaling the imported SSP factor by 0.1 went unnoticed).
+"""The master's step order for power bonds and the SSP linear transformations
+(reversing the bond order or scaling the imported SSP factor by 0.1 once went unnoticed).
 
 - A power bond needs the mechanics stepped before the hydraulics in each macro step: the FMU
   then sees the displacement the boom made over the step (the consistent interface model).

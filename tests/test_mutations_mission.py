@@ -1,5 +1,5 @@
-"""The mission's laser targets and its joint-rate limiting (issue 15: a 5 cm bias in the
-laser target was caught only by chance, and the mission never engages the rate limiter:
+"""The mission's laser targets and its joint-rate limiting (a 5 cm bias in the
+laser target was once caught only by chance, and the mission never engages the rate limiter:
 its peak rate over limit is 0.36 at most, so disabling the limiter went unnoticed).
 
 Both at the kinematic fidelity (the same supervisor, planner, controller and laser as the

@@ -1,4 +1,4 @@
-"""Property-based tests (hypothesis) of port maps and unit conversions (issue 15): a
+"""Property-based tests (hypothesis) of port maps and unit conversions: a
 vendor's units, signs and offsets are configuration, so over the whole space of maps the
 FMU must see the same raw values as without them, and ours must be the affine image of
 its own, ``ours = scale * SI(theirs) + offset``, for values, starts, parameters and rates.

@@ -1,4 +1,4 @@
-"""Property-based TOML round trips of the model files (issue 15), hypothesis:
+"""Property-based TOML round trips of the model files, hypothesis:
 
 - every ranged scenario value (``cosim.schema.scenario.RANGES``): ``--set key=value`` as
   the command line parses it gives the same scenario as the file written with that value

@@ -1,4 +1,4 @@
-"""Sweeps on their real executors (issue 15: only an in-process Dask cluster was tested, so
+"""Sweeps on their real executors (before, only an in-process Dask cluster was tested, so
 nothing was ever pickled): the default ``process`` executor, a Dask cluster that
 ``run_sweep`` starts itself (worker processes: the case function and the rows cross process
 boundaries), and ``cosim sweep`` with ``--dask`` on a scheduler of its own and with local

@@ -1,4 +1,4 @@
-"""The replay page of ``cosim view`` (issue 13): its scene data against the kinematics, the
+"""The replay page of ``cosim view``: its scene data against the kinematics, the
 page in headless Chromium (offline, no console error, the expected bodies, screenshots
 that change where the boom moved, felled trees falling), a sweep case and a run that
 failed part-way, the video, and bad input."""

@@ -1,4 +1,4 @@
-"""``cosim run --realtime`` (issue 13): a 20 s run paced to wall-clock time, streamed to the
+"""``cosim run --realtime``: a 20 s run paced to wall-clock time, streamed to the
 live page in headless Chromium, paused and resumed from the page."""
 
 from __future__ import annotations
