@@ -15,7 +15,7 @@ import time
 from cosim.master.algorithm import Master, MasterOptions
 from cosim.master.recorder import Recorder
 from cosim.master.watchdog import Observers, Watchdog
-from cosim.mission.run import build_mission_system
+from cosim.mission.assembly import build_mission_system
 from cosim.mission.scenario import load_scenario
 
 STOP = 8.0

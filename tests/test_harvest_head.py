@@ -356,7 +356,7 @@ def test_a_drag_ends_when_the_measured_boom_arrives(tmp_path) -> None:
     """After the planned path has ended, the drag goes on while the measured tip is away
     from the plan's end or still moving, ends once it has settled there, and ends anyway
     (logged) ``settle_timeout`` s after the plan ended."""
-    from cosim.mission.run import build_mission_system
+    from cosim.mission.assembly import build_mission_system
     from cosim.mission.scenario import load_scenario
     from cosim.paths import models_dir
 
