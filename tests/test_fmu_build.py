@@ -84,6 +84,18 @@ def test_builds_into_another_folder_on_demand(tmp_path, monkeypatch):
     monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path))
     p = build.fmu_path("HydraulicSlew", "3.0")
     assert p == tmp_path / "HydraulicSlew_fmi3.fmu" and validate_fmu(str(p)) == []
+    assert not (tmp_path / "build" / "HydraulicSlew_fmi3.log").exists()  # no warning
+
+
+def test_a_compiler_warning_does_not_stop_the_build(tmp_path, monkeypatch):
+    """A compiler that warns where ours does not (here gcc's -Wconversion): the FMU is
+    built, what it said kept in the log beside it (a warning used to end the run)."""
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", f"{build.c_compiler()[0]} -Wconversion")
+    p = build.fmu_path("HydraulicSlew", "3.0")
+    assert validate_fmu(str(p)) == []
+    assert "warning:" in (tmp_path / "build" / "HydraulicSlew_fmi3.log").read_text()
 
 
 def test_missing_compiler_gives_clear_error(tmp_path, monkeypatch):
@@ -92,6 +104,33 @@ def test_missing_compiler_gives_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(CosimError, match="no C compiler"):
         build.fmu_path("HydraulicCylinder")
+
+
+def test_a_broken_compiler_or_folder_is_one_line_naming_the_fix(tmp_path, monkeypatch,
+                                                                 capsys):
+    """``cosim fmus build`` with CC naming no program, a compiler that fails (its first
+    error on the line, the whole output in a log), an FMU folder that cannot be made: one
+    line each, exit 2 (they were a bare errno, or a line that stopped at "failed:")."""
+    from cosim.cli import main
+
+    monkeypatch.delenv("CC", raising=False)
+    cc = build.c_compiler()[0]
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path / "fmus"))
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    assert main(["fmus", "build", "--force"]) == 2
+    assert "no-cc cannot be run (No such file or directory) to build the hydraulic FMUs; " \
+           "install gcc or clang, or set the CC environment variable" in capsys.readouterr().err
+    monkeypatch.setenv("CC", f"{cc} -include {tmp_path / 'none.h'}")
+    assert main(["fmus", "build", "--force"]) == 2
+    err = capsys.readouterr().err.strip()
+    log = tmp_path / "fmus" / "build" / "HydraulicCrane.log"
+    assert len(err.splitlines()) == 1 and "none.h: No such file or directory" in err, err
+    assert f"(its command and output: {log})" in err and "none.h" in log.read_text()
+    (tmp_path / "file").write_text("")
+    monkeypatch.setenv("COSIM_FMU_DIR", str(tmp_path / "file" / "fmus"))
+    assert main(["fmus", "build"]) == 2
+    assert f"cannot build the FMUs in {tmp_path / 'file' / 'fmus'} (Not a directory); set " \
+           "COSIM_FMU_DIR to a writable folder" in capsys.readouterr().err
 
 
 def test_unknown_model_and_version_are_rejected():
