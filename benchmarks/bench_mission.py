@@ -1,11 +1,12 @@
 """Mission throughput: the real-time factor of the paper's mission at full fidelity for macro
 steps of 2 ms and at the default 10 ms (5 ms solver steps; and the kinematic-fidelity plant at
 2 ms), and where the time of a macro
-step goes (issue 11's table: boom solve, read-out, actuator writes, glue; controller
+step goes (boom solve, read-out, actuator writes, glue; controller
 supervisor, kinematics, PID; FMUs; laser ray casting and trunk extraction; master).
 
     python benchmarks/bench_mission.py [--stop 8] [--repeats 3] [--parts-only] [--step 0.01]
-    python benchmarks/bench_mission.py --whole [--repeats 3]
+    python benchmarks/bench_mission.py --parts-only --fidelity reduced   # the reduced boom
+    python benchmarks/bench_mission.py --whole [--repeats 3] [--fidelity reduced]
 
 CPU time (``time.process_time``), because the machine may be shared: a busy neighbour
 slows the wall clock of a run, much less its CPU time. The real-time factor comes from
@@ -20,7 +21,7 @@ head's distance from the true trunk axis at the capture (run.json's ``mission.ca
 
 ``--whole``: the whole 60 s mission as a user runs it (``cosim run``, a new process, plots
 included), its wall time against the wall time of the master's loop in it (run.json's
-``step_stats.wall_time_s``): the start-up and tail outside the loop (issue 11: within 1.5 s).
+``step_stats.wall_time_s``): the start-up and tail outside the loop.
 """
 
 from __future__ import annotations
@@ -72,6 +73,14 @@ PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
     "laser: glue": ("cosim.sensing.component", "LaserComponent", ("do_step", "set_inputs")),
     SETUP: ("cosim.master.algorithm", "Master", ("initialize", "terminate")),
 }
+#: the reduced boom's own methods of the same parts (its class overrides BoomModel's)
+REDUCED_PARTS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
+    "boom: Exudyn solve": ("cosim.mechanics.reduced", "ReducedBoomModel", ("step",)),
+    "boom: readout": ("cosim.mechanics.reduced", "ReducedBoomModel",
+                      ("readout", "actuators", "_law_inputs")),
+    "boom: set_actuators, force laws": ("cosim.mechanics.reduced", "ReducedBoomModel",
+                                        ("set_actuators", "_set_forces", "_update_macro")),
+}
 LOOP = ("cosim.master.algorithm", "Master", "run")
 #: the parts that are compiled code: Exudyn's solver steps and the FMUs' own integration
 FLOOR = ("boom: Exudyn solve", "FMUs: doStep (C)")
@@ -111,7 +120,7 @@ class PartTimer:
     def install(self) -> None:
         import importlib
 
-        for part, (module, cls, names) in PARTS.items():
+        for part, (module, cls, names) in [*PARTS.items(), *REDUCED_PARTS.items()]:
             mod = importlib.import_module(module)
             owner = getattr(mod, cls) if cls else mod
             for n in names:
@@ -209,15 +218,21 @@ def run_once(fidelity: str, step: float, stop: float,
             "calls": timer.calls if timer is not None else 0}
 
 
-def whole_run(out: str) -> tuple[float, float]:
-    """Wall time (s) of ``cosim run`` (the 60 s mission with plots, a new process) and of
-    the master's loop inside it."""
+def whole_run(out: str, fidelity: str = "cosim") -> tuple[float, float, float, float]:
+    """Wall time (s) of ``cosim run`` (the 60 s mission with plots, a new process), the
+    wall time of the master's loop inside it, the process's CPU time (s; its drawing
+    processes' included) and the simulated time (s)."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "cosim", "run", "--out", out, "--overwrite",
-                    "--quiet"], check=True)
+                    "--quiet", "--fidelity", fidelity], check=True)
     whole = time.perf_counter() - t0
-    loop = json.loads((Path(out) / "run.json").read_text())["step_stats"]["wall_time_s"]
-    return whole, loop
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    run = json.loads((Path(out) / "run.json").read_text())
+    return whole, run["step_stats"]["wall_time_s"], cpu, run["t_end_s"]
 
 
 def main() -> None:
@@ -225,6 +240,9 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=8.0, help="simulated time (s), default 8")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parts-only", action="store_true", help="only the split (cosim runs)")
+    ap.add_argument("--fidelity", choices=("cosim", "reduced", "kinematic"), default="cosim",
+                    help="the boom of the split, of --step's runs and of --whole's (default: "
+                    "cosim; kinematic: --whole only)")
     ap.add_argument("--step", type=float, action="append",
                     help="only the full-fidelity runs at this macro step (s); repeatable")
     ap.add_argument("--whole", action="store_true",
@@ -232,14 +250,19 @@ def main() -> None:
     args = ap.parse_args()
     if args.whole:
         with tempfile.TemporaryDirectory() as tmp:
-            runs = [whole_run(tmp) for _ in range(args.repeats)]
-        for whole, loop in runs:
-            print(f"cosim run (60 s mission, plots): {whole:.2f} s wall, the loop {loop:.2f} s: "
-                  f"{whole - loop:.2f} s outside the loop")
-        print(f"median outside the loop: {sorted(w - lo for w, lo in runs)[len(runs) // 2]:.2f} s")
+            runs = [whole_run(tmp, args.fidelity) for _ in range(args.repeats)]
+        for whole, loop, cpu, t_end in runs:
+            print(f"cosim run --fidelity {args.fidelity} ({t_end:.2f} s simulated, plots): "
+                  f"{whole:.2f} s wall, the loop {loop:.2f} s: {whole - loop:.2f} s outside the "
+                  f"loop; {cpu:.2f} s CPU: real-time factor {t_end / cpu:.1f} (CPU), "
+                  f"{t_end / whole:.1f} (wall)")
+        print(f"median outside the loop: {sorted(w - lo for w, lo, *_ in runs)[len(runs) // 2]:.2f}"
+              f" s; median whole-run real-time factor (CPU): "
+              f"{sorted(t / c for *_, c, t in runs)[len(runs) // 2]:.1f}")
         return
     stop = args.stop
-    configs = CONFIGS if not args.step else tuple(("cosim", h) for h in args.step)
+    configs = (CONFIGS if not args.step and args.fidelity == "cosim"
+               else tuple((args.fidelity, h) for h in args.step or (0.002, 0.010)))
     print(f"first {stop:g} s of the mission; CPU time; " + header(args.repeats, WARMUP))
     if not args.parts_only:
         runs = interleaved({c: (lambda c=c: run_once(*c, stop)) for c in configs},
@@ -259,7 +282,7 @@ def main() -> None:
                   f"x; kinematic over full fidelity: {runs[CONFIGS[0]].median / base:.1f}x "
                   "(medians)")
     timer = PartTimer()
-    cosim = [c for c in configs if c[0] == "cosim"]
+    cosim = [c for c in configs if c[0] != "kinematic"]
     split = interleaved({c: (lambda c=c: run_once(*c, stop, timer)) for c in cosim},
                         args.repeats, 0, key=lambda r: r["loop"])
     print("\nus per macro step by part (exclusive CPU time, timed runs; median run of "
