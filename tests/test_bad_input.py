@@ -196,6 +196,10 @@ def test_an_unknown_port_ends_cosim_simulate_leaving_no_folder(tmp_path, capsys)
     code = main(["simulate", str(osc), "--out", str(tmp_path / "out")])
     one_line(code, capsys.readouterr().err, "component 'm1' has no output 'x9'")
     assert listing(tmp_path) == {Path("oscillator.toml")}
+    boom = mutated(tmp_path, "lift_boom.toml", 'fmu = "HydraulicCylinder"', 'fmu = "cyl.fmu"')
+    code = main(["simulate", str(boom), "--out", str(tmp_path / "out")])
+    one_line(code, capsys.readouterr().err, "[components.cyl] fmu = 'cyl.fmu': no such file")
+    assert listing(tmp_path) == {Path("oscillator.toml"), Path("lift_boom.toml")}
 
 
 def test_the_readme_scenario_path_works_outside_the_checkout(tmp_path) -> None:
@@ -286,6 +290,10 @@ MUTATIONS = [
     ("oscillator.toml", "stop_time = 5.0", "stop_time = 1e-4", "one macro step"),
     ("lift_boom.toml", "D_rod = 0.063", "D_rd = 0.063", "did you mean 'D_rod'"),
     ("lift_boom.toml", "beta = 1.2e9", "beta = 0", "components.cyl.parameters.beta"),
+    ("lift_boom.toml", 'fmu = "HydraulicCylinder"', 'fmu = "cyl.fmu"',
+     "[components.cyl] fmu = 'cyl.fmu': no such file"),
+    ("lift_boom.toml", 'fmu = "HydraulicCylinder"', 'fmu = "HydraulicCylindr"',
+     "did you mean 'HydraulicCylinder'"),
     ("lift_boom.toml", "max_substep = 5e-4", "max_substep = 0", "max_substep"),
     ("lift_boom.toml", "max_substep = 5e-4", "max_substep = 5e-4, com = 9.0", "length"),
     # study

@@ -14,7 +14,7 @@ from typing import Any
 
 from cosim.errors import CosimError, ModelError
 from cosim.schema.core import suggest
-from cosim.schema.hydraulics import missing_fmus
+from cosim.schema.hydraulics import fmu_problem, missing_fmus
 from cosim.schema.kinds import detect, kind, other_kind
 
 
@@ -31,6 +31,8 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
     errors = [other] if other else kind(name).errors(data, str(p))
     if name == "hydraulics" and not errors:
         errors = missing_fmus(data, p)
+    if name == "system" and not errors:
+        errors = system_fmu_errors(data, p)
     if name == "study" and not errors:
         try:
             load_study(p)
@@ -41,6 +43,14 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
 
         errors = scenario_errors(Scenario(data, p.resolve()))
     return name, errors
+
+
+def system_fmu_errors(data: dict[str, Any], path: Path) -> list[str]:
+    """The FMUs the components of a valid system file ``path`` name that are not there
+    (:func:`cosim.schema.hydraulics.fmu_problem`), one line each."""
+    return [f"{path}: [components.{c}] fmu = {s['fmu']!r}: {why}"
+            for c, s in data.get("components", {}).items()
+            if "fmu" in s and (why := fmu_problem(s["fmu"], path.parent))]
 
 
 def load_study(path: str | Path) -> tuple[Any, list[dict[str, Any]]]:
@@ -193,6 +203,8 @@ def check_system_run(path: str | Path, stop: float | None, step: float | None) -
         raise ModelError(other)
     kind("system").validate(data, str(p), {k: o for k, (o, v) in given.items()
                                            if v is not None})
+    for error in system_fmu_errors(data, p)[:1]:
+        raise ModelError(error)
 
 
 def report(path: str, kind_name: str | None) -> int:

@@ -156,34 +156,39 @@ def _pump(data: dict[str, Any], where: Where) -> list[str]:
             ] if missing else []
 
 
-def missing_fmus(data: dict[str, Any], path: Path, given: Collection[str] = (),
-                 option: str = "--set") -> list[str]:
-    """The FMUs a hydraulics file ``path`` (its tables ``data``) names that are not there,
-    one line each: a ``.fmu`` file (or any name with a folder) is looked for next to the
-    file, then in the working folder; any other name must be one of our models. A key of
-    ``given`` (e.g. "actuator.main.fmu", set by ``option``) is named as ``option
-    hydraulics.<key>=...`` instead of by the file."""
+def fmu_problem(fmu: str, base: Path) -> str | None:
+    """What is wrong with an FMU a file in the folder ``base`` names (None: it is there):
+    a ``.fmu`` file (or any name with a folder) is looked for in ``base``, then in the
+    working folder; any other name must be one of our models."""
     from cosim.hydraulics.tables import models
 
+    f = Path(fmu)
+    if f.suffix.lower() == ".fmu" or len(f.parts) > 1:
+        here = f if f.is_absolute() else base / f
+        if here.is_file() or f.is_file():
+            return None
+        return (f"no such file ({here.resolve()}); a relative path is read from the folder "
+                "of the file naming it, fix the path")
     ours = models()
+    return None if fmu in ours else (f"no such model of ours{suggest(fmu, ours)} (a vendor "
+                                     "FMU is named by its .fmu file)")
+
+
+def missing_fmus(data: dict[str, Any], path: Path, given: Collection[str] = (),
+                 option: str = "--set") -> list[str]:
+    """The FMUs a hydraulics file ``path`` (its tables ``data``) names that are not there
+    (:func:`fmu_problem`), one line each. A key of ``given`` (e.g. "actuator.main.fmu", set
+    by ``option``) is named as ``option hydraulics.<key>=...`` instead of by the file."""
     out = []
     tables = {"common": data.get("common", {}),
               **{f"actuator.{k}": v for k, v in data["actuator"].items()}}
     for name, spec in tables.items():
         fmu = spec.get("fmu")
-        if fmu is None:
-            continue
-        where = (f"{option} hydraulics.{name}.fmu={fmu}" if f"{name}.fmu" in given else
-                 f"{path}: [{name}] fmu = {fmu!r}")
-        f = Path(fmu)
-        if f.suffix.lower() == ".fmu" or len(f.parts) > 1:
-            here = f if f.is_absolute() else path.parent / f
-            if not (here.is_file() or f.is_file()):  # next to the file, else the working one
-                out.append(f"{where}: no such file ({here.resolve()}); a relative path is "
-                           f"read from the folder of {path.name}, fix the path")
-        elif fmu not in ours:
-            out.append(f"{where}: no such model of ours{suggest(fmu, ours)} (a vendor FMU is "
-                       "named by its .fmu file)")
+        why = None if fmu is None else fmu_problem(fmu, path.parent)
+        if why:
+            where = (f"{option} hydraulics.{name}.fmu={fmu}" if f"{name}.fmu" in given else
+                     f"{path}: [{name}] fmu = {fmu!r}")
+            out.append(f"{where}: {why}")
     return out
 
 
