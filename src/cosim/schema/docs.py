@@ -30,6 +30,9 @@ NOTES = {"scenario": ["The machine, stand and hydraulics files that [machine] na
                       "(`cosim check`, `cosim run`)."],
          "hydraulics": ["Every FMU it names is there: a .fmu file next to it (or in the "
                         "working folder), or one of our models (`cosim check`, `cosim run`)."],
+         "system": ["Every FMU its components name is there: a .fmu file next to it (or in "
+                    "the working folder), or one of our models (`cosim check`, `cosim "
+                    "simulate`)."],
          "study": ["Its plan holds (ranges, distributions, sizes) and every case's values "
                    "apply to its scenario and hydraulics file (`cosim check`, `cosim sweep`)."]}
 
