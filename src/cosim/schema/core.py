@@ -183,10 +183,16 @@ def options(overridden: Overridden) -> dict[str, str]:
     return {k: "--step" if k == "simulation.step" else f"--set {k}=" for k in overridden}
 
 
+def _within(path: str, key: str) -> bool:
+    """Whether the value at dotted ``path`` is ``key``'s or a part of it (a key of its
+    table, an entry of its list: ``initial.q #5``)."""
+    return path == key or path.startswith((key + ".", key + " #"))
+
+
 def _source(path: str, value: Any, where: str, overridden: dict[str, str]) -> str:
     """Where a value came from: ``--set key=value``, ``--stop 5`` or ``file: key = value``."""
     for key, option in overridden.items():
-        if path == key or path.startswith((key + ".", key + " #")):
+        if _within(path, key):
             text = value if isinstance(value, str) else _literal(value)
             text = text if path == key else f"... ({path} = {_literal(value)})"
             return f"{option}{text}" if option.endswith("=") else f"{option} {text}"
@@ -223,7 +229,7 @@ def _message(e: jsonschema.ValidationError, where: str, overridden: dict[str, st
         bad = extra[0]
         full = f"{path}.{bad}" if path else bad
         head = _source(full, v[bad], where, overridden) if any(
-            full == k for k in overridden) else f"{where}: {full}"
+            _within(full, k) for k in overridden) else f"{where}: {full}"
         table = f"[{path}]" if path else "the top level"
         return f"{head}: unknown key {bad!r} in {table}{suggest(bad, props)}"
     if e.validator == "oneOf":  # exactly one of some keys
