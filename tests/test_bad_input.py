@@ -457,6 +457,22 @@ def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> 
              "trees 'a' (#1) and 'b' (#2) overlap")
 
 
+def test_a_binary_file_given_for_a_toml_is_one_line(tmp_path, capsys) -> None:
+    """An FMU given to cosim check, a binary file as the scenario: they were "'utf-8' codec
+    can't decode byte 0x.. in position ..."."""
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "x.fmu", "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("modelDescription.xml", "<fmiModelDescription/>" * 50)
+    (tmp_path / "bin.toml").write_bytes(b"\x00\xff\xfe" + bytes(range(256)))
+    one_line(main(["check", str(tmp_path / "x.fmu")]), capsys.readouterr().err,
+             "x.fmu is an FMU, not an input file cosim check reads; use cosim fmus info")
+    one_line(main(["run", "--scenario", str(tmp_path / "bin.toml"), "--out",
+                   str(tmp_path / "out")]), capsys.readouterr().err,
+             "bin.toml is no text (TOML) file (invalid start byte at byte 1); give the TOML")
+    assert listing(tmp_path) == {Path("x.fmu"), Path("bin.toml")}
+
+
 def test_cosim_check_takes_several_files_and_reports_each(tmp_path, capsys) -> None:
     """``cosim check models/*.toml``: it took one file ("unrecognized arguments")."""
     bad = mutated(tmp_path, "mission.toml", "vel = 0.6 ", "vell = 0.6 ")

@@ -25,6 +25,10 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
     p = model_file(str(path))
     if p.suffix == ".csv":
         return "stand", _csv_stand(p)
+    if p.suffix.lower() in (".fmu", ".ssp", ".ssd"):
+        raise ModelError(f"{p} is an {'FMU' if p.suffix.lower() == '.fmu' else 'SSP'}, not "
+                         "an input file cosim check reads; use cosim fmus info / cosim fmus "
+                         "check for an FMU, cosim simulate for an SSP")
     data, p = load_toml(p, "input file", check=False)
     name = kind_name or detect(data, str(p))
     other = other_kind(data, str(p), kind(name))  # a machine file named as the stand ...

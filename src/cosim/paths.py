@@ -43,7 +43,11 @@ def load_toml(name: str | Path, what: str = "model file", check: bool = True,
     from cosim.errors import ModelError
 
     p = model_file(str(name))
-    text = p.read_text()
+    try:
+        text = p.read_text()
+    except UnicodeDecodeError as exc:  # a binary file: an FMU, an image ...
+        raise ModelError(f"{what} {p} is no text (TOML) file ({exc.reason} at byte "
+                         f"{exc.start}); give the TOML file") from None
     key = (str(p), what, check, text)
     data = _TOML_CACHE.get(key)
     if data is not None:
