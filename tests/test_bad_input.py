@@ -139,6 +139,7 @@ def test_bad_options_are_one_line_before_anything_runs(tmp_path, args, needle) -
     ('initial.q=[0, 0, 0.55, -1.55, "a"]', '--set initial.q=... (initial.q #5 = "a"): needs'),
     ("machine.held_joints=[9]", "--set machine.held_joints=... (machine.held_joints #1 = 9): "
                                 "out of range"),
+    ("control.vel=" + "1" * 400, "needs a finite number in m/s"),  # beyond every float
     ("simulation.tolerance={head_m=0.005, head_mm=1}", "--set simulation.tolerance=... "
      "(simulation.tolerance.head_mm = 1): unknown key 'head_mm' in [simulation.tolerance]; "
      "did you mean 'head_m'?"),

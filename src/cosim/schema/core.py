@@ -25,7 +25,12 @@ Overridden = Iterable[str] | Mapping[str, str]
 
 
 def _is_number(_checker: object, x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+    if not isinstance(x, int | float) or isinstance(x, bool):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer beyond every float (1e400 written out)
+        return False
 
 
 def _is_integer(_checker: object, x: object) -> bool:
