@@ -390,6 +390,8 @@ def test_cosim_check_takes_every_kind_it_has_a_schema_for(tmp_path, capsys) -> N
      "simulation.force_laws=no: needs true or false"),
     ('[study]\nplan = "grid"\n[parameters]\n"hydraulics.actuator.main.fmu" = ["Nope.fmu"]\n',
      "case 0: study parameter hydraulics.actuator.main.fmu=Nope.fmu: no such file"),
+    ('[study]\nplan = "lhs"\nsamples = 2\n[parameters]\n"control.vel" = { min = 0.4, max = '
+     + "1" * 400 + " }\n", "parameter 'control.vel': max = 1111"),  # beyond every float
     ('[study]\nplan = "lhs"\nsamples = 2\n[parameters]\n"control.vel" = 0.5\n',
      "'control.vel' = 0.5: give a range {min = .., max = ..}, a distribution"),
 ])

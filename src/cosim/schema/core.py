@@ -24,13 +24,18 @@ Schema = dict[str, Any]
 Overridden = Iterable[str] | Mapping[str, str]
 
 
-def _is_number(_checker: object, x: object) -> bool:
+def finite_number(x: object) -> bool:
+    """Whether ``x`` is a finite number (never a boolean; an integer within float's range)."""
     if not isinstance(x, int | float) or isinstance(x, bool):
         return False
     try:
         return math.isfinite(x)
     except OverflowError:  # an integer beyond every float (1e400 written out)
         return False
+
+
+def _is_number(_checker: object, x: object) -> bool:
+    return finite_number(x)
 
 
 def _is_integer(_checker: object, x: object) -> bool:

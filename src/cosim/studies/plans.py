@@ -35,6 +35,7 @@ import numpy as np
 
 from cosim.errors import ModelError
 from cosim.paths import load_toml
+from cosim.schema.core import finite_number
 from cosim.schema.study import PLANS
 
 SAMPLED = ("lhs", "sobol", "saltelli", "morris")
@@ -79,7 +80,7 @@ class Distribution:
             return cls(name, kind, spec)
         for k in need:
             v = spec[k]
-            if not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)):
+            if not finite_number(v):
                 raise ModelError(f"{where}: parameter {name!r}: {k} = {v!r} must be a number")
         if kind == "uniform" and not spec["min"] < spec["max"]:
             raise ModelError(f"{where}: parameter {name!r}: min = {spec['min']} must be below "
