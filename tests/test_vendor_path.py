@@ -141,3 +141,12 @@ def test_a_reversed_force_sign_is_named_by_the_hold_phase(vendor: Path, capfd) -
     err = capfd.readouterr().err
     assert "moved away from the target" in err and "F: scale = -1" in err
     assert c.settle_report["sign_reversed"] is True
+
+
+@pytest.mark.parametrize("value", [10**400, "1e400 l", float("nan")])
+def test_a_parameter_that_is_no_finite_number_is_refused_by_name(vendor: Path, value) -> None:
+    """An FMU parameter beyond every float, or nan: an OverflowError traceback, or sent to
+    the FMU as it was."""
+    with pytest.raises(ModelError, match=r"cyl: parameter 'deadVolumeCap': .* is not a "
+                                         r"(finite )?number"):
+        make_fmu("cyl", vendor, {"deadVolumeCap": value})

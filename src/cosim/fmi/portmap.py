@@ -5,6 +5,7 @@ parameter values given as a number or ``"210 bar"``."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -64,17 +65,22 @@ def parse_port_map(comp: str, port_map: dict[str, Any]) -> dict[str, PortMap]:
 
 
 def parse_quantity(value: Any, where: str) -> tuple[float, str | None]:
-    """A number, or a string ``"210 bar"``: (value, unit or None)."""
+    """A number, or a string ``"210 bar"``: (value, unit or None); :class:`ModelError`
+    naming ``where`` unless the number is finite."""
     if isinstance(value, bool):
         return float(value), None
-    if isinstance(value, (int, float)):
-        return float(value), None
-    if isinstance(value, str):
-        num, _, unit = value.strip().partition(" ")
-        try:
+    unit = None
+    try:
+        if isinstance(value, int | float):
+            x = float(value)
+        elif isinstance(value, str):
+            num, _, unit = value.strip().partition(" ")
             x = float(num)
-        except ValueError:
-            raise ModelError(f"{where}: {value!r} is not a number or 'number unit' "
-                             "(e.g. '210 bar')") from None
-        return x, (known_unit(unit.strip(), where) if unit.strip() else None)
-    raise ModelError(f"{where}: {value!r} is not a number or 'number unit' (e.g. '210 bar')")
+        else:
+            raise ValueError(value)
+    except (ValueError, OverflowError):  # OverflowError: an integer beyond every float
+        raise ModelError(f"{where}: {value!r} is not a number or 'number unit' "
+                         "(e.g. '210 bar')") from None
+    if not math.isfinite(x):
+        raise ModelError(f"{where}: {value!r} is not a finite number; give its value")
+    return x, (known_unit(unit.strip(), where) if unit and unit.strip() else None)
