@@ -82,6 +82,10 @@ def test_bad_maps_and_units_named(vendor: Path) -> None:
         FMUComponent("cyl", vendor, {"supplyPressure": "210 Bar"})
     with pytest.raises(ModelError, match=r"does not have.*rodForce"):
         FMUComponent("cyl", vendor, port_map={"F": "force"})
+    for entry in ({"scale": 0}, {"scale": float("nan")}, {"offset": 10**400}):
+        with pytest.raises(ModelError, match=r"port_map entry 'F': scale and offset must be "
+                                             r"finite numbers, the scale not 0"):
+            FMUComponent("cyl", vendor, port_map={"F": {"name": "rodForce", **entry}})
 
 
 def _trajectory(x: np.ndarray) -> np.ndarray:

@@ -56,8 +56,12 @@ def parse_port_map(comp: str, port_map: dict[str, Any]) -> dict[str, PortMap]:
             known_unit(unit, where)
         try:
             scale, offset = float(entry.get("scale", 1.0)), float(entry.get("offset", 0.0))
-        except (TypeError, ValueError):
-            raise ModelError(f"{where}: scale and offset must be numbers") from None
+        except (TypeError, ValueError, OverflowError):
+            scale = offset = math.nan
+        if not (math.isfinite(scale) and math.isfinite(offset) and scale != 0.0):
+            raise ModelError(f"{where}: scale and offset must be finite numbers, the scale "
+                             f"not 0 (got scale = {entry.get('scale', 1.0)!r}, offset = "
+                             f"{entry.get('offset', 0.0)!r})")
         if scale == 0.0 or not np.isfinite(scale) or not np.isfinite(offset):
             raise ModelError(f"{where}: scale must be a finite non-zero number, offset finite")
         out[ours] = PortMap(entry["name"], unit, scale, offset)
