@@ -15,13 +15,15 @@ Actuator order (arrays): pitch (L_AB), slew (theta2), main (L_CM), jib (L_DE), e
 Actuator sign: a positive force pushes the cylinder ends apart (positive torque turns the
 slew in +theta2).
 
-Cost (benchmarks/bench_boom.py): about 0.1 ms per solver step on one core, about 3 Newton
-iterations of ~25 us each (residual, constraint reactions, sparse solve; 136 unknowns). A new
-Newton matrix (Jacobian and sparse LU, ~0.15 ms) is made only when needed, see :meth:`step`;
-Exudyn's SolveSteps alone would make one at every call. The read-out of all outputs is one
-matrix product (~35 us). The minimal-coordinate ObjectKinematicTree with markers for the
-cylinders and the loop closure measured about 8x slower on the same chain, so the redundant
-formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one iteration.
+Cost (benchmarks/bench_boom.py, on a shared core): about 0.2-0.3 ms per 1 ms solver step,
+about 3 Newton iterations (residual, constraint reactions, sparse solve; 136 unknowns). A
+new Newton matrix (Jacobian and sparse LU) is made only when needed (about once in 40 steps
+at 1 ms), see :meth:`step`; Exudyn's SolveSteps alone would make one at every call. The
+read-out of all outputs is one matrix product (about 1 us). The minimal-coordinate
+ObjectKinematicTree with markers for the cylinders and the loop closure measured 8-10x
+slower on the same chain with a new Newton matrix at every call and about 4x with it kept,
+so the redundant formulation is kept. A Newton ``relative_tolerance`` of 1e-6 saves one
+iteration.
 
 This module holds :class:`BoomModel`'s actuation, payload and time stepping; building the
 Exudyn system (:mod:`cosim.mechanics.building`), reading it out
