@@ -140,7 +140,7 @@ def test_trunk_estimate_within_its_stated_uncertainty() -> None:
     divergence, 8 mm spot, 0.25 deg), 30 noise seeds: every centre within 3.5 of its own
     standard uncertainties of the true axis, the estimates' spread (worst direction) within
     1.5x the mean stated uncertainty and their mean (the fit's bias) within 2 mm
-    (achieved: spread 6.7 mm against 5.3 mm stated, bias 0.2 mm; the geometric fit alone
+    (achieved: spread 7.1 mm against 5.4 mm stated, bias 0.4 mm; the geometric fit alone
     was 6-7 mm biased toward the scanner)."""
     tree = Tree("a", 0.4, 0.0, 0.26, 19.0)
     errors, sigmas = [], []
