@@ -3,8 +3,8 @@
 A :class:`Watchdog` is an observer of :meth:`Master.run` (like the recorder; combine them
 with :class:`Observers`). Per accepted macro step it copies the bonded signals (bond force,
 cylinder position and rate, chamber pressures) into a block buffer, one numpy ``take``;
-every ``window`` steps it checks the block, vectorised (3-5 us per macro step on the
-mission at 2-5 ms, ``benchmarks/bench_watchdog.py``):
+every ``window`` steps it checks the block, vectorised (4-8 us per macro step on the
+mission at 2-5 ms on a shared machine, ``benchmarks/bench_watchdog.py``):
 
 - **coupling energy** per power bond: the cumulative sum of the per-step energy error
   ``|w_mech - w_hyd|`` (the master's ``residual_abs``) and the signed cumulative residual
