@@ -213,9 +213,9 @@ def test_extrapolated_lift_boom_within_targets_or_refused(version, order, lift_r
 def test_order0_lift_boom_fmi2_and_fmi3_agree_within_targets(h: float,
                                                              lift_ref_full) -> None:
     """The whole 10 s cycle (lift, hold, lower with its quick stop, hold). Order 0: FMI 2
-    achieves 0.0094 / 0.063 mm and 0.10 / 0.33 % at 5 / 10 ms, FMI 3 (no input ramps: FMI 3
+    achieves 0.007 / 0.025 mm and 0.11 / 0.44 % at 5 / 10 ms, FMI 3 (no input ramps: FMI 3
     takes no input derivatives, so the FMU sees s and s_dot constant over each step)
-    0.062 mm / 0.90 % at 5 ms and 0.47 mm / 6.5 % at 10 ms (its force belongs to the step's
+    0.018 mm / 0.23 % at 5 ms and 0.062 mm / 0.96 % at 10 ms (its force belongs to the step's
     mean velocity; the master moves it to the boom's along d_h), ``completed``: the coupling's
     targets hold for both versions at 5 and 10 ms."""
     max_s, max_p = TARGETS[h]
