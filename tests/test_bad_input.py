@@ -67,6 +67,11 @@ RUN_CORPUS = [
     ("hydraulics.toml", "p_S = 24.0e6", "p_S = -24.0e6", "common.p_S"),
     ("hydraulics.toml", "D_rod = 0.09", "D_rod = 0.2", "D_piston"),
     ("harvester.toml", "mass = 560.0", "mass = 1e308", "mechanics.bodies.main.mass"),
+    ("mission.toml", 'tree = "aspen2"', 'tree = "aspen9"', "tree = 'aspen9': no such tree"),
+    ("hydraulics.toml", 'fmu = "HydraulicSlew"', 'fmu = "HydraulicSlw"',
+     "did you mean 'HydraulicSlew'"),
+    ("hydraulics.toml", 'fmu = "HydraulicSlew"', 'fmu = "Acme/Vendor.fmu"',
+     "[actuator.slew] fmu = 'Acme/Vendor.fmu': no such file"),
 ]
 INCLUDE_KEY = {"stand.toml": "stand", "hydraulics.toml": "hydraulics",
                "harvester.toml": "kinematics"}
@@ -87,6 +92,21 @@ def test_a_bad_file_ends_cosim_run_before_the_run_folder(tmp_path, capsys, monke
     out = capsys.readouterr()
     one_line(code, out.err, needle)
     assert out.out == "" and listing(tmp_path) == before  # nothing written
+
+
+def test_an_fmu_that_is_no_zip_ends_cosim_run_leaving_no_folder(tmp_path, capsys,
+                                                               monkeypatch) -> None:
+    """Found as the run sets up its FMUs (after its folder was made): the folder, and the
+    parent made for it, are removed again."""
+    path = mutated(tmp_path, "hydraulics.toml", 'fmu = "HydraulicSlew"', 'fmu = "junk.fmu"')
+    (tmp_path / "junk.fmu").write_text("not a zip\n")
+    before = listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    code = main(["run", "--set", f'machine.hydraulics="{path}"', "--fidelity", "cosim",
+                 "--out", str(tmp_path / "runs" / "out")])
+    out = capsys.readouterr()
+    one_line(code, out.err, "junk.fmu is not a valid zip archive")
+    assert listing(tmp_path) == before
 
 
 @pytest.mark.parametrize(("args", "needle"), [
@@ -111,6 +131,42 @@ def test_bad_options_are_one_line_before_anything_runs(tmp_path, args, needle) -
     assert listing(tmp_path) == set()
 
 
+@pytest.mark.parametrize(("value", "needle"), [
+    ("simulation.refine=[0.02]", "--set simulation.refine: 0.02 s must be > 0 and divide"),
+    ("simulation.refine=[0.001, 0.002]", "--set simulation.refine = [0.001, 0.002]: the macro "
+                                         "steps must decrease"),
+    ('initial.q=[0, 0, 0.55, -1.55, "a"]', '--set initial.q=... (initial.q #5 = "a"): needs'),
+    ("machine.held_joints=[9]", "--set machine.held_joints=... (machine.held_joints #1 = 9): "
+                                "out of range"),
+])
+def test_a_bad_list_by_set_names_the_option_before_the_run_folder(tmp_path, capsys, value,
+                                                                  needle) -> None:
+    """A list set on the command line: its bad entry named as part of the ``--set``, and
+    the step ladder's steps checked with the rest, before the run folder is made."""
+    code = main(["run", "--set", value, "--out", str(tmp_path / "out")])
+    one_line(code, capsys.readouterr().err, needle)
+    assert listing(tmp_path) == set()
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["run", "--scenario", "harvester.toml"], "harvester.toml is a machine file, not a "
+                                              "scenario; give a scenario (such as "),
+    (["simulate", "mission.toml"], "mission.toml is a scenario, not a system file"),
+    (["sweep", "lift_boom.toml"], "lift_boom.toml is a system file, not a study file"),
+    (["run", "--set", 'machine.kinematics="stand.toml"'], "stand.toml is a stand file, not a "
+                                                           "machine file"),
+    (["check", "harvester.toml", "--kind", "stand"], "is a machine file, not a stand file"),
+])
+def test_a_file_of_another_kind_is_named_as_such(tmp_path, capsys, monkeypatch, args,
+                                                 needle) -> None:
+    """A machine file given as the scenario was "unknown key 'kinematics' in the top
+    level; known: chassis, control ..."."""
+    monkeypatch.chdir(tmp_path)
+    code = main([*args, *(["--out", str(tmp_path / "out")] if args[0] != "check" else [])])
+    one_line(code, capsys.readouterr().err, needle)
+    assert listing(tmp_path) == set()
+
+
 def test_negative_mass_in_simulate_and_view_into_a_folder(tmp_path) -> None:
     osc = mutated(tmp_path, "oscillator.toml", "m1 = 1.0", "m1 = -1.0")
     res = cosim("simulate", str(osc), "--out", str(tmp_path / "out"), cwd=tmp_path)
@@ -121,6 +177,14 @@ def test_negative_mass_in_simulate_and_view_into_a_folder(tmp_path) -> None:
                 cwd=tmp_path)
     one_line(res.returncode, res.stderr, "--out")
     assert listing(tmp_path) == {Path("oscillator.toml"), Path("page")}
+
+
+def test_an_unknown_port_ends_cosim_simulate_leaving_no_folder(tmp_path, capsys) -> None:
+    """Found as the system is built (after its folder was made): the folder is removed."""
+    osc = mutated(tmp_path, "oscillator.toml", '"m1.x1 -> m2.x1"', '"m1.x9 -> m2.x1"')
+    code = main(["simulate", str(osc), "--out", str(tmp_path / "out")])
+    one_line(code, capsys.readouterr().err, "component 'm1' has no output 'x9'")
+    assert listing(tmp_path) == {Path("oscillator.toml")}
 
 
 def test_the_readme_scenario_path_works_outside_the_checkout(tmp_path) -> None:
@@ -171,6 +235,7 @@ MUTATIONS = [
     ("mission.toml", 'kinematics = "harvester.toml"', 'kinematics = "nothere.toml"',
      "nothere.toml"),
     ("mission.toml", "via = [4.5, 3.0, 3.0]", "via = [14.5, 3.0, 3.0]", "reach"),
+    ("mission.toml", 'tree = "aspen1"', 'tree = "Aspen1"', "did you mean 'aspen1'"),
     ("harvest_stand.toml", "dbh_min = 0.07 ", "dbh_min = 0.5 ", "dbh_mean"),
     ("harvest_stand.toml", 'species = "pine"', 'species = "oak"', "stand.species"),
     ("harvest_stand.toml", "speed = 1.0 ", "sped = 1.0 ", "did you mean 'speed'"),
@@ -190,7 +255,13 @@ MUTATIONS = [
     ("hydraulics.toml", "[actuator.ext]", "[actuator.extension]", "did you mean 'ext'"),
     ("hydraulics.toml", "p_T = 0.3e6", "p_T = 30e6", "common.p_T"),
     ("hydraulics.toml", 'fmu = "HydraulicSlew"', "fmu = 3", "actuator.slew.fmu"),
+    ("hydraulics.toml", 'fmu = "HydraulicCylinder"', 'fmu = "cylinder.fmu"',
+     "[actuator.pitch] fmu = 'cylinder.fmu': no such file"),
     ("hydraulics.toml", "r_pinion = 0.14", "r_pinon = 0.14", "did you mean 'r_pinion'"),
+    ("hydraulics.toml", "[actuator.main]", '[actuator.main]\nport_map = { uu = "valveCommand" }',
+     "did you mean 'u'"),
+    ("hydraulics.toml", "[actuator.main]", '[actuator.main]\nunits = { pA = "bar" }',
+     "did you mean 'p_A'"),
     # stand
     ("stand.toml", "dbh = 0.26", "dbh = 3.0", "tree #1.dbh"),
     ("stand.toml", 'name = "aspen2"', 'name = "aspen1"', "unique"),
@@ -212,6 +283,13 @@ MUTATIONS = [
     ("study_supply.toml", "[fixed]", "[fixd]", "did you mean 'fixed'"),
     ("study_supply.toml", "case_timeout = 3600.0", "case_timout = 3600.0",
      "did you mean 'case_timeout'"),
+    # study: the values of its cases, as cosim sweep checks them
+    ("sweep_vel.toml", '"control.vel" = [', '"control.vell" = [', "case 0: study value "
+     "control.vell=0.4: unknown key 'vell' in [control]; did you mean 'vel'?"),
+    ("sweep_vel.toml", "[0.4, 0.6, 0.8]", "[0.4, 6.0]", "case 1: study value control.vel=6"),
+    ("sweep_vel.toml", 'fidelity = "cosim"', 'fidelity = "cosmi"', "fidelity = 'cosmi'"),
+    ("study_supply.toml", "min = 0.4, max = 0.9", "min = 0.9, max = 0.4",
+     "min = 0.9 must be below max = 0.4"),
 ]
 
 
@@ -269,6 +347,17 @@ def test_the_reference_pages_in_docs_match_the_schemas() -> None:
             f"docs/schema-{name}.md is stale: python -m cosim.schema.docs docs")
 
 
+def test_cosim_check_takes_every_kind_it_has_a_schema_for(tmp_path, capsys) -> None:
+    """``--kind`` offers every kind of cosim.schema (the port map file's was missing)."""
+    from cosim.schema.kinds import MODULES
+
+    (tmp_path / "map.toml").write_text("stroke = 0.8\n")  # no table tells its kind
+    for name in MODULES:
+        code = main(["check", str(tmp_path / "map.toml"), "--kind", name])
+        assert "invalid choice" not in capsys.readouterr().err
+        assert (code == 0) == (name == "portmap"), name
+
+
 @pytest.mark.parametrize(("study", "needle"), [
     ('[sweep]\nmode = "grid"\n[parameters]\n"control.vell" = [0.4]\n',
      "case 0: study value control.vell=0.4: unknown key 'vell' in [control]; did you mean"),
@@ -276,6 +365,8 @@ def test_the_reference_pages_in_docs_match_the_schemas() -> None:
      "study parameter hydraulics.supply.displacement=-1: out of range"),
     ('[study]\nplan = "grid"\n[parameters]\n"simulation.force_laws" = ["no"]\n',
      "simulation.force_laws=no: needs true or false"),
+    ('[study]\nplan = "lhs"\nsamples = 2\n[parameters]\n"control.vel" = 0.5\n',
+     "'control.vel' = 0.5: give a range {min = .., max = ..}, a distribution"),
 ])
 def test_a_bad_study_case_ends_the_sweep_before_its_folder(tmp_path, capsys, study,
                                                            needle) -> None:
@@ -295,7 +386,38 @@ def test_a_corrupt_run_and_a_folder_as_fmu_are_one_line(tmp_path, capsys) -> Non
              "signals.csv is corrupt (could not convert string 'zz'")
     one_line(main(["fmus", "info", str(run)]), capsys.readouterr().err,
              "is a folder; name the .fmu file")
+    (tmp_path / "junk.ssp").write_text("not a zip\n")
+    before = listing(tmp_path)
+    one_line(main(["simulate", str(tmp_path / "junk.ssp"), "--out", str(tmp_path / "out")]),
+             capsys.readouterr().err, "junk.ssp is not a valid zip archive (File is not a zip "
+                                      "file); the file is corrupt or not an SSP")
     assert listing(tmp_path) == before
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["view", ".", "--rate", "0"], "--rate: 0 must be a number > 0 (Hz), e.g. 10"),
+    (["view", ".", "--speed", "-2", "--video", "v.mp4"], "(x real time), e.g. 4"),
+    (["view", ".", "--fps", "x", "--video", "v.mp4"], "'x' is not a number; give frames/s"),
+    (["run", "--step", "0"], "--step: 0 must be a number > 0 (s), e.g. 0.01"),
+])
+def test_a_bad_number_option_names_its_unit(tmp_path, capsys, monkeypatch, args,
+                                            needle) -> None:
+    """--rate is in Hz, --speed a factor, --fps frames/s (they were all "seconds")."""
+    monkeypatch.chdir(tmp_path)
+    one_line(main(args), capsys.readouterr().err, needle)
+    assert listing(tmp_path) == set()
+
+
+@pytest.mark.parametrize("args", [["run", "--fidelity", "kinematic", "--out", "{long}"],
+                                  ["check", "{long}.toml"], ["sweep", "{long}.toml"],
+                                  ["simulate", "{long}.toml"]], ids=lambda a: a[0])
+def test_a_file_name_too_long_is_one_line(tmp_path, capsys, monkeypatch, args) -> None:
+    """A path no file can have (255 bytes at most a name) was a traceback (OSError)."""
+    monkeypatch.chdir(tmp_path)
+    long = "x" * 300
+    code = main([a.format(long=long) for a in args])
+    one_line(code, capsys.readouterr().err, "characters): File name too long; give another path")
+    assert listing(tmp_path) == set()
 
 
 def test_a_csv_stand_with_two_trees_at_one_spot_is_refused(tmp_path, capsys) -> None:

@@ -1,8 +1,10 @@
 """``cosim check FILE``: an input file checked without running it. Its kind is told from
 its content (or ``--kind``), it is checked against the kind's schema and physical sense
-(:mod:`cosim.schema`), and a scenario also for the files it names and whether its drag and
-move targets are within the boom's reach. ``cosim run`` and ``cosim simulate`` make the
-same checks before their run folder is made."""
+(:mod:`cosim.schema`); a study also for its plan and the values of its cases, a hydraulics
+file for the FMUs it names, a scenario for the files it names, the trees its phases name,
+its step ladder and whether its drag and move targets are within the boom's reach.
+``cosim run``, ``cosim simulate`` and ``cosim sweep`` make the same checks before their
+run folder is made."""
 
 from __future__ import annotations
 
@@ -10,8 +12,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim.errors import ModelError
-from cosim.schema.kinds import detect, kind
+from cosim.errors import CosimError, ModelError
+from cosim.schema.core import suggest
+from cosim.schema.kinds import detect, kind, other_kind
 
 
 def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, list[str]]:
@@ -23,12 +26,39 @@ def check_file(path: str | Path, kind_name: str | None = None) -> tuple[str, lis
         return "stand", _csv_stand(p)
     data, p = load_toml(p, "input file", check=False)
     name = kind_name or detect(data, str(p))
-    errors = kind(name).errors(data, str(p))
+    other = other_kind(data, str(p), kind(name))  # a machine file named as the stand ...
+    errors = [other] if other else kind(name).errors(data, str(p))
+    if name == "hydraulics" and not errors:
+        errors = fmu_errors(data, p)
+    if name == "study" and not errors:
+        try:
+            load_study(p)
+        except CosimError as exc:
+            errors = [str(exc)]
     if name == "scenario" and not errors:
         from cosim.mission.scenario import Scenario
 
         errors = scenario_errors(Scenario(data, p.resolve()))
     return name, errors
+
+
+def load_study(path: str | Path) -> tuple[Any, list[dict[str, Any]]]:
+    """A study file's :class:`~cosim.studies.plans.Sweep` (its fidelity as a study runs it)
+    and its cases, each checked against its scenario and hydraulics file
+    (:func:`cosim.studies.mission.check_case`); :class:`CosimError` naming the case and
+    the key, before anything runs."""
+    from cosim.commands.output import one_line
+    from cosim.studies.mission import check_case, with_study_fidelity
+    from cosim.studies.plans import Sweep
+
+    sweep = with_study_fidelity(Sweep.from_toml(path))
+    cases = sweep.cases()
+    for i, case in enumerate(cases):
+        try:
+            check_case(case)
+        except CosimError as exc:
+            raise CosimError(f"{sweep.where}, case {i}: {one_line(exc)}") from None
+    return sweep, cases
 
 
 def _csv_stand(p: Path) -> list[str]:
@@ -43,7 +73,8 @@ def _csv_stand(p: Path) -> list[str]:
 
 def scenario_errors(sc: Any) -> list[str]:
     """Errors of the files a valid :class:`~cosim.mission.scenario.Scenario` names, then
-    its targets out of the boom's reach."""
+    the trees its phases name that its stand lacks, then its targets out of the boom's
+    reach."""
     from cosim.mission.scenario import INCLUDED
 
     errors: list[str] = []
@@ -55,7 +86,71 @@ def scenario_errors(sc: Any) -> list[str]:
                                  "machine")[1]
         except ModelError as exc:
             errors.append(str(exc))
-    return errors or reach_errors(sc.data, sc.model_path("kinematics"), sc.path.name)
+    return (errors or refine_errors(sc) or tree_errors(sc)
+            or reach_errors(sc.data, sc.model_path("kinematics"), sc.path.name))
+
+
+def refine_errors(sc: Any) -> list[str]:
+    """The step ladder's finer macro steps (``simulation.refine``) as the run reads them
+    (:func:`cosim.master.refinement.ladder`): positive, decreasing, dividing the control
+    period."""
+    from cosim.master.refinement import DEFAULT_LADDER, ladder
+
+    sim = sc.data["simulation"]
+    where = ("--set simulation.refine" if "simulation.refine" in sc.overridden else
+             f"{sc.path.name}: simulation.refine")
+    try:
+        ladder(float(sim.get("step", 0.01)), None, float(sc.data["control"].get("dt", 0.01)),
+               sim.get("refine", DEFAULT_LADDER), where)
+    except ModelError as exc:
+        return [str(exc)]
+    return []
+
+
+def tree_errors(sc: Any) -> list[str]:
+    """The trees a scenario's capture (``tree``) and drive (``for``) phases name that its
+    stand file does not hold; none for a generated ``[stand]`` or a harvest cycle (whose
+    phases take the stand's marked trees in turn)."""
+    from cosim.sensing.stand import load_stand
+
+    if "stand" in sc.data or sc.data.get("harvest", {}).get("cycle", False):
+        return []
+    path = sc.model_path("stand")
+    names = [t.name for t in load_stand(path).trees]
+    out = []
+    for i, ph in enumerate(sc.data["phase"]):
+        key = "tree" if ph["kind"] == "capture" else "for" if ph["kind"] == "drive" else None
+        if key in ph and ph[key] not in names:
+            out.append(f"{sc.path.name}: phase #{i + 1} ({ph['kind']}) {key} = {ph[key]!r}: "
+                       f"no such tree in {path}{suggest(ph[key], names)}")
+    return out
+
+
+def fmu_errors(data: dict[str, Any], path: Path) -> list[str]:
+    """The FMUs a hydraulics file ``path`` names that are not there: a ``.fmu`` file (or
+    any name with a folder) is looked for next to the file, any other name must be one of
+    our models (cosim.hydraulics.build)."""
+    from cosim.hydraulics.tables import models
+
+    ours = models()
+    out = []
+    tables = {"common": data.get("common", {}),
+              **{f"actuator.{k}": v for k, v in data["actuator"].items()}}
+    for table, spec in tables.items():
+        fmu = spec.get("fmu")
+        if fmu is None:
+            continue
+        where = f"{path}: [{table}] fmu = {fmu!r}"
+        f = Path(fmu)
+        if f.suffix.lower() == ".fmu" or len(f.parts) > 1:
+            here = f if f.is_absolute() else path.parent / f
+            if not (here.is_file() or f.is_file()):  # next to the file, else the working one
+                out.append(f"{where}: no such file ({here.resolve()}); a relative path is "
+                           "read from the hydraulics file's folder, fix the path")
+        elif fmu not in ours:
+            out.append(f"{where}: no such model of ours{suggest(fmu, ours)} (a vendor FMU is "
+                       "named by its .fmu file)")
+    return out
 
 
 def reach_errors(data: dict[str, Any], machine: Path, where: str) -> list[str]:
@@ -97,6 +192,9 @@ def check_system_run(path: str | Path, stop: float | None, step: float | None) -
     for key, (_, value) in given.items():
         if value is not None and isinstance(sim, dict):
             sim[key.partition(".")[2]] = value
+    other = other_kind(data, str(p), kind("system"))
+    if other:
+        raise ModelError(other)
     kind("system").validate(data, str(p), {k: o for k, (o, v) in given.items()
                                            if v is not None})
 

@@ -18,11 +18,23 @@ from cosim import __version__
 from cosim.commands.check import cmd_check
 from cosim.commands.compare import cmd_compare
 from cosim.commands.fmus import cmd_fmus_build, cmd_fmus_check, cmd_fmus_info
-from cosim.commands.output import one_line
+from cosim.commands.output import (
+    BAD_PATH,
+    PIPE_CLOSED_EXIT,
+    bad_path,
+    one_line,
+    stdout_closed,
+)
 from cosim.commands.run import cmd_run
 from cosim.commands.simulate import cmd_simulate
 from cosim.commands.sweep import cmd_sweep
-from cosim.commands.values import frame_size, port_number, positive_float, positive_int
+from cosim.commands.values import (
+    frame_size,
+    port_number,
+    positive_float,
+    positive_int,
+    positive_number,
+)
 from cosim.commands.view import cmd_view
 from cosim.errors import CosimError, RunError
 from cosim.status import BAD_INPUT_EXIT, FAILED, exit_code
@@ -177,15 +189,16 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("run", help="run folder (cosim run's, a sweep case's, a failed run's)")
     view.add_argument("--out", default=None,
                       help="page file (default: view.html in the run folder)")
-    view.add_argument("--rate", type=positive_float, default=10.0,
+    view.add_argument("--rate", type=positive_number("Hz", "10"), default=10.0,
                       help="frames per second of simulated time kept in the page (the page "
                            "interpolates between them)")
     view.add_argument("--video", default=None, metavar="OUT.mp4",
                       help="render the run offscreen (headless Chromium) to an MP4 video and "
                            "stills (OUT-phase<n>-<kind>.png) instead of writing the page")
-    view.add_argument("--speed", type=positive_float, default=4.0,
+    view.add_argument("--speed", type=positive_number("x real time", "4"), default=4.0,
                       help="video: simulated seconds per second of video")
-    view.add_argument("--fps", type=positive_float, default=25.0, help="video: frame rate")
+    view.add_argument("--fps", type=positive_number("frames/s", "25"), default=25.0,
+                      help="video: frame rate")
     view.add_argument("--pip", choices=("joints", "pressures"), default=None,
                       help="video: a plot of the joints or the cap pressures in the corner, "
                            "with a cursor at the time shown (default: none)")
@@ -248,14 +261,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     chk = sub.add_parser("check", help="check an input file without running it",
                          formatter_class=_Formatter,
-                         description="Check a scenario, machine, stand, hydraulics, system "
-                                     "or study file against its schema (docs/schema-*.md) "
+                         description="Check a scenario, machine, stand, hydraulics, system, "
+                                     "study or port map file against its schema (docs/schema-*.md) "
                                      "and for physical sense, without running anything: "
                                      "prints OK (exit 0) or each error on a line (exit 2).")
     chk.add_argument("file", help="the TOML (or stand CSV) file: a path, or a name in the "
                                   "package's models")
     chk.add_argument("--kind", choices=("scenario", "machine", "stand", "hydraulics",
-                                        "system", "study"), default=None,
+                                        "system", "study", "portmap"), default=None,
                      help="the file's kind (default: told from its tables)")
     chk.set_defaults(func=cmd_check)
 
@@ -311,7 +324,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             NotADirectoryError, PermissionError) as exc:
         print(f"cosim: error: {one_line(exc)}", file=sys.stderr)
         return BAD_INPUT_EXIT
+    except BrokenPipeError:
+        if not stdout_closed():
+            raise
+        return PIPE_CLOSED_EXIT  # its reader is gone (| head): no traceback, nothing to say
     except OSError as exc:
+        if exc.errno in BAD_PATH:  # a path given that no file can have (too long, read-only)
+            print(f"cosim: error: {bad_path(exc)}", file=sys.stderr)
+            return BAD_INPUT_EXIT
         if exc.errno not in NO_ROOM:
             raise
         print(f"cosim: failed: cannot write {exc.filename or 'the results'} ({exc.strerror}); "
