@@ -60,8 +60,13 @@ def _stepped(model: str, folder: Path) -> str:
     data = lbr.model_data(model)["components"]["valve"]["parameters"]
     times, values = data["times"], data["values"]
     keep = [0] + [i for i in range(1, len(times)) if values[i] != values[i - 1]]
-    t_new = [times[0]] + [times[i - 1] for i in keep[1:]]
-    v_new = [values[i] for i in keep]
+    t_new, v_new = [times[0]], [values[0]]
+    for i in keep[1:]:  # a ramp that starts at the first time steps there
+        if times[i - 1] == t_new[-1]:
+            v_new[-1] = values[i]
+        else:
+            t_new.append(times[i - 1])
+            v_new.append(values[i])
     line = next(x for x in text.splitlines() if x.startswith("parameters = { times"))
     text = text.replace("PiecewiseLinear", "PiecewiseConstant").replace(
         line, f"parameters = {{ times = {t_new}, values = {v_new} }}")
@@ -96,10 +101,17 @@ def main() -> None:
     args = ap.parse_args()
     laws = args.force_laws == "on"
     models = args.models.split(",")
-    if args.stepped_valve:
-        models = [_stepped(m, Path(tempfile.mkdtemp())) for m in models]
-    if args.max_substep is not None:
-        models = [_substep(m, Path(tempfile.mkdtemp()), args.max_substep) for m in models]
+    with tempfile.TemporaryDirectory() as tmp:  # the edited models' copies
+        if args.stepped_valve:
+            models = [_stepped(m, Path(tmp)) for m in models]
+        if args.max_substep is not None:
+            models = [_substep(m, Path(tmp), args.max_substep) for m in models]
+        _table(models, args.coupling, laws)
+
+
+def _table(models: list[str], coupling: str, laws: bool) -> None:
+    """The calibration table of ``models``: each pair's true errors against the monolithic
+    reference, the error bar's estimates and their ratio."""
     print("| model | H / companion (ms) | true s (mm) | estimate (mm) | ratio | true p_A (MPa) "
           "| estimate (MPa) | ratio | wall (s) |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -109,13 +121,13 @@ def main() -> None:
         for coarse, fine in PAIRS_MS:
             for ms in (coarse, fine):
                 if ms not in runs:
-                    runs[ms] = _run(model, ms * 1e-3, args.coupling, laws)
+                    runs[ms] = _run(model, ms * 1e-3, coupling, laws)
             (t, s, p, w1), (_, sf, pf, w2) = runs[coarse], runs[fine]
             i = np.rint(t / GRID).astype(int)
             j = np.rint(t / (fine * 1e-3)).astype(int)
             both = np.abs(j * fine * 1e-3 - t) < 1e-9  # the coarse rows the fine run has
             r = coarse / fine
-            row = [model, f"{coarse:g} / {fine:g}"]
+            row = [Path(model).name, f"{coarse:g} / {fine:g}"]
             for x, xf, xr, unit in ((s, sf, ref["s"], 1e3), (p, pf, ref["p_A"], 1e-6)):
                 true = float(np.max(np.abs(x - xr[i])))
                 est = richardson(float(np.max(np.abs(x[both] - xf[j[both]]))), r)

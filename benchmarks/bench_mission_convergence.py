@@ -1,7 +1,8 @@
 """Convergence of the whole mission in the macro step: every run against a small-step run.
 
 For each macro step (and coupling scheme) the full-fidelity mission is run and compared on
-the recorder's 20 ms grid with the reference run (default 1 ms, consistent coupling):
+the recorder's 20 ms grid with the reference run (default 1 ms with 0.5 ms solver steps,
+consistent coupling; our own code at a finer step, not an independent reference):
 head position (max |dx|, m), joint angles (max, rad / m), cap and rod pressures of every
 cylinder (max error relative to that cylinder's peak reference pressure), net cylinder work
 per bond (relative to the reference's), event times (max shift, s), the run's status and
@@ -88,6 +89,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=float, nargs="+", default=[0.002, 0.005, 0.01])
     ap.add_argument("--ref", type=float, default=0.001, help="reference macro step (s)")
+    ap.add_argument("--ref-solver-step", type=float, default=0.0005,
+                    help="the reference's solver step at most (s; default 0.5 ms, the step "
+                    "ladder's finest rung: solver steps at half the macro step)")
     ap.add_argument("--coupling", nargs="+", default=["consistent"])
     ap.add_argument("--force-laws", nargs="+", choices=["on", "off"], default=["on"],
                     help="the mechanics follows friction and end stops at its solver steps")
@@ -99,13 +103,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.workers) as pool:
         jobs = [(args.ref, "consistent", True)] + [
             (h, c, f == "on") for c in args.coupling for f in args.force_laws for h in args.steps]
-        futures = [pool.submit(run, h, c, args.stop, tmp, f, None if k == 0 else args.solver_step)
+        futures = [pool.submit(run, h, c, args.stop, tmp, f,
+                               args.ref_solver_step if k == 0 else args.solver_step)
                    for k, (h, c, f) in enumerate(jobs)]
         results = [f.result() for f in futures]
     ref, cases = results[0], results[1:]
     if ref.get("failure"):
         raise SystemExit(f"reference run failed: {ref['failure']}")
-    print(f"reference: {args.ref * 1e3:g} ms, consistent, {args.stop:g} s, status "
+    print(f"reference: {args.ref * 1e3:g} / {args.ref_solver_step * 1e3:g} ms, consistent, "
+          f"{args.stop:g} s, status "
           f"{ref['status']}, real-time factor {ref['rtf']:.2f}; net cylinder work (kJ): "
           + ", ".join(f"{b.split('.')[1]} {w / 1e3:.2f}" for b, w in ref["work"].items()))
     print("| step (ms) | coupling | status | RTF | head (mm) | joints (rad/m) | events (s) | "
