@@ -278,7 +278,7 @@ def test_view_of_what_is_no_run_is_one_line_exit_2(tmp_path: Path, capsys) -> No
     (tmp_path / "case0000").mkdir()
     (tmp_path / "case0000" / "run.json").write_text("{}")
     assert main(["view", str(tmp_path)]) == 2
-    assert "sweep folder; view one of its cases, e.g." in capsys.readouterr().err
+    assert "a sweep's folder; give one of its cases, e.g." in capsys.readouterr().err
     run = tmp_path / "case0000"
     (run / "signals.csv").write_text("time [s],src.v [m/s]\n0,1\n")
     assert main(["view", str(run)]) == 2
@@ -317,3 +317,33 @@ def test_a_driving_chassis_carries_the_boom() -> None:
             _pose(fr["bodies"]["column"], k)[:3, 3]
         assert np.linalg.norm(M - C) == pytest.approx(
             kin.cylinder_lengths_world(q[k])["L_CM"], abs=1e-3)
+
+
+def test_a_run_json_of_the_wrong_shape_or_a_file_is_one_line_for_view_and_compare(
+        tmp_path: Path, capsys) -> None:
+    """run.json valid JSON but no object, events.json no list of events, a file given as
+    the folder and a sweep's folder: one line each, exit 2, from `cosim view` and from
+    `cosim compare` (a list in run.json was an AttributeError traceback in both)."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.json").write_text("[1, 2]")
+    (run / "events.json").write_text("[]")
+    joints = ",".join(f"boom.q{i} [rad]" for i in range(1, 6))
+    (run / "signals.csv").write_text(f"time [s],{joints}\n0,0,0,0,0,0\n")
+    for args in (["view", str(run), "--no-open"], ["compare", str(run), str(run)]):
+        assert main(args) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "Traceback" not in err, err
+        assert "run.json" in err and "list" in err, err
+    (run / "run.json").write_text('{"mission": {"complete": false}}')
+    (run / "events.json").write_text('{"t": 1}')
+    assert main(["compare", str(run), str(run)]) == 2
+    assert "events.json: not a run's events.json (it holds a dict)" in capsys.readouterr().err
+    a_file = tmp_path / "s24.toml"
+    a_file.write_text("")
+    for args in (["view", str(a_file), "--no-open"], ["compare", str(a_file), str(run)]):
+        assert main(args) == 2
+        assert f"{a_file}: a file, not a folder; give a run folder" in capsys.readouterr().err
+    (tmp_path / "results.csv").write_text("case,status\n")
+    assert main(["compare", str(tmp_path), str(run)]) == 2
+    assert "a sweep's folder; give one of its cases, e.g." in capsys.readouterr().err

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ModelError
+from cosim.mission.result import folder_problem
 
 
 @dataclass(frozen=True)
@@ -53,24 +54,32 @@ class RunSummary:
         return None if not vals else float(np.mean(vals) if how == "mean" else np.max(vals))
 
 
-def _read_json(path: Path, what: str) -> Any:
+def _read_json(path: Path, what: str, kind: type) -> Any:
+    """The JSON file ``path`` (``what`` it should be: an object or a list of objects, by
+    ``kind``); :class:`ModelError` naming it if it is missing or not that."""
     try:
-        return json.loads(path.read_text())
+        data = json.loads(path.read_text())
     except FileNotFoundError:
         raise ModelError(f"{path.parent} is not a run folder (no {path.name}); give a folder "
                          "that `cosim run` or a sweep case wrote") from None
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"{path}: not readable as {what} ({exc}); run the mission again "
                          "into that folder") from None
+    if not isinstance(data, kind) or (kind is list
+                                      and not all(isinstance(e, dict) for e in data)):
+        raise ModelError(f"{path}: not {what} (it holds a {type(data).__name__}); run the "
+                         "mission again into that folder")
+    return data
 
 
 def summarize(folder: str | Path) -> RunSummary:
     """The figures of the run in ``folder`` (module docstring)."""
     folder = Path(folder)
-    if not folder.is_dir():
-        raise ModelError(f"{folder} is not a folder; give a run folder that `cosim run` wrote")
-    info = _read_json(folder / "run.json", "a run's run.json")
-    events = _read_json(folder / "events.json", "a run's events.json")
+    problem = folder_problem(folder)
+    if problem is not None:
+        raise ModelError(f"{folder}: {problem}")
+    info = _read_json(folder / "run.json", "a run's run.json", dict)
+    events = _read_json(folder / "events.json", "a run's events.json", list)
     mission = info.get("mission") or {}
     if not mission:
         raise ModelError(f"{folder}/run.json has no mission results (a `cosim simulate` run?); "

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ModelError
+from cosim.mission.result import folder_problem
 from cosim.paths import file_digest, model_file
 
 #: the signals without which there is no boom to show
@@ -97,12 +98,9 @@ def load_run(folder: str | Path) -> RunFolder:
     """Read a run folder; :class:`NotARunError` naming it and what is missing if it is none
     (a sweep's folder names its cases)."""
     path = Path(folder)
-    if not path.is_dir():
-        raise NotARunError(f"{path}: no such folder; give a run folder (e.g. runs/mission)")
-    if (path / "results.csv").is_file() and not (path / "run.json").is_file():
-        cases = sorted(p.name for p in path.iterdir() if (p / "run.json").is_file())
-        hint = f", e.g. {path / cases[0]}" if cases else ""
-        raise NotARunError(f"{path} is a sweep folder; view one of its cases{hint}")
+    problem = folder_problem(path)
+    if problem is not None:
+        raise NotARunError(f"{path}: {problem}")
     missing = [n for n in ("run.json", "signals.csv") if not (path / n).is_file()]
     if missing:
         raise _not_a_run(path, f"no {' or '.join(missing)}")
@@ -110,6 +108,8 @@ def load_run(folder: str | Path) -> RunFolder:
         info = json.loads((path / "run.json").read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise _not_a_run(path, f"run.json is not valid JSON: {exc}") from None
+    if not isinstance(info, dict):
+        raise _not_a_run(path, f"run.json holds a {type(info).__name__}, not a run's record")
     time, signals, units = read_signals(path / "signals.csv")
     absent = [n for n in REQUIRED if n not in signals]
     if absent:
@@ -119,8 +119,10 @@ def load_run(folder: str | Path) -> RunFolder:
     if (path / "events.json").is_file():
         try:
             events = json.loads((path / "events.json").read_text())
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise _not_a_run(path, f"events.json is not valid JSON: {exc}") from None
+        if not isinstance(events, list) or not all(isinstance(e, dict) for e in events):
+            raise _not_a_run(path, "events.json is not a list of events")
     warnings: list[str] = []
     machine = _model_path(info, "kinematics", "harvester.toml", warnings)
     # a generated stand is written beside the results
