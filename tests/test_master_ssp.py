@@ -201,3 +201,27 @@ def test_nested_systems_flattened_with_composed_transformations(tmp_path) -> Non
     (tmp_path / "bad.ssd").write_text(NESTED.replace("{unit}", ' unit="bar"'))
     with pytest.raises(ModelError, match=r"connector b.u has unit 'bar', its FMU variable '1'"):
         import_ssp(tmp_path / "bad.ssd")
+
+
+def test_an_ssp_unpacks_where_a_killed_process_s_folder_is_cleared(tmp_path) -> None:
+    """An SSP's folder is named after its process like the FMUs' (``cosim_<pid>_*``), so a
+    process killed before its atexit leaves one that the next process's sweep of stale
+    folders removes (``cosim_ssp_*`` folders piled up in /tmp)."""
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from cosim.fmi import files
+
+    export_ssp(fmu_pair(), tmp_path / "pair.ssp", stop_time=0.1)
+    code = ("import os, sys; from pathlib import Path; from cosim.master.ssp import import_ssp; "
+            "import_ssp(Path(sys.argv[1])); import tempfile; "
+            "print(*Path(tempfile.gettempdir()).glob(f'cosim_{os.getpid()}_ssp_*')); "
+            "sys.stdout.flush(); os._exit(9)")  # killed: no atexit
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "pair.ssp")],
+                         capture_output=True, text=True, check=False).stdout.split()
+    assert len(out) == 1 and Path(out[0]).is_dir(), out
+    assert Path(out[0]).parent == Path(tempfile.gettempdir())
+    files._STALE_CHECKED = False
+    assert Path(out[0]) in files.remove_stale_folders() and not Path(out[0]).exists()

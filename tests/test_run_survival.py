@@ -269,3 +269,18 @@ def test_two_runs_into_one_folder(vendor: Path, tmp_path: Path) -> None:
     assert json.loads((tmp_path / "run-2" / "run.json").read_text())["status"] == "completed"
     rc, err = _stop(first, signal.SIGTERM)
     assert rc == 143 and json.loads((out / "run.json").read_text())["status"] == "interrupted"
+
+
+def test_a_run_of_too_many_steps_is_warned_with_the_options_that_set_them() -> None:
+    """The preflight's step warning names the keys and each command's options (it named
+    --stop, which `cosim run` does not have)."""
+    from cosim.master.preflight import STEPS_WARN, Preflight
+
+    few = Preflight(steps=STEPS_WARN, rows=1, columns=1, disk_bytes=1, memory_bytes=1,
+                    free_bytes=None)
+    assert few.warnings() == []
+    many = Preflight(steps=STEPS_WARN + 1, rows=1, columns=1, disk_bytes=1, memory_bytes=1,
+                     free_bytes=None)
+    (line,) = many.warnings()
+    assert "1e+07 macro steps" in line and "--set simulation.stop_time=" in line
+    assert "cosim simulate: --stop, --step" in line

@@ -39,7 +39,9 @@ class Preflight:
         out = []
         if self.steps > STEPS_WARN:
             out.append(f"this run takes {self.steps:.3g} macro steps; check the stop time and "
-                       "the step (--stop, --step) if that is not meant")
+                       "the step (simulation.stop_time and simulation.step; cosim run: --set "
+                       "simulation.stop_time=..., --step; cosim simulate: --stop, --step) if "
+                       "that is not meant")
         if self.free_bytes is not None and self.disk_bytes > self.free_bytes:
             out.append(f"the results need about {_size(self.disk_bytes)} and the run folder's "
                        f"disk has {_size(self.free_bytes)} free; the run will end 'failed' "

@@ -16,6 +16,7 @@ nothing drives are reported as unsupported.
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
@@ -95,7 +96,8 @@ def _extract_ssp(path: Path) -> tuple[Path, Path]:
     from cosim.fmi.files import check_fmu_zip, safe_extract
 
     check_fmu_zip(path)
-    folder = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
+    # cosim_<pid>_*: a killed process's folder is removed by the next run (fmi.files)
+    folder = Path(tempfile.mkdtemp(prefix=f"cosim_{os.getpid()}_ssp_"))
     atexit.register(shutil.rmtree, folder, True)
     safe_extract(path, folder)
     ssd = folder / "SystemStructure.ssd"
