@@ -130,3 +130,15 @@ def test_offset_stroke_in_a_check_map(vendor: Path, tmp_path: Path) -> None:
     good.write_text(MAP.replace("offset = 0.8", 'offset = "stroke"').format(
         F='{ name = "rodForce", scale = -1 }'))  # fmt: skip
     assert main(["fmus", "check", str(vendor), "--map", str(good)]) == 0
+
+
+def test_a_rotary_actuator_is_refused_naming_its_units(capsys) -> None:
+    """Our slew FMU (s in rad, F in N.m) through the cylinder test failed its stiffness
+    check with advice to change k_h's unit: it is refused as what it is, exit 2."""
+    from cosim.cli import main
+
+    with pytest.raises(ModelError, match=r"a rotary actuator \(s in rad, s_dot in rad/s, F in "
+                                         r"N\.m\); this test is for linear cylinders"):
+        check_cylinder(fmu_path("HydraulicSlew"))
+    assert main(["fmus", "check", str(fmu_path("HydraulicSlew"))]) == 2
+    assert "FAIL" not in capsys.readouterr().out

@@ -135,6 +135,13 @@ def check_cylinder(path: str | Path, port_map: dict[str, Any] | None = None,
         raise ModelError(f"FMU {comp.path.name}: no {', '.join(missing)} through the port map; "
                          "map them: port_map = { u = \"...\", s = \"...\", s_dot = \"...\", "
                          "F = \"...\" }")  # fmt: skip
+    rotary = {p.name: p.unit for p in (*comp.inputs, *comp.outputs)
+              if p.name in ("s", "s_dot", "F") and ("rad" in p.unit or p.unit == "N.m")}
+    if rotary:
+        raise ModelError(f"FMU {comp.path.name}: a rotary actuator ("
+                         + ", ".join(f"{n} in {u}" for n, u in rotary.items())
+                         + "); this test is for linear cylinders (s in m, s_dot in m/s, F in "
+                         "N): check a slew drive's signs in a short run instead")
     L = float(stroke or comp.parameters.get("stroke", 0.5))
     iF = comp.output_index("F")
     position = _position_checks(make, L)
