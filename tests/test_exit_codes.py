@@ -47,11 +47,27 @@ def _one_line_error(p: subprocess.CompletedProcess) -> str:
     (("run", "--fidelity", "kinematic", "--set", "control.nope=1"), "nope"),
     (("simulate", "no_such_system.toml"), "no_such_system.toml"),
     (("run", "--step", "-0.01"), "step"),
+    # each value named by the option that set it (--set simulation.step was named --step)
+    (("run", "--set", "simulation.step=0.003"), "--set simulation.step=0.003 s must divide"),
+    (("run", "--step", "0.003"), "--step 0.003 s must divide"),
 ])
 def test_python_m_cosim_bad_input_is_exit_2_with_one_line(args, names, tmp_path) -> None:
     p = cosim(*args, "--out", str(tmp_path / "out")) if args else cosim()
     assert p.returncode == 2, (p.returncode, p.stderr)
     assert names in _one_line_error(p)
+
+
+def test_a_model_file_set_by_a_study_value_is_named_as_one() -> None:
+    """A machine file a study's case sets and that is not found: the message names the
+    study value, not a --set the user never gave."""
+    from cosim.errors import ModelError
+    from cosim.mission.scenario import load_scenario
+
+    sc = load_scenario().with_overrides({"machine.hydraulics": "no_such_hyd.toml"},
+                                        "study value")
+    with pytest.raises(ModelError, match=r"^study value machine\.hydraulics: hydraulics file "
+                                         r"'no_such_hyd\.toml' not found"):
+        sc.model_path("hydraulics")
 
 
 def test_python_m_cosim_help_exits_0_and_names_the_exit_codes() -> None:

@@ -26,7 +26,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if hyd:  # hydraulics.<table>.<key>: a key of the hydraulics file
         hydraulics_set.applied(sc.model_path("hydraulics"), hyd)
     if args.step is not None:  # checked here too: a bad --step ends before any run
-        sc = sc.with_overrides({"simulation.step": args.step})
+        sc = sc.with_overrides({"simulation.step": args.step}, "--step")
     for error in scenario_errors(sc)[:1]:  # its machine, stand and hydraulics files
         raise CosimError(error)
     if args.operator and args.operator_script:

@@ -131,7 +131,7 @@ def run_mission(scenario: str | Path = "mission.toml", out_dir: str | Path = "ru
         sc = sc.with_overrides(overrides)
     hyd_data = hydraulics_set.applied(sc.model_path("hydraulics"), hyd) if hyd else None
     if macro_step is not None:
-        sc = sc.with_overrides({"simulation.step": macro_step})
+        sc = sc.with_overrides({"simulation.step": macro_step}, "--step")
     if watchdog is None or watchdog is True:
         watchdog = dict(sc.get("watchdog", {}))
     dog = watchdog_options(watchdog)

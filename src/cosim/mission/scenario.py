@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,11 +20,13 @@ INCLUDED = (("kinematics", "harvester.toml", "machine file"),
 
 @dataclass
 class Scenario:
-    """A parsed scenario: the raw tables plus the file they came from."""
+    """A parsed scenario: the raw tables plus the file they came from; ``overridden``: the
+    dotted keys set in place of the file's, each with the option that set it (``--set
+    key=``, ``--step``, ``study value key=``), which the errors of its value name."""
 
     data: dict[str, Any]
     path: Path
-    overridden: frozenset[str] = frozenset()
+    overridden: dict[str, str] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
         return self.data[key]
@@ -35,8 +37,8 @@ class Scenario:
 
     def with_overrides(self, overrides: dict[str, Any], option: str = "--set") -> Scenario:
         """A copy with dotted keys replaced, e.g. ``{"control.vel": 0.8}``, checked by the
-        scenario's schema (:mod:`cosim.schema.scenario`; errors name ``--set key=value``, or
-        ``option key=value``)."""
+        scenario's schema (:mod:`cosim.schema.scenario`; errors name ``option key=value``,
+        or ``--step value`` for ``option="--step"``)."""
         data = copy.deepcopy(self.data)
         for key, value in overrides.items():
             table, _, name = key.rpartition(".")
@@ -50,9 +52,9 @@ class Scenario:
                                      f"{self.path.name}, not a table; set {part} itself")
                 node = node[part]
             node[name] = value
-        keys = self.overridden | frozenset(overrides)
-        KIND.validate(data, self.path.name, keys if option == "--set" else
-                      {k: f"{option} {k}=" for k in keys})
+        keys = {**self.overridden, **{k: "--step" if option == "--step" else f"{option} {k}="
+                                      for k in overrides}}
+        KIND.validate(data, self.path.name, keys)
         return Scenario(data, self.path, keys)
 
     def model_path(self, key: str) -> Path:
@@ -61,8 +63,9 @@ class Scenario:
         ``--set machine.<key>=...``), then the package's models."""
         default, what = next((d, w) for k, d, w in INCLUDED if k == key)
         name = self.data["machine"].get(key, default)
-        if f"machine.{key}" in self.overridden:
-            return resolve_included(name, Path.cwd(), f"--set machine.{key}: {what}")
+        option = self.overridden.get(f"machine.{key}")
+        if option is not None:
+            return resolve_included(name, Path.cwd(), f"{option.rstrip('=')}: {what}")
         return resolve_included(name, self.path.parent, f"{what} {key} =")
 
     def model_files(self) -> dict[str, dict[str, str]]:
