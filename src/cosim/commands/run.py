@@ -29,7 +29,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         for error in missing_fmus(hydraulics_set.applied(path, hyd), path, hyd)[:1]:
             raise CosimError(error)  # an FMU --set names that is not there
     if args.step is not None:  # checked here too: a bad --step ends before any run
-        sc = sc.with_overrides({"simulation.step": args.step})
+        sc = sc.with_overrides({"simulation.step": args.step}, "--step")
     for error in scenario_errors(sc)[:1]:  # its machine, stand and hydraulics files
         raise CosimError(error)
     if args.operator and args.operator_script:
