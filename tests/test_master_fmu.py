@@ -144,7 +144,10 @@ def test_bad_fmu_is_one_line_error_and_exit_2(tmp_path, capsys, case: str) -> No
     system.write_text(f'[simulation]\nstop_time = 0.1\n[components.cyl]\nfmu = "{path}"\n')
     assert main(["simulate", str(system), "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and needle in err[0], err
+    # a missing file is found by the system file's check, before the FMU is loaded
+    expected = f"fmu = '{path}': no such file" if case == "missing" else needle
+    assert len(err) == 1 and expected in err[0], err
+    assert not (tmp_path / "run").exists() or case != "missing"  # no folder made for it
 
 
 def test_input_start_values_drive_an_unconnected_fmu(cylinder: str) -> None:

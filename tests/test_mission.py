@@ -81,8 +81,10 @@ def test_unreachable_tree_is_reported_before_running(tmp_path: Path) -> None:
         run_mission(out_dir=tmp_path / "out", overrides={"machine.stand": str(far)})
     cli = subprocess.run([sys.executable, "-m", "cosim", "run", "--out", str(tmp_path / "o2"),
                           "--set", f'machine.stand="{far}"'], capture_output=True, text=True)
-    assert cli.returncode == 2
-    assert "out of reach" in cli.stderr and "Traceback" not in cli.stderr
+    assert cli.returncode == 2 and "Traceback" not in cli.stderr
+    # the CLI's check finds it before the run folder: the tree, its distance and the reach
+    assert "tree = 'aspen1' stands 12.5 m from the slew axis, beyond the boom's reach" \
+        in cli.stderr and not (tmp_path / "o2").exists()
 
 
 def test_bad_scenario_inputs(tmp_path: Path) -> None:
