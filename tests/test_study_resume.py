@@ -219,3 +219,23 @@ def test_a_stop_while_the_table_is_written_still_reports_the_row(tmp_path, monke
     assert seen == [0] and calls == [1, 1]
     lines = (tmp_path / "s" / "results.csv").read_text().splitlines()
     assert len(lines) == 2 and lines[1].startswith("0,")
+
+
+def test_a_study_stopped_before_its_first_case_says_nothing_is_held(tmp_path, monkeypatch,
+                                                                     capsys) -> None:
+    """Stopped (as KeyboardInterrupt) before any case finished: the line says so and writes
+    no study.md; it said that results.csv and study.md held the cases."""
+    import cosim.studies.sweep as sweep_mod
+    from cosim.cli import main
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_mod, "run_sweep", stopped)
+    study = tmp_path / "study.toml"
+    study.write_text('[study]\nplan = "grid"\nstop_check = false\n[parameters]\n'
+                     '"control.vel" = [0.5, 0.6]\n[fixed]\nfidelity = "kinematic"\n')
+    assert main(["sweep", str(study), "--out", str(tmp_path / "out")]) == 130
+    err = capsys.readouterr().err
+    assert "sweep stopped after 0 of 2 cases; run it again to finish" in err, err
+    assert not (tmp_path / "out" / "study.md").exists()

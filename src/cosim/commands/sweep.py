@@ -71,9 +71,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 with (out / "study.md").open("a") as f:
                     f.write(f"\n**Interrupted** after {len(finished)} of {len(cases)} cases: "
                             "run the study again to finish it.\n")
+            held = "results.csv and study.md hold them; " if finished else ""
             print(f"cosim: sweep stopped after {len(finished)} of {len(cases)} cases; "
-                  f"results.csv and study.md hold them; run it again to finish",
-                  file=sys.stderr)
+                  f"{held}run it again to finish", file=sys.stderr)
             raise
     wall = time.perf_counter() - t0
     written = write_study(sweep, res.rows, out, wall_s=wall)
