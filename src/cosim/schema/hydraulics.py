@@ -52,15 +52,24 @@ def our_names() -> tuple[str, ...]:
     return tuple(sorted(ports | set(fmu_parameters())))
 
 
+def port_map_keys() -> dict[str, Schema]:
+    """A vendor FMU's ``port_map`` and ``units``, keyed by our ports and parameters
+    (:func:`our_names`): in an actuator table and in the port map file of ``cosim fmus
+    check`` (:mod:`cosim.schema.portmap`)."""
+    return {
+        "port_map": table({}, "our port or parameter -> the vendor FMU's name, or { name, "
+                          "unit, scale, offset }", values={}, names=our_names()),
+        "units": table({}, "the vendor FMU's unit per port, e.g. { p_A = \"bar\" }",
+                       values={"type": "string"}, names=our_names()),
+    }
+
+
 def _actuator_keys() -> dict[str, Schema]:
     """Keys of ``[common]`` and ``[actuator.<name>]``: FMU parameters and adapter options."""
     return {
         "fmu": string("our model name (HydraulicCylinder, HydraulicSlew) or a vendor .fmu "
                       "path", default="HydraulicCylinder"),
-        "port_map": table({}, "our port or parameter -> the vendor FMU's name, or { name, "
-                          "unit, scale, offset }", values={}, names=our_names()),
-        "units": table({}, "the vendor FMU's unit per port, e.g. { p_A = \"bar\" }",
-                       values={"type": "string"}, names=our_names()),
+        **port_map_keys(),
         "fmu_parameters": table({}, "the vendor FMU's own parameters (its names and units, "
                                 "or \"210 bar\")", values={}),
         "isolate": boolean("run the FMU in a worker process (default: a vendor file yes, "

@@ -6,15 +6,12 @@ ports and parameters, :func:`cosim.schema.hydraulics.our_names`), its ``paramete
 from __future__ import annotations
 
 from cosim.schema.core import Kind, number, table
-from cosim.schema.hydraulics import our_names
+from cosim.schema.hydraulics import port_map_keys
 
 SCHEMA = table({
     "stroke": number("m", "the cylinder's stroke, the test's range (default: the FMU's "
                      "stroke parameter through the map, else 0.5 m)", gt=0.0, le=20.0),
-    "port_map": table({}, "our port or parameter -> the FMU's name, or { name, unit, scale, "
-                      "offset }", values={}, names=our_names()),
-    "units": table({}, "the FMU's unit per port, e.g. { p_A = \"bar\" }",
-                   values={"type": "string"}, names=our_names()),
+    **port_map_keys(),
     "parameters": table({}, "parameters sent to the FMU: its names (its units, or \"210 "
                         "bar\") or ours (SI)", values={}),
 }, "a port map file")
